@@ -1,0 +1,10 @@
+"""texbake: texture baking for game-asset and VFX build pipelines.
+
+The package imports nothing heavy at import time, so the CLI starts fast;
+native engines (OpenImageIO, OpenColorIO, xatlas, Embree) load on first use.
+"""
+
+from texbake._version import __version__
+from texbake.errors import ConfigError, JobError, TexbakeError
+
+__all__ = ["__version__", "TexbakeError", "ConfigError", "JobError"]

@@ -1,0 +1,97 @@
+"""The Surface: one row per covered texel, the spine every baker reads."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Iterator
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Surface:
+    """Per-texel samples of a mesh in its UV layout, all arrays of length N.
+
+    Attributes
+    ----------
+    width, height : int
+        Size of the target map in texels.
+    pixel : (N, 2) int32
+        (column, row) of each texel; row 0 is the top row of the image.
+    face : (N,) int32
+        Mesh face the texel center falls in.
+    bary : (N, 3) float32
+        Barycentric coordinates of the texel center in that face (sum to 1).
+    uv : (N, 2) float32
+        UV of the texel center, ((i + 0.5) / W, 1 - (j + 0.5) / H).
+    position : (N, 3) float32
+        Object-space position.
+    normal : (N, 3) float32
+        Interpolated, normalized vertex normal.
+    """
+
+    width: int
+    height: int
+    pixel: np.ndarray
+    face: np.ndarray
+    bary: np.ndarray
+    uv: np.ndarray
+    position: np.ndarray
+    normal: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(self.pixel)
+        for f in self._array_fields():
+            value = getattr(self, f)
+            if len(value) != n:
+                raise ValueError(f"Surface.{f} has {len(value)} rows, pixel has {n}")
+
+    @classmethod
+    def _array_fields(cls) -> list[str]:
+        return [f.name for f in fields(cls) if f.name not in ("width", "height")]
+
+    def __len__(self) -> int:
+        return len(self.pixel)
+
+    def __getitem__(self, index: slice | np.ndarray) -> Surface:
+        """Rows selected by a slice, a boolean mask or an index array; every field together."""
+        return Surface(
+            width=self.width,
+            height=self.height,
+            **{f: getattr(self, f)[index] for f in self._array_fields()},
+        )
+
+    def chunks(self, size: int) -> Iterator[Surface]:
+        """Consecutive pieces of at most `size` rows (views, no copies)."""
+        for start in range(0, len(self), size):
+            yield self[start : start + size]
+
+    @property
+    def linear_index(self) -> np.ndarray:
+        """(N,) int64: row * width + column, the texel's index in a flat image."""
+        return self.pixel[:, 1].astype(np.int64) * self.width + self.pixel[:, 0]
+
+    @property
+    def mask(self) -> np.ndarray:
+        """(H, W) bool: which texels are covered."""
+        out = np.zeros(self.height * self.width, dtype=bool)
+        out[self.linear_index] = True
+        return out.reshape(self.height, self.width)
+
+    def to_image(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
+        """Scatter per-texel values into an image.
+
+        Parameters
+        ----------
+        values : (N, C) array
+        fill : float
+            Value of uncovered texels.
+
+        Returns
+        -------
+        (H, W, C) float32
+        """
+        values = np.asarray(values, dtype=np.float32).reshape(len(self), -1)
+        image = np.full((self.height * self.width, values.shape[1]), fill, dtype=np.float32)
+        image[self.linear_index] = values
+        return image.reshape(self.height, self.width, values.shape[1])

@@ -1,0 +1,1 @@
+"""The `texbake` command line: click commands only, one module per command."""

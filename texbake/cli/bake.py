@@ -1,0 +1,78 @@
+"""`texbake bake CONFIG`: run a job and report what it wrote."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from texbake.cli.options import handle_errors, json_option, out_option, quiet_option, set_threads, threads_option
+
+
+@click.command()
+@click.argument("config", type=click.Path(dir_okay=False, path_type=str))
+@out_option
+@json_option
+@quiet_option
+@threads_option
+@handle_errors
+def bake(config: str, out_dir: str | None, as_json: bool, quiet: bool, threads: int | None) -> None:
+    """Bake the maps of CONFIG (a YAML job file)."""
+    from texbake.config import load_job
+    from texbake.pipeline.run import run_job
+
+    set_threads(threads)
+    job = load_job(config)
+    interactive = sys.stderr.isatty() and not (quiet or as_json)
+    if interactive:
+        from rich.console import Console
+
+        console = Console(stderr=True)
+        with console.status("starting") as status:
+            summary = run_job(
+                job, Path(out_dir) if out_dir else None, lambda mesh, stage: status.update(f"{mesh}: {stage}")
+            )
+    else:
+        summary = run_job(job, Path(out_dir) if out_dir else None)
+    if as_json:
+        click.echo(json.dumps(summary.to_dict(), indent=2))
+    elif not quiet:
+        for warning in summary.warnings:
+            click.echo(f"texbake: warning: {warning}", err=True)
+        _print_summary(summary.to_dict())
+
+
+def _print_summary(s: dict[str, Any]) -> None:
+    """One screen: per mesh, its layout and files, then seconds per stage."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    width, height = s["resolution"]
+    for m in s["meshes"]:
+        console.print(
+            f"[bold]{m['name']}[/]  {m['faces']} faces, UVs: {m['uv_method']}"
+            + (f" ({m['charts']} charts)" if m["charts"] else "")
+            + f", {m['coverage']:.1%} of {width}x{height} covered"
+            + (f", [yellow]{m['overlap_texels']} overlapping texels[/]" if m["overlap_texels"] else "")
+        )
+        table = Table(box=None, pad_edge=False, show_header=True, header_style="dim")
+        for col in ("map", "file", "size", "pixels", "color space"):
+            table.add_column(col)
+        for o in m["outputs"]:
+            size = f"{o['width']}x{o['height']}x{o['channels']}" if o["width"] else ""
+            table.add_row(o["kind"], _short(o["path"]), size, o["pixel_type"], o["colorspace"] or "")
+        console.print(table)
+        stages = ", ".join(f"{k} {v:.2f}s" for k, v in m["seconds"].items())
+        console.print(f"[dim]{stages}[/]")
+    console.print(f"done in {s['seconds']:.2f} s")
+
+
+def _short(path: str) -> str:
+    try:
+        return str(Path(path).relative_to(Path.cwd()))
+    except ValueError:
+        return path

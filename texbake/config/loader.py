@@ -1,0 +1,353 @@
+"""Load a YAML config into a validated `Job`, with errors at file:line:column.
+
+YAML is parsed once into a node tree (which keeps every key's position) and
+constructed with the safe loader only. Pydantic validates the data; its error
+locations are mapped back to YAML positions and worded as one line with the
+key path and, for unknown keys and values, the closest valid choice.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import re
+import string
+import types
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from texbake.config.schema import AlbedoMap, ImageTexture, Job
+from texbake.errors import ConfigError
+from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS
+
+Loc = tuple[str | int, ...]
+
+# Placeholders allowed in output paths.
+OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config")
+
+
+@dataclass(frozen=True)
+class LoadedJob:
+    """A validated job and where it came from.
+
+    Attributes
+    ----------
+    spec : Job
+        The typed config.
+    path : Path
+        The config file.
+    base_dir : Path
+        Folder that relative input paths are resolved against.
+    config_hash : str
+        SHA-256 of the canonical JSON of `spec`: equal configs, equal hash.
+    """
+
+    spec: Job
+    path: Path
+    base_dir: Path
+    config_hash: str
+
+    def resolve(self, relative: str) -> Path:
+        """An input path from the config, made absolute."""
+        return (self.base_dir / relative).resolve()
+
+
+# YAML with positions ----------------------------------------------------------
+
+
+class _Marks:
+    """Positions of YAML nodes by key path."""
+
+    def __init__(self, root: yaml.Node | None) -> None:
+        self.root = root
+
+    def node_at(self, loc: Iterable[str | int]) -> tuple[yaml.Node | None, list[str | int]]:
+        """The deepest node along `loc`, and the part of `loc` that names real keys.
+
+        Elements of `loc` that are not YAML keys (pydantic's union tags) are skipped.
+        """
+        node, path = self.root, []
+        for part in loc:
+            if isinstance(node, yaml.MappingNode):
+                child = next((v for k, v in node.value if k.value == str(part)), None)
+                if child is None:
+                    key = next((k for k, _ in node.value if k.value == str(part)), None)
+                    if key is not None:
+                        return key, path + [part]
+                    continue
+                node, path = child, path + [part]
+            elif isinstance(node, yaml.SequenceNode) and isinstance(part, int):
+                if part >= len(node.value):
+                    break
+                node, path = node.value[part], path + [part]
+        return node, path
+
+    def key_node(self, loc: Loc) -> yaml.Node | None:
+        """The node of the key itself (for an unknown key), else its value."""
+        parent, _ = self.node_at(loc[:-1])
+        if isinstance(parent, yaml.MappingNode):
+            for k, _v in parent.value:
+                if k.value == str(loc[-1]):
+                    return k
+        return parent
+
+
+def _where(file: Path, node: yaml.Node | None) -> str:
+    if node is None:
+        return f"{file}"
+    mark = node.start_mark
+    return f"{file}:{mark.line + 1}:{mark.column + 1}"
+
+
+def format_path(path: Iterable[str | int]) -> str:
+    """`('bake', 'maps', 0, 'type')` -> `bake.maps[0].type`."""
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _check_duplicate_keys(node: yaml.Node | None, file: Path) -> None:
+    """YAML silently keeps the last of two equal keys; we call it an error."""
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for k, v in node.value:
+            if k.value in seen:
+                raise ConfigError(f"{_where(file, k)}: duplicate key '{k.value}'")
+            seen.add(k.value)
+            _check_duplicate_keys(v, file)
+    elif isinstance(node, yaml.SequenceNode):
+        for v in node.value:
+            _check_duplicate_keys(v, file)
+
+
+# Model introspection for suggestions ------------------------------------------
+
+
+def _unwrap_type(tp: Any) -> Any:
+    """Strip Annotated/Optional wrappers."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is typing.Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            if len(args) == 1:
+                tp = args[0]
+            else:
+                return tp
+        else:
+            return tp
+
+
+def _model_at(loc: Loc) -> type[BaseModel] | None:
+    """The schema model that owns the keys at `loc` (union tags included in loc)."""
+    tp: Any = Job
+    for part in loc:
+        tp = _unwrap_type(tp)
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            if isinstance(part, str) and part in tp.model_fields:
+                tp = tp.model_fields[part].annotation
+                continue
+            return None
+        origin = typing.get_origin(tp)
+        if origin is list and isinstance(part, int):
+            tp = typing.get_args(tp)[0]
+        elif origin is dict and isinstance(part, str):
+            tp = typing.get_args(tp)[1]
+        elif origin in (typing.Union, types.UnionType) and isinstance(part, str):
+            tag = next((a for a in typing.get_args(tp) if _tag_of(a) == part), None)
+            if tag is None:
+                return None
+            tp = tag
+        else:
+            return None
+    tp = _unwrap_type(tp)
+    return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
+
+
+def _tag_of(model: Any) -> str | None:
+    if isinstance(model, type) and issubclass(model, BaseModel) and "type" in model.model_fields:
+        args = typing.get_args(model.model_fields["type"].annotation)
+        return args[0] if args else None
+    return None
+
+
+def _suggest(value: object, choices: Iterable[str]) -> str:
+    match = difflib.get_close_matches(str(value), list(choices), n=1, cutoff=0.5)
+    return f"; did you mean '{match[0]}'?" if match else ""
+
+
+def _quoted(text: str) -> list[str]:
+    return re.findall(r"'([^']*)'", text)
+
+
+def _describe(err: dict[str, Any]) -> str:
+    """One pydantic error as a short sentence, with a suggestion where one fits."""
+    kind, loc, ctx = err["type"], tuple(err["loc"]), err.get("ctx", {})
+    if kind == "extra_forbidden":
+        model = _model_at(loc[:-1])
+        fields = list(model.model_fields) if model else []
+        hint = _suggest(loc[-1], fields) or (f"; valid keys: {', '.join(fields)}" if fields else "")
+        return f"unknown key '{loc[-1]}'{hint}"
+    if kind == "literal_error":
+        choices = _quoted(ctx.get("expected", ""))
+        return (
+            f"invalid value {err['input']!r}{_suggest(err['input'], choices)}"
+            f" (valid: {', '.join(choices)})"
+        )
+    if kind == "union_tag_invalid":
+        choices = _quoted(ctx.get("expected_tags", ""))
+        return (
+            f"unknown type {ctx.get('tag')!r}{_suggest(ctx.get('tag'), choices)}"
+            f" (valid: {', '.join(choices)})"
+        )
+    if kind == "union_tag_not_found":
+        return "missing key 'type'"
+    if kind == "missing":
+        return f"missing required key '{loc[-1]}'"
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    return f"{msg} (got {err['input']!r})" if kind != "model_type" else msg
+
+
+# Checks that need more than the schema ----------------------------------------
+
+
+def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
+    """References, files and output paths: what pydantic cannot know."""
+    errors: list[tuple[Loc, str]] = []
+
+    # Mesh files exist, names are unique.
+    names: dict[str, int] = {}
+    for i, mesh in enumerate(job.meshes):
+        if mesh.path is not None and not (base_dir / mesh.path).is_file():
+            errors.append((("meshes", i, "path"), f"file not found: {mesh.path}"))
+        elif mesh.path is not None and Path(mesh.path).suffix.lower() not in MESH_EXTENSIONS:
+            errors.append(
+                (("meshes", i, "path"), f"unsupported mesh format '{Path(mesh.path).suffix}' (valid: {', '.join(MESH_EXTENSIONS)})")
+            )
+        if mesh.label in names:
+            errors.append((("meshes", i, "name"), f"mesh name '{mesh.label}' is used twice"))
+        names[mesh.label] = i
+
+    # Image textures exist.
+    for key, tex in job.textures.items():
+        if isinstance(tex, ImageTexture) and not (base_dir / tex.path).is_file():
+            errors.append((("textures", key, "path"), f"file not found: {tex.path}"))
+
+    # Maps: texture references, output paths, no two maps on one file.
+    outputs: dict[str, int] = {}
+    formatter = string.Formatter()
+    for i, m in enumerate(job.bake.maps):
+        if isinstance(m, AlbedoMap) and m.texture not in job.textures:
+            errors.append(
+                (
+                    ("bake", "maps", i, "texture"),
+                    f"no texture named '{m.texture}'{_suggest(m.texture, job.textures)}"
+                    + (f" (defined: {', '.join(job.textures)})" if job.textures else " (none defined)"),
+                )
+            )
+        try:
+            fields = [f for _, f, _, _ in formatter.parse(m.output) if f is not None]
+        except ValueError as exc:
+            errors.append((("bake", "maps", i, "output"), f"bad placeholder in '{m.output}': {exc}"))
+            continue
+        bad = [f for f in fields if f not in OUTPUT_FIELDS]
+        if bad:
+            errors.append(
+                (
+                    ("bake", "maps", i, "output"),
+                    f"unknown placeholder '{{{bad[0]}}}'{_suggest(bad[0], OUTPUT_FIELDS)}"
+                    f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})",
+                )
+            )
+            continue
+        ext = Path(m.output).suffix.lower()
+        if ext not in OUTPUT_IMAGE_EXTENSIONS:
+            errors.append(
+                (("bake", "maps", i, "output"), f"unsupported image format '{ext}' (valid: {', '.join(OUTPUT_IMAGE_EXTENSIONS)})")
+            )
+        if ext == ".png" and m.pixel_type in ("half", "float"):
+            errors.append((("bake", "maps", i, "pixel_type"), f"PNG cannot store {m.pixel_type} pixels (use uint8 or uint16)"))
+        if len(job.meshes) > 1 and "mesh" not in fields:
+            errors.append((("bake", "maps", i, "output"), "several meshes need '{mesh}' in the output path"))
+        if m.output in outputs:
+            errors.append((("bake", "maps", i, "output"), f"bake.maps[{outputs[m.output]}] writes the same file"))
+        outputs[m.output] = i
+    return errors
+
+
+# Entry point ------------------------------------------------------------------
+
+
+def config_hash(job: Job) -> str:
+    """SHA-256 of the job's canonical JSON (key order and comments do not matter)."""
+    text = json.dumps(job.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def load_job(path: str | Path) -> LoadedJob:
+    """Read, parse and validate a config file.
+
+    Raises
+    ------
+    ConfigError
+        With `file:line:column: key.path: message` for the first problem found.
+    """
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: config file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{file}: cannot read config: {exc}") from None
+
+    # Parse once, keeping positions; construct with the safe loader only.
+    try:
+        loader = yaml.SafeLoader(text)
+        try:
+            root = loader.get_single_node()
+            data = loader.construct_document(root) if root is not None else None
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"{file}:{mark.line + 1}:{mark.column + 1}" if mark else str(file)
+        raise ConfigError(f"{where}: YAML syntax error: {exc.problem or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{file}: YAML error: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{file}: a config must be a mapping of keys (version, meshes, bake, ...)")
+    _check_duplicate_keys(root, file)
+    marks = _Marks(root)
+
+    try:
+        job = Job.model_validate(data)
+    except ValidationError as exc:
+        errs = exc.errors(include_url=False)
+        err = errs[0]
+        loc = tuple(err["loc"])
+        if err["type"] in ("extra_forbidden", "missing"):
+            # The key itself is the subject: point at it (or at its parent mapping).
+            node = marks.key_node(loc)
+            shown = marks.node_at(loc[:-1])[1] + [loc[-1]]
+        else:
+            node, shown = marks.node_at(loc)
+        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
+        raise ConfigError(f"{_where(file, node)}: {format_path(shown)}: {_describe(err)}{more}") from None
+
+    base_dir = file.resolve().parent
+    problems = _semantic_errors(job, base_dir)
+    if problems:
+        loc, msg = problems[0]
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ConfigError(f"{_where(file, marks.node_at(loc)[0])}: {format_path(loc)}: {msg}{more}")
+    return LoadedJob(spec=job, path=file, base_dir=base_dir, config_hash=config_hash(job))

@@ -1,0 +1,236 @@
+"""The typed config schema, version 1.
+
+Every YAML key is a field here, and every field's docstring is its schema
+description (`texbake schema` prints them as JSON Schema; docs/config.md is
+generated from them). Unknown keys are errors. Polymorphic nodes (`textures`,
+`maps`) carry a `type:` key that selects the model.
+
+Conventions stated once:
+- Paths are relative to the config file's folder.
+- Colors in the config are scene-linear (Linear Rec.709), as all texbake math.
+- UV (0, 0) is the bottom-left of a texture; image rows are stored top first.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+
+# Hard limits that stop a typo from asking for 100 GB before any work starts.
+MAX_RESOLUTION = 16384
+MAX_MARGIN = 1024
+
+
+class StrictModel(BaseModel):
+    """A config node: immutable, unknown keys rejected, docstrings as docs."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+
+
+def _square(value: object) -> object:
+    """Accept `1024` as shorthand for `[1024, 1024]`."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return (value, value)
+    return value
+
+
+Side = Annotated[int, Field(ge=1, le=MAX_RESOLUTION, strict=True)]
+Resolution = Annotated[tuple[Side, Side], BeforeValidator(_square)]
+Color = tuple[float, float, float]
+
+
+# Meshes ---------------------------------------------------------------------
+
+
+class MeshSpec(StrictModel):
+    """One mesh of the job: a file, or a built-in primitive."""
+
+    name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    """Name used for `{mesh}` in output paths; default: the file stem or the primitive's name."""
+
+    path: str | None = None
+    """Mesh file (OBJ, PLY, STL, OFF, glTF, GLB), relative to the config file."""
+
+    primitive: Literal["box", "sphere", "torus", "plane", "cylinder"] | None = None
+    """A built-in unit-sized primitive instead of a file."""
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MeshSpec:
+        if (self.path is None) == (self.primitive is None):
+            raise ValueError("give exactly one of 'path' or 'primitive'")
+        return self
+
+    @property
+    def label(self) -> str:
+        """The mesh's name for `{mesh}`."""
+        if self.name:
+            return self.name
+        if self.path is not None:
+            stem = self.path.replace("\\", "/").rsplit("/", 1)[-1]
+            return stem.rsplit(".", 1)[0] if "." in stem else stem
+        assert self.primitive is not None
+        return self.primitive
+
+
+# UV layout ------------------------------------------------------------------
+
+
+class UVSpec(StrictModel):
+    """How each mesh gets the UV layout it is baked into."""
+
+    mode: Literal["existing", "unwrap"] = "unwrap"
+    """`existing`: the mesh's own UVs (an error if it has none); `unwrap`: a new layout from xatlas."""
+
+    padding: int = Field(default=4, ge=0, le=256)
+    """Texels kept free between charts when unwrapping, at the bake resolution."""
+
+    timeout: float = Field(default=600.0, gt=0)
+    """Seconds the unwrapper may run on one mesh before it is stopped and the fallback used."""
+
+
+# Textures -------------------------------------------------------------------
+
+
+class CheckerTexture(StrictModel):
+    """Two-color checkerboard over UV space."""
+
+    type: Literal["checker"]
+    """Texture type."""
+
+    scale: tuple[float, float] = (8.0, 8.0)
+    """Checker cells along u and v across the unit UV square."""
+
+    colors: tuple[Color, Color] = ((0.1, 0.1, 0.1), (0.9, 0.9, 0.9))
+    """The two linear RGB colors; the first fills the cell at UV (0, 0)."""
+
+
+class ImageTexture(StrictModel):
+    """An image file sampled at each texel's UV."""
+
+    type: Literal["image"]
+    """Texture type."""
+
+    path: str
+    """Image file (any format OpenImageIO reads), relative to the config file."""
+
+    colorspace: str | None = None
+    """OCIO color space of the file; default: sRGB for 8/16-bit integer files, linear for float files."""
+
+    filter: Literal["nearest", "bilinear"] = "bilinear"
+    """Reconstruction filter."""
+
+    wrap: Literal["repeat", "mirror", "clamp", "border"] = "repeat"
+    """What lies outside the unit UV square."""
+
+    border_color: Color = (0.0, 0.0, 0.0)
+    """Linear RGB color outside the image with `wrap: border`."""
+
+
+TextureSpec = Annotated[Union[CheckerTexture, ImageTexture], Field(discriminator="type")]
+
+
+# Maps -----------------------------------------------------------------------
+
+PixelType = Literal["uint8", "uint16", "half", "float"]
+ExrCompression = Literal["none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"]
+
+
+class MapOutput(StrictModel):
+    """Keys every map shares: where and how its image is written."""
+
+    output: str
+    """Output image path (.png, .exr, .tif); placeholders: {mesh}, {type}, {width}, {height}, {config}."""
+
+    pixel_type: PixelType | None = None
+    """Stored pixel type; default: uint8 for PNG/TIFF, half for EXR."""
+
+    compression: ExrCompression = "zip"
+    """EXR compression."""
+
+
+class AlbedoMap(MapOutput):
+    """Base color: a texture evaluated at every texel (a color map)."""
+
+    type: Literal["albedo"]
+    """Map type."""
+
+    texture: str
+    """Name of a node under `textures:`."""
+
+    colorspace: str | None = None
+    """OCIO color space written to the file; default: sRGB for integer pixel types, linear for float."""
+
+
+class PositionMap(MapOutput):
+    """Surface position (a data map). Integer files hold it normalized to the mesh's bounding box."""
+
+    type: Literal["position"]
+    """Map type."""
+
+    space: Literal["object"] = "object"
+    """Coordinate space of the positions."""
+
+
+class NormalMap(MapOutput):
+    """Interpolated surface normal (a data map), encoded n * 0.5 + 0.5 in integer files, raw in float files."""
+
+    type: Literal["normal"]
+    """Map type."""
+
+    space: Literal["object"] = "object"
+    """Coordinate space of the normals."""
+
+
+MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap], Field(discriminator="type")]
+
+
+class BakeSpec(StrictModel):
+    """What is baked, at what size, and where it is written."""
+
+    resolution: Resolution = (1024, 1024)
+    """Map size in texels: `N` for N x N, or `[width, height]`."""
+
+    margin: int = Field(default=8, ge=0, le=MAX_MARGIN)
+    """Edge padding: texels filled outward from every chart with the nearest covered texel."""
+
+    maps: list[MapSpec] = Field(min_length=1)
+    """The maps to bake for every mesh."""
+
+    mesh_output: str | None = "{mesh}_baked"
+    """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""
+
+    mesh_formats: list[Literal["obj", "glb"]] = ["obj", "glb"]
+    """Formats of the output mesh: OBJ + MTL referencing the albedo map, GLB with it embedded."""
+
+
+class ColorSpec(StrictModel):
+    """Color management (OpenColorIO)."""
+
+    config: str | None = None
+    """OCIO config file; default: `$OCIO` if set, else OCIO's built-in config."""
+
+    working_space: str = "lin_rec709"
+    """Scene-linear space all texbake math happens in."""
+
+
+class Job(StrictModel):
+    """A texbake job: meshes in, textures and maps out."""
+
+    version: Literal[1]
+    """Config format version."""
+
+    meshes: list[MeshSpec] = Field(min_length=1)
+    """Meshes to bake; each gets its own set of maps."""
+
+    uv: UVSpec = UVSpec()
+    """UV layout of every mesh."""
+
+    textures: dict[str, TextureSpec] = {}
+    """Named texture nodes that maps refer to."""
+
+    bake: BakeSpec
+    """Bake settings and maps."""
+
+    color: ColorSpec = ColorSpec()
+    """Color management."""

@@ -1,0 +1,88 @@
+"""Color conversion through OpenColorIO: the only place PyOpenColorIO is imported.
+
+The working space is scene-linear Rec.709 (`lin_rec709`). 8/16-bit images are
+sRGB-encoded (`srgb_texture`) unless declared otherwise. The config is, in
+order: an explicit file, `$OCIO`, OCIO's built-in default config.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from typing import Any
+
+import numpy as np
+
+from texbake.errors import ConfigError
+
+LINEAR = "lin_rec709"
+SRGB = "srgb_texture"
+BUILTIN_CONFIG = "ocio://default"
+
+
+@functools.lru_cache(maxsize=8)
+def _config(source: str) -> Any:
+    import PyOpenColorIO as ocio
+
+    try:
+        if source == BUILTIN_CONFIG:
+            return ocio.Config.CreateFromBuiltinConfig("default")
+        return ocio.Config.CreateFromFile(source)
+    except ocio.Exception as exc:
+        raise ConfigError(f"cannot load OCIO config '{source}': {exc}") from None
+
+
+def config_source(path: str | None = None) -> str:
+    """The OCIO config to use: `path`, else `$OCIO`, else the built-in one."""
+    return path or os.environ.get("OCIO") or BUILTIN_CONFIG
+
+
+@functools.lru_cache(maxsize=64)
+def _processor(source: str, src: str, dst: str) -> Any:
+    import PyOpenColorIO as ocio
+
+    config = _config(source)
+    for name in (src, dst):
+        if config.getColorSpace(name) is None:
+            names = [cs.getName() for cs in config.getColorSpaces()]
+            raise ConfigError(f"unknown color space '{name}' in OCIO config '{source}' (known: {', '.join(names)})")
+    try:
+        return config.getProcessor(src, dst).getDefaultCPUProcessor()
+    except ocio.Exception as exc:
+        raise ConfigError(f"no OCIO conversion from '{src}' to '{dst}': {exc}") from None
+
+
+def check_colorspace(name: str, config: str | None = None) -> None:
+    """Raise ConfigError if `name` is not a color space of the config."""
+    _processor(config_source(config), name, name)
+
+
+def convert(pixels: np.ndarray, src: str, dst: str, config: str | None = None) -> np.ndarray:
+    """Convert color channels from `src` to `dst`.
+
+    Parameters
+    ----------
+    pixels : (..., C) float array
+        C = 1 (gray), 2 (gray + alpha), 3 (RGB) or 4 (RGBA). Alpha is never converted.
+    src, dst : str
+        OCIO color space names or aliases.
+
+    Returns
+    -------
+    (..., C) float32 array, a new array.
+    """
+    out = np.array(pixels, dtype=np.float32, copy=True, order="C")
+    if src == dst:
+        return out
+    cpu = _processor(config_source(config), src, dst)
+    channels = out.shape[-1]
+    if channels >= 3:
+        rgb = np.ascontiguousarray(out[..., :3]).reshape(-1, 3)
+        cpu.applyRGB(rgb)
+        out[..., :3] = rgb.reshape(out.shape[:-1] + (3,))
+    else:
+        # Gray: convert as a neutral RGB triple and keep one channel.
+        gray = np.repeat(out[..., :1].reshape(-1, 1), 3, axis=1)
+        cpu.applyRGB(gray)
+        out[..., 0] = gray[:, 0].reshape(out.shape[:-1])
+    return out

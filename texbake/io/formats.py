@@ -1,0 +1,7 @@
+"""File formats texbake reads and writes, by extension (no imports: cheap for the CLI)."""
+
+MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
+"""Mesh files read through trimesh."""
+
+OUTPUT_IMAGE_EXTENSIONS = (".png", ".exr", ".tif", ".tiff")
+"""Image files a map can be written to."""

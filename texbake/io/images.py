@@ -1,0 +1,178 @@
+"""Image files through OpenImageIO: the only place OpenImageIO is imported.
+
+OIIO reports errors through `has_error`/`geterror()` instead of raising; this
+adapter turns every one into an exception that names the file. Arrays are
+(H, W, C) with row 0 at the top of the image, as stored in files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from texbake.errors import InputError, JobError
+from texbake.io.atomic import atomic_path
+
+# Pixel type names in the config -> OIIO type names.
+_OIIO_TYPES = {"uint8": "uint8", "uint16": "uint16", "half": "half", "float": "float"}
+INTEGER_TYPES = ("uint8", "uint16")
+
+
+@dataclass(frozen=True)
+class ImageInfo:
+    """What a file says about itself.
+
+    Attributes
+    ----------
+    width, height, channels : int
+    pixel_type : str
+        OIIO type name of the stored pixels (uint8, uint16, half, float, ...).
+    channel_names : tuple of str
+    colorspace : str or None
+        Color space the file declares (`oiio:ColorSpace`), if any.
+    metadata : dict
+        Every other attribute OIIO reads.
+    """
+
+    path: Path
+    format_name: str
+    width: int
+    height: int
+    channels: int
+    pixel_type: str
+    channel_names: tuple[str, ...]
+    colorspace: str | None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def is_float(self) -> bool:
+        """True when the stored pixels are floating point (half, float, double)."""
+        return self.pixel_type in ("half", "float", "double")
+
+
+def _oiio() -> Any:
+    import OpenImageIO as oiio
+
+    return oiio
+
+
+def _spec_info(path: Path, format_name: str, spec: Any) -> ImageInfo:
+    metadata = {}
+    for attr in spec.extra_attribs:
+        try:
+            metadata[attr.name] = attr.value
+        except Exception:  # noqa: BLE001 - an attribute type python cannot show
+            metadata[attr.name] = "<unreadable>"
+    colorspace = metadata.pop("oiio:ColorSpace", None)
+    return ImageInfo(
+        path=path,
+        format_name=format_name,
+        width=spec.width,
+        height=spec.height,
+        channels=spec.nchannels,
+        pixel_type=str(spec.format),
+        channel_names=tuple(spec.channelnames),
+        colorspace=colorspace,
+        metadata=metadata,
+    )
+
+
+def read_info(path: str | Path) -> ImageInfo:
+    """Header of an image file, without reading its pixels."""
+    oiio = _oiio()
+    p = Path(path)
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        raise InputError(f"{p}: cannot open image: {oiio.geterror() or 'unknown format'}")
+    try:
+        return _spec_info(p, inp.format_name(), inp.spec())
+    finally:
+        inp.close()
+
+
+def read_image(path: str | Path) -> tuple[np.ndarray, ImageInfo]:
+    """Read the first subimage as float32.
+
+    Returns
+    -------
+    pixels : (H, W, C) float32
+        Integer files are normalized to [0, 1]; values are as stored (no color conversion).
+    info : ImageInfo
+    """
+    oiio = _oiio()
+    p = Path(path)
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        raise InputError(f"{p}: cannot open image: {oiio.geterror() or 'unknown format'}")
+    try:
+        info = _spec_info(p, inp.format_name(), inp.spec())
+        pixels = inp.read_image(0, 0, 0, info.channels, "float")
+        if pixels is None or inp.has_error:
+            raise InputError(f"{p}: cannot read pixels: {inp.geterror()}")
+    finally:
+        inp.close()
+    pixels = np.asarray(pixels, dtype=np.float32).reshape(info.height, info.width, info.channels)
+    return pixels, info
+
+
+def channel_names(channels: int) -> tuple[str, ...]:
+    """Conventional channel names for 1-4 channels."""
+    return {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}[channels]
+
+
+def write_image(
+    path: str | Path,
+    pixels: np.ndarray,
+    *,
+    pixel_type: str,
+    compression: str | None = None,
+    colorspace: str | None = None,
+    metadata: dict[str, str] | None = None,
+) -> None:
+    """Write an image atomically; OIIO converts float pixels to the stored type.
+
+    Parameters
+    ----------
+    pixels : (H, W, C) float array
+        Row 0 is the top row. For integer types, values are clamped to [0, 1]
+        and rounded to the nearest step.
+    pixel_type : {'uint8', 'uint16', 'half', 'float'}
+    compression : str, optional
+        Passed to the writer (EXR: zip, piz, dwaa, ...).
+    colorspace : str, optional
+        Recorded as `oiio:ColorSpace` (PNG writers also tag sRGB files).
+    metadata : dict of str
+        Extra string attributes (texbake version, config hash, ...).
+    """
+    oiio = _oiio()
+    p = Path(path)
+    data = np.ascontiguousarray(pixels, dtype=np.float32)
+    if data.ndim == 2:
+        data = data[..., None]
+    height, width, channels = data.shape
+    spec = oiio.ImageSpec(width, height, channels, _OIIO_TYPES[pixel_type])
+    spec.channelnames = channel_names(channels)
+    if compression:
+        spec.attribute("compression", compression)
+    if colorspace:
+        spec.attribute("oiio:ColorSpace", colorspace)
+    # No write time: the same pixels give the same bytes.
+    spec.attribute("DateTime", "")
+    for key, value in (metadata or {}).items():
+        spec.attribute(key, value)
+    try:
+        with atomic_path(p) as tmp:
+            out = oiio.ImageOutput.create(str(tmp))
+            if out is None:
+                raise JobError(f"{p}: no image writer for this format: {oiio.geterror()}")
+            if not out.open(str(tmp), spec):
+                raise JobError(f"{p}: cannot write image: {out.geterror()}")
+            ok = out.write_image(data)
+            ok = out.close() and ok
+            if not ok:
+                raise JobError(f"{p}: cannot write image: {out.geterror()}")
+    except OSError as exc:
+        raise JobError(f"{p}: cannot write image: {exc}") from None

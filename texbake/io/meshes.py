@@ -1,0 +1,228 @@
+"""Meshes through trimesh: loading, primitives, facts, and export.
+
+Meshes are loaded without processing, so face i of the file (after quads are
+split into two triangles) stays face i everywhere in texbake, and vertices
+are split wherever UVs or normals are (one UV per vertex).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from texbake.errors import InputError, JobError
+from texbake.io.atomic import write_bytes_atomic, write_text_atomic
+from texbake.io.formats import MESH_EXTENSIONS
+
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh as texbake sees it.
+
+    Attributes
+    ----------
+    name : str
+    positions : (V, 3) float64
+    faces : (F, 3) int64
+        Vertex indices, counter-clockwise seen from the front.
+    normals : (V, 3) float64
+        Unit vertex normals (the file's, else area-weighted face normals).
+    uv : (V, 2) float64 or None
+        The mesh's own UVs (v up, OBJ convention), if it has any.
+    source : Path or None
+        The file it came from.
+    """
+
+    name: str
+    positions: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    uv: np.ndarray | None = None
+    source: Path | None = None
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float64: min and max corner."""
+        return np.stack([self.positions.min(axis=0), self.positions.max(axis=0)])
+
+
+def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
+    positions = np.asarray(tm.vertices, dtype=np.float64)
+    faces = np.asarray(tm.faces, dtype=np.int64)
+    where = source or name
+    if faces.size == 0 or positions.size == 0:
+        raise InputError(f"{where}: mesh has no triangles")
+    if not np.isfinite(positions).all():
+        raise InputError(f"{where}: mesh has non-finite vertex positions")
+    if faces.min() < 0 or faces.max() >= len(positions):
+        raise InputError(f"{where}: face indices out of range")
+    normals = np.asarray(tm.vertex_normals, dtype=np.float64)
+    uv = getattr(tm.visual, "uv", None)
+    uv = None if uv is None or len(uv) != len(positions) else np.asarray(uv, dtype=np.float64)
+    return Mesh(name=name, positions=positions, faces=faces, normals=normals, uv=uv, source=source)
+
+
+def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
+    """Read a mesh file; several objects in one file are merged into one mesh.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, unknown format, no triangles, bad values.
+    """
+    import trimesh
+
+    p = Path(path)
+    if p.suffix.lower() not in MESH_EXTENSIONS:
+        raise InputError(f"{p}: unsupported mesh format '{p.suffix}' (valid: {', '.join(MESH_EXTENSIONS)})")
+    try:
+        loaded = trimesh.load(str(p), force="mesh", process=False)
+    except Exception as exc:  # noqa: BLE001 - trimesh raises many kinds
+        raise InputError(f"{p}: cannot read mesh: {exc or type(exc).__name__}") from None
+    if not isinstance(loaded, trimesh.Trimesh):
+        raise InputError(f"{p}: file holds no triangle mesh (found {type(loaded).__name__})")
+    return _from_trimesh(name or p.stem, loaded, p)
+
+
+def primitive_mesh(kind: str, name: str | None = None) -> Mesh:
+    """A unit-sized built-in primitive (box, sphere, torus, plane, cylinder), no UVs."""
+    import trimesh
+
+    makers = {
+        "box": lambda: trimesh.creation.box(extents=(1.0, 1.0, 1.0)),
+        "sphere": lambda: trimesh.creation.icosphere(subdivisions=3, radius=0.5),
+        "torus": lambda: trimesh.creation.torus(major_radius=0.35, minor_radius=0.15),
+        "plane": lambda: trimesh.Trimesh(
+            vertices=[[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]],
+            faces=[[0, 1, 2], [0, 2, 3]],
+            process=False,
+        ),
+        "cylinder": lambda: trimesh.creation.cylinder(radius=0.5, height=1.0, sections=48),
+    }
+    return _from_trimesh(name or kind, makers[kind](), None)
+
+
+# Facts for `texbake info` ------------------------------------------------------
+
+
+def mesh_facts(path: str | Path) -> dict[str, Any]:
+    """Faces, vertices, bounds, UV sets, watertightness and degenerate faces of a file."""
+    import trimesh
+
+    mesh = load_mesh(path)
+    tm = trimesh.Trimesh(vertices=mesh.positions, faces=mesh.faces, process=False)
+    welded = trimesh.Trimesh(vertices=mesh.positions, faces=mesh.faces, process=True)
+    areas = tm.area_faces
+    diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+    degenerate = int(np.count_nonzero(areas <= (1e-12 * diag * diag)))
+    uv_sets = []
+    if mesh.uv is not None:
+        uv_sets.append(
+            {
+                "name": "uv0",
+                "min": mesh.uv.min(axis=0).tolist(),
+                "max": mesh.uv.max(axis=0).tolist(),
+            }
+        )
+    return {
+        "path": str(path),
+        "faces": int(len(mesh.faces)),
+        "vertices": int(len(mesh.positions)),
+        "bounds": mesh.bounds.tolist(),
+        "uv_sets": uv_sets,
+        "watertight": bool(welded.is_watertight),
+        "degenerate_faces": degenerate,
+        "surface_area": float(areas.sum()),
+    }
+
+
+# Export -------------------------------------------------------------------------
+
+
+def write_obj(
+    path: str | Path,
+    positions: np.ndarray,
+    faces: np.ndarray,
+    uv: np.ndarray,
+    normals: np.ndarray,
+    texture: str | None = None,
+    mtl_name: str | None = None,
+    mtl_path: str | Path | None = None,
+) -> None:
+    """Write OBJ (+ MTL when `texture` is given) atomically.
+
+    Parameters
+    ----------
+    positions : (V, 3) float
+    faces : (F, 3) int
+        Face i is written as the i-th `f` line.
+    uv : (V, 2) float
+        v up, as OBJ expects.
+    normals : (V, 3) float
+    texture : str, optional
+        Path of the albedo image relative to the OBJ, referenced as `map_Kd`.
+    mtl_name, mtl_path : optional
+        Name the OBJ's `mtllib` refers to, and where the MTL is written
+        (default: the OBJ's stem + .mtl, beside it).
+    """
+    p = Path(path)
+    mtl_name = mtl_name or f"{p.stem}.mtl"
+    out = io.StringIO()
+    out.write("# written by texbake\n")
+    if texture is not None:
+        out.write(f"mtllib {mtl_name}\n")
+    np.savetxt(out, positions, fmt="v %.9g %.9g %.9g")
+    np.savetxt(out, uv, fmt="vt %.9g %.9g")
+    np.savetxt(out, normals, fmt="vn %.6g %.6g %.6g")
+    if texture is not None:
+        out.write("usemtl baked\n")
+    idx = np.asarray(faces, dtype=np.int64) + 1
+    triple = np.repeat(idx, 3, axis=1)
+    np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
+    if texture is not None:
+        mtl = f"# written by texbake\nnewmtl baked\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture}\n"
+        write_text_atomic(mtl_path or p.with_suffix(".mtl"), mtl)
+    write_text_atomic(p, out.getvalue())
+
+
+def write_glb(
+    path: str | Path,
+    positions: np.ndarray,
+    faces: np.ndarray,
+    uv: np.ndarray,
+    normals: np.ndarray,
+    texture_rgb8: np.ndarray | None = None,
+) -> None:
+    """Write a binary glTF atomically, with the albedo embedded as PNG.
+
+    Parameters
+    ----------
+    texture_rgb8 : (H, W, 3) uint8, optional
+        sRGB-encoded albedo, row 0 at the top (glTF's v-down flip is done by trimesh).
+    """
+    import trimesh
+    from PIL import Image
+
+    visual: Any
+    if texture_rgb8 is not None:
+        material = trimesh.visual.material.PBRMaterial(
+            baseColorTexture=Image.fromarray(texture_rgb8, mode="RGB"),
+            metallicFactor=0.0,
+            roughnessFactor=1.0,
+        )
+        visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
+    else:
+        visual = trimesh.visual.TextureVisuals(uv=uv)
+    tm = trimesh.Trimesh(
+        vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False
+    )
+    try:
+        data = trimesh.exchange.gltf.export_glb(tm, include_normals=True)
+    except Exception as exc:  # noqa: BLE001
+        raise JobError(f"{path}: cannot write GLB: {exc}") from None
+    write_bytes_atomic(path, data)

@@ -1,0 +1,303 @@
+"""Run one job: meshes -> UV layouts -> Surfaces -> maps -> files.
+
+The library never prints: progress goes to an optional callback, and the
+result is a `JobSummary` the CLI renders (or prints as JSON).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from texbake._version import __version__
+from texbake.config.loader import LoadedJob
+from texbake.config.schema import AlbedoMap, MapSpec, MeshSpec
+from texbake.errors import ConfigError
+from texbake.io.atomic import OutputSet
+
+# Bytes of memory per texel of the target, peak, for the estimate made before work.
+BYTES_PER_TEXEL = 120
+
+Progress = Callable[[str, str], None]
+"""progress(mesh_name, stage): called as each stage starts."""
+
+
+@dataclass
+class OutputInfo:
+    """One file written."""
+
+    path: str
+    kind: str
+    width: int
+    height: int
+    channels: int
+    pixel_type: str
+    colorspace: str | None
+
+
+@dataclass
+class MeshSummary:
+    """What happened to one mesh."""
+
+    name: str
+    source: str
+    faces: int
+    vertices: int
+    uv_method: str
+    charts: int | None
+    covered_texels: int
+    coverage: float
+    overlap_texels: int
+    overlap_faces: int
+    degenerate_uv_faces: int
+    outputs: list[OutputInfo] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class JobSummary:
+    """What a job did, for people (the CLI's table) and scripts (`--json`)."""
+
+    config: str
+    config_hash: str
+    version: str
+    resolution: tuple[int, int]
+    meshes: list[MeshSummary] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready data."""
+        return asdict(self)
+
+
+class _Timer:
+    """Seconds per stage, into a dict, with the progress callback told of each stage."""
+
+    def __init__(self, mesh: str, seconds: dict[str, float], progress: Progress | None) -> None:
+        self.mesh, self.seconds, self.progress = mesh, seconds, progress
+
+    def stage(self, name: str) -> _Timer:
+        self.name = name
+        if self.progress is not None:
+            self.progress(self.mesh, name)
+        return self
+
+    def __enter__(self) -> None:
+        self.start = time.perf_counter()
+
+    def __exit__(self, *exc: object) -> None:
+        self.seconds[self.name] = self.seconds.get(self.name, 0.0) + time.perf_counter() - self.start
+
+
+def _available_memory() -> int:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return 1 << 40
+
+
+def check_budget(job: LoadedJob) -> None:
+    """Refuse, before any work, a job whose estimated memory exceeds this machine's."""
+    width, height = job.spec.bake.resolution
+    estimate = width * height * BYTES_PER_TEXEL
+    available = _available_memory()
+    if estimate > available:
+        raise ConfigError(
+            f"{job.path}: bake.resolution: {width}x{height} needs about {estimate / 2**30:.1f} GiB,"
+            f" this machine has {available / 2**30:.1f} GiB"
+        )
+
+
+def output_path(template: str, job: LoadedJob, mesh: str, kind: str, out_dir: Path | None) -> Path:
+    """Fill `{mesh}`, `{type}`, ... and resolve against `out_dir` or the config's folder."""
+    width, height = job.spec.bake.resolution
+    name = template.format(mesh=mesh, type=kind, width=width, height=height, config=job.path.stem)
+    return ((out_dir or job.base_dir) / name).resolve()
+
+
+def _load(spec: MeshSpec, job: LoadedJob) -> Any:
+    from texbake.io.meshes import load_mesh, primitive_mesh
+
+    if spec.path is not None:
+        return load_mesh(job.resolve(spec.path), spec.label)
+    assert spec.primitive is not None
+    return primitive_mesh(spec.primitive, spec.label)
+
+
+def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | None = None) -> JobSummary:
+    """Bake every map of every mesh of `job`; all files appear together or not at all.
+
+    Parameters
+    ----------
+    out_dir : Path, optional
+        Folder output paths are relative to; default: the config's folder.
+    progress : callable, optional
+        `progress(mesh, stage)` as each stage starts.
+
+    Raises
+    ------
+    TexbakeError
+        ConfigError for problems of the config, JobError/InputError for the rest.
+    """
+    start = time.perf_counter()
+    check_budget(job)
+    spec = job.spec
+    width, height = spec.bake.resolution
+    summary = JobSummary(
+        config=str(job.path), config_hash=job.config_hash, version=__version__, resolution=(width, height)
+    )
+    with OutputSet() as outputs:
+        for mesh_spec in spec.meshes:
+            summary.meshes.append(_bake_mesh(mesh_spec, job, out_dir, outputs, summary.warnings, progress))
+    summary.seconds = time.perf_counter() - start
+    return summary
+
+
+def _bake_mesh(
+    mesh_spec: MeshSpec,
+    job: LoadedJob,
+    out_dir: Path | None,
+    outputs: OutputSet,
+    warnings: list[str],
+    progress: Progress | None,
+) -> MeshSummary:
+    from texbake.bake.maps import MAP_KINDS, BakeContext, default_pixel_type, encode, output_colorspace
+    from texbake.bake.padding import dilate
+    from texbake.bake.rasterize import rasterize
+    from texbake.io.images import write_image
+    from texbake.uv import existing_layout, unwrap
+
+    spec = job.spec
+    width, height = spec.bake.resolution
+    seconds: dict[str, float] = {}
+    timer = _Timer(mesh_spec.label, seconds, progress)
+
+    with timer.stage("load"):
+        mesh = _load(mesh_spec, job)
+    with timer.stage("uv"):
+        if spec.uv.mode == "existing":
+            layout = existing_layout(mesh)
+        else:
+            layout = unwrap(mesh, max(width, height), spec.uv.padding, spec.uv.timeout, warn=warnings.append)
+    with timer.stage("rasterize"):
+        surface, stats = rasterize(mesh, layout, width, height)
+        covered = surface.mask
+    if stats.overlap_texels:
+        warnings.append(
+            f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
+            f" ({len(stats.overlap_faces)} faces overlap in UV space)"
+        )
+    result = MeshSummary(
+        name=mesh.name,
+        source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
+        faces=len(mesh.faces),
+        vertices=len(mesh.positions),
+        uv_method=layout.method,
+        charts=layout.charts,
+        covered_texels=stats.covered,
+        coverage=stats.covered / (width * height),
+        overlap_texels=stats.overlap_texels,
+        overlap_faces=len(stats.overlap_faces),
+        degenerate_uv_faces=stats.degenerate_faces,
+        seconds=seconds,
+    )
+
+    ctx = BakeContext(mesh=mesh, job=spec, base_dir=job.base_dir)
+    metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
+    albedo_srgb: np.ndarray | None = None
+    albedo_path: Path | None = None
+    first_dir: Path | None = None
+    for map_spec in spec.bake.maps:
+        kind = MAP_KINDS[map_spec.type]
+        final = output_path(map_spec.output, job, mesh.name, map_spec.type, out_dir)
+        first_dir = first_dir or final.parent
+        pixel_type = map_spec.pixel_type or default_pixel_type(map_spec.output)
+        with timer.stage(map_spec.type):
+            values = kind.bake(surface, ctx, map_spec)
+            stored = encode(values, map_spec, pixel_type, ctx, spec.color.config)
+            image = dilate(surface.to_image(stored), covered, spec.bake.margin)
+        with timer.stage("write"):
+            colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space)
+            extra = _map_metadata(map_spec, mesh, pixel_type)
+            write_image(
+                outputs.path(final),
+                image,
+                pixel_type=pixel_type,
+                compression=map_spec.compression if final.suffix.lower() == ".exr" else None,
+                colorspace=colorspace,
+                metadata={**metadata, "texbake:map": map_spec.type, **extra},
+            )
+        result.outputs.append(
+            OutputInfo(str(final), map_spec.type, width, height, image.shape[2], pixel_type, colorspace)
+        )
+        if isinstance(map_spec, AlbedoMap) and albedo_srgb is None:
+            albedo_path = final
+            albedo_srgb = _srgb8(values, surface, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
+
+    if spec.bake.mesh_output and spec.bake.mesh_formats:
+        with timer.stage("mesh"):
+            assert first_dir is not None
+            stem = spec.bake.mesh_output.format(
+                mesh=mesh.name, width=width, height=height, config=job.path.stem, type="mesh"
+            )
+            _write_meshes(first_dir / stem, mesh, layout, albedo_path, albedo_srgb, spec.bake.mesh_formats, outputs, result)
+    return result
+
+
+def _map_metadata(map_spec: MapSpec, mesh: Any, pixel_type: str) -> dict[str, str]:
+    """How to decode a data map: positions in integer files are bounds-normalized."""
+    from texbake.io.images import INTEGER_TYPES
+
+    if map_spec.type == "position" and pixel_type in INTEGER_TYPES:
+        lo, hi = mesh.bounds
+        return {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
+    if map_spec.type == "normal":
+        return {"texbake:normal_encoding": "n*0.5+0.5" if pixel_type in INTEGER_TYPES else "raw"}
+    return {}
+
+
+def _srgb8(
+    values: np.ndarray, surface: Any, covered: np.ndarray, margin: int, working: str, config: str | None
+) -> np.ndarray:
+    """The albedo as 8-bit sRGB RGB, padded: what a GLB embeds."""
+    from texbake.bake.padding import dilate
+    from texbake.io.color import SRGB, convert
+
+    rgb = values[:, :3] if values.shape[1] >= 3 else np.repeat(values[:, :1], 3, axis=1)
+    image = dilate(surface.to_image(convert(rgb, working, SRGB, config)), covered, margin)
+    return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+
+def _write_meshes(
+    stem: Path,
+    mesh: Any,
+    layout: Any,
+    albedo_path: Path | None,
+    albedo_srgb: np.ndarray | None,
+    formats: list[str],
+    outputs: OutputSet,
+    result: MeshSummary,
+) -> None:
+    """The mesh with its bake UVs: OBJ + MTL (referencing the albedo) and GLB (embedding it)."""
+    from texbake.io.meshes import write_glb, write_obj
+
+    positions = mesh.positions[layout.vertex_map]
+    normals = mesh.normals[layout.vertex_map]
+    for fmt in formats:
+        final = stem.with_name(stem.name + f".{fmt}")
+        if fmt == "obj":
+            texture = os.path.relpath(albedo_path, final.parent) if albedo_path else None
+            mtl = final.with_suffix(".mtl")
+            write_obj(
+                outputs.path(final), positions, layout.faces, layout.uv, normals, texture,
+                mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
+            )
+        else:
+            write_glb(outputs.path(final), positions, layout.faces, layout.uv, normals, albedo_srgb)
+        result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))

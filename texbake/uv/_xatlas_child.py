@@ -1,0 +1,45 @@
+"""xatlas, run in a child process: `python _xatlas_child.py MODE IN.npz OUT.npz`.
+
+xatlas 0.0.11 can crash the process (a segmentation fault on some closed,
+regular meshes), so texbake never calls it in its own process. This script
+imports only numpy and xatlas, reads its inputs from IN.npz and writes
+OUT.npz; a crash shows up in the parent as a signal exit code.
+
+Modes
+-----
+unwrap : positions (V, 3), faces (F, 3) -> charts computed and packed by xatlas
+pack   : uv (V, 2), faces (F, 3) -> the given charts packed by xatlas
+"""
+
+import sys
+
+import numpy as np
+import xatlas
+
+
+def main(mode: str, src: str, dst: str) -> None:
+    data = np.load(src)
+    atlas = xatlas.Atlas()
+    faces = data["faces"].astype(np.uint32)
+    if mode == "unwrap":
+        atlas.add_mesh(data["positions"].astype(np.float32), faces)
+    else:
+        atlas.add_uv_mesh(data["uv"].astype(np.float32), faces)
+    pack = xatlas.PackOptions()
+    pack.resolution = int(data["resolution"])
+    pack.padding = int(data["padding"])
+    atlas.generate(pack_options=pack)
+    vmapping, indices, uvs = atlas[0]
+    np.savez(
+        dst,
+        vmapping=vmapping.astype(np.int64),
+        indices=indices.astype(np.int64),
+        uv=uvs.astype(np.float64),
+        charts=np.int64(atlas.chart_count),
+        atlases=np.int64(atlas.atlas_count),
+        utilization=np.float64(atlas.utilization),
+    )
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:4])

@@ -1,0 +1,56 @@
+"""The UV layout a mesh is baked into."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from texbake.errors import InputError
+from texbake.io.meshes import Mesh
+
+
+@dataclass(frozen=True)
+class UVLayout:
+    """UVs of a mesh, with vertices split at UV seams.
+
+    Attributes
+    ----------
+    uv : (V', 2) float64
+        u right, v up; (0, 0) is the bottom-left of the texture.
+    faces : (F, 3) int64
+        Indices into `uv`; face i is face i of the mesh.
+    vertex_map : (V',) int64
+        Mesh vertex of each layout vertex.
+    method : str
+        What made it: `existing`, `xatlas`, or `fallback: box projection + xatlas pack`.
+    charts : int or None
+        Number of charts, where the method knows it.
+    """
+
+    uv: np.ndarray
+    faces: np.ndarray
+    vertex_map: np.ndarray
+    method: str
+    charts: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.uv.ndim != 2 or self.uv.shape[1] != 2:
+            raise ValueError(f"uv must be (V, 2), got {self.uv.shape}")
+        if self.vertex_map.shape != (len(self.uv),):
+            raise ValueError("vertex_map must have one entry per UV vertex")
+
+
+def existing_layout(mesh: Mesh) -> UVLayout:
+    """The mesh's own UVs; an error if it has none."""
+    if mesh.uv is None:
+        where = mesh.source or mesh.name
+        raise InputError(f"{where}: mesh has no UVs; use uv.mode: unwrap")
+    if not np.isfinite(mesh.uv).all():
+        raise InputError(f"{mesh.source or mesh.name}: mesh has non-finite UVs")
+    return UVLayout(
+        uv=mesh.uv,
+        faces=mesh.faces,
+        vertex_map=np.arange(len(mesh.positions), dtype=np.int64),
+        method="existing",
+    )
