@@ -59,4 +59,15 @@ def box_charts(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     unique, inverse = np.unique(key.ravel(), return_inverse=True)
     uv_vertices = np.zeros((len(unique), 2))
     uv_vertices[inverse] = uv.reshape(-1, 2)
+
+    # Lay the charts side by side: xatlas's packer merges charts that overlap in UV.
+    chart_of = unique // len(mesh.positions)
+    lo = np.full((n_charts, 2), np.inf)
+    hi = np.full((n_charts, 2), -np.inf)
+    np.minimum.at(lo, chart_of, uv_vertices)
+    np.maximum.at(hi, chart_of, uv_vertices)
+    size = hi - lo
+    gap = 0.1 * size.max() + 1e-9
+    start = np.concatenate([[0.0], np.cumsum(size[:-1, 0] + gap)])
+    uv_vertices += np.stack([start, np.zeros(n_charts)], axis=1)[chart_of] - lo[chart_of]
     return uv_vertices, inverse.reshape(-1, 3).astype(np.int64), unique % len(mesh.positions), int(n_charts)
