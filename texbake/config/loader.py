@@ -215,7 +215,8 @@ def _describe(err: dict[str, Any]) -> str:
     msg = err["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
-    return f"{msg} (got {err['input']!r})" if kind != "model_type" else msg
+    shown = err.get("input")
+    return msg if isinstance(shown, (dict, list)) or kind == "model_type" else f"{msg} (got {shown!r})"
 
 
 # Checks that need more than the schema ----------------------------------------
@@ -332,7 +333,9 @@ def load_job(path: str | Path) -> LoadedJob:
     try:
         job = Job.model_validate(data)
     except ValidationError as exc:
-        errs = exc.errors(include_url=False)
+        # A misspelled key also makes its real name "missing": report the typo first.
+        priority = {"extra_forbidden": 0, "union_tag_invalid": 1, "literal_error": 1}
+        errs = sorted(exc.errors(include_url=False), key=lambda e: priority.get(e["type"], 2))
         err = errs[0]
         loc = tuple(err["loc"])
         if err["type"] in ("extra_forbidden", "missing"):

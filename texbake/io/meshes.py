@@ -51,9 +51,25 @@ class Mesh:
         return np.stack([self.positions.min(axis=0), self.positions.max(axis=0)])
 
 
+def _quads_in_file_order(faces: np.ndarray) -> np.ndarray:
+    """Undo trimesh's stacking of all-quad meshes, so quad k gives triangles 2k and 2k + 1.
+
+    trimesh splits a mesh of only quads (q0 q1 q2 q3) into all first halves
+    (q0 q1 q2) followed by all second halves (q2 q3 q0); mixed meshes it keeps
+    in order. The stacked pattern is recognised by every pair sharing q0 and q2.
+    """
+    half = len(faces) // 2
+    if len(faces) < 2 or len(faces) % 2:
+        return faces
+    first, second = faces[:half], faces[half:]
+    if not (np.array_equal(first[:, 0], second[:, 2]) and np.array_equal(first[:, 2], second[:, 0])):
+        return faces
+    return np.stack([first, second], axis=1).reshape(-1, 3)
+
+
 def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
     positions = np.asarray(tm.vertices, dtype=np.float64)
-    faces = np.asarray(tm.faces, dtype=np.int64)
+    faces = _quads_in_file_order(np.asarray(tm.faces, dtype=np.int64))
     where = source or name
     if faces.size == 0 or positions.size == 0:
         raise InputError(f"{where}: mesh has no triangles")

@@ -28,7 +28,9 @@ def main(mode: str, src: str, dst: str) -> None:
     pack = xatlas.PackOptions()
     pack.resolution = int(data["resolution"])
     pack.padding = int(data["padding"])
-    atlas.generate(pack_options=pack)
+    chart = xatlas.ChartOptions()
+    chart.fix_winding = True  # no mirrored charts: UV winding follows the mesh's
+    atlas.generate(chart_options=chart, pack_options=pack)
     vmapping, indices, uvs = atlas[0]
     np.savez(
         dst,

@@ -1,0 +1,41 @@
+"""Shared fixtures: tiny configs and meshes built on the fly."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED_MESHES = ROOT.parent / "shared" / "meshes"
+
+
+@pytest.fixture
+def write_config(tmp_path: Path):
+    """write_config(yaml_text, name='job.yaml') -> Path, dedented, in a temp folder."""
+
+    def write(text: str, name: str = "job.yaml") -> Path:
+        path = tmp_path / name
+        path.write_text(textwrap.dedent(text).lstrip("\n"))
+        return path
+
+    return write
+
+
+@pytest.fixture
+def box_obj(tmp_path: Path) -> Path:
+    """A unit box as OBJ in the temp folder."""
+    import trimesh
+
+    path = tmp_path / "box.obj"
+    trimesh.creation.box().export(path)
+    return path
+
+
+def shared_mesh(name: str) -> Path:
+    """A mesh from ../shared/meshes, or skip the test when it is not there."""
+    path = SHARED_MESHES / name
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    return path

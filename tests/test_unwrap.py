@@ -1,0 +1,70 @@
+"""UV layouts: existing UVs, xatlas out of process, and the fallback when xatlas crashes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from texbake.bake.rasterize import rasterize
+from texbake.errors import InputError
+from texbake.io.meshes import load_mesh, primitive_mesh
+from texbake.uv import existing_layout, unwrap
+from texbake.uv.box import box_charts
+from texbake.uv.unwrap import FALLBACK
+
+
+def uv_areas(layout):
+    t = layout.uv[layout.faces]
+    return (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+
+
+def check_valid(mesh, layout, resolution=512, front_facing=True):
+    """A usable layout: same faces in the same order, inside the unit square, no overlaps.
+
+    xatlas may mirror whole charts (valid for baking: tangent frames carry the
+    sign); the box fallback never does.
+    """
+    assert layout.faces.shape == mesh.faces.shape
+    assert np.array_equal(layout.vertex_map[layout.faces], mesh.faces)
+    assert layout.uv.min() >= 0 and layout.uv.max() <= 1
+    areas = uv_areas(layout)
+    assert ((areas > 0) if front_facing else (areas != 0)).all()
+    _, stats = rasterize(mesh, layout, resolution, resolution)
+    assert stats.overlap_texels == 0
+    return stats
+
+
+def test_existing_needs_uvs():
+    with pytest.raises(InputError, match="has no UVs"):
+        existing_layout(primitive_mesh("box"))
+
+
+def test_xatlas_unwraps_a_box():
+    mesh = primitive_mesh("box")
+    layout = unwrap(mesh, 256, 4)
+    assert layout.method == "xatlas" and layout.charts == 6
+    check_valid(mesh, layout, 256, front_facing=False)
+
+
+def test_box_charts_are_front_facing_and_apart():
+    mesh = primitive_mesh("sphere")
+    uv, faces, vertex_map, charts = box_charts(mesh)
+    assert charts == 6
+    assert np.array_equal(vertex_map[faces], mesh.faces)
+    t = uv[faces]
+    area = (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    assert (area > 0).all()
+
+
+def test_xatlas_crash_falls_back_to_a_valid_layout(tmp_path):
+    # xatlas 0.0.11 segfaults on this mesh in-process; texbake must survive it.
+    path = tmp_path / "ico6.obj"
+    trimesh.creation.icosphere(subdivisions=6).export(path)
+    mesh = load_mesh(path)
+    warnings: list[str] = []
+    layout = unwrap(mesh, 512, 4, warn=warnings.append)
+    assert layout.method == FALLBACK
+    assert len(warnings) == 1 and "SIGSEGV" in warnings[0] and "ico6.obj" in warnings[0]
+    stats = check_valid(mesh, layout)
+    assert stats.covered > 0.4 * 512 * 512
