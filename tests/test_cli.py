@@ -210,3 +210,26 @@ def test_version():
 
     proc = run("--version")
     assert proc.returncode == 0 and __version__ in proc.stdout
+
+
+def test_several_meshes_in_one_job(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: box}, {primitive: torus, name: ring}]
+        textures: {grid: {type: checker}}
+        bake:
+          resolution: 128
+          maps:
+            - {type: albedo, texture: grid, output: "{mesh}/{type}_{width}.png"}
+          mesh_formats: [obj]
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "--json"])
+    assert result.exit_code == 0, result.output
+    names = [m["name"] for m in json.loads(result.stdout)["meshes"]]
+    assert names == ["box", "ring"]
+    for name in names:
+        assert read_image(tmp_path / name / "albedo_128.png")[1].width == 128
+        assert (tmp_path / name / f"{name}_baked.obj").is_file()
+    assert not list(tmp_path.glob("*/*.glb"))

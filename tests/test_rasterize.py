@@ -159,3 +159,11 @@ def test_surface_slicing_keeps_fields_together():
     assert sum(len(c) for c in surface.chunks(5)) == 16
     image = surface.to_image(surface.face[:, None] + 1.0)
     assert image.shape == (4, 4, 1) and (image > 0).all()
+
+
+def test_faces_outside_the_unit_square_are_counted_not_wrapped():
+    uv = [[0, 0], [1, 0], [1, 1], [1.5, 0.5], [2, 1]]
+    mesh, layout = layout_mesh(uv, [[0, 1, 2], [1, 3, 2], [3, 4, 2]])
+    surface, stats = rasterize(mesh, layout, 4, 4)
+    assert stats.outside_faces == 2
+    assert len(surface) == 10 and set(surface.face.tolist()) == {0}

@@ -44,12 +44,15 @@ class RasterStats:
         Faces that cover at least one of those texels.
     degenerate_faces : int
         Faces with zero UV area (they cover no texel).
+    outside_faces : int
+        Faces reaching outside the unit UV square (texels there are not baked).
     """
 
     covered: int
     overlap_pixels: np.ndarray
     overlap_faces: np.ndarray
     degenerate_faces: int
+    outside_faces: int
 
     @property
     def overlap_texels(self) -> int:
@@ -252,6 +255,7 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
     uv[:, 0] = (pixel[:, 0] + 0.5) / width
     uv[:, 1] = 1.0 - (pixel[:, 1] + 0.5) / height
 
+    corner_uv = layout.uv[layout.faces]  # (F, 3, 2)
     xy = pixel_coordinates(layout.uv, width, height)[layout.faces]
     area = (xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1]) - (xy[:, 1, 1] - xy[:, 0, 1]) * (
         xy[:, 2, 0] - xy[:, 0, 0]
@@ -264,5 +268,6 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
         overlap_pixels=overlap_pixels,
         overlap_faces=overlap_faces.astype(np.int32),
         degenerate_faces=int(np.count_nonzero(area == 0.0)),
+        outside_faces=int(np.count_nonzero(((corner_uv < 0.0) | (corner_uv > 1.0)).any(axis=(1, 2)))),
     )
     return surface, stats

@@ -47,28 +47,19 @@ def bake(config: str, out_dir: str | None, as_json: bool, quiet: bool, threads: 
 
 def _print_summary(s: dict[str, Any]) -> None:
     """One screen: per mesh, its layout and files, then seconds per stage."""
-    from rich.console import Console
-    from rich.table import Table
-
-    console = Console()
     width, height = s["resolution"]
     for m in s["meshes"]:
-        console.print(
-            f"[bold]{m['name']}[/]  {m['faces']} faces, UVs: {m['uv_method']}"
-            + (f" ({m['charts']} charts)" if m["charts"] else "")
-            + f", {m['coverage']:.1%} of {width}x{height} covered"
-            + (f", [yellow]{m['overlap_texels']} overlapping texels[/]" if m["overlap_texels"] else "")
-        )
-        table = Table(box=None, pad_edge=False, show_header=True, header_style="dim")
-        for col in ("map", "file", "size", "pixels", "color space"):
-            table.add_column(col)
+        layout = m["uv_method"] + (f" ({m['charts']} charts)" if m["charts"] else "")
+        click.echo(f"{m['name']}: {m['faces']} faces, UVs: {layout}, {m['coverage']:.1%} of {width}x{height} covered")
+        rows = [("map", "file", "size", "pixels", "color space")]
         for o in m["outputs"]:
             size = f"{o['width']}x{o['height']}x{o['channels']}" if o["width"] else ""
-            table.add_row(o["kind"], _short(o["path"]), size, o["pixel_type"], o["colorspace"] or "")
-        console.print(table)
-        stages = ", ".join(f"{k} {v:.2f}s" for k, v in m["seconds"].items())
-        console.print(f"[dim]{stages}[/]")
-    console.print(f"done in {s['seconds']:.2f} s")
+            rows.append((o["kind"], _short(o["path"]), size, o["pixel_type"], o["colorspace"] or ""))
+        widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
+        for r in rows:
+            click.echo("  " + "  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip())
+        click.echo("  seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in m["seconds"].items()))
+    click.echo(f"done in {s['seconds']:.2f} s")
 
 
 def _short(path: str) -> str:

@@ -55,6 +55,7 @@ class MeshSummary:
     overlap_texels: int
     overlap_faces: int
     degenerate_uv_faces: int
+    outside_uv_faces: int
     outputs: list[OutputInfo] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
 
@@ -193,6 +194,8 @@ def _bake_mesh(
             f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
             f" ({len(stats.overlap_faces)} faces overlap in UV space)"
         )
+    if stats.outside_faces:
+        warnings.append(f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked")
     result = MeshSummary(
         name=mesh.name,
         source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
@@ -205,6 +208,7 @@ def _bake_mesh(
         overlap_texels=stats.overlap_texels,
         overlap_faces=len(stats.overlap_faces),
         degenerate_uv_faces=stats.degenerate_faces,
+        outside_uv_faces=stats.outside_faces,
         seconds=seconds,
     )
 
