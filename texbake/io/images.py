@@ -176,3 +176,28 @@ def write_image(
                 raise JobError(f"{p}: cannot write image: {out.geterror()}")
     except OSError as exc:
         raise JobError(f"{p}: cannot write image: {exc}") from None
+
+
+def downsample_half(pixels: np.ndarray) -> np.ndarray:
+    """The next mip level: (H, W, C) -> (ceil(H/2), ceil(W/2), C), box-filtered by OIIO."""
+    oiio = _oiio()
+    height, width, channels = pixels.shape
+    src = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, "float"))
+    src.set_pixels(oiio.ROI(0, width, 0, height), np.ascontiguousarray(pixels, dtype=np.float32))
+    w, h = max(1, (width + 1) // 2), max(1, (height + 1) // 2)
+    dst = oiio.ImageBufAlgo.resize(src, filtername="box", roi=oiio.ROI(0, w, 0, h, 0, 1, 0, channels))
+    if dst.has_error:
+        raise JobError(f"mip level {w}x{h}: {dst.geterror()}")
+    return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(h, w, channels)
+
+
+def resample_to(pixels: np.ndarray, width: int, height: int, interpolate: bool = True) -> np.ndarray:
+    """OIIO's ImageBufAlgo.resample of an (H, W, C) image to width x height (bilinear)."""
+    oiio = _oiio()
+    h0, w0, channels = pixels.shape
+    src = oiio.ImageBuf(oiio.ImageSpec(w0, h0, channels, "float"))
+    src.set_pixels(oiio.ROI(0, w0, 0, h0), np.ascontiguousarray(pixels, dtype=np.float32))
+    dst = oiio.ImageBufAlgo.resample(src, interpolate=interpolate, roi=oiio.ROI(0, width, 0, height, 0, 1, 0, channels))
+    if dst.has_error:
+        raise JobError(f"resample to {width}x{height}: {dst.geterror()}")
+    return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(height, width, channels)
