@@ -19,7 +19,10 @@ from texbake.config.schema import AlbedoMap, Job, MapSpec, NormalMap, PositionMa
 from texbake.io.color import SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh
-from texbake.textures import evaluate
+from texbake.textures.graph import Samples, evaluate
+
+# Texels evaluated at once by texture graphs: bounds their temporaries.
+CHUNK = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -29,12 +32,36 @@ class BakeContext:
     mesh: Mesh
     job: Job
     base_dir: Path
+    face_dposition: np.ndarray
+    """(F, 6) per-face position change per texel step (dP/dx, dP/dy)."""
 
 
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> np.ndarray:
-    """Base color: the named texture at each texel's UV; (N, C) linear."""
-    texture = ctx.job.textures[spec.texture]
-    return evaluate(texture, surface.uv, ctx.base_dir, ctx.job.color.working_space, ctx.job.color.config)
+    """Base color: the named texture graph at each texel; (N, C) linear."""
+    return evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)
+
+
+def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.ndarray:
+    """A texture graph on every texel of a Surface, in chunks; (N, C) float32."""
+    # One texel step: u grows by 1/W to the right, v falls by 1/H downwards.
+    step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])
+    parts = []
+    for chunk in surface.chunks(CHUNK):
+        samples = Samples(
+            uv=chunk.uv,
+            position=chunk.position,
+            normal=chunk.normal,
+            duv=np.repeat(step, len(chunk), axis=0),
+            dposition=ctx.face_dposition[chunk.face],
+            base_dir=ctx.base_dir,
+            named=dict(ctx.job.textures),
+            working_space=ctx.job.color.working_space,
+            ocio_config=ctx.job.color.config,
+        )
+        parts.append(evaluate(node, samples).astype(np.float32))  # type: ignore[arg-type]
+    if not parts:
+        return np.zeros((0, 3), np.float32)
+    return np.concatenate(parts)
 
 
 def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> np.ndarray:

@@ -271,3 +271,24 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
         outside_faces=int(np.count_nonzero(((corner_uv < 0.0) | (corner_uv > 1.0)).any(axis=(1, 2)))),
     )
     return surface, stats
+
+
+def face_position_derivatives(mesh: Mesh, layout: UVLayout, width: int, height: int) -> np.ndarray:
+    """Per face, how position changes per texel step: (F, 6) = (dP/dx, dP/dy).
+
+    x is one texel to the right (u up by 1/W), y one texel down (v down by 1/H).
+    Faces with zero UV area get zeros.
+    """
+    xy = pixel_coordinates(layout.uv, width, height)[layout.faces]  # (F, 3, 2)
+    pos = mesh.positions[layout.vertex_map[layout.faces]]  # (F, 3, 3)
+    edges_xy = np.stack([xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]], axis=2)  # (F, 2, 2) columns
+    edges_p = np.stack([pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0]], axis=2)  # (F, 3, 2)
+    det = edges_xy[:, 0, 0] * edges_xy[:, 1, 1] - edges_xy[:, 0, 1] * edges_xy[:, 1, 0]
+    ok = det != 0
+    inv = np.zeros_like(edges_xy)
+    inv[ok, 0, 0] = edges_xy[ok, 1, 1] / det[ok]
+    inv[ok, 0, 1] = -edges_xy[ok, 0, 1] / det[ok]
+    inv[ok, 1, 0] = -edges_xy[ok, 1, 0] / det[ok]
+    inv[ok, 1, 1] = edges_xy[ok, 0, 0] / det[ok]
+    jac = edges_p @ inv  # (F, 3, 2): columns dP/dx, dP/dy
+    return np.concatenate([jac[:, :, 0], jac[:, :, 1]], axis=1)

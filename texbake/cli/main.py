@@ -8,6 +8,7 @@ from texbake._version import __version__
 from texbake.cli.bake import bake
 from texbake.cli.info import info
 from texbake.cli.schema import schema
+from texbake.cli.texture import texture
 from texbake.cli.validate import validate
 
 
@@ -25,3 +26,4 @@ cli.add_command(bake)
 cli.add_command(validate)
 cli.add_command(info)
 cli.add_command(schema)
+cli.add_command(texture)

@@ -22,7 +22,9 @@ from typing import Any, Iterable
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from texbake.config.schema import AlbedoMap, ImageTexture, Job
+from texbake.config.base import StrictModel
+from texbake.config.schema import AlbedoMap, Job
+from texbake.config.textures import Image, TextureNode, walk
 from texbake.errors import ConfigError
 from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS
 
@@ -56,6 +58,16 @@ class LoadedJob:
     def resolve(self, relative: str) -> Path:
         """An input path from the config, made absolute."""
         return (self.base_dir / relative).resolve()
+
+
+class TextureFile(StrictModel):
+    """A file of texture nodes for `texbake texture render`."""
+
+    textures: dict[str, TextureNode]
+    """Named texture nodes."""
+
+    render: str
+    """The node to render."""
 
 
 # YAML with positions ----------------------------------------------------------
@@ -130,53 +142,49 @@ def _check_duplicate_keys(node: yaml.Node | None, file: Path) -> None:
 # Model introspection for suggestions ------------------------------------------
 
 
-def _unwrap_type(tp: Any) -> Any:
-    """Strip Annotated/Optional wrappers."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is typing.Annotated:
-            tp = typing.get_args(tp)[0]
-        elif origin in (typing.Union, types.UnionType):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            if len(args) == 1:
-                tp = args[0]
-            else:
-                return tp
-        else:
-            return tp
+def _members(tp: Any) -> list[Any]:
+    """The leaf types of a type: Annotated and Union wrappers removed, recursively."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Annotated:
+        return _members(typing.get_args(tp)[0])
+    if origin in (typing.Union, types.UnionType):
+        return [m for a in typing.get_args(tp) for m in _members(a)]
+    return [tp]
 
 
-def _model_at(loc: Loc) -> type[BaseModel] | None:
-    """The schema model that owns the keys at `loc` (union tags included in loc)."""
-    tp: Any = Job
-    for part in loc:
-        tp = _unwrap_type(tp)
-        if isinstance(tp, type) and issubclass(tp, BaseModel):
-            if isinstance(part, str) and part in tp.model_fields:
-                tp = tp.model_fields[part].annotation
-                continue
-            return None
-        origin = typing.get_origin(tp)
-        if origin is list and isinstance(part, int):
-            tp = typing.get_args(tp)[0]
-        elif origin is dict and isinstance(part, str):
-            tp = typing.get_args(tp)[1]
-        elif origin in (typing.Union, types.UnionType) and isinstance(part, str):
-            tag = next((a for a in typing.get_args(tp) if _tag_of(a) == part), None)
-            if tag is None:
-                return None
-            tp = tag
-        else:
-            return None
-    tp = _unwrap_type(tp)
-    return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
-
-
-def _tag_of(model: Any) -> str | None:
+def _tags(model: Any) -> tuple[str, ...]:
+    """The `type:` values that select a model of a tagged union."""
     if isinstance(model, type) and issubclass(model, BaseModel) and "type" in model.model_fields:
-        args = typing.get_args(model.model_fields["type"].annotation)
-        return args[0] if args else None
+        return typing.get_args(model.model_fields["type"].annotation)
+    return ()
+
+
+def _step(tp: Any, part: str | int) -> Any:
+    """The type found at `part` below `tp`, or None if `part` is not a key or index of it."""
+    for m in _members(tp):
+        origin = typing.get_origin(m)
+        if isinstance(m, type) and issubclass(m, BaseModel):
+            if isinstance(part, str) and part in m.model_fields:
+                return m.model_fields[part].annotation
+            if part in _tags(m):
+                return m
+        elif origin in (list, tuple) and isinstance(part, int):
+            args = typing.get_args(m)
+            return args[0] if origin is list or args[-1] is Ellipsis else args[min(part, len(args) - 1)]
+        elif origin is dict and isinstance(part, str):
+            return typing.get_args(m)[1]
     return None
+
+
+def _model_at(loc: Loc, root: type[BaseModel] = Job) -> type[BaseModel] | None:
+    """The schema model that owns the keys at `loc`; pydantic's union labels in `loc` are skipped."""
+    tp: Any = root
+    for part in loc:
+        found = _step(tp, part)
+        if found is not None:
+            tp = found
+    models = [m for m in _members(tp) if isinstance(m, type) and issubclass(m, BaseModel)]
+    return models[0] if len(models) == 1 else None
 
 
 def _suggest(value: object, choices: Iterable[str]) -> str:
@@ -188,11 +196,11 @@ def _quoted(text: str) -> list[str]:
     return re.findall(r"'([^']*)'", text)
 
 
-def _describe(err: dict[str, Any]) -> str:
+def _describe(err: dict[str, Any], root: type[BaseModel] = Job) -> str:
     """One pydantic error as a short sentence, with a suggestion where one fits."""
     kind, loc, ctx = err["type"], tuple(err["loc"]), err.get("ctx", {})
     if kind == "extra_forbidden":
-        model = _model_at(loc[:-1])
+        model = _model_at(loc[:-1], root)
         fields = list(model.model_fields) if model else []
         hint = _suggest(loc[-1], fields) or (f"; valid keys: {', '.join(fields)}" if fields else "")
         return f"unknown key '{loc[-1]}'{hint}"
@@ -222,6 +230,28 @@ def _describe(err: dict[str, Any]) -> str:
 # Checks that need more than the schema ----------------------------------------
 
 
+def _texture_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
+    """Texture graphs: image files exist, names refer to defined nodes, no cycles."""
+    errors: list[tuple[Loc, str]] = []
+    graph: dict[str, set[str]] = {}
+    for key, tex in job.textures.items():
+        graph[key] = set()
+        for loc, item in walk(tex):
+            where = ("textures", key, *loc)
+            if isinstance(item, Image) and not (base_dir / item.path).is_file():
+                errors.append((where + ("path",), f"file not found: {item.path}"))
+            elif isinstance(item, str):
+                if item in job.textures:
+                    graph[key].add(item)
+                else:
+                    errors.append((where, f"no texture named '{item}'{_suggest(item, job.textures)}"))
+    cycle = _find_cycle(graph)
+    if cycle:
+        errors.append((("textures", cycle[0]), "texture graph has a cycle: " + " -> ".join(cycle)))
+
+    return errors
+
+
 def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     """References, files and output paths: what pydantic cannot know."""
     errors: list[tuple[Loc, str]] = []
@@ -239,10 +269,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             errors.append((("meshes", i, "name"), f"mesh name '{mesh.label}' is used twice"))
         names[mesh.label] = i
 
-    # Image textures exist.
-    for key, tex in job.textures.items():
-        if isinstance(tex, ImageTexture) and not (base_dir / tex.path).is_file():
-            errors.append((("textures", key, "path"), f"file not found: {tex.path}"))
+    errors += _texture_errors(job, base_dir)
 
     # Maps: texture references, output paths, no two maps on one file.
     outputs: dict[str, int] = {}
@@ -286,6 +313,29 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     return errors
 
 
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """A cycle of node names (first name repeated at the end), or None."""
+    state: dict[str, int] = {}  # 1 visiting, 2 done
+    path: list[str] = []
+
+    def visit(name: str) -> list[str] | None:
+        state[name] = 1
+        path.append(name)
+        for nxt in sorted(graph.get(name, ())):
+            if state.get(nxt) == 1:
+                return path[path.index(nxt) :] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        path.pop()
+        state[name] = 2
+        return None
+
+    for name in graph:
+        if name not in state and (found := visit(name)):
+            return found
+    return None
+
+
 # Entry point ------------------------------------------------------------------
 
 
@@ -295,23 +345,14 @@ def config_hash(job: Job) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def load_job(path: str | Path) -> LoadedJob:
-    """Read, parse and validate a config file.
-
-    Raises
-    ------
-    ConfigError
-        With `file:line:column: key.path: message` for the first problem found.
-    """
-    file = Path(path)
+def _parse(file: Path) -> tuple[Any, _Marks]:
+    """Read and safe-load a YAML file, keeping node positions."""
     try:
         text = file.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{file}: config file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{file}: cannot read config: {exc}") from None
-
-    # Parse once, keeping positions; construct with the safe loader only.
     try:
         loader = yaml.SafeLoader(text)
         try:
@@ -325,13 +366,14 @@ def load_job(path: str | Path) -> LoadedJob:
         raise ConfigError(f"{where}: YAML syntax error: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{file}: YAML error: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{file}: a config must be a mapping of keys (version, meshes, bake, ...)")
     _check_duplicate_keys(root, file)
-    marks = _Marks(root)
+    return data, _Marks(root)
 
+
+def _validate(model: type[BaseModel], data: Any, file: Path, marks: _Marks) -> Any:
+    """model.model_validate(data), its first error worded at file:line:column."""
     try:
-        job = Job.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         # A misspelled key also makes its real name "missing": report the typo first.
         priority = {"extra_forbidden": 0, "union_tag_invalid": 1, "literal_error": 1}
@@ -345,12 +387,56 @@ def load_job(path: str | Path) -> LoadedJob:
         else:
             node, shown = marks.node_at(loc)
         more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
-        raise ConfigError(f"{_where(file, node)}: {format_path(shown)}: {_describe(err)}{more}") from None
+        raise ConfigError(f"{_where(file, node)}: {format_path(shown)}: {_describe(err, model)}{more}") from None
 
-    base_dir = file.resolve().parent
-    problems = _semantic_errors(job, base_dir)
+
+def _raise_first(file: Path, marks: _Marks, problems: list[tuple[Loc, str]]) -> None:
     if problems:
         loc, msg = problems[0]
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise ConfigError(f"{_where(file, marks.node_at(loc)[0])}: {format_path(loc)}: {msg}{more}")
+
+
+def load_job(path: str | Path) -> LoadedJob:
+    """Read, parse and validate a config file.
+
+    Raises
+    ------
+    ConfigError
+        With `file:line:column: key.path: message` for the first problem found.
+    """
+    file = Path(path)
+    data, marks = _parse(file)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{file}: a config must be a mapping of keys (version, meshes, bake, ...)")
+    job = _validate(Job, data, file, marks)
+    base_dir = file.resolve().parent
+    _raise_first(file, marks, _semantic_errors(job, base_dir))
     return LoadedJob(spec=job, path=file, base_dir=base_dir, config_hash=config_hash(job))
+
+
+@dataclass(frozen=True)
+class LoadedTexture:
+    """A texture file for `texbake texture render`: the node to render and its named neighbours."""
+
+    node: Any
+    named: dict[str, Any]
+    path: Path
+    base_dir: Path
+
+
+def load_texture_file(path: str | Path) -> LoadedTexture:
+    """A YAML file holding one texture node (with `type:`), or `textures:` plus `render: NAME`."""
+    file = Path(path)
+    data, marks = _parse(file)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{file}: a texture file must be a mapping (a node with 'type', or 'textures' and 'render')")
+    if "type" in data:
+        data = {"textures": {"texture": data}, "render": "texture"}
+    spec = _validate(TextureFile, data, file, marks)
+    base_dir = file.resolve().parent
+    if spec.render not in spec.textures:
+        _raise_first(file, marks, [(("render",), f"no texture named '{spec.render}'{_suggest(spec.render, spec.textures)}")])
+    shell = Job.model_construct(textures=spec.textures, meshes=[], bake=None)
+    _raise_first(file, marks, _texture_errors(shell, base_dir))
+    return LoadedTexture(node=spec.textures[spec.render], named=dict(spec.textures), path=file, base_dir=base_dir)

@@ -15,17 +15,14 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BeforeValidator, Field, model_validator
+
+from texbake.config.base import StrictModel
+from texbake.config.textures import TextureNode
 
 # Hard limits that stop a typo from asking for 100 GB before any work starts.
 MAX_RESOLUTION = 16384
 MAX_MARGIN = 1024
-
-
-class StrictModel(BaseModel):
-    """A config node: immutable, unknown keys rejected, docstrings as docs."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 def _square(value: object) -> object:
@@ -37,7 +34,6 @@ def _square(value: object) -> object:
 
 Side = Annotated[int, Field(ge=1, le=MAX_RESOLUTION, strict=True)]
 Resolution = Annotated[tuple[Side, Side], BeforeValidator(_square)]
-Color = tuple[float, float, float]
 
 
 # Meshes ---------------------------------------------------------------------
@@ -87,47 +83,6 @@ class UVSpec(StrictModel):
 
     timeout: float = Field(default=600.0, gt=0)
     """Seconds the unwrapper may run on one mesh before it is stopped and the fallback used."""
-
-
-# Textures -------------------------------------------------------------------
-
-
-class CheckerTexture(StrictModel):
-    """Two-color checkerboard over UV space."""
-
-    type: Literal["checker"]
-    """Texture type."""
-
-    scale: tuple[float, float] = (8.0, 8.0)
-    """Checker cells along u and v across the unit UV square."""
-
-    colors: tuple[Color, Color] = ((0.1, 0.1, 0.1), (0.9, 0.9, 0.9))
-    """The two linear RGB colors; the first fills the cell at UV (0, 0)."""
-
-
-class ImageTexture(StrictModel):
-    """An image file sampled at each texel's UV."""
-
-    type: Literal["image"]
-    """Texture type."""
-
-    path: str
-    """Image file (any format OpenImageIO reads), relative to the config file."""
-
-    colorspace: str | None = None
-    """OCIO color space of the file; default: sRGB for 8/16-bit integer files, linear for float files."""
-
-    filter: Literal["nearest", "bilinear"] = "bilinear"
-    """Reconstruction filter."""
-
-    wrap: Literal["repeat", "mirror", "clamp", "border"] = "repeat"
-    """What lies outside the unit UV square."""
-
-    border_color: Color = (0.0, 0.0, 0.0)
-    """Linear RGB color outside the image with `wrap: border`."""
-
-
-TextureSpec = Annotated[Union[CheckerTexture, ImageTexture], Field(discriminator="type")]
 
 
 # Maps -----------------------------------------------------------------------
@@ -226,8 +181,8 @@ class Job(StrictModel):
     uv: UVSpec = UVSpec()
     """UV layout of every mesh."""
 
-    textures: dict[str, TextureSpec] = {}
-    """Named texture nodes that maps refer to."""
+    textures: dict[str, TextureNode] = {}
+    """Named texture nodes (graphs) that maps and other nodes refer to."""
 
     bake: BakeSpec
     """Bake settings and maps."""

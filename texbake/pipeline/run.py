@@ -170,7 +170,7 @@ def _bake_mesh(
 ) -> MeshSummary:
     from texbake.bake.maps import MAP_KINDS, BakeContext, default_pixel_type, encode, output_colorspace
     from texbake.bake.padding import dilate
-    from texbake.bake.rasterize import rasterize
+    from texbake.bake.rasterize import face_position_derivatives, rasterize
     from texbake.io.images import write_image
     from texbake.uv import existing_layout, unwrap
 
@@ -212,7 +212,10 @@ def _bake_mesh(
         seconds=seconds,
     )
 
-    ctx = BakeContext(mesh=mesh, job=spec, base_dir=job.base_dir)
+    ctx = BakeContext(
+        mesh=mesh, job=spec, base_dir=job.base_dir,
+        face_dposition=face_position_derivatives(mesh, layout, width, height),
+    )
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None
     albedo_path: Path | None = None

@@ -1,48 +1,71 @@
-"""Texture evaluation: a config texture node evaluated on per-texel coordinates."""
+"""Texture evaluation: image and procedural node graphs on arrays of samples.
+
+`evaluate_texture(spec, uv=..., position=..., normal=...)` evaluates the same
+mapping a YAML `textures:` node holds (nested nodes inline) and returns (N, C).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
-from texbake.config.schema import CheckerTexture, ImageTexture, TextureSpec
-from texbake.textures.image import load_texture_image, sample
-from texbake.textures.procedural import checker
-from texbake.textures.wrap import Wrap
+from texbake.textures.graph import Samples, evaluate
 
 
-def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
-    """An RGB color for an image of 1-4 channels (gray is the mean; alpha 0)."""
-    gray = np.array([rgb.mean()], np.float32)
-    base = rgb if channels >= 3 else gray
-    return np.concatenate([base, np.zeros(channels - len(base), np.float32)])[:channels]
+def parse_node(spec: Mapping[str, Any]) -> Any:
+    """Validate a texture node mapping into its typed model (ConfigError when invalid)."""
+    from pydantic import TypeAdapter, ValidationError
+
+    from texbake.config.textures import TextureNode
+    from texbake.errors import ConfigError
+
+    try:
+        return TypeAdapter(TextureNode).validate_python(dict(spec))
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise ConfigError(f"texture {where}: {err['msg']}") from None
 
 
-def evaluate(
-    spec: TextureSpec,
-    uv: np.ndarray,
-    base_dir: Path,
-    working_space: str = "lin_rec709",
-    ocio_config: str | None = None,
+def evaluate_texture(
+    spec: Mapping[str, Any],
+    uv: np.ndarray | None = None,
+    position: np.ndarray | None = None,
+    normal: np.ndarray | None = None,
+    *,
+    duv: np.ndarray | None = None,
+    dposition: np.ndarray | None = None,
+    textures: Mapping[str, Mapping[str, Any]] | None = None,
+    base_dir: str | Path = ".",
 ) -> np.ndarray:
-    """Evaluate a texture node at UVs.
+    """Evaluate a texture node at N samples.
 
     Parameters
     ----------
-    spec : a texture node of the config
-    uv : (N, 2) float
-    base_dir : Path
-        Folder that relative image paths are resolved against.
+    spec : mapping
+        A texture node as in YAML, e.g. ``{"type": "perlin", "coords": "position"}``.
+    uv : (N, 2) float, optional
+    position, normal : (N, 3) float, optional
+    duv : (N, 4) float, optional
+        UV footprint per sample (du/dx, dv/dx, du/dy, dv/dy); drives mipmaps and band-limiting.
+    dposition : (N, 6) float, optional
+        Position footprint per sample (dP/dx, dP/dy).
+    textures : mapping, optional
+        Named nodes that string values in `spec` refer to.
+    base_dir : path
+        Folder relative image paths are resolved against.
 
     Returns
     -------
-    (N, C) float32, scene-linear.
+    (N, C) float64, scene-linear; C = 1 for scalar nodes, 3 for colors.
     """
-    if isinstance(spec, CheckerTexture):
-        return checker(uv, spec.scale, np.asarray(spec.colors))
-    if isinstance(spec, ImageTexture):
-        image = load_texture_image(base_dir / spec.path, spec.colorspace, working_space, ocio_config)
-        border = _fit_channels(np.asarray(spec.border_color, np.float32), image.pixels.shape[2])
-        return sample(image.pixels, uv, spec.filter, Wrap(spec.wrap), border)
-    raise TypeError(f"no evaluator for {type(spec).__name__}")
+    node = parse_node(spec)
+    named = {k: parse_node(v) for k, v in (textures or {}).items()}
+    samples = Samples(uv=uv, position=position, normal=normal, duv=duv, dposition=dposition,
+                      base_dir=Path(base_dir), named=named)  # fmt: skip
+    return evaluate(node, samples)
+
+
+__all__ = ["Samples", "evaluate", "evaluate_texture", "parse_node"]

@@ -1,0 +1,2 @@
+# Bark: a turbulated saw-tooth, furrows along v.
+type: bark

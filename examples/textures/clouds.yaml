@@ -1,0 +1,3 @@
+# Clouds: white blobs with turbulated edges on a blue sky.
+type: clouds
+coverage: 0.45

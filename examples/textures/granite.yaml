@@ -1,0 +1,2 @@
+# Speckled granite.
+type: granite

@@ -1,0 +1,3 @@
+# Marble veins: a ramp of sin(frequency x + turbulence).
+type: marble
+frequency: 3

@@ -1,0 +1,495 @@
+"""Texture node schema: every `textures:` node type and its parameters.
+
+A node is a mapping with a `type`. Parameters typed `Value` take a number, a
+color list, the name of another node under `textures:`, or an inline node, so
+textures compose into graphs (a mix factor, a ramp input, checker colors).
+
+Every node reads texture coordinates chosen by `coords` (`uv`, `position`,
+`normal`) and maps them by `transform`: `coords * scale`, then rotated, then
+`+ offset`. Colors are scene-linear; scalar nodes give one channel.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field
+
+from texbake.config.base import StrictModel
+
+Color = tuple[float, float, float]
+Vector = Union[float, tuple[float, float], tuple[float, float, float]]
+
+
+class Transform(StrictModel):
+    """Affine map of a node's coordinates: coords * scale, rotated, + offset."""
+
+    scale: Vector = 1.0
+    """Per-axis (or uniform) scale; larger values repeat the pattern more often."""
+
+    rotate: Vector = 0.0
+    """Degrees: one angle for 2D coordinates (counter-clockwise), XYZ Euler angles for 3D."""
+
+    offset: Vector = 0.0
+    """Added after scaling and rotating."""
+
+
+class NodeBase(StrictModel):
+    """Keys every texture node has."""
+
+    coords: Literal["uv", "position", "normal"] = "uv"
+    """Coordinates the node reads: the bake's UVs, object-space position (solid textures) or the normal."""
+
+    transform: Transform | None = None
+    """Scale, rotate and offset the coordinates before the pattern is evaluated."""
+
+
+class NoiseParams(StrictModel):
+    """Keys every noise-based node has."""
+
+    seed: int = 0
+    """Permutes the noise's lattice table; 0 is Ken Perlin's own table."""
+
+    time: float = 0.0
+    """Animation: the third noise axis for 2D coordinates, a moving offset for 3D ones."""
+
+
+# Patterns -----------------------------------------------------------------------
+
+
+class Checker(NodeBase):
+    """Two-color checkerboard in UV (2D)."""
+
+    type: Literal["checker"]
+    """Node type."""
+
+    scale: tuple[float, float] = (8.0, 8.0)
+    """Cells along u and v across the unit square."""
+
+    colors: tuple[Value, Value] = ((0.1, 0.1, 0.1), (0.9, 0.9, 0.9))
+    """The two colors (or textures); the first fills the cell at (0, 0)."""
+
+
+class Checker3D(NodeBase):
+    """Solid checkerboard of cubes in 3D."""
+
+    type: Literal["checker3d"]
+    """Node type."""
+
+    coords: Literal["uv", "position", "normal"] = "position"
+    """Coordinates the node reads (default: object-space position)."""
+
+    scale: Vector = 4.0
+    """Cubes per unit along x, y, z."""
+
+    colors: tuple[Value, Value] = ((0.1, 0.1, 0.1), (0.9, 0.9, 0.9))
+    """The two colors (or textures); the first fills the cube at the origin."""
+
+
+class Tiles(NodeBase):
+    """A square grid of tiles separated by mortar lines."""
+
+    type: Literal["tiles"]
+    """Node type."""
+
+    scale: tuple[float, float] = (4.0, 4.0)
+    """Tiles along u and v across the unit square."""
+
+    mortar: float = Field(default=0.05, ge=0.0, lt=1.0)
+    """Mortar line width as a fraction of a tile."""
+
+    tile_color: Value = (0.75, 0.72, 0.68)
+    """Color (or texture) of the tiles."""
+
+    mortar_color: Value = (0.2, 0.2, 0.2)
+    """Color (or texture) of the mortar."""
+
+
+class Bricks(NodeBase):
+    """Running-bond bricks: odd rows shifted by half a brick."""
+
+    type: Literal["bricks"]
+    """Node type."""
+
+    scale: tuple[float, float] = (4.0, 8.0)
+    """Bricks per row (along u) and rows (along v) across the unit square."""
+
+    mortar: float = Field(default=0.05, ge=0.0, lt=1.0)
+    """Mortar width as a fraction of a brick's height."""
+
+    shift: float = 0.5
+    """Offset of odd rows, in bricks."""
+
+    brick_color: Value = (0.55, 0.2, 0.12)
+    """Color (or texture) of the bricks."""
+
+    mortar_color: Value = (0.7, 0.68, 0.62)
+    """Color (or texture) of the mortar."""
+
+
+class CircularTiles(NodeBase):
+    """Round tiles, one per grid cell, on mortar."""
+
+    type: Literal["circular_tiles"]
+    """Node type."""
+
+    scale: tuple[float, float] = (6.0, 6.0)
+    """Cells along u and v across the unit square."""
+
+    radius: float = Field(default=0.42, gt=0.0, le=0.5)
+    """Tile radius as a fraction of a cell."""
+
+    tile_color: Value = (0.8, 0.78, 0.7)
+    """Color (or texture) of the tiles."""
+
+    mortar_color: Value = (0.15, 0.15, 0.17)
+    """Color (or texture) between the tiles."""
+
+
+class OctagonalTiles(NodeBase):
+    """Octagons with small square tiles where four octagons meet."""
+
+    type: Literal["octagonal_tiles"]
+    """Node type."""
+
+    scale: tuple[float, float] = (5.0, 5.0)
+    """Octagons along u and v across the unit square."""
+
+    corner: float = Field(default=0.3, gt=0.0, lt=0.5)
+    """How far each octagon's corners are cut back, as a fraction of a cell."""
+
+    mortar: float = Field(default=0.04, ge=0.0, lt=0.5)
+    """Mortar width as a fraction of a cell."""
+
+    tile_color: Value = (0.85, 0.83, 0.78)
+    """Color (or texture) of the octagons."""
+
+    square_color: Value = (0.1, 0.12, 0.2)
+    """Color (or texture) of the small squares."""
+
+    mortar_color: Value = (0.35, 0.35, 0.35)
+    """Color (or texture) of the mortar."""
+
+
+# Noise ------------------------------------------------------------------------------
+
+
+class Noise(NodeBase, NoiseParams):
+    """One octave of lattice noise, signed (about -1..1), one channel."""
+
+    type: Literal["perlin", "value_noise", "simplex"]
+    """`perlin`: Ken Perlin's improved noise (2002); `value_noise`; `simplex`."""
+
+
+class Fractal(NodeBase, NoiseParams):
+    """Octaves of noise: `fbm` sums them signed, `turbulence` sums their absolute values."""
+
+    type: Literal["fbm", "turbulence"]
+    """Node type."""
+
+    basis: Literal["perlin", "value", "simplex"] = "perlin"
+    """Noise summed over the octaves."""
+
+    octaves: int = Field(default=6, ge=1, le=24)
+    """Number of octaves."""
+
+    lacunarity: float = Field(default=2.0, gt=1.0)
+    """Frequency ratio of successive octaves: octave i has frequency lacunarity^i."""
+
+    persistence: float = Field(default=2.0, gt=0.0)
+    """Amplitude divisor of successive octaves: octave i has amplitude 1 / persistence^i."""
+
+    gain: float | None = Field(default=None, gt=0.0)
+    """Amplitude ratio of successive octaves (1 / persistence); overrides persistence."""
+
+    bandlimit: bool = True
+    """Drop (smoothly) octaves whose period is below two texels of the footprint."""
+
+
+class Turbulated(StrictModel):
+    """Turbulence that perturbs a pattern."""
+
+    amplitude: float = 1.0
+    """How strongly the turbulence displaces the pattern."""
+
+    octaves: int = Field(default=5, ge=1, le=24)
+    """Octaves of turbulence."""
+
+    scale: float = Field(default=4.0, gt=0.0)
+    """Frequency of the turbulence's first octave."""
+
+
+Stop = tuple[float, Color]
+
+
+class Marble(NodeBase, NoiseParams):
+    """Veined marble: a color ramp of 0.5 + 0.5 sin(2 pi (frequency x + amplitude turbulence))."""
+
+    type: Literal["marble"]
+    """Node type."""
+
+    frequency: float = 3.0
+    """Veins per unit along the first coordinate axis."""
+
+    turbulence: Turbulated = Turbulated(amplitude=0.8, octaves=6, scale=3.0)
+    """Turbulence added to the phase (amplitude in vein periods)."""
+
+    colors: list[Stop] = [(0.0, (0.1, 0.1, 0.12)), (0.15, (0.45, 0.45, 0.48)), (0.4, (0.85, 0.84, 0.8)), (1.0, (0.95, 0.94, 0.91))]
+    """Ramp stops [position, color] over 0.5 + 0.5 sin(...): dark veins near 0."""
+
+
+class Wood(NodeBase, NoiseParams):
+    """Growth rings around the v axis (or the z axis for 3D coordinates), wobbled by turbulence."""
+
+    type: Literal["wood"]
+    """Node type."""
+
+    rings: float = 12.0
+    """Rings per unit of radius."""
+
+    center: tuple[float, float] = (0.5, -0.5)
+    """Ring center in the (u, v) or (x, y) plane."""
+
+    turbulence: Turbulated = Turbulated(amplitude=0.08, octaves=4, scale=4.0)
+    """Turbulence added to the radius."""
+
+    light: Color = (0.7, 0.45, 0.25)
+    """Early-wood color."""
+
+    dark: Color = (0.35, 0.18, 0.08)
+    """Late-wood (ring) color."""
+
+
+class Granite(NodeBase, NoiseParams):
+    """Speckled stone: high-frequency fBm through a three-color ramp."""
+
+    type: Literal["granite"]
+    """Node type."""
+
+    frequency: float = 40.0
+    """Speckle frequency."""
+
+    colors: list[Stop] = [(0.0, (0.08, 0.08, 0.08)), (0.45, (0.45, 0.42, 0.4)), (0.55, (0.7, 0.62, 0.58)), (1.0, (0.95, 0.93, 0.9))]
+    """Ramp stops [position, color] over the remapped fBm."""
+
+
+class Clouds(NodeBase, NoiseParams):
+    """White blobs on a sky, their edges' opacity turbulated."""
+
+    type: Literal["clouds"]
+    """Node type."""
+
+    frequency: float = 3.0
+    """Cloud frequency."""
+
+    coverage: float = Field(default=0.5, ge=0.0, le=1.0)
+    """Share of the sky covered."""
+
+    softness: float = Field(default=0.25, gt=0.0)
+    """Width of the turbulated edge."""
+
+    sky: Color = (0.15, 0.35, 0.8)
+    """Sky color."""
+
+    cloud: Color = (1.0, 1.0, 1.0)
+    """Cloud color."""
+
+
+class Bark(NodeBase, NoiseParams):
+    """Furrowed bark: a turbulated saw-tooth across u, stretched along v."""
+
+    type: Literal["bark"]
+    """Node type."""
+
+    frequency: float = 10.0
+    """Furrows across the unit square."""
+
+    turbulence: Turbulated = Turbulated(amplitude=0.6, octaves=5, scale=2.0)
+    """Turbulence added to the saw-tooth's phase."""
+
+    stretch: float = Field(default=6.0, gt=0.0)
+    """How much longer the furrows are than wide (turbulence compressed along u)."""
+
+    light: Color = (0.42, 0.33, 0.25)
+    """Ridge color."""
+
+    dark: Color = (0.12, 0.08, 0.05)
+    """Furrow color."""
+
+
+# Graph nodes ----------------------------------------------------------------------
+
+
+class Ramp(NodeBase):
+    """Color ramp (transfer function) of a scalar input."""
+
+    type: Literal["ramp"]
+    """Node type."""
+
+    input: Value
+    """The scalar texture (its first channel) mapped through the ramp."""
+
+    stops: list[Stop] = Field(default=[(0.0, (0.0, 0.0, 0.0)), (1.0, (1.0, 1.0, 1.0))], min_length=1)
+    """[position, color] pairs, positions increasing."""
+
+    interpolation: Literal["linear", "smooth", "constant"] = "linear"
+    """Between stops: linear, smoothstep, or the lower stop's color."""
+
+
+class Mix(NodeBase):
+    """a * (1 - factor) + b * factor; the factor may be a mask texture."""
+
+    type: Literal["mix"]
+    """Node type."""
+
+    a: Value
+    """First input."""
+
+    b: Value
+    """Second input."""
+
+    factor: Value = 0.5
+    """Blend factor (its first channel), 0 gives a, 1 gives b."""
+
+
+class Multiply(NodeBase):
+    """a * b, channel by channel."""
+
+    type: Literal["multiply"]
+    """Node type."""
+
+    a: Value
+    """First input."""
+
+    b: Value
+    """Second input."""
+
+
+class Add(NodeBase):
+    """a + b, channel by channel."""
+
+    type: Literal["add"]
+    """Node type."""
+
+    a: Value
+    """First input."""
+
+    b: Value
+    """Second input."""
+
+
+class Remap(NodeBase):
+    """Linear remap of an input from one range to another."""
+
+    type: Literal["remap"]
+    """Node type."""
+
+    input: Value
+    """Input."""
+
+    from_range: tuple[float, float] = (-1.0, 1.0)
+    """Input range."""
+
+    to_range: tuple[float, float] = (0.0, 1.0)
+    """Output range."""
+
+    clamp: bool = True
+    """Clamp the result to the output range."""
+
+
+class Slope(NodeBase):
+    """Blend by the surface's orientation: alpha = n . direction, flat where alpha is 1."""
+
+    type: Literal["slope"]
+    """Node type."""
+
+    flat: Value
+    """Texture where the normal points along `direction`."""
+
+    slope: Value
+    """Texture where the normal is perpendicular to it (or facing away)."""
+
+    direction: Color = (0.0, 0.0, 1.0)
+    """The direction omega (normalized for you)."""
+
+    exponent: float = Field(default=1.0, gt=0.0)
+    """alpha is raised to this power: larger values keep `flat` to flatter areas."""
+
+
+# Images -----------------------------------------------------------------------------
+
+WrapName = Literal["repeat", "mirror", "clamp", "border"]
+
+
+class Image(NodeBase):
+    """An image file sampled at the node's UVs."""
+
+    type: Literal["image"]
+    """Node type."""
+
+    path: str
+    """Image file (any format OpenImageIO reads), relative to the config file."""
+
+    colorspace: str | None = None
+    """OCIO color space of the file; default: sRGB for 8/16-bit integer files, linear for float files."""
+
+    filter: Literal["nearest", "bilinear", "bicubic", "bspline"] = "bilinear"
+    """Reconstruction: bicubic is the interpolating Catmull-Rom cubic, bspline the smoother cubic B-spline."""
+
+    clamp_overshoot: bool = False
+    """Clamp bicubic results to the range of the 4x4 texels they come from."""
+
+    sample_centers: Literal["cell", "node"] = "cell"
+    """`cell`: samples at texel centers (GPUs, OIIO); `node`: on the grid corners, u (W - 1)."""
+
+    wrap: WrapName | tuple[WrapName, WrapName] = "repeat"
+    """Outside the unit square: one mode, or [wrap_u, wrap_v]."""
+
+    border_color: Color = (0.0, 0.0, 0.0)
+    """Linear color outside the image with `wrap: border`."""
+
+    mipmap: Literal["none", "trilinear", "anisotropic"] = "trilinear"
+    """Minification driven by each texel's UV footprint."""
+
+    max_anisotropy: float = Field(default=16.0, ge=1.0, le=64.0)
+    """Most probes along the footprint's long axis (anisotropic mode)."""
+
+
+TextureNode = Annotated[
+    Union[
+        Checker, Checker3D, Tiles, Bricks, CircularTiles, OctagonalTiles, Noise, Fractal, Marble, Wood, Granite,
+        Clouds, Bark, Ramp, Mix, Multiply, Add, Remap, Slope, Image,
+    ],
+    Field(discriminator="type"),
+]  # fmt: skip
+
+Value = Union[float, tuple[float, float, float], tuple[float, float, float, float], str, TextureNode]
+"""A number, an RGB(A) color, the name of a node under `textures:`, or an inline node."""
+
+for _model in list(globals().values()):
+    if isinstance(_model, type) and issubclass(_model, StrictModel):
+        _model.model_rebuild()
+
+
+def walk(node: StrictModel, loc: tuple[str | int, ...] = ()):
+    """Yield (loc, item) for `node`, every node nested in it, and every texture name it refers to.
+
+    Items are node models or `str` names; `loc` is the key path below `node`.
+    """
+    yield loc, node
+    for key in type(node).model_fields:
+        yield from _walk_value(getattr(node, key), loc + (key,))
+
+
+def _walk_value(value: object, loc: tuple[str | int, ...]):
+    if isinstance(value, str) and loc and loc[-1] not in _STRING_KEYS:
+        yield loc, value
+    elif isinstance(value, NodeBase):
+        yield from walk(value, loc)
+    elif isinstance(value, (tuple, list)):
+        for i, item in enumerate(value):
+            yield from _walk_value(item, loc + (i,))
+
+
+# String-valued keys that are not texture names.
+_STRING_KEYS = {"type", "coords", "path", "colorspace", "filter", "sample_centers", "wrap", "mipmap", "basis", "interpolation"}
