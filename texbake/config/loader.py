@@ -380,6 +380,8 @@ def _validate(model: type[BaseModel], data: Any, file: Path, marks: _Marks) -> A
         errs = sorted(exc.errors(include_url=False), key=lambda e: priority.get(e["type"], 2))
         err = errs[0]
         loc = tuple(err["loc"])
+        if err["type"] == "union_tag_invalid":
+            loc += ("type",)  # the subject is the `type:` value
         if err["type"] in ("extra_forbidden", "missing"):
             # The key itself is the subject: point at it (or at its parent mapping).
             node = marks.key_node(loc)

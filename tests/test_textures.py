@@ -1,0 +1,230 @@
+"""Procedural patterns and graph nodes: exact values, composition, and YAML to image."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from texbake.cli.main import cli
+from texbake.config import load_job
+from texbake.errors import ConfigError
+from texbake.io.color import convert
+from texbake.io.images import read_image
+from texbake.textures import evaluate_texture, parse_node
+from texbake.textures.graph import Samples, coordinates
+
+ROOT = Path(__file__).resolve().parents[1]
+BLACK, WHITE = [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]
+
+
+def ev(spec, uv=None, **kw):
+    return evaluate_texture(spec, uv=None if uv is None else np.asarray(uv, float), **kw)
+
+
+def test_checker_cells():
+    uv = [[0.05, 0.05], [0.3, 0.05], [0.3, 0.3], [0.05, 0.3], [0.99, 0.99]]
+    out = ev({"type": "checker", "scale": [4, 4], "colors": [BLACK, WHITE]}, uv)
+    assert out[:, 0].tolist() == [0, 1, 0, 1, 0]  # colors[0] at UV (0, 0)
+
+
+def test_checker3d_parity():
+    p = np.array([[0.1, 0.1, 0.1], [0.6, 0.1, 0.1], [0.6, 0.6, 0.1], [0.6, 0.6, 0.6], [-0.1, 0.1, 0.1]])
+    out = evaluate_texture({"type": "checker3d", "scale": 2, "colors": [BLACK, WHITE]}, position=p)
+    assert out[:, 0].tolist() == [0, 1, 0, 1, 1]
+
+
+def test_tiles_mortar():
+    spec = {"type": "tiles", "scale": [2, 2], "mortar": 0.1, "tile_color": WHITE, "mortar_color": BLACK}
+    # Tile cells are 0.5 wide; mortar is 0.05 of a tile at each side (0.025 in UV).
+    out = ev(spec, [[0.25, 0.25], [0.51, 0.25], [0.25, 0.49], [0.1, 0.1], [0.024, 0.3]])
+    assert out[:, 0].tolist() == [1, 0, 0, 1, 0]
+
+
+def test_bricks_odd_rows_shift_by_half():
+    spec = {"type": "bricks", "scale": [2, 4], "mortar": 0.2, "brick_color": WHITE, "mortar_color": BLACK}
+    # Row 0 (v in [0, .25)) has a joint at u = 0.5; row 1 is shifted by half a brick: joints at 0.25, 0.75.
+    row0 = ev(spec, [[0.5, 0.125], [0.25, 0.125]])[:, 0]
+    row1 = ev(spec, [[0.5, 0.375], [0.25, 0.375], [0.75, 0.375]])[:, 0]
+    assert row0.tolist() == [0, 1] and row1.tolist() == [1, 0, 0]
+    # Horizontal mortar between rows.
+    assert ev(spec, [[0.3, 0.25]])[0, 0] == 0
+
+
+def test_circular_tiles():
+    spec = {"type": "circular_tiles", "scale": [1, 1], "radius": 0.3, "tile_color": WHITE, "mortar_color": BLACK}
+    assert ev(spec, [[0.5, 0.5], [0.5, 0.79], [0.5, 0.81], [0.05, 0.05]])[:, 0].tolist() == [1, 1, 0, 0]
+
+
+def test_octagonal_tiles():
+    spec = {"type": "octagonal_tiles", "scale": [1, 1], "corner": 0.3, "mortar": 0.04,
+            "tile_color": [1, 0, 0], "square_color": [0, 1, 0], "mortar_color": [0, 0, 1]}  # fmt: skip
+    out = ev(spec, [[0.5, 0.5], [0.02, 0.02], [0.5, 0.005]])
+    assert out.tolist() == [[1, 0, 0], [0, 1, 0], [0, 0, 1]]  # octagon, corner square, edge mortar
+
+
+@pytest.mark.parametrize(
+    "interpolation, expect",
+    [
+        ("linear", [0.0, 0.125, 0.5, 1.0, 1.0]),
+        ("constant", [0.0, 0.0, 0.5, 1.0, 1.0]),
+        ("smooth", [0.0, 0.5 * 0.15625, 0.5, 1.0, 1.0]),  # smoothstep(0.25) = 0.15625
+    ],
+)
+def test_ramp(interpolation, expect):
+    stops = [[0.0, BLACK], [0.5, [0.5] * 3], [1.0, WHITE]]
+    got = [
+        ev({"type": "ramp", "input": x, "stops": stops, "interpolation": interpolation}, [[0.0, 0.0]])[0, 0]
+        for x in (-1.0, 0.125, 0.5, 1.0, 1.5)
+    ]
+    np.testing.assert_allclose(got, expect, atol=1e-12)
+
+
+def test_mix_multiply_add_remap():
+    uv = [[0.1, 0.1]]
+    assert ev({"type": "mix", "a": [1, 0, 0], "b": [0, 0, 1], "factor": 0.25}, uv).tolist() == [[0.75, 0, 0.25]]
+    assert ev({"type": "multiply", "a": [0.5, 1, 2], "b": 0.5}, uv).tolist() == [[0.25, 0.5, 1.0]]
+    assert ev({"type": "add", "a": [0.5, 1, 2], "b": [1, 1, 1]}, uv).tolist() == [[1.5, 2, 3]]
+    assert ev({"type": "remap", "input": 0.0, "from_range": [-1, 1], "to_range": [10, 20]}, uv).tolist() == [[15.0]]
+    assert ev({"type": "remap", "input": 5.0, "from_range": [-1, 1]}, uv).tolist() == [[1.0]]
+    assert ev({"type": "remap", "input": 5.0, "from_range": [-1, 1], "clamp": False}, uv).tolist() == [[3.0]]
+
+
+def test_mix_by_a_mask_texture():
+    spec = {"type": "mix", "a": BLACK, "b": WHITE, "factor": {"type": "checker", "scale": [2, 1], "colors": [BLACK, WHITE]}}
+    assert ev(spec, [[0.25, 0.5], [0.75, 0.5]])[:, 0].tolist() == [0, 1]
+
+
+def test_slope_blends_by_n_dot_omega():
+    normals = np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 0.6, 0.8], [0, 0, -1.0]])
+    spec = {"type": "slope", "flat": WHITE, "slope": BLACK, "direction": [0, 0, 2]}
+    out = evaluate_texture(spec, uv=np.zeros((4, 2)), normal=normals)[:, 0]
+    np.testing.assert_allclose(out, [1.0, 0.0, 0.8, 0.0])
+    out = evaluate_texture({**spec, "exponent": 2}, uv=np.zeros((4, 2)), normal=normals)[:, 0]
+    np.testing.assert_allclose(out, [1.0, 0.0, 0.64, 0.0])
+
+
+def test_transform_is_scale_then_rotate_then_offset():
+    node = parse_node({"type": "checker", "transform": {"scale": [2, 3], "rotate": 90, "offset": [0.5, 0]}})
+    pts, deriv = coordinates(node, Samples(uv=np.array([[1.0, 1.0]]), duv=np.array([[0.1, 0, 0, -0.1]])))
+    np.testing.assert_allclose(pts, [[0.5 - 3.0, 2.0]], atol=1e-12)  # (2, 3) rotated by 90 degrees: (-3, 2)
+    np.testing.assert_allclose(deriv, [[[0.0, 0.2], [0.3, 0.0]]], atol=1e-12)
+    node3 = parse_node({"type": "checker3d", "transform": {"rotate": [90, 0, 0]}})
+    pts, _ = coordinates(node3, Samples(position=np.array([[0.0, 1.0, 0.0]])))
+    np.testing.assert_allclose(pts, [[0, 0, 1]], atol=1e-12)
+
+
+def test_named_references_and_broadcast():
+    uv = np.random.default_rng(0).random((10, 2))
+    named = {"n": {"type": "fbm", "octaves": 3}, "c": {"type": "checker"}}
+    out = evaluate_texture({"type": "multiply", "a": "c", "b": "n"}, uv=uv, textures=named)
+    assert out.shape == (10, 3)
+    np.testing.assert_allclose(out, evaluate_texture(named["c"], uv=uv) * evaluate_texture(named["n"], uv=uv))
+
+
+def test_invalid_node_is_a_config_error():
+    with pytest.raises(ConfigError, match="scael"):
+        evaluate_texture({"type": "checker", "scael": 2}, uv=np.zeros((1, 2)))
+
+
+def test_missing_coordinates_are_reported():
+    with pytest.raises(Exception, match="position"):
+        evaluate_texture({"type": "checker3d"}, uv=np.zeros((1, 2)))
+
+
+# Through configs ---------------------------------------------------------------------
+
+
+def job_with(textures: str, tmp_path, write_config) -> Path:
+    (tmp_path / "plane.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
+    )
+    return write_config(
+        f"""
+        version: 1
+        meshes: [{{path: plane.obj}}]
+        uv: {{mode: existing}}
+        textures:
+        {textures}
+        bake:
+          resolution: 256
+          margin: 0
+          maps: [{{type: albedo, texture: t, output: t.exr, pixel_type: float}}]
+          mesh_output: null
+        """
+    )
+
+
+def test_cycle_in_texture_graph_is_an_error(tmp_path, write_config):
+    config = job_with("  t: {type: mix, a: u, b: 0.0}\n          u: {type: multiply, a: t, b: 1.0}", tmp_path, write_config)
+    with pytest.raises(ConfigError, match=r"texture graph has a cycle: t -> u -> t"):
+        load_job(config)
+
+
+def test_unknown_reference_and_nested_typo(tmp_path, write_config):
+    config = job_with("  t: {type: mix, a: grid, b: 0.0}\n          grid2: {type: checker}", tmp_path, write_config)
+    with pytest.raises(ConfigError, match=r"textures\.t\.a: no texture named 'grid'; did you mean 'grid2'\?"):
+        load_job(config)
+    config = job_with("  t: {type: mix, a: {type: checker, scael: 2}, b: 0.0}", tmp_path, write_config)
+    with pytest.raises(ConfigError, match=r"textures\.t\.a\.scael: unknown key 'scael'; did you mean 'scale'\?"):
+        load_job(config)
+
+
+def test_baked_noise_keeps_no_octave_above_nyquist(tmp_path, write_config):
+    # 64 noise cells over 256 texels: octave 0 is at 0.25 cycles per texel, octave 1 at Nyquist.
+    config = job_with("  t: {type: fbm, octaves: 10, transform: {scale: 64}}", tmp_path, write_config)
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    baked, _ = read_image(tmp_path / "t.exr")
+    u = (np.arange(256) + 0.5) / 256
+    uu, vv = np.meshgrid(u, 1 - u)
+    one_octave = evaluate_texture({"type": "perlin", "transform": {"scale": 64}}, uv=np.column_stack([uu.ravel(), vv.ravel()]))
+    np.testing.assert_allclose(baked[..., 0].ravel(), one_octave[:, 0], atol=1e-6)
+
+
+def test_texture_render_yaml_to_image(tmp_path):
+    spec = tmp_path / "c.yaml"
+    spec.write_text("type: checker\nscale: [2, 2]\ncolors: [[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]]\n")
+    out = tmp_path / "c.png"
+    result = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(out), "--size", "8x4"])
+    assert result.exit_code == 0, result.output
+    img, info = read_image(out)
+    assert (info.width, info.height) == (8, 4)
+    gray = round(float(convert(np.array([[0.5, 0.5, 0.5]], np.float32), "lin_rec709", "srgb_texture")[0, 0]) * 255)
+    # Row 0 is the top (v in the upper cell row): cell (0, 1) has parity 1 -> gray.
+    expect = np.array([[1, 1, 1, 1, 0, 0, 0, 0]] * 2 + [[0, 0, 0, 0, 1, 1, 1, 1]] * 2) * gray
+    np.testing.assert_array_equal(np.round(img[..., 0] * 255), expect)
+
+
+def test_texture_render_frames(tmp_path):
+    spec = tmp_path / "n.yaml"
+    spec.write_text("type: remap\ninput: {type: perlin, transform: {scale: 4}}\n")
+    result = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(tmp_path / "n_{frame:02d}.exr"),
+                                      "--size", "16", "--frames", "1-3", "--json"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    frames = json.loads(result.output)
+    assert [f["frame"] for f in frames] == [1, 2, 3]
+    images = [read_image(tmp_path / f"n_{k:02d}.exr")[0] for k in (1, 2, 3)]
+    assert images[0].shape == (16, 16, 1) and not np.allclose(images[0], images[1])
+
+
+def test_texture_render_errors(tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("type: checkr\n")
+    result = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(tmp_path / "x.png")])
+    assert result.exit_code == 2
+    assert "bad.yaml:1:7: type: unknown type 'checkr'; did you mean 'checker'?" in result.output.replace(str(tmp_path) + "/", "")
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_contact_sheet_of_the_examples(tmp_path):
+    specs = sorted(str(p) for p in (ROOT / "examples" / "textures").glob("*.yaml"))
+    assert len(specs) >= 20
+    out = tmp_path / "sheet.png"
+    result = CliRunner().invoke(cli, ["texture", "sheet", *specs, "-o", str(out), "--size", "32", "--columns", "6"])
+    assert result.exit_code == 0, result.output
+    img, _ = read_image(out)
+    rows = -(-len(specs) // 6)
+    assert img.shape == (8 + rows * (32 + 24 + 8), 8 + 6 * (32 + 8), 3)
