@@ -51,7 +51,7 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.nda
             uv=chunk.uv,
             position=chunk.position,
             normal=chunk.normal,
-            duv=np.repeat(step, len(chunk), axis=0),
+            duv=step,
             dposition=ctx.face_dposition[chunk.face],
             base_dir=ctx.base_dir,
             named=dict(ctx.job.textures),

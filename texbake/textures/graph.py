@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numba
 import numpy as np
 
 from texbake.config import textures as T
@@ -35,9 +36,10 @@ class Samples:
         Object-space positions.
     normal : (N, 3) float or None
         Unit normals.
-    duv : (N, 4) float or None
-        UV footprint of each sample: (du/dx, dv/dx, du/dy, dv/dy) per texel step.
-    dposition : (N, 6) float or None
+    duv : (N, 4) or (1, 4) float or None
+        UV footprint of each sample: (du/dx, dv/dx, du/dy, dv/dy) per texel step;
+        one row when it is the same for all.
+    dposition : (N, 6) or (1, 6) float or None
         Position footprint: (dP/dx, dP/dy) per texel step.
     base_dir : Path
         Folder relative image paths are resolved against.
@@ -89,13 +91,27 @@ def _rotation(rotate: float | tuple[float, ...], dims: int) -> np.ndarray:
     return mz @ my @ mx
 
 
+@numba.njit(cache=True, parallel=True)
+def _affine(points, m, offset):
+    """points @ m.T + offset, row by row (numpy's matmul is slow for (N, 2) x (2, 2))."""
+    n, d = points.shape
+    out = np.empty((n, d))
+    for k in numba.prange(n):
+        for i in range(d):
+            acc = offset[i]
+            for j in range(d):
+                acc += m[i, j] * points[k, j]
+            out[k, i] = acc
+    return out
+
+
 def coordinates(node: T.NodeBase, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     """The node's points after its transform, and their footprint.
 
     Returns
     -------
     points : (N, D) float64, D = 2 for UVs, 3 otherwise.
-    deriv : (N, 2, D) float64 or None
+    deriv : (N, 2, D) or (1, 2, D) float64 or None
         Derivatives of the points along the two texel axes.
     """
     source = {"uv": (s.uv, s.duv), "position": (s.position, s.dposition), "normal": (s.normal, None)}
@@ -104,18 +120,19 @@ def coordinates(node: T.NodeBase, s: Samples) -> tuple[np.ndarray, np.ndarray | 
         raise TexbakeError(f"{type(node).__name__.lower()} texture reads '{node.coords}' coordinates, which are not available here")
     points = np.asarray(points, dtype=np.float64)
     dims = points.shape[1]
-    deriv = None if d is None else np.asarray(d, dtype=np.float64).reshape(len(points), 2, dims)
+    # Footprints may be one row for all samples (a constant texel step).
+    deriv = None if d is None else np.asarray(d, dtype=np.float64).reshape(-1, 2, dims)
     t = node.transform
     if t is not None:
         m = _rotation(t.rotate, dims) * _vec(t.scale, dims, 1.0)[None, :]  # R @ diag(scale)
-        points = points @ m.T + _vec(t.offset, dims, 0.0)
+        points = _affine(points, m, _vec(t.offset, dims, 0.0))
         if deriv is not None:
             deriv = deriv @ m.T
     return points, deriv
 
 
 def footprint(deriv: np.ndarray | None, n: int) -> np.ndarray | None:
-    """(N,) length of the longer footprint axis, or None when unknown."""
+    """(N,) or (1,) length of the longer footprint axis, or None when unknown."""
     if deriv is None:
         return None
     return np.sqrt(np.maximum((deriv[:, 0] ** 2).sum(axis=1), (deriv[:, 1] ** 2).sum(axis=1)))
@@ -355,7 +372,7 @@ def _image(node, s):
     chain = texture_chain(s.base_dir / node.path, node.colorspace, s.working_space, s.ocio_config, mips)
     wrap = (node.wrap, node.wrap) if isinstance(node.wrap, str) else node.wrap
     border = _fit_channels(np.asarray(node.border_color), chain.channels)
-    duv = None if deriv is None else deriv.reshape(len(points), 4)
+    duv = None if deriv is None else np.broadcast_to(deriv.reshape(-1, 4), (len(points), 4))
     return sample_image(
         chain, points, filter=node.filter, wrap=(Wrap(wrap[0]), Wrap(wrap[1])), border_color=border,
         centers=Centers.CELL if node.sample_centers == "cell" else Centers.NODE,

@@ -264,7 +264,9 @@ def band_weight(cycles_per_texel):
 @numba.njit(cache=True, parallel=True)
 def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, out):
     n, dims = points.shape
+    constant = footprint.shape[0] == 1
     for k in numba.prange(n):
+        fp = footprint[0] if constant else footprint[k]
         x = points[k, 0]
         y = points[k, 1]
         z = points[k, 2] if dims == 3 else 0.0
@@ -272,7 +274,7 @@ def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, o
         freq = 1.0
         amp = 1.0
         for _ in range(octaves):
-            wgt = band_weight(freq * footprint[k])
+            wgt = band_weight(freq * fp)
             if wgt == 0.0:
                 break
             v = _noise(basis, dims, x * freq, y * freq, z * freq, p)
@@ -299,8 +301,9 @@ def fractal(
     ----------
     points : (N, 2) or (N, 3) float
         Noise-space coordinates (after the node's transform).
-    footprint : (N,) float, optional
-        Size of one texel in noise-space units; None disables band-limiting.
+    footprint : (N,) or (1,) float, optional
+        Size of one texel in noise-space units (one value for all points, or
+        one per point); None disables band-limiting.
     basis : {'perlin', 'value', 'simplex'}
     octaves : int
         1 gives the plain noise.
@@ -314,7 +317,9 @@ def fractal(
     pts = np.ascontiguousarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
         raise ValueError(f"noise points must be (N, 2) or (N, 3), got {pts.shape}")
-    fp = np.zeros(len(pts)) if footprint is None else np.ascontiguousarray(np.broadcast_to(footprint, (len(pts),)), dtype=np.float64)
+    fp = np.zeros(1) if footprint is None else np.ascontiguousarray(np.atleast_1d(footprint), dtype=np.float64)
+    if len(fp) not in (1, len(pts)):
+        raise ValueError(f"footprint must have 1 or {len(pts)} values, got {len(fp)}")
     out = np.empty(len(pts), dtype=np.float64)
     _fractal(pts, fp, BASES[basis], int(octaves), float(lacunarity), float(gain), bool(absolute), permutation(seed), out)
     return out

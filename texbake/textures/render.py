@@ -13,35 +13,58 @@ from texbake.textures.graph import Samples, evaluate
 ROWS_PER_CHUNK = 256
 
 
-def grid_samples(width: int, height: int, row0: int, row1: int, **kw: Any) -> Samples:
+def grid_samples(width: int, height: int, row0: int, row1: int, needs: set[str], **kw: Any) -> Samples:
     """Samples at the texel centers of rows row0..row1-1 of a width x height image.
 
     UV (0, 0) is the bottom-left; row 0 is the top (v near 1). Position is (u, v, 0)
-    and the normal +z, so solid textures render their z = 0 slice.
+    and the normal +z, so solid textures render their z = 0 slice. Only the
+    coordinates in `needs` ('uv', 'position', 'normal') are built.
     """
     u = (np.arange(width) + 0.5) / width
     v = 1.0 - (np.arange(row0, row1) + 0.5) / height
-    uu, vv = np.meshgrid(u, v)
-    uv = np.column_stack([uu.ravel(), vv.ravel()])
+    uv = np.empty(((row1 - row0) * width, 2))
+    uv[:, 0] = np.tile(u, row1 - row0)
+    uv[:, 1] = np.repeat(v, width)
     n = len(uv)
-    step = np.array([[1.0 / width, 0.0, 0.0, -1.0 / height]])
     return Samples(
         uv=uv,
-        position=np.column_stack([uv, np.zeros(n)]),
-        normal=np.tile([0.0, 0.0, 1.0], (n, 1)),
-        duv=np.repeat(step, n, axis=0),
-        dposition=np.repeat(np.array([[1.0 / width, 0, 0, 0, -1.0 / height, 0]]), n, axis=0),
+        position=np.column_stack([uv, np.zeros(n)]) if "position" in needs else None,
+        normal=np.tile([0.0, 0.0, 1.0], (n, 1)) if "normal" in needs else None,
+        duv=np.array([[1.0 / width, 0.0, 0.0, -1.0 / height]]),
+        dposition=np.array([[1.0 / width, 0.0, 0.0, 0.0, -1.0 / height, 0.0]]),
         **kw,
     )
+
+
+def coordinates_read(node: Any, named: dict[str, Any]) -> set[str]:
+    """Which of 'uv', 'position', 'normal' a node graph reads (following named references)."""
+    from texbake.config.textures import NodeBase, Slope, walk
+
+    needs: set[str] = set()
+    seen: set[str] = set()
+    stack = [node]
+    while stack:
+        for _, item in walk(stack.pop()):
+            if isinstance(item, str):
+                if item in named and item not in seen:
+                    seen.add(item)
+                    stack.append(named[item])
+            elif isinstance(item, NodeBase):
+                needs.add(item.coords)
+                if isinstance(item, Slope):
+                    needs.add("normal")
+    return needs
 
 
 def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None = None,
            base_dir: Path = Path("."), time: float = 0.0) -> np.ndarray:  # fmt: skip
     """(H, W, C) float32 image of a texture node over the unit square, row 0 at the top."""
+    named = dict(named or {})
+    needs = coordinates_read(node, named)
     rows = []
     for row0 in range(0, height, ROWS_PER_CHUNK):
         row1 = min(row0 + ROWS_PER_CHUNK, height)
-        samples = grid_samples(width, height, row0, row1, base_dir=base_dir, named=dict(named or {}), time=time)
+        samples = grid_samples(width, height, row0, row1, needs, base_dir=base_dir, named=named, time=time)
         rows.append(evaluate(node, samples).astype(np.float32).reshape(row1 - row0, width, -1))
     return np.concatenate(rows, axis=0)
 
