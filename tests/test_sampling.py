@@ -192,3 +192,9 @@ def test_magnification_ignores_the_mip_chain():
     chain = build_mip_chain(RAMP)
     uv = np.array([[0.4, 0.55]])
     assert sample_image(chain, uv, mipmap="trilinear", duv=footprint(4, 0.1, 0.1, 1))[0, 0] == pytest.approx(6.3, abs=1e-5)
+
+
+def test_v_up_row_zero_is_the_top():
+    # v close to 1 reads row 0 (values 0..3); v close to 0 reads row 3 (12..15).
+    assert at(0.125, 0.99, filter="nearest") == 0.0
+    assert at(0.125, 0.01, filter="nearest") == 12.0

@@ -228,3 +228,58 @@ def test_contact_sheet_of_the_examples(tmp_path):
     img, _ = read_image(out)
     rows = -(-len(specs) // 6)
     assert img.shape == (8 + rows * (32 + 24 + 8), 8 + 6 * (32 + 8), 3)
+
+
+@pytest.mark.parametrize(
+    "name, pixel_type, channels, colorspace, expect_linear",
+    [
+        ("a.png", "uint8", 3, None, True),  # 8-bit: sRGB by default
+        ("a16.png", "uint16", 1, None, True),  # 16-bit gray: sRGB by default
+        ("a.exr", "half", 4, None, False),  # float: linear by default
+        ("a.tif", "uint8", 3, "lin_rec709", False),  # declared linear
+    ],
+)
+def test_image_formats_and_default_colorspaces(tmp_path, name, pixel_type, channels, colorspace, expect_linear):
+    from texbake.io.images import write_image
+
+    value = 0.5
+    write_image(tmp_path / name, np.full((4, 4, channels), value, np.float32), pixel_type=pixel_type)
+    spec = {"type": "image", "path": name, "filter": "nearest", "mipmap": "none"}
+    if colorspace:
+        spec["colorspace"] = colorspace
+    out = evaluate_texture(spec, uv=np.array([[0.5, 0.5]]), base_dir=tmp_path)
+    assert out.shape == (1, channels)
+    stored = np.round(value * (255 if pixel_type == "uint8" else 65535)) / (255 if pixel_type == "uint8" else 65535)
+    if pixel_type == "half":
+        stored = value
+    expect = convert(np.array([[stored] * 3], np.float32), "srgb_texture", "lin_rec709")[0, 0] if expect_linear else stored
+    np.testing.assert_allclose(out[0, :3] if channels >= 3 else out[0, :1], expect, atol=2e-5)
+    if channels == 4:
+        assert out[0, 3] == pytest.approx(value, abs=1e-3)  # alpha is never color-converted
+
+
+def test_large_texture_baked_small_does_not_alias(tmp_path, write_config):
+    from texbake.io.images import write_image
+
+    checker = (np.indices((1024, 1024)).sum(axis=0) % 2).astype(np.float32)[..., None].repeat(3, axis=2)
+    write_image(tmp_path / "fine.exr", checker, pixel_type="half")
+    means = {}
+    for mipmap in ("none", "trilinear"):
+        config = job_with(f"  t: {{type: image, path: fine.exr, filter: nearest, mipmap: {mipmap}}}", tmp_path, write_config)
+        config = config.rename(tmp_path / f"{mipmap}.yaml")
+        text = config.read_text().replace("resolution: 256", "resolution: 64").replace("output: t.exr", f"output: {mipmap}.exr")
+        config.write_text(text)
+        assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+        img, _ = read_image(tmp_path / f"{mipmap}.exr")
+        means[mipmap] = (img.mean(), img.std())
+    # 16 x 16 texels of the texture per bake texel: mipmapping averages them to 0.5.
+    assert abs(means["trilinear"][0] - 0.5) < 0.01 and means["trilinear"][1] < 0.01
+    # Point sampling lands on texels of one parity only: the whole map aliases to black or white.
+    assert abs(means["none"][0] - 0.5) > 0.4
+
+
+def test_top_level_api():
+    import texbake
+
+    out = texbake.evaluate_texture({"type": "perlin", "coords": "position"}, position=np.array([[3.14, 42, 7]]))
+    assert out[0, 0] == pytest.approx(0.13691995878400012, abs=1e-12)
