@@ -80,7 +80,7 @@ def test_bad_enum_value_suggests(write_config, box_obj):
 def test_unknown_map_type(write_config, box_obj):
     msg = error_of(write_config, VALID.replace("type: normal", "type: normals"))
     assert msg.startswith("job.yaml:19:13: bake.maps[1].type: unknown type 'normals'; did you mean 'normal'?")
-    assert "(valid: albedo, position, normal)" in msg
+    assert "(valid: albedo, position, normal, ao)" in msg
 
 
 def test_wrong_type(write_config, box_obj):
@@ -137,7 +137,7 @@ def test_yaml_is_loaded_safely(write_config):
 
 def test_png_cannot_hold_float(write_config, box_obj):
     msg = error_of(write_config, VALID.replace("output: out/{mesh}_albedo.png", "output: out/a.png\n      pixel_type: half"))
-    assert msg.endswith("bake.maps[0].pixel_type: PNG cannot store half pixels (use uint8 or uint16)")
+    assert msg.endswith("bake.maps[0].output: PNG cannot store half pixels (use uint8 or uint16 in pixel_type)")
 
 
 def test_several_meshes_need_mesh_placeholder(write_config, box_obj):

@@ -1,9 +1,11 @@
 """Bakers: per-texel values of each map type, and how they are stored.
 
-A baker is `bake_x(surface, ctx, spec) -> (N, C) float32` in working units
-(scene-linear color, object-space vectors). Encoding for a file (sRGB for
-color maps, n * 0.5 + 0.5 for normals, bounds-normalized positions) happens
-in `encode`, separately, so float outputs keep the raw values.
+A baker is `bake_x(surface, ctx, spec) -> {output_key: (N, C) float32}` in
+working units (scene-linear color, object-space vectors, AO in [0, 1]). The
+key "output" is the map itself; other keys name the spec field that holds
+the path of an extra output (an AO map's `bent_normal`). Encoding for a file
+(sRGB for color maps, n * 0.5 + 0.5 for normals, bounds-normalized
+positions) happens in `encode`, so float outputs keep the raw values.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.config.schema import AlbedoMap, Job, MapSpec, NormalMap, PositionMap
+from texbake.config.schema import AlbedoMap, AOMap, Job, MapSpec, NormalMap, PositionMap
 from texbake.io.color import SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh
@@ -23,6 +25,8 @@ from texbake.textures.graph import Samples, evaluate
 
 # Texels evaluated at once by texture graphs: bounds their temporaries.
 CHUNK = 1 << 20
+
+Outputs = dict[str, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -34,11 +38,10 @@ class BakeContext:
     base_dir: Path
     face_dposition: np.ndarray
     """(F, 6) per-face position change per texel step (dP/dx, dP/dy)."""
-
-
-def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> np.ndarray:
-    """Base color: the named texture graph at each texel; (N, C) linear."""
-    return evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)
+    scene: object | None = None
+    """The job's RayScene (every mesh), when a map needs rays."""
+    face_normals: np.ndarray | None = None
+    """(F, 3) unit geometric normals of `mesh`, when a map needs rays."""
 
 
 def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.ndarray:
@@ -64,28 +67,52 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.nda
     return np.concatenate(parts)
 
 
-def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> np.ndarray:
+def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
+    """Base color: the named texture graph at each texel; (N, C) linear."""
+    return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}
+
+
+def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outputs:
     """Object-space position; (N, 3)."""
-    return surface.position
+    return {"output": surface.position}
 
 
-def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> np.ndarray:
+def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     """Object-space unit normal; (N, 3)."""
-    return surface.normal
+    return {"output": surface.normal}
+
+
+def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
+    """Ambient occlusion (N, 1), and the bent normal (N, 3) when asked for."""
+    from texbake.bake.ao import bake_ao
+
+    assert ctx.scene is not None and ctx.face_normals is not None
+    result = bake_ao(
+        surface, ctx.scene, ctx.face_normals, samples=spec.samples, max_distance=spec.max_distance,  # type: ignore[arg-type]
+        falloff=spec.falloff, sampler=spec.sampler, seed=spec.seed, bent_normal=spec.bent_normal is not None,
+    )  # fmt: skip
+    out: Outputs = {"output": result.ao[:, None]}
+    if result.bent_normal is not None:
+        out["bent_normal"] = result.bent_normal
+    return out
 
 
 @dataclass(frozen=True)
 class MapKind:
-    """A map type: its baker and whether it holds color (color-managed) or data."""
+    """A map type: its baker, whether it holds color (color-managed), whether it casts rays."""
 
-    bake: Callable[[Surface, BakeContext, MapSpec], np.ndarray]
+    bake: Callable[[Surface, BakeContext, MapSpec], Outputs]
     is_color: bool
+    needs_rays: bool = False
+    background: float = 0.0
+    """Value of texels outside every chart and beyond the margin."""
 
 
 MAP_KINDS: dict[str, MapKind] = {
     "albedo": MapKind(bake_albedo, is_color=True),  # type: ignore[arg-type]
     "position": MapKind(bake_position, is_color=False),  # type: ignore[arg-type]
     "normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
+    "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),  # type: ignore[arg-type]
 }
 
 
@@ -104,24 +131,23 @@ def output_colorspace(spec: MapSpec, pixel_type: str, working: str) -> str | Non
     return SRGB if pixel_type in INTEGER_TYPES else working
 
 
-def encode(
-    values: np.ndarray, spec: MapSpec, pixel_type: str, ctx: BakeContext, ocio_config: str | None
-) -> np.ndarray:
+def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: BakeContext) -> np.ndarray:
     """Per-texel values as they are stored in the file.
 
     Color maps are converted from the working space to the output color space
-    (OCIO). Data maps are never color-converted; in integer files normals are
-    n * 0.5 + 0.5 and positions are normalized to the mesh's bounding box.
+    (OCIO). Data maps are never color-converted; in integer files normals
+    (and bent normals) are n * 0.5 + 0.5 and positions are normalized to the
+    mesh's bounding box.
     """
     integer = pixel_type in INTEGER_TYPES
     working = ctx.job.color.working_space
-    if MAP_KINDS[spec.type].is_color:
+    if key == "output" and MAP_KINDS[spec.type].is_color:
         dst = output_colorspace(spec, pixel_type, working)
         assert dst is not None
-        return convert(values, working, dst, ocio_config)
+        return convert(values, working, dst, ctx.job.color.config)
     if not integer:
         return values
-    if isinstance(spec, NormalMap):
+    if isinstance(spec, NormalMap) or key == "bent_normal":
         return values * 0.5 + 0.5
     if isinstance(spec, PositionMap):
         lo, hi = ctx.mesh.bounds

@@ -272,6 +272,9 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     errors += _texture_errors(job, base_dir)
 
     # Maps: texture references, output paths, no two maps on one file.
+    baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
+    if baked_meshes == 0:
+        errors.append((("meshes",), "every mesh is shadow_only: nothing to bake"))
     outputs: dict[str, int] = {}
     formatter = string.Formatter()
     for i, m in enumerate(job.bake.maps):
@@ -283,34 +286,41 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                     + (f" (defined: {', '.join(job.textures)})" if job.textures else " (none defined)"),
                 )
             )
-        try:
-            fields = [f for _, f, _, _ in formatter.parse(m.output) if f is not None]
-        except ValueError as exc:
-            errors.append((("bake", "maps", i, "output"), f"bad placeholder in '{m.output}': {exc}"))
-            continue
-        bad = [f for f in fields if f not in OUTPUT_FIELDS]
-        if bad:
-            errors.append(
-                (
-                    ("bake", "maps", i, "output"),
-                    f"unknown placeholder '{{{bad[0]}}}'{_suggest(bad[0], OUTPUT_FIELDS)}"
-                    f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})",
-                )
-            )
-            continue
-        ext = Path(m.output).suffix.lower()
-        if ext not in OUTPUT_IMAGE_EXTENSIONS:
-            errors.append(
-                (("bake", "maps", i, "output"), f"unsupported image format '{ext}' (valid: {', '.join(OUTPUT_IMAGE_EXTENSIONS)})")
-            )
-        if ext == ".png" and m.pixel_type in ("half", "float"):
-            errors.append((("bake", "maps", i, "pixel_type"), f"PNG cannot store {m.pixel_type} pixels (use uint8 or uint16)"))
-        if len(job.meshes) > 1 and "mesh" not in fields:
-            errors.append((("bake", "maps", i, "output"), "several meshes need '{mesh}' in the output path"))
-        if m.output in outputs:
-            errors.append((("bake", "maps", i, "output"), f"bake.maps[{outputs[m.output]}] writes the same file"))
-        outputs[m.output] = i
+        paths = [("output", m.output)]
+        if getattr(m, "bent_normal", None):
+            paths.append(("bent_normal", m.bent_normal))
+        for key, path in paths:
+            loc = ("bake", "maps", i, key)
+            problem = _output_problem(path, m.pixel_type, baked_meshes > 1, formatter)
+            if problem:
+                errors.append((loc, problem))
+            elif path in outputs:
+                errors.append((loc, f"bake.maps[{outputs[path]}] writes the same file"))
+            outputs.setdefault(path, i)
     return errors
+
+
+def _output_problem(path: str, pixel_type: str | None, several_meshes: bool, formatter: string.Formatter) -> str | None:
+    """What is wrong with an output path template, if anything."""
+    try:
+        fields = [f for _, f, _, _ in formatter.parse(path) if f is not None]
+    except ValueError as exc:
+        return f"bad placeholder in '{path}': {exc}"
+    bad = [f for f in fields if f not in OUTPUT_FIELDS]
+    if bad:
+        return (
+            f"unknown placeholder '{{{bad[0]}}}'{_suggest(bad[0], OUTPUT_FIELDS)}"
+            f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})"
+        )
+    ext = Path(path).suffix.lower()
+    if ext not in OUTPUT_IMAGE_EXTENSIONS:
+        return f"unsupported image format '{ext}' (valid: {', '.join(OUTPUT_IMAGE_EXTENSIONS)})"
+    if ext == ".png" and pixel_type in ("half", "float"):
+        return f"PNG cannot store {pixel_type} pixels (use uint8 or uint16 in pixel_type)"
+    if several_meshes and "mesh" not in fields:
+        return "several meshes need '{mesh}' in the output path"
+    return None
+
 
 
 def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:

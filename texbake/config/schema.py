@@ -51,6 +51,9 @@ class MeshSpec(StrictModel):
     primitive: Literal["box", "sphere", "torus", "plane", "cylinder"] | None = None
     """A built-in unit-sized primitive instead of a file."""
 
+    shadow_only: bool = False
+    """Only occludes rays of the other meshes' bakes (a ground plane, a neighbour); gets no maps."""
+
     @model_validator(mode="after")
     def _one_source(self) -> MeshSpec:
         if (self.path is None) == (self.primitive is None):
@@ -137,7 +140,32 @@ class NormalMap(MapOutput):
     """Coordinate space of the normals."""
 
 
-MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap], Field(discriminator="type")]
+class AOMap(MapOutput):
+    """Ambient occlusion (a data map, one channel): the cosine-weighted share of the hemisphere that is open."""
+
+    type: Literal["ao"]
+    """Map type."""
+
+    samples: int = Field(default=64, ge=1, le=65536)
+    """Rays per texel."""
+
+    max_distance: float | None = Field(default=None, gt=0)
+    """Occluders farther than this do not count; default: the scene's bounding-box diagonal."""
+
+    falloff: Literal["none", "linear", "smooth"] = "none"
+    """How much an occluder at distance t counts: fully (none), 1 - t/max (linear), or a smoothstep of it."""
+
+    sampler: Literal["sobol", "random"] = "sobol"
+    """Hemisphere sample pattern: scrambled Sobol' (low discrepancy) or independent random points."""
+
+    seed: int = 0
+    """Seed of the sample pattern and of each texel's rotation of it."""
+
+    bent_normal: str | None = None
+    """Also write the bent normal (mean open direction, object space) to this path; placeholders as in `output`."""
+
+
+MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap, AOMap], Field(discriminator="type")]
 
 
 class BakeSpec(StrictModel):

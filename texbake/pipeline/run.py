@@ -16,7 +16,8 @@ import numpy as np
 
 from texbake._version import __version__
 from texbake.config.loader import LoadedJob
-from texbake.config.schema import AlbedoMap, MapSpec, MeshSpec
+from texbake.bake.maps import MAP_KINDS
+from texbake.config.schema import AlbedoMap, MeshSpec
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 
@@ -153,22 +154,56 @@ def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | No
     summary = JobSummary(
         config=str(job.path), config_hash=job.config_hash, version=__version__, resolution=(width, height)
     )
-    with OutputSet() as outputs:
-        for mesh_spec in spec.meshes:
-            summary.meshes.append(_bake_mesh(mesh_spec, job, out_dir, outputs, summary.warnings, progress))
+    # Every mesh is loaded first: ray-traced maps see all of them in one scene.
+    load_seconds: dict[str, float] = {}
+    meshes = []
+    for mesh_spec in spec.meshes:
+        with _Timer(mesh_spec.label, load_seconds, progress).stage("load"):
+            meshes.append(_load(mesh_spec, job))
+    scene = None
+    if any(MAP_KINDS[m.type].needs_rays for m in spec.bake.maps):
+        from texbake.raytrace.scene import RayScene
+
+        with _Timer("scene", load_seconds, progress).stage("scene"):
+            scene = RayScene(meshes, threads=_threads())
+    try:
+        with OutputSet() as outputs:
+            for mesh_spec, mesh in zip(spec.meshes, meshes):
+                if mesh_spec.shadow_only:
+                    continue
+                seconds = {"load": load_seconds.pop("load", 0.0)}
+                if "scene" in load_seconds:
+                    seconds["scene"] = load_seconds.pop("scene")
+                summary.meshes.append(
+                    _bake_mesh(mesh_spec, mesh, scene, job, out_dir, outputs, summary.warnings, progress, seconds)
+                )
+    finally:
+        if scene is not None:
+            scene.close()
     summary.seconds = time.perf_counter() - start
     return summary
 
 
+def _threads() -> int:
+    """Worker threads: what the compiled kernels were given (--threads)."""
+    import numba
+
+    return numba.get_num_threads()
+
+
 def _bake_mesh(
     mesh_spec: MeshSpec,
+    mesh: Any,
+    scene: Any,
     job: LoadedJob,
     out_dir: Path | None,
     outputs: OutputSet,
     warnings: list[str],
     progress: Progress | None,
+    seconds: dict[str, float],
 ) -> MeshSummary:
-    from texbake.bake.maps import MAP_KINDS, BakeContext, default_pixel_type, encode, output_colorspace
+    from texbake.bake.ao import geometric_normals
+    from texbake.bake.maps import BakeContext, default_pixel_type, encode, output_colorspace
     from texbake.bake.padding import dilate
     from texbake.bake.rasterize import face_position_derivatives, rasterize
     from texbake.io.images import write_image
@@ -176,11 +211,8 @@ def _bake_mesh(
 
     spec = job.spec
     width, height = spec.bake.resolution
-    seconds: dict[str, float] = {}
     timer = _Timer(mesh_spec.label, seconds, progress)
 
-    with timer.stage("load"):
-        mesh = _load(mesh_spec, job)
     with timer.stage("uv"):
         if spec.uv.mode == "existing":
             layout = existing_layout(mesh)
@@ -215,37 +247,40 @@ def _bake_mesh(
     ctx = BakeContext(
         mesh=mesh, job=spec, base_dir=job.base_dir,
         face_dposition=face_position_derivatives(mesh, layout, width, height),
-    )
+        scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
+    )  # fmt: skip
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None
     albedo_path: Path | None = None
     first_dir: Path | None = None
     for map_spec in spec.bake.maps:
         kind = MAP_KINDS[map_spec.type]
-        final = output_path(map_spec.output, job, mesh.name, map_spec.type, out_dir)
-        first_dir = first_dir or final.parent
         pixel_type = map_spec.pixel_type or default_pixel_type(map_spec.output)
         with timer.stage(map_spec.type):
-            values = kind.bake(surface, ctx, map_spec)
-            stored = encode(values, map_spec, pixel_type, ctx, spec.color.config)
-            image = dilate(surface.to_image(stored), covered, spec.bake.margin)
-        with timer.stage("write"):
-            colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space)
-            extra = _map_metadata(map_spec, mesh, pixel_type)
-            write_image(
-                outputs.path(final),
-                image,
-                pixel_type=pixel_type,
-                compression=map_spec.compression if final.suffix.lower() == ".exr" else None,
-                colorspace=colorspace,
-                metadata={**metadata, "texbake:map": map_spec.type, **extra},
-            )
-        result.outputs.append(
-            OutputInfo(str(final), map_spec.type, width, height, image.shape[2], pixel_type, colorspace)
-        )
+            baked = kind.bake(surface, ctx, map_spec)
+        for key, values in baked.items():
+            template = map_spec.output if key == "output" else getattr(map_spec, key)
+            final = output_path(template, job, mesh.name, map_spec.type, out_dir)
+            first_dir = first_dir or final.parent
+            label = map_spec.type if key == "output" else key
+            with timer.stage(map_spec.type):
+                stored = encode(values, map_spec, key, pixel_type, ctx)
+                image = dilate(surface.to_image(stored, fill=kind.background if key == "output" else 0.0),
+                               covered, spec.bake.margin)  # fmt: skip
+            with timer.stage("write"):
+                colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if key == "output" else None
+                write_image(
+                    outputs.path(final),
+                    image,
+                    pixel_type=pixel_type,
+                    compression=map_spec.compression if final.suffix.lower() == ".exr" else None,
+                    colorspace=colorspace,
+                    metadata={**metadata, "texbake:map": label, **_map_metadata(label, mesh, pixel_type)},
+                )
+            result.outputs.append(OutputInfo(str(final), label, width, height, image.shape[2], pixel_type, colorspace))
         if isinstance(map_spec, AlbedoMap) and albedo_srgb is None:
-            albedo_path = final
-            albedo_srgb = _srgb8(values, surface, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
+            albedo_path = output_path(map_spec.output, job, mesh.name, map_spec.type, out_dir)
+            albedo_srgb = _srgb8(baked["output"], surface, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
 
     if spec.bake.mesh_output and spec.bake.mesh_formats:
         with timer.stage("mesh"):
@@ -257,14 +292,14 @@ def _bake_mesh(
     return result
 
 
-def _map_metadata(map_spec: MapSpec, mesh: Any, pixel_type: str) -> dict[str, str]:
+def _map_metadata(label: str, mesh: Any, pixel_type: str) -> dict[str, str]:
     """How to decode a data map: positions in integer files are bounds-normalized."""
     from texbake.io.images import INTEGER_TYPES
 
-    if map_spec.type == "position" and pixel_type in INTEGER_TYPES:
+    if label == "position" and pixel_type in INTEGER_TYPES:
         lo, hi = mesh.bounds
         return {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
-    if map_spec.type == "normal":
+    if label in ("normal", "bent_normal"):
         return {"texbake:normal_encoding": "n*0.5+0.5" if pixel_type in INTEGER_TYPES else "raw"}
     return {}
 
