@@ -16,8 +16,8 @@ from texbake.bake.surface import Surface
 from texbake.raytrace.sampling import base_pattern, hemisphere_rays
 from texbake.raytrace.scene import RayScene
 
-# Rays traced per batch: bounds memory (about 30 bytes a ray) for any map size.
-RAYS_PER_BATCH = 1 << 21
+# Rays per task (one worker thread generates, traces and reduces them): about 30 bytes a ray.
+RAYS_PER_TASK = 1 << 17
 
 
 @dataclass(frozen=True)
@@ -78,10 +78,12 @@ def bake_ao(
     ao = np.empty(n, np.float32)
     bent = np.empty((n, 3), np.float32) if bent_normal else None
     offsets = offset_normals(surface, face_normals)
-    texels_per_batch = max(1, RAYS_PER_BATCH // samples)
     ids = surface.linear_index
-    for start in range(0, n, texels_per_batch):
-        stop = min(start + texels_per_batch, n)
+    per_task = max(1, RAYS_PER_TASK // samples)
+
+    def task(start: int) -> None:
+        # Generate, trace and reduce one run of texels on this worker thread.
+        stop = min(start + per_task, n)
         count = (stop - start) * samples
         origins = np.empty((count, 3), np.float32)
         directions = np.empty((count, 3), np.float32)
@@ -90,16 +92,17 @@ def bake_ao(
             pattern, np.uint64(seed), np.float32(scene.epsilon), origins, directions,
         )  # fmt: skip
         if falloff == "none":
-            blocked = scene.occluded(origins, directions, reach).astype(np.float32)
+            open_ = 1.0 - scene.occluded_batch(origins, directions, reach).reshape(-1, samples).astype(np.float32)
         else:
-            t = scene.intersect(origins, directions, reach).t
+            t = scene.intersect_batch(origins, directions, reach)
             x = np.clip(t / reach, 0.0, 1.0)
             weight = 1.0 - x if falloff == "linear" else 1.0 - x * x * (3 - 2 * x)
-            blocked = np.where(np.isfinite(t), weight, 0.0).astype(np.float32)
-        open_ = 1.0 - blocked.reshape(-1, samples)
+            open_ = 1.0 - np.where(np.isfinite(t), weight, 0.0).astype(np.float32).reshape(-1, samples)
         ao[start:stop] = open_.mean(axis=1)
         if bent is not None:
-            d = (directions.reshape(-1, samples, 3) * open_[..., None]).sum(axis=1)
+            d = np.einsum("tsk,ts->tk", directions.reshape(-1, samples, 3), open_)
             length = np.linalg.norm(d, axis=1, keepdims=True)
             bent[start:stop] = np.where(length > 0, d / np.where(length > 0, length, 1), surface.normal[start:stop])
+
+    scene.map(task, range(0, n, per_task))
     return AOResult(ao=ao, bent_normal=bent)

@@ -60,7 +60,7 @@ def _frame(nx, ny, nz):
     return 1.0 + sign * nx * nx * a, sign * b, -sign * nx, b, sign + ny * ny * a, -ny
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def hemisphere_rays(position, normal, offset_normal, texel_ids, pattern, seed, epsilon, origins, directions):
     """Cosine-weighted rays, `samples` per texel, texel-major.
 
@@ -76,7 +76,8 @@ def hemisphere_rays(position, normal, offset_normal, texel_ids, pattern, seed, e
     """
     t_count = position.shape[0]
     s_count = pattern.shape[0]
-    for k in numba.prange(t_count):
+    # Serial and GIL-free: callers run one batch per worker thread.
+    for k in range(t_count):
         h = _hash(np.uint64(texel_ids[k]) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(seed))
         shift_u = _unit(h)
         shift_v = _unit(_hash(h))

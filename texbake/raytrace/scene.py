@@ -15,10 +15,14 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Callable, Iterable, TypeVar
 
 import numpy as np
 
 from texbake.io.meshes import Mesh
+
+T = TypeVar("T")
+R = TypeVar("R")
 
 # Ray origin offset, as a fraction of the scene diagonal.
 EPSILON_FRACTION = 2e-5
@@ -93,11 +97,19 @@ class RayScene:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _map(self, fn, n: int) -> list:
-        spans = [(s, min(s + RAYS_PER_TASK, n)) for s in range(0, n, RAYS_PER_TASK)]
-        if self._pool is None or len(spans) == 1:
-            return [fn(a, b) for a, b in spans]
-        return list(self._pool.map(lambda ab: fn(*ab), spans))
+    def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
+        """fn over items on the scene's threads (in order); fn may call the `*_batch` queries."""
+        items = list(items)
+        if self._pool is None or len(items) == 1:
+            return [fn(x) for x in items]
+        return list(self._pool.map(fn, items))
+
+    def _map(self, fn: Callable[[int, int], None], n: int) -> None:
+        self.map(lambda ab: fn(*ab), [(s, min(s + RAYS_PER_TASK, n)) for s in range(0, n, RAYS_PER_TASK)])
+
+    def occluded_batch(self, origins: np.ndarray, directions: np.ndarray, tmax: float) -> np.ndarray:
+        """`occluded` on the calling thread: for work already split over `map`."""
+        return self._scene.run(origins, directions, dists=float(tmax), query="OCCLUDED") != -1
 
     def occluded(self, origins: np.ndarray, directions: np.ndarray, tmax: float | np.ndarray) -> np.ndarray:
         """Whether anything lies along each ray within (0, tmax].
@@ -147,3 +159,8 @@ class RayScene:
         mesh = np.searchsorted(self.face_offsets, face, side="right").astype(np.int32) - 1
         mesh[miss] = -1
         return Hits(t=t, face=face, mesh=mesh, bary=bary, geometric_normal=ng)
+
+    def intersect_batch(self, origins: np.ndarray, directions: np.ndarray, tmax: float) -> np.ndarray:
+        """Distance to the closest hit on the calling thread; (N,) float32, inf for a miss."""
+        r = self._scene.run(origins, directions, dists=float(min(tmax, 3e38)), query="DISTANCE")
+        return np.where(r >= np.float32(min(tmax, 3e38)), np.float32(np.inf), r).astype(np.float32)
