@@ -66,7 +66,7 @@ def test_quickstart_checker_is_srgb_encoded_and_padded(quickstart):
 def test_quickstart_normals_and_positions(quickstart):
     out, _ = quickstart
     normal, info = read_image(out / "out" / "crate_normal.exr")
-    assert info.pixel_type == "half" and info.colorspace is None
+    assert info.pixel_type == "half" and info.colorspace in ("Raw", "data")  # a data map
     n = normal.reshape(-1, 3)
     n = n[np.abs(n).sum(axis=1) > 0]
     # A flat-shaded box: every texel holds one of the six axis directions.

@@ -18,7 +18,7 @@ import numpy as np
 
 from texbake.bake.surface import Surface
 from texbake.config.schema import AlbedoMap, AOMap, Job, MapSpec, NormalMap, PositionMap
-from texbake.io.color import SRGB, convert
+from texbake.io.color import DATA, SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh
 from texbake.textures.graph import Samples, evaluate
@@ -121,10 +121,10 @@ def default_pixel_type(output: str) -> str:
     return "half" if output.lower().endswith(".exr") else "uint8"
 
 
-def output_colorspace(spec: MapSpec, pixel_type: str, working: str) -> str | None:
-    """Color space a map's file is written in; None for data maps."""
+def output_colorspace(spec: MapSpec, pixel_type: str, working: str) -> str:
+    """Color space a map's file is tagged with; data maps are `Raw` (PNGs get no sRGB/gAMA chunks)."""
     if not MAP_KINDS[spec.type].is_color:
-        return None
+        return DATA
     explicit = getattr(spec, "colorspace", None)
     if explicit:
         return explicit

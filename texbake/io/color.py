@@ -17,6 +17,7 @@ from texbake.errors import ConfigError
 
 LINEAR = "lin_rec709"
 SRGB = "srgb_texture"
+DATA = "Raw"  # tag of data maps: never color-converted
 BUILTIN_CONFIG = "ocio://default"
 
 

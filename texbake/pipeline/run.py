@@ -206,6 +206,7 @@ def _bake_mesh(
     from texbake.bake.maps import BakeContext, default_pixel_type, encode, output_colorspace
     from texbake.bake.padding import dilate
     from texbake.bake.rasterize import face_position_derivatives, rasterize
+    from texbake.io.color import DATA
     from texbake.io.images import write_image
     from texbake.uv import existing_layout, unwrap
 
@@ -255,11 +256,12 @@ def _bake_mesh(
     first_dir: Path | None = None
     for map_spec in spec.bake.maps:
         kind = MAP_KINDS[map_spec.type]
-        pixel_type = map_spec.pixel_type or default_pixel_type(map_spec.output)
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
         for key, values in baked.items():
             template = map_spec.output if key == "output" else getattr(map_spec, key)
+            # `pixel_type` is the main output's; extra outputs take their format's default.
+            pixel_type = (map_spec.pixel_type if key == "output" else None) or default_pixel_type(template)
             final = output_path(template, job, mesh.name, map_spec.type, out_dir)
             first_dir = first_dir or final.parent
             label = map_spec.type if key == "output" else key
@@ -268,7 +270,7 @@ def _bake_mesh(
                 image = dilate(surface.to_image(stored, fill=kind.background if key == "output" else 0.0),
                                covered, spec.bake.margin)  # fmt: skip
             with timer.stage("write"):
-                colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if key == "output" else None
+                colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if key == "output" else DATA
                 write_image(
                     outputs.path(final),
                     image,
