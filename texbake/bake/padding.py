@@ -1,8 +1,86 @@
-"""Edge padding: grow every chart outward so filtering and mips never see the background."""
+"""Edge padding: grow every chart outward so filtering and mips never see the background.
+
+Each uncovered texel within `margin` texels (Euclidean) of a chart takes the
+value of its nearest covered texel. The nearest texel comes from an exact,
+separable Euclidean nearest-neighbour transform (Felzenszwalb & Huttenlocher,
+"Distance Transforms of Sampled Functions", 2012): per column the nearest
+covered row, then per row the lower envelope of parabolas. O(W H), two
+parallel passes, one int32 array of scratch.
+"""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
+
+
+@numba.njit(cache=True, parallel=True)
+def _nearest_rows(covered, margin):
+    """For each texel, the nearest covered row in its column within `margin`, else -1."""
+    h, w = covered.shape
+    near = np.full((h, w), -1, dtype=np.int32)
+    for x in numba.prange(w):
+        last = -1
+        for y in range(h):
+            if covered[y, x]:
+                last = y
+            if last >= 0 and y - last <= margin:
+                near[y, x] = last
+        last = -1
+        for y in range(h - 1, -1, -1):
+            if covered[y, x]:
+                last = y
+            if last >= 0 and last - y <= margin:
+                if near[y, x] < 0 or (last - y) < (y - near[y, x]):
+                    near[y, x] = last
+    return near
+
+
+@numba.njit(cache=True, parallel=True)
+def _fill_rows(image, covered, near, margin):
+    """Per row: lower envelope of parabolas (x - x')^2 + dy(x')^2, then copy from the argmin."""
+    h, w, c = image.shape
+    limit = margin * margin
+    for y in numba.prange(h):
+        # Sites: columns with a covered texel within `margin` rows; f = dy^2.
+        v = np.empty(w, dtype=np.int64)  # envelope's site columns
+        z = np.empty(w + 1, dtype=np.float64)  # boundaries between parabolas
+        f = np.empty(w, dtype=np.float64)
+        k = -1
+        for x in range(w):
+            r = near[y, x]
+            if r < 0:
+                continue
+            f[x] = float((y - r) * (y - r))
+            if k < 0:
+                k = 0
+                v[0] = x
+                z[0] = -np.inf
+                z[1] = np.inf
+                continue
+            # Pop parabolas the new one hides (z[0] = -inf stops the loop at the first).
+            s = ((f[x] + x * x) - (f[v[k]] + v[k] * v[k])) / (2.0 * (x - v[k]))
+            while s <= z[k]:
+                k -= 1
+                s = ((f[x] + x * x) - (f[v[k]] + v[k] * v[k])) / (2.0 * (x - v[k]))
+            k += 1
+            v[k] = x
+            z[k] = s
+            z[k + 1] = np.inf
+        if k < 0:
+            continue
+        j = 0
+        for x in range(w):
+            if covered[y, x]:
+                continue
+            while z[j + 1] < x:
+                j += 1
+            q = v[j]
+            d = (x - q) * (x - q) + f[q]
+            if d <= limit:
+                src_y = near[y, q]
+                for ch in range(c):
+                    image[y, x, ch] = image[src_y, q, ch]
 
 
 def dilate(image: np.ndarray, covered: np.ndarray, margin: int) -> np.ndarray:
@@ -17,20 +95,13 @@ def dilate(image: np.ndarray, covered: np.ndarray, margin: int) -> np.ndarray:
 
     Returns
     -------
-    (H, W, C) array, a new image; texels farther than `margin` keep their value.
+    (H, W, C) float32, a new image; texels farther than `margin` keep their value.
     """
-    from scipy.ndimage import distance_transform_edt
-
-    out = image.copy()
+    out = np.array(image, dtype=np.float32, copy=True, order="C")
     if margin <= 0 or covered.all() or not covered.any():
         return out
-    # Work only on the box around the charts, grown by the margin.
-    rows, cols = np.flatnonzero(covered.any(axis=1)), np.flatnonzero(covered.any(axis=0))
-    r0, r1 = max(rows[0] - margin, 0), min(rows[-1] + margin + 1, covered.shape[0])
-    c0, c1 = max(cols[0] - margin, 0), min(cols[-1] + margin + 1, covered.shape[1])
-    box = covered[r0:r1, c0:c1]
-    distance, (near_r, near_c) = distance_transform_edt(~box, return_indices=True)
-    fill = (distance > 0) & (distance <= margin)
-    sub = out[r0:r1, c0:c1]
-    sub[fill] = sub[near_r[fill], near_c[fill]]
+    mask = np.ascontiguousarray(covered, dtype=np.bool_)
+    near = _nearest_rows(mask, int(margin))
+    # Sources are covered texels only, which the fill never writes: safe to fill in place.
+    _fill_rows(out, mask, near, int(margin))
     return out

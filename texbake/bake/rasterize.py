@@ -147,7 +147,7 @@ def _emit(xy, faces, width, height, offsets, out_pixel, out_face, out_bary):
 @numba.njit(cache=True)
 def _first_owner(pixel, width, height):
     """keep[k]: row k is the first to cover its texel; dup[k]: it is not."""
-    owner = np.full(width * height, -1, dtype=np.int64)
+    owner = np.full(width * height, -1, dtype=np.int32)
     n = pixel.shape[0]
     keep = np.ones(n, dtype=np.bool_)
     overlapped = np.zeros(width * height, dtype=np.bool_)
@@ -251,17 +251,13 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
     position = interpolate(np.ascontiguousarray(mesh.positions, dtype=np.float64), corners, face, bary)
     normal = interpolate(np.ascontiguousarray(mesh.normals, dtype=np.float64), corners, face, bary)
     _normalize_rows(normal)
-    uv = np.empty((len(pixel), 2), dtype=np.float32)
-    uv[:, 0] = (pixel[:, 0] + 0.5) / width
-    uv[:, 1] = 1.0 - (pixel[:, 1] + 0.5) / height
-
     corner_uv = layout.uv[layout.faces]  # (F, 3, 2)
     xy = pixel_coordinates(layout.uv, width, height)[layout.faces]
     area = (xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1]) - (xy[:, 1, 1] - xy[:, 0, 1]) * (
         xy[:, 2, 0] - xy[:, 0, 0]
     )
     surface = Surface(
-        width=width, height=height, pixel=pixel, face=face, bary=bary, uv=uv, position=position, normal=normal
+        width=width, height=height, pixel=pixel, face=face, bary=bary, position=position, normal=normal
     )
     stats = RasterStats(
         covered=len(pixel),

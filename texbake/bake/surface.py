@@ -22,8 +22,6 @@ class Surface:
         Mesh face the texel center falls in.
     bary : (N, 3) float32
         Barycentric coordinates of the texel center in that face (sum to 1).
-    uv : (N, 2) float32
-        UV of the texel center, ((i + 0.5) / W, 1 - (j + 0.5) / H).
     position : (N, 3) float32
         Object-space position.
     normal : (N, 3) float32
@@ -35,7 +33,6 @@ class Surface:
     pixel: np.ndarray
     face: np.ndarray
     bary: np.ndarray
-    uv: np.ndarray
     position: np.ndarray
     normal: np.ndarray
 
@@ -65,6 +62,14 @@ class Surface:
         """Consecutive pieces of at most `size` rows (views, no copies)."""
         for start in range(0, len(self), size):
             yield self[start : start + size]
+
+    @property
+    def uv(self) -> np.ndarray:
+        """(N, 2) float32: UV of each texel center, ((i + 0.5) / W, 1 - (j + 0.5) / H); computed on use."""
+        uv = np.empty((len(self), 2), dtype=np.float32)
+        uv[:, 0] = (self.pixel[:, 0] + 0.5) / self.width
+        uv[:, 1] = 1.0 - (self.pixel[:, 1] + 0.5) / self.height
+        return uv
 
     @property
     def linear_index(self) -> np.ndarray:
