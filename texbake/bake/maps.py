@@ -17,11 +17,11 @@ from typing import Callable
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.config.schema import AlbedoMap, AOMap, Job, MapSpec, NormalMap, PositionMap
+from texbake.config.schema import AlbedoMap, AOMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap
 from texbake.io.color import DATA, SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh
-from texbake.textures.graph import Samples, evaluate
+from texbake.textures.graph import Samples, value
 
 # Texels evaluated at once by texture graphs: bounds their temporaries.
 CHUNK = 1 << 20
@@ -42,10 +42,14 @@ class BakeContext:
     """The job's RayScene (every mesh), when a map needs rays."""
     face_normals: np.ndarray | None = None
     """(F, 3) unit geometric normals of `mesh`, when a map needs rays."""
+    shading: object | None = None
+    """Materials of every mesh at ray hits (light maps)."""
+    albedo: object = 0.8
+    """This mesh's albedo Value (radiosity)."""
 
 
 def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.ndarray:
-    """A texture graph on every texel of a Surface, in chunks; (N, C) float32."""
+    """A texture graph (or any Value: number, color, name) on every texel of a Surface, in chunks; (N, C) float32."""
     # One texel step: u grows by 1/W to the right, v falls by 1/H downwards.
     step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])
     parts = []
@@ -61,7 +65,8 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.nda
             working_space=ctx.job.color.working_space,
             ocio_config=ctx.job.color.config,
         )
-        parts.append(evaluate(node, samples).astype(np.float32))  # type: ignore[arg-type]
+        got = value(node, samples)  # type: ignore[arg-type]
+        parts.append(np.broadcast_to(got, (len(chunk), got.shape[1])).astype(np.float32))
     if not parts:
         return np.zeros((0, 3), np.float32)
     return np.concatenate(parts)
@@ -97,6 +102,34 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     return out
 
 
+def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
+    """Irradiance, radiosity or a composite with a base texture; (N, 3) linear HDR, plus validity."""
+    from texbake.bake.ao import offset_normals
+    from texbake.bake.lightmap import bake_lightmap
+
+    assert ctx.scene is not None and ctx.face_normals is not None
+    result = bake_lightmap(
+        surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]
+        samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
+        leak_threshold=spec.leak_threshold, seed=spec.seed, base_dir=ctx.base_dir,
+        working=ctx.job.color.working_space, ocio=ctx.job.color.config,
+    )  # fmt: skip
+    values = result.irradiance
+    if spec.composite is not None:
+        values = values * _rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
+    elif spec.output_quantity == "radiosity":
+        values = values * _rgb(evaluate_surface(ctx.albedo, surface, ctx))
+    if spec.denoise:
+        from texbake.bake.denoise import denoise_lightmap
+
+        values = denoise_lightmap(values, surface, result.valid)
+    return {"output": (values * 2.0**spec.exposure).astype(np.float32), "valid": result.valid}
+
+
+def _rgb(values: np.ndarray) -> np.ndarray:
+    return values[:, :3] if values.shape[1] >= 3 else np.repeat(values[:, :1], 3, axis=1)
+
+
 @dataclass(frozen=True)
 class MapKind:
     """A map type: its baker, whether it holds color (color-managed), whether it casts rays."""
@@ -113,6 +146,8 @@ MAP_KINDS: dict[str, MapKind] = {
     "position": MapKind(bake_position, is_color=False),  # type: ignore[arg-type]
     "normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
     "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),  # type: ignore[arg-type]
+    # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
+    "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
 }
 
 

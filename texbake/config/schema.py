@@ -18,7 +18,8 @@ from typing import Annotated, Literal, Union
 from pydantic import BeforeValidator, Field, model_validator
 
 from texbake.config.base import StrictModel
-from texbake.config.textures import TextureNode
+from texbake.config.lights import Light
+from texbake.config.textures import TextureNode, Value
 
 # Hard limits that stop a typo from asking for 100 GB before any work starts.
 MAX_RESOLUTION = 16384
@@ -53,6 +54,15 @@ class MeshSpec(StrictModel):
 
     shadow_only: bool = False
     """Only occludes rays of the other meshes' bakes (a ground plane, a neighbour); gets no maps."""
+
+    albedo: Value = 0.8
+    """Diffuse reflectance seen by light-map bounces and `radiosity`: a number, a color or a texture."""
+
+    emission: Value | None = None
+    """Emitted radiance (both sides), W/(m^2 sr): a color or a texture; found by light-map rays."""
+
+    emission_strength: float = Field(default=1.0, ge=0)
+    """Multiplies `emission`."""
 
     @model_validator(mode="after")
     def _one_source(self) -> MeshSpec:
@@ -165,7 +175,42 @@ class AOMap(MapOutput):
     """Also write the bent normal (mean open direction, object space) to this path; placeholders as in `output`."""
 
 
-MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap, AOMap], Field(discriminator="type")]
+class LightmapMap(MapOutput):
+    """Light map: irradiance from the job's lights, path-traced with bounces (linear HDR; EXR by default)."""
+
+    type: Literal["lightmap"]
+    """Map type."""
+
+    samples: int = Field(default=64, ge=1, le=65536)
+    """Paths per texel."""
+
+    bounces: int = Field(default=2, ge=0, le=64)
+    """Indirect bounces between surfaces (0: direct light only)."""
+
+    russian_roulette: int = Field(default=2, ge=1)
+    """Bounce from which paths are randomly ended in proportion to their throughput."""
+
+    output_quantity: Literal["irradiance", "radiosity"] = "irradiance"
+    """irradiance E (W/m^2), or radiosity: the mesh's albedo times E."""
+
+    composite: str | None = None
+    """Name of a base texture the light map is multiplied with (as engines do), instead of the raw quantity."""
+
+    exposure: float = 0.0
+    """Stops: values are multiplied by 2^exposure before they are stored."""
+
+    leak_threshold: float = Field(default=0.5, gt=0, le=1)
+    """A texel whose first rays hit back faces more often than this sits inside geometry: it is invalid
+    and filled from its valid neighbours."""
+
+    denoise: bool = False
+    """Denoise with Intel Open Image Denoise (PyPI pyoidn) when installed, guided by albedo and normal."""
+
+    seed: int = 0
+    """Seed of the paths' random numbers."""
+
+
+MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap], Field(discriminator="type")]
 
 
 class BakeSpec(StrictModel):
@@ -211,6 +256,9 @@ class Job(StrictModel):
 
     textures: dict[str, TextureNode] = {}
     """Named texture nodes (graphs) that maps and other nodes refer to."""
+
+    lights: list[Light] = []
+    """Lights of the scene, for light maps."""
 
     bake: BakeSpec
     """Bake settings and maps."""

@@ -160,12 +160,16 @@ def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | No
     for mesh_spec in spec.meshes:
         with _Timer(mesh_spec.label, load_seconds, progress).stage("load"):
             meshes.append(_load(mesh_spec, job))
-    scene = None
+    scene = shading = None
     if any(MAP_KINDS[m.type].needs_rays for m in spec.bake.maps):
+        from texbake.bake.lightmap import SceneShading, ShadedMesh
         from texbake.raytrace.scene import RayScene
 
         with _Timer("scene", load_seconds, progress).stage("scene"):
             scene = RayScene(meshes, threads=_threads())
+            shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, spec.meshes)]
+            shading = SceneShading(shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space,
+                                   spec.color.config)  # fmt: skip
     try:
         with OutputSet() as outputs:
             for mesh_spec, mesh in zip(spec.meshes, meshes):
@@ -175,7 +179,7 @@ def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | No
                 if "scene" in load_seconds:
                     seconds["scene"] = load_seconds.pop("scene")
                 summary.meshes.append(
-                    _bake_mesh(mesh_spec, mesh, scene, job, out_dir, outputs, summary.warnings, progress, seconds)
+                    _bake_mesh(mesh_spec, mesh, scene, shading, job, out_dir, outputs, summary.warnings, progress, seconds)
                 )
     finally:
         if scene is not None:
@@ -195,6 +199,7 @@ def _bake_mesh(
     mesh_spec: MeshSpec,
     mesh: Any,
     scene: Any,
+    shading: Any,
     job: LoadedJob,
     out_dir: Path | None,
     outputs: OutputSet,
@@ -249,6 +254,7 @@ def _bake_mesh(
         mesh=mesh, job=spec, base_dir=job.base_dir,
         face_dposition=face_position_derivatives(mesh, layout, width, height),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
+        shading=shading, albedo=mesh_spec.albedo,
     )  # fmt: skip
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None
@@ -258,6 +264,12 @@ def _bake_mesh(
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
+        # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
+        valid = baked.pop("valid", None)
+        sources = covered
+        if valid is not None and not valid.all():
+            sources = surface[valid].mask
+            warnings.append(f"{mesh.name}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours")
         for key, values in baked.items():
             template = map_spec.output if key == "output" else getattr(map_spec, key)
             # `pixel_type` is the main output's; extra outputs take their format's default.
@@ -267,8 +279,11 @@ def _bake_mesh(
             label = map_spec.type if key == "output" else key
             with timer.stage(map_spec.type):
                 stored = encode(values, map_spec, key, pixel_type, ctx)
-                image = dilate(surface.to_image(stored, fill=kind.background if key == "output" else 0.0),
-                               covered, spec.bake.margin)  # fmt: skip
+                image = surface.to_image(stored, fill=kind.background if key == "output" else 0.0)
+                if sources is not covered:
+                    inside = covered & ~sources
+                    image[inside] = dilate(image, sources, width + height)[inside]
+                image = dilate(image, covered, spec.bake.margin)
             with timer.stage("write"):
                 colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if key == "output" else DATA
                 write_image(

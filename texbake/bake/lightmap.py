@@ -1,0 +1,222 @@
+"""Light maps: irradiance at every texel, path-traced (wavefront, in batches of paths).
+
+E(x) = integral of L_in(x, w) cos(theta) dw over the hemisphere. Each path:
+- adds next-event estimates of the explicit lights (point, spot, sun, rect,
+  disk, HDR sky) through shadow rays;
+- continues along a cosine-weighted direction, whose estimate of E is
+  pi * L_in: a miss adds the sky (constant or gradient skies are found only
+  this way), a hit adds the surface's emission (emissive meshes likewise),
+  and the path carries on with throughput times the hit's albedo, since the
+  hit's outgoing radiance is L_e + (albedo / pi) * E(hit);
+- after `russian_roulette` bounces ends with probability 1 - max(throughput).
+
+Leaks: a texel whose first rays mostly hit back faces sits inside geometry
+(under a wall, inside a closed mesh); it is marked invalid and the padding
+fills it from valid neighbours, as Bakery and Unity do.
+
+Random numbers are counter-based per (seed, texel, sample, dimension), so
+results do not depend on batching or threads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from texbake.bake.surface import Surface
+from texbake.config import lights as L
+from texbake.io.meshes import Mesh
+from texbake.raytrace.lights import NEE_TYPES, Sky, _frame, sample
+from texbake.raytrace.rng import path_keys, uniform
+from texbake.raytrace.scene import RayScene
+from texbake.textures.graph import Samples, value
+
+# Paths per batch: bounds memory (a few hundred bytes a path).
+PATHS_PER_BATCH = 1 << 18
+
+
+@dataclass
+class ShadedMesh:
+    """What bounce rays need of a mesh they hit."""
+
+    mesh: Mesh
+    albedo: object
+    emission: object | None
+    emission_strength: float
+
+
+class SceneShading:
+    """Material lookups at ray hits, for every mesh of the RayScene (in its order)."""
+
+    def __init__(self, meshes: list[ShadedMesh], scene: RayScene, textures: dict, base_dir: Path,
+                 working: str, ocio: str | None) -> None:  # fmt: skip
+        self.meshes = meshes
+        self.scene = scene
+        self.textures, self.base_dir, self.working, self.ocio = textures, base_dir, working, ocio
+        self.normals = np.concatenate([m.mesh.normals for m in meshes])
+
+    def _samples(self, mesh: Mesh, local_face: np.ndarray, bary: np.ndarray, position: np.ndarray,
+                 normal: np.ndarray) -> Samples:  # fmt: skip
+        uv = None
+        if mesh.uv is not None:
+            tri = mesh.uv[mesh.faces[local_face]]
+            uv = (1 - bary[:, 0] - bary[:, 1])[:, None] * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
+        return Samples(uv=uv, position=position, normal=normal, base_dir=self.base_dir, named=self.textures,
+                       working_space=self.working, ocio_config=self.ocio)  # fmt: skip
+
+    def _material(self, which: str, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray,
+                  position: np.ndarray, normal: np.ndarray) -> np.ndarray:  # fmt: skip
+        out = np.zeros((len(face), 3))
+        for k, sm in enumerate(self.meshes):
+            sel = np.flatnonzero(mesh_idx == k)
+            v = sm.albedo if which == "albedo" else sm.emission
+            if len(sel) == 0 or v is None:
+                continue
+            local = face[sel] - self.scene.face_offsets[k]
+            s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel])
+            raw = value(v, s)  # type: ignore[arg-type]
+            got = np.broadcast_to(raw, (len(sel), raw.shape[1]))
+            rgb = got[:, :3] if got.shape[1] >= 3 else np.repeat(got[:, :1], 3, axis=1)
+            out[sel] = rgb * (1.0 if which == "albedo" else sm.emission_strength)
+        return out
+
+    def albedo(self, *args) -> np.ndarray:
+        """(N, 3) albedo at hits (mesh index, global face, bary, position, normal)."""
+        return np.clip(self._material("albedo", *args), 0.0, 1.0)
+
+    def emission(self, *args) -> np.ndarray:
+        """(N, 3) emitted radiance at hits."""
+        return self._material("emission", *args)
+
+    @property
+    def emissive(self) -> bool:
+        return any(m.emission is not None for m in self.meshes)
+
+    def hit_frame(self, face: np.ndarray, bary: np.ndarray, wo: np.ndarray):
+        """Position, shading normal and geometric normal at hits, both normals turned toward -wo."""
+        tri = self.scene.faces[face]
+        w0 = (1 - bary[:, 0] - bary[:, 1])[:, None]
+        p = self.scene.positions[tri].astype(np.float64)
+        position = w0 * p[:, 0] + bary[:, :1] * p[:, 1] + bary[:, 1:] * p[:, 2]
+        nrm = self.normals[tri]
+        n = w0 * nrm[:, 0] + bary[:, :1] * nrm[:, 1] + bary[:, 1:] * nrm[:, 2]
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        ng = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        ng /= np.maximum(np.linalg.norm(ng, axis=1, keepdims=True), 1e-30)
+        ng = np.where(((ng * wo).sum(axis=1) > 0)[:, None], -ng, ng)
+        n = np.where(((n * ng).sum(axis=1) < 0)[:, None], -n, n)
+        return position, n, ng
+
+
+@dataclass(frozen=True)
+class LightmapResult:
+    """irradiance : (N, 3) float32; valid : (N,) bool (False: the texel sits inside geometry)."""
+
+    irradiance: np.ndarray
+    valid: np.ndarray
+
+
+def _cosine(n: np.ndarray, u: np.ndarray) -> np.ndarray:
+    t, b = _frame(n)
+    r = np.sqrt(u[:, 0])
+    phi = 2 * np.pi * u[:, 1]
+    z = np.sqrt(np.maximum(0.0, 1.0 - u[:, 0]))
+    return (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b + z[:, None] * n
+
+
+def bake_lightmap(
+    surface: Surface,
+    scene: RayScene,
+    shading: SceneShading,
+    offset_normals: np.ndarray,
+    lights: list,
+    *,
+    samples: int = 64,
+    bounces: int = 2,
+    russian_roulette: int = 2,
+    leak_threshold: float = 0.5,
+    seed: int = 0,
+    base_dir: Path = Path("."),
+    working: str = "lin_rec709",
+    ocio: str | None = None,
+) -> LightmapResult:
+    """Irradiance of every texel of `surface` from `lights` and emissive meshes.
+
+    Parameters
+    ----------
+    offset_normals : (N, 3) float
+        Per texel, the geometric normal on the shading normal's side (ray offsets).
+    lights : list of config lights
+    """
+    nee = [lt for lt in lights if isinstance(lt, NEE_TYPES)]
+    skies = [Sky(lt, base_dir, working, ocio) for lt in lights if isinstance(lt, L.SkyLight)]
+    direct = nee + [s for s in skies if s.sampled_directly]
+    # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light.
+    dims_per_bounce = 4 + 2 * len(direct)
+    n_tex = len(surface)
+    irradiance = np.zeros((n_tex, 3), np.float32)
+    valid = np.ones(n_tex, bool)
+    per_batch = max(1, PATHS_PER_BATCH // samples)
+    far = np.float32(3e37)
+    for start in range(0, n_tex, per_batch):
+        part = surface[start : start + per_batch]
+        keys = path_keys(seed, part.linear_index, samples)
+        x = np.repeat(part.position.astype(np.float64), samples, axis=0)
+        n = np.repeat(part.normal.astype(np.float64), samples, axis=0)
+        ng = np.repeat(offset_normals[start : start + per_batch].astype(np.float64), samples, axis=0)
+        total = np.zeros((len(keys), 3))
+        beta = np.ones((len(keys), 3))
+        backface = np.zeros(len(keys), bool)
+        alive = np.arange(len(keys))
+        for depth in range(bounces + 1):
+            if len(alive) == 0:
+                break
+            dim = depth * dims_per_bounce
+            k, xa, na = keys[alive], x[alive], n[alive]
+            origin = xa + scene.epsilon * ng[alive]
+            # Next-event estimation: every explicit light, one sample each.
+            for j, light in enumerate(direct):
+                u = uniform(k, dim + 4 + 2 * j, 2)
+                ls = light.sample(xa, na, u) if isinstance(light, Sky) else sample(light, xa, na, u)
+                lit = ls.irradiance.max(axis=1) > 0
+                if not lit.any():
+                    continue
+                idx = np.flatnonzero(lit)
+                tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
+                blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
+                total[alive[idx]] += beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
+            # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
+            wi = _cosine(na, uniform(k, dim, 2))
+            hits = scene.intersect(origin, wi)
+            miss = ~hits.hit
+            for sky in skies:
+                if not sky.sampled_directly and miss.any():
+                    total[alive[miss]] += beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
+            hit_idx = np.flatnonzero(hits.hit)
+            if depth == 0:
+                front = (hits.geometric_normal[hit_idx] * wi[hit_idx]).sum(axis=1) < 0
+                backface[alive[hit_idx]] = ~front
+            if len(hit_idx) == 0:
+                break
+            face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
+            hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
+            args = (hits.mesh[hit_idx], face, bary, hp, hn)
+            if shading.emissive:
+                total[alive[hit_idx]] += beta[alive[hit_idx]] * np.pi * shading.emission(*args)
+            if depth == bounces:
+                break
+            # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
+            nxt = alive[hit_idx]
+            beta[nxt] *= shading.albedo(*args)
+            keep = np.ones(len(nxt), bool)
+            if depth + 1 >= russian_roulette:
+                q = np.clip(beta[nxt].max(axis=1), 0.0, 1.0)
+                keep = uniform(keys[nxt], dim + 2, 1)[:, 0] < q
+                beta[nxt[keep]] /= q[keep, None]
+            x[nxt], n[nxt], ng[nxt] = hp, hn, hng
+            alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]
+        irradiance[start : start + len(part)] = total.reshape(-1, samples, 3).mean(axis=1)
+        valid[start : start + len(part)] = backface.reshape(-1, samples).mean(axis=1) <= leak_threshold
+    return LightmapResult(irradiance=irradiance, valid=valid)

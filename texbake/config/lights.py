@@ -1,0 +1,146 @@
+"""Light schema: the job's `lights:` list, each with a `type`.
+
+Units: radiance L in W/(m^2 sr) (area lights, sky), intensity I in W/sr
+(point, spot), irradiance E in W/m^2 (sun, measured perpendicular to it);
+`color` multiplies them. Lengths are the mesh's units. Directions need not
+be unit length. The sky's `up` is +Y by default (OBJ and glTF assets).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field
+
+from texbake.config.base import StrictModel
+
+Color = tuple[float, float, float]
+Vec3 = tuple[float, float, float]
+
+
+class PointLight(StrictModel):
+    """An isotropic point light."""
+
+    type: Literal["point"]
+    """Light type."""
+
+    position: Vec3
+    """Where it is."""
+
+    intensity: float = Field(default=1.0, ge=0)
+    """Radiant intensity, W/sr: irradiance I cos(theta) / r^2 at distance r."""
+
+    color: Color = (1.0, 1.0, 1.0)
+    """Linear RGB tint."""
+
+
+class SpotLight(PointLight):
+    """A point light restricted to a cone, with a smooth edge."""
+
+    type: Literal["spot"]  # type: ignore[assignment]
+    """Light type."""
+
+    direction: Vec3
+    """The cone's axis."""
+
+    angle: float = Field(default=45.0, gt=0, le=180)
+    """Full cone angle in degrees: nothing outside it."""
+
+    blend: float = Field(default=0.15, ge=0, le=1)
+    """Share of the cone (from its edge inward) over which the light fades in."""
+
+
+class SunLight(StrictModel):
+    """A distant directional light (optionally a disc of finite angular size, for soft shadows)."""
+
+    type: Literal["sun"]
+    """Light type."""
+
+    direction: Vec3
+    """Direction the light travels (from the sun toward the scene)."""
+
+    irradiance: float = Field(default=1.0, ge=0)
+    """Irradiance on a surface facing the sun, W/m^2."""
+
+    angle: float = Field(default=0.0, ge=0, le=90)
+    """Angular diameter in degrees (the real sun: 0.53); 0 gives hard shadows."""
+
+    color: Color = (1.0, 1.0, 1.0)
+    """Linear RGB tint."""
+
+
+class RectLight(StrictModel):
+    """A one-sided rectangular area light; it emits toward edge_u x edge_v."""
+
+    type: Literal["rect"]
+    """Light type."""
+
+    center: Vec3
+    """Center of the rectangle."""
+
+    edge_u: Vec3
+    """One full edge vector."""
+
+    edge_v: Vec3
+    """The other full edge vector; the light faces edge_u x edge_v."""
+
+    radiance: float = Field(default=1.0, ge=0)
+    """Emitted radiance, W/(m^2 sr)."""
+
+    color: Color = (1.0, 1.0, 1.0)
+    """Linear RGB tint."""
+
+
+class DiskLight(StrictModel):
+    """A one-sided disc area light."""
+
+    type: Literal["disk"]
+    """Light type."""
+
+    center: Vec3
+    """Center of the disc."""
+
+    normal: Vec3
+    """Side it emits toward."""
+
+    radius: float = Field(gt=0)
+    """Disc radius."""
+
+    radiance: float = Field(default=1.0, ge=0)
+    """Emitted radiance, W/(m^2 sr)."""
+
+    color: Color = (1.0, 1.0, 1.0)
+    """Linear RGB tint."""
+
+
+class SkyLight(StrictModel):
+    """Light from every direction: a constant color, a gradient, or an HDR latitude-longitude image."""
+
+    type: Literal["sky"]
+    """Light type."""
+
+    color: Color = (1.0, 1.0, 1.0)
+    """Constant radiance (or, with `horizon`, the zenith's), linear RGB, W/(m^2 sr)."""
+
+    horizon: Color | None = None
+    """Radiance at the horizon: the sky blends from it to `color` at the zenith."""
+
+    ground: Color | None = None
+    """Radiance below the horizon (default: the horizon's, or the constant color)."""
+
+    image: str | None = None
+    """HDR latitude-longitude image (EXR/HDR), importance-sampled; overrides the colors."""
+
+    strength: float = Field(default=1.0, ge=0)
+    """Multiplies the sky's radiance."""
+
+    up: Vec3 = (0.0, 1.0, 0.0)
+    """The zenith direction."""
+
+    rotation: float = 0.0
+    """Turns the image about `up`, degrees."""
+
+
+Light = Annotated[
+    Union[PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight], Field(discriminator="type")
+]

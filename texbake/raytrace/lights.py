@@ -1,0 +1,200 @@
+"""Next-event estimation for each light type, vectorized over points.
+
+`sample(light, x, n, u)` draws one point or direction on the light for each
+shading point and returns what a visible sample adds to the irradiance
+there: E = L cos(theta_x) / pdf (area lights: L cos_x cos_l A / r^2). The
+caller traces the shadow rays. Lights found this way are never also
+counted when a bounce ray hits them; emissive meshes and constant or
+gradient skies are found by bounce rays only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from texbake.config import lights as L
+
+NEE_TYPES = (L.PointLight, L.SpotLight, L.SunLight, L.RectLight, L.DiskLight)
+
+
+@dataclass(frozen=True)
+class LightSample:
+    """wi: (N, 3) unit directions toward the light; dist: (N,) distance (inf for distant);
+    irradiance: (N, 3) what the sample adds if nothing blocks it."""
+
+    wi: np.ndarray
+    dist: np.ndarray
+    irradiance: np.ndarray
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tangent and bitangent for unit normals (N, 3) or (3,) (Duff et al. 2017)."""
+    sign = np.where(n[..., 2] >= 0, 1.0, -1.0)
+    a = -1.0 / (sign + n[..., 2])
+    b = n[..., 0] * n[..., 1] * a
+    t = np.stack([1 + sign * n[..., 0] ** 2 * a, sign * b, -sign * n[..., 0]], axis=-1)
+    bt = np.stack([b, sign + n[..., 1] ** 2 * a, -n[..., 1]], axis=-1)
+    return t, bt
+
+
+def _towards(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    d = y - x
+    dist = np.linalg.norm(d, axis=1)
+    return d / np.maximum(dist, 1e-30)[:, None], dist
+
+
+def sample(light: object, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+    """One light sample per point.
+
+    Parameters
+    ----------
+    light : a NEE light of the config (point, spot, sun, rect, disk)
+    x, n : (N, 3) float64
+        Shading points and their unit normals.
+    u : (N, 2) float64 in [0, 1)
+
+    Returns
+    -------
+    LightSample
+    """
+    color = np.asarray(light.color, dtype=np.float64)
+    if isinstance(light, (L.PointLight, L.SpotLight)):
+        wi, dist = _towards(x, np.asarray(light.position, dtype=np.float64)[None, :])
+        e = light.intensity * np.maximum((n * wi).sum(axis=1), 0.0) / np.maximum(dist, 1e-30) ** 2
+        if isinstance(light, L.SpotLight):
+            axis = _unit(light.direction)
+            cos_a = -(wi @ axis)
+            outer = np.cos(np.radians(light.angle / 2))
+            inner = np.cos(np.radians(light.angle / 2 * (1 - light.blend)))
+            t = np.clip((cos_a - outer) / max(inner - outer, 1e-12), 0.0, 1.0)
+            e = e * t * t * (3 - 2 * t)
+        return LightSample(wi, dist, e[:, None] * color)
+    if isinstance(light, L.SunLight):
+        toward = -_unit(light.direction)
+        half = np.radians(light.angle / 2)
+        cos_t = 1.0 - u[:, 0] * (1.0 - np.cos(half))  # uniform in the sun's cone
+        sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t**2))
+        phi = 2 * np.pi * u[:, 1]
+        t, b = _frame(toward)
+        wi = (sin_t * np.cos(phi))[:, None] * t + (sin_t * np.sin(phi))[:, None] * b + cos_t[:, None] * toward
+        e = light.irradiance * np.maximum((n * wi).sum(axis=1), 0.0)
+        return LightSample(wi, np.full(len(x), np.inf), e[:, None] * color)
+    if isinstance(light, L.RectLight):
+        eu, ev = np.asarray(light.edge_u, np.float64), np.asarray(light.edge_v, np.float64)
+        normal = np.cross(eu, ev)
+        area = float(np.linalg.norm(normal))
+        normal /= area
+        y = np.asarray(light.center, np.float64) + (u[:, :1] - 0.5) * eu + (u[:, 1:] - 0.5) * ev
+    elif isinstance(light, L.DiskLight):
+        normal = _unit(light.normal)
+        t, b = _frame(normal)
+        r = light.radius * np.sqrt(u[:, 0])
+        phi = 2 * np.pi * u[:, 1]
+        y = np.asarray(light.center, np.float64) + (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b
+        area = np.pi * light.radius**2
+    else:
+        raise TypeError(f"no light sampling for {type(light).__name__}")
+    wi, dist = _towards(x, y)
+    cos_x = np.maximum((n * wi).sum(axis=1), 0.0)
+    cos_l = np.maximum(-(wi @ normal), 0.0)  # one-sided: emits toward its normal
+    e = light.radiance * cos_x * cos_l * area / np.maximum(dist, 1e-30) ** 2
+    return LightSample(wi, dist, e[:, None] * color)
+
+
+# Skies ------------------------------------------------------------------------------
+
+
+class Sky:
+    """A sky light: radiance by direction, and importance sampling for HDR images.
+
+    Lat-long convention: with `up` as the pole, v = 1 - theta / pi (row 0 is
+    the zenith), u = phi / (2 pi) with phi measured about `up` from the
+    frame's x axis toward its y axis, plus `rotation`.
+    """
+
+    def __init__(self, spec: L.SkyLight, base_dir: Path = Path("."), working: str = "lin_rec709",
+                 ocio: str | None = None) -> None:  # fmt: skip
+        self.spec = spec
+        self.up = _unit(spec.up)
+        self.tangent, self.bitangent = _frame(self.up)
+        self.image = None
+        if spec.image is not None:
+            from texbake.textures.image import load_texture_image
+
+            self.image = load_texture_image(base_dir / spec.image, None, working, ocio)[..., :3].astype(np.float64)
+            h, w, _ = self.image.shape
+            theta = (np.arange(h) + 0.5) / h * np.pi
+            lum = self.image @ np.array([0.2126, 0.7152, 0.0722])
+            weight = np.maximum(lum, 0.0) * np.sin(theta)[:, None] + 1e-12
+            self.row_cdf = np.cumsum(weight.sum(axis=1))
+            self.row_cdf /= self.row_cdf[-1]
+            self.col_cdf = np.cumsum(weight, axis=1)
+            self.col_cdf /= self.col_cdf[:, -1:]
+            self.pdf_uv = weight / weight.sum() * (w * h)  # density over the unit (u, v) square
+
+    @property
+    def sampled_directly(self) -> bool:
+        """HDR images are light-sampled; constant and gradient skies are found by bounce rays."""
+        return self.image is not None
+
+    def _local(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cos_t = np.clip(d @ self.up, -1.0, 1.0)
+        phi = np.arctan2(d @ self.bitangent, d @ self.tangent) + np.radians(self.spec.rotation)
+        return np.arccos(cos_t), np.mod(phi, 2 * np.pi)
+
+    def radiance(self, d: np.ndarray) -> np.ndarray:
+        """(N, 3) radiance arriving from unit directions d (N, 3)."""
+        s = self.spec
+        if self.image is not None:
+            h, w, _ = self.image.shape
+            theta, phi = self._local(d)
+            row = np.clip((theta / np.pi * h).astype(np.int64), 0, h - 1)
+            col = np.clip((phi / (2 * np.pi) * w).astype(np.int64), 0, w - 1)
+            return self.image[row, col] * s.strength
+        zenith = np.asarray(s.color, np.float64)
+        if s.horizon is None and s.ground is None:
+            return np.broadcast_to(zenith * s.strength, (len(d), 3)).copy()
+        horizon = np.asarray(s.horizon if s.horizon is not None else s.color, np.float64)
+        ground = np.asarray(s.ground if s.ground is not None else horizon, np.float64)
+        up = (d @ self.up)[:, None]
+        sky = horizon + (zenith - horizon) * np.clip(up, 0, 1)
+        return np.where(up >= 0, sky, ground) * s.strength
+
+    def sample(self, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+        """Importance-sample the image by luminance x sin(theta); E = L cos / pdf."""
+        assert self.image is not None
+        h, w, _ = self.image.shape
+        row = np.minimum(np.searchsorted(self.row_cdf, u[:, 0], side="right"), h - 1)
+        col = _search_rows(self.col_cdf, row, u[:, 1])
+        # Where u fell inside the chosen row and column is again uniform: the sub-texel position.
+        lo_r = np.where(row > 0, self.row_cdf[row - 1], 0.0)
+        fr = np.clip((u[:, 0] - lo_r) / np.maximum(self.row_cdf[row] - lo_r, 1e-300), 0, 1)
+        lo_c = np.where(col > 0, self.col_cdf[row, col - 1], 0.0)
+        fc = np.clip((u[:, 1] - lo_c) / np.maximum(self.col_cdf[row, col] - lo_c, 1e-300), 0, 1)
+        uu = (col + fc) / w
+        vv = 1.0 - (row + fr) / h
+        theta = (1.0 - vv) * np.pi
+        phi = uu * 2 * np.pi - np.radians(self.spec.rotation)
+        sin_t = np.sin(theta)
+        wi = (sin_t * np.cos(phi))[:, None] * self.tangent + (sin_t * np.sin(phi))[:, None] * self.bitangent
+        wi += np.cos(theta)[:, None] * self.up
+        pdf = self.pdf_uv[row, col] / (2 * np.pi**2 * np.maximum(sin_t, 1e-12))
+        cos_x = np.maximum((n * wi).sum(axis=1), 0.0)
+        e = self.image[row, col] * self.spec.strength * (cos_x / pdf)[:, None]
+        return LightSample(wi, np.full(len(x), np.inf), e)
+
+
+def _search_rows(cdf: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """searchsorted(cdf[r], value) for many (r, value) pairs at once."""
+    h, w = cdf.shape
+    flat = (cdf + np.arange(h)[:, None]).ravel()  # rows made disjoint: row r spans (r, r + 1]
+    idx = np.searchsorted(flat, rows + values, side="right") - rows * w
+    return np.clip(idx, 0, w - 1)
