@@ -114,16 +114,23 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
         leak_threshold=spec.leak_threshold, seed=spec.seed, base_dir=ctx.base_dir,
         working=ctx.job.color.working_space, ocio=ctx.job.color.config,
     )  # fmt: skip
-    values = result.irradiance
-    if spec.composite is not None:
-        values = values * _rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
-    elif spec.output_quantity == "radiosity":
-        values = values * _rgb(evaluate_surface(ctx.albedo, surface, ctx))
+    irradiance = result.irradiance
     if spec.denoise:
         from texbake.bake.denoise import denoise_lightmap
 
-        values = denoise_lightmap(values, surface, result.valid)
-    return {"output": (values * 2.0**spec.exposure).astype(np.float32), "valid": result.valid}
+        irradiance = denoise_lightmap(irradiance, surface, result.valid)
+    scale = 2.0**spec.exposure
+    albedo = _rgb(evaluate_surface(ctx.albedo, surface, ctx)) if (spec.preview or spec.output_quantity == "radiosity") else None
+    if spec.composite is not None:
+        values = irradiance * _rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
+    elif spec.output_quantity == "radiosity":
+        values = irradiance * albedo
+    else:
+        values = irradiance
+    out: Outputs = {"output": (values * scale).astype(np.float32), "valid": result.valid}
+    if spec.preview:
+        out["preview"] = (irradiance * albedo * scale).astype(np.float32)
+    return out
 
 
 def _rgb(values: np.ndarray) -> np.ndarray:
@@ -176,9 +183,8 @@ def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: Ba
     """
     integer = pixel_type in INTEGER_TYPES
     working = ctx.job.color.working_space
-    if key == "output" and MAP_KINDS[spec.type].is_color:
+    if (key == "output" and MAP_KINDS[spec.type].is_color) or key == "preview":
         dst = output_colorspace(spec, pixel_type, working)
-        assert dst is not None
         return convert(values, working, dst, ctx.job.color.config)
     if not integer:
         return values

@@ -24,7 +24,7 @@ from pydantic import BaseModel, ValidationError
 
 from texbake.config.base import StrictModel
 from texbake.config.schema import AlbedoMap, Job
-from texbake.config.textures import Image, TextureNode, walk
+from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
 from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS
 
@@ -245,6 +245,17 @@ def _texture_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                     graph[key].add(item)
                 else:
                     errors.append((where, f"no texture named '{item}'{_suggest(item, job.textures)}"))
+    # Mesh materials may name textures or hold nodes too.
+    for i, mesh in enumerate(getattr(job, "meshes", None) or []):
+        for key in ("albedo", "emission"):
+            v = getattr(mesh, key)
+            items = [((), v)] if isinstance(v, str) else (walk(v) if isinstance(v, NodeBase) else [])
+            for loc, item in items:
+                where = ("meshes", i, key, *loc)
+                if isinstance(item, str) and item not in job.textures:
+                    errors.append((where, f"no texture named '{item}'{_suggest(item, job.textures)}"))
+                elif isinstance(item, Image) and not (base_dir / item.path).is_file():
+                    errors.append((where + ("path",), f"file not found: {item.path}"))
     cycle = _find_cycle(graph)
     if cycle:
         errors.append((("textures", cycle[0]), "texture graph has a cycle: " + " -> ".join(cycle)))
@@ -270,6 +281,10 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         names[mesh.label] = i
 
     errors += _texture_errors(job, base_dir)
+    for i, light in enumerate(job.lights):
+        image = getattr(light, "image", None)
+        if image is not None and not (base_dir / image).is_file():
+            errors.append((("lights", i, "image"), f"file not found: {image}"))
 
     # Maps: texture references, output paths, no two maps on one file.
     baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
@@ -287,11 +302,12 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 )
             )
         paths = [("output", m.output)]
-        if getattr(m, "bent_normal", None):
-            paths.append(("bent_normal", m.bent_normal))
+        for extra in ("bent_normal", "preview"):
+            if getattr(m, extra, None):
+                paths.append((extra, getattr(m, extra)))
         for key, path in paths:
             loc = ("bake", "maps", i, key)
-            problem = _output_problem(path, m.pixel_type, baked_meshes > 1, formatter)
+            problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1, formatter)
             if problem:
                 errors.append((loc, problem))
             elif path in outputs:

@@ -199,6 +199,9 @@ class LightmapMap(MapOutput):
     exposure: float = 0.0
     """Stops: values are multiplied by 2^exposure before they are stored."""
 
+    preview: str | None = None
+    """Also write a display preview here (radiosity times 2^exposure, sRGB-encoded in PNG); placeholders as in `output`."""
+
     leak_threshold: float = Field(default=0.5, gt=0, le=1)
     """A texel whose first rays hit back faces more often than this sits inside geometry: it is invalid
     and filled from its valid neighbours."""

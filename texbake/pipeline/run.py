@@ -285,7 +285,8 @@ def _bake_mesh(
                     image[inside] = dilate(image, sources, width + height)[inside]
                 image = dilate(image, covered, spec.bake.margin)
             with timer.stage("write"):
-                colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if key == "output" else DATA
+                colored = key == "output" or key == "preview"
+                colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if colored else DATA
                 write_image(
                     outputs.path(final),
                     image,

@@ -1,0 +1,202 @@
+"""Light maps: analytic irradiance for each light type, furnace tests, leaks, determinism."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+from texbake.bake.ao import geometric_normals, offset_normals
+from texbake.bake.lightmap import SceneShading, ShadedMesh, bake_lightmap
+from texbake.bake.rasterize import rasterize
+from texbake.cli.main import cli
+from texbake.config import lights as L
+from texbake.io.images import read_image, write_image
+from texbake.io.meshes import Mesh
+from texbake.raytrace.scene import RayScene
+from texbake.uv.layout import UVLayout
+
+
+def plane(size=1.0, z=0.0) -> Mesh:
+    p = np.array([[-size, -size, z], [size, -size, z], [size, size, z], [-size, size, z]], float)
+    uv = (p[:, :2] + size) / (2 * size)
+    return Mesh("plane", p, np.array([[0, 1, 2], [0, 2, 3]]), np.tile([0, 0, 1.0], (4, 1)), uv)
+
+
+def from_trimesh(tm: trimesh.Trimesh, name: str) -> Mesh:
+    return Mesh(name, np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), np.asarray(tm.vertex_normals, float), None)
+
+
+def irradiance(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=None, **kw):
+    """Bake the receiver (UVs = its own) with `others` in the scene; (surface, irradiance, valid)."""
+    layout = UVLayout(receiver.uv, receiver.faces, np.arange(len(receiver.uv)), "existing")
+    surface, _ = rasterize(receiver, layout, res, res)
+    meshes = [receiver, *[m for m, _, _ in others]]
+    shaded = [ShadedMesh(receiver, albedo, None, 1.0)] + [ShadedMesh(m, a, e, 1.0) for m, a, e in others]
+    base_dir = kw.pop("base_dir", Path("."))
+    with RayScene(meshes, threads=kw.pop("threads", None)) as scene:
+        shading = SceneShading(shaded, scene, {}, base_dir, "lin_rec709", None)
+        r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(receiver.positions, receiver.faces)),
+                          lights, base_dir=base_dir, **kw)  # fmt: skip
+    return surface, r.irradiance, r.valid
+
+
+@pytest.mark.parametrize("theta", [0.0, 30.0, 60.0, 85.0])
+def test_sun_on_a_plane_gives_e_cos_theta(theta):
+    t = np.radians(theta)
+    sun = L.SunLight(type="sun", direction=(0.0, -np.sin(t), -np.cos(t)), irradiance=3.0, color=(1.0, 0.5, 0.25))
+    _, e, _ = irradiance(plane(), [sun], samples=4, bounces=0)
+    np.testing.assert_allclose(e, np.tile(3.0 * np.cos(t) * np.array([1, 0.5, 0.25]), (len(e), 1)), rtol=1e-5)
+
+
+def test_soft_sun_keeps_its_irradiance():
+    sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0, angle=10.0)
+    _, e, _ = irradiance(plane(), [sun], samples=64, bounces=0)
+    # Mean cos over a cone of half-angle 5 degrees: (1 + cos 5) / 2.
+    assert e[:, 0].mean() == pytest.approx((1 + np.cos(np.radians(5))) / 2, rel=1e-3)
+
+
+def test_a_small_spheres_shadow_falls_where_geometry_says():
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.2)
+    sphere.apply_translation([0.0, 0.0, 0.5])
+    d = np.array([0.3, 0.0, -1.0])
+    sun = L.SunLight(type="sun", direction=tuple(d), irradiance=1.0)
+    surface, e, _ = irradiance(plane(), [sun], others=[(from_trimesh(sphere, "ball"), 0.5, None)], res=64, samples=1, bounces=0)
+    # The shadow's center: the sphere's center projected along d onto z = 0.
+    center = np.array([0.0, 0.0, 0.5]) - d * (0.5 / d[2])
+    r = np.linalg.norm(surface.position[:, :2] - center[:2], axis=1)
+    lit = np.cos(np.arctan(0.3))
+    assert e[r < 0.15, 0].max() == 0.0  # inside the shadow (radius 0.2, a little stretched)
+    np.testing.assert_allclose(e[r > 0.3, 0], lit, rtol=1e-5)
+
+
+def test_point_light_inverse_square():
+    light = L.PointLight(type="point", position=(0.0, 0.0, 2.0), intensity=8.0)
+    surface, e, _ = irradiance(plane(), [light], samples=1, bounces=0)
+    p = surface.position.astype(float)
+    d2 = ((p - [0, 0, 2]) ** 2).sum(axis=1)
+    np.testing.assert_allclose(e[:, 0], 8.0 * 2.0 / np.sqrt(d2) / d2, rtol=1e-5)
+
+
+def test_spot_light_cone():
+    spot = L.SpotLight(type="spot", position=(0.0, 0.0, 1.0), direction=(0, 0, -1), intensity=1.0, angle=60.0, blend=0.0)
+    surface, e, _ = irradiance(plane(), [spot], res=32, samples=1, bounces=0)
+    r = np.linalg.norm(surface.position[:, :2], axis=1)
+    edge = np.tan(np.radians(30))
+    assert (e[r > edge * 1.05, 0] == 0).all() and (e[r < edge * 0.95, 0] > 0).all()
+
+
+@pytest.mark.parametrize("kind", ["disk", "rect"])
+def test_area_light_form_factor(kind):
+    # A point under a coaxial disc (radius R, height h, radiance Le) receives pi Le R^2 / (R^2 + h^2).
+    small = plane(size=0.01)
+    if kind == "disk":
+        light = L.DiskLight(type="disk", center=(0, 0, 1.0), normal=(0, 0, -1), radius=0.5, radiance=2.0)
+        expect = np.pi * 2.0 * 0.25 / 1.25
+    else:
+        # Square of side 2a at height h: E = 4 Le [ a/sqrt(a^2+h^2) atan(a/sqrt(a^2+h^2)) ] (unit-square form factor, doubled).
+        light = L.RectLight(type="rect", center=(0, 0, 1.0), edge_u=(1.0, 0, 0), edge_v=(0, -1.0, 0), radiance=2.0)
+        a, h = 0.5, 1.0
+        s = a / np.sqrt(a * a + h * h)
+        expect = 2.0 * 4 * s * np.arctan(s)
+    _, e, _ = irradiance(small, [light], res=4, samples=4096, bounces=0)
+    assert e[:, 0].mean() == pytest.approx(expect, rel=0.01)
+
+
+def furnace(albedo, bounces, samples=2048):
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
+    inside = trimesh.Trimesh(sphere.vertices, sphere.faces[:, ::-1], process=False)  # facing inward
+    shell = from_trimesh(inside, "shell")
+    _, e, valid = irradiance(plane(size=0.01), [], others=[(shell, albedo, (1.0, 1.0, 1.0))], res=2, samples=samples,
+                             bounces=bounces, russian_roulette=3)  # fmt: skip
+    assert valid.all()
+    return e[:, 0].mean()
+
+
+def test_furnace_emission_only():
+    # Inside a closed sphere of uniform radiance L = 1 and albedo 0: E = pi L, whatever the bounces.
+    assert furnace(albedo=0.0, bounces=0) == pytest.approx(np.pi, rel=0.01)
+    assert furnace(albedo=0.0, bounces=3) == pytest.approx(np.pi, rel=0.01)
+
+
+def test_furnace_converges_with_bounces():
+    # With albedo rho, light bounces forever: E = pi L / (1 - rho).
+    assert furnace(albedo=0.5, bounces=48) == pytest.approx(np.pi / 0.5, rel=0.01)
+    one_bounce = furnace(albedo=0.5, bounces=1)
+    assert one_bounce == pytest.approx(np.pi * 1.5, rel=0.01)  # pi L (1 + rho)
+
+
+def test_sky_gradient_and_hdr_image(tmp_path):
+    up = (0.0, 0.0, 1.0)
+    sky = L.SkyLight(type="sky", color=(1.0, 1.0, 1.0), horizon=(0.25, 0.25, 0.25), up=up)
+    _, e, _ = irradiance(plane(), [sky], samples=2048, bounces=0)
+    # L(theta) = h + (z - h) cos(theta): E = pi h + 2 pi (z - h) / 3.
+    assert e[:, 0].mean() == pytest.approx(np.pi * 0.25 + 2 * np.pi * 0.75 / 3, rel=0.01)
+    # A constant HDR image, importance-sampled: E = pi L.
+    write_image(tmp_path / "sky.exr", np.full((16, 32, 3), 2.0, np.float32), pixel_type="float")
+    hdr = L.SkyLight(type="sky", image="sky.exr", up=up)
+    _, e, _ = irradiance(plane(), [hdr], samples=1024, bounces=0, base_dir=tmp_path)
+    assert e[:, 0].mean() == pytest.approx(2.0 * np.pi, rel=0.01)
+
+
+def test_hdr_sky_importance_sampling_finds_a_small_bright_patch(tmp_path):
+    img = np.zeros((64, 128, 3), np.float32)
+    img[:4] = 1000.0  # a bright cap around the zenith (theta < 11.25 degrees)
+    write_image(tmp_path / "cap.exr", img, pixel_type="float")
+    hdr = L.SkyLight(type="sky", image="cap.exr", up=(0.0, 0.0, 1.0))
+    _, e, _ = irradiance(plane(), [hdr], samples=64, bounces=0, base_dir=tmp_path)
+    # E = 2 pi L integral_0^theta0 cos sin = pi L sin^2(theta0).
+    expect = np.pi * 1000.0 * np.sin(np.radians(11.25)) ** 2
+    assert e[:, 0].mean() == pytest.approx(expect, rel=0.02)
+    assert e[:, 0].std() / expect < 0.05  # importance sampling: low noise even at 64 samples
+
+
+def test_texels_under_a_box_are_leaks():
+    box = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
+    box.apply_translation([0.0, 0.0, 0.25])  # resting on the plane
+    sun = L.SunLight(type="sun", direction=(0, 0, -1.0), irradiance=1.0)
+    surface, e, valid = irradiance(plane(), [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=32, samples=16, bounces=1)
+    under = (np.abs(surface.position[:, :2]) < 0.2).all(axis=1)
+    outside = (np.abs(surface.position[:, :2]) > 0.3).any(axis=1)
+    assert not valid[under].any() and valid[outside].all()
+
+
+def test_same_lightmap_for_any_thread_count():
+    sun = L.SunLight(type="sun", direction=(0.2, 0.1, -1.0), irradiance=1.0, angle=5.0)
+    sky = L.SkyLight(type="sky", color=(0.3, 0.4, 0.6), up=(0.0, 0.0, 1.0))
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.3)
+    ball.apply_translation([0, 0, 0.4])
+    args = dict(others=[(from_trimesh(ball, "ball"), 0.7, None)], res=16, samples=8, bounces=2)
+    _, a, _ = irradiance(plane(), [sun, sky], threads=1, **args)
+    _, b, _ = irradiance(plane(), [sun, sky], threads=2, **args)
+    assert np.array_equal(a, b)
+
+
+def test_lightmap_through_the_cli(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes:
+          - {primitive: plane, albedo: [0.5, 0.5, 0.5]}
+          - {primitive: sphere, shadow_only: true}
+        lights:
+          - {type: sun, direction: [0, 0, -1], irradiance: 2}
+        bake:
+          resolution: 32
+          maps:
+            - {type: lightmap, samples: 4, bounces: 1, output: "{mesh}_e.exr", preview: "{mesh}_preview.png"}
+            - {type: lightmap, samples: 4, bounces: 0, output_quantity: radiosity, output: "{mesh}_b.exr", pixel_type: float}
+          mesh_output: null
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "--json"])
+    assert result.exit_code == 0, result.output
+    e, info = read_image(tmp_path / "plane_e.exr")
+    assert info.pixel_type == "half" and e.shape == (32, 32, 3)
+    b, _ = read_image(tmp_path / "plane_b.exr")
+    assert b.max() == pytest.approx(1.0, rel=1e-5)  # albedo 0.5 x E = 2 where unshadowed
+    preview, info = read_image(tmp_path / "plane_preview.png")
+    assert info.pixel_type == "uint8" and preview.max() == 1.0
