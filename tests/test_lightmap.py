@@ -200,3 +200,22 @@ def test_lightmap_through_the_cli(tmp_path, write_config):
     assert b.max() == pytest.approx(1.0, rel=1e-5)  # albedo 0.5 x E = 2 where unshadowed
     preview, info = read_image(tmp_path / "plane_preview.png")
     assert info.pixel_type == "uint8" and preview.max() == 1.0
+
+
+def test_denoising_brings_a_noisy_bake_toward_the_converged_one():
+    pytest.importorskip("pyoidn")
+    from texbake.bake.denoise import denoise_lightmap
+
+    sun = L.SunLight(type="sun", direction=(0.3, 0.1, -1.0), irradiance=1.0, angle=8.0)
+    sky = L.SkyLight(type="sky", color=(0.2, 0.3, 0.5), up=(0.0, 0.0, 1.0))
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.3)
+    ball.apply_translation([0, 0, 0.35])
+    args = dict(others=[(from_trimesh(ball, "ball"), 0.7, None)], res=64, bounces=1)
+    surface, noisy, valid = irradiance(plane(), [sun, sky], samples=4, **args)
+    _, reference, _ = irradiance(plane(), [sun, sky], samples=1024, **args)
+    denoised = denoise_lightmap(noisy, surface, valid)
+
+    def rms(a):
+        return float(np.sqrt(np.mean((a - reference) ** 2)))
+
+    assert rms(denoised) < rms(noisy) / 3
