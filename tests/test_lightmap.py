@@ -219,3 +219,24 @@ def test_denoising_brings_a_noisy_bake_toward_the_converged_one():
         return float(np.sqrt(np.mean((a - reference) ** 2)))
 
     assert rms(denoised) < rms(noisy) / 3
+
+
+def test_composite_multiplies_the_base_texture(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane}]
+        lights: [{type: sun, direction: [0, 0, -1], irradiance: 2}]
+        textures:
+          base: {type: checker, scale: [2, 2], colors: [[0.25, 0.25, 0.25], [1, 1, 1]]}
+        bake:
+          resolution: 16
+          margin: 0
+          maps:
+            - {type: lightmap, samples: 1, bounces: 0, composite: base, output: c.exr, pixel_type: float}
+          mesh_output: null
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    c, _ = read_image(tmp_path / "c.exr")
+    assert set(np.round(np.unique(c[..., 0]), 5)) == {0.5, 2.0}  # 2 W/m^2 times 0.25 and 1
