@@ -74,7 +74,7 @@ def test_unknown_key_in_map(write_config, box_obj):
 
 def test_bad_enum_value_suggests(write_config, box_obj):
     msg = error_of(write_config, VALID.replace("mode: unwrap", "mode: unwarp"))
-    assert msg == "job.yaml:6:9: uv.mode: invalid value 'unwarp'; did you mean 'unwrap'? (valid: existing, unwrap)"
+    assert msg == "job.yaml:6:9: uv.mode: invalid value 'unwarp'; did you mean 'unwrap'? (valid: existing, unwrap, planar, cylindrical, spherical, projective, box)"
 
 
 def test_unknown_map_type(write_config, box_obj):

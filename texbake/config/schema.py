@@ -85,17 +85,165 @@ class MeshSpec(StrictModel):
 # UV layout ------------------------------------------------------------------
 
 
+class ChartOptions(StrictModel):
+    """xatlas chart options (how the mesh is cut into charts); xatlas's defaults."""
+
+    max_chart_area: float = Field(default=0.0, ge=0)
+    """Largest chart area in mesh units squared; 0: no limit."""
+
+    max_boundary_length: float = Field(default=0.0, ge=0)
+    """Longest chart boundary; 0: no limit."""
+
+    normal_deviation_weight: float = 2.0
+    """Cost of faces whose normal deviates from the chart's."""
+
+    roundness_weight: float = 0.01
+    """Cost of non-round charts."""
+
+    straightness_weight: float = 6.0
+    """Cost of jagged chart boundaries."""
+
+    normal_seam_weight: float = 4.0
+    """Cost of crossing a normal seam (split normals); above 1000 normal seams are hard chart borders."""
+
+    texture_seam_weight: float = 0.5
+    """Cost of crossing an existing UV seam."""
+
+    max_cost: float = Field(default=2.0, gt=0)
+    """A chart stops growing when adding a face costs more than this."""
+
+    max_iterations: int = Field(default=1, ge=1)
+    """Rounds of chart growing and merging; more gives better charts, slower."""
+
+
+class PackOptions(StrictModel):
+    """xatlas pack options (how charts are placed)."""
+
+    texels_per_unit: float = Field(default=0.0, ge=0)
+    """Texel density; 0: chosen so the charts fill the target resolution."""
+
+    bilinear: bool = True
+    """Leave room for bilinear filtering around charts."""
+
+    block_align: bool = False
+    """Align charts to 4x4 blocks (block-compressed formats)."""
+
+    brute_force: bool = False
+    """Try every placement: tighter packing, much slower."""
+
+    rotate_charts: bool = True
+    """Rotate charts for a tighter fit."""
+
+    rotate_charts_to_axis: bool = True
+    """First rotate each chart to its bounding box's axis."""
+
+    max_chart_size: int = Field(default=0, ge=0)
+    """Largest chart in texels (bigger ones are scaled down); 0: no limit."""
+
+
+class PlanarSpec(StrictModel):
+    """Planar projection: a frame's first two coordinates."""
+
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Origin of the frame."""
+
+    rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """XYZ Euler angles (degrees) of an orthonormal frame; ignored when `axes` is given."""
+
+    axes: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None = None
+    """Three axis vectors (u, v, w) of a possibly non-orthogonal frame, inverted for you."""
+
+    scale: tuple[float, float] = (1.0, 1.0)
+    """u and v per unit along the first two axes."""
+
+    offset: tuple[float, float] = (0.0, 0.0)
+    """Added to (u, v)."""
+
+
+class CylindricalSpec(StrictModel):
+    """Cylindrical projection: u = alpha phi / 2 pi + offset_u, v = z / height + offset_v."""
+
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    """The cylinder's axis."""
+
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """A point on the axis (z = 0)."""
+
+    height: float = Field(default=1.0, gt=0)
+    """Length along the axis that spans v from 0 to 1."""
+
+    alpha: float = Field(default=1.0, gt=0)
+    """u per turn."""
+
+    offset: tuple[float, float] = (0.0, 0.0)
+    """Added to (u, v)."""
+
+
+class SphericalSpec(StrictModel):
+    """Spherical projection: u = phi / 2 pi, v = theta / pi (north pole at v = 1)."""
+
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Center of the sphere."""
+
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    """Direction of the north pole."""
+
+
+class ProjectiveSpec(StrictModel):
+    """Slide-projector mapping from a camera; faces facing away or outside the frustum are flagged."""
+
+    position: tuple[float, float, float] = (0.0, 0.0, 5.0)
+    """Projector position."""
+
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Point it looks at."""
+
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    """Up direction of the image."""
+
+    fov: float = Field(default=45.0, gt=0, lt=180)
+    """Vertical field of view in degrees (perspective)."""
+
+    extent: float | None = Field(default=None, gt=0)
+    """Orthographic projection instead: the image's full height in mesh units."""
+
+    aspect: float = Field(default=1.0, gt=0)
+    """Image width / height."""
+
+
 class UVSpec(StrictModel):
     """How each mesh gets the UV layout it is baked into."""
 
-    mode: Literal["existing", "unwrap"] = "unwrap"
-    """`existing`: the mesh's own UVs (an error if it has none); `unwrap`: a new layout from xatlas."""
+    mode: Literal["existing", "unwrap", "planar", "cylindrical", "spherical", "projective", "box"] = "unwrap"
+    """`existing`: the mesh's UVs; `unwrap`: xatlas; the others: projections (box: six planar ones, packed)."""
 
     padding: int = Field(default=4, ge=0, le=256)
-    """Texels kept free between charts when unwrapping, at the bake resolution."""
+    """Texels kept free between charts when unwrapping or packing, at the bake resolution."""
 
     timeout: float = Field(default=600.0, gt=0)
     """Seconds the unwrapper may run on one mesh before it is stopped and the fallback used."""
+
+    preset: Literal["texture", "lightmap"] | None = None
+    """xatlas presets: `texture` (xatlas defaults), `lightmap` (block-aligned, no chart rotation to axis,
+    bilinear padding: what light maps need); explicit `charts`/`pack` keys override them."""
+
+    charts: ChartOptions | None = None
+    """xatlas chart options."""
+
+    pack: PackOptions | None = None
+    """xatlas pack options."""
+
+    planar: PlanarSpec = PlanarSpec()
+    """Parameters of `mode: planar`."""
+
+    cylindrical: CylindricalSpec = CylindricalSpec()
+    """Parameters of `mode: cylindrical`."""
+
+    spherical: SphericalSpec = SphericalSpec()
+    """Parameters of `mode: spherical`."""
+
+    projective: ProjectiveSpec = ProjectiveSpec()
+    """Parameters of `mode: projective`."""
 
 
 # Maps -----------------------------------------------------------------------

@@ -213,17 +213,14 @@ def _bake_mesh(
     from texbake.bake.rasterize import face_position_derivatives, rasterize
     from texbake.io.color import DATA
     from texbake.io.images import write_image
-    from texbake.uv import existing_layout, unwrap
+    from texbake.uv import make_layout
 
     spec = job.spec
     width, height = spec.bake.resolution
     timer = _Timer(mesh_spec.label, seconds, progress)
 
     with timer.stage("uv"):
-        if spec.uv.mode == "existing":
-            layout = existing_layout(mesh)
-        else:
-            layout = unwrap(mesh, max(width, height), spec.uv.padding, spec.uv.timeout, warn=warnings.append)
+        layout = make_layout(mesh, spec.uv, max(width, height), warn=warnings.append)
     with timer.stage("rasterize"):
         surface, stats = rasterize(mesh, layout, width, height)
         covered = surface.mask

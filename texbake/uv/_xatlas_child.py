@@ -11,10 +11,14 @@ unwrap : positions (V, 3), faces (F, 3) -> charts computed and packed by xatlas
 pack   : uv (V, 2), faces (F, 3) -> the given charts packed by xatlas
 """
 
+import json
 import sys
 
 import numpy as np
 import xatlas
+
+# Config names -> xatlas attribute names, where they differ.
+_PACK_NAMES = {"block_align": "blockAlign", "brute_force": "bruteForce"}
 
 
 def main(mode: str, src: str, dst: str) -> None:
@@ -25,11 +29,16 @@ def main(mode: str, src: str, dst: str) -> None:
         atlas.add_mesh(data["positions"].astype(np.float32), faces)
     else:
         atlas.add_uv_mesh(data["uv"].astype(np.float32), faces)
+    options = json.loads(str(data["options"])) if "options" in data.files else {}
     pack = xatlas.PackOptions()
+    for key, value in options.get("pack", {}).items():
+        setattr(pack, _PACK_NAMES.get(key, key), value)
     pack.resolution = int(data["resolution"])
     pack.padding = int(data["padding"])
     chart = xatlas.ChartOptions()
-    chart.fix_winding = True  # no mirrored charts: UV winding follows the mesh's
+    for key, value in options.get("charts", {}).items():
+        setattr(chart, key, value)
+    chart.fix_winding = True  # fewer mirrored charts: UV winding follows the mesh's
     atlas.generate(chart_options=chart, pack_options=pack)
     vmapping, indices, uvs = atlas[0]
     np.savez(

@@ -26,6 +26,8 @@ class UVLayout:
         What made it: `existing`, `xatlas`, or `fallback: box projection + xatlas pack`.
     charts : int or None
         Number of charts, where the method knows it.
+    face_valid : (F,) bool or None
+        Faces the layout really maps (a projector's: facing it, in its frustum); None: all.
     """
 
     uv: np.ndarray
@@ -33,6 +35,7 @@ class UVLayout:
     vertex_map: np.ndarray
     method: str
     charts: int | None = None
+    face_valid: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.uv.ndim != 2 or self.uv.shape[1] != 2:

@@ -8,6 +8,7 @@ unwrap an error.
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -69,6 +70,7 @@ def unwrap(
     padding: int,
     timeout: float = 600.0,
     warn: Callable[[str], None] | None = None,
+    options: dict | None = None,
 ) -> UVLayout:
     """Lay out new UVs for `mesh` with xatlas.
 
@@ -82,6 +84,8 @@ def unwrap(
         Seconds for each xatlas run.
     warn : callable, optional
         Told, in one line, when the fallback is used and why.
+    options : dict, optional
+        {"charts": {...}, "pack": {...}}: xatlas options by their config names.
 
     Raises
     ------
@@ -89,7 +93,7 @@ def unwrap(
         When xatlas fails on both the unwrap and the fallback's packing.
     """
     where = mesh.source or mesh.name
-    common = {"resolution": np.int64(resolution), "padding": np.int64(padding)}
+    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array(json.dumps(options or {}))}
     try:
         out = _run_child("unwrap", {"positions": mesh.positions, "faces": mesh.faces, **common}, timeout)
         _checked(out, len(mesh.faces), "unwrap")
@@ -107,14 +111,32 @@ def unwrap(
 
     chart_uv, chart_faces, chart_vertices, n_charts = box_charts(mesh)
     try:
-        out = _run_child("pack", {"uv": chart_uv, "faces": chart_faces, **common}, timeout)
-        _checked(out, len(mesh.faces), "pack")
+        return pack_charts(mesh, chart_uv, chart_faces, chart_vertices, resolution, padding, timeout, FALLBACK, n_charts,
+                           {"pack": (options or {}).get("pack", {})})  # fmt: skip
     except UnwrapError as exc:
         raise UnwrapError(f"{where}: unwrap failed ({reason}) and so did the fallback ({exc})") from None
+
+
+def pack_charts(
+    mesh: Mesh,
+    chart_uv: np.ndarray,
+    chart_faces: np.ndarray,
+    chart_vertices: np.ndarray,
+    resolution: int,
+    padding: int,
+    timeout: float,
+    method: str,
+    charts: int | None = None,
+    options: dict | None = None,
+) -> UVLayout:
+    """Pack ready-made charts (laid apart, in any units) into the unit square with xatlas, out of process."""
+    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array(json.dumps(options or {}))}
+    out = _run_child("pack", {"uv": chart_uv, "faces": chart_faces, **common}, timeout)
+    _checked(out, len(mesh.faces), "pack")
     return UVLayout(
         uv=out["uv"],
         faces=out["indices"],
         vertex_map=chart_vertices[out["vmapping"]],
-        method=FALLBACK,
-        charts=n_charts,
+        method=method,
+        charts=charts,
     )

@@ -1,0 +1,156 @@
+"""UV projections: planar, cylindrical, spherical, projective, box.
+
+Each takes a mesh and returns a UVLayout (faces in the mesh's order). Frames
+are affine: a point's coordinates in a frame are inv([a b c]) (p - origin),
+so a non-orthogonal frame is inverted for you.
+
+- planar: (s, t) of the frame, times `scale` plus `offset`.
+- cylindrical: z along the axis; u = alpha * phi / 2 pi + offset, v = z / height + offset.
+- spherical: the pole along `up`; u = phi / 2 pi, v = theta / pi with theta
+  measured from the south pole, so the north pole sits at the top (v = 1).
+- Seams: cylindrical and spherical triangles that straddle phi = 0 get their
+  own copies of the vertices on the low side, shifted by +1 in u, so no
+  triangle spans more than half the square; a vertex on the pole (phi
+  undefined) takes the mean u of its triangle's other corners.
+- projective: a slide projector (camera position, target, up; perspective
+  `fov` or orthographic `extent`; `aspect` = width / height). Faces facing
+  away or outside the frustum are flagged in `face_valid`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from texbake.io.meshes import Mesh
+from texbake.uv.layout import UVLayout
+
+
+def frame_matrix(rotate=None, axes=None) -> np.ndarray:
+    """(3, 3) matrix whose columns are the frame's axes (rotation in XYZ Euler degrees, or explicit axes)."""
+    if axes is not None:
+        m = np.asarray(axes, dtype=np.float64).T
+        if abs(np.linalg.det(m)) < 1e-12:
+            raise ValueError("the frame's axes are linearly dependent")
+        return m
+    rx, ry, rz = np.radians(np.asarray(rotate if rotate is not None else (0, 0, 0), dtype=np.float64))
+    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
+    mx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    my = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    mz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return mz @ my @ mx
+
+
+def to_frame(points: np.ndarray, origin, matrix: np.ndarray) -> np.ndarray:
+    """(N, 3) coordinates of points in the frame (origin, columns of matrix)."""
+    return np.linalg.solve(matrix, (np.asarray(points, np.float64) - np.asarray(origin, np.float64)).T).T
+
+
+def axis_frame(axis, reference=None) -> np.ndarray:
+    """Orthonormal frame with z along `axis` and x toward `reference` (projected), columns x, y, z."""
+    z = np.asarray(axis, np.float64)
+    z = z / np.linalg.norm(z)
+    ref = np.asarray(reference if reference is not None else (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0))
+    x = ref - (ref @ z) * z
+    if np.linalg.norm(x) < 1e-9:
+        x = np.array([0.0, 1.0, 0.0]) - z[1] * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _per_corner(mesh: Mesh, uv_vertex: np.ndarray, method: str, face_valid=None) -> UVLayout:
+    return UVLayout(uv=uv_vertex, faces=mesh.faces.copy(), vertex_map=np.arange(len(mesh.positions)), method=method,
+                    face_valid=face_valid)  # fmt: skip
+
+
+def planar(mesh: Mesh, origin=(0, 0, 0), rotate=None, axes=None, scale=(1.0, 1.0), offset=(0.0, 0.0)) -> UVLayout:
+    """Project onto the frame's first two axes (the third is dropped)."""
+    local = to_frame(mesh.positions, origin, frame_matrix(rotate, axes))
+    uv = local[:, :2] * np.asarray(scale, np.float64) + np.asarray(offset, np.float64)
+    return _per_corner(mesh, uv, "planar")
+
+
+def _split_seam(mesh: Mesh, u: np.ndarray, v: np.ndarray, pole: np.ndarray, method: str) -> UVLayout:
+    """Per-corner UVs with wrap-around and pole fixes, vertices shared where the corners agree."""
+    corner_u = u[mesh.faces].copy()  # (F, 3)
+    corner_v = v[mesh.faces]
+    corner_pole = pole[mesh.faces]
+    # Poles: phi is undefined there; take the mean u of the triangle's other corners (wrap-aware below).
+    for k in range(3):
+        others = [j for j in range(3) if j != k]
+        o = corner_u[:, others]
+        # Bring the other two together across the seam before averaging.
+        o = np.where(np.abs(o[:, :1] - o) > 0.5, o + np.sign(o[:, :1] - o), o)
+        mean = o.mean(axis=1)
+        corner_u[:, k] = np.where(corner_pole[:, k], mean, corner_u[:, k])
+    # Seam: a triangle spanning more than half the square wraps; shift its low corners by +1.
+    span = corner_u.max(axis=1) - corner_u.min(axis=1)
+    wrap = span > 0.5
+    corner_u[wrap] = np.where(corner_u[wrap] < 0.5, corner_u[wrap] + 1.0, corner_u[wrap])
+    corner_uv = np.stack([corner_u, corner_v], axis=2).reshape(-1, 2)
+    # Share a vertex between corners with the same mesh vertex and the same UV.
+    key = np.column_stack([mesh.faces.reshape(-1), np.round(corner_uv * 2**24).astype(np.int64)])
+    unique, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return UVLayout(
+        uv=corner_uv[first], faces=inverse.reshape(-1, 3).astype(np.int64), vertex_map=unique[:, 0].astype(np.int64),
+        method=method,
+    )  # fmt: skip
+
+
+def cylindrical(mesh: Mesh, axis=(0, 0, 1), origin=(0, 0, 0), height=1.0, alpha=1.0, offset=(0.0, 0.0),
+                reference=None) -> UVLayout:  # fmt: skip
+    """u = alpha phi / 2 pi + offset_u, v = z / height + offset_v, around `axis` through `origin`."""
+    local = to_frame(mesh.positions, origin, axis_frame(axis, reference))
+    r = np.hypot(local[:, 0], local[:, 1])
+    phi = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * np.pi)
+    pole = r < 1e-12 * max(1.0, float(np.abs(local).max()))
+    layout = _split_seam(mesh, phi / (2 * np.pi), local[:, 2] / height, pole, "cylindrical")
+    layout.uv[:, 0] = layout.uv[:, 0] * alpha + offset[0]
+    layout.uv[:, 1] += offset[1]
+    return layout
+
+
+def spherical(mesh: Mesh, center=(0, 0, 0), up=(0, 0, 1), reference=None) -> UVLayout:
+    """u = phi / 2 pi, v = theta / pi (theta from the south pole: the north pole is at v = 1)."""
+    local = to_frame(mesh.positions, center, axis_frame(up, reference))
+    r = np.linalg.norm(local, axis=1)
+    polar = np.arccos(np.clip(local[:, 2] / np.maximum(r, 1e-300), -1.0, 1.0))  # from the north pole
+    phi = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * np.pi)
+    pole = np.hypot(local[:, 0], local[:, 1]) < 1e-9 * np.maximum(r, 1e-300)
+    return _split_seam(mesh, phi / (2 * np.pi), 1.0 - polar / np.pi, pole, "spherical")
+
+
+def projective(mesh: Mesh, position, target, up=(0, 1, 0), fov: float | None = 45.0, extent: float | None = None,
+               aspect: float = 1.0) -> UVLayout:  # fmt: skip
+    """Slide-projector UVs: NDC of each vertex mapped to [0, 1]^2; `face_valid` flags faces it can light."""
+    eye = np.asarray(position, np.float64)
+    forward = np.asarray(target, np.float64) - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, np.asarray(up, np.float64))
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    rel = mesh.positions - eye
+    x, y, depth = rel @ right, rel @ true_up, rel @ forward
+    if extent is not None:  # orthographic: `extent` is the full height
+        half_h = extent / 2
+        sx, sy = x / (half_h * aspect), y / half_h
+    else:
+        t = np.tan(np.radians(fov) / 2)
+        d = np.where(depth > 1e-12, depth, 1e-12)
+        sx, sy = x / (d * t * aspect), y / (d * t)
+    uv = np.column_stack([0.5 + 0.5 * sx, 0.5 + 0.5 * sy])
+    # Valid faces: in front of the projector, facing it, inside the frustum.
+    tri = mesh.positions[mesh.faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    center = tri.mean(axis=1)
+    facing = (normal * (eye - center if extent is None else -forward)).sum(axis=1) > 0
+    inside = ((uv[mesh.faces] >= 0) & (uv[mesh.faces] <= 1)).all(axis=(1, 2)) & (depth[mesh.faces] > 0).all(axis=1)
+    return _per_corner(mesh, uv, "projective", face_valid=facing & inside)
+
+
+def box(mesh: Mesh, resolution: int, padding: int, timeout: float = 600.0) -> UVLayout:
+    """Six planar projections by each face's dominant normal axis, packed into one layout by xatlas."""
+    from texbake.uv.box import box_charts
+    from texbake.uv.unwrap import pack_charts
+
+    chart_uv, chart_faces, chart_vertices, n_charts = box_charts(mesh)
+    return pack_charts(mesh, chart_uv, chart_faces, chart_vertices, resolution, padding, timeout, "box", n_charts)
