@@ -41,6 +41,10 @@ def main(mode: str, src: str, dst: str) -> None:
     chart.fix_winding = True  # fewer mirrored charts: UV winding follows the mesh's
     atlas.generate(chart_options=chart, pack_options=pack)
     vmapping, indices, uvs = atlas[0]
+    # The binding divides by the atlas's own width and height, which need not be equal: scale back
+    # to texels and divide by the requested resolution, so charts keep their aspect and padding is in texels.
+    side = float(pack.resolution or max(atlas.width, atlas.height))
+    uvs = uvs * np.array([atlas.width, atlas.height], dtype=np.float64) / side
     np.savez(
         dst,
         vmapping=vmapping.astype(np.int64),
