@@ -43,7 +43,8 @@ def main(mode: str, src: str, dst: str) -> None:
     vmapping, indices, uvs = atlas[0]
     # The binding divides by the atlas's own width and height, which need not be equal: scale back
     # to texels and divide by the requested resolution, so charts keep their aspect and padding is in texels.
-    side = float(pack.resolution or max(atlas.width, atlas.height))
+    # (xatlas may overshoot the requested resolution a little: then the whole atlas is scaled to fit.)
+    side = float(max(pack.resolution, atlas.width, atlas.height))
     uvs = uvs * np.array([atlas.width, atlas.height], dtype=np.float64) / side
     np.savez(
         dst,
