@@ -48,6 +48,8 @@ class RasterStats:
         Faces reaching outside the unit UV square (texels there are not baked).
     """
 
+    width: int
+    height: int
     covered: int
     overlap_pixels: np.ndarray
     overlap_faces: np.ndarray
@@ -260,6 +262,8 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
         width=width, height=height, pixel=pixel, face=face, bary=bary, position=position, normal=normal
     )
     stats = RasterStats(
+        width=width,
+        height=height,
         covered=len(pixel),
         overlap_pixels=overlap_pixels,
         overlap_faces=overlap_faces.astype(np.int32),

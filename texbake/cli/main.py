@@ -9,6 +9,7 @@ from texbake.cli.bake import bake
 from texbake.cli.info import info
 from texbake.cli.schema import schema
 from texbake.cli.texture import texture
+from texbake.cli.unwrap import unwrap
 from texbake.cli.validate import validate
 
 
@@ -27,3 +28,4 @@ cli.add_command(validate)
 cli.add_command(info)
 cli.add_command(schema)
 cli.add_command(texture)
+cli.add_command(unwrap)

@@ -242,3 +242,21 @@ def write_glb(
     except Exception as exc:  # noqa: BLE001
         raise JobError(f"{path}: cannot write GLB: {exc}") from None
     write_bytes_atomic(path, data)
+
+
+def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
+    """A mesh with a UV layout (vertices split at its seams), as OBJ, GLB or PLY, atomically."""
+    import trimesh
+
+    positions = mesh.positions[layout.vertex_map]
+    normals = mesh.normals[layout.vertex_map]
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext == ".obj":
+        write_obj(p, positions, layout.faces, layout.uv, normals)
+    elif ext == ".glb":
+        write_glb(p, positions, layout.faces, layout.uv, normals)
+    else:
+        tm = trimesh.Trimesh(vertices=positions, faces=layout.faces, vertex_normals=normals,
+                             visual=trimesh.visual.TextureVisuals(uv=layout.uv), process=False)  # fmt: skip
+        write_bytes_atomic(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))

@@ -57,6 +57,8 @@ class MeshSummary:
     overlap_faces: int
     degenerate_uv_faces: int
     outside_uv_faces: int
+    layout: dict[str, float] = field(default_factory=dict)
+    """Layout quality (texbake.uv.metrics): stretch, distortion, density spread, folds."""
     outputs: list[OutputInfo] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
 
@@ -214,6 +216,7 @@ def _bake_mesh(
     from texbake.io.color import DATA
     from texbake.io.images import write_image
     from texbake.uv import make_layout
+    from texbake.uv.metrics import layout_metrics
 
     spec = job.spec
     width, height = spec.bake.resolution
@@ -244,6 +247,7 @@ def _bake_mesh(
         overlap_faces=len(stats.overlap_faces),
         degenerate_uv_faces=stats.degenerate_faces,
         outside_uv_faces=stats.outside_faces,
+        layout=layout_metrics(mesh, layout, max(width, height), stats).to_dict(),
         seconds=seconds,
     )
 

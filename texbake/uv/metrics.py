@@ -75,11 +75,15 @@ def singular_values(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarra
     return big, small, uv_area, surf_area
 
 
-def layout_metrics(mesh: Mesh, layout: UVLayout, resolution: int = 1024) -> LayoutMetrics:
-    """All the numbers for `layout` at `resolution` x `resolution` texels."""
+def layout_metrics(mesh: Mesh, layout: UVLayout, resolution: int = 1024, stats=None) -> LayoutMetrics:
+    """All the numbers for `layout` at `resolution` x `resolution` texels.
+
+    `stats` (RasterStats of a bake at that resolution) saves rasterizing again.
+    """
     from texbake.bake.rasterize import rasterize
 
-    surface, stats = rasterize(mesh, layout, resolution, resolution)
+    if stats is None:
+        _, stats = rasterize(mesh, layout, resolution, resolution)
     n_charts, label = chart_labels(layout)
     big, small, uv_area, surf_area = singular_values(mesh, layout)
     ok = (np.abs(uv_area) > 0) & (surf_area > 0)
@@ -100,7 +104,7 @@ def layout_metrics(mesh: Mesh, layout: UVLayout, resolution: int = 1024) -> Layo
     spread = float(_weighted_quantile(density, w, 0.95) / max(_weighted_quantile(density, w, 0.05), 1e-300)) if ok.any() else float("inf")
     return LayoutMetrics(
         charts=int(n_charts),
-        utilization=stats.covered / resolution**2,
+        utilization=stats.covered / (stats.width * stats.height),
         overlapping_faces=int(len(stats.overlap_faces)),
         flipped_faces=flipped,
         stretch_l2=stretch_l2,

@@ -1,0 +1,51 @@
+"""A picture of a UV layout: charts over a checker, outlined, overlaps in red."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from texbake.io.meshes import Mesh
+from texbake.uv.layout import UVLayout
+from texbake.uv.metrics import chart_labels
+
+
+def layout_preview(mesh: Mesh, layout: UVLayout, size: int = 1024) -> np.ndarray:
+    """(size, size, 3) float32 display image (sRGB values), row 0 at the top (v = 1).
+
+    Covered texels show a checker (16 cells across the square) tinted per chart;
+    chart outlines are dark; texels covered more than once are red; the rest is
+    the dark background.
+    """
+    from texbake.bake.rasterize import rasterize
+
+    surface, stats = rasterize(mesh, layout, size, size)
+    _, label = chart_labels(layout)
+    chart = np.full(size * size, -1, np.int64)
+    chart[surface.linear_index] = label[surface.face]
+    chart = chart.reshape(size, size)
+
+    image = np.empty((size, size, 3), np.float32)
+    image[:] = 0.08
+    j, i = np.nonzero(chart >= 0)
+    cell = ((i * 16 // size) + (j * 16 // size)) % 2
+    hue = _chart_colors(int(label.max()) + 1)[chart[j, i]]
+    image[j, i] = (0.55 + 0.3 * cell)[:, None] * hue
+    # Outlines: covered texels with a 4-neighbour of another chart or none.
+    padded = np.pad(chart, 1, constant_values=-1)
+    center = padded[1:-1, 1:-1]
+    edge = np.zeros_like(center, dtype=bool)
+    for dj, di in ((0, 1), (2, 1), (1, 0), (1, 2)):
+        edge |= padded[dj : dj + size, di : di + size] != center
+    image[edge & (center >= 0)] = 0.02
+    if stats.overlap_texels:
+        p = stats.overlap_pixels
+        image[p[:, 1], p[:, 0]] = (1.0, 0.05, 0.05)
+    return image
+
+
+def _chart_colors(n: int) -> np.ndarray:
+    """Soft, distinct colors per chart (golden-ratio hues)."""
+    h = (np.arange(n) * 0.618033988749895) % 1.0
+    k = (np.array([5.0, 3.0, 1.0])[None, :] + h[:, None] * 6) % 6
+    rgb = 1 - 0.45 * np.clip(np.minimum(k, 4 - k), 0, 1)
+    return rgb.astype(np.float32)
