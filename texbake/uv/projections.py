@@ -143,7 +143,9 @@ def projective(mesh: Mesh, position, target, up=(0, 1, 0), fov: float | None = 4
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     center = tri.mean(axis=1)
     facing = (normal * (eye - center if extent is None else -forward)).sum(axis=1) > 0
-    inside = ((uv[mesh.faces] >= 0) & (uv[mesh.faces] <= 1)).all(axis=(1, 2)) & (depth[mesh.faces] > 0).all(axis=1)
+    corners = uv[mesh.faces]
+    tol = 1e-9
+    inside = ((corners >= -tol) & (corners <= 1 + tol)).all(axis=(1, 2)) & (depth[mesh.faces] > 0).all(axis=1)
     return _per_corner(mesh, uv, "projective", face_valid=facing & inside)
 
 
