@@ -239,4 +239,5 @@ def test_composite_multiplies_the_base_texture(tmp_path, write_config):
     )
     assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
     c, _ = read_image(tmp_path / "c.exr")
-    assert set(np.round(np.unique(c[..., 0]), 5)) == {0.5, 2.0}  # 2 W/m^2 times 0.25 and 1
+    covered = c[..., 0][c[..., 0] > 0]
+    assert set(np.round(np.unique(covered), 5)) == {0.5, 2.0}  # 2 W/m^2 times 0.25 and 1

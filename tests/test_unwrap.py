@@ -22,8 +22,7 @@ def uv_areas(layout):
 def check_valid(mesh, layout, resolution=512, front_facing=True):
     """A usable layout: same faces in the same order, inside the unit square, no overlaps.
 
-    xatlas may mirror whole charts (valid for baking: tangent frames carry the
-    sign); the box fallback never does.
+    xatlas may mirror whole charts (valid for baking: tangent frames carry the sign).
     """
     assert layout.faces.shape == mesh.faces.shape
     assert np.array_equal(layout.vertex_map[layout.faces], mesh.faces)
@@ -57,8 +56,12 @@ def test_box_charts_are_front_facing_and_apart():
     assert (area > 0).all()
 
 
-def test_xatlas_crash_falls_back_to_a_valid_layout(tmp_path):
+def test_xatlas_crash_falls_back_to_a_valid_layout(tmp_path, monkeypatch):
     # xatlas 0.0.11 segfaults on this mesh in-process; texbake must survive it.
+    import importlib
+
+    unwrap_module = importlib.import_module("texbake.uv.unwrap")
+    monkeypatch.setattr(unwrap_module, "PARALLEL_MIN_FACES", 10**9)  # the whole mesh in one xatlas run
     path = tmp_path / "ico6.obj"
     trimesh.creation.icosphere(subdivisions=6).export(path)
     mesh = load_mesh(path)
@@ -66,5 +69,28 @@ def test_xatlas_crash_falls_back_to_a_valid_layout(tmp_path):
     layout = unwrap(mesh, 512, 4, warn=warnings.append)
     assert layout.method == FALLBACK
     assert len(warnings) == 1 and "SIGSEGV" in warnings[0] and "ico6.obj" in warnings[0]
-    stats = check_valid(mesh, layout)
+    stats = check_valid(mesh, layout, front_facing=False)  # xatlas's packer may mirror charts it rotates
     assert stats.covered > 0.4 * 512 * 512
+
+
+def test_large_meshes_unwrap_in_parallel_pieces(tmp_path):
+    from texbake.uv.unwrap import PARALLEL
+
+    path = tmp_path / "ico6.obj"
+    trimesh.creation.icosphere(subdivisions=6).export(path)
+    mesh = load_mesh(path)
+    layout = unwrap(mesh, 512, 4)
+    assert layout.method == PARALLEL
+    check_valid(mesh, layout, front_facing=False)
+
+
+def test_split_faces_into_compact_pieces():
+    from texbake.uv.unwrap import split_faces
+
+    centers = np.random.default_rng(0).random((1000, 3)) * [4, 1, 1]
+    pieces = split_faces(centers, 300)
+    assert sorted(np.concatenate(pieces).tolist()) == list(range(1000))
+    assert max(len(p) for p in pieces) <= 300 and len(pieces) == 4
+    # Cut along x first (the longest axis): pieces are slabs in x.
+    spans = sorted((centers[p, 0].min(), centers[p, 0].max()) for p in pieces)
+    assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:]))

@@ -37,8 +37,12 @@ class Transform(StrictModel):
 class NodeBase(StrictModel):
     """Keys every texture node has."""
 
-    coords: Literal["uv", "position", "normal"] = "uv"
-    """Coordinates the node reads: the bake's UVs, object-space position (solid textures) or the normal."""
+    coords: Literal["uv", "position", "normal", "triplanar"] = "uv"
+    """Coordinates the node reads: the bake's UVs, object-space position (solid textures), the normal, or
+    `triplanar`: three planar lookups (position's yz, zx, xy) blended by the normal's components."""
+
+    triplanar_sharpness: float = Field(default=4.0, gt=0)
+    """With `coords: triplanar`: blend weights are |n_axis|^sharpness, normalized."""
 
     transform: Transform | None = None
     """Scale, rotate and offset the coordinates before the pattern is evaluated."""
@@ -76,7 +80,7 @@ class Checker3D(NodeBase):
     type: Literal["checker3d"]
     """Node type."""
 
-    coords: Literal["uv", "position", "normal"] = "position"
+    coords: Literal["uv", "position", "normal", "triplanar"] = "position"
     """Coordinates the node reads (default: object-space position)."""
 
     scale: Vector = 4.0

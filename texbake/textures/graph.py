@@ -387,8 +387,30 @@ def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
     return np.concatenate([base, np.zeros(max(channels - len(base), 0))])[:channels]
 
 
+def _triplanar(node: T.NodeBase, s: Samples) -> np.ndarray:
+    """Blend of the node evaluated on the position's yz, zx and xy planes, weighted by |n|^sharpness."""
+    if s.position is None or s.normal is None:
+        raise TexbakeError("triplanar coordinates need positions and normals, which are not available here")
+    p = np.asarray(s.position, dtype=np.float64)
+    w = np.abs(np.asarray(s.normal, dtype=np.float64)) ** node.triplanar_sharpness
+    w /= np.maximum(w.sum(axis=1, keepdims=True), 1e-30)
+    flat = node.model_copy(update={"coords": "uv"})
+    dp = None if s.dposition is None else np.asarray(s.dposition, dtype=np.float64).reshape(-1, 2, 3)
+    total = None
+    for axis, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
+        duv = None if dp is None else dp[:, :, [a, b]].reshape(-1, 4)
+        plane = Samples(uv=p[:, [a, b]], position=s.position, normal=s.normal, duv=duv, dposition=s.dposition,
+                        base_dir=s.base_dir, named=s.named, working_space=s.working_space, ocio_config=s.ocio_config,
+                        time=s.time, _cache=s._cache)  # fmt: skip
+        part = evaluate_node(flat, plane) * w[:, axis : axis + 1]
+        total = part if total is None else _match(total, part)[0] + _match(total, part)[1]
+    return total
+
+
 def evaluate_node(node: T.NodeBase, s: Samples) -> np.ndarray:
     """(N, C) float64 values of one node (constants broadcast to N rows)."""
+    if node.coords == "triplanar":
+        return _triplanar(node, s)
     out = EVALUATORS[type(node)](node, s)
     out = np.asarray(out, dtype=np.float64)
     if out.ndim == 1:

@@ -9,6 +9,7 @@ unwrap an error.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -25,6 +26,13 @@ from texbake.uv.layout import UVLayout
 
 _CHILD = Path(__file__).with_name("_xatlas_child.py")
 FALLBACK = "fallback: box projection + xatlas pack"
+PARALLEL = "xatlas, in parallel pieces, packed once"
+# Meshes above this many faces are cut into pieces charted in parallel processes.
+PARALLEL_MIN_FACES = 20000
+# Faces per piece: xatlas's charting grows faster than linearly with mesh size.
+FACES_PER_PIECE = 9000
+# Share of the atlas the parallel path's first packing density aims at (lowered until one atlas holds all).
+TARGET_UTILIZATION = 0.6
 
 
 def _describe_exit(code: int) -> str:
@@ -72,7 +80,14 @@ def unwrap(
     warn: Callable[[str], None] | None = None,
     options: dict | None = None,
 ) -> UVLayout:
-    """Lay out new UVs for `mesh` with xatlas.
+    """Lay out new UVs for `mesh` with xatlas: chart, then pack all charts once.
+
+    Meshes of PARALLEL_MIN_FACES faces or more are cut into compact pieces
+    charted in parallel processes (xatlas's charting grows faster than
+    linearly with size). A piece whose charting crashes, hangs or fails gets
+    box-projection charts instead. The charts, brought to one texel density,
+    are packed by xatlas's pack-only path at a density aimed at
+    TARGET_UTILIZATION of the square, lowered until one atlas holds them.
 
     Parameters
     ----------
@@ -83,38 +98,78 @@ def unwrap(
     timeout : float
         Seconds for each xatlas run.
     warn : callable, optional
-        Told, in one line, when the fallback is used and why.
+        Told, in one line, when a fallback is used and why.
     options : dict, optional
         {"charts": {...}, "pack": {...}}: xatlas options by their config names.
 
     Raises
     ------
     UnwrapError
-        When xatlas fails on both the unwrap and the fallback's packing.
+        When xatlas fails on the packing too.
     """
-    where = mesh.source or mesh.name
-    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array(json.dumps(options or {}))}
-    try:
-        out = _run_child("unwrap", {"positions": mesh.positions, "faces": mesh.faces, **common}, timeout)
-        _checked(out, len(mesh.faces), "unwrap")
-        return UVLayout(
-            uv=out["uv"],
-            faces=out["indices"],
-            vertex_map=out["vmapping"],
-            method="xatlas",
-            charts=int(out["charts"]),
-        )
-    except UnwrapError as exc:
-        reason = str(exc)
-    if warn is not None:
-        warn(f"{where}: {reason}; using {FALLBACK}")
+    from concurrent.futures import ThreadPoolExecutor
 
-    chart_uv, chart_faces, chart_vertices, n_charts = box_charts(mesh)
-    try:
-        return pack_charts(mesh, chart_uv, chart_faces, chart_vertices, resolution, padding, timeout, FALLBACK, n_charts,
-                           {"pack": (options or {}).get("pack", {})})  # fmt: skip
-    except UnwrapError as exc:
-        raise UnwrapError(f"{where}: unwrap failed ({reason}) and so did the fallback ({exc})") from None
+    options = options or {}
+    where = mesh.source or mesh.name
+    workers = os.cpu_count() or 1
+    tri = mesh.positions[mesh.faces]
+    big = len(mesh.faces) >= PARALLEL_MIN_FACES and workers > 1
+    pieces = split_faces(tri.mean(axis=1), FACES_PER_PIECE) if big else [np.arange(len(mesh.faces))]
+    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array(json.dumps(options))}
+
+    def chart(piece: np.ndarray):
+        used, local = np.unique(mesh.faces[piece], return_inverse=True)
+        sub = Mesh(mesh.name, mesh.positions[used], local.reshape(-1, 3), mesh.normals[used])
+        try:
+            out = _run_child("unwrap", {"positions": sub.positions, "faces": sub.faces, **common}, timeout)
+            _checked(out, len(piece), "unwrap")
+            return used, out["uv"], out["indices"], out["vmapping"], int(out["charts"]), None
+        except UnwrapError as exc:
+            uv, faces, vmap, n = box_charts(sub)
+            return used, uv, faces, vmap, n, str(exc)
+
+    with ThreadPoolExecutor(min(workers, len(pieces))) as pool:
+        results = list(pool.map(chart, pieces))
+
+    # Bring the pieces to one texel density (mesh units) and lay them side by side for the packer.
+    uv_parts, vmap_parts = [], []
+    faces = np.empty_like(mesh.faces)
+    start_vertex, x, charts, failures = 0, 0.0, 0, 0
+    for piece, (used, uv, pf, vmap, n, failed) in zip(pieces, results):
+        if failed:
+            failures += 1
+            if warn is not None:
+                scope = "" if len(pieces) == 1 else f" (a piece of {len(piece)} faces)"
+                warn(f"{where}: {failed}{scope}; using {FALLBACK} there")
+        q = uv[pf]
+        uv_area = 0.5 * np.abs((q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1]) - (q[:, 1, 1] - q[:, 0, 1]) * (q[:, 2, 0] - q[:, 0, 0])).sum()
+        p = tri[piece]
+        area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()
+        scaled = (uv - uv.min(axis=0)) * (np.sqrt(area / uv_area) if uv_area > 0 else 1.0)
+        scaled[:, 0] += x
+        x = float(scaled[:, 0].max()) * 1.05 + 1e-6
+        uv_parts.append(scaled)
+        vmap_parts.append(used[vmap])
+        faces[piece] = pf + start_vertex
+        start_vertex += len(uv)
+        charts += n
+    method = FALLBACK if failures == len(pieces) else (PARALLEL if len(pieces) > 1 else "xatlas")
+
+    # Charts are in mesh units now (UV area = surface area): aim the density at the target utilization,
+    # and back off while xatlas needs more than one atlas.
+    total = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    density = resolution * np.sqrt(TARGET_UTILIZATION / max(total, 1e-300))
+    pack = dict(options.get("pack", {}))
+    explicit = pack.get("texels_per_unit") or 0
+    for _ in range(40):
+        try:
+            return pack_charts(mesh, np.concatenate(uv_parts), faces, np.concatenate(vmap_parts), resolution, padding,
+                               timeout, method, charts, {"pack": {**pack, "texels_per_unit": explicit or density}})  # fmt: skip
+        except UnwrapError as exc:
+            if "atlases" not in str(exc) or explicit:
+                raise UnwrapError(f"{where}: packing the charts failed: {exc}") from None
+            density *= 0.85
+    raise UnwrapError(f"{where}: the charts do not fit in one {resolution}^2 atlas")
 
 
 def pack_charts(
@@ -140,3 +195,23 @@ def pack_charts(
         method=method,
         charts=charts,
     )
+
+
+def split_faces(centers: np.ndarray, max_faces: int) -> list[np.ndarray]:
+    """Face indices cut into spatially compact pieces of at most `max_faces`.
+
+    Recursive median bisection of the face centers along the longest axis of
+    each piece's bounding box; deterministic.
+    """
+    pieces, stack = [], [np.arange(len(centers))]
+    while stack:
+        idx = stack.pop()
+        if len(idx) <= max_faces:
+            pieces.append(np.sort(idx))
+            continue
+        c = centers[idx]
+        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        order = idx[np.argsort(c[:, axis], kind="stable")]
+        half = len(order) // 2
+        stack += [order[half:], order[:half]]
+    return pieces

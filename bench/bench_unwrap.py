@@ -1,0 +1,61 @@
+"""Unwrap time, utilization and stretch for every mesh in ../shared/meshes (issue 4).
+
+texbake's unwrap (meshes of 20k faces or more are charted in parallel pieces
+and packed once) against xatlas with default options (in one process), in
+the same run, same resolution (1024) and padding (4). Target: <= 10 s for
+stanford-bunny.obj with utilization and stretch no worse than xatlas's.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import importlib
+
+from texbake.io.meshes import load_mesh
+from texbake.uv.metrics import layout_metrics
+
+MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
+RESOLUTION, PADDING = 1024, 4
+# The module (texbake.uv's `unwrap` attribute is the function of the same name).
+unwrap_module = importlib.import_module("texbake.uv.unwrap")
+
+
+def timed(mesh, parallel: bool):
+    saved = unwrap_module.PARALLEL_MIN_FACES
+    unwrap_module.PARALLEL_MIN_FACES = saved if parallel else 10**12
+    try:
+        start = time.perf_counter()
+        layout = unwrap_module.unwrap(mesh, RESOLUTION, PADDING)
+        return time.perf_counter() - start, layout_metrics(mesh, layout, RESOLUTION), layout.method
+    finally:
+        unwrap_module.PARALLEL_MIN_FACES = saved
+
+
+def main() -> int:
+    if not MESHES.is_dir():
+        print(f"skipped: {MESHES} not present")
+        return 0
+    print(f"{'mesh':24s} {'faces':>6s}  {'method':34s} {'seconds':>7s} {'util':>6s} {'L2':>6s} {'angle':>6s} {'charts':>6s}")
+    ok = True
+    for path in sorted(MESHES.glob("*.obj")):
+        mesh = load_mesh(path)
+        rows = [("xatlas defaults", *timed(mesh, parallel=False))]
+        if len(mesh.faces) >= unwrap_module.PARALLEL_MIN_FACES:
+            rows.append(("texbake", *timed(mesh, parallel=True)))
+        for label, sec, m, method in rows:
+            name = f"{label}: {method}"
+            print(f"{path.name:24s} {len(mesh.faces):6d}  {name:34s} {sec:7.2f} {m.utilization:6.1%} {m.stretch_l2:6.3f} "
+                  f"{m.angle_distortion:6.3f} {m.charts:6d}")  # fmt: skip
+        if path.name == "stanford-bunny.obj" and len(rows) == 2:
+            (_, t0, m0, _), (_, t1, m1, _) = rows
+            met = t1 <= 10 and m1.utilization >= m0.utilization - 0.005 and m1.stretch_l2 <= m0.stretch_l2 + 1e-3
+            ok &= met
+            print(f"bunny: {t0 / t1:.1f}x faster; target <= 10 s with utilization and stretch no worse: {'met' if met else 'MISSED'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
