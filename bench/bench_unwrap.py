@@ -23,15 +23,13 @@ RESOLUTION, PADDING = 1024, 4
 unwrap_module = importlib.import_module("texbake.uv.unwrap")
 
 
-def timed(mesh, parallel: bool):
-    saved = unwrap_module.PARALLEL_MIN_FACES
-    unwrap_module.PARALLEL_MIN_FACES = saved if parallel else 10**12
-    try:
-        start = time.perf_counter()
+def timed(mesh, native: bool):
+    start = time.perf_counter()
+    if native:
+        layout = unwrap_module.xatlas_native(mesh, RESOLUTION, PADDING)
+    else:
         layout = unwrap_module.unwrap(mesh, RESOLUTION, PADDING)
-        return time.perf_counter() - start, layout_metrics(mesh, layout, RESOLUTION), layout.method
-    finally:
-        unwrap_module.PARALLEL_MIN_FACES = saved
+    return time.perf_counter() - start, layout_metrics(mesh, layout, RESOLUTION), layout.method
 
 
 def main() -> int:
@@ -42,9 +40,7 @@ def main() -> int:
     ok = True
     for path in sorted(MESHES.glob("*.obj")):
         mesh = load_mesh(path)
-        rows = [("xatlas defaults", *timed(mesh, parallel=False))]
-        if len(mesh.faces) >= unwrap_module.PARALLEL_MIN_FACES:
-            rows.append(("texbake", *timed(mesh, parallel=True)))
+        rows = [("xatlas defaults", *timed(mesh, native=True)), ("texbake", *timed(mesh, native=False))]
         for label, sec, m, method in rows:
             name = f"{label}: {method}"
             print(f"{path.name:24s} {len(mesh.faces):6d}  {name:34s} {sec:7.2f} {m.utilization:6.1%} {m.stretch_l2:6.3f} "

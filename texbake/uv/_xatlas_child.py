@@ -54,6 +54,8 @@ def main(mode: str, src: str, dst: str) -> None:
         charts=np.int64(atlas.chart_count),
         atlases=np.int64(atlas.atlas_count),
         utilization=np.float64(atlas.utilization),
+        texels_per_unit=np.float64(atlas.texels_per_unit),
+        size=np.array([atlas.width, atlas.height], dtype=np.int64),
     )
 
 

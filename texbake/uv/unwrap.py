@@ -31,8 +31,8 @@ PARALLEL = "xatlas, in parallel pieces, packed once"
 PARALLEL_MIN_FACES = 20000
 # Faces per piece: xatlas's charting grows faster than linearly with mesh size.
 FACES_PER_PIECE = 9000
-# Share of the atlas the parallel path's first packing density aims at (lowered until one atlas holds all).
-TARGET_UTILIZATION = 0.6
+# Share of the square the denser packing aims its triangles at.
+TARGET_FILL = 0.72
 
 
 def _describe_exit(code: int) -> str:
@@ -155,21 +155,75 @@ def unwrap(
         charts += n
     method = FALLBACK if failures == len(pieces) else (PARALLEL if len(pieces) > 1 else "xatlas")
 
-    # Charts are in mesh units now (UV area = surface area): aim the density at the target utilization,
-    # and back off while xatlas needs more than one atlas.
-    total = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
-    density = resolution * np.sqrt(TARGET_UTILIZATION / max(total, 1e-300))
     pack = dict(options.get("pack", {}))
-    explicit = pack.get("texels_per_unit") or 0
-    for _ in range(40):
+    if len(pieces) > 1 and not pack.get("texels_per_unit"):
+        # Many charts: xatlas's own density is known to leave most of the square empty; start from
+        # the density that fills TARGET_FILL of it (the charts are in mesh units: UV area = surface area).
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+        pack["start_texels_per_unit"] = resolution * np.sqrt(TARGET_FILL / max(area, 1e-300))
+    return _pack(mesh, np.concatenate(uv_parts), faces, np.concatenate(vmap_parts), resolution, padding, timeout,
+                 method, charts, pack)  # fmt: skip
+
+
+def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack) -> UVLayout:
+    """Pack charts given in mesh units: xatlas's own density first, then raised to fill the square if it can."""
+    where = mesh.source or mesh.name
+    if pack.get("texels_per_unit"):
+        return pack_charts(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, {"pack": pack})
+    start = pack.pop("start_texels_per_unit", None)
+    if start is not None:
+        for _ in range(12):
+            try:
+                denser, _, dsize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, start)
+                if max(dsize) <= resolution:
+                    return denser
+            except UnwrapError:
+                pass
+            start *= 0.92
+    try:
+        layout, tpu, size = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, 0.0)
+    except UnwrapError as exc:
+        raise UnwrapError(f"{where}: packing the charts failed: {exc}") from None
+    # xatlas's own density often leaves much of the square empty: also try a denser packing aimed at
+    # TARGET_FILL of the square (backing off while it overflows), and keep whichever covers more.
+    fill = _coverage(layout)
+    target = tpu * np.sqrt(TARGET_FILL / max(fill, 1e-6))
+    for _ in range(8):
+        if target <= tpu * 1.02:
+            break
         try:
-            return pack_charts(mesh, np.concatenate(uv_parts), faces, np.concatenate(vmap_parts), resolution, padding,
-                               timeout, method, charts, {"pack": {**pack, "texels_per_unit": explicit or density}})  # fmt: skip
-        except UnwrapError as exc:
-            if "atlases" not in str(exc) or explicit:
-                raise UnwrapError(f"{where}: packing the charts failed: {exc}") from None
-            density *= 0.85
-    raise UnwrapError(f"{where}: the charts do not fit in one {resolution}^2 atlas")
+            denser, _, dsize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, target)
+        except UnwrapError:
+            target *= 0.92
+            continue
+        if max(dsize) <= resolution:
+            return denser if _coverage(denser) > fill else layout
+        target *= 0.92
+    return layout
+
+
+def _coverage(layout: UVLayout) -> float:
+    """Share of the unit square covered by the layout's triangles (a cheap stand-in for utilization)."""
+    t = layout.uv[layout.faces]
+    return float(0.5 * np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])).sum())
+
+
+def _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, tpu):
+    common = {"resolution": np.int64(resolution), "padding": np.int64(padding),
+              "options": np.array(json.dumps({"pack": {**pack, "texels_per_unit": tpu}}))}  # fmt: skip
+    out = _run_child("pack", {"uv": uv, "faces": faces, **common}, timeout)
+    _checked(out, len(mesh.faces), "pack")
+    layout = UVLayout(uv=out["uv"], faces=out["indices"], vertex_map=vertex_map[out["vmapping"]], method=method, charts=charts)
+    return layout, float(out["texels_per_unit"]), tuple(int(v) for v in out["size"])
+
+
+def xatlas_native(mesh: Mesh, resolution: int, padding: int, timeout: float = 600.0) -> UVLayout:
+    """xatlas's own chart-and-pack of the whole mesh in one process (the baseline texbake is measured against)."""
+    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array("{}")}
+    out = _run_child("unwrap", {"positions": mesh.positions, "faces": mesh.faces, **common}, timeout)
+    _checked(out, len(mesh.faces), "unwrap")
+    return UVLayout(uv=out["uv"], faces=out["indices"], vertex_map=out["vmapping"], method="xatlas (native)",
+                    charts=int(out["charts"]))  # fmt: skip
 
 
 def pack_charts(
