@@ -233,3 +233,32 @@ def test_several_meshes_in_one_job(tmp_path, write_config):
         assert read_image(tmp_path / name / "albedo_128.png")[1].width == 128
         assert (tmp_path / name / f"{name}_baked.obj").is_file()
     assert not list(tmp_path.glob("*/*.glb"))
+
+
+def test_second_uv_set_keeps_the_input_uvs(tmp_path, write_config):
+    import struct
+
+    (tmp_path / "plane.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 0.5 0\nvt 0.5 0.5\nvt 0 0.5\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
+    )
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: plane.obj}]
+        textures: {grid: {type: checker}}
+        bake:
+          resolution: 64
+          maps: [{type: albedo, texture: grid, output: a.png}]
+          mesh_formats: [glb]
+          second_uv_set: true
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    glb = (tmp_path / "plane_baked.glb").read_bytes()
+    n = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20 : 20 + n])
+    attrs = doc["meshes"][0]["primitives"][0]["attributes"]
+    assert {"TEXCOORD_0", "TEXCOORD_1"} <= set(attrs)
+    assert doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] == 1
+    mesh = trimesh.load(tmp_path / "plane_baked.glb", force="mesh")
+    np.testing.assert_allclose(mesh.visual.uv.max(axis=0), [0.5, 0.5], atol=1e-6)  # the input set is TEXCOORD_0

@@ -382,6 +382,10 @@ class BakeSpec(StrictModel):
     mesh_formats: list[Literal["obj", "glb"]] = ["obj", "glb"]
     """Formats of the output mesh: OBJ + MTL referencing the albedo map, GLB with it embedded."""
 
+    second_uv_set: bool = False
+    """Keep the mesh's own UVs as the output GLB's TEXCOORD_0 and write the bake layout as TEXCOORD_1
+    (light-map UVs, as engines expect); the albedo then uses the second set. OBJ holds one set: the bake's."""
+
 
 class ColorSpec(StrictModel):
     """Color management (OpenColorIO)."""

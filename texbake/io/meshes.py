@@ -213,6 +213,7 @@ def write_glb(
     uv: np.ndarray,
     normals: np.ndarray,
     texture_rgb8: np.ndarray | None = None,
+    uv1: np.ndarray | None = None,
 ) -> None:
     """Write a binary glTF atomically, with the albedo embedded as PNG.
 
@@ -220,6 +221,8 @@ def write_glb(
     ----------
     texture_rgb8 : (H, W, 3) uint8, optional
         sRGB-encoded albedo, row 0 at the top (glTF's v-down flip is done by trimesh).
+    uv1 : (V, 2) float, optional
+        A second UV set (v up), written as TEXCOORD_1 (light-map UVs).
     """
     import trimesh
     from PIL import Image
@@ -237,11 +240,44 @@ def write_glb(
     tm = trimesh.Trimesh(
         vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False
     )
+    if uv1 is not None:
+        # trimesh writes extra attributes as "_NAME"; renamed to TEXCOORD_1 below. glTF's v runs down.
+        tm.vertex_attributes["TEXCOORD_1"] = np.column_stack([uv1[:, 0], 1.0 - uv1[:, 1]]).astype(np.float32)
     try:
         data = trimesh.exchange.gltf.export_glb(tm, include_normals=True)
     except Exception as exc:  # noqa: BLE001
         raise JobError(f"{path}: cannot write GLB: {exc}") from None
+    if uv1 is not None:
+        data = _rename_glb_attribute(data, "_TEXCOORD_1", "TEXCOORD_1", texture_set=1)
     write_bytes_atomic(path, data)
+
+
+def _rename_glb_attribute(glb: bytes, old: str, new: str, texture_set: int | None = None) -> bytes:
+    """Rename a vertex attribute in a GLB's JSON chunk (header and chunk lengths rewritten).
+
+    `texture_set` points every material texture at that TEXCOORD set.
+    """
+    import json
+    import struct
+
+    magic, version, _ = struct.unpack_from("<4sII", glb, 0)
+    json_len, json_type = struct.unpack_from("<I4s", glb, 12)
+    doc = json.loads(glb[20 : 20 + json_len])
+    for m in doc.get("meshes", []):
+        for prim in m.get("primitives", []):
+            attrs = prim.get("attributes", {})
+            if old in attrs:
+                attrs[new] = attrs.pop(old)
+    if texture_set is not None:
+        for mat in doc.get("materials", []):
+            for slot in mat.get("pbrMetallicRoughness", {}).values():
+                if isinstance(slot, dict) and "index" in slot:
+                    slot["texCoord"] = texture_set
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned; JSON pads with spaces
+    rest = glb[20 + json_len :]
+    header = struct.pack("<4sII", magic, version, 12 + 8 + len(text) + len(rest))
+    return header + struct.pack("<I4s", len(text), json_type) + text + rest
 
 
 def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:

@@ -307,7 +307,8 @@ def _bake_mesh(
             stem = spec.bake.mesh_output.format(
                 mesh=mesh.name, width=width, height=height, config=job.path.stem, type="mesh"
             )
-            _write_meshes(first_dir / stem, mesh, layout, albedo_path, albedo_srgb, spec.bake.mesh_formats, outputs, result)
+            _write_meshes(first_dir / stem, mesh, layout, albedo_path, albedo_srgb, spec.bake.mesh_formats, outputs, result,
+                          second_uv_set=spec.bake.second_uv_set)  # fmt: skip
     return result
 
 
@@ -344,8 +345,13 @@ def _write_meshes(
     formats: list[str],
     outputs: OutputSet,
     result: MeshSummary,
+    second_uv_set: bool = False,
 ) -> None:
-    """The mesh with its bake UVs: OBJ + MTL (referencing the albedo) and GLB (embedding it)."""
+    """The mesh with its bake UVs: OBJ + MTL (referencing the albedo) and GLB (embedding it).
+
+    With `second_uv_set`, the GLB keeps the mesh's own UVs as TEXCOORD_0 and
+    carries the bake layout as TEXCOORD_1.
+    """
     from texbake.io.meshes import write_glb, write_obj
 
     positions = mesh.positions[layout.vertex_map]
@@ -360,5 +366,9 @@ def _write_meshes(
                 mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
             )
         else:
-            write_glb(outputs.path(final), positions, layout.faces, layout.uv, normals, albedo_srgb)
+            if second_uv_set and mesh.uv is not None:
+                write_glb(outputs.path(final), positions, layout.faces, mesh.uv[layout.vertex_map], normals, albedo_srgb,
+                          uv1=layout.uv)  # fmt: skip
+            else:
+                write_glb(outputs.path(final), positions, layout.faces, layout.uv, normals, albedo_srgb)
         result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))
