@@ -144,3 +144,35 @@ def test_projection_modes_bake_through_the_config(tmp_path, write_config):
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)["meshes"][0]
     assert summary["uv_method"] == "cylindrical" and summary["layout"]["charts"] >= 1
+
+
+def test_projector_lights_the_nearest_face_and_masks_the_rest(tmp_path, write_config):
+    # Two parallel squares facing a projector on +z; the nearer one owns the texels, the mask says
+    # which texels the projector reaches.
+    near = trimesh.creation.box(extents=(1, 1, 0.01))
+    near.apply_translation([0, 0, 0.5])
+    far = trimesh.creation.box(extents=(2, 2, 0.01))
+    trimesh.util.concatenate([far, near]).export(tmp_path / "pair.obj")
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: pair.obj}]
+        uv: {mode: projective, projective: {position: [0, 0, 3], target: [0, 0, 0], extent: 2.2}}
+        bake:
+          resolution: 64
+          margin: 0
+          maps:
+            - {type: position, output: p.exr, pixel_type: float}
+            - {type: uv_mask, output: m.png}
+          mesh_output: null
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
+    from texbake.io.images import read_image
+
+    pos, _ = read_image(tmp_path / "p.exr")
+    mask, _ = read_image(tmp_path / "m.png")
+    center = pos[28:36, 28:36, 2]
+    assert np.allclose(center, 0.505, atol=1e-3)  # the near square's front face, not the far one
+    assert mask[32, 32, 0] == 1.0 and mask[0, 0, 0] == 0.0  # the corner lies outside both squares

@@ -46,6 +46,8 @@ class BakeContext:
     """Materials of every mesh at ray hits (light maps)."""
     albedo: object = 0.8
     """This mesh's albedo Value (radiosity)."""
+    face_valid: np.ndarray | None = None
+    """(F,) faces the layout really maps (projections); None: all."""
 
 
 def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.ndarray:
@@ -85,6 +87,12 @@ def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outp
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     """Object-space unit normal; (N, 3)."""
     return {"output": surface.normal}
+
+
+def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+    """(N, 1): 1 where the texel's face is valid in the layout."""
+    valid = np.ones(len(surface), bool) if ctx.face_valid is None else ctx.face_valid[surface.face]
+    return {"output": valid.astype(np.float32)[:, None]}
 
 
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
@@ -153,6 +161,7 @@ MAP_KINDS: dict[str, MapKind] = {
     "position": MapKind(bake_position, is_color=False),  # type: ignore[arg-type]
     "normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
     "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),  # type: ignore[arg-type]
+    "uv_mask": MapKind(bake_uv_mask, is_color=False),  # type: ignore[arg-type]
     # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
     "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
 }

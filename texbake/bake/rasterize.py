@@ -15,7 +15,8 @@ Conventions
   from rounding.
 - Zero-area UV triangles cover nothing; UVs outside [0, 1]^2 are not wrapped.
 - Overlapping UVs: a texel covered by several triangles is kept once (for the
-  lowest face index) and reported.
+  lowest face index, or the layout's lowest `face_rank`: a projector's nearest
+  face) and reported.
 """
 
 from __future__ import annotations
@@ -147,19 +148,24 @@ def _emit(xy, faces, width, height, offsets, out_pixel, out_face, out_bary):
 
 
 @numba.njit(cache=True)
-def _first_owner(pixel, width, height):
-    """keep[k]: row k is the first to cover its texel; dup[k]: it is not."""
+def _first_owner(pixel, face, rank, width, height):
+    """keep[k]: row k owns its texel (lowest face rank, then lowest face index); overlapped texels."""
     owner = np.full(width * height, -1, dtype=np.int32)
     n = pixel.shape[0]
-    keep = np.ones(n, dtype=np.bool_)
     overlapped = np.zeros(width * height, dtype=np.bool_)
     for k in range(n):
         idx = np.int64(pixel[k, 1]) * width + pixel[k, 0]
-        if owner[idx] < 0:
+        o = owner[idx]
+        if o < 0:
             owner[idx] = k
         else:
-            keep[k] = False
             overlapped[idx] = True
+            if rank[face[k]] < rank[face[o]]:
+                owner[idx] = k
+    keep = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        idx = np.int64(pixel[k, 1]) * width + pixel[k, 0]
+        keep[k] = owner[idx] == k
     return keep, overlapped, owner
 
 
@@ -240,8 +246,9 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
     """Build the Surface of `mesh` in `layout` at `width` x `height` texels."""
     pixel, face, bary = rasterize_texels(layout.uv, layout.faces, width, height)
 
-    # One row per texel: the first (lowest) face keeps it, overlaps are reported.
-    keep, overlapped, owner = _first_owner(pixel, width, height)
+    # One row per texel: the lowest-ranked (then lowest) face keeps it, overlaps are reported.
+    rank = np.zeros(len(layout.faces)) if layout.face_rank is None else np.asarray(layout.face_rank, dtype=np.float64)
+    keep, overlapped, owner = _first_owner(pixel, face, rank, width, height)
     overlap_idx = np.flatnonzero(overlapped)
     overlap_faces = np.unique(np.concatenate([face[~keep], face[owner[overlap_idx]]]))
     if not keep.all():

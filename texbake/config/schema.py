@@ -361,7 +361,14 @@ class LightmapMap(MapOutput):
     """Seed of the paths' random numbers."""
 
 
-MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap], Field(discriminator="type")]
+class UVMaskMap(MapOutput):
+    """1 where a texel's face is mapped by the layout (a projector: facing it, inside its frustum), else 0."""
+
+    type: Literal["uv_mask"]
+    """Map type."""
+
+
+MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap], Field(discriminator="type")]
 
 
 class BakeSpec(StrictModel):

@@ -255,7 +255,7 @@ def _bake_mesh(
         mesh=mesh, job=spec, base_dir=job.base_dir,
         face_dposition=face_position_derivatives(mesh, layout, width, height),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
-        shading=shading, albedo=mesh_spec.albedo,
+        shading=shading, albedo=mesh_spec.albedo, face_valid=layout.face_valid,
     )  # fmt: skip
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None

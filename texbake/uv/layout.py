@@ -28,6 +28,8 @@ class UVLayout:
         Number of charts, where the method knows it.
     face_valid : (F,) bool or None
         Faces the layout really maps (a projector's: facing it, in its frustum); None: all.
+    face_rank : (F,) float or None
+        Where faces overlap in UV, the lowest rank owns the texel (a projector's: distance); None: face order.
     """
 
     uv: np.ndarray
@@ -36,6 +38,7 @@ class UVLayout:
     method: str
     charts: int | None = None
     face_valid: np.ndarray | None = None
+    face_rank: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.uv.ndim != 2 or self.uv.shape[1] != 2:

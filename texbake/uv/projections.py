@@ -57,9 +57,9 @@ def axis_frame(axis, reference=None) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def _per_corner(mesh: Mesh, uv_vertex: np.ndarray, method: str, face_valid=None) -> UVLayout:
+def _per_corner(mesh: Mesh, uv_vertex: np.ndarray, method: str, face_valid=None, face_rank=None) -> UVLayout:
     return UVLayout(uv=uv_vertex, faces=mesh.faces.copy(), vertex_map=np.arange(len(mesh.positions)), method=method,
-                    face_valid=face_valid)  # fmt: skip
+                    face_valid=face_valid, face_rank=face_rank)  # fmt: skip
 
 
 def planar(mesh: Mesh, origin=(0, 0, 0), rotate=None, axes=None, scale=(1.0, 1.0), offset=(0.0, 0.0)) -> UVLayout:
@@ -146,7 +146,10 @@ def projective(mesh: Mesh, position, target, up=(0, 1, 0), fov: float | None = 4
     corners = uv[mesh.faces]
     tol = 1e-9
     inside = ((corners >= -tol) & (corners <= 1 + tol)).all(axis=(1, 2)) & (depth[mesh.faces] > 0).all(axis=1)
-    return _per_corner(mesh, uv, "projective", face_valid=facing & inside)
+    valid = facing & inside
+    # Where faces overlap in the image, the projector lights the nearest valid one.
+    rank = np.where(valid, depth[mesh.faces].mean(axis=1), np.inf)
+    return _per_corner(mesh, uv, "projective", face_valid=valid, face_rank=rank)
 
 
 def box(mesh: Mesh, resolution: int, padding: int, timeout: float = 600.0) -> UVLayout:
