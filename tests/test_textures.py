@@ -283,3 +283,12 @@ def test_top_level_api():
 
     out = texbake.evaluate_texture({"type": "perlin", "coords": "position"}, position=np.array([[3.14, 42, 7]]))
     assert out[0, 0] == pytest.approx(0.13691995878400012, abs=1e-12)
+
+
+def test_triplanar_blends_three_planar_lookups():
+    spec = {"type": "checker", "coords": "triplanar", "scale": [2, 2], "colors": [BLACK, WHITE], "triplanar_sharpness": 1}
+    p = np.array([[0.3, 0.1, 0.7]] * 3)
+    n = np.array([[1.0, 0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
+    out = evaluate_texture(spec, position=p, normal=n)[:, 0]
+    # yz = (0.1, 0.7): cell (0, 1) -> 1; xy = (0.3, 0.1): cell (0, 0) -> 0; zx = (0.7, 0.3): cell (1, 0) -> 1.
+    np.testing.assert_allclose(out, [1.0, 0.0, (0.6 * 1 + 0.8 * 1) / 1.4])
