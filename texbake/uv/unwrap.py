@@ -160,7 +160,9 @@ def unwrap(
         # Many charts: xatlas's own density is known to leave most of the square empty; start from
         # the density that fills TARGET_FILL of it (the charts are in mesh units: UV area = surface area).
         area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
-        pack["start_texels_per_unit"] = resolution * np.sqrt(TARGET_FILL / max(area, 1e-300))
+        # (Padding costs fill: start lower the more of it there is, to save failed attempts.)
+        fill = max(0.3, TARGET_FILL - 0.05 * padding)
+        pack["start_texels_per_unit"] = resolution * np.sqrt(fill / max(area, 1e-300))
     return _pack(mesh, np.concatenate(uv_parts), faces, np.concatenate(vmap_parts), resolution, padding, timeout,
                  method, charts, pack)  # fmt: skip
 
@@ -172,13 +174,25 @@ def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, cha
         return pack_charts(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, {"pack": pack})
     start = pack.pop("start_texels_per_unit", None)
     if start is not None:
+        failed_at = None
         for _ in range(12):
             try:
                 denser, _, dsize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, start)
                 if max(dsize) <= resolution:
+                    if failed_at is None:
+                        return denser
+                    # One step back up, halfway to the density that overflowed.
+                    try:
+                        mid, _, msize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method,
+                                                   charts, pack, start * 1.04)  # fmt: skip
+                        if max(msize) <= resolution:
+                            return mid
+                    except UnwrapError:
+                        pass
                     return denser
             except UnwrapError:
                 pass
+            failed_at = start
             start *= 0.92
     try:
         layout, tpu, size = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, 0.0)
