@@ -115,7 +115,9 @@ def unwrap(
     tri = mesh.positions[mesh.faces]
     big = len(mesh.faces) >= PARALLEL_MIN_FACES and workers > 1
     pieces = split_faces(tri.mean(axis=1), FACES_PER_PIECE) if big else [np.arange(len(mesh.faces))]
-    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array(json.dumps(options))}
+    # The pieces' own packing is thrown away (everything is packed again below): keep it cheap.
+    quick = {"charts": options.get("charts", {}), "pack": {"bilinear": False, "rotate_charts": False}}
+    common = {"resolution": np.int64(resolution), "padding": np.int64(0), "options": np.array(json.dumps(quick))}
 
     def chart(piece: np.ndarray):
         used, local = np.unique(mesh.faces[piece], return_inverse=True)
