@@ -157,29 +157,29 @@ def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | No
         config=str(job.path), config_hash=job.config_hash, version=__version__, resolution=(width, height)
     )
     # Every mesh is loaded first: ray-traced maps see all of them in one scene.
-    load_seconds: dict[str, float] = {}
+    mesh_seconds: list[dict[str, float]] = [{} for _ in spec.meshes]
     meshes = []
-    for mesh_spec in spec.meshes:
-        with _Timer(mesh_spec.label, load_seconds, progress).stage("load"):
+    for mesh_spec, seconds in zip(spec.meshes, mesh_seconds):
+        with _Timer(mesh_spec.label, seconds, progress).stage("load"):
             meshes.append(_load(mesh_spec, job))
+    scene_seconds: dict[str, float] = {}
     scene = shading = None
     if any(MAP_KINDS[m.type].needs_rays for m in spec.bake.maps):
         from texbake.bake.lightmap import SceneShading, ShadedMesh
         from texbake.raytrace.scene import RayScene
 
-        with _Timer("scene", load_seconds, progress).stage("scene"):
+        with _Timer("scene", scene_seconds, progress).stage("scene"):
             scene = RayScene(meshes, threads=_threads())
             shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, spec.meshes)]
             shading = SceneShading(shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space,
                                    spec.color.config)  # fmt: skip
     try:
         with OutputSet() as outputs:
-            for mesh_spec, mesh in zip(spec.meshes, meshes):
+            for mesh_spec, mesh, seconds in zip(spec.meshes, meshes, mesh_seconds):
                 if mesh_spec.shadow_only:
                     continue
-                seconds = {"load": load_seconds.pop("load", 0.0)}
-                if "scene" in load_seconds:
-                    seconds["scene"] = load_seconds.pop("scene")
+                seconds.update(scene_seconds)  # the shared scene is reported with the first mesh baked
+                scene_seconds = {}
                 summary.meshes.append(
                     _bake_mesh(mesh_spec, mesh, scene, shading, job, out_dir, outputs, summary.warnings, progress, seconds)
                 )
