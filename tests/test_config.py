@@ -174,3 +174,19 @@ def test_schema_is_json_and_rejects_unknown_keys():
     schema = json.loads(json.dumps(json_schema()))
     assert schema["additionalProperties"] is False
     assert set(schema["required"]) == {"version", "meshes", "bake"}
+
+
+def test_committed_json_schema_is_up_to_date():
+    committed = json.loads((ROOT / "configs" / "texbake.schema.json").read_text())
+    assert committed == json.loads(json.dumps(json_schema())), "regenerate: texbake schema > configs/texbake.schema.json"
+
+
+@pytest.mark.parametrize("name", ["ao.yaml", "lightmap.yaml"])
+def test_preset_configs_validate(tmp_path, name):
+    import shutil
+
+    import trimesh
+
+    shutil.copy(ROOT / "configs" / name, tmp_path / name)
+    trimesh.creation.box().export(tmp_path / "model.obj")
+    assert load_job(tmp_path / name).spec.bake.maps
