@@ -292,3 +292,35 @@ def test_triplanar_blends_three_planar_lookups():
     out = evaluate_texture(spec, position=p, normal=n)[:, 0]
     # yz = (0.1, 0.7): cell (0, 1) -> 1; xy = (0.3, 0.1): cell (0, 0) -> 0; zx = (0.7, 0.3): cell (1, 0) -> 1.
     np.testing.assert_allclose(out, [1.0, 0.0, (0.6 * 1 + 0.8 * 1) / 1.4])
+
+
+def test_texture_transfer_to_a_new_layout_looks_the_same(tmp_path, write_config):
+    from conftest import shared_mesh
+
+    from texbake.io.meshes import load_mesh
+
+    spot, texture = shared_mesh("spot.obj"), shared_mesh("spot_texture.png")
+    config = write_config(
+        f"""
+        version: 1
+        meshes: [{{path: {spot}}}]
+        uv: {{mode: unwrap}}
+        textures:
+          photo: {{type: image, path: {texture}, uv_set: input}}
+        bake:
+          resolution: 1024
+          maps: [{{type: albedo, texture: photo, output: t.exr, pixel_type: float}}]
+          mesh_formats: [obj]
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    src, out = load_mesh(spot), load_mesh(tmp_path / "spot_baked.obj")  # face i of one is face i of the other
+    rng = np.random.default_rng(0)
+    faces = rng.integers(0, len(src.faces), 3000)
+    b = rng.dirichlet([1, 1, 1], len(faces))
+    uv_in = (b[:, :, None] * src.uv[src.faces[faces]]).sum(axis=1)
+    uv_new = (b[:, :, None] * out.uv[out.faces[faces]]).sum(axis=1)
+    original = evaluate_texture({"type": "image", "path": str(texture), "mipmap": "none"}, uv=uv_in)
+    baked = evaluate_texture({"type": "image", "path": str(tmp_path / "t.exr"), "mipmap": "none"}, uv=uv_new)
+    err = np.abs(original - baked).max(axis=1)
+    assert np.median(err) < 0.01 and np.mean(err < 0.05) > 0.95

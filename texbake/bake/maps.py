@@ -48,6 +48,10 @@ class BakeContext:
     """This mesh's albedo Value (radiosity)."""
     face_valid: np.ndarray | None = None
     """(F,) faces the layout really maps (projections); None: all."""
+    input_uv: np.ndarray | None = None
+    """(F, 3, 2) the mesh's own UVs at each face's corners (layout corner order), if it has any."""
+    face_input_duv: np.ndarray | None = None
+    """(F, 4) their change per texel step (du/dx, dv/dx, du/dy, dv/dy)."""
 
 
 def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.ndarray:
@@ -56,12 +60,19 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.nda
     step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])
     parts = []
     for chunk in surface.chunks(CHUNK):
+        uv_input = duv_input = None
+        if ctx.input_uv is not None:
+            corners = ctx.input_uv[chunk.face]  # (n, 3, 2)
+            uv_input = (chunk.bary[:, :, None] * corners).sum(axis=1)
+            duv_input = ctx.face_input_duv[chunk.face]
         samples = Samples(
             uv=chunk.uv,
             position=chunk.position,
             normal=chunk.normal,
             duv=step,
             dposition=ctx.face_dposition[chunk.face],
+            uv_input=uv_input,
+            duv_input=duv_input,
             base_dir=ctx.base_dir,
             named=dict(ctx.job.textures),
             working_space=ctx.job.color.working_space,

@@ -280,16 +280,20 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
     return surface, stats
 
 
-def face_position_derivatives(mesh: Mesh, layout: UVLayout, width: int, height: int) -> np.ndarray:
-    """Per face, how position changes per texel step: (F, 6) = (dP/dx, dP/dy).
+def face_derivatives(corner_values: np.ndarray, layout: UVLayout, width: int, height: int) -> np.ndarray:
+    """Per face, how an attribute changes per texel step: (F, 2k) = (d/dx, d/dy).
+
+    Parameters
+    ----------
+    corner_values : (F, 3, k)
+        The attribute at each face's corners, in the layout's corner order.
 
     x is one texel to the right (u up by 1/W), y one texel down (v down by 1/H).
     Faces with zero UV area get zeros.
     """
     xy = pixel_coordinates(layout.uv, width, height)[layout.faces]  # (F, 3, 2)
-    pos = mesh.positions[layout.vertex_map[layout.faces]]  # (F, 3, 3)
     edges_xy = np.stack([xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]], axis=2)  # (F, 2, 2) columns
-    edges_p = np.stack([pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0]], axis=2)  # (F, 3, 2)
+    edges_v = np.stack([corner_values[:, 1] - corner_values[:, 0], corner_values[:, 2] - corner_values[:, 0]], axis=2)
     det = edges_xy[:, 0, 0] * edges_xy[:, 1, 1] - edges_xy[:, 0, 1] * edges_xy[:, 1, 0]
     ok = det != 0
     inv = np.zeros_like(edges_xy)
@@ -297,5 +301,10 @@ def face_position_derivatives(mesh: Mesh, layout: UVLayout, width: int, height: 
     inv[ok, 0, 1] = -edges_xy[ok, 0, 1] / det[ok]
     inv[ok, 1, 0] = -edges_xy[ok, 1, 0] / det[ok]
     inv[ok, 1, 1] = edges_xy[ok, 0, 0] / det[ok]
-    jac = edges_p @ inv  # (F, 3, 2): columns dP/dx, dP/dy
+    jac = edges_v @ inv  # (F, k, 2): columns d/dx, d/dy
     return np.concatenate([jac[:, :, 0], jac[:, :, 1]], axis=1)
+
+
+def face_position_derivatives(mesh: Mesh, layout: UVLayout, width: int, height: int) -> np.ndarray:
+    """Per face, how position changes per texel step: (F, 6) = (dP/dx, dP/dy)."""
+    return face_derivatives(mesh.positions[layout.vertex_map[layout.faces]], layout, width, height)

@@ -41,6 +41,10 @@ class NodeBase(StrictModel):
     """Coordinates the node reads: the bake's UVs, object-space position (solid textures), the normal, or
     `triplanar`: three planar lookups (position's yz, zx, xy) blended by the normal's components."""
 
+    uv_set: Literal["bake", "input"] = "bake"
+    """Which UVs `coords: uv` reads: the bake layout's, or the ones the mesh came with (texture transfer
+    from the mesh's own layout into a new one)."""
+
     triplanar_sharpness: float = Field(default=4.0, gt=0)
     """With `coords: triplanar`: blend weights are |n_axis|^sharpness, normalized."""
 
@@ -496,4 +500,4 @@ def _walk_value(value: object, loc: tuple[str | int, ...]):
 
 
 # String-valued keys that are not texture names.
-_STRING_KEYS = {"type", "coords", "path", "colorspace", "filter", "sample_centers", "wrap", "mipmap", "basis", "interpolation"}
+_STRING_KEYS = {"type", "coords", "uv_set", "path", "colorspace", "filter", "sample_centers", "wrap", "mipmap", "basis", "interpolation"}

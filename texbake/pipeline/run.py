@@ -212,7 +212,7 @@ def _bake_mesh(
     from texbake.bake.ao import geometric_normals
     from texbake.bake.maps import BakeContext, default_pixel_type, encode, output_colorspace
     from texbake.bake.padding import dilate
-    from texbake.bake.rasterize import face_position_derivatives, rasterize
+    from texbake.bake.rasterize import face_derivatives, face_position_derivatives, rasterize
     from texbake.io.color import DATA
     from texbake.io.images import write_image
     from texbake.uv import make_layout
@@ -251,9 +251,11 @@ def _bake_mesh(
         seconds=seconds,
     )
 
+    input_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map[layout.faces]]
     ctx = BakeContext(
         mesh=mesh, job=spec, base_dir=job.base_dir,
         face_dposition=face_position_derivatives(mesh, layout, width, height),
+        input_uv=input_uv, face_input_duv=None if input_uv is None else face_derivatives(input_uv, layout, width, height),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
         shading=shading, albedo=mesh_spec.albedo, face_valid=layout.face_valid,
     )  # fmt: skip

@@ -52,6 +52,10 @@ class Samples:
     normal: np.ndarray | None = None
     duv: np.ndarray | None = None
     dposition: np.ndarray | None = None
+    uv_input: np.ndarray | None = None
+    """(N, 2) the mesh's own UVs at the samples (`uv_set: input`), when it has any."""
+    duv_input: np.ndarray | None = None
+    """(N, 4) footprint of `uv_input`, like `duv`."""
     base_dir: Path = Path(".")
     named: dict[str, object] = field(default_factory=dict)
     working_space: str = LINEAR
@@ -115,6 +119,10 @@ def coordinates(node: T.NodeBase, s: Samples) -> tuple[np.ndarray, np.ndarray | 
         Derivatives of the points along the two texel axes.
     """
     source = {"uv": (s.uv, s.duv), "position": (s.position, s.dposition), "normal": (s.normal, None)}
+    if node.uv_set == "input":
+        if s.uv_input is None:
+            raise TexbakeError(f"{type(node).__name__.lower()} texture reads the mesh's own UVs (uv_set: input); the mesh has none")
+        source["uv"] = (s.uv_input, s.duv_input)
     points, d = source[node.coords]
     if points is None:
         raise TexbakeError(f"{type(node).__name__.lower()} texture reads '{node.coords}' coordinates, which are not available here")
