@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.config.schema import AlbedoMap, AOMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap
+from texbake.config.schema import AlbedoMap, AOMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap, ThicknessMap
 from texbake.io.color import DATA, SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh
@@ -48,6 +48,10 @@ class BakeContext:
     """This mesh's albedo Value (radiosity)."""
     face_valid: np.ndarray | None = None
     """(F,) faces the layout really maps (projections); None: all."""
+    layout: object | None = None
+    """This mesh's UVLayout."""
+    mesh_index: int = 0
+    """Index of this mesh in the job's `meshes`."""
     input_uv: np.ndarray | None = None
     """(F, 3, 2) the mesh's own UVs at each face's corners (layout corner order), if it has any."""
     face_input_duv: np.ndarray | None = None
@@ -104,6 +108,67 @@ def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     """(N, 1): 1 where the texel's face is valid in the layout."""
     valid = np.ones(len(surface), bool) if ctx.face_valid is None else ctx.face_valid[surface.face]
     return {"output": valid.astype(np.float32)[:, None]}
+
+
+def distinct_colors(n: int) -> np.ndarray:
+    """(n, 3) linear RGB colors, well apart in hue (golden-ratio steps), the same for the same index."""
+    h = (np.arange(n) * 0.618033988749895 + 0.1) % 1.0
+    k = (np.array([5.0, 3.0, 1.0])[None, :] + h[:, None] * 6) % 6
+    rgb = 1 - 0.75 * np.clip(np.minimum(k, 4 - k), 0, 1)
+    return (rgb**2.2).astype(np.float32)
+
+
+def bake_id(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+    """(N, 3): one flat color per mesh (its index in the job) or per UV chart."""
+    if getattr(spec, "source", "mesh") == "chart":
+        from texbake.uv.metrics import chart_labels
+
+        n, label = chart_labels(ctx.layout)
+        return {"output": distinct_colors(n)[label[surface.face]]}
+    return {"output": np.repeat(distinct_colors(ctx.mesh_index + 1)[-1:], len(surface), axis=0)}
+
+
+def bake_wireframe(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+    """(N, 1): 1 within `width` texels of the texel's triangle's edges (in the layout), fading over a texel."""
+    from texbake.bake.rasterize import pixel_coordinates
+
+    xy = pixel_coordinates(ctx.layout.uv, surface.width, surface.height)[ctx.layout.faces]  # (F, 3, 2)
+    e = np.stack([xy[:, 2] - xy[:, 1], xy[:, 0] - xy[:, 2], xy[:, 1] - xy[:, 0]], axis=1)  # edge opposite corner k
+    length = np.linalg.norm(e, axis=2)  # (F, 3)
+    twice_area = np.abs(e[:, 1, 0] * e[:, 2, 1] - e[:, 1, 1] * e[:, 2, 0])  # (F,)
+    # Distance to the edge opposite corner k: bary_k times that corner's height over the edge.
+    height = twice_area[:, None] / np.maximum(length, 1e-30)
+    d = (surface.bary * height[surface.face]).min(axis=1)
+    w = spec.width / 2  # type: ignore[attr-defined]
+    return {"output": np.clip(w + 0.5 - d, 0.0, 1.0).astype(np.float32)[:, None]}
+
+
+def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Outputs:
+    """(N, 1): mean hit distance of rays cast into the surface, over max_distance, in [0, 1]."""
+    from texbake.bake.ao import offset_normals
+    from texbake.raytrace.sampling import base_pattern, hemisphere_rays
+
+    assert ctx.scene is not None and ctx.face_normals is not None
+    scene = ctx.scene
+    reach = float(spec.max_distance or scene.diagonal / 4)  # type: ignore[attr-defined]
+    inward = -offset_normals(surface, ctx.face_normals)
+    pattern = base_pattern(spec.samples, "sobol", spec.seed)
+    out = np.empty(len(surface), np.float32)
+    per_task = max(1, (1 << 17) // spec.samples)
+
+    def task(start: int) -> None:
+        stop = min(start + per_task, len(surface))
+        n = (stop - start) * spec.samples
+        origins, directions = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+        # Rays leave the surface inward: around -n, offset inward.
+        hemisphere_rays(surface.position[start:stop], -surface.normal[start:stop], inward[start:stop],
+                        surface.linear_index[start:stop], pattern, np.uint64(spec.seed), np.float32(scene.epsilon),
+                        origins, directions)  # fmt: skip
+        t = np.minimum(scene.intersect_batch(origins, directions, reach), reach)
+        out[start:stop] = (t.reshape(-1, spec.samples).mean(axis=1) / reach).astype(np.float32)
+
+    scene.map(task, range(0, len(surface), per_task))  # type: ignore[attr-defined]
+    return {"output": out[:, None]}
 
 
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
@@ -173,6 +238,9 @@ MAP_KINDS: dict[str, MapKind] = {
     "normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
     "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),  # type: ignore[arg-type]
     "uv_mask": MapKind(bake_uv_mask, is_color=False),  # type: ignore[arg-type]
+    "id": MapKind(bake_id, is_color=True),  # type: ignore[arg-type]
+    "wireframe": MapKind(bake_wireframe, is_color=False),  # type: ignore[arg-type]
+    "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),  # type: ignore[arg-type]
     # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
     "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
 }

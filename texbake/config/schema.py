@@ -368,7 +368,46 @@ class UVMaskMap(MapOutput):
     """Map type."""
 
 
-MapSpec = Annotated[Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap], Field(discriminator="type")]
+class IDMap(MapOutput):
+    """Distinct flat colors per mesh or per UV chart (a color map, for masking in texturing tools)."""
+
+    type: Literal["id"]
+    """Map type."""
+
+    source: Literal["mesh", "chart"] = "mesh"
+    """What gets its own color."""
+
+
+class WireframeMap(MapOutput):
+    """The layout's triangle edges as lines (a data map: 1 on an edge, 0 inside)."""
+
+    type: Literal["wireframe"]
+    """Map type."""
+
+    width: float = Field(default=1.0, gt=0)
+    """Line width in texels (anti-aliased over one texel)."""
+
+
+class ThicknessMap(MapOutput):
+    """Thickness (a data map): mean distance along rays cast into the surface, over max_distance."""
+
+    type: Literal["thickness"]
+    """Map type."""
+
+    samples: int = Field(default=32, ge=1, le=4096)
+    """Rays per texel, cosine-weighted around the inward normal."""
+
+    max_distance: float | None = Field(default=None, gt=0)
+    """Distance that maps to 1 (and what a ray that escapes counts as); default: the scene diagonal / 4."""
+
+    seed: int = 0
+    """Seed of the sample pattern."""
+
+
+MapSpec = Annotated[
+    Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap, ThicknessMap],
+    Field(discriminator="type"),
+]
 
 
 class BakeSpec(StrictModel):

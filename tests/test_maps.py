@@ -1,0 +1,83 @@
+"""Maps beyond albedo and AO: id, wireframe, thickness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+from texbake.cli.main import cli
+from texbake.io.images import read_image
+
+
+PLANE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
+
+
+def bake(tmp_path, write_config, maps: str, meshes: str = "[{path: plane.obj}]", res: int = 16):
+    (tmp_path / "plane.obj").write_text(PLANE)
+    config = write_config(
+        f"""
+        version: 1
+        meshes: {meshes}
+        uv: {{mode: existing}}
+        bake:
+          resolution: {res}
+          margin: 0
+          maps: {maps}
+          mesh_output: null
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
+
+
+def test_wireframe_marks_the_edges(tmp_path, write_config):
+    bake(tmp_path, write_config, "[{type: wireframe, width: 1, output: w.exr, pixel_type: float}]", res=8)
+    w, _ = read_image(tmp_path / "w.exr")
+    w = w[..., 0]
+    # The diagonal (u = v) runs through the texel centers (i, 7 - i): distance 0 there, full weight.
+    assert all(w[7 - i, i] == 1.0 for i in range(8))
+    # Texel centers half a texel from the square's border sit on the line's anti-aliased rim (half-width 0.5).
+    assert w[0, 3] == 0.5 and w[4, 0] == 0.5
+    # Far from every edge: 0.
+    assert w[2, 2] == 0.0
+
+
+def test_id_colors_meshes_apart(tmp_path, write_config):
+    (tmp_path / "b.obj").write_text(PLANE.replace("v 1 ", "v 2 "))
+    bake(tmp_path, write_config, '[{type: id, output: "{mesh}_id.png"}]', meshes="[{path: plane.obj}, {path: b.obj}]")
+    a, _ = read_image(tmp_path / "plane_id.png")
+    b, _ = read_image(tmp_path / "b_id.png")
+    assert len(np.unique(a.reshape(-1, 3), axis=0)) == 1 and not np.allclose(a[0, 0], b[0, 0])
+
+
+def test_thickness_of_a_slab(tmp_path, write_config):
+    # A 10 x 10 slab 0.5 thick, rays capped at R = 1: for cosine-weighted rays into an infinite slab
+    # of thickness h, E[min(h / cos, R)] = 2h - h^2 / R, so the map holds (2h - h^2 / R) / R = 0.75.
+    slab = trimesh.creation.box(extents=(10, 10, 0.5))
+    slab.export(tmp_path / "slab.obj")
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: slab.obj}]
+        uv: {mode: box}
+        bake:
+          resolution: 128
+          margin: 0
+          maps: [{type: thickness, samples: 256, max_distance: 1.0, output: t.exr, pixel_type: float}]
+          mesh_output: obj
+        """.replace("mesh_output: obj", "mesh_formats: [obj]")
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
+    t, _ = read_image(tmp_path / "t.exr")
+    from texbake.bake.rasterize import rasterize
+    from texbake.io.meshes import load_mesh
+    from texbake.uv.layout import existing_layout
+
+    out = load_mesh(tmp_path / "slab_baked.obj")
+    surface, _ = rasterize(out, existing_layout(out), 128, 128)
+    top_center = (surface.position[:, 2] > 0.2) & (np.abs(surface.position[:, :2]) < 2).all(axis=1)
+    values = t[surface.pixel[top_center, 1], surface.pixel[top_center, 0], 0]
+    assert values.mean() == pytest.approx(0.75, abs=0.02)
