@@ -81,3 +81,58 @@ def test_thickness_of_a_slab(tmp_path, write_config):
     top_center = (surface.position[:, 2] > 0.2) & (np.abs(surface.position[:, :2]) < 2).all(axis=1)
     values = t[surface.pixel[top_center, 1], surface.pixel[top_center, 0], 0]
     assert values.mean() == pytest.approx(0.75, abs=0.02)
+
+
+def test_curvature_of_a_sphere_is_one_over_r(tmp_path, write_config):
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.25)
+    sphere.export(tmp_path / "ball.obj")
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: ball.obj}]
+        bake:
+          resolution: 128
+          margin: 0
+          maps:
+            - {type: curvature, output: k.exr, pixel_type: float}
+            - {type: curvature, output: k.png}
+          mesh_output: null
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    k, _ = read_image(tmp_path / "k.exr")
+    inside = k[..., 0][k[..., 0] != 0]
+    assert np.median(inside) == pytest.approx(4.0, rel=0.01)
+    png, _ = read_image(tmp_path / "k.png")
+    # Integer files: 0.5 + 0.5 * clamp(k * diagonal / 20); diagonal = 0.5 * sqrt(3) for the sphere's box.
+    expect = 0.5 + 0.5 * min(4.0 * 0.5 * np.sqrt(3) / 20, 1.0)
+    assert np.median(png[..., 0][png[..., 0] > 0]) == pytest.approx(expect, abs=1 / 255 + 0.01)
+
+
+def test_supersampling_averages_subtexel_detail(tmp_path, write_config):
+    (tmp_path / "plane.obj").write_text(PLANE)
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: plane.obj}]
+        uv: {mode: existing}
+        textures: {c: {type: checker, scale: [3, 3], colors: [[0, 0, 0], [1, 1, 1]]}}
+        bake:
+          resolution: 4
+          margin: 0
+          supersample: 4
+          maps: [{type: albedo, texture: c, output: a.exr, pixel_type: float}]
+          mesh_output: null
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    got, _ = read_image(tmp_path / "a.exr")
+    # Each texel is the mean of the checker at its 4 x 4 sub-texel centers.
+    from texbake.textures import evaluate_texture
+
+    s = (np.arange(16) + 0.5) / 16
+    uu, vv = np.meshgrid(s, 1 - s)
+    fine = evaluate_texture({"type": "checker", "scale": [3, 3], "colors": [[0, 0, 0], [1, 1, 1]]},
+                            uv=np.column_stack([uu.ravel(), vv.ravel()]))[:, 0].reshape(16, 16)  # fmt: skip
+    np.testing.assert_allclose(got[..., 0], fine.reshape(4, 4, 4, 4).mean(axis=(1, 3)), atol=1e-6)
+    assert 0 < got[..., 0].min() or 1 > got[..., 0].max()  # some texels are mixtures

@@ -171,6 +171,39 @@ def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Ou
     return {"output": out[:, None]}
 
 
+def vertex_curvature(mesh: Mesh) -> np.ndarray:
+    """(V,) mean curvature per vertex, from the normals' change along edges.
+
+    For an edge (i, j): (n_i - n_j) . (p_i - p_j) / |p_i - p_j|^2 is the normal curvature along it
+    (exactly 1/r on a sphere of radius r); each vertex averages its edges. Vertices at the same
+    position are merged first, so UV and normal seams do not break the estimate.
+    """
+    key = np.round(mesh.positions / (np.ptp(mesh.positions, axis=0).max() * 1e-7 + 1e-300)).astype(np.int64)
+    _, weld, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    p = mesh.positions[weld]
+    n = np.zeros_like(p)
+    np.add.at(n, inverse, mesh.normals)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    f = inverse[mesh.faces]
+    edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1), axis=0)
+    edges = edges[edges[:, 0] != edges[:, 1]]
+    dp = p[edges[:, 0]] - p[edges[:, 1]]
+    k = ((n[edges[:, 0]] - n[edges[:, 1]]) * dp).sum(axis=1) / np.maximum((dp * dp).sum(axis=1), 1e-30)
+    total = np.bincount(edges.ravel(), weights=np.repeat(k, 2), minlength=len(p))
+    count = np.bincount(edges.ravel(), minlength=len(p))
+    return (total / np.maximum(count, 1))[inverse]
+
+
+def bake_curvature(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+    """(N, 1) mean curvature at each texel (vertex estimates interpolated), 1 / mesh units."""
+    from texbake.bake.rasterize import interpolate
+
+    k = vertex_curvature(ctx.mesh)[:, None]
+    corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)
+    return {"output": interpolate(np.ascontiguousarray(k), corners, surface.face, surface.bary)}
+
+
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     """Ambient occlusion (N, 1), and the bent normal (N, 3) when asked for."""
     from texbake.bake.ao import bake_ao
@@ -241,6 +274,7 @@ MAP_KINDS: dict[str, MapKind] = {
     "id": MapKind(bake_id, is_color=True),  # type: ignore[arg-type]
     "wireframe": MapKind(bake_wireframe, is_color=False),  # type: ignore[arg-type]
     "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),  # type: ignore[arg-type]
+    "curvature": MapKind(bake_curvature, is_color=False, background=0.0),  # type: ignore[arg-type]
     # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
     "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
 }
@@ -278,6 +312,9 @@ def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: Ba
         return values
     if isinstance(spec, NormalMap) or key == "bent_normal":
         return values * 0.5 + 0.5
+    if spec.type == "curvature":
+        scale = getattr(spec, "scale", None) or float(np.linalg.norm(np.ptp(ctx.mesh.positions, axis=0))) / 20
+        return (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)
     if isinstance(spec, PositionMap):
         lo, hi = ctx.mesh.bounds
         extent = np.where(hi > lo, hi - lo, 1.0)

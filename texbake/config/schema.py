@@ -404,8 +404,22 @@ class ThicknessMap(MapOutput):
     """Seed of the sample pattern."""
 
 
+class CurvatureMap(MapOutput):
+    """Mean curvature from the mesh (a data map): convex > 0, concave < 0, in 1 / mesh units.
+
+    Float files hold the curvature; integer files 0.5 + 0.5 * clamp(curvature * scale), so 0.5 is flat.
+    """
+
+    type: Literal["curvature"]
+    """Map type."""
+
+    scale: float | None = Field(default=None, gt=0)
+    """Length that maps curvature 1/scale to white in integer files; default: 1/20 of the mesh's diagonal."""
+
+
 MapSpec = Annotated[
-    Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap, ThicknessMap],
+    Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap, ThicknessMap,
+          CurvatureMap],
     Field(discriminator="type"),
 ]
 
@@ -418,6 +432,10 @@ class BakeSpec(StrictModel):
 
     margin: int = Field(default=8, ge=0, le=MAX_MARGIN)
     """Edge padding: texels filled outward from every chart with the nearest covered texel."""
+
+    supersample: int = Field(default=1, ge=1, le=8)
+    """Samples per texel along each axis (anti-aliasing): the bake runs at this many times the
+    resolution and is averaged down, weighted by coverage."""
 
     maps: list[MapSpec] = Field(min_length=1)
     """The maps to bake for every mesh."""

@@ -109,7 +109,7 @@ def _available_memory() -> int:
 def check_budget(job: LoadedJob) -> None:
     """Refuse, before any work, a job whose estimated memory exceeds this machine's."""
     width, height = job.spec.bake.resolution
-    estimate = width * height * BYTES_PER_TEXEL
+    estimate = width * height * job.spec.bake.supersample**2 * BYTES_PER_TEXEL
     available = _available_memory()
     if estimate > available:
         raise ConfigError(
@@ -224,9 +224,12 @@ def _bake_mesh(
 
     with timer.stage("uv"):
         layout = make_layout(mesh, spec.uv, max(width, height), warn=warnings.append)
+    # Supersampling: bake at `factor` times the resolution per axis, average down (weighted by coverage).
+    factor = spec.bake.supersample
     with timer.stage("rasterize"):
-        surface, stats = rasterize(mesh, layout, width, height)
-        covered = surface.mask
+        surface, stats = rasterize(mesh, layout, width * factor, height * factor)
+        coverage = surface.mask
+        covered = coverage.reshape(height, factor, width, factor).any(axis=(1, 3))
     if stats.overlap_texels:
         warnings.append(
             f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
@@ -241,21 +244,22 @@ def _bake_mesh(
         vertices=len(mesh.positions),
         uv_method=layout.method,
         charts=layout.charts,
-        covered_texels=stats.covered,
-        coverage=stats.covered / (width * height),
+        covered_texels=int(covered.sum()),
+        coverage=float(covered.mean()),
         overlap_texels=stats.overlap_texels,
         overlap_faces=len(stats.overlap_faces),
         degenerate_uv_faces=stats.degenerate_faces,
         outside_uv_faces=stats.outside_faces,
-        layout=layout_metrics(mesh, layout, max(width, height), stats).to_dict(),
+        layout=layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict(),
         seconds=seconds,
     )
 
     input_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map[layout.faces]]
     ctx = BakeContext(
         mesh=mesh, job=spec, base_dir=job.base_dir,
-        face_dposition=face_position_derivatives(mesh, layout, width, height),
-        input_uv=input_uv, face_input_duv=None if input_uv is None else face_derivatives(input_uv, layout, width, height),
+        face_dposition=face_position_derivatives(mesh, layout, width * factor, height * factor),
+        input_uv=input_uv,
+        face_input_duv=None if input_uv is None else face_derivatives(input_uv, layout, width * factor, height * factor),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
         shading=shading, albedo=mesh_spec.albedo, face_valid=layout.face_valid,
         layout=layout, mesh_index=job.spec.meshes.index(mesh_spec),
@@ -270,9 +274,8 @@ def _bake_mesh(
             baked = kind.bake(surface, ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
         valid = baked.pop("valid", None)
-        sources = covered
+        valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
         if valid is not None and not valid.all():
-            sources = surface[valid].mask
             warnings.append(f"{mesh.name}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours")
         for key, values in baked.items():
             template = map_spec.output if key == "output" else getattr(map_spec, key)
@@ -282,9 +285,10 @@ def _bake_mesh(
             first_dir = first_dir or final.parent
             label = map_spec.type if key == "output" else key
             with timer.stage(map_spec.type):
-                stored = encode(values, map_spec, key, pixel_type, ctx)
-                image = surface.to_image(stored, fill=kind.background if key == "output" else 0.0)
-                if sources is not covered:
+                linear, sources = _resolve(surface.to_image(values), coverage, valid_image, factor)
+                image = encode(linear, map_spec, key, pixel_type, ctx)
+                image[~covered] = kind.background if key == "output" else 0.0
+                if not np.array_equal(sources, covered):
                     inside = covered & ~sources
                     image[inside] = dilate(image, sources, width + height)[inside]
                 image = dilate(image, covered, spec.bake.margin)
@@ -300,9 +304,9 @@ def _bake_mesh(
                     metadata={**metadata, "texbake:map": label, **_map_metadata(label, mesh, pixel_type)},
                 )
             result.outputs.append(OutputInfo(str(final), label, width, height, image.shape[2], pixel_type, colorspace))
-        if isinstance(map_spec, AlbedoMap) and albedo_srgb is None:
-            albedo_path = output_path(map_spec.output, job, mesh.name, map_spec.type, out_dir)
-            albedo_srgb = _srgb8(baked["output"], surface, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
+            if isinstance(map_spec, AlbedoMap) and key == "output" and albedo_srgb is None:
+                albedo_path = final
+                albedo_srgb = _srgb8(linear, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
 
     if spec.bake.mesh_output and spec.bake.mesh_formats:
         with timer.stage("mesh"):
@@ -327,15 +331,29 @@ def _map_metadata(label: str, mesh: Any, pixel_type: str) -> dict[str, str]:
     return {}
 
 
-def _srgb8(
-    values: np.ndarray, surface: Any, covered: np.ndarray, margin: int, working: str, config: str | None
-) -> np.ndarray:
-    """The albedo as 8-bit sRGB RGB, padded: what a GLB embeds."""
+def _resolve(image: np.ndarray, coverage: np.ndarray, valid: np.ndarray | None, factor: int):
+    """Average a (factor H, factor W, C) image down to (H, W, C), weighted by coverage (and validity).
+
+    Returns the image and the (H, W) mask of texels with valid samples (the fill's sources).
+    """
+    weight = coverage.astype(np.float32) if valid is None else coverage * valid
+    if factor == 1:
+        return image, weight > 0
+    h, w = image.shape[0] // factor, image.shape[1] // factor
+    wsum = weight.reshape(h, factor, w, factor).sum(axis=(1, 3))
+    total = (image * weight[..., None]).reshape(h, factor, w, factor, -1).sum(axis=(1, 3))
+    return total / np.maximum(wsum, 1e-30)[..., None], wsum > 0
+
+
+def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, config: str | None) -> np.ndarray:
+    """The albedo (H, W, C linear image) as padded 8-bit sRGB RGB: what a GLB embeds."""
     from texbake.bake.padding import dilate
     from texbake.io.color import SRGB, convert
 
-    rgb = values[:, :3] if values.shape[1] >= 3 else np.repeat(values[:, :1], 3, axis=1)
-    image = dilate(surface.to_image(convert(rgb, working, SRGB, config)), covered, margin)
+    rgb = linear[..., :3] if linear.shape[2] >= 3 else np.repeat(linear[..., :1], 3, axis=2)
+    image = convert(rgb, working, SRGB, config)
+    image[~covered] = 0.0
+    image = dilate(image, covered, margin)
     return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
