@@ -46,8 +46,6 @@ class BakeContext:
     """Materials of every mesh at ray hits (light maps)."""
     albedo: object = 0.8
     """This mesh's albedo Value (radiosity)."""
-    face_valid: np.ndarray | None = None
-    """(F,) faces the layout really maps (projections); None: all."""
     layout: object | None = None
     """This mesh's UVLayout."""
     mesh_index: int = 0
@@ -106,7 +104,8 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
 
 def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     """(N, 1): 1 where the texel's face is valid in the layout."""
-    valid = np.ones(len(surface), bool) if ctx.face_valid is None else ctx.face_valid[surface.face]
+    face_valid = getattr(ctx.layout, "face_valid", None)
+    valid = np.ones(len(surface), bool) if face_valid is None else face_valid[surface.face]
     return {"output": valid.astype(np.float32)[:, None]}
 
 
@@ -296,7 +295,7 @@ def output_colorspace(spec: MapSpec, pixel_type: str, working: str) -> str:
 
 
 def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: BakeContext) -> np.ndarray:
-    """Per-texel values as they are stored in the file.
+    """Values (..., C) as they are stored in the file.
 
     Color maps are converted from the working space to the output color space
     (OCIO). Data maps are never color-converted; in integer files normals

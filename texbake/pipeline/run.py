@@ -261,7 +261,7 @@ def _bake_mesh(
         input_uv=input_uv,
         face_input_duv=None if input_uv is None else face_derivatives(input_uv, layout, width * factor, height * factor),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
-        shading=shading, albedo=mesh_spec.albedo, face_valid=layout.face_valid,
+        shading=shading, albedo=mesh_spec.albedo,
         layout=layout, mesh_index=job.spec.meshes.index(mesh_spec),
     )  # fmt: skip
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
