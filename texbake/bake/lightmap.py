@@ -28,7 +28,7 @@ import numpy as np
 from texbake.bake.surface import Surface
 from texbake.config import lights as L
 from texbake.io.meshes import Mesh
-from texbake.raytrace.lights import NEE_TYPES, Sky, _frame, sample
+from texbake.raytrace.lights import NEE_TYPES, Sky, orthonormal_frame, sample
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.scene import RayScene
 from texbake.textures.graph import Samples, value
@@ -119,7 +119,7 @@ class LightmapResult:
 
 
 def _cosine(n: np.ndarray, u: np.ndarray) -> np.ndarray:
-    t, b = _frame(n)
+    t, b = orthonormal_frame(n)
     r = np.sqrt(u[:, 0])
     phi = 2 * np.pi * u[:, 1]
     z = np.sqrt(np.maximum(0.0, 1.0 - u[:, 0]))

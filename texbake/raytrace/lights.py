@@ -35,7 +35,7 @@ def _unit(v) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def orthonormal_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Tangent and bitangent for unit normals (N, 3) or (3,) (Duff et al. 2017)."""
     sign = np.where(n[..., 2] >= 0, 1.0, -1.0)
     a = -1.0 / (sign + n[..., 2])
@@ -83,7 +83,7 @@ def sample(light: object, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightS
         cos_t = 1.0 - u[:, 0] * (1.0 - np.cos(half))  # uniform in the sun's cone
         sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t**2))
         phi = 2 * np.pi * u[:, 1]
-        t, b = _frame(toward)
+        t, b = orthonormal_frame(toward)
         wi = (sin_t * np.cos(phi))[:, None] * t + (sin_t * np.sin(phi))[:, None] * b + cos_t[:, None] * toward
         e = light.irradiance * np.maximum((n * wi).sum(axis=1), 0.0)
         return LightSample(wi, np.full(len(x), np.inf), e[:, None] * color)
@@ -95,7 +95,7 @@ def sample(light: object, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightS
         y = np.asarray(light.center, np.float64) + (u[:, :1] - 0.5) * eu + (u[:, 1:] - 0.5) * ev
     elif isinstance(light, L.DiskLight):
         normal = _unit(light.normal)
-        t, b = _frame(normal)
+        t, b = orthonormal_frame(normal)
         r = light.radius * np.sqrt(u[:, 0])
         phi = 2 * np.pi * u[:, 1]
         y = np.asarray(light.center, np.float64) + (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b
@@ -124,7 +124,7 @@ class Sky:
                  ocio: str | None = None) -> None:  # fmt: skip
         self.spec = spec
         self.up = _unit(spec.up)
-        self.tangent, self.bitangent = _frame(self.up)
+        self.tangent, self.bitangent = orthonormal_frame(self.up)
         self.image = None
         if spec.image is not None:
             from texbake.textures.image import load_texture_image

@@ -411,7 +411,11 @@ def _triplanar(node: T.NodeBase, s: Samples) -> np.ndarray:
                         base_dir=s.base_dir, named=s.named, working_space=s.working_space, ocio_config=s.ocio_config,
                         time=s.time, _cache=s._cache)  # fmt: skip
         part = evaluate_node(flat, plane) * w[:, axis : axis + 1]
-        total = part if total is None else _match(total, part)[0] + _match(total, part)[1]
+        if total is None:
+            total = part
+        else:
+            total, part = _match(total, part)
+            total = total + part
     return total
 
 
