@@ -261,3 +261,26 @@ def test_second_uv_set_keeps_the_input_uvs(tmp_path, write_config):
     assert doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] == 1
     mesh = trimesh.load(tmp_path / "plane_baked.glb", force="mesh")
     np.testing.assert_allclose(mesh.visual.uv.max(axis=0), [0.5, 0.5], atol=1e-6)  # the input set is TEXCOORD_0
+
+
+def test_unwritable_output_is_a_one_line_job_error(tmp_path, write_config):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    config = write_config(
+        f"""
+        version: 1
+        meshes: [{{primitive: box}}]
+        bake:
+          resolution: 16
+          maps: [{{type: normal, output: "{blocker}/n.png"}}]
+        """
+    )
+    proc = run("bake", str(config))
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1 and "cannot write here" in proc.stderr
+
+
+def test_bad_option_values_are_usage_errors(tmp_path):
+    spec = tmp_path / "c.yaml"
+    spec.write_text("type: checker\n")
+    proc = run("texture", "render", str(spec), "-o", str(tmp_path / "c.png"), "--size", "0")
+    assert proc.returncode == 2 and "--size" in proc.stderr and "Traceback" not in proc.stderr

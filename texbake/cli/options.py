@@ -41,6 +41,8 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
         debug = bool(click.get_current_context().find_root().params.get("debug"))
         try:
             return func(*args, **kwargs)
+        except click.ClickException:
+            raise  # usage errors: click prints them and exits 2
         except TexbakeError as exc:
             if debug:
                 raise

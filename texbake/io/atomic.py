@@ -12,6 +12,8 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
+from texbake.errors import JobError
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
@@ -21,8 +23,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     by extension (OpenImageIO, trimesh) write the right one.
     """
     final = Path(path)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=f".tmp{final.suffix}", dir=final.parent)
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=f".tmp{final.suffix}", dir=final.parent)
+    except OSError as exc:
+        raise JobError(f"{final}: cannot write here: {exc.strerror or exc}") from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -66,8 +71,11 @@ class OutputSet:
     def path(self, final: str | Path) -> Path:
         """A temporary path beside `final` (same extension) to write it to."""
         target = Path(final)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+        except OSError as exc:
+            raise JobError(f"{target}: cannot write here: {exc.strerror or exc}") from None
         os.close(fd)
         self._pending.append((Path(name), target))
         return Path(name)
