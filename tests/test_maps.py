@@ -136,3 +136,27 @@ def test_supersampling_averages_subtexel_detail(tmp_path, write_config):
                             uv=np.column_stack([uu.ravel(), vv.ravel()]))[:, 0].reshape(16, 16)  # fmt: skip
     np.testing.assert_allclose(got[..., 0], fine.reshape(4, 4, 4, 4).mean(axis=(1, 3)), atol=1e-6)
     assert 0 < got[..., 0].min() or 1 > got[..., 0].max()  # some texels are mixtures
+
+
+def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
+    from texbake.io.images import write_image
+
+    # Height h = a u, sampled from a gradient image (exactly linear under bilinear filtering inside).
+    a = 0.5
+    ramp = ((np.arange(64) + 0.5) / 64 * a).astype(np.float32)
+    write_image(tmp_path / "h.exr", np.tile(ramp, (64, 1))[..., None], pixel_type="float")
+    bake(tmp_path, write_config,
+         "[{type: normal, space: tangent, output: flat.exr, pixel_type: float},"
+         " {type: normal, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
+         " {type: normal, space: tangent, convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
+         res=32)  # fmt: skip
+    flat, _ = read_image(tmp_path / "flat.exr")
+    np.testing.assert_allclose(flat[4:-4, 4:-4].reshape(-1, 3), np.tile([0, 0, 1.0], (576, 1)), atol=1e-6)
+    b, _ = read_image(tmp_path / "b.exr")
+    # The plane z = a u tilts its normal against u: (-a, 0, 1) / sqrt(1 + a^2), in the tangent frame too.
+    expect = np.array([-a, 0, 1]) / np.sqrt(1 + a * a)
+    np.testing.assert_allclose(b[4:-4, 4:-4].reshape(-1, 3), np.tile(expect, (576, 1)), atol=1e-4)
+    # Rotated 90 degrees and shifted, the image is read at (1 - v, u): h = a (1 - v) falls with v, so the
+    # normal leans toward +v: (0, a, 1) in OpenGL, green flipped to (0, -a, 1) in DirectX.
+    dx, _ = read_image(tmp_path / "dx.exr")
+    np.testing.assert_allclose(dx[4:-4, 4:-4].reshape(-1, 3), np.tile([0, -a, 1] / np.sqrt(1 + a * a), (576, 1)), atol=1e-4)

@@ -56,23 +56,33 @@ class BakeContext:
     """(F, 4) their change per texel step (du/dx, dv/dx, du/dy, dv/dy)."""
 
 
-def evaluate_surface(node: object, surface: Surface, ctx: BakeContext) -> np.ndarray:
-    """A texture graph (or any Value: number, color, name) on every texel of a Surface, in chunks; (N, C) float32."""
+def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """A texture graph (or any Value: number, color, name) on every texel of a Surface, in chunks; (N, C) float32.
+
+    `shift` moves every sample by (dx, dy) texels (x right, y down) along the surface: UVs,
+    positions and input UVs alike (finite differences of bump textures).
+    """
     # One texel step: u grows by 1/W to the right, v falls by 1/H downwards.
     step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])
+    dx, dy = shift
     parts = []
     for chunk in surface.chunks(CHUNK):
         uv_input = duv_input = None
+        dpos = ctx.face_dposition[chunk.face]
         if ctx.input_uv is not None:
             corners = ctx.input_uv[chunk.face]  # (n, 3, 2)
-            uv_input = (chunk.bary[:, :, None] * corners).sum(axis=1)
             duv_input = ctx.face_input_duv[chunk.face]
+            uv_input = (chunk.bary[:, :, None] * corners).sum(axis=1) + dx * duv_input[:, :2] + dy * duv_input[:, 2:]
+        uv, position = chunk.uv, chunk.position
+        if dx or dy:
+            uv = uv + np.array([dx / surface.width, -dy / surface.height], np.float32)
+            position = position + dx * dpos[:, :3] + dy * dpos[:, 3:]
         samples = Samples(
-            uv=chunk.uv,
-            position=chunk.position,
+            uv=uv,
+            position=position,
             normal=chunk.normal,
             duv=step,
-            dposition=ctx.face_dposition[chunk.face],
+            dposition=dpos,
             uv_input=uv_input,
             duv_input=duv_input,
             base_dir=ctx.base_dir,
@@ -98,8 +108,42 @@ def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outp
 
 
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
-    """Object-space unit normal; (N, 3)."""
-    return {"output": surface.normal}
+    """Unit normal, object or tangent space, optionally bump-mapped; (N, 3)."""
+    n = surface.normal.astype(np.float64)
+    if spec.bump is not None:
+        n = _bumped(n, surface, ctx, spec)
+    if spec.space == "object":
+        return {"output": n.astype(np.float32)}
+    from texbake.bake.rasterize import interpolate
+    from texbake.bake.tangents import vertex_tangents
+
+    frames = vertex_tangents(ctx.mesh, ctx.layout)
+    t = interpolate(np.ascontiguousarray(frames), np.ascontiguousarray(ctx.layout.faces), surface.face, surface.bary)
+    base = surface.normal.astype(np.float64)
+    tangent = t[:, :3] - (t[:, :3] * base).sum(axis=1, keepdims=True) * base  # Gram-Schmidt per texel
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-30)
+    bitangent = np.where(t[:, 3:] < 0, -1.0, 1.0) * np.cross(base, tangent)
+    local = np.column_stack([(n * tangent).sum(1), (n * bitangent).sum(1), (n * base).sum(1)])
+    if spec.convention == "directx":
+        local[:, 1] *= -1
+    return {"output": local.astype(np.float32)}
+
+
+def _bumped(n: np.ndarray, surface: Surface, ctx: BakeContext, spec: NormalMap) -> np.ndarray:
+    """Blinn's bump mapping with central differences of the height over one texel."""
+    h = {s: evaluate_surface(spec.bump, surface, ctx, s)[:, 0].astype(np.float64) for s in ((1, 0), (-1, 0), (0, 1), (0, -1))}
+    dpos = ctx.face_dposition[surface.face]
+    # Per texel step: dh/dx, dh/dy; the surface's P_x, P_y (x right, y down), so P_u = W P_x, P_v = -H P_y.
+    hx = (h[(1, 0)] - h[(-1, 0)]) / 2 * spec.strength
+    hy = (h[(0, 1)] - h[(0, -1)]) / 2 * spec.strength
+    px, py = dpos[:, :3], dpos[:, 3:]
+    # In texel units: B_u P_v-terms become hx (n x -py) and hy (n x px), over |px x -py|.
+    # Signed area along n: right for mirrored charts too. (t = -y runs up, as v does.)
+    area = (np.cross(px, -py) * n).sum(axis=1, keepdims=True)
+    area = np.where(np.abs(area) > 1e-30, area, 1e-30)
+    d = (hx[:, None] * np.cross(n, -py) - (-hy)[:, None] * np.cross(n, px)) / area
+    out = n + d
+    return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-30)
 
 
 def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:

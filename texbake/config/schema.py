@@ -289,13 +289,26 @@ class PositionMap(MapOutput):
 
 
 class NormalMap(MapOutput):
-    """Interpolated surface normal (a data map), encoded n * 0.5 + 0.5 in integer files, raw in float files."""
+    """Surface normal (a data map), encoded n * 0.5 + 0.5 in integer files, raw in float files.
+
+    With `bump`, the normal is perturbed by a height texture (Blinn 1978):
+    n' = n + (B_u (n x P_v) - B_v (n x P_u)) / |P_u x P_v|.
+    """
 
     type: Literal["normal"]
     """Map type."""
 
-    space: Literal["object"] = "object"
-    """Coordinate space of the normals."""
+    space: Literal["object", "tangent"] = "object"
+    """`object`: object-space normals; `tangent`: in each texel's tangent frame (MikkTSpace-style tangents)."""
+
+    bump: Value | None = None
+    """Height texture (its first channel, in mesh units per unit of `strength`) that perturbs the normal."""
+
+    strength: float = 1.0
+    """Multiplies the height's slopes."""
+
+    convention: Literal["opengl", "directx"] = "opengl"
+    """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y)."""
 
 
 class AOMap(MapOutput):
