@@ -160,3 +160,61 @@ def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
     # normal leans toward +v: (0, a, 1) in OpenGL, green flipped to (0, -a, 1) in DirectX.
     dx, _ = read_image(tmp_path / "dx.exr")
     np.testing.assert_allclose(dx[4:-4, 4:-4].reshape(-1, 3), np.tile([0, -a, 1] / np.sqrt(1 + a * a), (576, 1)), atol=1e-4)
+
+
+def transfer_job(tmp_path, write_config, low, high, maps):
+    low.export(tmp_path / "low.obj")
+    high.export(tmp_path / "high.obj")
+    config = write_config(
+        f"""
+        version: 1
+        meshes: [{{path: low.obj}}]
+        bake:
+          resolution: 128
+          margin: 0
+          maps: {maps}
+          mesh_formats: [obj]
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
+
+
+def test_transfer_from_itself_is_flat(tmp_path, write_config):
+    ball = trimesh.creation.icosphere(subdivisions=2)
+    transfer_job(tmp_path, write_config, ball, ball,
+                 "[{type: normal, space: tangent, source: high.obj, output: n.exr, pixel_type: float},"
+                 " {type: height, source: high.obj, output: h.exr, pixel_type: float}]")  # fmt: skip
+    n, _ = read_image(tmp_path / "n.exr")
+    h, _ = read_image(tmp_path / "h.exr")
+    covered = np.abs(n).sum(axis=2) > 0
+    np.testing.assert_allclose(n[covered], np.tile([0, 0, 1.0], (covered.sum(), 1)), atol=1e-4)
+    assert np.abs(h[covered]).max() < 1e-4
+
+
+def test_height_to_a_finer_sphere_is_analytic(tmp_path, write_config):
+    from texbake.bake.rasterize import rasterize
+    from texbake.io.meshes import load_mesh
+    from texbake.uv.layout import existing_layout
+
+    transfer_job(tmp_path, write_config, trimesh.creation.icosphere(subdivisions=1), trimesh.creation.icosphere(subdivisions=6),
+                 "[{type: height, source: high.obj, output: h.exr, pixel_type: float, ray_miss: miss.png}]")  # fmt: skip
+    h, _ = read_image(tmp_path / "h.exr")
+    low = load_mesh(tmp_path / "low_baked.obj")
+    surface, _ = rasterize(low, existing_layout(low), 128, 128)
+    p, n = surface.position.astype(float), surface.normal.astype(float)
+    pn = (p * n).sum(axis=1)
+    expect = -pn + np.sqrt(pn**2 - (p * p).sum(axis=1) + 1)  # |p + s n| = 1
+    got = h[surface.pixel[:, 1], surface.pixel[:, 0], 0]
+    assert np.abs(got - expect).max() < 2e-3 and expect.max() > 0.05
+    miss, _ = read_image(tmp_path / "miss.png")
+    assert miss.max() == 0.0
+
+
+def test_ray_misses_are_masked(tmp_path, write_config):
+    transfer_job(tmp_path, write_config, trimesh.creation.icosphere(subdivisions=2), trimesh.creation.icosphere(radius=0.5),
+                 "[{type: normal, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]")  # fmt: skip
+    miss, _ = read_image(tmp_path / "miss.exr")
+    n, _ = read_image(tmp_path / "n.exr")
+    covered = np.abs(n).sum(axis=2) > 0
+    assert (miss[covered] == 1.0).all()  # the high sphere lies 0.5 inside: beyond front + back

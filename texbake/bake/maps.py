@@ -107,13 +107,35 @@ def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outp
     return {"output": surface.position}
 
 
+def _transfer(surface: Surface, ctx: BakeContext, spec: MapSpec):
+    from texbake.bake.transfer import high_mesh, match
+
+    high, scene = high_mesh(ctx.base_dir / spec.source)  # type: ignore[attr-defined]
+    return match(surface, ctx.mesh, high, scene, spec.front, spec.back)  # type: ignore[attr-defined]
+
+
+def bake_height(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+    """(N, 1): signed distance from the low surface to the high one (+ outside), mesh units."""
+    m = _transfer(surface, ctx, spec)
+    out: Outputs = {"output": m.height.astype(np.float32)[:, None]}
+    if getattr(spec, "ray_miss", None):
+        out["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
+    return out
+
+
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
-    """Unit normal, object or tangent space, optionally bump-mapped; (N, 3)."""
+    """Unit normal, object or tangent space: the surface's, bump-mapped, or transferred from a high mesh; (N, 3)."""
     n = surface.normal.astype(np.float64)
+    extra: Outputs = {}
+    if spec.source is not None:
+        m = _transfer(surface, ctx, spec)
+        n = m.normal
+        if spec.ray_miss:
+            extra["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
     if spec.bump is not None:
         n = _bumped(n, surface, ctx, spec)
     if spec.space == "object":
-        return {"output": n.astype(np.float32)}
+        return {"output": n.astype(np.float32), **extra}
     from texbake.bake.rasterize import interpolate
     from texbake.bake.tangents import vertex_tangents
 
@@ -126,7 +148,7 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     local = np.column_stack([(n * tangent).sum(1), (n * bitangent).sum(1), (n * base).sum(1)])
     if spec.convention == "directx":
         local[:, 1] *= -1
-    return {"output": local.astype(np.float32)}
+    return {"output": local.astype(np.float32), **extra}
 
 
 def _bumped(n: np.ndarray, surface: Surface, ctx: BakeContext, spec: NormalMap) -> np.ndarray:
@@ -163,7 +185,7 @@ def distinct_colors(n: int) -> np.ndarray:
 
 def bake_id(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     """(N, 3): one flat color per mesh (its index in the job) or per UV chart."""
-    if getattr(spec, "source", "mesh") == "chart":
+    if getattr(spec, "by", "mesh") == "chart":
         from texbake.uv.metrics import chart_labels
 
         n, label = chart_labels(ctx.layout)
@@ -318,6 +340,7 @@ MAP_KINDS: dict[str, MapKind] = {
     "wireframe": MapKind(bake_wireframe, is_color=False),  # type: ignore[arg-type]
     "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),  # type: ignore[arg-type]
     "curvature": MapKind(bake_curvature, is_color=False, background=0.0),  # type: ignore[arg-type]
+    "height": MapKind(bake_height, is_color=False),  # type: ignore[arg-type]
     # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
     "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
 }
@@ -353,8 +376,10 @@ def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: Ba
         return convert(values, working, dst, ctx.job.color.config)
     if not integer:
         return values
-    if isinstance(spec, NormalMap) or key == "bent_normal":
+    if (isinstance(spec, NormalMap) and key == "output") or key == "bent_normal":
         return values * 0.5 + 0.5
+    if key != "output":
+        return values  # masks and other extras are stored as they are
     if spec.type == "curvature":
         scale = getattr(spec, "scale", None) or float(np.linalg.norm(np.ptp(ctx.mesh.positions, axis=0))) / 20
         return (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)

@@ -302,7 +302,10 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 )
             )
         paths = [("output", m.output)]
-        for extra in ("bent_normal", "preview"):
+        source = getattr(m, "source", None)
+        if source is not None and not (base_dir / source).is_file():
+            errors.append((("bake", "maps", i, "source"), f"file not found: {source}"))
+        for extra in ("bent_normal", "preview", "ray_miss"):
             if getattr(m, extra, None):
                 paths.append((extra, getattr(m, extra)))
         for key, path in paths:

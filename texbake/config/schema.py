@@ -310,6 +310,37 @@ class NormalMap(MapOutput):
     convention: Literal["opengl", "directx"] = "opengl"
     """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y)."""
 
+    source: str | None = None
+    """High-poly mesh to transfer normals from (rays along the low mesh's normal); relative to the config."""
+
+    front: float | None = Field(default=None, gt=0)
+    """Transfer: how far outside the low surface rays start (cage offset); default: 1/50 of the low mesh's diagonal."""
+
+    back: float | None = Field(default=None, gt=0)
+    """Transfer: how far inside the low surface hits still count; default: the same as `front`."""
+
+    ray_miss: str | None = None
+    """Transfer: also write a mask (1 where no ray hit the high mesh; the low normal is kept there)."""
+
+
+class HeightMap(MapOutput):
+    """Height (a data map): signed distance from the low surface to a high-poly mesh along the normal."""
+
+    type: Literal["height"]
+    """Map type."""
+
+    source: str
+    """High-poly mesh, relative to the config."""
+
+    front: float | None = Field(default=None, gt=0)
+    """How far outside the low surface rays start; default: 1/50 of the low mesh's diagonal."""
+
+    back: float | None = Field(default=None, gt=0)
+    """How far inside hits still count; default: the same as `front`."""
+
+    ray_miss: str | None = None
+    """Also write a mask (1 where no ray hit; height 0 there)."""
+
 
 class AOMap(MapOutput):
     """Ambient occlusion (a data map, one channel): the cosine-weighted share of the hemisphere that is open."""
@@ -387,7 +418,7 @@ class IDMap(MapOutput):
     type: Literal["id"]
     """Map type."""
 
-    source: Literal["mesh", "chart"] = "mesh"
+    by: Literal["mesh", "chart"] = "mesh"
     """What gets its own color."""
 
 
@@ -432,7 +463,7 @@ class CurvatureMap(MapOutput):
 
 MapSpec = Annotated[
     Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap, ThicknessMap,
-          CurvatureMap],
+          CurvatureMap, HeightMap],
     Field(discriminator="type"),
 ]
 

@@ -1,0 +1,63 @@
+"""High-poly to low-poly transfer: rays along the low surface's normal find the high surface.
+
+Each low texel casts one ray from p + front * n toward -n, up to front + back:
+the first high surface it meets (coming from outside) is the texel's match.
+Its interpolated normal and the signed distance (positive outside the low
+surface) are what the normal and height maps take. Texels whose ray meets
+nothing are reported in a miss mask and keep the low surface's values.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from texbake.bake.surface import Surface
+from texbake.io.meshes import Mesh, load_mesh
+from texbake.raytrace.scene import RayScene
+
+
+@dataclass(frozen=True)
+class Match:
+    """hit : (N,) bool; normal : (N, 3) high normal at the hit (low normal on a miss);
+    height : (N,) signed distance, + outside (0 on a miss)."""
+
+    hit: np.ndarray
+    normal: np.ndarray
+    height: np.ndarray
+
+
+@functools.lru_cache(maxsize=4)
+def _high(path: str, mtime_ns: int) -> tuple[Mesh, RayScene]:
+    mesh = load_mesh(path)
+    return mesh, RayScene([mesh])
+
+
+def high_mesh(path: Path) -> tuple[Mesh, RayScene]:
+    """The high-poly mesh and its own RayScene, loaded once per file."""
+    p = path.resolve()
+    return _high(str(p), p.stat().st_mtime_ns)
+
+
+def match(surface: Surface, low: Mesh, high: Mesh, scene: RayScene, front: float | None, back: float | None) -> Match:
+    """Find the high surface under every low texel (see the module docstring)."""
+    diag = float(np.linalg.norm(np.ptp(low.positions, axis=0)))
+    front = front or diag / 50
+    back = back or front
+    n = surface.normal.astype(np.float64)
+    origins = (surface.position + front * n).astype(np.float32)
+    hits = scene.intersect(origins, (-n).astype(np.float32), front + back)
+    hit = hits.hit
+    normal = n.copy()
+    height = np.zeros(len(surface))
+    if hit.any():
+        face, bary = hits.face[hit], hits.bary[hit].astype(np.float64)
+        tri = high.normals[high.faces[face]]
+        w0 = (1 - bary[:, 0] - bary[:, 1])[:, None]
+        hn = w0 * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
+        normal[hit] = hn / np.maximum(np.linalg.norm(hn, axis=1, keepdims=True), 1e-30)
+        height[hit] = front - hits.t[hit]
+    return Match(hit=hit, normal=normal, height=height)
