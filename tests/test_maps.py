@@ -218,3 +218,36 @@ def test_ray_misses_are_masked(tmp_path, write_config):
     n, _ = read_image(tmp_path / "n.exr")
     covered = np.abs(n).sum(axis=2) > 0
     assert (miss[covered] == 1.0).all()  # the high sphere lies 0.5 inside: beyond front + back
+
+
+def test_ao_transferred_from_a_high_mesh(tmp_path, write_config):
+    # Low: a plane. High: the same plane with a wall standing on it. The low mesh alone is open (AO 1);
+    # transferred, texels next to the wall see it.
+    plane = trimesh.Trimesh([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False)
+    wall = trimesh.creation.box(extents=(0.1, 2, 1))
+    wall.apply_translation([0, 0, 0.5])
+    plane.visual = trimesh.visual.TextureVisuals(uv=[[0, 0], [1, 0], [1, 1], [0, 1]])
+    plane.export(tmp_path / "low.obj")
+    trimesh.util.concatenate([plane, wall]).export(tmp_path / "high.obj")
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: low.obj}]
+        uv: {mode: existing}
+        bake:
+          resolution: 32
+          margin: 0
+          maps:
+            - {type: ao, samples: 64, output: own.exr, pixel_type: float}
+            - {type: ao, samples: 64, source: high.obj, front: 0.05, output: high.exr, pixel_type: float}
+          mesh_output: null
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
+    own, _ = read_image(tmp_path / "own.exr")
+    high, _ = read_image(tmp_path / "high.exr")
+    assert (own == 1.0).all()
+    near_wall = high[:, 13, 0]  # u just left of the wall (x = -0.16)
+    far = high[:, 1, 0]
+    assert near_wall.mean() < 0.8 and far.mean() > near_wall.mean() + 0.1

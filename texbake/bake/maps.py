@@ -274,8 +274,23 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     from texbake.bake.ao import bake_ao
 
     assert ctx.scene is not None and ctx.face_normals is not None
+    scene, face_normals, where = ctx.scene, ctx.face_normals, surface
+    if spec.source is not None:
+        # AO of the high mesh, at the points the low normals find on it (misses: the low point, same scene).
+        from dataclasses import replace
+
+        from texbake.bake.ao import geometric_normals
+        from texbake.bake.transfer import high_mesh
+
+        high, scene = high_mesh(ctx.base_dir / spec.source)
+        m = _transfer(surface, ctx, spec)
+        hn = geometric_normals(high.positions, high.faces)
+        # Per texel offset normals: the high face's where it hit, the low face's where it missed.
+        face_normals = np.concatenate([hn, ctx.face_normals])
+        face = np.where(m.hit, m.face, len(hn) + surface.face).astype(np.int32)
+        where = replace(surface, position=m.position.astype(np.float32), normal=m.normal.astype(np.float32), face=face)
     result = bake_ao(
-        surface, ctx.scene, ctx.face_normals, samples=spec.samples, max_distance=spec.max_distance,  # type: ignore[arg-type]
+        where, scene, face_normals, samples=spec.samples, max_distance=spec.max_distance,  # type: ignore[arg-type]
         falloff=spec.falloff, sampler=spec.sampler, seed=spec.seed, bent_normal=spec.bent_normal is not None,
     )  # fmt: skip
     out: Outputs = {"output": result.ao[:, None]}

@@ -23,11 +23,14 @@ from texbake.raytrace.scene import RayScene
 @dataclass(frozen=True)
 class Match:
     """hit : (N,) bool; normal : (N, 3) high normal at the hit (low normal on a miss);
-    height : (N,) signed distance, + outside (0 on a miss)."""
+    height : (N,) signed distance, + outside (0 on a miss); position : (N, 3) the hit (low point on a miss);
+    face : (N,) high face hit (-1 on a miss)."""
 
     hit: np.ndarray
     normal: np.ndarray
     height: np.ndarray
+    position: np.ndarray
+    face: np.ndarray
 
 
 @functools.lru_cache(maxsize=4)
@@ -53,6 +56,7 @@ def match(surface: Surface, low: Mesh, high: Mesh, scene: RayScene, front: float
     hit = hits.hit
     normal = n.copy()
     height = np.zeros(len(surface))
+    position = surface.position.astype(np.float64)
     if hit.any():
         face, bary = hits.face[hit], hits.bary[hit].astype(np.float64)
         tri = high.normals[high.faces[face]]
@@ -60,4 +64,5 @@ def match(surface: Surface, low: Mesh, high: Mesh, scene: RayScene, front: float
         hn = w0 * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
         normal[hit] = hn / np.maximum(np.linalg.norm(hn, axis=1, keepdims=True), 1e-30)
         height[hit] = front - hits.t[hit]
-    return Match(hit=hit, normal=normal, height=height)
+        position[hit] = surface.position[hit] + (height[hit])[:, None] * n[hit]
+    return Match(hit=hit, normal=normal, height=height, position=position, face=np.where(hit, hits.face, -1))

@@ -366,6 +366,15 @@ class AOMap(MapOutput):
     bent_normal: str | None = None
     """Also write the bent normal (mean open direction, object space) to this path; placeholders as in `output`."""
 
+    source: str | None = None
+    """High-poly mesh: AO is computed on it (at the points found along the low normals) and baked here."""
+
+    front: float | None = Field(default=None, gt=0)
+    """Transfer: how far outside the low surface rays start; default: 1/50 of the low mesh's diagonal."""
+
+    back: float | None = Field(default=None, gt=0)
+    """Transfer: how far inside hits still count; default: the same as `front`."""
+
 
 class LightmapMap(MapOutput):
     """Light map: irradiance from the job's lights, path-traced with bounces (linear HDR; EXR by default)."""
