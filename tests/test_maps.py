@@ -251,3 +251,26 @@ def test_ao_transferred_from_a_high_mesh(tmp_path, write_config):
     near_wall = high[:, 13, 0]  # u just left of the wall (x = -0.16)
     far = high[:, 1, 0]
     assert near_wall.mean() < 0.8 and far.mean() > near_wall.mean() + 0.1
+
+
+def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_config):
+    from texbake.io.color import convert
+    from texbake.io.images import write_image
+
+    (tmp_path / "plane.obj").write_text(PLANE)
+    high = trimesh.Trimesh([[-1, -1, 0.01], [2, -1, 0.01], [2, 2, 0.01], [-1, 2, 0.01]], [[0, 1, 2], [0, 2, 3]], process=False)
+    high.visual = trimesh.visual.ColorVisuals(high, vertex_colors=np.tile([255, 0, 0, 255], (4, 1)))
+    high.export(tmp_path / "high.ply")
+    # A textured high: the plane itself with a texture half black, half white along u.
+    tex = np.zeros((4, 4, 3), np.float32)
+    tex[:, 2:] = 1.0
+    write_image(tmp_path / "t.png", tex, pixel_type="uint8")
+    bake(tmp_path, write_config,
+         "[{type: albedo, source: high.ply, output: c.exr, pixel_type: float, ray_miss: miss.exr},"
+         " {type: albedo, source: plane.obj, source_texture: t.png, output: t.exr, pixel_type: float}]", res=8)  # fmt: skip
+    c, _ = read_image(tmp_path / "c.exr")
+    np.testing.assert_allclose(c.reshape(-1, 3), np.tile([1.0, 0, 0], (64, 1)), atol=1e-3)  # sRGB red is linear red
+    assert read_image(tmp_path / "miss.exr")[0].max() == 0.0
+    t, _ = read_image(tmp_path / "t.exr")
+    # Bilinear, repeating: texels 1-2 see only black, 5-6 only white; the border columns blend across the wrap.
+    assert (t[:, 1:3, 0] == 0).all() and np.allclose(t[:, 5:7, 0], 1, atol=1e-4) and t[0, 0, 0] == pytest.approx(0.25, abs=1e-4)

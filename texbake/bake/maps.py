@@ -98,8 +98,23 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
 
 
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
-    """Base color: the named texture graph at each texel; (N, C) linear."""
-    return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}
+    """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear."""
+    if spec.source is None:
+        return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}
+    from texbake.bake.transfer import high_mesh, transfer_albedo
+
+    high, _ = high_mesh(ctx.base_dir / spec.source)
+    if spec.source_texture is not None:
+        from dataclasses import replace
+
+        from texbake.io.images import read_image
+
+        high = replace(high, texture=read_image(ctx.base_dir / spec.source_texture)[0])
+    m = _transfer(surface, ctx, spec)
+    out: Outputs = {"output": transfer_albedo(high, m, ctx.job.color.working_space, ctx.job.color.config)}
+    if spec.ray_miss:
+        out["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
+    return out
 
 
 def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outputs:

@@ -31,6 +31,8 @@ class Match:
     height: np.ndarray
     position: np.ndarray
     face: np.ndarray
+    bary: np.ndarray
+    """(N, 2) Embree barycentrics (u, v) of the hit on its face."""
 
 
 @functools.lru_cache(maxsize=4)
@@ -65,4 +67,25 @@ def match(surface: Surface, low: Mesh, high: Mesh, scene: RayScene, front: float
         normal[hit] = hn / np.maximum(np.linalg.norm(hn, axis=1, keepdims=True), 1e-30)
         height[hit] = front - hits.t[hit]
         position[hit] = surface.position[hit] + (height[hit])[:, None] * n[hit]
-    return Match(hit=hit, normal=normal, height=height, position=position, face=np.where(hit, hits.face, -1))
+    return Match(hit=hit, normal=normal, height=height, position=position, face=np.where(hit, hits.face, -1),
+                 bary=hits.bary.astype(np.float64))  # fmt: skip
+
+
+def transfer_albedo(high: Mesh, m: Match, working: str = "lin_rec709", ocio: str | None = None) -> np.ndarray:
+    """(N, 3) linear base color of the high mesh at the matches: its texture, else its vertex colors; black on misses."""
+    from texbake.io.color import SRGB, convert
+    from texbake.textures.sampling import MipChain, sample_image
+
+    out = np.zeros((len(m.hit), 3), np.float32)
+    idx = np.flatnonzero(m.hit)
+    if len(idx) == 0:
+        return out
+    face, b = m.face[idx], m.bary[idx]
+    w = np.column_stack([1 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]])[:, :, None]
+    if high.texture is not None and high.uv is not None:
+        uv = (w * high.uv[high.faces[face]]).sum(axis=1)
+        chain = MipChain.single(convert(high.texture[..., :3], SRGB, working, ocio))
+        out[idx] = sample_image(chain, uv, filter="bilinear")
+    elif high.colors is not None:
+        out[idx] = convert((w * high.colors[high.faces[face]][:, :, :3]).sum(axis=1), SRGB, working, ocio)
+    return out

@@ -293,7 +293,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     outputs: dict[str, int] = {}
     formatter = string.Formatter()
     for i, m in enumerate(job.bake.maps):
-        if isinstance(m, AlbedoMap) and m.texture not in job.textures:
+        if isinstance(m, AlbedoMap) and m.texture is not None and m.texture not in job.textures:
             errors.append(
                 (
                     ("bake", "maps", i, "texture"),
@@ -302,9 +302,10 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 )
             )
         paths = [("output", m.output)]
-        source = getattr(m, "source", None)
-        if source is not None and not (base_dir / source).is_file():
-            errors.append((("bake", "maps", i, "source"), f"file not found: {source}"))
+        for key in ("source", "source_texture"):
+            path = getattr(m, key, None)
+            if path is not None and not (base_dir / path).is_file():
+                errors.append((("bake", "maps", i, key), f"file not found: {path}"))
         for extra in ("bent_normal", "preview", "ray_miss"):
             if getattr(m, extra, None):
                 paths.append((extra, getattr(m, extra)))

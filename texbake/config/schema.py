@@ -271,11 +271,33 @@ class AlbedoMap(MapOutput):
     type: Literal["albedo"]
     """Map type."""
 
-    texture: str
-    """Name of a node under `textures:`."""
+    texture: str | None = None
+    """Name of a node under `textures:` (or give `source`)."""
+
+    source: str | None = None
+    """High-poly mesh whose base color is transferred, found along the low normals: `source_texture`,
+    else the texture its material names, else its vertex colors."""
+
+    source_texture: str | None = None
+    """Transfer: the high mesh's base-color image (sampled at its own UVs), when its file does not name one."""
+
+    front: float | None = Field(default=None, gt=0)
+    """Transfer: how far outside the low surface rays start; default: 1/50 of the low mesh's diagonal."""
+
+    back: float | None = Field(default=None, gt=0)
+    """Transfer: how far inside hits still count; default: the same as `front`."""
+
+    ray_miss: str | None = None
+    """Transfer: also write a mask (1 where no ray hit; black there)."""
 
     colorspace: str | None = None
     """OCIO color space written to the file; default: sRGB for integer pixel types, linear for float."""
+
+    @model_validator(mode="after")
+    def _one_source(self) -> AlbedoMap:
+        if (self.texture is None) == (self.source is None):
+            raise ValueError("give exactly one of 'texture' or 'source'")
+        return self
 
 
 class PositionMap(MapOutput):

@@ -44,6 +44,10 @@ class Mesh:
     normals: np.ndarray
     uv: np.ndarray | None = None
     source: Path | None = None
+    texture: np.ndarray | None = None
+    """(H, W, C) float32 base-color image the file's material references (as stored: sRGB-encoded), if any."""
+    colors: np.ndarray | None = None
+    """(V, 4) float32 vertex colors in [0, 1] (as stored: sRGB-encoded), if the file has them."""
 
     @property
     def bounds(self) -> np.ndarray:
@@ -80,7 +84,16 @@ def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
     normals = np.asarray(tm.vertex_normals, dtype=np.float64)
     uv = getattr(tm.visual, "uv", None)
     uv = None if uv is None or len(uv) != len(positions) else np.asarray(uv, dtype=np.float64)
-    return Mesh(name=name, positions=positions, faces=faces, normals=normals, uv=uv, source=source)
+    texture = colors = None
+    material = getattr(tm.visual, "material", None)
+    image = getattr(material, "image", None) or getattr(material, "baseColorTexture", None)
+    # (trimesh puts a 2 x 2 placeholder image on meshes whose material names no texture.)
+    if image is not None and uv is not None and min(image.size) > 2:
+        texture = np.asarray(image.convert("RGBA"), dtype=np.float32) / 255.0
+    if getattr(tm.visual, "kind", None) == "vertex":
+        colors = np.asarray(tm.visual.vertex_colors, dtype=np.float32) / 255.0
+    return Mesh(name=name, positions=positions, faces=faces, normals=normals, uv=uv, source=source,
+                texture=texture, colors=colors)  # fmt: skip
 
 
 def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
