@@ -274,3 +274,59 @@ def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_conf
     t, _ = read_image(tmp_path / "t.exr")
     # Bilinear, repeating: texels 1-2 see only black, 5-6 only white; the border columns blend across the wrap.
     assert (t[:, 1:3, 0] == 0).all() and np.allclose(t[:, 5:7, 0], 1, atol=1e-4) and t[0, 0, 0] == pytest.approx(0.25, abs=1e-4)
+
+
+def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
+    """The same surface point seen from the two charts of a seam reads the same value (within filtering)."""
+    from conftest import shared_mesh
+
+    from texbake.io.meshes import load_mesh
+    from texbake.textures import evaluate_texture
+
+    spot = shared_mesh("spot.obj")
+    config = write_config(
+        f"""
+        version: 1
+        meshes: [{{path: {spot}}}]
+        uv: {{mode: existing}}
+        bake:
+          resolution: 1024
+          margin: 8
+          maps:
+            - {{type: position, output: p.exr, pixel_type: float}}
+            - {{type: normal, output: n.exr, pixel_type: float}}
+          mesh_output: null
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    mesh = load_mesh(spot)
+    # Seam edges: two faces share the 3D edge (welded positions) but not the UV vertices.
+    key = {tuple(np.round(p, 6)): i for i, p in enumerate(mesh.positions)}
+    weld = np.array([key[tuple(np.round(p, 6))] for p in mesh.positions])
+    edges = {}
+    for f, tri in enumerate(mesh.faces):
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            edges.setdefault(tuple(sorted((weld[tri[a]], weld[tri[b]]))), []).append((f, tri[a], tri[b]))
+    pairs = []
+    for (wa, wb), sides in edges.items():
+        if len(sides) == 2:
+            (f1, a1, b1), (f2, a2, b2) = sides
+            # Orient both sides' UVs to the same welded endpoints.
+            uv1 = (mesh.uv[a1], mesh.uv[b1]) if weld[a1] == wa else (mesh.uv[b1], mesh.uv[a1])
+            uv2 = (mesh.uv[a2], mesh.uv[b2]) if weld[a2] == wa else (mesh.uv[b2], mesh.uv[a2])
+            if not (np.allclose(uv1[0], uv2[0]) and np.allclose(uv1[1], uv2[1])):
+                pairs.append((uv1, uv2))
+    assert len(pairs) > 50
+    t = np.linspace(0.2, 0.8, 4)
+    side1 = np.concatenate([(1 - t)[:, None] * u[0] + t[:, None] * u[1] for u, _ in pairs])
+    side2 = np.concatenate([(1 - t)[:, None] * v[0] + t[:, None] * v[1] for _, v in pairs])
+    inside = (side1 > 0.01).all(axis=1) & (side1 < 0.99).all(axis=1) & (side2 > 0.01).all(axis=1) & (side2 < 0.99).all(axis=1)
+    # Filtering error: bilinear lookups on a seam mix the edge texel with its padding, about one texel
+    # of surface (spot: 5.7 units^2 over ~515k texels at 1024^2, so ~0.0033 units a texel).
+    texel = np.sqrt(5.71 / 515_000)
+    for name, median_tol, p95_tol in (("p.exr", 2 * texel, 6 * texel), ("n.exr", 0.05, 0.15)):
+        img = {"type": "image", "path": str(tmp_path / name), "mipmap": "none", "wrap": "clamp"}
+        a = evaluate_texture(img, uv=side1[inside])
+        b = evaluate_texture(img, uv=side2[inside])
+        diff = np.linalg.norm(a - b, axis=1)
+        assert np.median(diff) < median_tol and np.quantile(diff, 0.95) < p95_tol, (name, np.median(diff), np.quantile(diff, 0.95))

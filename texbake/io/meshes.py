@@ -71,6 +71,44 @@ def _quads_in_file_order(faces: np.ndarray) -> np.ndarray:
     return np.stack([first, second], axis=1).reshape(-1, 3)
 
 
+# Copies of a vertex (split at UV seams) whose normals differ by less than this are smoothed together.
+SEAM_SMOOTHING_ANGLE = 60.0
+
+
+def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Vertex normals that agree across UV seams.
+
+    Vertices split only because their UVs differ get, from trimesh, normals
+    averaged over their own side of the seam; copies of one position whose
+    normals are within SEAM_SMOOTHING_ANGLE are given the area-weighted normal
+    of all their faces. Copies farther apart (hard edges: a crate's corners)
+    keep their own.
+    """
+    tri = positions[faces]
+    weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
+    sums = np.zeros_like(positions)
+    for k in range(3):
+        np.add.at(sums, faces[:, k], weighted)
+    scale = float(np.ptp(positions, axis=0).max()) or 1.0
+    key = np.round(positions / (scale * 1e-7)).astype(np.int64)
+    _, group, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    group = group.ravel()
+    shared = np.flatnonzero(counts[group] > 1)
+    if len(shared) == 0:
+        return normals
+    out = normals.copy()
+    cos_limit = np.cos(np.radians(SEAM_SMOOTHING_ANGLE))
+    order = shared[np.argsort(group[shared], kind="stable")]
+    bounds = np.flatnonzero(np.diff(group[order])) + 1
+    for members in np.split(order, bounds):
+        n = normals[members]
+        close = (n @ n.T) >= cos_limit  # (m, m)
+        s = close.astype(np.float64) @ sums[members]
+        length = np.linalg.norm(s, axis=1, keepdims=True)
+        out[members] = np.where(length > 0, s / np.maximum(length, 1e-300), n)
+    return out
+
+
 def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
     positions = np.asarray(tm.vertices, dtype=np.float64)
     faces = _quads_in_file_order(np.asarray(tm.faces, dtype=np.int64))
@@ -81,7 +119,7 @@ def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
         raise InputError(f"{where}: mesh has non-finite vertex positions")
     if faces.min() < 0 or faces.max() >= len(positions):
         raise InputError(f"{where}: face indices out of range")
-    normals = np.asarray(tm.vertex_normals, dtype=np.float64)
+    normals = _seamless_normals(positions, faces, np.asarray(tm.vertex_normals, dtype=np.float64))
     uv = getattr(tm.visual, "uv", None)
     uv = None if uv is None or len(uv) != len(positions) else np.asarray(uv, dtype=np.float64)
     texture = colors = None
