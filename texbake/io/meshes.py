@@ -100,7 +100,17 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     cos_limit = np.cos(np.radians(SEAM_SMOOTHING_ANGLE))
     order = shared[np.argsort(group[shared], kind="stable")]
     bounds = np.flatnonzero(np.diff(group[order])) + 1
-    for members in np.split(order, bounds):
+    runs = np.split(order, bounds)
+    # Pairs (the usual seam) at once; larger groups one by one.
+    pairs = np.array([r for r in runs if len(r) == 2], dtype=np.int64).reshape(-1, 2)
+    if len(pairs):
+        a, b = pairs[:, 0], pairs[:, 1]
+        close = ((normals[a] * normals[b]).sum(axis=1) >= cos_limit)[:, None]
+        for this, other in ((a, b), (b, a)):
+            s = sums[this] + np.where(close, sums[other], 0.0)
+            length = np.linalg.norm(s, axis=1, keepdims=True)
+            out[this] = np.where(length > 0, s / np.maximum(length, 1e-300), normals[this])
+    for members in (r for r in runs if len(r) > 2):
         n = normals[members]
         close = (n @ n.T) >= cos_limit  # (m, m)
         s = close.astype(np.float64) @ sums[members]
