@@ -9,10 +9,10 @@ after one warm-up that compiles or loads the cached kernels.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numba
+from _timing import best_of
 
 from texbake.bake.rasterize import rasterize, rasterize_texels
 from texbake.io.meshes import load_mesh
@@ -21,15 +21,6 @@ from texbake.uv.layout import existing_layout
 MESH = Path(__file__).resolve().parents[1].parent / "shared" / "meshes" / "stanford-bunny-uv.obj"
 SIZE = 4096
 TARGET_SECONDS = 1.0
-
-
-def best_of(n: int, fn) -> float:
-    times = []
-    for _ in range(n):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> int:

@@ -12,9 +12,9 @@ Each figure is the best of 3 runs after a warm-up (compiled kernels cached).
 from __future__ import annotations
 
 import sys
-import time
 
 import numba
+from _timing import best_of
 import numpy as np
 
 from texbake.io.images import resample_to
@@ -26,16 +26,6 @@ from texbake.textures.sampling import MipChain, build_mip_chain, sample_image
 N = 4096
 
 
-def best(fn, runs: int = 3) -> float:
-    fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
-
-
 def main() -> int:
     print(f"threads: {numba.get_num_threads()}")
     u = (np.arange(N) + 0.5) / N
@@ -43,22 +33,22 @@ def main() -> int:
 
     # fBm kernel alone, and through the whole texture graph (grid, chunks, node) as `texture render` does.
     fp = np.full(len(uv), 8.0 / N)
-    t_fbm = best(lambda: fractal(uv * 8, fp, octaves=8))
+    t_fbm = best_of(3, lambda: fractal(uv * 8, fp, octaves=8), warmup=True)
     node = parse_node({"type": "fbm", "octaves": 8, "transform": {"scale": 8}})
-    t_fbm_graph = best(lambda: render(node, N, N))
+    t_fbm_graph = best_of(3, lambda: render(node, N, N), warmup=True)
 
     # Bilinear into RGBA half (stored as float32 after load), against OIIO resample.
     rng = np.random.default_rng(0)
     tex = rng.random((N, N, 4)).astype(np.float16).astype(np.float32)
     chain = MipChain.single(tex)
-    t_bilinear = best(lambda: sample_image(chain, uv, filter="bilinear"))
-    t_oiio = best(lambda: resample_to(tex, N, N))
+    t_bilinear = best_of(3, lambda: sample_image(chain, uv, filter="bilinear"), warmup=True)
+    t_oiio = best_of(3, lambda: resample_to(tex, N, N), warmup=True)
 
     # Trilinear with a footprint varying smoothly from 1 to 64 texels across the image.
     mips = build_mip_chain(tex)
     s = np.exp2(uv[:, 1] * 6) / N
     duv = np.column_stack([s, np.zeros_like(s), np.zeros_like(s), s])
-    t_tri = best(lambda: sample_image(mips, uv, filter="bilinear", mipmap="trilinear", duv=duv))
+    t_tri = best_of(3, lambda: sample_image(mips, uv, filter="bilinear", mipmap="trilinear", duv=duv), warmup=True)
 
     rows = [
         ("fbm perlin 8 octaves, kernel", t_fbm, 1.5),

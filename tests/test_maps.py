@@ -254,7 +254,6 @@ def test_ao_transferred_from_a_high_mesh(tmp_path, write_config):
 
 
 def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_config):
-    from texbake.io.color import convert
     from texbake.io.images import write_image
 
     (tmp_path / "plane.obj").write_text(PLANE)
@@ -308,7 +307,7 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
         for a, b in ((0, 1), (1, 2), (2, 0)):
             edges.setdefault(tuple(sorted((weld[tri[a]], weld[tri[b]]))), []).append((f, tri[a], tri[b]))
     pairs = []
-    for (wa, wb), sides in edges.items():
+    for (wa, _), sides in edges.items():
         if len(sides) == 2:
             (f1, a1, b1), (f2, a2, b2) = sides
             # Orient both sides' UVs to the same welded endpoints.

@@ -18,7 +18,7 @@ import numpy as np
 
 from texbake.bake.surface import Surface
 from texbake.config.schema import AlbedoMap, AOMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap, ThicknessMap
-from texbake.io.color import DATA, SRGB, convert
+from texbake.io.color import DATA, SRGB, convert, distinct_colors
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh
 from texbake.textures.graph import Samples, value
@@ -188,14 +188,6 @@ def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     face_valid = getattr(ctx.layout, "face_valid", None)
     valid = np.ones(len(surface), bool) if face_valid is None else face_valid[surface.face]
     return {"output": valid.astype(np.float32)[:, None]}
-
-
-def distinct_colors(n: int) -> np.ndarray:
-    """(n, 3) linear RGB colors, well apart in hue (golden-ratio steps), the same for the same index."""
-    h = (np.arange(n) * 0.618033988749895 + 0.1) % 1.0
-    k = (np.array([5.0, 3.0, 1.0])[None, :] + h[:, None] * 6) % 6
-    rgb = 1 - 0.75 * np.clip(np.minimum(k, 4 - k), 0, 1)
-    return (rgb**2.2).astype(np.float32)
 
 
 def bake_id(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:

@@ -53,11 +53,6 @@ def _processor(source: str, src: str, dst: str) -> Any:
         raise ConfigError(f"no OCIO conversion from '{src}' to '{dst}': {exc}") from None
 
 
-def check_colorspace(name: str, config: str | None = None) -> None:
-    """Raise ConfigError if `name` is not a color space of the config."""
-    _processor(config_source(config), name, name)
-
-
 def convert(pixels: np.ndarray, src: str, dst: str, config: str | None = None) -> np.ndarray:
     """Convert color channels from `src` to `dst`.
 
@@ -87,3 +82,14 @@ def convert(pixels: np.ndarray, src: str, dst: str, config: str | None = None) -
         cpu.applyRGB(gray)
         out[..., 0] = gray[:, 0].reshape(out.shape[:-1])
     return out
+
+
+def distinct_colors(n: int, soft: float = 0.0) -> np.ndarray:
+    """(n, 3) linear RGB colors well apart in hue (golden-ratio steps); the same for the same index.
+
+    `soft` in [0, 1) blends them toward white (pastels for previews).
+    """
+    h = (np.arange(n) * 0.618033988749895 + 0.1) % 1.0
+    k = (np.array([5.0, 3.0, 1.0])[None, :] + h[:, None] * 6) % 6
+    rgb = 1 - 0.75 * np.clip(np.minimum(k, 4 - k), 0, 1)
+    return ((rgb**2.2) * (1 - soft) + soft).astype(np.float32)

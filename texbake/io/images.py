@@ -203,12 +203,13 @@ def resample_to(pixels: np.ndarray, width: int, height: int, interpolate: bool =
     return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(height, width, channels)
 
 
-def draw_text(pixels: np.ndarray, x: int, y: int, text: str, size: int = 16, color=(1.0, 1.0, 1.0)) -> np.ndarray:
-    """A copy of an (H, W, 3) image with `text` drawn by OIIO (baseline at row y)."""
+def draw_text(pixels: np.ndarray, labels: list[tuple[int, int, str]], size: int = 16, color=(1.0, 1.0, 1.0)) -> np.ndarray:
+    """A copy of an (H, W, 3) image with each (x, y, text) drawn by OIIO (baseline at row y), in one pass."""
     oiio = _oiio()
     height, width, channels = pixels.shape
     buf = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, "float"))
     buf.set_pixels(oiio.ROI(0, width, 0, height), np.ascontiguousarray(pixels, dtype=np.float32))
-    if not oiio.ImageBufAlgo.render_text(buf, x, y, text, size, "", tuple(color[:channels])):
-        raise JobError(f"cannot draw text '{text}': {buf.geterror()}")
+    for x, y, text in labels:
+        if not oiio.ImageBufAlgo.render_text(buf, x, y, text, size, "", tuple(color[:channels])):
+            raise JobError(f"cannot draw text '{text}': {buf.geterror()}")
     return np.asarray(buf.get_pixels("float"), dtype=np.float32).reshape(height, width, channels)

@@ -101,7 +101,6 @@ def hemisphere_rays(position, normal, offset_normal, texel_ids, pattern, seed, e
 
 def local_cosine_directions(points: np.ndarray) -> np.ndarray:
     """(N, 2) points in [0, 1)^2 -> (N, 3) cosine-distributed directions around +z."""
-    out = np.empty((len(points), 3))
-    for i, (a, b) in enumerate(points):
-        out[i] = cosine_direction(a, b)
-    return out
+    u1, u2 = np.asarray(points, dtype=np.float64).T
+    r, phi = np.sqrt(u1), 2.0 * np.pi * u2
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u1))])

@@ -88,11 +88,10 @@ def contact_sheet(tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_h
     rows = -(-len(tiles) // columns)
     cell_w, cell_h = size + gap, size + label_height + gap
     sheet = np.full((rows * cell_h + gap, min(columns, len(tiles)) * cell_w + gap, 3), 0.12, np.float32)
+    labels = []
     for k, (label, image) in enumerate(tiles):
         r, c = divmod(k, columns)
         y, x = gap + r * cell_h, gap + c * cell_w
         sheet[y : y + size, x : x + size] = image[..., :3]
-    for k, (label, _) in enumerate(tiles):
-        r, c = divmod(k, columns)
-        sheet = draw_text(sheet, gap + c * cell_w + 2, gap + r * cell_h + size + label_height - 7, label, 16)
-    return sheet
+        labels.append((x + 2, y + size + label_height - 7, label))
+    return draw_text(sheet, labels, 16)

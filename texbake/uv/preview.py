@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from texbake.io.color import distinct_colors
 from texbake.io.meshes import Mesh
 from texbake.uv.layout import UVLayout
 from texbake.uv.metrics import chart_labels
@@ -28,7 +29,7 @@ def layout_preview(mesh: Mesh, layout: UVLayout, size: int = 1024) -> np.ndarray
     image[:] = 0.08
     j, i = np.nonzero(chart >= 0)
     cell = ((i * 16 // size) + (j * 16 // size)) % 2
-    hue = _chart_colors(int(label.max()) + 1)[chart[j, i]]
+    hue = distinct_colors(int(label.max()) + 1, soft=0.45)[chart[j, i]]
     image[j, i] = (0.55 + 0.3 * cell)[:, None] * hue
     # Outlines: covered texels with a 4-neighbour of another chart or none.
     padded = np.pad(chart, 1, constant_values=-1)
@@ -41,11 +42,3 @@ def layout_preview(mesh: Mesh, layout: UVLayout, size: int = 1024) -> np.ndarray
         p = stats.overlap_pixels
         image[p[:, 1], p[:, 0]] = (1.0, 0.05, 0.05)
     return image
-
-
-def _chart_colors(n: int) -> np.ndarray:
-    """Soft, distinct colors per chart (golden-ratio hues)."""
-    h = (np.arange(n) * 0.618033988749895) % 1.0
-    k = (np.array([5.0, 3.0, 1.0])[None, :] + h[:, None] * 6) % 6
-    rgb = 1 - 0.45 * np.clip(np.minimum(k, 4 - k), 0, 1)
-    return rgb.astype(np.float32)
