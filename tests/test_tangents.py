@@ -1,14 +1,52 @@
-"""Tangent frames: hand-computed values, MikkTSpace's properties, mirrored charts."""
+"""MikkTSpace tangents: hand-computed values, the reference implementation, the tangent-space encoding."""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+from pathlib import Path
+
 import numpy as np
+import pytest
 import trimesh
 
-from texbake.bake.tangents import face_frames, vertex_tangents
-from texbake.io.meshes import Mesh, primitive_mesh
+from conftest import shared_mesh
+from texbake.bake.tangents import corner_tangents, from_tangent_space, layout_corners, mesh_tangents, tangent_basis, to_tangent_space
+from texbake.io.meshes import Mesh, load_mesh, primitive_mesh
 from texbake.uv import projections as P
-from texbake.uv.layout import UVLayout
+from texbake.uv.layout import UVLayout, existing_layout
+
+REFERENCE = Path(__file__).parent / "reference" / "mikktspace"
+
+
+@pytest.fixture(scope="session")
+def mikktspace(tmp_path_factory):
+    """The reference: the mikktspace crate (Mikkelsen's C code ported to Rust) in WebAssembly, run by Node.js."""
+    if shutil.which("node") is None or shutil.which("npm") is None:
+        pytest.skip("Node.js and npm are needed to run the MikkTSpace reference")
+    if not (REFERENCE / "node_modules" / "mikktspace").is_dir():
+        done = subprocess.run(["npm", "ci", "--silent", "--no-audit", "--no-fund"], cwd=REFERENCE, capture_output=True, text=True, timeout=300)
+        if done.returncode != 0:
+            pytest.skip(f"npm could not install the MikkTSpace reference: {done.stderr.strip()[-300:]}")
+    work = tmp_path_factory.mktemp("mikktspace")
+
+    def run(p: np.ndarray, n: np.ndarray, t: np.ndarray) -> np.ndarray:
+        names = []
+        for key, a in zip("pnt", (p, n, t)):
+            a.astype("<f4").tofile(work / key)
+            names.append(str(work / key))
+        subprocess.run(["node", str(REFERENCE / "tangents.js"), *names, str(work / "out")], check=True, timeout=300)
+        return np.fromfile(work / "out", "<f4").reshape(-1, 3, 4).astype(np.float64)
+
+    return run
+
+
+def assert_matches_reference(mikktspace, p, n, t):
+    # The reference works in float32: give both the same float32 values.
+    p, n, t = (np.asarray(a, np.float32).astype(np.float64) for a in (p, n, t))
+    ours, ref = corner_tangents(p, n, t), mikktspace(p, n, t)
+    assert np.array_equal(ours[..., 3], ref[..., 3]), f"{(ours[..., 3] != ref[..., 3]).sum()} bitangent signs differ"
+    np.testing.assert_allclose(ours[..., :3], ref[..., :3], atol=2e-6)
 
 
 def plane_with(uv) -> tuple[Mesh, UVLayout]:
@@ -19,26 +57,43 @@ def plane_with(uv) -> tuple[Mesh, UVLayout]:
 
 
 def test_hand_computed_frames():
-    # uv = (2x, y): dP/du = (0.5, 0, 0), dP/dv = (0, 1, 0); the winding agrees: sign +1.
+    # uv = (2x, y): the tangent is +x and the winding agrees: sign +1.
     mesh, layout = plane_with([[0, 0], [2, 0], [2, 1], [0, 1]])
-    dpdu, dpdv, sign = face_frames(mesh.positions[mesh.faces], mesh.uv[mesh.faces])
-    np.testing.assert_allclose(dpdu, [[0.5, 0, 0]] * 2)
-    np.testing.assert_allclose(dpdv, [[0, 1, 0]] * 2)
-    assert sign.tolist() == [1, 1]
-    np.testing.assert_allclose(vertex_tangents(mesh, layout), [[1, 0, 0, 1]] * 4)
+    np.testing.assert_allclose(mesh_tangents(mesh, layout), np.tile([1.0, 0, 0, 1], (2, 3, 1)))
     # Mirrored in u: the tangent points along -x and the bitangent sign flips.
     mesh, layout = plane_with([[0, 0], [-1, 0], [-1, 1], [0, 1]])
-    np.testing.assert_allclose(vertex_tangents(mesh, layout), [[-1, 0, 0, -1]] * 4)
+    np.testing.assert_allclose(mesh_tangents(mesh, layout), np.tile([-1.0, 0, 0, -1], (2, 3, 1)))
+    # u along the diagonal of a face: tangent (1, 1, 0)/sqrt(2) at every corner.
+    mesh, layout = plane_with([[0, 0], [1, 1], [2, 0], [1, -1]])
+    t = mesh_tangents(mesh, layout)
+    np.testing.assert_allclose(t[..., :3], np.tile([2**-0.5, 2**-0.5, 0], (2, 3, 1)), atol=1e-12)
+
+
+def test_corner_angles_in_the_normal_plane_weight_the_average():
+    # Two faces share the edge (0,0,0)-(0,1,0). At (0,0,0) face 0 has a 90-degree corner and tangent +x,
+    # face 1 a 45-degree corner and tangent (1, 1, 0)/sqrt(2): the frame there is their angle-weighted mean.
+    p = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 0, 0], [0, 1, 0], [-1, 1, 0]]], float)
+    n = np.tile([0, 0, 1.0], (2, 3, 1))
+    uv = np.array([[[0, 0], [1, 0], [0, 1]], [[0, 0], [0, 1], [-1, 2]]], float)
+    t = corner_tangents(p, n, uv)
+    expected = np.pi / 2 * np.array([1.0, 0, 0]) + np.pi / 4 * np.array([1.0, 1, 0]) / np.sqrt(2)
+    np.testing.assert_allclose(t[0, 0, :3], expected / np.linalg.norm(expected), atol=1e-12)
+    np.testing.assert_allclose(t[1, 0, :3], t[0, 0, :3], atol=1e-12)
+    # Not welded (the second face's UVs elsewhere): each corner keeps its own face's tangent.
+    uv[1] += 5
+    t = corner_tangents(p, n, uv)
+    np.testing.assert_allclose(t[0, 0, :3], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(t[1, 0, :3], [2**-0.5, 2**-0.5, 0], atol=1e-12)
 
 
 def test_frames_are_orthonormal_to_the_normals():
     mesh = primitive_mesh("torus")
     layout = P.cylindrical(mesh, axis=(0, 0, 1), height=0.3)
-    t = vertex_tangents(mesh, layout)
-    n = mesh.normals[layout.vertex_map]
-    np.testing.assert_allclose(np.linalg.norm(t[:, :3], axis=1), 1, atol=1e-9)
-    assert np.abs((t[:, :3] * n).sum(axis=1)).max() < 1e-9
-    assert set(np.unique(t[:, 3])) <= {-1.0, 1.0}
+    t = mesh_tangents(mesh, layout)
+    n = layout_corners(mesh, layout)[1]
+    np.testing.assert_allclose(np.linalg.norm(t[..., :3], axis=2), 1, atol=1e-9)
+    assert np.abs((t[..., :3] * n).sum(axis=2)).max() < 1e-9
+    assert set(np.unique(t[..., 3])) <= {-1.0, 1.0}
 
 
 def test_consistent_across_split_vertices():
@@ -46,17 +101,66 @@ def test_consistent_across_split_vertices():
     # the UV gradient is continuous across it, so both copies get the same frame.
     tm = trimesh.creation.cylinder(radius=1.0, height=2.0, sections=32)
     side = np.abs(tm.face_normals[:, 2]) < 0.5
-    mesh = Mesh("c", np.asarray(tm.vertices, float), np.asarray(tm.faces[side], np.int64), np.asarray(tm.vertex_normals, float))
-    # Side vertices get radial normals (the caps are dropped).
-    normals = mesh.positions * [1, 1, 0]
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    mesh = Mesh("c", mesh.positions, mesh.faces, np.where(length > 0, normals / np.maximum(length, 1e-30), [0, 0, 1.0]))
+    positions = np.asarray(tm.vertices, float)
+    normals = positions * [1, 1, 0]
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
+    mesh = Mesh("c", positions, np.asarray(tm.faces[side], np.int64), normals)
     layout = P.cylindrical(mesh, axis=(0, 0, 1), origin=(0, 0, -1), height=2.0)
-    t = vertex_tangents(mesh, layout)
-    copies = {}
-    for lv, mv in enumerate(layout.vertex_map):
-        copies.setdefault(int(mv), []).append(lv)
-    split = [c for c in copies.values() if len(c) > 1]
-    assert split
-    for c in split:
-        np.testing.assert_allclose(t[c], np.tile(t[c[0]], (len(c), 1)), atol=1e-9)
+    t = mesh_tangents(mesh, layout).reshape(-1, 4)
+    vertex = layout.vertex_map[layout.faces].reshape(-1)
+    u = layout.uv[layout.faces].reshape(-1, 2)[:, 0]
+    seam = (u < 1e-9) | (u > 1 - 1e-9)
+    both = [v for v in np.unique(vertex[seam]) if {0, 1} <= set(np.round(u[vertex == v]).astype(int))]
+    assert len(both) == 2  # the seam's bottom and top vertices, each seen from u = 0 and u = 1
+    for v in both:
+        np.testing.assert_allclose(t[vertex == v], np.tile(t[vertex == v][0], ((vertex == v).sum(), 1)), atol=1e-9)
+
+
+def test_matches_the_reference_on_spot(mikktspace):
+    mesh = load_mesh(shared_mesh("spot.obj"))
+    assert_matches_reference(mikktspace, *layout_corners(mesh, existing_layout(mesh)))
+
+
+def test_matches_the_reference_on_the_uv_bunny(mikktspace):
+    mesh = load_mesh(shared_mesh("stanford-bunny-uv.obj"))
+    assert_matches_reference(mikktspace, *layout_corners(mesh, existing_layout(mesh)))
+
+
+def test_matches_the_reference_with_mirrored_degenerate_and_zero_area_triangles(mikktspace):
+    mesh = primitive_mesh("sphere")
+    layout = P.spherical(mesh)
+    p, n, t = layout_corners(mesh, layout)
+    rng = np.random.default_rng(7)
+    pick = rng.permutation(len(p))
+    p, t = p.copy(), t.copy()
+    p[pick[:40], 1] = p[pick[:40], 0]  # degenerate triangles
+    t[pick[40:80], 2] = t[pick[40:80], 0]  # zero UV area: group with anything
+    t[pick[80:200]] *= [-1, 1]  # mirrored islands
+    assert_matches_reference(mikktspace, p, n, t)
+    # Random UVs: orientation flips everywhere, fans split at every vertex.
+    assert_matches_reference(mikktspace, p, n, rng.random(t.shape))
+
+
+def test_tangent_space_round_trip():
+    rng = np.random.default_rng(3)
+    tangent, normal = rng.normal(size=(100, 3)), rng.normal(size=(100, 3))
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    tangent = 1.3 * (tangent - (tangent * normal).sum(1, keepdims=True) * normal)  # unnormalized, as interpolated
+    bitangent = np.where(rng.random((100, 1)) < 0.5, -1.0, 1.0) * np.cross(normal, tangent)
+    n = rng.normal(size=(100, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    v = to_tangent_space(n, tangent, bitangent, normal)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1, atol=1e-12)
+    np.testing.assert_allclose(from_tangent_space(v, tangent, bitangent, normal), n, atol=1e-12)
+    # The normal itself encodes as (0, 0, 1).
+    np.testing.assert_allclose(to_tangent_space(normal, tangent, bitangent, normal), np.tile([0, 0, 1.0], (100, 1)), atol=1e-12)
+
+
+def test_basis_interpolates_corner_values():
+    frames = np.array([[[1.0, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, -1]]])
+    normals = np.array([[[0, 0, 1.0], [0, 0, 2.0], [1, 0, 0]]])
+    t, b, n = tangent_basis(frames, normals, np.array([0, 0]), np.array([[1, 0, 0], [0.25, 0.25, 0.5]], np.float32))
+    np.testing.assert_allclose(t, [[1, 0, 0], [0.25, 0.25, 0.5]])
+    np.testing.assert_allclose(n, [[0, 0, 1], [0.5, 0, 0.75]])
+    # w interpolates to 0 in the second texel: the sign stays +1 (>= 0).
+    np.testing.assert_allclose(b, np.cross(n, t))

@@ -151,16 +151,11 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
         n = _bumped(n, surface, ctx, spec)
     if spec.space == "object":
         return {"output": n.astype(np.float32), **extra}
-    from texbake.bake.rasterize import interpolate
-    from texbake.bake.tangents import vertex_tangents
+    from texbake.bake.tangents import layout_corners, mesh_tangents, tangent_basis, to_tangent_space
 
-    frames = vertex_tangents(ctx.mesh, ctx.layout)
-    t = interpolate(np.ascontiguousarray(frames), np.ascontiguousarray(ctx.layout.faces), surface.face, surface.bary)
-    base = surface.normal.astype(np.float64)
-    tangent = t[:, :3] - (t[:, :3] * base).sum(axis=1, keepdims=True) * base  # Gram-Schmidt per texel
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-30)
-    bitangent = np.where(t[:, 3:] < 0, -1.0, 1.0) * np.cross(base, tangent)
-    local = np.column_stack([(n * tangent).sum(1), (n * bitangent).sum(1), (n * base).sum(1)])
+    _, corner_normals, _ = layout_corners(ctx.mesh, ctx.layout)
+    basis = tangent_basis(mesh_tangents(ctx.mesh, ctx.layout), corner_normals, surface.face, surface.bary)
+    local = to_tangent_space(n, *basis)
     if spec.convention == "directx":
         local[:, 1] *= -1
     return {"output": local.astype(np.float32), **extra}

@@ -321,7 +321,7 @@ class NormalMap(MapOutput):
     """Map type."""
 
     space: Literal["object", "tangent"] = "object"
-    """`object`: object-space normals; `tangent`: in each texel's tangent frame (MikkTSpace-style tangents)."""
+    """`object`: object-space normals; `tangent`: in each texel's tangent frame (MikkTSpace tangents, as Blender, Unity, Unreal and glTF viewers decode)."""
 
     bump: Value | None = None
     """Height texture (its first channel, in mesh units per unit of `strength`) that perturbs the normal."""
