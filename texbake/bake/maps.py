@@ -17,10 +17,13 @@ from typing import Callable
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.config.schema import AlbedoMap, AOMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap, ThicknessMap
+from texbake.config.schema import (
+    AlbedoMap, AOMap, CavityMap, CurvatureMap, HeightMap, IDMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap,
+    ThicknessMap, Transfer,
+)  # fmt: skip
 from texbake.io.color import DATA, SRGB, convert, distinct_colors
 from texbake.io.images import INTEGER_TYPES
-from texbake.io.meshes import Mesh
+from texbake.io.meshes import Mesh, to_object
 from texbake.textures.graph import Samples, value
 
 # Texels evaluated at once by texture graphs: bounds their temporaries.
@@ -54,6 +57,8 @@ class BakeContext:
     """(F, 3, 2) the mesh's own UVs at each face's corners (layout corner order), if it has any."""
     face_input_duv: np.ndarray | None = None
     """(F, 4) their change per texel step (du/dx, dv/dx, du/dy, dv/dy)."""
+    pair_by_name: bool = True
+    """Transfer: texels of a part `X_low` only see the high part `X_high`."""
 
 
 def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
@@ -100,61 +105,70 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
     """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear."""
     if spec.source is None:
-        return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}
-    from texbake.bake.transfer import high_mesh, transfer_albedo
+        return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}  # type: ignore[index]
+    from dataclasses import replace
 
-    high, _ = high_mesh(ctx.base_dir / spec.source)
+    from texbake.bake.transfer import high_part, transfer_albedo
+    from texbake.io.images import read_image
+
+    high = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object).mesh
     if spec.source_texture is not None:
-        from dataclasses import replace
-
-        from texbake.io.images import read_image
-
         high = replace(high, texture=read_image(ctx.base_dir / spec.source_texture)[0])
     m = _transfer(surface, ctx, spec)
-    out: Outputs = {"output": transfer_albedo(high, m, ctx.job.color.working_space, ctx.job.color.config)}
+    return _with_miss({"output": transfer_albedo(high, m, ctx.job.color.working_space, ctx.job.color.config)}, spec, m)
+
+
+def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outputs:
+    """Position, object or world space; (N, 3)."""
+    if spec.space == "world":
+        return {"output": surface.position}
+    return {"output": to_object(ctx.mesh, surface.position)[0].astype(np.float32)}  # type: ignore[union-attr]
+
+
+def _transfer(surface: Surface, ctx: BakeContext, spec: Transfer):
+    """Where every texel lands on the spec's high mesh (texbake.bake.transfer.match)."""
+    from texbake.bake.transfer import load_cage, match
+
+    assert spec.source is not None and ctx.layout is not None
+    cage = None if spec.cage is None else load_cage(ctx.base_dir / spec.cage, ctx.mesh)
+    corners = ctx.layout.vertex_map[ctx.layout.faces]  # type: ignore[attr-defined]
+    return match(surface, ctx.mesh, ctx.base_dir / spec.source, spec.front, spec.back, cage, corners, ctx.pair_by_name)
+
+
+def _with_miss(out: Outputs, spec: Transfer, m) -> Outputs:
+    """Add the `ray_miss` mask when the spec asks for it."""
     if spec.ray_miss:
         out["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
     return out
 
 
-def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outputs:
-    """Object-space position; (N, 3)."""
-    return {"output": surface.position}
-
-
-def _transfer(surface: Surface, ctx: BakeContext, spec: MapSpec):
-    from texbake.bake.transfer import high_mesh, match
-
-    high, scene = high_mesh(ctx.base_dir / spec.source)  # type: ignore[attr-defined]
-    return match(surface, ctx.mesh, high, scene, spec.front, spec.back)  # type: ignore[attr-defined]
-
-
-def bake_height(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     """(N, 1): signed distance from the low surface to the high one (+ outside), mesh units."""
     m = _transfer(surface, ctx, spec)
-    out: Outputs = {"output": m.height.astype(np.float32)[:, None]}
-    if getattr(spec, "ray_miss", None):
-        out["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
-    return out
+    return _with_miss({"output": m.height.astype(np.float32)[:, None]}, spec, m)
 
 
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
-    """Unit normal, object or tangent space: the surface's, bump-mapped, or transferred from a high mesh; (N, 3)."""
+    """Unit normal in object, world or tangent space: the surface's, bump-mapped, or a high mesh's; (N, 3)."""
     n = surface.normal.astype(np.float64)
     extra: Outputs = {}
     if spec.source is not None:
         m = _transfer(surface, ctx, spec)
         n = m.normal
-        if spec.ray_miss:
-            extra["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
+        _with_miss(extra, spec, m)
     if spec.bump is not None:
         n = _bumped(n, surface, ctx, spec)
-    if spec.space == "object":
+    if spec.space == "world":
         return {"output": n.astype(np.float32), **extra}
-    from texbake.bake.tangents import layout_corners, mesh_tangents, tangent_basis, to_tangent_space
+    # Object and tangent space: in the file's coordinates, where engines compute the tangents.
+    n = to_object(ctx.mesh, normals=n)[1]
+    if spec.space == "object":
+        return {"output": n.astype(np.float32), **extra}  # type: ignore[union-attr]
+    from texbake.bake.tangents import corner_tangents, layout_corners, tangent_basis, to_tangent_space
 
-    _, corner_normals, _ = layout_corners(ctx.mesh, ctx.layout)
-    basis = tangent_basis(mesh_tangents(ctx.mesh, ctx.layout), corner_normals, surface.face, surface.bary)
+    p, corner_normals, uv = layout_corners(ctx.mesh, ctx.layout)  # type: ignore[arg-type]
+    p, corner_normals = (a.reshape(-1, 3, 3) for a in to_object(ctx.mesh, p.reshape(-1, 3), corner_normals.reshape(-1, 3)))  # type: ignore[union-attr]
+    basis = tangent_basis(corner_tangents(p, corner_normals, uv), corner_normals, surface.face, surface.bary)
     local = to_tangent_space(n, *basis)
     if spec.convention == "directx":
         local[:, 1] *= -1
@@ -185,13 +199,16 @@ def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     return {"output": valid.astype(np.float32)[:, None]}
 
 
-def bake_id(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
-    """(N, 3): one flat color per mesh (its index in the job) or per UV chart."""
-    if getattr(spec, "by", "mesh") == "chart":
+def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
+    """(N, 3): one flat color per mesh (its index in the job), UV chart, material or part."""
+    if spec.by == "chart":
         from texbake.uv.metrics import chart_labels
 
         n, label = chart_labels(ctx.layout)
         return {"output": distinct_colors(n)[label[surface.face]]}
+    if spec.by in ("material", "part"):
+        labels = ctx.mesh.labels(spec.by)
+        return {"output": distinct_colors(len(labels.names))[labels.face[surface.face]]}
     return {"output": np.repeat(distinct_colors(ctx.mesh_index + 1)[-1:], len(surface), axis=0)}
 
 
@@ -238,37 +255,41 @@ def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Ou
     return {"output": out[:, None]}
 
 
-def vertex_curvature(mesh: Mesh) -> np.ndarray:
-    """(V,) mean curvature per vertex, from the normals' change along edges.
-
-    For an edge (i, j): (n_i - n_j) . (p_i - p_j) / |p_i - p_j|^2 is the normal curvature along it
-    (exactly 1/r on a sphere of radius r); each vertex averages its edges. Vertices at the same
-    position are merged first, so UV and normal seams do not break the estimate.
-    """
-    key = np.round(mesh.positions / (np.ptp(mesh.positions, axis=0).max() * 1e-7 + 1e-300)).astype(np.int64)
-    _, weld, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    p = mesh.positions[weld]
-    n = np.zeros_like(p)
-    np.add.at(n, inverse, mesh.normals)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-    f = inverse[mesh.faces]
-    edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1), axis=0)
-    edges = edges[edges[:, 0] != edges[:, 1]]
-    dp = p[edges[:, 0]] - p[edges[:, 1]]
-    k = ((n[edges[:, 0]] - n[edges[:, 1]]) * dp).sum(axis=1) / np.maximum((dp * dp).sum(axis=1), 1e-30)
-    total = np.bincount(edges.ravel(), weights=np.repeat(k, 2), minlength=len(p))
-    count = np.bincount(edges.ravel(), minlength=len(p))
-    return (total / np.maximum(count, 1))[inverse]
-
-
-def bake_curvature(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
-    """(N, 1) mean curvature at each texel (vertex estimates interpolated), 1 / mesh units."""
+def _at_vertices(values: np.ndarray, surface: Surface, ctx: BakeContext, spec: Transfer, of_mesh) -> Outputs:
+    """Per-vertex values (V, C) of the low mesh interpolated at each texel, or of the high mesh at the matches."""
     from texbake.bake.rasterize import interpolate
 
-    k = vertex_curvature(ctx.mesh)[:, None]
-    corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)
-    return {"output": interpolate(np.ascontiguousarray(k), corners, surface.face, surface.bary)}
+    if spec.source is None:
+        corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)  # type: ignore[attr-defined]
+        return {"output": interpolate(np.ascontiguousarray(values, np.float64), corners, surface.face, surface.bary)}
+    from texbake.bake.transfer import high_part
+
+    m = _transfer(surface, ctx, spec)
+    high = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object).mesh
+    hv = of_mesh(high)
+    out = (m.bary[:, :, None] * hv[high.faces[m.face]]).sum(axis=1).astype(np.float32)
+    return _with_miss({"output": out}, spec, m)
+
+
+def bake_curvature(surface: Surface, ctx: BakeContext, spec: CurvatureMap) -> Outputs:
+    """(N, 1) mean curvature at each texel (vertex estimates interpolated), 1 / mesh units."""
+    from texbake.bake.curvature import vertex_curvature
+
+    def of(mesh: Mesh) -> np.ndarray:
+        return vertex_curvature(mesh)[:, None]
+
+    return _at_vertices(of(ctx.mesh) if spec.source is None else np.zeros((0, 1)), surface, ctx, spec, of)
+
+
+def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
+    """(N, 1) cavity in [0, 1]: 1 open, darker in creases (see CavityMap)."""
+    from texbake.bake.curvature import vertex_cavity
+
+    def of(mesh: Mesh) -> np.ndarray:
+        radius = spec.radius or float(np.linalg.norm(np.ptp(mesh.positions, axis=0))) / 100
+        return vertex_cavity(mesh, radius, spec.contrast)[:, None]
+
+    return _at_vertices(of(ctx.mesh) if spec.source is None else np.zeros((0, 1)), surface, ctx, spec, of)
 
 
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
@@ -277,28 +298,28 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
 
     assert ctx.scene is not None and ctx.face_normals is not None
     scene, face_normals, where = ctx.scene, ctx.face_normals, surface
+    m = None
     if spec.source is not None:
-        # AO of the high mesh, at the points the low normals find on it (misses: the low point, same scene).
+        # AO of the high mesh (against itself), at the points the low texels find on it.
         from dataclasses import replace
 
         from texbake.bake.ao import geometric_normals
-        from texbake.bake.transfer import high_mesh
+        from texbake.bake.transfer import high_part
 
-        high, scene = high_mesh(ctx.base_dir / spec.source)
+        whole = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object)
+        high, scene = whole.mesh, whole.scene
         m = _transfer(surface, ctx, spec)
-        hn = geometric_normals(high.positions, high.faces)
-        # Per texel offset normals: the high face's where it hit, the low face's where it missed.
-        face_normals = np.concatenate([hn, ctx.face_normals])
-        face = np.where(m.hit, m.face, len(hn) + surface.face).astype(np.int32)
-        where = replace(surface, position=m.position.astype(np.float32), normal=m.normal.astype(np.float32), face=face)
+        face_normals = geometric_normals(high.positions, high.faces)
+        where = replace(surface, position=m.position.astype(np.float32), normal=m.normal.astype(np.float32),
+                        face=m.face.astype(np.int32))  # fmt: skip
     result = bake_ao(
         where, scene, face_normals, samples=spec.samples, max_distance=spec.max_distance,  # type: ignore[arg-type]
         falloff=spec.falloff, sampler=spec.sampler, seed=spec.seed, bent_normal=spec.bent_normal is not None,
     )  # fmt: skip
     out: Outputs = {"output": result.ao[:, None]}
     if result.bent_normal is not None:
-        out["bent_normal"] = result.bent_normal
-    return out
+        out["bent_normal"] = to_object(ctx.mesh, normals=result.bent_normal)[1].astype(np.float32)  # type: ignore[union-attr]
+    return out if m is None else _with_miss(out, spec, m)
 
 
 def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
@@ -351,12 +372,14 @@ MAP_KINDS: dict[str, MapKind] = {
     "albedo": MapKind(bake_albedo, is_color=True),  # type: ignore[arg-type]
     "position": MapKind(bake_position, is_color=False),  # type: ignore[arg-type]
     "normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
+    "world_normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
     "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),  # type: ignore[arg-type]
     "uv_mask": MapKind(bake_uv_mask, is_color=False),  # type: ignore[arg-type]
     "id": MapKind(bake_id, is_color=True),  # type: ignore[arg-type]
     "wireframe": MapKind(bake_wireframe, is_color=False),  # type: ignore[arg-type]
     "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),  # type: ignore[arg-type]
     "curvature": MapKind(bake_curvature, is_color=False, background=0.0),  # type: ignore[arg-type]
+    "cavity": MapKind(bake_cavity, is_color=False, background=1.0),  # type: ignore[arg-type]
     "height": MapKind(bake_height, is_color=False),  # type: ignore[arg-type]
     # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
     "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
@@ -401,7 +424,15 @@ def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: Ba
         scale = getattr(spec, "scale", None) or float(np.linalg.norm(np.ptp(ctx.mesh.positions, axis=0))) / 20
         return (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)
     if isinstance(spec, PositionMap):
-        lo, hi = ctx.mesh.bounds
+        lo, hi = position_bounds(ctx.mesh, spec)
         extent = np.where(hi > lo, hi - lo, 1.0)
         return ((values - lo) / extent).astype(np.float32)
     return values
+
+
+def position_bounds(mesh: Mesh, spec: PositionMap) -> np.ndarray:
+    """(2, 3) bounds integer position maps are normalized to: the mesh's, in the map's space."""
+    if spec.space == "world":
+        return mesh.bounds
+    p = to_object(mesh, mesh.positions)[0]
+    return np.stack([p.min(axis=0), p.max(axis=0)])  # type: ignore[index]

@@ -1,91 +1,225 @@
-"""High-poly to low-poly transfer: rays along the low surface's normal find the high surface.
+"""High-poly to low-poly transfer: rays from the low surface find the high surface.
 
-Each low texel casts one ray from p + front * n toward -n, up to front + back:
-the first high surface it meets (coming from outside) is the texel's match.
-Its interpolated normal and the signed distance (positive outside the low
-surface) are what the normal and height maps take. Texels whose ray meets
-nothing are reported in a miss mask and keep the low surface's values.
+Each low texel at p with normal n casts one ray:
+- without a cage, from p + front * n toward -n, up to front + back;
+- with a cage (the low mesh pushed outward: same vertices and faces), from
+  the cage point c at the texel's barycentrics toward p, up to |p - c| + back.
+The first high surface the ray meets is the texel's match. A ray that meets
+nothing falls back to the high surface closest to p, and is reported in the
+`ray_miss` mask. Multi-part assets pair by name: the texels of a low part
+`X_low` only see the high part `X_high` (parts are OBJ objects or groups,
+glTF nodes, or a single-part file's own name).
 """
 
 from __future__ import annotations
 
 import functools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.io.meshes import Mesh, load_mesh
+from texbake.errors import InputError
+from texbake.io.meshes import Mesh, load_mesh, place
+from texbake.raytrace.closest import ClosestPoints
 from texbake.raytrace.scene import RayScene
 
 
 @dataclass(frozen=True)
 class Match:
-    """hit : (N,) bool; normal : (N, 3) high normal at the hit (low normal on a miss);
-    height : (N,) signed distance, + outside (0 on a miss); position : (N, 3) the hit (low point on a miss);
-    face : (N,) high face hit (-1 on a miss)."""
+    """Where each low texel lands on the high mesh; arrays of length N.
+
+    hit : (N,) bool
+        The ray met the high mesh (else: the closest high point).
+    face : (N,) int64
+        High face matched.
+    bary : (N, 3) float64
+        Barycentrics of the match in that face (corner order).
+    position : (N, 3)
+        The matched point.
+    normal : (N, 3)
+        High interpolated unit normal there.
+    height : (N,)
+        Signed distance from the low surface to the match, + outside (along the ray).
+    """
 
     hit: np.ndarray
-    normal: np.ndarray
-    height: np.ndarray
-    position: np.ndarray
     face: np.ndarray
     bary: np.ndarray
-    """(N, 2) Embree barycentrics (u, v) of the hit on its face."""
+    position: np.ndarray
+    normal: np.ndarray
+    height: np.ndarray
 
 
-@functools.lru_cache(maxsize=4)
-def _high(path: str, mtime_ns: int) -> tuple[Mesh, RayScene]:
-    mesh = load_mesh(path)
-    return mesh, RayScene([mesh])
+@dataclass(frozen=True)
+class HighPart:
+    """A high mesh (or one named part of it) ready for queries; `faces` maps its faces to the whole mesh's."""
+
+    mesh: Mesh
+    faces: np.ndarray
+    scene: RayScene
+    closest: ClosestPoints
 
 
-def high_mesh(path: Path) -> tuple[Mesh, RayScene]:
-    """The high-poly mesh and its own RayScene, loaded once per file."""
+@functools.lru_cache(maxsize=8)
+def _load(path: str, mtime_ns: int) -> Mesh:
+    return load_mesh(path)
+
+
+@functools.lru_cache(maxsize=16)
+def _part(path: str, mtime_ns: int, part: str | None, placement: tuple[float, ...] | None) -> HighPart:
+    mesh = place(_load(path, mtime_ns), None if placement is None else np.array(placement).reshape(4, 4))
+    faces = np.arange(len(mesh.faces))
+    if part is not None:
+        labels = mesh.labels("part")
+        faces = np.flatnonzero(labels.face == labels.names.index(part))
+        mesh = Mesh(mesh.name, mesh.positions, mesh.faces[faces], mesh.normals)
+    return HighPart(mesh, faces, RayScene([mesh]), ClosestPoints(mesh))
+
+
+def load_cached(path: Path) -> Mesh:
+    """A mesh file, loaded once per file version."""
     p = path.resolve()
-    return _high(str(p), p.stat().st_mtime_ns)
+    return _load(str(p), p.stat().st_mtime_ns)
 
 
-def match(surface: Surface, low: Mesh, high: Mesh, scene: RayScene, front: float | None, back: float | None) -> Match:
-    """Find the high surface under every low texel (see the module docstring)."""
+def high_part(path: Path, part: str | None = None, world_from_object: np.ndarray | None = None) -> HighPart:
+    """The high mesh of `path` (or its part named `part`), placed like the low mesh, with its RayScene and
+    closest-point index; cached."""
+    p = path.resolve()
+    key = None if world_from_object is None else tuple(np.asarray(world_from_object, float).ravel())
+    return _part(str(p), p.stat().st_mtime_ns, part, key)
+
+
+_LOW = re.compile(r"_low$", re.IGNORECASE)
+_HIGH = re.compile(r"_high$", re.IGNORECASE)
+
+
+def pairing(low: Mesh, high: Mesh) -> tuple[dict[str, str], list[str]]:
+    """Low part name -> high part name, paired by `X_low` <-> `X_high`; and the `_low` parts left unpaired.
+
+    Empty (everything sees everything) unless some low part ends in `_low` and some high part in `_high`.
+    """
+    lows, highs = low.labels("part").names, high.labels("part").names
+    stems = {_HIGH.sub("", h).lower(): h for h in highs if _HIGH.search(h)}
+    if not stems or not any(_LOW.search(n) for n in lows):
+        return {}, []
+    pairs = {n: stems[_LOW.sub("", n).lower()] for n in lows if _LOW.search(n) and _LOW.sub("", n).lower() in stems}
+    return pairs, [n for n in lows if n not in pairs]
+
+
+def match(
+    surface: Surface,
+    low: Mesh,
+    source: Path,
+    front: float | None,
+    back: float | None,
+    cage: Mesh | None = None,
+    corners: np.ndarray | None = None,
+    pair_by_name: bool = True,
+) -> Match:
+    """Find the high surface under every low texel (see the module docstring).
+
+    Parameters
+    ----------
+    corners : (F, 3) int64, optional
+        Mesh vertex of each layout face corner (the barycentrics' order); needed with a cage.
+    """
     diag = float(np.linalg.norm(np.ptp(low.positions, axis=0)))
     front = front or diag / 50
     back = back or front
+    p = surface.position.astype(np.float64)
     n = surface.normal.astype(np.float64)
-    origins = (surface.position + front * n).astype(np.float32)
-    hits = scene.intersect(origins, (-n).astype(np.float32), front + back)
-    hit = hits.hit
-    normal = n.copy()
-    height = np.zeros(len(surface))
-    position = surface.position.astype(np.float64)
-    if hit.any():
-        face, bary = hits.face[hit], hits.bary[hit].astype(np.float64)
-        tri = high.normals[high.faces[face]]
-        w0 = (1 - bary[:, 0] - bary[:, 1])[:, None]
-        hn = w0 * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
-        normal[hit] = hn / np.maximum(np.linalg.norm(hn, axis=1, keepdims=True), 1e-30)
-        height[hit] = front - hits.t[hit]
-        position[hit] = surface.position[hit] + (height[hit])[:, None] * n[hit]
-    return Match(hit=hit, normal=normal, height=height, position=position, face=np.where(hit, hits.face, -1),
-                 bary=hits.bary.astype(np.float64))  # fmt: skip
+    # Rays: from the cage toward the low surface, or from p + front n along -n.
+    if cage is not None:
+        assert corners is not None
+        c = (cage.positions[corners[surface.face]] * surface.bary[:, :, None]).sum(axis=1)
+        offset = np.linalg.norm(p - c, axis=1)
+        flat = offset <= 1e-9 * diag
+        origins = np.where(flat[:, None], p + 1e-6 * diag * n, c)
+        directions = np.where(flat[:, None], -n, (p - c) / np.maximum(offset, 1e-300)[:, None])
+        start = np.where(flat, 1e-6 * diag, offset)
+    else:
+        origins, directions, start = p + front * n, -n, np.full(len(p), front)
+
+    whole = high_part(source, None, low.world_from_object)
+    out = _Accumulator(len(p))
+    pairs, unpaired = pairing(low, whole.mesh) if pair_by_name else ({}, [])
+    if pairs:
+        labels = low.labels("part")
+        part_of = np.asarray(labels.names, dtype=object)[labels.face[surface.face]]
+        for name in labels.names:
+            rows = np.flatnonzero(part_of == name)
+            if len(rows):
+                target = high_part(source, pairs[name], low.world_from_object) if name in pairs else whole
+                out.trace(target, rows, origins, directions, start, back, p)
+    else:
+        out.trace(whole, np.arange(len(p)), origins, directions, start, back, p)
+
+    # Attributes of the matches on the whole high mesh.
+    high = whole.mesh
+    tri = high.normals[high.faces[out.face]]
+    hn = (out.bary[:, :, None] * tri).sum(axis=1)
+    normal = hn / np.maximum(np.linalg.norm(hn, axis=1, keepdims=True), 1e-30)
+    height = np.where(out.hit, start - out.t, ((out.position - p) * n).sum(axis=1))
+    return Match(hit=out.hit, face=out.face, bary=out.bary, position=out.position, normal=normal, height=height)
+
+
+class _Accumulator:
+    """Per-texel match results, filled part by part."""
+
+    def __init__(self, n: int) -> None:
+        self.hit = np.zeros(n, bool)
+        self.face = np.zeros(n, np.int64)
+        self.bary = np.zeros((n, 3))
+        self.position = np.zeros((n, 3))
+        self.t = np.zeros(n)
+
+    def trace(self, part: HighPart, rows, origins, directions, start, back, p) -> None:
+        hits = part.scene.intersect(origins[rows].astype(np.float32), directions[rows].astype(np.float32),
+                                    (start[rows] + back).astype(np.float32))  # fmt: skip
+        hit = hits.hit
+        uv = hits.bary.astype(np.float64)
+        bary = np.column_stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]])
+        face = np.where(hit, hits.face, 0).astype(np.int64)
+        t = np.where(hit, hits.t, 0.0).astype(np.float64)
+        position = origins[rows] + t[:, None] * directions[rows]
+        # Misses: the closest point of the same high part.
+        miss = np.flatnonzero(~hit)
+        if len(miss):
+            near = part.closest.query(p[rows[miss]])
+            face[miss], bary[miss], position[miss] = near.face, near.bary, near.point
+        self.hit[rows] = hit
+        self.face[rows] = part.faces[face]
+        self.bary[rows] = bary
+        self.position[rows] = position
+        self.t[rows] = t
+
+
+def load_cage(path: Path, low: Mesh) -> Mesh:
+    """A cage mesh for `low`, placed like it: same vertex and face count (the low mesh with its vertices moved)."""
+    cage = place(load_cached(path), low.world_from_object)
+    if len(cage.positions) != len(low.positions) or len(cage.faces) != len(low.faces):
+        raise InputError(
+            f"{path}: a cage must be the low mesh with moved vertices: it has {len(cage.positions)} vertices and"
+            f" {len(cage.faces)} faces, {low.source or low.name} has {len(low.positions)} and {len(low.faces)}"
+        )
+    return cage
 
 
 def transfer_albedo(high: Mesh, m: Match, working: str = "lin_rec709", ocio: str | None = None) -> np.ndarray:
-    """(N, 3) linear base color of the high mesh at the matches: its texture, else its vertex colors; black on misses."""
+    """(N, 3) linear base color of the high mesh at the matches: its texture, else its vertex colors, else black."""
     from texbake.io.color import SRGB, convert
     from texbake.textures.sampling import MipChain, sample_image
 
     out = np.zeros((len(m.hit), 3), np.float32)
-    idx = np.flatnonzero(m.hit)
-    if len(idx) == 0:
-        return out
-    face, b = m.face[idx], m.bary[idx]
-    w = np.column_stack([1 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]])[:, :, None]
+    w = m.bary[:, :, None]
     if high.texture is not None and high.uv is not None:
-        uv = (w * high.uv[high.faces[face]]).sum(axis=1)
+        uv = (w * high.uv[high.faces[m.face]]).sum(axis=1)
         chain = MipChain.single(convert(high.texture[..., :3], SRGB, working, ocio))
-        out[idx] = sample_image(chain, uv, filter="bilinear")
+        out[:] = sample_image(chain, uv, filter="bilinear")
     elif high.colors is not None:
-        out[idx] = convert((w * high.colors[high.faces[face]][:, :, :3]).sum(axis=1), SRGB, working, ocio)
+        out[:] = convert((w * high.colors[high.faces[m.face]][:, :, :3]).sum(axis=1), SRGB, working, ocio)
     return out

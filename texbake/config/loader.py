@@ -23,7 +23,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from texbake.config.base import StrictModel
-from texbake.config.schema import AlbedoMap, Job
+from texbake.config.schema import AlbedoMap, HeightMap, Job
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
 from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS
@@ -279,6 +279,10 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         if mesh.label in names:
             errors.append((("meshes", i, "name"), f"mesh name '{mesh.label}' is used twice"))
         names[mesh.label] = i
+        for key in ("source", "cage"):
+            path = getattr(mesh, key)
+            if path is not None and not (base_dir / path).is_file():
+                errors.append((("meshes", i, key), f"file not found: {path}"))
 
     errors += _texture_errors(job, base_dir)
     for i, light in enumerate(job.lights):
@@ -301,8 +305,15 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                     + (f" (defined: {', '.join(job.textures)})" if job.textures else " (none defined)"),
                 )
             )
+        # A transfer map needs a source, its own or every baked mesh's.
+        needs_source = isinstance(m, HeightMap) or (isinstance(m, AlbedoMap) and m.texture is None)
+        if needs_source and getattr(m, "source", None) is None:
+            lacking = [mesh.label for mesh in job.meshes if not mesh.shadow_only and mesh.source is None]
+            if lacking:
+                what = "a 'source' mesh" if isinstance(m, HeightMap) else "'texture' or a 'source' mesh"
+                errors.append((("bake", "maps", i), f"{m.type} needs {what}, on the map or on mesh {', '.join(lacking)}"))
         paths = [("output", m.output)]
-        for key in ("source", "source_texture"):
+        for key in ("source", "source_texture", "cage"):
             path = getattr(m, key, None)
             if path is not None and not (base_dir / path).is_file():
                 errors.append((("bake", "maps", i, key), f"file not found: {path}"))

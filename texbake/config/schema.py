@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
 from texbake.config.base import StrictModel
@@ -40,6 +41,58 @@ Resolution = Annotated[tuple[Side, Side], BeforeValidator(_square)]
 # Meshes ---------------------------------------------------------------------
 
 
+class Placement(StrictModel):
+    """Where a mesh sits in the world: scaled, then rotated about X, Y, then Z, then translated; or a matrix.
+
+    Rays, lights and world-space maps see the placed mesh; object-space maps and the output mesh keep
+    the file's coordinates.
+    """
+
+    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Offset, in world units."""
+
+    rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Degrees about the X, Y and Z axes, applied in that order."""
+
+    scale: float | tuple[float, float, float] = 1.0
+    """Uniform, or per axis; not 0."""
+
+    matrix: tuple[tuple[float, float, float, float], ...] | None = None
+    """4 x 4 world-from-object matrix (rows; column vectors, last row 0 0 0 1), instead of the keys above."""
+
+    @model_validator(mode="after")
+    def _valid(self) -> Placement:
+        if self.matrix is not None:
+            if self.translate != (0.0, 0.0, 0.0) or self.rotate != (0.0, 0.0, 0.0) or self.scale != 1.0:
+                raise ValueError("give 'matrix' or translate/rotate/scale, not both")
+            if len(self.matrix) != 4:
+                raise ValueError("matrix must have 4 rows of 4 numbers")
+            if tuple(self.matrix[3]) != (0.0, 0.0, 0.0, 1.0):
+                raise ValueError("matrix's last row must be [0, 0, 0, 1] (affine)")
+        scale = (self.scale,) * 3 if isinstance(self.scale, (int, float)) else self.scale
+        if any(s == 0 for s in scale):
+            raise ValueError("scale must not be 0")
+        if abs(np.linalg.det(self.world_from_object()[:3, :3])) < 1e-12:
+            raise ValueError("the placement matrix is singular")
+        return self
+
+    def world_from_object(self) -> np.ndarray:
+        """(4, 4) float64 matrix."""
+        if self.matrix is not None:
+            m = np.array(self.matrix, dtype=np.float64)
+        else:
+            scale = (self.scale,) * 3 if isinstance(self.scale, (int, float)) else self.scale
+            m = np.diag([*map(float, scale), 1.0])
+            for axis, degrees in enumerate(self.rotate):
+                c, s_ = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+                i, j = [k for k in range(3) if k != axis]
+                r = np.eye(4)
+                r[i, i], r[i, j], r[j, i], r[j, j] = c, -s_, s_, c
+                m = r @ m
+            m[:3, 3] = self.translate
+        return m
+
+
 class MeshSpec(StrictModel):
     """One mesh of the job: a file, or a built-in primitive."""
 
@@ -52,6 +105,9 @@ class MeshSpec(StrictModel):
     primitive: Literal["box", "sphere", "torus", "plane", "cylinder"] | None = None
     """A built-in unit-sized primitive instead of a file."""
 
+    transform: Placement | None = None
+    """Where the mesh sits in the world (default: as in its file)."""
+
     shadow_only: bool = False
     """Only occludes rays of the other meshes' bakes (a ground plane, a neighbour); gets no maps."""
 
@@ -63,6 +119,22 @@ class MeshSpec(StrictModel):
 
     emission_strength: float = Field(default=1.0, ge=0)
     """Multiplies `emission`."""
+
+    source: str | None = None
+    """High-poly mesh for every map of this mesh that can transfer (normal, height, ao, albedo without
+    `texture`, curvature, cavity); a map's own `source` wins."""
+
+    cage: str | None = None
+    """Cage mesh for those maps (see the maps' `cage`)."""
+
+    front: float | None = Field(default=None, gt=0)
+    """Transfer ray start distance for those maps (see the maps' `front`)."""
+
+    back: float | None = Field(default=None, gt=0)
+    """Transfer ray reach inside for those maps (see the maps' `back`)."""
+
+    pair_by_name: bool = True
+    """Multi-part transfer: texels of a part named `X_low` only see the high part `X_high`."""
 
     @model_validator(mode="after")
     def _one_source(self) -> MeshSpec:
@@ -265,38 +337,52 @@ class MapOutput(StrictModel):
     """EXR compression."""
 
 
-class AlbedoMap(MapOutput):
+class Transfer(StrictModel):
+    """Keys of maps whose values can come from a high-poly mesh (default: the mesh's `source`, `cage`, ...).
+
+    Each texel casts a ray toward the high mesh (from the cage, or from `front` outside along the
+    normal); the first hit is its match. Where the ray meets nothing, the closest high point is
+    used instead and the texel is marked in `ray_miss`.
+    """
+
+    source: str | None = None
+    """High-poly mesh the values come from, relative to the config; default: the mesh's `source`."""
+
+    cage: str | None = None
+    """Cage mesh: the low mesh with vertices pushed outward (same vertex and face count). Rays start on
+    it and run toward the low surface, then `back` beyond; `front` is not used."""
+
+    front: float | None = Field(default=None, gt=0)
+    """How far outside the low surface rays start (a uniform cage offset); default: the mesh's, else
+    1/50 of the low mesh's diagonal."""
+
+    back: float | None = Field(default=None, gt=0)
+    """How far inside the low surface hits still count; default: the mesh's, else the same as `front`."""
+
+    ray_miss: str | None = None
+    """Also write a mask here: 1 where the ray met nothing and the closest high point was used."""
+
+
+class AlbedoMap(MapOutput, Transfer):
     """Base color: a texture evaluated at every texel (a color map)."""
 
     type: Literal["albedo"]
     """Map type."""
 
     texture: str | None = None
-    """Name of a node under `textures:` (or give `source`)."""
-
-    source: str | None = None
-    """High-poly mesh whose base color is transferred, found along the low normals: `source_texture`,
-    else the texture its material names, else its vertex colors."""
+    """Name of a node under `textures:`; without it the base color is transferred from `source`."""
 
     source_texture: str | None = None
-    """Transfer: the high mesh's base-color image (sampled at its own UVs), when its file does not name one."""
-
-    front: float | None = Field(default=None, gt=0)
-    """Transfer: how far outside the low surface rays start; default: 1/50 of the low mesh's diagonal."""
-
-    back: float | None = Field(default=None, gt=0)
-    """Transfer: how far inside hits still count; default: the same as `front`."""
-
-    ray_miss: str | None = None
-    """Transfer: also write a mask (1 where no ray hit; black there)."""
+    """Transfer: the high mesh's base-color image (sampled at its own UVs), when its file does not name one.
+    Without it: the texture its material names, else its vertex colors."""
 
     colorspace: str | None = None
     """OCIO color space written to the file; default: sRGB for integer pixel types, linear for float."""
 
     @model_validator(mode="after")
     def _one_source(self) -> AlbedoMap:
-        if (self.texture is None) == (self.source is None):
-            raise ValueError("give exactly one of 'texture' or 'source'")
+        if self.texture is not None and self.source is not None:
+            raise ValueError("give 'texture' or 'source', not both")
         return self
 
 
@@ -306,11 +392,11 @@ class PositionMap(MapOutput):
     type: Literal["position"]
     """Map type."""
 
-    space: Literal["object"] = "object"
-    """Coordinate space of the positions."""
+    space: Literal["object", "world"] = "object"
+    """`object`: the file's coordinates; `world`: after the mesh's `transform`."""
 
 
-class NormalMap(MapOutput):
+class NormalMap(MapOutput, Transfer):
     """Surface normal (a data map), encoded n * 0.5 + 0.5 in integer files, raw in float files.
 
     With `bump`, the normal is perturbed by a height texture (Blinn 1978):
@@ -320,8 +406,8 @@ class NormalMap(MapOutput):
     type: Literal["normal"]
     """Map type."""
 
-    space: Literal["object", "tangent"] = "object"
-    """`object`: object-space normals; `tangent`: in each texel's tangent frame (MikkTSpace tangents, as Blender, Unity, Unreal and glTF viewers decode)."""
+    space: Literal["object", "world", "tangent"] = "object"
+    """`object`: in the file's coordinates; `world`: after the mesh's `transform`; `tangent`: in each texel's tangent frame (MikkTSpace tangents, as Blender, Unity, Unreal and glTF viewers decode)."""
 
     bump: Value | None = None
     """Height texture (its first channel, in mesh units per unit of `strength`) that perturbs the normal."""
@@ -332,39 +418,15 @@ class NormalMap(MapOutput):
     convention: Literal["opengl", "directx"] = "opengl"
     """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y)."""
 
-    source: str | None = None
-    """High-poly mesh to transfer normals from (rays along the low mesh's normal); relative to the config."""
 
-    front: float | None = Field(default=None, gt=0)
-    """Transfer: how far outside the low surface rays start (cage offset); default: 1/50 of the low mesh's diagonal."""
-
-    back: float | None = Field(default=None, gt=0)
-    """Transfer: how far inside the low surface hits still count; default: the same as `front`."""
-
-    ray_miss: str | None = None
-    """Transfer: also write a mask (1 where no ray hit the high mesh; the low normal is kept there)."""
-
-
-class HeightMap(MapOutput):
+class HeightMap(MapOutput, Transfer):
     """Height (a data map): signed distance from the low surface to a high-poly mesh along the normal."""
 
     type: Literal["height"]
     """Map type."""
 
-    source: str
-    """High-poly mesh, relative to the config."""
 
-    front: float | None = Field(default=None, gt=0)
-    """How far outside the low surface rays start; default: 1/50 of the low mesh's diagonal."""
-
-    back: float | None = Field(default=None, gt=0)
-    """How far inside hits still count; default: the same as `front`."""
-
-    ray_miss: str | None = None
-    """Also write a mask (1 where no ray hit; height 0 there)."""
-
-
-class AOMap(MapOutput):
+class AOMap(MapOutput, Transfer):
     """Ambient occlusion (a data map, one channel): the cosine-weighted share of the hemisphere that is open."""
 
     type: Literal["ao"]
@@ -387,15 +449,6 @@ class AOMap(MapOutput):
 
     bent_normal: str | None = None
     """Also write the bent normal (mean open direction, object space) to this path; placeholders as in `output`."""
-
-    source: str | None = None
-    """High-poly mesh: AO is computed on it (at the points found along the low normals) and baked here."""
-
-    front: float | None = Field(default=None, gt=0)
-    """Transfer: how far outside the low surface rays start; default: 1/50 of the low mesh's diagonal."""
-
-    back: float | None = Field(default=None, gt=0)
-    """Transfer: how far inside hits still count; default: the same as `front`."""
 
 
 class LightmapMap(MapOutput):
@@ -449,8 +502,9 @@ class IDMap(MapOutput):
     type: Literal["id"]
     """Map type."""
 
-    by: Literal["mesh", "chart"] = "mesh"
-    """What gets its own color."""
+    by: Literal["mesh", "chart", "material", "part"] = "mesh"
+    """What gets its own color: each mesh of the job, UV chart, material (OBJ `usemtl`, glTF material),
+    or part (OBJ object or group, glTF node)."""
 
 
 class WireframeMap(MapOutput):
@@ -479,7 +533,7 @@ class ThicknessMap(MapOutput):
     """Seed of the sample pattern."""
 
 
-class CurvatureMap(MapOutput):
+class CurvatureMap(MapOutput, Transfer):
     """Mean curvature from the mesh (a data map): convex > 0, concave < 0, in 1 / mesh units.
 
     Float files hold the curvature; integer files 0.5 + 0.5 * clamp(curvature * scale), so 0.5 is flat.
@@ -492,9 +546,37 @@ class CurvatureMap(MapOutput):
     """Length that maps curvature 1/scale to white in integer files; default: 1/20 of the mesh's diagonal."""
 
 
+class WorldNormalMap(NormalMap):
+    """World-space normal (a data map): `normal` with `space: world`."""
+
+    type: Literal["world_normal"]  # type: ignore[assignment]
+    """Map type."""
+
+    space: Literal["world"] = "world"
+    """Always world."""
+
+
+class CavityMap(MapOutput, Transfer):
+    """Cavity (a data map, one channel): 1 on open surface, darker in creases and pits up to `radius` wide.
+
+    Per vertex, d is how far it lies below the area-weighted mean of the surface within `radius`,
+    along its normal; the map is 1 - clamp(contrast * d / radius, 0, 1). Convex and flat surface
+    stay 1. Inside a sphere of radius R, d = radius^2 / (4 R). With `source`, from the high mesh.
+    """
+
+    type: Literal["cavity"]
+    """Map type."""
+
+    radius: float | None = Field(default=None, gt=0)
+    """Scale of the cavities, in mesh units; default: 1/100 of the mesh's diagonal."""
+
+    contrast: float = Field(default=4.0, gt=0)
+    """Multiplies the depth before it is clamped."""
+
+
 MapSpec = Annotated[
-    Union[AlbedoMap, PositionMap, NormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap, ThicknessMap,
-          CurvatureMap, HeightMap],
+    Union[AlbedoMap, PositionMap, NormalMap, WorldNormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap,
+          ThicknessMap, CurvatureMap, CavityMap, HeightMap],
     Field(discriminator="type"),
 ]
 

@@ -8,7 +8,7 @@ are split wherever UVs or normals are (one UV per vertex).
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,39 @@ from texbake.errors import InputError, JobError
 from texbake.io.atomic import write_bytes_atomic, write_text_atomic
 from texbake.io.formats import MESH_EXTENSIONS
 
+
+
+def place(mesh: Mesh, world_from_object: np.ndarray | None) -> Mesh:
+    """The mesh moved into the world by an affine (4, 4) matrix; normals by its inverse transpose."""
+    if world_from_object is None or np.array_equal(world_from_object, np.eye(4)):
+        return mesh
+    m = np.asarray(world_from_object, np.float64)
+    if np.linalg.det(m[:3, :3]) < 0:
+        raise InputError(f"{mesh.source or mesh.name}: transform mirrors the mesh (negative determinant); not supported")
+    normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # n' = M^-T n, as rows
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    return replace(mesh, positions=mesh.positions @ m[:3, :3].T + m[:3, 3], normals=normals, world_from_object=m)
+
+
+def to_object(mesh: Mesh, points: np.ndarray | None = None, normals: np.ndarray | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """World-space (N, 3) points and unit normals of a placed mesh, back in its file's coordinates."""
+    m = mesh.world_from_object
+    if m is None:
+        return points, normals
+    if points is not None:
+        points = (np.asarray(points, np.float64) - m[:3, 3]) @ np.linalg.inv(m[:3, :3]).T
+    if normals is not None:
+        normals = np.asarray(normals, np.float64) @ m[:3, :3]  # n = M^T n', as rows
+        normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    return points, normals
+
+
+@dataclass(frozen=True)
+class Labels:
+    """A named labelling of faces: names (K,) and face (F,) int64 indices into them."""
+
+    names: tuple[str, ...]
+    face: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -48,6 +81,16 @@ class Mesh:
     """(H, W, C) float32 base-color image the file's material references (as stored: sRGB-encoded), if any."""
     colors: np.ndarray | None = None
     """(V, 4) float32 vertex colors in [0, 1] (as stored: sRGB-encoded), if the file has them."""
+    groups: dict[str, Labels] | None = None
+    """Named face labellings from the file: "part" (OBJ objects or groups, glTF nodes), "material"."""
+    world_from_object: np.ndarray | None = None
+    """(4, 4) placement applied to `positions` and `normals` (they are world space); None: identity."""
+
+    def labels(self, kind: str) -> Labels:
+        """The file's `kind` labelling ("part" or "material"); one label, the mesh's name, where it has none."""
+        if self.groups and kind in self.groups:
+            return self.groups[kind]
+        return Labels((self.name,), np.zeros(len(self.faces), np.int64))
 
     @property
     def bounds(self) -> np.ndarray:
@@ -163,7 +206,73 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
         raise InputError(f"{p}: cannot read mesh: {exc or type(exc).__name__}") from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise InputError(f"{p}: file holds no triangle mesh (found {type(loaded).__name__})")
-    return _from_trimesh(name or p.stem, loaded, p)
+    groups = None
+    if p.suffix.lower() == ".obj":
+        groups = _obj_labels(p, len(loaded.faces))
+    elif p.suffix.lower() in (".glb", ".gltf"):
+        loaded, groups = _gltf_parts(p, loaded)
+    return replace(_from_trimesh(name or p.stem, loaded, p), groups=groups)
+
+
+def _labels(per_face: list[str]) -> Labels:
+    names = tuple(dict.fromkeys(per_face))
+    index = {n: i for i, n in enumerate(names)}
+    return Labels(names, np.fromiter((index[n] for n in per_face), np.int64, len(per_face)))
+
+
+def _obj_labels(path: Path, n_faces: int) -> dict[str, Labels] | None:
+    """Per-triangle object (`o`, else `g`) and material (`usemtl`) names of an OBJ file, in file order.
+
+    A polygon of k corners is k - 2 triangles, as trimesh splits it. None if the count disagrees
+    with what trimesh loaded (a file it read differently), or the file names nothing.
+    """
+    objects, groups, materials = [], [], []
+    obj = group = material = ""
+    with open(path, "rb") as f:
+        for raw in f:
+            if raw.startswith(b"f "):
+                k = len(raw.split()) - 3
+                objects += [obj] * k
+                groups += [group] * k
+                materials += [material] * k
+            elif raw.startswith(b"o "):
+                obj = raw[2:].strip().decode("utf-8", "replace")
+            elif raw.startswith(b"g "):
+                group = raw[2:].strip().decode("utf-8", "replace")
+            elif raw.startswith(b"usemtl "):
+                material = raw[7:].strip().decode("utf-8", "replace")
+    if len(objects) != n_faces:
+        return None
+    out = {}
+    parts = objects if any(objects) else groups
+    if any(parts):
+        out["part"] = _labels([n or "default" for n in parts])
+    if any(materials):
+        out["material"] = _labels([n or "default" for n in materials])
+    return out or None
+
+
+def _gltf_parts(path: Path, merged: Any) -> tuple[Any, dict[str, Labels] | None]:
+    """A glTF scene of several nodes merged in node order, with node and material names per face."""
+    import trimesh
+
+    scene = trimesh.load(str(path), force="scene", process=False)
+    nodes = list(scene.graph.nodes_geometry)
+    if len(nodes) < 2:
+        return merged, None
+    parts, names, materials = [], [], []
+    for node in nodes:
+        transform, geometry = scene.graph[node]
+        g = scene.geometry[geometry]
+        if not isinstance(g, trimesh.Trimesh) or len(g.faces) == 0:
+            continue
+        g = g.copy()
+        g.apply_transform(transform)
+        parts.append(g)
+        names += [str(node)] * len(g.faces)
+        material = getattr(getattr(g.visual, "material", None), "name", None) or "default"
+        materials += [str(material)] * len(g.faces)
+    return trimesh.util.concatenate(parts), {"part": _labels(names), "material": _labels(materials)}
 
 
 def primitive_mesh(kind: str, name: str | None = None) -> Mesh:

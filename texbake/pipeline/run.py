@@ -17,7 +17,7 @@ import numpy as np
 from texbake._version import __version__
 from texbake.config.loader import LoadedJob
 from texbake.bake.maps import MAP_KINDS
-from texbake.config.schema import AlbedoMap, MeshSpec
+from texbake.config.schema import AlbedoMap, MeshSpec, Transfer
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 
@@ -126,12 +126,29 @@ def output_path(template: str, job: LoadedJob, mesh: str, kind: str, out_dir: Pa
 
 
 def _load(spec: MeshSpec, job: LoadedJob) -> Any:
-    from texbake.io.meshes import load_mesh, primitive_mesh
+    from texbake.io.meshes import load_mesh, place, primitive_mesh
 
     if spec.path is not None:
-        return load_mesh(job.resolve(spec.path), spec.label)
-    assert spec.primitive is not None
-    return primitive_mesh(spec.primitive, spec.label)
+        mesh = load_mesh(job.resolve(spec.path), spec.label)
+    else:
+        assert spec.primitive is not None
+        mesh = primitive_mesh(spec.primitive, spec.label)
+    return place(mesh, spec.transform.world_from_object() if spec.transform else None)
+
+
+# Transfer keys a map takes from its mesh when it does not set them.
+_TRANSFER_KEYS = ("source", "cage", "front", "back")
+
+
+def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
+    """A map's spec with the mesh's transfer defaults (`source`, `cage`, `front`, `back`) filled in.
+
+    An albedo map with a `texture` evaluates it and takes no `source`.
+    """
+    if not isinstance(map_spec, Transfer) or (isinstance(map_spec, AlbedoMap) and map_spec.texture is not None):
+        return map_spec
+    update = {k: getattr(mesh_spec, k) for k in _TRANSFER_KEYS if getattr(map_spec, k) is None and getattr(mesh_spec, k) is not None}
+    return map_spec.model_copy(update=update) if update else map_spec
 
 
 def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | None = None) -> JobSummary:
@@ -262,13 +279,14 @@ def _bake_mesh(
         face_input_duv=None if input_uv is None else face_derivatives(input_uv, layout, width * factor, height * factor),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
         shading=shading, albedo=mesh_spec.albedo,
-        layout=layout, mesh_index=job.spec.meshes.index(mesh_spec),
+        layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
     )  # fmt: skip
+    _warn_unpaired(mesh, mesh_spec, job, warnings)
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None
     albedo_path: Path | None = None
     first_dir: Path | None = None
-    for map_spec in spec.bake.maps:
+    for map_spec in (effective_map(m, mesh_spec) for m in spec.bake.maps):
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
@@ -301,7 +319,7 @@ def _bake_mesh(
                     pixel_type=pixel_type,
                     compression=map_spec.compression if final.suffix.lower() == ".exr" else None,
                     colorspace=colorspace,
-                    metadata={**metadata, "texbake:map": label, **_map_metadata(label, mesh, pixel_type)},
+                    metadata={**metadata, "texbake:map": label, **_map_metadata(map_spec, label, mesh, pixel_type)},
                 )
             result.outputs.append(OutputInfo(str(final), label, width, height, image.shape[2], pixel_type, colorspace))
             if isinstance(map_spec, AlbedoMap) and key == "output" and albedo_srgb is None:
@@ -319,14 +337,28 @@ def _bake_mesh(
     return result
 
 
-def _map_metadata(label: str, mesh: Any, pixel_type: str) -> dict[str, str]:
+def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, job: LoadedJob, warnings: list[str]) -> None:
+    """Name `*_low` parts that find no `*_high` partner in a source (they see the whole high mesh)."""
+    from texbake.bake.transfer import load_cached, pairing
+
+    if not mesh_spec.pair_by_name:
+        return
+    sources = {m.source for m in (effective_map(m, mesh_spec) for m in job.spec.bake.maps) if getattr(m, "source", None)}
+    for source in sorted(sources):
+        pairs, unpaired = pairing(mesh, load_cached(job.resolve(source)))
+        if pairs and unpaired:
+            warnings.append(f"{mesh.name}: parts {', '.join(unpaired)} have no *_high partner in {source}; they see all of it")
+
+
+def _map_metadata(map_spec: Any, label: str, mesh: Any, pixel_type: str) -> dict[str, str]:
     """How to decode a data map: positions in integer files are bounds-normalized."""
+    from texbake.bake.maps import position_bounds
     from texbake.io.images import INTEGER_TYPES
 
     if label == "position" and pixel_type in INTEGER_TYPES:
-        lo, hi = mesh.bounds
+        lo, hi = position_bounds(mesh, map_spec)
         return {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
-    if label in ("normal", "bent_normal"):
+    if label in ("normal", "world_normal", "bent_normal"):
         return {"texbake:normal_encoding": "n*0.5+0.5" if pixel_type in INTEGER_TYPES else "raw"}
     return {}
 
@@ -375,8 +407,10 @@ def _write_meshes(
     """
     from texbake.io.meshes import write_glb, write_obj
 
-    positions = mesh.positions[layout.vertex_map]
-    normals = mesh.normals[layout.vertex_map]
+    from texbake.io.meshes import to_object
+
+    # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
+    positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
     for fmt in formats:
         final = stem.with_name(stem.name + f".{fmt}")
         if fmt == "obj":
