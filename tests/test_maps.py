@@ -275,14 +275,57 @@ def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_conf
     assert (t[:, 1:3, 0] == 0).all() and np.allclose(t[:, 5:7, 0], 1, atol=1e-4) and t[0, 0, 0] == pytest.approx(0.25, abs=1e-4)
 
 
+def seam_points(mesh, t=np.linspace(0.2, 0.8, 4)):
+    """Points on UV seams seen from both sides: per side (face, barycentrics, uv), inside the unit square.
+
+    A seam edge: two faces share the 3D edge (welded positions) but not its UVs.
+    """
+    key = {tuple(np.round(p, 6)): i for i, p in enumerate(mesh.positions)}
+    weld = np.array([key[tuple(np.round(p, 6))] for p in mesh.positions])
+    edges = {}
+    for f, tri in enumerate(mesh.faces):
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            edges.setdefault(tuple(sorted((weld[tri[a]], weld[tri[b]]))), []).append((f, a, b))
+    sides = ([], [], []), ([], [], [])
+    for (wa, _), pair in edges.items():
+        if len(pair) != 2:
+            continue
+        ends = []
+        for f, a, b in pair:
+            # Corners of this face at the welded endpoints wa and wb, in that order.
+            ca, cb = (a, b) if weld[mesh.faces[f, a]] == wa else (b, a)
+            ends.append((f, ca, cb))
+        uvs = [(mesh.uv[mesh.faces[f, ca]], mesh.uv[mesh.faces[f, cb]]) for f, ca, cb in ends]
+        if np.allclose(uvs[0][0], uvs[1][0]) and np.allclose(uvs[0][1], uvs[1][1]):
+            continue
+        for (f, ca, cb), (ua, ub), (faces, bary, uv) in zip(ends, uvs, sides):
+            w = np.zeros((len(t), 3))
+            w[:, ca], w[:, cb] = 1 - t, t
+            faces.append(np.full(len(t), f))
+            bary.append(w)
+            uv.append((1 - t)[:, None] * ua + t[:, None] * ub)
+    out = [tuple(np.concatenate(x) for x in side) for side in sides]
+    inside = np.ones(len(out[0][2]), bool)
+    for _, _, uv in out:
+        inside &= (uv > 0.01).all(axis=1) & (uv < 0.99).all(axis=1)
+    return [tuple(x[inside] for x in side) for side in out]
+
+
 def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
     """The same surface point seen from the two charts of a seam reads the same value (within filtering)."""
     from conftest import shared_mesh
 
+    from texbake.bake.tangents import from_tangent_space, layout_corners, mesh_tangents, tangent_basis
     from texbake.io.meshes import load_mesh
     from texbake.textures import evaluate_texture
+    from texbake.uv.layout import existing_layout
 
     spot = shared_mesh("spot.obj")
+    # A high mesh that differs from the low one: spot subdivided and smoothed.
+    high = trimesh.load(spot, force="mesh", process=False)
+    high = trimesh.Trimesh(high.vertices, high.faces)
+    high = high.subdivide_loop(1)
+    high.export(tmp_path / "high.obj")
     config = write_config(
         f"""
         version: 1
@@ -294,38 +337,34 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
           maps:
             - {{type: position, output: p.exr, pixel_type: float}}
             - {{type: normal, output: n.exr, pixel_type: float}}
+            - {{type: normal, space: tangent, source: high.obj, output: tn.exr, pixel_type: float}}
+            - {{type: normal, space: tangent, output: bump.exr, pixel_type: float,
+               bump: {{type: perlin, coords: position, transform: {{scale: 8}}}}, strength: 0.02}}
+            - {{type: height, source: high.obj, output: h.exr, pixel_type: float}}
           mesh_output: null
         """
     )
-    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
     mesh = load_mesh(spot)
-    # Seam edges: two faces share the 3D edge (welded positions) but not the UV vertices.
-    key = {tuple(np.round(p, 6)): i for i, p in enumerate(mesh.positions)}
-    weld = np.array([key[tuple(np.round(p, 6))] for p in mesh.positions])
-    edges = {}
-    for f, tri in enumerate(mesh.faces):
-        for a, b in ((0, 1), (1, 2), (2, 0)):
-            edges.setdefault(tuple(sorted((weld[tri[a]], weld[tri[b]]))), []).append((f, tri[a], tri[b]))
-    pairs = []
-    for (wa, _), sides in edges.items():
-        if len(sides) == 2:
-            (f1, a1, b1), (f2, a2, b2) = sides
-            # Orient both sides' UVs to the same welded endpoints.
-            uv1 = (mesh.uv[a1], mesh.uv[b1]) if weld[a1] == wa else (mesh.uv[b1], mesh.uv[a1])
-            uv2 = (mesh.uv[a2], mesh.uv[b2]) if weld[a2] == wa else (mesh.uv[b2], mesh.uv[a2])
-            if not (np.allclose(uv1[0], uv2[0]) and np.allclose(uv1[1], uv2[1])):
-                pairs.append((uv1, uv2))
-    assert len(pairs) > 50
-    t = np.linspace(0.2, 0.8, 4)
-    side1 = np.concatenate([(1 - t)[:, None] * u[0] + t[:, None] * u[1] for u, _ in pairs])
-    side2 = np.concatenate([(1 - t)[:, None] * v[0] + t[:, None] * v[1] for _, v in pairs])
-    inside = (side1 > 0.01).all(axis=1) & (side1 < 0.99).all(axis=1) & (side2 > 0.01).all(axis=1) & (side2 < 0.99).all(axis=1)
+    side1, side2 = seam_points(mesh)
+    assert len(side1[0]) > 200
+    # Tangent-space maps decode with each side's own MikkTSpace basis.
+    layout = existing_layout(mesh)
+    frames, normals = mesh_tangents(mesh, layout), layout_corners(mesh, layout)[1]
+
+    def read(name, side):
+        img = {"type": "image", "path": str(tmp_path / name), "mipmap": "none", "wrap": "clamp"}
+        values = evaluate_texture(img, uv=side[2]).astype(np.float64)
+        if name in ("tn.exr", "bump.exr"):
+            values = from_tangent_space(values, *tangent_basis(frames, normals, side[0], side[1].astype(np.float32)))
+        return values
+
     # Filtering error: bilinear lookups on a seam mix the edge texel with its padding, about one texel
     # of surface (spot: 5.7 units^2 over ~515k texels at 1024^2, so ~0.0033 units a texel).
     texel = np.sqrt(5.71 / 515_000)
-    for name, median_tol, p95_tol in (("p.exr", 2 * texel, 6 * texel), ("n.exr", 0.05, 0.15)):
-        img = {"type": "image", "path": str(tmp_path / name), "mipmap": "none", "wrap": "clamp"}
-        a = evaluate_texture(img, uv=side1[inside])
-        b = evaluate_texture(img, uv=side2[inside])
+    for name, median_tol, p95_tol in (("p.exr", 2 * texel, 6 * texel), ("n.exr", 0.05, 0.15), ("tn.exr", 0.015, 0.06),
+                                      ("bump.exr", 0.05, 0.15), ("h.exr", 5e-4, 2e-3)):  # fmt: skip
+        a, b = read(name, side1), read(name, side2)
         diff = np.linalg.norm(a - b, axis=1)
         assert np.median(diff) < median_tol and np.quantile(diff, 0.95) < p95_tol, (name, np.median(diff), np.quantile(diff, 0.95))

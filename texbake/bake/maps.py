@@ -78,14 +78,19 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
             corners = ctx.input_uv[chunk.face]  # (n, 3, 2)
             duv_input = ctx.face_input_duv[chunk.face]
             uv_input = (chunk.bary[:, :, None] * corners).sum(axis=1) + dx * duv_input[:, :2] + dy * duv_input[:, 2:]
-        uv, position = chunk.uv, chunk.position
+        uv, position, normal = chunk.uv, chunk.position, chunk.normal
         if dx or dy:
             uv = uv + np.array([dx / surface.width, -dy / surface.height], np.float32)
             position = position + dx * dpos[:, :3] + dy * dpos[:, 3:]
+        if ctx.mesh.world_from_object is not None:
+            # Solid textures stick to the object: they read the file's coordinates, not the placed ones.
+            linear = np.linalg.inv(ctx.mesh.world_from_object[:3, :3]).T
+            position, normal = (a.astype(np.float32) for a in to_object(ctx.mesh, position, normal))  # type: ignore[union-attr]
+            dpos = np.concatenate([dpos[:, :3] @ linear, dpos[:, 3:] @ linear], axis=1)
         samples = Samples(
             uv=uv,
             position=position,
-            normal=chunk.normal,
+            normal=normal,
             duv=step,
             dposition=dpos,
             uv_input=uv_input,
