@@ -1,5 +1,5 @@
 """Normal + AO transfer from stanford-bunny.obj (69k faces) onto a 5000-face decimated copy, 2048^2,
-16 AO samples (issue 6): seconds, peak memory, and AO rays per second against raw embreex.
+16 AO samples (issue 6): seconds, peak memory, and AO rays per second against raw embreex on the same rays.
 
 Needs the decimation of the `examples` extra (fast-simplification) and ../shared/meshes.
 """
@@ -47,33 +47,59 @@ def main() -> int:
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
     mesh = json.loads(proc.stdout)["meshes"][0]
     texels, ao_seconds = mesh["covered_texels"], mesh["seconds"]["ao"]
-    ao_rays = texels * (SAMPLES + 1)  # the match ray and the hemisphere
+    ao_rays = texels * SAMPLES  # the match is shared with the normal map
     print(f"{SIZE}^2, {texels} texels: whole process {seconds:.1f} s, peak memory {peak:.2f} GiB")
     print(f"stages: {', '.join(f'{k} {v:.2f}s' for k, v in mesh['seconds'].items())}")
+    print(f"AO stage in the process: {ao_rays / ao_seconds / 1e6:.2f} M rays/s ({SAMPLES} hemisphere rays a texel; the normal map found the matches)")
 
-    # Raw embreex: the same number of cosine rays from random points of the high mesh, both cores.
+    # Same rays, same run: texbake's AO of the high mesh at the matched points against raw embreex
+    # OCCLUDED on exactly the rays it traces (its own generator, pattern and seed), both on 2 threads.
+    from dataclasses import replace
+
     from embreex import rtcore_scene
     from embreex.mesh_construction import TriangleMesh
 
-    scene = rtcore_scene.EmbreeScene()
-    TriangleMesh(scene, np.asarray(high.vertices, np.float32), np.asarray(high.faces, np.int32))
-    rng = np.random.default_rng(0)
-    face = rng.integers(0, len(high.faces), ao_rays)
-    tri = np.asarray(high.vertices)[np.asarray(high.faces)[face]]
-    b = rng.dirichlet([1, 1, 1], ao_rays)[:, :, None]
-    n = np.asarray(high.face_normals)[face]
-    d = rng.normal(size=(ao_rays, 3))
-    d = np.where((d * n).sum(1, keepdims=True) < 0, -d, d)
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    o = ((b * tri).sum(axis=1) + 1e-5 * n).astype(np.float32)
-    d = d.astype(np.float32)
-    spans = [(a, min(a + (1 << 17), ao_rays)) for a in range(0, ao_rays, 1 << 17)]
+    from texbake.bake.ao import bake_ao, geometric_normals, offset_normals
+    from texbake.bake.rasterize import rasterize
+    from texbake.bake.transfer import high_part, match
+    from texbake.config.schema import UVSpec
+    from texbake.io.meshes import load_mesh
+    from texbake.raytrace.sampling import base_pattern, hemisphere_rays
+    from texbake.uv import make_layout
+
+    with tempfile.TemporaryDirectory() as tmp:
+        high.simplify_quadric_decimation(face_count=5000).export(Path(tmp, "low.obj"))
+        low = load_mesh(Path(tmp, "low.obj"))
+    layout = make_layout(low, UVSpec(mode="unwrap"), SIZE)
+    surface, _ = rasterize(low, layout, SIZE, SIZE)
+    whole = high_part(MESH)
     t = time.perf_counter()
-    with ThreadPoolExecutor(2) as pool:
-        list(pool.map(lambda s: scene.run(o[s[0]:s[1]], d[s[0]:s[1]], query="OCCLUDED"), spans))
-    raw = ao_rays / (time.perf_counter() - t)
-    print(f"AO stage {ao_rays / ao_seconds / 1e6:.2f} M rays/s (match + hemisphere, with shading); "
-          f"raw embreex OCCLUDED {raw / 1e6:.2f} M rays/s on as many incoherent rays")
+    m = match(surface, low, MESH, None, None, corners=layout.vertex_map[layout.faces])
+    match_seconds = time.perf_counter() - t
+    face_normals = geometric_normals(whole.mesh.positions, whole.mesh.faces)
+    at = replace(surface, position=m.position.astype(np.float32), normal=m.normal.astype(np.float32), face=m.face.astype(np.int32))
+    origins = np.empty((len(at) * SAMPLES, 3), np.float32)
+    directions = np.empty_like(origins)
+    hemisphere_rays(at.position, at.normal, offset_normals(at, face_normals), at.linear_index, base_pattern(SAMPLES, "sobol", 0),
+                    np.uint64(0), np.float32(whole.scene.epsilon), origins, directions)  # fmt: skip
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene, whole.mesh.positions.astype(np.float32), whole.mesh.faces.astype(np.int32))
+    reach = float(whole.scene.diagonal)
+    spans = [(a, min(a + (1 << 17), len(origins))) for a in range(0, len(origins), 1 << 17)]
+    # Alternate the two, best of 3 each: the machine's speed drifts between runs.
+    ours_times, raw_times = [], []
+    for _ in range(3):
+        t = time.perf_counter()
+        bake_ao(at, whole.scene, face_normals, samples=SAMPLES)
+        ours_times.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        with ThreadPoolExecutor(2) as pool:
+            list(pool.map(lambda s: scene.run(origins[s[0]:s[1]], directions[s[0]:s[1]], dists=reach, query="OCCLUDED"), spans))
+        raw_times.append(time.perf_counter() - t)
+    ours, raw = len(origins) / min(ours_times), len(origins) / min(raw_times)
+    print(f"match: {len(at)} rays in {match_seconds:.2f} s ({100 * (1 - m.hit.mean()):.2f}% fall back to the closest point)")
+    print(f"AO of the high mesh at the matches: texbake {ours / 1e6:.2f} M rays/s, raw embreex OCCLUDED on the same "
+          f"{len(origins) / 1e6:.1f} M rays {raw / 1e6:.2f} M rays/s ({100 * ours / raw:.0f}%)")
     return 0
 
 

@@ -10,7 +10,7 @@ positions) happens in `encode`, so float outputs keep the raw values.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -59,6 +59,8 @@ class BakeContext:
     """(F, 4) their change per texel step (du/dx, dv/dx, du/dy, dv/dy)."""
     pair_by_name: bool = True
     """Transfer: texels of a part `X_low` only see the high part `X_high`."""
+    matches: dict = field(default_factory=dict)
+    """Transfer matches already found for this Surface, by (source, cage, front, back): maps share them."""
 
 
 def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
@@ -135,9 +137,13 @@ def _transfer(surface: Surface, ctx: BakeContext, spec: Transfer):
     from texbake.bake.transfer import load_cage, match
 
     assert spec.source is not None and ctx.layout is not None
-    cage = None if spec.cage is None else load_cage(ctx.base_dir / spec.cage, ctx.mesh)
-    corners = ctx.layout.vertex_map[ctx.layout.faces]  # type: ignore[attr-defined]
-    return match(surface, ctx.mesh, ctx.base_dir / spec.source, spec.front, spec.back, cage, corners, ctx.pair_by_name)
+    key = (spec.source, spec.cage, spec.front, spec.back)
+    if key not in ctx.matches:
+        cage = None if spec.cage is None else load_cage(ctx.base_dir / spec.cage, ctx.mesh)
+        corners = ctx.layout.vertex_map[ctx.layout.faces]  # type: ignore[attr-defined]
+        ctx.matches[key] = match(surface, ctx.mesh, ctx.base_dir / spec.source, spec.front, spec.back, cage, corners,
+                                 ctx.pair_by_name)  # fmt: skip
+    return ctx.matches[key]
 
 
 def _with_miss(out: Outputs, spec: Transfer, m) -> Outputs:

@@ -18,6 +18,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from texbake.bake.surface import Surface
@@ -130,72 +131,93 @@ def match(
     diag = float(np.linalg.norm(np.ptp(low.positions, axis=0)))
     front = front or diag / 50
     back = back or front
-    p = surface.position.astype(np.float64)
-    n = surface.normal.astype(np.float64)
+    p, n = surface.position, surface.normal  # (N, 3) float32
     # Rays: from the cage toward the low surface, or from p + front n along -n.
     if cage is not None:
         assert corners is not None
-        c = (cage.positions[corners[surface.face]] * surface.bary[:, :, None]).sum(axis=1)
+        c = np.einsum("nk,nkc->nc", surface.bary, cage.positions[corners[surface.face]].astype(np.float32))
         offset = np.linalg.norm(p - c, axis=1)
         flat = offset <= 1e-9 * diag
-        origins = np.where(flat[:, None], p + 1e-6 * diag * n, c)
-        directions = np.where(flat[:, None], -n, (p - c) / np.maximum(offset, 1e-300)[:, None])
-        start = np.where(flat, 1e-6 * diag, offset)
+        origins = np.where(flat[:, None], p + np.float32(1e-6 * diag) * n, c)
+        directions = np.where(flat[:, None], -n, (p - c) / np.maximum(offset, 1e-30)[:, None])
+        start = np.where(flat, np.float32(1e-6 * diag), offset).astype(np.float32)
     else:
-        origins, directions, start = p + front * n, -n, np.full(len(p), front)
+        origins, directions, start = p + np.float32(front) * n, -n, np.full(len(p), front, np.float32)
 
     whole = high_part(source, None, low.world_from_object)
-    out = _Accumulator(len(p))
-    pairs, unpaired = pairing(low, whole.mesh) if pair_by_name else ({}, [])
+    out = _Accumulator(origins, directions, start + np.float32(back), p)
+    pairs, _ = pairing(low, whole.mesh) if pair_by_name else ({}, [])
     if pairs:
         labels = low.labels("part")
-        part_of = np.asarray(labels.names, dtype=object)[labels.face[surface.face]]
-        for name in labels.names:
-            rows = np.flatnonzero(part_of == name)
+        part_of = labels.face[surface.face]
+        for k, name in enumerate(labels.names):
+            rows = np.flatnonzero(part_of == k)
             if len(rows):
-                target = high_part(source, pairs[name], low.world_from_object) if name in pairs else whole
-                out.trace(target, rows, origins, directions, start, back, p)
+                out.trace(high_part(source, pairs[name], low.world_from_object) if name in pairs else whole, rows)
     else:
-        out.trace(whole, np.arange(len(p)), origins, directions, start, back, p)
+        out.trace(whole, np.arange(len(p)))
 
     # Attributes of the matches on the whole high mesh.
     high = whole.mesh
-    tri = high.normals[high.faces[out.face]]
-    hn = (out.bary[:, :, None] * tri).sum(axis=1)
-    normal = hn / np.maximum(np.linalg.norm(hn, axis=1, keepdims=True), 1e-30)
-    height = np.where(out.hit, start - out.t, ((out.position - p) * n).sum(axis=1))
+    normal, height = _attributes(out.hit, out.face, out.bary, out.position, out.t, start, p, n, high.normals, high.faces)
     return Match(hit=out.hit, face=out.face, bary=out.bary, position=out.position, normal=normal, height=height)
 
 
-class _Accumulator:
-    """Per-texel match results, filled part by part."""
+@numba.njit(cache=True, parallel=True)
+def _attributes(hit, face, bary, position, t, start, p, n, normals, faces):
+    """High interpolated unit normals (N, 3) and signed heights (N,): along the ray for hits, along n for the rest."""
+    count = len(hit)
+    normal = np.empty((count, 3))
+    height = np.empty(count)
+    for i in numba.prange(count):
+        tri = faces[face[i]]
+        x = bary[i, 0] * normals[tri[0]] + bary[i, 1] * normals[tri[1]] + bary[i, 2] * normals[tri[2]]
+        length = np.sqrt((x * x).sum())
+        normal[i] = x / length if length > 1e-30 else x
+        if hit[i]:
+            height[i] = start[i] - t[i]
+        else:
+            height[i] = (position[i, 0] - p[i, 0]) * n[i, 0] + (position[i, 1] - p[i, 1]) * n[i, 1] + (position[i, 2] - p[i, 2]) * n[i, 2]
+    return normal, height
 
-    def __init__(self, n: int) -> None:
+
+@numba.njit(cache=True, parallel=True)
+def _store(rows, hit_face, uv, t, origins, directions, face_map, out_hit, out_face, out_bary, out_position, out_t):
+    """Write one part's ray results into the per-texel arrays (misses are filled after)."""
+    for k in numba.prange(len(rows)):
+        i = rows[k]
+        hit = hit_face[k] >= 0
+        out_hit[i] = hit
+        if hit:
+            u, v = np.float64(uv[k, 0]), np.float64(uv[k, 1])
+            out_face[i] = face_map[hit_face[k]]
+            out_bary[i, 0], out_bary[i, 1], out_bary[i, 2] = 1.0 - u - v, u, v
+            out_t[i] = t[k]
+            for c in range(3):
+                out_position[i, c] = origins[i, c] + np.float64(t[k]) * directions[i, c]
+
+
+class _Accumulator:
+    """Per-texel match results, filled part by part from one set of rays."""
+
+    def __init__(self, origins: np.ndarray, directions: np.ndarray, tmax: np.ndarray, p: np.ndarray) -> None:
+        self.origins, self.directions, self.tmax, self.p = origins, directions, tmax, p
+        n = len(p)
         self.hit = np.zeros(n, bool)
         self.face = np.zeros(n, np.int64)
         self.bary = np.zeros((n, 3))
         self.position = np.zeros((n, 3))
         self.t = np.zeros(n)
 
-    def trace(self, part: HighPart, rows, origins, directions, start, back, p) -> None:
-        hits = part.scene.intersect(origins[rows].astype(np.float32), directions[rows].astype(np.float32),
-                                    (start[rows] + back).astype(np.float32))  # fmt: skip
-        hit = hits.hit
-        uv = hits.bary.astype(np.float64)
-        bary = np.column_stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]])
-        face = np.where(hit, hits.face, 0).astype(np.int64)
-        t = np.where(hit, hits.t, 0.0).astype(np.float64)
-        position = origins[rows] + t[:, None] * directions[rows]
-        # Misses: the closest point of the same high part.
-        miss = np.flatnonzero(~hit)
+    def trace(self, part: HighPart, rows: np.ndarray) -> None:
+        """Rays `rows` against one high part; misses take its closest point to the low surface."""
+        hits = part.scene.intersect(self.origins[rows], self.directions[rows], self.tmax[rows])
+        _store(rows, hits.face, hits.bary, hits.t, self.origins, self.directions, part.faces,
+               self.hit, self.face, self.bary, self.position, self.t)  # fmt: skip
+        miss = rows[hits.face < 0]
         if len(miss):
-            near = part.closest.query(p[rows[miss]])
-            face[miss], bary[miss], position[miss] = near.face, near.bary, near.point
-        self.hit[rows] = hit
-        self.face[rows] = part.faces[face]
-        self.bary[rows] = bary
-        self.position[rows] = position
-        self.t[rows] = t
+            near = part.closest.query(self.p[miss])
+            self.face[miss], self.bary[miss], self.position[miss] = part.faces[near.face], near.bary, near.point
 
 
 def load_cage(path: Path, low: Mesh) -> Mesh:
