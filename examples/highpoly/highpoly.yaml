@@ -2,9 +2,11 @@
 #   python examples/highpoly/make_low.py      # once: writes bunny_low.obj
 #   texbake bake examples/highpoly/highpoly.yaml
 # The high mesh comes from ../shared/meshes beside the project (not part of it).
+# `source` on the mesh serves every map that can transfer; a map's own `source` would win.
 version: 1
 meshes:
   - path: bunny_low.obj
+    source: ../../../shared/meshes/stanford-bunny.obj
 uv:
   mode: unwrap
   padding: 4
@@ -14,14 +16,17 @@ bake:
   maps:
     - type: normal
       space: tangent
-      source: ../../../shared/meshes/stanford-bunny.obj
       output: out/{mesh}_normal.png
       ray_miss: out/{mesh}_ray_miss.png
     - type: height
-      source: ../../../shared/meshes/stanford-bunny.obj
       output: out/{mesh}_height.exr
     - type: ao
       samples: 32
-      source: ../../../shared/meshes/stanford-bunny.obj
       output: out/{mesh}_ao.png
+    - type: curvature
+      output: out/{mesh}_curvature.png
+    - type: cavity
+      output: out/{mesh}_cavity.png
+    - type: world_normal
+      output: out/{mesh}_world_normal.png
   mesh_formats: [glb]
