@@ -148,7 +148,7 @@ def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
     bake(tmp_path, write_config,
          "[{type: normal, space: tangent, output: flat.exr, pixel_type: float},"
          " {type: normal, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
-         " {type: normal, space: tangent, convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
+         " {type: normal, space: tangent, normal_convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
          res=32)  # fmt: skip
     flat, _ = read_image(tmp_path / "flat.exr")
     np.testing.assert_allclose(flat[4:-4, 4:-4].reshape(-1, 3), np.tile([0, 0, 1.0], (576, 1)), atol=1e-6)

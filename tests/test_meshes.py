@@ -78,3 +78,44 @@ def test_obj_writer_round_trips(tmp_path):
     back = load_mesh(tmp_path / "t.obj")
     np.testing.assert_allclose(back.uv, uv)
     np.testing.assert_allclose(back.positions, positions)
+
+
+def test_the_files_own_normals_are_kept(tmp_path):
+    # Normals a file states (here: tilted, unlike any computed ones) survive loading, also where the
+    # file is split by material; copies that differ (a hard edge) stay apart.
+    text = (
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0.6 0 0.8\nvn 0 0.6 0.8\n"
+        "usemtl a\nf 1//1 2//1 3//1\nusemtl b\nf 1//2 3//2 4//2\n"
+    )
+    (tmp_path / "n.obj").write_text(text)
+    mesh = load_mesh(tmp_path / "n.obj")
+    np.testing.assert_allclose(mesh.normals[mesh.faces[0]], np.tile([0.6, 0, 0.8], (3, 1)))
+    np.testing.assert_allclose(mesh.normals[mesh.faces[1]], np.tile([0, 0.6, 0.8], (3, 1)))
+
+
+def test_obj_parts_and_materials_in_file_order(tmp_path):
+    # trimesh splits this file by material and returns the pieces out of order: texbake puts the
+    # triangles back in file order and labels each with its object and material.
+    text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\n"
+    text += "o body\nusemtl red\nf 1 2 3\nusemtl blue\nf 1 3 4\no lid\nusemtl red\nf 5 6 7\n"
+    (tmp_path / "p.obj").write_text(text)
+    mesh = load_mesh(tmp_path / "p.obj")
+    np.testing.assert_allclose(mesh.positions[mesh.faces][:, 0], [[0, 0, 0], [0, 0, 0], [0, 0, 1]])
+    np.testing.assert_allclose(mesh.positions[mesh.faces][:, 2], [[1, 1, 0], [0, 1, 0], [1, 1, 1]])
+    part, material = mesh.labels("part"), mesh.labels("material")
+    assert part.names == ("body", "lid") and part.face.tolist() == [0, 0, 1]
+    assert material.names == ("red", "blue") and material.face.tolist() == [0, 1, 0]
+
+
+def test_gltf_nodes_are_parts_placed_by_their_transforms(tmp_path):
+    scene = trimesh.Scene()
+    scene.add_geometry(trimesh.creation.box(), node_name="lid_low", transform=trimesh.transformations.translation_matrix([3, 0, 0]))
+    scene.add_geometry(trimesh.creation.icosphere(subdivisions=1), node_name="body_low")
+    scene.export(tmp_path / "s.glb")
+    mesh = load_mesh(tmp_path / "s.glb")
+    part = mesh.labels("part")
+    assert sorted(part.names) == ["body_low", "lid_low"]
+    lid = mesh.faces[part.face == part.names.index("lid_low")]
+    np.testing.assert_allclose(mesh.positions[lid].reshape(-1, 3).mean(axis=0), [3, 0, 0], atol=1e-6)
+    # The file's normals: trimesh's 8-vertex box has corner normals (+-1, +-1, +-1) / sqrt(3).
+    np.testing.assert_allclose(np.abs(mesh.normals[lid]), 3**-0.5, atol=1e-6)

@@ -344,3 +344,41 @@ def test_curvature_from_a_source_is_the_high_mesh_curvature(tmp_path, write_conf
     covered = own[..., 0] != 0
     np.testing.assert_allclose(np.median(own[covered]), 1.0, rtol=0.02)
     np.testing.assert_allclose(np.median(high[covered]), 1 / 0.8, rtol=0.02)
+
+
+def test_tangent_space_transfer_decodes_to_the_object_space_transfer(tmp_path, write_config):
+    # Round trip: the tangent-space map, decoded with MikkTSpace frames of the output mesh (as an
+    # engine does), gives the object-space map of the same bake.
+    from texbake.bake.rasterize import rasterize
+    from texbake.bake.tangents import from_tangent_space, layout_corners, mesh_tangents, tangent_basis
+    from texbake.uv.layout import existing_layout
+
+    trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "low.obj")
+    high = trimesh.creation.icosphere(subdivisions=5)
+    v = high.vertices
+    high.vertices = v * (1 + 0.03 * np.sin(7 * v[:, :1]) * np.cos(5 * v[:, 1:2]))
+    high.export(tmp_path / "high.obj")
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: low.obj, source: high.obj}]
+        uv: {mode: unwrap}
+        bake:
+          resolution: 128
+          margin: 0
+          maps:
+            - {type: normal, output: object.exr, pixel_type: float}
+            - {type: normal, space: tangent, output: tangent.exr, pixel_type: float}
+          mesh_formats: [obj]
+        """
+    )
+    bake_ok(config)
+    baked = load_mesh(tmp_path / "low_baked.obj")
+    layout = existing_layout(baked)
+    surface, _ = rasterize(baked, layout, 128, 128)
+    tangent, obj = read_image(tmp_path / "tangent.exr")[0], read_image(tmp_path / "object.exr")[0]
+    at = surface.pixel[:, 1], surface.pixel[:, 0]
+    basis = tangent_basis(mesh_tangents(baked, layout), layout_corners(baked, layout)[1], surface.face, surface.bary)
+    decoded = from_tangent_space(tangent[at].astype(np.float64), *basis)
+    assert np.abs(tangent[at][:, :2]).max() > 0.1  # the high mesh really is bumpy
+    np.testing.assert_allclose(decoded, obj[at], atol=2e-3)

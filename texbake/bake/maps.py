@@ -181,7 +181,7 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     p, corner_normals = (a.reshape(-1, 3, 3) for a in to_object(ctx.mesh, p.reshape(-1, 3), corner_normals.reshape(-1, 3)))  # type: ignore[union-attr]
     basis = tangent_basis(corner_tangents(p, corner_normals, uv), corner_normals, surface.face, surface.bary)
     local = to_tangent_space(n, *basis)
-    if spec.convention == "directx":
+    if spec.normal_convention == "directx":
         local[:, 1] *= -1
     return {"output": local.astype(np.float32), **extra}
 

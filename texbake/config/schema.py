@@ -415,7 +415,7 @@ class NormalMap(MapOutput, Transfer):
     strength: float = 1.0
     """Multiplies the height's slopes."""
 
-    convention: Literal["opengl", "directx"] = "opengl"
+    normal_convention: Literal["opengl", "directx"] = "opengl"
     """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y)."""
 
 

@@ -64,7 +64,7 @@ class Mesh:
     faces : (F, 3) int64
         Vertex indices, counter-clockwise seen from the front.
     normals : (V, 3) float64
-        Unit vertex normals (the file's, else area-weighted face normals).
+        Unit vertex normals: the file's, exactly; else area-weighted face normals, smoothed across UV seams.
     uv : (V, 2) float64 or None
         The mesh's own UVs (v up, OBJ convention), if it has any.
     source : Path or None
@@ -116,6 +116,8 @@ def _quads_in_file_order(faces: np.ndarray) -> np.ndarray:
 
 # Copies of a vertex (split at UV seams) whose normals differ by less than this are smoothed together.
 SEAM_SMOOTHING_ANGLE = 60.0
+# Copies whose normals differ by no more than this per component already agree.
+_SAME_NORMAL = 1e-6
 
 
 def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -125,7 +127,9 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     averaged over their own side of the seam; copies of one position whose
     normals are within SEAM_SMOOTHING_ANGLE are given the area-weighted normal
     of all their faces. Copies farther apart (hard edges: a crate's corners)
-    keep their own.
+    keep their own, and so do copies that already agree (authored normals,
+    or a mesh texbake wrote): re-smoothing would change what an engine
+    decodes its normal maps with.
     """
     tri = positions[faces]
     weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
@@ -149,20 +153,23 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     if len(pairs):
         a, b = pairs[:, 0], pairs[:, 1]
         close = ((normals[a] * normals[b]).sum(axis=1) >= cos_limit)[:, None]
+        same = (np.abs(normals[a] - normals[b]).max(axis=1) <= _SAME_NORMAL)[:, None]
         for this, other in ((a, b), (b, a)):
             s = sums[this] + np.where(close, sums[other], 0.0)
             length = np.linalg.norm(s, axis=1, keepdims=True)
-            out[this] = np.where(length > 0, s / np.maximum(length, 1e-300), normals[this])
+            out[this] = np.where((length > 0) & close & ~same, s / np.maximum(length, 1e-300), normals[this])
     for members in (r for r in runs if len(r) > 2):
         n = normals[members]
         close = (n @ n.T) >= cos_limit  # (m, m)
+        differ = close & (np.abs(n[:, None] - n[None]).max(axis=2) > _SAME_NORMAL)
         s = close.astype(np.float64) @ sums[members]
         length = np.linalg.norm(s, axis=1, keepdims=True)
-        out[members] = np.where(length > 0, s / np.maximum(length, 1e-300), n)
+        smooth = (length > 0) & differ.any(axis=1, keepdims=True)
+        out[members] = np.where(smooth, s / np.maximum(length, 1e-300), n)
     return out
 
 
-def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
+def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = True) -> Mesh:
     positions = np.asarray(tm.vertices, dtype=np.float64)
     faces = _quads_in_file_order(np.asarray(tm.faces, dtype=np.int64))
     where = source or name
@@ -172,7 +179,9 @@ def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
         raise InputError(f"{where}: mesh has non-finite vertex positions")
     if faces.min() < 0 or faces.max() >= len(positions):
         raise InputError(f"{where}: face indices out of range")
-    normals = _seamless_normals(positions, faces, np.asarray(tm.vertex_normals, dtype=np.float64))
+    normals = np.asarray(tm.vertex_normals, dtype=np.float64)
+    if smooth_seams:
+        normals = _seamless_normals(positions, faces, normals)
     uv = getattr(tm.visual, "uv", None)
     uv = None if uv is None or len(uv) != len(positions) else np.asarray(uv, dtype=np.float64)
     texture = colors = None
@@ -188,7 +197,11 @@ def _from_trimesh(name: str, tm: Any, source: Path | None) -> Mesh:
 
 
 def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
-    """Read a mesh file; several objects in one file are merged into one mesh.
+    """Read a mesh file; several objects in one file are merged into one mesh, with their names kept as
+    "part" and "material" labels.
+
+    The file's own normals are kept. OBJ faces keep file order (trimesh splits files by material;
+    the pieces are put back in order).
 
     Raises
     ------
@@ -198,20 +211,25 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
     import trimesh
 
     p = Path(path)
-    if p.suffix.lower() not in MESH_EXTENSIONS:
+    suffix = p.suffix.lower()
+    if suffix not in MESH_EXTENSIONS:
         raise InputError(f"{p}: unsupported mesh format '{p.suffix}' (valid: {', '.join(MESH_EXTENSIONS)})")
     try:
-        loaded = trimesh.load(str(p), force="mesh", process=False)
+        # Not force="mesh": trimesh's scene merge drops the file's normals.
+        loaded = trimesh.load(str(p), process=False)
     except Exception as exc:  # noqa: BLE001 - trimesh raises many kinds
         raise InputError(f"{p}: cannot read mesh: {exc or type(exc).__name__}") from None
-    if not isinstance(loaded, trimesh.Trimesh):
-        raise InputError(f"{p}: file holds no triangle mesh (found {type(loaded).__name__})")
     groups = None
-    if p.suffix.lower() == ".obj":
-        groups = _obj_labels(p, len(loaded.faces))
-    elif p.suffix.lower() in (".glb", ".gltf"):
-        loaded, groups = _gltf_parts(p, loaded)
-    return replace(_from_trimesh(name or p.stem, loaded, p), groups=groups)
+    # Normals the file states are what engines shade (and decode normal maps) with: kept as they are.
+    pieces = list(loaded.geometry.values()) if isinstance(loaded, trimesh.Scene) else [loaded]
+    stated = bool(pieces) and all("vertex_normals" in getattr(g, "_cache", {}) for g in pieces)
+    if isinstance(loaded, trimesh.Scene):
+        loaded, groups = _merge_scene(loaded, gltf=suffix in (".glb", ".gltf"))
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise InputError(f"{p}: file holds no triangle mesh (found {type(loaded).__name__})")
+    if suffix == ".obj":
+        loaded, groups = _obj_in_file_order(p, loaded)
+    return replace(_from_trimesh(name or p.stem, loaded, p, smooth_seams=not stated), groups=groups)
 
 
 def _labels(per_face: list[str]) -> Labels:
@@ -220,59 +238,104 @@ def _labels(per_face: list[str]) -> Labels:
     return Labels(names, np.fromiter((index[n] for n in per_face), np.int64, len(per_face)))
 
 
-def _obj_labels(path: Path, n_faces: int) -> dict[str, Labels] | None:
-    """Per-triangle object (`o`, else `g`) and material (`usemtl`) names of an OBJ file, in file order.
+def _obj_in_file_order(path: Path, loaded: Any) -> tuple[Any, dict[str, Labels] | None]:
+    """The OBJ's triangles in file order, with per-triangle object (`o`, else `g`) and material names.
 
-    A polygon of k corners is k - 2 triangles, as trimesh splits it. None if the count disagrees
-    with what trimesh loaded (a file it read differently), or the file names nothing.
+    A polygon of k corners is k - 2 fan triangles, as trimesh splits it. Where trimesh's pieces came back
+    in another order they are matched to the file's triangles by their corner positions. Without a match
+    (a file trimesh read differently) the mesh stays as loaded, unlabelled.
     """
-    objects, groups, materials = [], [], []
+    positions, triangles, objects, groups, materials = [], [], [], [], []
     obj = group = material = ""
     with open(path, "rb") as f:
         for raw in f:
-            if raw.startswith(b"f "):
-                k = len(raw.split()) - 3
-                objects += [obj] * k
-                groups += [group] * k
-                materials += [material] * k
+            if raw.startswith(b"v "):
+                positions.append(raw.split()[1:4])
+            elif raw.startswith(b"f "):
+                corners = [int(c.split(b"/")[0]) for c in raw.split()[1:]]
+                corners = [c - 1 if c > 0 else len(positions) + c for c in corners]
+                for k in range(1, len(corners) - 1):
+                    triangles.append((corners[0], corners[k], corners[k + 1]))
+                objects += [obj] * (len(corners) - 2)
+                groups += [group] * (len(corners) - 2)
+                materials += [material] * (len(corners) - 2)
             elif raw.startswith(b"o "):
                 obj = raw[2:].strip().decode("utf-8", "replace")
             elif raw.startswith(b"g "):
                 group = raw[2:].strip().decode("utf-8", "replace")
             elif raw.startswith(b"usemtl "):
                 material = raw[7:].strip().decode("utf-8", "replace")
-    if len(objects) != n_faces:
-        return None
+    faces = np.asarray(loaded.faces)
+    if len(triangles) != len(faces):
+        return loaded, None
+    try:
+        file_corners = np.asarray(positions, dtype=np.float64)[np.asarray(triangles)]
+    except (ValueError, IndexError):
+        return loaded, None
+    order = _match_triangles(np.asarray(loaded.vertices, np.float64)[faces], file_corners)
+    if order is None:
+        return loaded, None
+    if not np.array_equal(order, np.arange(len(order))):
+        normals = np.asarray(loaded.vertex_normals)
+        loaded = loaded.copy(include_cache=True)
+        loaded.faces = faces[order]
+        loaded.vertex_normals = normals  # (setting faces clears them)
     out = {}
     parts = objects if any(objects) else groups
     if any(parts):
         out["part"] = _labels([n or "default" for n in parts])
     if any(materials):
         out["material"] = _labels([n or "default" for n in materials])
-    return out or None
+    return loaded, out or None
 
 
-def _gltf_parts(path: Path, merged: Any) -> tuple[Any, dict[str, Labels] | None]:
-    """A glTF scene of several nodes merged in node order, with node and material names per face."""
+def _match_triangles(loaded: np.ndarray, file: np.ndarray) -> np.ndarray | None:
+    """Index into `loaded` (T, 3, 3) of each triangle of `file` (T, 3, 3), matched by corner positions
+    in any order; None if the two sets differ."""
+
+    def keys(tri: np.ndarray) -> np.ndarray:
+        # Each triangle's corners in lexicographic order, as 9 numbers.
+        rows = tri.reshape(-1, 3)
+        place = np.empty(len(rows), np.int64)
+        place[np.lexsort(rows.T[::-1])] = np.arange(len(rows))
+        within = np.argsort(place.reshape(-1, 3), axis=1)
+        return np.take_along_axis(tri, within[:, :, None], axis=1).reshape(len(tri), 9)
+
+    a, b = keys(loaded), keys(file)
+    if np.array_equal(a, b):
+        return np.arange(len(a))
+    oa, ob = np.lexsort(a.T[::-1]), np.lexsort(b.T[::-1])
+    if not np.array_equal(a[oa], b[ob]):
+        return None
+    order = np.empty(len(a), np.int64)
+    order[ob] = oa
+    return order
+
+
+def _merge_scene(scene: Any, gltf: bool) -> tuple[Any, dict[str, Labels] | None]:
+    """A scene's meshes merged in node order with their transforms, normals kept; for glTF, with node and
+    material names per face."""
     import trimesh
 
-    scene = trimesh.load(str(path), force="scene", process=False)
-    nodes = list(scene.graph.nodes_geometry)
-    if len(nodes) < 2:
-        return merged, None
     parts, names, materials = [], [], []
-    for node in nodes:
+    for node in scene.graph.nodes_geometry:
         transform, geometry = scene.graph[node]
         g = scene.geometry[geometry]
         if not isinstance(g, trimesh.Trimesh) or len(g.faces) == 0:
             continue
-        g = g.copy()
-        g.apply_transform(transform)
+        if not np.allclose(transform, np.eye(4)):
+            g = g.copy(include_cache=True)  # (without the cache, the file's normals would be lost)
+            g.apply_transform(transform)
         parts.append(g)
         names += [str(node)] * len(g.faces)
         material = getattr(getattr(g.visual, "material", None), "name", None) or "default"
         materials += [str(material)] * len(g.faces)
-    return trimesh.util.concatenate(parts), {"part": _labels(names), "material": _labels(materials)}
+    if not parts:
+        return scene, None
+    merged = parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+    if not gltf or len(parts) == 1:
+        return merged, None
+    return merged, {"part": _labels(names), "material": _labels(materials)}
 
 
 def primitive_mesh(kind: str, name: str | None = None) -> Mesh:
