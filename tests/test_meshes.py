@@ -119,3 +119,17 @@ def test_gltf_nodes_are_parts_placed_by_their_transforms(tmp_path):
     np.testing.assert_allclose(mesh.positions[lid].reshape(-1, 3).mean(axis=0), [3, 0, 0], atol=1e-6)
     # The file's normals: trimesh's 8-vertex box has corner normals (+-1, +-1, +-1) / sqrt(3).
     np.testing.assert_allclose(np.abs(mesh.normals[lid]), 3**-0.5, atol=1e-6)
+
+
+def test_written_normals_read_back_to_float_precision(tmp_path):
+    # Engines compute MikkTSpace from the normals in the file: they must be ours, not rounded copies.
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(30, 3))
+    n = rng.normal(size=(30, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    faces = np.arange(30).reshape(10, 3)
+    write_obj(tmp_path / "w.obj", p, faces, rng.random((30, 2)), n)
+    text = (tmp_path / "w.obj").read_text()
+    assert "\ns 1\n" in text  # smooth: importers keep the stated normals shared across faces
+    mesh = load_mesh(tmp_path / "w.obj")
+    np.testing.assert_allclose(mesh.normals[mesh.faces], n[faces], atol=1e-8)

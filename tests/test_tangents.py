@@ -164,3 +164,35 @@ def test_basis_interpolates_corner_values():
     np.testing.assert_allclose(n, [[0, 0, 1], [0.5, 0, 0.75]])
     # w interpolates to 0 in the second texel: the sign stays +1 (>= 0).
     np.testing.assert_allclose(b, np.cross(n, t))
+
+
+@pytest.mark.skipif(shutil.which("blender") is None, reason="Blender is not installed (Debian: apt install blender)")
+def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
+    # A texbake bake of spot with its own UVs; Blender imports the output OBJ and computes its tangents.
+    config = write_config(
+        f"""
+        version: 1
+        meshes: [{{path: {shared_mesh("spot.obj")}}}]
+        uv: {{mode: existing}}
+        bake: {{resolution: 64, maps: [{{type: position, output: p.exr}}], mesh_formats: [obj]}}
+        """
+    )
+    from click.testing import CliRunner
+
+    from texbake.cli.main import cli
+
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    baked = tmp_path / "spot_baked.obj"
+    script = Path(__file__).parent / "reference" / "blender_tangents.py"
+    subprocess.run(["blender", "-b", "--python", str(script), "--", str(baked), str(tmp_path / "b.bin")], check=True,
+                   capture_output=True, timeout=300)  # fmt: skip
+    mesh = load_mesh(baked)
+    loops = 3 * len(mesh.faces)
+    raw = np.fromfile(tmp_path / "b.bin", np.uint8)
+    tangent = raw[: 12 * loops].view(np.float32).reshape(-1, 3)
+    sign = raw[12 * loops : 16 * loops].view(np.float32)
+    ours = mesh_tangents(mesh, existing_layout(mesh)).reshape(-1, 4)
+    assert np.array_equal(np.sign(sign), ours[:, 3])
+    # Blender stores imported normals as 16-bit custom normals (errors ~1e-3): tangents follow them.
+    d = np.abs(ours[:, :3] - tangent).max(axis=1)
+    assert d.max() < 5e-3 and np.quantile(d, 0.999) < 1e-4

@@ -29,4 +29,4 @@ bake:
       output: out/{mesh}_cavity.png
     - type: world_normal
       output: out/{mesh}_world_normal.png
-  mesh_formats: [glb]
+  mesh_formats: [glb, obj]

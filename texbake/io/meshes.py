@@ -427,9 +427,12 @@ def write_obj(
         out.write(f"mtllib {mtl_name}\n")
     np.savetxt(out, positions, fmt="v %.9g %.9g %.9g")
     np.savetxt(out, uv, fmt="vt %.9g %.9g")
-    np.savetxt(out, normals, fmt="vn %.6g %.6g %.6g")
+    # Full float precision: engines compute MikkTSpace from these very normals.
+    np.savetxt(out, normals, fmt="vn %.9g %.9g %.9g")
     if texture is not None:
         out.write("usemtl baked\n")
+    # Smooth shading: importers (Blender) then keep the stated normals shared across faces, as texbake baked.
+    out.write("s 1\n")
     idx = np.asarray(faces, dtype=np.int64) + 1
     triple = np.repeat(idx, 3, axis=1)
     np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
