@@ -1,6 +1,7 @@
 # High-poly -> low-poly: the 69k-face Stanford bunny baked onto a 5000-face copy.
 #   python examples/highpoly/make_low.py      # once: writes bunny_low.obj
 #   texbake bake examples/highpoly/highpoly.yaml
+#   python examples/highpoly/preview.py       # renders high | low | low + normal map: out/preview.png
 # The high mesh comes from ../shared/meshes beside the project (not part of it).
 # `source` on the mesh serves every map that can transfer; a map's own `source` would win.
 version: 1
