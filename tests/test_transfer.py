@@ -56,7 +56,7 @@ def job(write_config, maps: str, meshes: str = "[{path: low.obj}]", res: int = 1
 
 
 def test_closest_points_are_exact():
-    # A fine sphere plus one huge triangle (tested against every query) far from it.
+    # A fine sphere plus one huge triangle far from it (its box spans most of the BVH).
     ball = trimesh.creation.icosphere(subdivisions=4)
     p = np.concatenate([ball.vertices, [[5, -50, -50], [5, 50, -50], [5, 0, 80]]])
     f = np.concatenate([ball.faces, [[len(ball.vertices), len(ball.vertices) + 1, len(ball.vertices) + 2]]])

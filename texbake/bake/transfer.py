@@ -54,14 +54,22 @@ class Match:
     height: np.ndarray
 
 
-@dataclass(frozen=True)
 class HighPart:
-    """A high mesh (or one named part of it) ready for queries; `faces` maps its faces to the whole mesh's."""
+    """A high mesh (or one named part of it) ready for queries; `faces` maps its faces to the whole mesh's.
 
-    mesh: Mesh
-    faces: np.ndarray
-    scene: RayScene
-    closest: ClosestPoints
+    Its RayScene and closest-point index are built when first used.
+    """
+
+    def __init__(self, mesh: Mesh, faces: np.ndarray) -> None:
+        self.mesh, self.faces = mesh, faces
+
+    @functools.cached_property
+    def scene(self) -> RayScene:
+        return RayScene([self.mesh])
+
+    @functools.cached_property
+    def closest(self) -> ClosestPoints:
+        return ClosestPoints(self.mesh)
 
 
 @functools.lru_cache(maxsize=8)
@@ -77,7 +85,7 @@ def _part(path: str, mtime_ns: int, part: str | None, placement: tuple[float, ..
         labels = mesh.labels("part")
         faces = np.flatnonzero(labels.face == labels.names.index(part))
         mesh = Mesh(mesh.name, mesh.positions, mesh.faces[faces], mesh.normals)
-    return HighPart(mesh, faces, RayScene([mesh]), ClosestPoints(mesh))
+    return HighPart(mesh, faces)
 
 
 def load_cached(path: Path) -> Mesh:

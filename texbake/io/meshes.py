@@ -8,6 +8,7 @@ are split wherever UVs or normals are (one UV per vertex).
 from __future__ import annotations
 
 import io
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -245,32 +246,12 @@ def _obj_in_file_order(path: Path, loaded: Any) -> tuple[Any, dict[str, Labels] 
     in another order they are matched to the file's triangles by their corner positions. Without a match
     (a file trimesh read differently) the mesh stays as loaded, unlabelled.
     """
-    positions, triangles, objects, groups, materials = [], [], [], [], []
-    obj = group = material = ""
-    with open(path, "rb") as f:
-        for raw in f:
-            if raw.startswith(b"v "):
-                positions.append(raw.split()[1:4])
-            elif raw.startswith(b"f "):
-                corners = [int(c.split(b"/")[0]) for c in raw.split()[1:]]
-                corners = [c - 1 if c > 0 else len(positions) + c for c in corners]
-                for k in range(1, len(corners) - 1):
-                    triangles.append((corners[0], corners[k], corners[k + 1]))
-                objects += [obj] * (len(corners) - 2)
-                groups += [group] * (len(corners) - 2)
-                materials += [material] * (len(corners) - 2)
-            elif raw.startswith(b"o "):
-                obj = raw[2:].strip().decode("utf-8", "replace")
-            elif raw.startswith(b"g "):
-                group = raw[2:].strip().decode("utf-8", "replace")
-            elif raw.startswith(b"usemtl "):
-                material = raw[7:].strip().decode("utf-8", "replace")
-    faces = np.asarray(loaded.faces)
-    if len(triangles) != len(faces):
+    scan = _scan_obj(path)
+    if scan is None:
         return loaded, None
-    try:
-        file_corners = np.asarray(positions, dtype=np.float64)[np.asarray(triangles)]
-    except (ValueError, IndexError):
+    file_corners, labels = scan
+    faces = np.asarray(loaded.faces)
+    if len(file_corners) != len(faces):
         return loaded, None
     order = _match_triangles(np.asarray(loaded.vertices, np.float64)[faces], file_corners)
     if order is None:
@@ -280,13 +261,58 @@ def _obj_in_file_order(path: Path, loaded: Any) -> tuple[Any, dict[str, Labels] 
         loaded = loaded.copy(include_cache=True)
         loaded.faces = faces[order]
         loaded.vertex_normals = normals  # (setting faces clears them)
-    out = {}
-    parts = objects if any(objects) else groups
-    if any(parts):
-        out["part"] = _labels([n or "default" for n in parts])
-    if any(materials):
-        out["material"] = _labels([n or "default" for n in materials])
-    return loaded, out or None
+    return loaded, labels or None
+
+
+def _scan_obj(path: Path) -> tuple[np.ndarray, dict[str, Labels]] | None:
+    """An OBJ's triangles as corner positions (T, 3, 3) in file order, and their object/material labels.
+
+    Vectorized: one pass sorts lines by their keyword; numbers are parsed in bulk.
+    """
+    lines = path.read_bytes().splitlines()
+    kind = np.array([line[:2] for line in lines], dtype="S2")
+    is_v, is_f = kind == b"v ", kind == b"f "
+    v_at, f_at = np.flatnonzero(is_v), np.flatnonzero(is_f)
+    if len(f_at) == 0:
+        return None
+    try:
+        positions = np.array(b" ".join(lines[i][2:] for i in v_at).split(), dtype=np.float64).reshape(-1, 3)
+        face_lines = [lines[i][2:] for i in f_at]
+        counts = np.fromiter((len(line.split()) for line in face_lines), np.int64, len(face_lines))
+        corners = np.array(re.sub(rb"/\S*", b"", b" ".join(face_lines)).split(), dtype=np.int64)
+    except ValueError:
+        return None
+    if len(corners) != counts.sum() or (counts < 3).any():
+        return None
+    # Negative indices count back from the vertices read so far.
+    before = np.repeat(np.searchsorted(v_at, f_at), counts)
+    corners = np.where(corners > 0, corners - 1, before + corners)
+    if (corners < 0).any() or (corners >= len(positions)).any():
+        return None
+    # Fan triangles (c0, ci, ci+1) of every polygon, as trimesh splits them.
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    per = counts - 2
+    line = np.repeat(np.arange(len(counts)), per)
+    i = np.arange(per.sum()) - np.repeat(np.cumsum(per) - per, per) + 1
+    base = start[line]
+    triangles = np.stack([corners[base], corners[base + i], corners[base + i + 1]], axis=1)
+
+    def named(keyword: bytes) -> list[str] | None:
+        at = [k for k in np.flatnonzero(kind == keyword[:2]) if lines[k].startswith(keyword)]
+        if not at:
+            return None
+        names = [lines[k][len(keyword):].strip().decode("utf-8", "replace") or "default" for k in at]
+        which = np.searchsorted(at, f_at[line], side="right") - 1
+        return [names[w] if w >= 0 else "default" for w in which]
+
+    labels = {}
+    part = named(b"o ") or named(b"g ")
+    if part is not None:
+        labels["part"] = _labels(part)
+    material = named(b"usemtl ")
+    if material is not None:
+        labels["material"] = _labels(material)
+    return positions[triangles], labels
 
 
 def _match_triangles(loaded: np.ndarray, file: np.ndarray) -> np.ndarray | None:

@@ -1,11 +1,10 @@
 """Closest points on a triangle mesh (exact), for queries rays cannot answer.
 
-Candidates come from k-d trees: the nearest vertex bounds the distance d, and
-only triangles whose centroid lies within d + r of the query (r: the largest
-circumradius-from-centroid among ordinary triangles) can hold a closer point.
-The few largest triangles are tested against every query, so one huge
-triangle does not widen every search. Each candidate is solved exactly
-(Ericson, Real-Time Collision Detection, 5.1.5).
+A bounding-volume hierarchy over the triangles (median splits along the
+longest axis, a few triangles a leaf) is walked nearest child first; a box
+farther than the best distance so far is skipped. Each triangle reached is
+solved exactly (Ericson, Real-Time Collision Detection, 5.1.5). Embree's own
+point queries are not exposed by embreex, so the walk is ours.
 """
 
 from __future__ import annotations
@@ -14,14 +13,11 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from texbake.io.meshes import Mesh
 
-# Triangles larger (from centroid to farthest corner) than this quantile are tested against every query.
-_BIG_QUANTILE = 0.995
-# Nearest centroids fetched per query before falling back to a ball search.
-_K = 32
+# Triangles per BVH leaf.
+_LEAF = 4
 
 
 @dataclass(frozen=True)
@@ -39,49 +35,76 @@ class ClosestPoints:
 
     def __init__(self, mesh: Mesh) -> None:
         self.triangles = np.ascontiguousarray(mesh.positions[mesh.faces], np.float64)  # (F, 3, 3)
-        centroid = self.triangles.mean(axis=1)
-        radius = np.linalg.norm(self.triangles - centroid[:, None], axis=2).max(axis=1)
-        cut = np.quantile(radius, _BIG_QUANTILE) if len(radius) > 200 else np.inf
-        self.big = np.flatnonzero(radius > cut).astype(np.int64)
-        self.big_centroid, self.big_radius = centroid[self.big], radius[self.big]
-        self.small = np.flatnonzero(radius <= cut).astype(np.int64)
-        self.small_radius = float(radius[self.small].max()) if len(self.small) else 0.0
-        self.vertex_tree = cKDTree(mesh.positions)
-        self.centroid_tree = cKDTree(centroid[self.small]) if len(self.small) else None
+        self.lo, self.hi, self.child, self.first, self.count, self.order = _build(self.triangles, _LEAF)
 
     def query(self, points: np.ndarray) -> Closest:
         """Closest mesh points to (N, 3) `points`; ties go to the lowest face index."""
         points = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
-        n = len(points)
-        none = np.zeros(0, np.int64)
-        if self.centroid_tree is None or n == 0:
-            return Closest(*self._solve(points, np.zeros((n, 0), np.int64), none, np.zeros(n + 1, np.int64)))
-        # Pass 1: the triangles of the K nearest centroids, and the big ones.
-        face, bary, point, distance = (np.empty(0),) * 4
-        todo = np.arange(n)
-        reach = np.full(n, np.inf)
-        k = _K
-        while len(todo):
-            k = min(k, len(self.small))
-            dist, idx = self.centroid_tree.query(points[todo], k=k, distance_upper_bound=float(reach[todo].max()), workers=2)
-            dist, idx = dist.reshape(len(todo), k), idx.reshape(len(todo), k)
-            candidates = np.where(idx < len(self.small), self.small[np.minimum(idx, len(self.small) - 1)], -1)
-            got = self._solve(points[todo], candidates, none, np.zeros(len(todo) + 1, np.int64))
-            if not len(face):
-                face, bary, point, distance = got
-            else:
-                for full, part in zip((face, bary, point, distance), got):
-                    full[todo] = part
-            # Exact unless an unseen centroid may still be within reach (the K-th is): ask again with 4K.
-            reach[todo] = got[3] * (1 + 1e-9) + self.small_radius + 1e-12
-            if k == len(self.small):
-                break
-            todo = todo[dist[:, -1] <= reach[todo]]
-            k *= 4
+        face, bary, distance = _query(points, self.triangles, self.lo, self.hi, self.child, self.first, self.count, self.order)
+        point = np.einsum("nk,nkc->nc", bary, self.triangles[face]) if len(points) else np.zeros((0, 3))
         return Closest(face, bary, point, distance)
 
-    def _solve(self, points, candidates, ragged, offsets):
-        return _closest(points, self.triangles, candidates, ragged, offsets, self.big, self.big_centroid, self.big_radius)
+
+@numba.njit(cache=True)
+def _build(triangles, leaf):
+    """BVH: per node its box (lo, hi), first child (the second is child + 1; -1 for a leaf), and for
+    leaves the range [first, first + count) of `order` (triangle indices)."""
+    n = len(triangles)
+    centroid = np.empty((n, 3))
+    tlo = np.empty((n, 3))
+    thi = np.empty((n, 3))
+    for f in range(n):
+        for c in range(3):
+            a, b, d = triangles[f, 0, c], triangles[f, 1, c], triangles[f, 2, c]
+            centroid[f, c] = (a + b + d) / 3.0
+            tlo[f, c] = min(a, b, d)
+            thi[f, c] = max(a, b, d)
+    order = np.arange(n)
+    size = 4 * (n // leaf + 1) + 1  # leaves hold more than leaf / 2 triangles: under 4 n / leaf nodes
+    lo = np.empty((size, 3))
+    hi = np.empty((size, 3))
+    child = np.full(size, -1, np.int64)
+    first = np.zeros(size, np.int64)
+    count = np.zeros(size, np.int64)
+    # Work list of (node, start, stop); children are allocated in pairs.
+    todo = np.empty((size, 3), np.int64)
+    todo[0] = (0, 0, n)
+    top, nodes = 1, 1
+    while top > 0:
+        top -= 1
+        node, start, stop = todo[top]
+        for c in range(3):
+            lo[node, c] = tlo[order[start:stop], c].min()
+            hi[node, c] = thi[order[start:stop], c].max()
+        if stop - start <= leaf:
+            first[node], count[node] = start, stop - start
+            continue
+        # Split at the median centroid along the longest axis of the centroids' extent.
+        axis, extent = 0, -1.0
+        for c in range(3):
+            e = centroid[order[start:stop], c].max() - centroid[order[start:stop], c].min()
+            if e > extent:
+                axis, extent = c, e
+        part = order[start:stop][np.argsort(centroid[order[start:stop], axis], kind="mergesort")]
+        order[start:stop] = part
+        mid = (start + stop) // 2
+        child[node] = nodes
+        todo[top] = (nodes, start, mid)
+        todo[top + 1] = (nodes + 1, mid, stop)
+        top += 2
+        nodes += 2
+    return lo[:nodes].copy(), hi[:nodes].copy(), child[:nodes].copy(), first[:nodes].copy(), count[:nodes].copy(), order
+
+
+@numba.njit(cache=True)
+def _box_distance2(p, lo, hi):
+    d = 0.0
+    for c in range(3):
+        if p[c] < lo[c]:
+            d += (lo[c] - p[c]) ** 2
+        elif p[c] > hi[c]:
+            d += (p[c] - hi[c]) ** 2
+    return d
 
 
 @numba.njit(cache=True)
@@ -118,38 +141,41 @@ def _on_triangle(p, a, b, c):
     return 1.0 - v - w, v, w
 
 
-@numba.njit(cache=True)
-def _consider(p, triangles, f, best):
-    """Update best = (distance, face, wa, wb, wc) with triangle f."""
-    a, b, c = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-    wa, wb, wc = _on_triangle(p, a, b, c)
-    q = wa * a + wb * b + wc * c
-    d = np.sqrt(((q - p) ** 2).sum())
-    if d < best[0] or (d == best[0] and f < best[1]):
-        best[0], best[1], best[2], best[3], best[4] = d, f, wa, wb, wc
-
-
 @numba.njit(cache=True, parallel=True)
-def _closest(points, triangles, candidates, ragged, offsets, big, big_centroid, big_radius):
+def _query(points, triangles, lo, hi, child, first, count, order):
     n = len(points)
-    face = np.full(n, -1, np.int64)
+    face = np.zeros(n, np.int64)
     bary = np.zeros((n, 3))
-    point = np.zeros((n, 3))
-    distance = np.full(n, np.inf)
+    distance = np.zeros(n)
     for i in numba.prange(n):
         p = points[i]
-        best = np.array([np.inf, -1.0, 0.0, 0.0, 0.0])
-        for j in range(candidates.shape[1]):
-            if candidates[i, j] >= 0:
-                _consider(p, triangles, candidates[i, j], best)
-        for j in range(offsets[i], offsets[i + 1]):
-            _consider(p, triangles, ragged[j], best)
-        for j in range(len(big)):
-            # Skip a big triangle whose bounding sphere lies beyond the best distance.
-            if np.sqrt(((big_centroid[j] - p) ** 2).sum()) - big_radius[j] <= best[0]:
-                _consider(p, triangles, big[j], best)
-        f = int(best[1])
-        face[i], distance[i] = f, best[0]
-        bary[i, 0], bary[i, 1], bary[i, 2] = best[2], best[3], best[4]
-        point[i] = best[2] * triangles[f, 0] + best[3] * triangles[f, 1] + best[4] * triangles[f, 2]
-    return face, bary, point, distance
+        best, best_face = np.inf, -1
+        ba = bb = bc = 0.0
+        stack = np.empty(128, np.int64)
+        stack[0], top = 0, 1
+        while top > 0:
+            top -= 1
+            node = stack[top]
+            if _box_distance2(p, lo[node], hi[node]) > best * best:
+                continue
+            if child[node] < 0:
+                for k in range(first[node], first[node] + count[node]):
+                    f = order[k]
+                    a, b, c = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+                    wa, wb, wc = _on_triangle(p, a, b, c)
+                    q = wa * a + wb * b + wc * c
+                    d = np.sqrt(((q - p) ** 2).sum())
+                    if d < best or (d == best and f < best_face):
+                        best, best_face, ba, bb, bc = d, f, wa, wb, wc
+                continue
+            # Nearer child last on the stack, so it is visited first.
+            left, right = child[node], child[node] + 1
+            dl, dr = _box_distance2(p, lo[left], hi[left]), _box_distance2(p, lo[right], hi[right])
+            if dl <= dr:
+                stack[top], stack[top + 1] = right, left
+            else:
+                stack[top], stack[top + 1] = left, right
+            top += 2
+        face[i], distance[i] = best_face, best
+        bary[i, 0], bary[i, 1], bary[i, 2] = ba, bb, bc
+    return face, bary, distance
