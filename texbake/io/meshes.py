@@ -224,11 +224,13 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
     # Normals the file states are what engines shade (and decode normal maps) with: kept as they are.
     pieces = list(loaded.geometry.values()) if isinstance(loaded, trimesh.Scene) else [loaded]
     stated = bool(pieces) and all("vertex_normals" in getattr(g, "_cache", {}) for g in pieces)
-    if isinstance(loaded, trimesh.Scene):
+    pieces_merged = isinstance(loaded, trimesh.Scene)
+    if pieces_merged:
         loaded, groups = _merge_scene(loaded, gltf=suffix in (".glb", ".gltf"))
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise InputError(f"{p}: file holds no triangle mesh (found {type(loaded).__name__})")
-    if suffix == ".obj":
+    # A single OBJ piece is in file order already; the scan is for pieces and for names.
+    if suffix == ".obj" and (pieces_merged or re.search(rb"^(o|g|usemtl) ", p.read_bytes(), re.MULTILINE)):
         loaded, groups = _obj_in_file_order(p, loaded)
     return replace(_from_trimesh(name or p.stem, loaded, p, smooth_seams=not stated), groups=groups)
 
