@@ -105,6 +105,8 @@ def test_obj_parts_and_materials_in_file_order(tmp_path):
     part, material = mesh.labels("part"), mesh.labels("material")
     assert part.names == ("body", "lid") and part.face.tolist() == [0, 0, 1]
     assert material.names == ("red", "blue") and material.face.tolist() == [0, 1, 0]
+    facts = mesh_facts(tmp_path / "p.obj")
+    assert facts["parts"] == ["body", "lid"] and facts["materials"] == ["red", "blue"]
 
 
 def test_gltf_nodes_are_parts_placed_by_their_transforms(tmp_path):

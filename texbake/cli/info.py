@@ -18,7 +18,7 @@ from texbake.io.formats import MESH_EXTENSIONS
 @json_option
 @handle_errors
 def info(path: str, as_json: bool) -> None:
-    """Describe a mesh (faces, bounds, UVs, watertight) or an image (size, channels, color space)."""
+    """Describe a mesh (faces, bounds, UVs, parts, materials, watertight) or an image (size, channels, color space)."""
     facts: dict[str, Any]
     if Path(path).suffix.lower() in MESH_EXTENSIONS:
         from texbake.io.meshes import mesh_facts
@@ -51,6 +51,8 @@ def info(path: str, as_json: bool) -> None:
         elif key == "uv_sets":
             sets = ", ".join(f"{s['name']} u[{s['min'][0]:.3g}, {s['max'][0]:.3g}] v[{s['min'][1]:.3g}, {s['max'][1]:.3g}]" for s in value)
             click.echo(f"uv_sets: {sets or 'none'}")
+        elif key in ("parts", "materials"):
+            click.echo(f"{key}: {', '.join(value) or 'none'}")
         elif key == "bounds":
             click.echo(f"bounds: min {_vec(value[0])} max {_vec(value[1])}")
         else:

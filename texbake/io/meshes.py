@@ -412,6 +412,8 @@ def mesh_facts(path: str | Path) -> dict[str, Any]:
         "vertices": int(len(mesh.positions)),
         "bounds": mesh.bounds.tolist(),
         "uv_sets": uv_sets,
+        "parts": list(mesh.labels("part").names) if mesh.groups and "part" in mesh.groups else [],
+        "materials": list(mesh.labels("material").names) if mesh.groups and "material" in mesh.groups else [],
         "watertight": bool(welded.is_watertight),
         "degenerate_faces": degenerate,
         "surface_area": float(areas.sum()),
