@@ -266,19 +266,19 @@ def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Ou
     return {"output": out[:, None]}
 
 
-def _at_vertices(values: np.ndarray, surface: Surface, ctx: BakeContext, spec: Transfer, of_mesh) -> Outputs:
-    """Per-vertex values (V, C) of the low mesh interpolated at each texel, or of the high mesh at the matches."""
+def _at_vertices(of_mesh: Callable[[Mesh], np.ndarray], surface: Surface, ctx: BakeContext, spec: Transfer) -> Outputs:
+    """A per-vertex quantity (V, C) of the low mesh interpolated at each texel, or of the high mesh at the matches."""
     from texbake.bake.rasterize import interpolate
 
     if spec.source is None:
         corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)  # type: ignore[attr-defined]
-        return {"output": interpolate(np.ascontiguousarray(values, np.float64), corners, surface.face, surface.bary)}
+        values = np.ascontiguousarray(of_mesh(ctx.mesh), np.float64)
+        return {"output": interpolate(values, corners, surface.face, surface.bary)}
     from texbake.bake.transfer import high_part
 
     m = _transfer(surface, ctx, spec)
     high = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object).mesh
-    hv = of_mesh(high)
-    out = (m.bary[:, :, None] * hv[high.faces[m.face]]).sum(axis=1).astype(np.float32)
+    out = np.einsum("nk,nkc->nc", m.bary, of_mesh(high)[high.faces[m.face]]).astype(np.float32)
     return _with_miss({"output": out}, spec, m)
 
 
@@ -286,10 +286,7 @@ def bake_curvature(surface: Surface, ctx: BakeContext, spec: CurvatureMap) -> Ou
     """(N, 1) mean curvature at each texel (vertex estimates interpolated), 1 / mesh units."""
     from texbake.bake.curvature import vertex_curvature
 
-    def of(mesh: Mesh) -> np.ndarray:
-        return vertex_curvature(mesh)[:, None]
-
-    return _at_vertices(of(ctx.mesh) if spec.source is None else np.zeros((0, 1)), surface, ctx, spec, of)
+    return _at_vertices(lambda mesh: vertex_curvature(mesh)[:, None], surface, ctx, spec)
 
 
 def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
@@ -300,7 +297,7 @@ def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
         radius = spec.radius or float(np.linalg.norm(np.ptp(mesh.positions, axis=0))) / 100
         return vertex_cavity(mesh, radius, spec.contrast)[:, None]
 
-    return _at_vertices(of(ctx.mesh) if spec.source is None else np.zeros((0, 1)), surface, ctx, spec, of)
+    return _at_vertices(of, surface, ctx, spec)
 
 
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:

@@ -107,7 +107,7 @@ _HIGH = re.compile(r"_high$", re.IGNORECASE)
 
 
 def pairing(low: Mesh, high: Mesh) -> tuple[dict[str, str], list[str]]:
-    """Low part name -> high part name, paired by `X_low` <-> `X_high`; and the `_low` parts left unpaired.
+    """Low part name -> high part name, paired by `X_low` <-> `X_high`; and the low parts left unpaired.
 
     Empty (everything sees everything) unless some low part ends in `_low` and some high part in `_high`.
     """

@@ -534,7 +534,8 @@ class ThicknessMap(MapOutput):
 
 
 class CurvatureMap(MapOutput, Transfer):
-    """Mean curvature from the mesh (a data map): convex > 0, concave < 0, in 1 / mesh units.
+    """Mean curvature from the mesh (a data map): convex > 0, concave < 0, in 1 / mesh units; with `source`,
+    the high mesh's at the matched points.
 
     Float files hold the curvature; integer files 0.5 + 0.5 * clamp(curvature * scale), so 0.5 is flat.
     """

@@ -405,9 +405,7 @@ def _write_meshes(
     With `second_uv_set`, the GLB keeps the mesh's own UVs as TEXCOORD_0 and
     carries the bake layout as TEXCOORD_1.
     """
-    from texbake.io.meshes import write_glb, write_obj
-
-    from texbake.io.meshes import to_object
+    from texbake.io.meshes import to_object, write_glb, write_obj
 
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
     positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
