@@ -153,6 +153,18 @@ def test_parts_pair_by_name(tmp_path, write_config):
     np.testing.assert_allclose(h[:, :8], 0.2, atol=1e-5)
 
 
+def test_separate_low_meshes_pair_by_their_names(tmp_path, write_config):
+    # One low file per part (named by file stem or `name`), one high file with both parts.
+    (tmp_path / "A_low.obj").write_text(plane_obj(0.0))
+    (tmp_path / "b.obj").write_text(plane_obj(0.5))
+    (tmp_path / "high.obj").write_text(plane_obj(0.04, name="A_high") + plane_obj(0.2, name="B_high", first=5))
+    maps = "[{type: height, front: 0.35, back: 0.35, output: '{mesh}_h.exr', pixel_type: float}]"
+    meshes = "[{path: A_low.obj, source: high.obj}, {path: b.obj, name: B_low, source: high.obj}]"
+    bake_ok(job(write_config, maps, meshes=meshes))
+    np.testing.assert_allclose(read_image(tmp_path / "A_low_h.exr")[0], 0.04, atol=1e-5)
+    np.testing.assert_allclose(read_image(tmp_path / "B_low_h.exr")[0], -0.3, atol=1e-5)
+
+
 def test_unpaired_low_parts_are_named_in_a_warning(tmp_path, write_config):
     (tmp_path / "low.obj").write_text(plane_obj(0.0, u1=0.5, name="A_low") + plane_obj(0.5, u0=0.5, name="C_low", first=5))
     (tmp_path / "high.obj").write_text(plane_obj(0.04, name="A_high") + plane_obj(0.45, name="B_high", first=5))
