@@ -135,3 +135,14 @@ def test_written_normals_read_back_to_float_precision(tmp_path):
     assert "\ns 1\n" in text  # smooth: importers keep the stated normals shared across faces
     mesh = load_mesh(tmp_path / "w.obj")
     np.testing.assert_allclose(mesh.normals[mesh.faces], n[faces], atol=1e-8)
+
+
+def test_obj_names_with_vertex_colors(tmp_path):
+    # `v x y z r g b` lines: positions are the first three numbers.
+    text = "o a\nv 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 1 1 0 0 0 1\nf 1 2 3\no b\nv 0 0 1 1 1 1\nv 1 0 1 1 1 1\nv 1 1 1 1 1 1\nf 4 5 6\n"
+    (tmp_path / "c.obj").write_text(text)
+    mesh = load_mesh(tmp_path / "c.obj")
+    part = mesh.labels("part")
+    assert part.names == ("a", "b")
+    np.testing.assert_allclose(mesh.positions[mesh.faces[part.face == 1]][:, :, 2], 1)
+    assert mesh.colors is not None

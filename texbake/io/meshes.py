@@ -278,7 +278,7 @@ def _scan_obj(path: Path) -> tuple[np.ndarray, dict[str, Labels]] | None:
     if len(f_at) == 0:
         return None
     try:
-        positions = np.array(b" ".join(lines[i][2:] for i in v_at).split(), dtype=np.float64).reshape(-1, 3)
+        positions = np.array([lines[i].split()[1:4] for i in v_at], dtype=np.float64).reshape(-1, 3)  # (x y z [w | r g b])
         face_lines = [lines[i][2:] for i in f_at]
         counts = np.fromiter((len(line.split()) for line in face_lines), np.int64, len(face_lines))
         corners = np.array(re.sub(rb"/\S*", b"", b" ".join(face_lines)).split(), dtype=np.int64)
