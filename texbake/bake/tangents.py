@@ -100,9 +100,8 @@ def corner_tangents(positions: np.ndarray, normals: np.ndarray, uv: np.ndarray) 
     # 7. Degenerate corners: the frame of the first good corner on the same welded vertex.
     if len(good) < nf:
         first = np.full(int(weld.max()) + 1, -1, np.int64)
-        flat = gw.reshape(-1)
-        order = np.arange(len(flat))[::-1]
-        first[flat[order]] = order  # reversed assignment leaves the first occurrence
+        vertex, at = np.unique(gw.reshape(-1), return_index=True)  # first occurrence of each welded vertex
+        first[vertex] = at
         bad = np.flatnonzero(degenerate)
         src = first[weld[bad]]  # (B, 3) flat good-corner index or -1
         found = src >= 0
