@@ -196,3 +196,52 @@ def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     # Blender stores imported normals as 16-bit custom normals (errors ~1e-3): tangents follow them.
     d = np.abs(ours[:, :3] - tangent).max(axis=1)
     assert d.max() < 5e-3 and np.quantile(d, 0.999) < 1e-4
+
+
+def glb_attribute(path: Path, name: str) -> np.ndarray:
+    """A float vertex attribute of the first primitive of a GLB, read from its JSON and BIN chunks."""
+    import json
+    import struct
+
+    data = path.read_bytes()
+    json_len = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + json_len])
+    binary = data[20 + json_len + 8 :]
+    accessor = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"][name]]
+    view = doc["bufferViews"][accessor["bufferView"]]
+    width = {"VEC2": 2, "VEC3": 3, "VEC4": 4}[accessor["type"]]
+    start = view.get("byteOffset", 0) + accessor.get("byteOffset", 0)
+    return np.frombuffer(binary, np.float32, accessor["count"] * width, start).reshape(-1, width)
+
+
+def test_glb_carries_the_normal_map_and_its_tangents(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: torus}]
+        uv: {mode: unwrap}
+        bake:
+          resolution: 64
+          maps:
+            - {type: normal, space: tangent, bump: {type: perlin, coords: position, transform: {scale: 9}}, strength: 0.02,
+               output: n.png}
+          mesh_formats: [glb]
+        """
+    )
+    from click.testing import CliRunner
+
+    from texbake.cli.main import cli
+
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    glb = tmp_path / "torus_baked.glb"
+    scene = trimesh.load(glb, process=False)
+    mesh = next(iter(scene.geometry.values()))
+    assert mesh.visual.material.normalTexture is not None
+    tangent = glb_attribute(glb, "TANGENT")
+    assert tangent.shape == (len(mesh.vertices), 4)
+    # The file's TANGENT is MikkTSpace of the file's own positions, normals and UVs (v up, as loaded).
+    corners = mesh.faces
+    p, n = np.asarray(mesh.vertices)[corners], glb_attribute(glb, "NORMAL")[corners]
+    uv = np.asarray(mesh.visual.uv)[corners]
+    expect = corner_tangents(p.astype(np.float64), n.astype(np.float64), uv.astype(np.float64))
+    np.testing.assert_allclose(tangent[corners], expect, atol=1e-5)

@@ -175,11 +175,10 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     n = to_object(ctx.mesh, normals=n)[1]
     if spec.space == "object":
         return {"output": n.astype(np.float32), **extra}  # type: ignore[union-attr]
-    from texbake.bake.tangents import corner_tangents, layout_corners, tangent_basis, to_tangent_space
+    from texbake.bake.tangents import object_tangents, tangent_basis, to_tangent_space
 
-    p, corner_normals, uv = layout_corners(ctx.mesh, ctx.layout)  # type: ignore[arg-type]
-    p, corner_normals = (a.reshape(-1, 3, 3) for a in to_object(ctx.mesh, p.reshape(-1, 3), corner_normals.reshape(-1, 3)))  # type: ignore[union-attr]
-    basis = tangent_basis(corner_tangents(p, corner_normals, uv), corner_normals, surface.face, surface.bary)
+    frames, corner_normals = object_tangents(ctx.mesh, ctx.layout)  # type: ignore[arg-type]
+    basis = tangent_basis(frames, corner_normals, surface.face, surface.bary)
     local = to_tangent_space(n, *basis)
     if spec.normal_convention == "directx":
         local[:, 1] *= -1

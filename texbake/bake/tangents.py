@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 from texbake.bake.rasterize import interpolate
-from texbake.io.meshes import Mesh
+from texbake.io.meshes import Mesh, to_object
 from texbake.uv.layout import UVLayout
 
 # The reference's NotZero(): |x| > FLT_MIN.
@@ -50,6 +50,14 @@ def layout_corners(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarray
 def mesh_tangents(mesh: Mesh, layout: UVLayout) -> np.ndarray:
     """(F, 3, 4) MikkTSpace tangent (xyz) and bitangent sign (w) at each corner of each face of `layout`."""
     return corner_tangents(*layout_corners(mesh, layout))
+
+
+def object_tangents(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarray]:
+    """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) in the file's coordinates, where engines
+    compute them (a placed mesh is moved back first)."""
+    p, n, uv = layout_corners(mesh, layout)
+    p, n = (a.reshape(-1, 3, 3) for a in to_object(mesh, p.reshape(-1, 3), n.reshape(-1, 3)))  # type: ignore[union-attr]
+    return corner_tangents(p, n, uv), n
 
 
 def corner_tangents(positions: np.ndarray, normals: np.ndarray, uv: np.ndarray) -> np.ndarray:

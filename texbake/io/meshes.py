@@ -480,41 +480,62 @@ def write_glb(
     normals: np.ndarray,
     texture_rgb8: np.ndarray | None = None,
     uv1: np.ndarray | None = None,
+    normal_rgb8: np.ndarray | None = None,
+    tangents: np.ndarray | None = None,
 ) -> None:
-    """Write a binary glTF atomically, with the albedo embedded as PNG.
+    """Write a binary glTF atomically, with the albedo (and a tangent-space normal map) embedded as PNG.
 
     Parameters
     ----------
     texture_rgb8 : (H, W, 3) uint8, optional
         sRGB-encoded albedo, row 0 at the top (glTF's v-down flip is done by trimesh).
     uv1 : (V, 2) float, optional
-        A second UV set (v up), written as TEXCOORD_1 (light-map UVs).
+        A second UV set (v up), written as TEXCOORD_1 (light-map UVs); the textures then read it.
+    normal_rgb8 : (H, W, 3) uint8, optional
+        Tangent-space normal map, n * 0.5 + 0.5, +Y up (glTF's convention): the material's normalTexture.
+    tangents : (F, 3, 4) float, optional
+        MikkTSpace frames per face corner, written as TANGENT (w: bitangent sign for v up, as glTF
+        viewers expect); vertices are split where corners of one vertex differ.
     """
     import trimesh
     from PIL import Image
 
+    if tangents is not None:
+        # One glTF vertex per (vertex, frame): corners of a vertex share a frame but for rare fan splits.
+        keys = np.concatenate([faces.reshape(-1, 1).astype(np.float64), tangents.reshape(-1, 4)], axis=1)
+        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        source = faces.reshape(-1)[first]
+        positions, normals, uv = positions[source], normals[source], uv[source]
+        uv1 = None if uv1 is None else uv1[source]
+        faces = inverse.reshape(-1, 3)
+        frame = tangents.reshape(-1, 4)[first]
     visual: Any
+    images = {}
     if texture_rgb8 is not None:
-        material = trimesh.visual.material.PBRMaterial(
-            baseColorTexture=Image.fromarray(texture_rgb8, mode="RGB"),
-            metallicFactor=0.0,
-            roughnessFactor=1.0,
-        )
+        images["baseColorTexture"] = Image.fromarray(texture_rgb8, mode="RGB")
+    if normal_rgb8 is not None:
+        images["normalTexture"] = Image.fromarray(normal_rgb8, mode="RGB")
+    if images:
+        material = trimesh.visual.material.PBRMaterial(metallicFactor=0.0, roughnessFactor=1.0, **images)
         visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     else:
         visual = trimesh.visual.TextureVisuals(uv=uv)
     tm = trimesh.Trimesh(
         vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False
     )
+    # trimesh writes extra attributes as "_NAME"; renamed below. glTF's v runs down.
     if uv1 is not None:
-        # trimesh writes extra attributes as "_NAME"; renamed to TEXCOORD_1 below. glTF's v runs down.
         tm.vertex_attributes["TEXCOORD_1"] = np.column_stack([uv1[:, 0], 1.0 - uv1[:, 1]]).astype(np.float32)
+    if tangents is not None:
+        tm.vertex_attributes["TANGENT"] = frame.astype(np.float32)
     try:
         data = trimesh.exchange.gltf.export_glb(tm, include_normals=True)
     except Exception as exc:  # noqa: BLE001
         raise JobError(f"{path}: cannot write GLB: {exc}") from None
     if uv1 is not None:
         data = _rename_glb_attribute(data, "_TEXCOORD_1", "TEXCOORD_1", texture_set=1)
+    if tangents is not None:
+        data = _rename_glb_attribute(data, "_TANGENT", "TANGENT")
     write_bytes_atomic(path, data)
 
 
@@ -536,7 +557,7 @@ def _rename_glb_attribute(glb: bytes, old: str, new: str, texture_set: int | Non
                 attrs[new] = attrs.pop(old)
     if texture_set is not None:
         for mat in doc.get("materials", []):
-            for slot in mat.get("pbrMetallicRoughness", {}).values():
+            for slot in [*mat.get("pbrMetallicRoughness", {}).values(), *mat.values()]:
                 if isinstance(slot, dict) and "index" in slot:
                     slot["texCoord"] = texture_set
     text = json.dumps(doc, separators=(",", ":")).encode()

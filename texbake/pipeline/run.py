@@ -17,7 +17,7 @@ import numpy as np
 from texbake._version import __version__
 from texbake.config.loader import LoadedJob
 from texbake.bake.maps import MAP_KINDS
-from texbake.config.schema import AlbedoMap, MeshSpec, Transfer
+from texbake.config.schema import AlbedoMap, MeshSpec, NormalMap, Transfer
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 
@@ -284,6 +284,7 @@ def _bake_mesh(
     _warn_unpaired(mesh, mesh_spec, job, warnings)
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None
+    normal_rgb8: np.ndarray | None = None
     albedo_path: Path | None = None
     first_dir: Path | None = None
     for map_spec in (effective_map(m, mesh_spec) for m in spec.bake.maps):
@@ -322,6 +323,8 @@ def _bake_mesh(
                     metadata={**metadata, "texbake:map": label, **_map_metadata(map_spec, label, mesh, pixel_type)},
                 )
             result.outputs.append(OutputInfo(str(final), label, width, height, image.shape[2], pixel_type, colorspace))
+            if isinstance(map_spec, NormalMap) and map_spec.space == "tangent" and key == "output" and normal_rgb8 is None:
+                normal_rgb8 = _normal8(image, pixel_type, map_spec.normal_convention)
             if isinstance(map_spec, AlbedoMap) and key == "output" and albedo_srgb is None:
                 albedo_path = final
                 albedo_srgb = _srgb8(linear, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
@@ -333,7 +336,7 @@ def _bake_mesh(
                 mesh=mesh.name, width=width, height=height, config=job.path.stem, type="mesh"
             )
             _write_meshes(first_dir / stem, mesh, layout, albedo_path, albedo_srgb, spec.bake.mesh_formats, outputs, result,
-                          second_uv_set=spec.bake.second_uv_set)  # fmt: skip
+                          second_uv_set=spec.bake.second_uv_set, normal_rgb8=normal_rgb8)  # fmt: skip
     return result
 
 
@@ -389,6 +392,17 @@ def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, c
     return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
+def _normal8(image: np.ndarray, pixel_type: str, convention: str) -> np.ndarray:
+    """A stored tangent-space normal map (H, W, 3) as glTF embeds it: 8-bit n * 0.5 + 0.5, green up."""
+    from texbake.io.images import INTEGER_TYPES
+
+    encoded = image if pixel_type in INTEGER_TYPES else image * 0.5 + 0.5
+    if convention == "directx":
+        encoded = encoded.copy()
+        encoded[..., 1] = 1.0 - encoded[..., 1]
+    return (np.clip(encoded[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+
 def _write_meshes(
     stem: Path,
     mesh: Any,
@@ -399,12 +413,15 @@ def _write_meshes(
     outputs: OutputSet,
     result: MeshSummary,
     second_uv_set: bool = False,
+    normal_rgb8: np.ndarray | None = None,
 ) -> None:
-    """The mesh with its bake UVs: OBJ + MTL (referencing the albedo) and GLB (embedding it).
+    """The mesh with its bake UVs: OBJ + MTL (referencing the albedo) and GLB (embedding it, and the first
+    tangent-space normal map with the TANGENT frames it was baked with).
 
     With `second_uv_set`, the GLB keeps the mesh's own UVs as TEXCOORD_0 and
     carries the bake layout as TEXCOORD_1.
     """
+    from texbake.bake.tangents import object_tangents
     from texbake.io.meshes import to_object, write_glb, write_obj
 
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
@@ -419,9 +436,12 @@ def _write_meshes(
                 mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
             )
         else:
+            # With a normal map: its MikkTSpace frames as TANGENT (three.js and others do not compute them).
+            tangents = None if normal_rgb8 is None else object_tangents(mesh, layout)[0]
             if second_uv_set and mesh.uv is not None:
                 write_glb(outputs.path(final), positions, layout.faces, mesh.uv[layout.vertex_map], normals, albedo_srgb,
-                          uv1=layout.uv)  # fmt: skip
+                          uv1=layout.uv, normal_rgb8=normal_rgb8, tangents=tangents)  # fmt: skip
             else:
-                write_glb(outputs.path(final), positions, layout.faces, layout.uv, normals, albedo_srgb)
+                write_glb(outputs.path(final), positions, layout.faces, layout.uv, normals, albedo_srgb,
+                          normal_rgb8=normal_rgb8, tangents=tangents)  # fmt: skip
         result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))
