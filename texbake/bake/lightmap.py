@@ -27,7 +27,7 @@ import numpy as np
 
 from texbake.bake.surface import Surface
 from texbake.config import lights as L
-from texbake.io.meshes import Mesh
+from texbake.io.meshes import Mesh, to_object
 from texbake.raytrace.lights import NEE_TYPES, Sky, orthonormal_frame, sample
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.scene import RayScene
@@ -63,6 +63,8 @@ class SceneShading:
         if mesh.uv is not None:
             tri = mesh.uv[mesh.faces[local_face]]
             uv = (1 - bary[:, 0] - bary[:, 1])[:, None] * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
+        # Solid textures read the file's coordinates, as the mesh's own bakes do.
+        position, normal = to_object(mesh, position, normal)
         return Samples(uv=uv, position=position, normal=normal, base_dir=self.base_dir, named=self.textures,
                        working_space=self.working, ocio_config=self.ocio)  # fmt: skip
 
