@@ -220,8 +220,8 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
     if pieces_merged:
         loaded, groups = merge_scene(loaded, gltf=suffix in (".glb", ".gltf"))
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        what = "no triangles" if isinstance(loaded, (trimesh.Trimesh, trimesh.Scene)) else f"a {type(loaded).__name__}, not triangles"
-        raise InputError(f"{p}: file holds {what}")
+        only = "" if isinstance(loaded, (trimesh.Trimesh, trimesh.Scene)) else f" (only a {type(loaded).__name__})"
+        raise InputError(f"{p}: file holds no triangles{only}")
     # A single OBJ piece is in file order already; the scan is for pieces and for names.
     if suffix == ".obj" and (pieces_merged or obj_names_parts(p)):
         loaded, groups = obj_in_file_order(p, loaded)
