@@ -32,9 +32,12 @@ def main() -> int:
         return 0
     import trimesh
 
+    from texbake.io.meshes import load_mesh
+
     with tempfile.TemporaryDirectory() as tmp:
         high = trimesh.load(MESH, process=False, force="mesh")
         high.simplify_quadric_decimation(face_count=5000).export(Path(tmp, "low.obj"))
+        low = load_mesh(Path(tmp, "low.obj"))  # the same low mesh for the same-rays comparison below
         Path(tmp, "t.yaml").write_text(
             f"version: 1\nmeshes: [{{path: low.obj}}]\nbake:\n  resolution: {SIZE}\n  maps:\n"
             f"    - {{type: normal, space: tangent, source: {MESH}, output: n.png}}\n"
@@ -63,13 +66,9 @@ def main() -> int:
     from texbake.bake.rasterize import rasterize
     from texbake.bake.transfer import high_part, match
     from texbake.config.schema import UVSpec
-    from texbake.io.meshes import load_mesh
     from texbake.raytrace.sampling import base_pattern, hemisphere_rays
     from texbake.uv import make_layout
 
-    with tempfile.TemporaryDirectory() as tmp:
-        high.simplify_quadric_decimation(face_count=5000).export(Path(tmp, "low.obj"))
-        low = load_mesh(Path(tmp, "low.obj"))
     layout = make_layout(low, UVSpec(mode="unwrap"), SIZE)
     surface, _ = rasterize(low, layout, SIZE, SIZE)
     whole = high_part(MESH)

@@ -39,3 +39,19 @@ def shared_mesh(name: str) -> Path:
     if not path.is_file():
         pytest.skip(f"{path} not present")
     return path
+
+
+def job_config(write_config, maps: str, meshes: str, res: int = 16) -> Path:
+    """A one-line-maps job with existing UVs, no margin and no output mesh, written by `write_config`."""
+    return write_config(
+        f"""
+        version: 1
+        meshes: {meshes}
+        uv: {{mode: existing}}
+        bake:
+          resolution: {res}
+          margin: 0
+          maps: {maps}
+          mesh_output: null
+        """
+    )

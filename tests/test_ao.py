@@ -12,7 +12,7 @@ from texbake.bake.rasterize import rasterize
 from texbake.cli.main import cli
 from texbake.io.images import read_image
 from texbake.io.meshes import Mesh, primitive_mesh
-from texbake.raytrace.sampling import base_pattern, hemisphere_rays, local_cosine_directions
+from texbake.raytrace.sampling import base_pattern, cosine_directions, hemisphere_rays
 from texbake.raytrace.scene import RayScene
 from texbake.uv.layout import UVLayout
 
@@ -120,14 +120,21 @@ def test_same_result_for_any_thread_count():
 def test_cosine_sampler_passes_chi_square():
     from scipy.stats import chisquare
 
-    points = base_pattern(1 << 16, "random", seed=3)
-    d = local_cosine_directions(points)
+    # The bake's own ray generator, one texel around +z, with random points.
+    n = 1 << 16
+    origins, directions = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+    up = np.array([[0, 0, 1]], np.float32)
+    hemisphere_rays(np.zeros((1, 3), np.float32), up, up, np.zeros(1, np.int64), base_pattern(n, "random", seed=3),
+                    np.uint64(0), np.float32(0), origins, directions)  # fmt: skip
+    d = directions.astype(np.float64)
     # Cosine-weighted: cos^2(theta) is uniform on [0, 1], phi uniform on [0, 2 pi).
     cos2 = d[:, 2] ** 2
     phi = np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * np.pi)
     counts, _, _ = np.histogram2d(cos2, phi, bins=[10, 8], range=[[0, 1], [0, 2 * np.pi]])
     assert chisquare(counts.ravel()).pvalue > 0.01
-    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1, atol=1e-6)
+    # The light maps' bounces use the same mapping.
+    np.testing.assert_allclose(cosine_directions(np.array([[0.25, 0.25], [0.0, 0.5]])), [[0, 0.5, 0.75**0.5], [0, 0, 1]], atol=1e-12)
 
 
 def test_world_rays_follow_the_normal_and_leave_the_surface():

@@ -100,6 +100,14 @@ def test_missing_required_key(write_config, box_obj):
     assert msg == "job.yaml:16:7: bake.maps[0].output: missing required key 'output'"
 
 
+def test_short_list(tmp_path, write_config):
+    (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    config = write_config("version: 1\nmeshes: [{path: m.obj, transform: {rotate: [0, 90]}}]\nbake: {maps: [{type: position, output: p.exr}]}\n")
+    with pytest.raises(ConfigError) as info:
+        load_job(config)
+    assert str(info.value) == f"{config}:2:44: meshes[0].transform.rotate: too few values: needs at least 3"
+
+
 def test_missing_mesh_file(write_config):
     msg = error_of(write_config, VALID)
     assert msg == "job.yaml:4:11: meshes[0].path: file not found: box.obj"

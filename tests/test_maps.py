@@ -7,6 +7,7 @@ import pytest
 import trimesh
 from click.testing import CliRunner
 
+from conftest import job_config
 from texbake.cli.main import cli
 from texbake.io.images import read_image
 
@@ -16,18 +17,7 @@ PLANE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1
 
 def bake(tmp_path, write_config, maps: str, meshes: str = "[{path: plane.obj}]", res: int = 16):
     (tmp_path / "plane.obj").write_text(PLANE)
-    config = write_config(
-        f"""
-        version: 1
-        meshes: {meshes}
-        uv: {{mode: existing}}
-        bake:
-          resolution: {res}
-          margin: 0
-          maps: {maps}
-          mesh_output: null
-        """
-    )
+    config = job_config(write_config, maps, meshes, res)
     result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
     assert result.exit_code == 0, result.output
 
@@ -315,7 +305,7 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
     """The same surface point seen from the two charts of a seam reads the same value (within filtering)."""
     from conftest import shared_mesh
 
-    from texbake.bake.tangents import from_tangent_space, layout_corners, mesh_tangents, tangent_basis
+    from texbake.bake.tangents import from_tangent_space, object_tangents, tangent_basis
     from texbake.io.meshes import load_mesh
     from texbake.textures import evaluate_texture
     from texbake.uv.layout import existing_layout
@@ -351,7 +341,7 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
     assert len(side1[0]) > 200
     # Tangent-space maps decode with each side's own MikkTSpace basis.
     layout = existing_layout(mesh)
-    frames, normals = mesh_tangents(mesh, layout), layout_corners(mesh, layout)[1]
+    frames, normals = object_tangents(mesh, layout)
 
     def read(name, side):
         img = {"type": "image", "path": str(tmp_path / name), "mipmap": "none", "wrap": "clamp"}

@@ -11,7 +11,7 @@ import pytest
 import trimesh
 
 from conftest import shared_mesh
-from texbake.bake.tangents import corner_tangents, from_tangent_space, layout_corners, mesh_tangents, tangent_basis, to_tangent_space
+from texbake.bake.tangents import corner_tangents, from_tangent_space, layout_corners, object_tangents, tangent_basis, to_tangent_space
 from texbake.io.meshes import Mesh, load_mesh, primitive_mesh
 from texbake.uv import projections as P
 from texbake.uv.layout import UVLayout, existing_layout
@@ -59,13 +59,13 @@ def plane_with(uv) -> tuple[Mesh, UVLayout]:
 def test_hand_computed_frames():
     # uv = (2x, y): the tangent is +x and the winding agrees: sign +1.
     mesh, layout = plane_with([[0, 0], [2, 0], [2, 1], [0, 1]])
-    np.testing.assert_allclose(mesh_tangents(mesh, layout), np.tile([1.0, 0, 0, 1], (2, 3, 1)))
+    np.testing.assert_allclose(object_tangents(mesh, layout)[0], np.tile([1.0, 0, 0, 1], (2, 3, 1)))
     # Mirrored in u: the tangent points along -x and the bitangent sign flips.
     mesh, layout = plane_with([[0, 0], [-1, 0], [-1, 1], [0, 1]])
-    np.testing.assert_allclose(mesh_tangents(mesh, layout), np.tile([-1.0, 0, 0, -1], (2, 3, 1)))
+    np.testing.assert_allclose(object_tangents(mesh, layout)[0], np.tile([-1.0, 0, 0, -1], (2, 3, 1)))
     # u along the diagonal of a face: tangent (1, 1, 0)/sqrt(2) at every corner.
     mesh, layout = plane_with([[0, 0], [1, 1], [2, 0], [1, -1]])
-    t = mesh_tangents(mesh, layout)
+    t = object_tangents(mesh, layout)[0]
     np.testing.assert_allclose(t[..., :3], np.tile([2**-0.5, 2**-0.5, 0], (2, 3, 1)), atol=1e-12)
 
 
@@ -89,7 +89,7 @@ def test_corner_angles_in_the_normal_plane_weight_the_average():
 def test_frames_are_orthonormal_to_the_normals():
     mesh = primitive_mesh("torus")
     layout = P.cylindrical(mesh, axis=(0, 0, 1), height=0.3)
-    t = mesh_tangents(mesh, layout)
+    t = object_tangents(mesh, layout)[0]
     n = layout_corners(mesh, layout)[1]
     np.testing.assert_allclose(np.linalg.norm(t[..., :3], axis=2), 1, atol=1e-9)
     assert np.abs((t[..., :3] * n).sum(axis=2)).max() < 1e-9
@@ -106,7 +106,7 @@ def test_consistent_across_split_vertices():
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
     mesh = Mesh("c", positions, np.asarray(tm.faces[side], np.int64), normals)
     layout = P.cylindrical(mesh, axis=(0, 0, 1), origin=(0, 0, -1), height=2.0)
-    t = mesh_tangents(mesh, layout).reshape(-1, 4)
+    t = object_tangents(mesh, layout)[0].reshape(-1, 4)
     vertex = layout.vertex_map[layout.faces].reshape(-1)
     u = layout.uv[layout.faces].reshape(-1, 2)[:, 0]
     seam = (u < 1e-9) | (u > 1 - 1e-9)
@@ -191,7 +191,7 @@ def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     raw = np.fromfile(tmp_path / "b.bin", np.uint8)
     tangent = raw[: 12 * loops].view(np.float32).reshape(-1, 3)
     sign = raw[12 * loops : 16 * loops].view(np.float32)
-    ours = mesh_tangents(mesh, existing_layout(mesh)).reshape(-1, 4)
+    ours = object_tangents(mesh, existing_layout(mesh))[0].reshape(-1, 4)
     assert np.array_equal(np.sign(sign), ours[:, 3])
     # Blender stores imported normals as 16-bit custom normals (errors ~1e-3): tangents follow them.
     d = np.abs(ours[:, :3] - tangent).max(axis=1)

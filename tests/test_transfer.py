@@ -8,6 +8,7 @@ import pytest
 import trimesh
 from click.testing import CliRunner
 
+from conftest import job_config
 from texbake.cli.main import cli
 from texbake.io.images import read_image
 from texbake.io.meshes import Mesh, load_mesh
@@ -37,19 +38,8 @@ def plane_obj(z: float, x0: float = 0.0, x1: float = 1.0, u0: float = 0.0, u1: f
     )
 
 
-def job(write_config, maps: str, meshes: str = "[{path: low.obj}]", res: int = 16) -> object:
-    return write_config(
-        f"""
-        version: 1
-        meshes: {meshes}
-        uv: {{mode: existing}}
-        bake:
-          resolution: {res}
-          margin: 0
-          maps: {maps}
-          mesh_output: null
-        """
-    )
+def job(write_config, maps: str, meshes: str = "[{path: low.obj}]", res: int = 16):
+    return job_config(write_config, maps, meshes, res)
 
 
 # Closest points -------------------------------------------------------------------
@@ -362,7 +352,7 @@ def test_tangent_space_transfer_decodes_to_the_object_space_transfer(tmp_path, w
     # Round trip: the tangent-space map, decoded with MikkTSpace frames of the output mesh (as an
     # engine does), gives the object-space map of the same bake.
     from texbake.bake.rasterize import rasterize
-    from texbake.bake.tangents import from_tangent_space, layout_corners, mesh_tangents, tangent_basis
+    from texbake.bake.tangents import from_tangent_space, object_tangents, tangent_basis
     from texbake.uv.layout import existing_layout
 
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "low.obj")
@@ -390,7 +380,7 @@ def test_tangent_space_transfer_decodes_to_the_object_space_transfer(tmp_path, w
     surface, _ = rasterize(baked, layout, 128, 128)
     tangent, obj = read_image(tmp_path / "tangent.exr")[0], read_image(tmp_path / "object.exr")[0]
     at = surface.pixel[:, 1], surface.pixel[:, 0]
-    basis = tangent_basis(mesh_tangents(baked, layout), layout_corners(baked, layout)[1], surface.face, surface.bary)
+    basis = tangent_basis(*object_tangents(baked, layout), surface.face, surface.bary)
     decoded = from_tangent_space(tangent[at].astype(np.float64), *basis)
     assert np.abs(tangent[at][:, :2]).max() > 0.1  # the high mesh really is bumpy
     np.testing.assert_allclose(decoded, obj[at], atol=2e-3)

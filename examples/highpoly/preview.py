@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from texbake.bake.tangents import from_tangent_space, layout_corners, mesh_tangents, tangent_basis
+from texbake.bake.tangents import from_tangent_space, object_tangents, tangent_basis
 from texbake.io.color import LINEAR, SRGB, convert
 from texbake.io.images import write_image
 from texbake.io.meshes import Mesh, load_mesh
@@ -50,7 +50,7 @@ def shade(mesh: Mesh, normal_map: Path | None, rays: tuple[np.ndarray, np.ndarra
         layout = existing_layout(mesh)
         uv = (bary[:, :, None] * layout.uv[layout.faces[face]]).sum(axis=1)
         local = evaluate_texture({"type": "image", "path": str(normal_map), "colorspace": "Raw", "mipmap": "none"}, uv=uv)
-        basis = tangent_basis(mesh_tangents(mesh, layout), layout_corners(mesh, layout)[1], face, bary.astype(np.float32))
+        basis = tangent_basis(*object_tangents(mesh, layout), face, bary.astype(np.float32))
         n = from_tangent_space(local.astype(np.float64) * 2 - 1, *basis)
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     image = np.full((SIZE * SIZE, 3), 0.18)

@@ -6,7 +6,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from texbake.errors import InputError
-from texbake.io.meshes import Mesh
+from texbake.io.meshes import Mesh, same_position
 
 # Neighbour pairs a cavity estimate may gather (about 8 bytes x 3 each) before it refuses.
 MAX_CAVITY_PAIRS = 60_000_000
@@ -15,9 +15,7 @@ MAX_CAVITY_PAIRS = 60_000_000
 def welded(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices merged by position (UV and normal seams joined): positions (W, 3), unit normals (W, 3), and
     the welded index (V,) of every mesh vertex."""
-    key = np.round(mesh.positions / (np.ptp(mesh.positions, axis=0).max() * 1e-7 + 1e-300)).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
+    first, inverse = same_position(mesh.positions)
     n = np.zeros((len(first), 3))
     np.add.at(n, inverse, mesh.normals)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)

@@ -31,6 +31,7 @@ from texbake.io.meshes import Mesh, to_object
 from texbake.raytrace.lights import NEE_TYPES, Sky, orthonormal_frame, sample
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.scene import RayScene
+from texbake.raytrace.sampling import cosine_directions
 from texbake.textures.graph import Samples, value
 
 # Paths per batch: bounds memory (a few hundred bytes a path).
@@ -121,11 +122,10 @@ class LightmapResult:
 
 
 def _cosine(n: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(N, 3) cosine-weighted directions around unit normals n (N, 3) from points u (N, 2)."""
     t, b = orthonormal_frame(n)
-    r = np.sqrt(u[:, 0])
-    phi = 2 * np.pi * u[:, 1]
-    z = np.sqrt(np.maximum(0.0, 1.0 - u[:, 0]))
-    return (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b + z[:, None] * n
+    local = cosine_directions(np.ascontiguousarray(u, np.float64))
+    return local[:, :1] * t + local[:, 1:2] * b + local[:, 2:] * n
 
 
 def bake_lightmap(

@@ -115,10 +115,10 @@ def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
         return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}  # type: ignore[index]
     from dataclasses import replace
 
-    from texbake.bake.transfer import high_part, transfer_albedo
+    from texbake.bake.transfer import transfer_albedo
     from texbake.io.images import read_image
 
-    high = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object).mesh
+    high = _high(ctx, spec).mesh
     if spec.source_texture is not None:
         high = replace(high, texture=read_image(ctx.base_dir / spec.source_texture)[0])
     m = _transfer(surface, ctx, spec)
@@ -144,6 +144,14 @@ def _transfer(surface: Surface, ctx: BakeContext, spec: Transfer):
         ctx.matches[key] = match(surface, ctx.mesh, ctx.base_dir / spec.source, spec.front, spec.back, cage, corners,
                                  ctx.pair_by_name)  # fmt: skip
     return ctx.matches[key]
+
+
+def _high(ctx: BakeContext, spec: Transfer):
+    """The spec's whole high mesh, placed like this mesh (texbake.bake.transfer.HighPart)."""
+    from texbake.bake.transfer import high_part
+
+    assert spec.source is not None
+    return high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object)
 
 
 def _with_miss(out: Outputs, spec: Transfer, m) -> Outputs:
@@ -273,10 +281,9 @@ def _at_vertices(of_mesh: Callable[[Mesh], np.ndarray], surface: Surface, ctx: B
         corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)  # type: ignore[attr-defined]
         values = np.ascontiguousarray(of_mesh(ctx.mesh), np.float64)
         return {"output": interpolate(values, corners, surface.face, surface.bary)}
-    from texbake.bake.transfer import high_part
 
     m = _transfer(surface, ctx, spec)
-    high = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object).mesh
+    high = _high(ctx, spec).mesh
     out = np.einsum("nk,nkc->nc", m.bary, of_mesh(high)[high.faces[m.face]]).astype(np.float32)
     return _with_miss({"output": out}, spec, m)
 
@@ -311,9 +318,8 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
         from dataclasses import replace
 
         from texbake.bake.ao import geometric_normals
-        from texbake.bake.transfer import high_part
 
-        whole = high_part(ctx.base_dir / spec.source, None, ctx.mesh.world_from_object)
+        whole = _high(ctx, spec)
         high, scene = whole.mesh, whole.scene
         m = _transfer(surface, ctx, spec)
         face_normals = geometric_normals(high.positions, high.faces)

@@ -47,11 +47,6 @@ def layout_corners(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarray
     return mesh.positions[vertex], mesh.normals[vertex], layout.uv[layout.faces]
 
 
-def mesh_tangents(mesh: Mesh, layout: UVLayout) -> np.ndarray:
-    """(F, 3, 4) MikkTSpace tangent (xyz) and bitangent sign (w) at each corner of each face of `layout`."""
-    return corner_tangents(*layout_corners(mesh, layout))
-
-
 def object_tangents(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarray]:
     """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) in the file's coordinates, where engines
     compute them (a placed mesh is moved back first)."""

@@ -218,6 +218,8 @@ def _describe(err: dict[str, Any], root: type[BaseModel] = Job) -> str:
         )
     if kind == "union_tag_not_found":
         return "missing key 'type'"
+    if kind == "missing" and isinstance(loc[-1], int):
+        return f"too few values: needs at least {loc[-1] + 1}"  # a fixed-length list (a tuple) is short
     if kind == "missing":
         return f"missing required key '{loc[-1]}'"
     msg = err["msg"]
@@ -423,7 +425,9 @@ def _validate(model: type[BaseModel], data: Any, file: Path, marks: _Marks) -> A
         loc = tuple(err["loc"])
         if err["type"] == "union_tag_invalid":
             loc += ("type",)  # the subject is the `type:` value
-        if err["type"] in ("extra_forbidden", "missing"):
+        if err["type"] == "missing" and isinstance(loc[-1], int):
+            node, shown = marks.node_at(loc[:-1])  # the short list itself
+        elif err["type"] in ("extra_forbidden", "missing"):
             # The key itself is the subject: point at it (or at its parent mapping).
             node = marks.key_node(loc)
             shown = marks.node_at(loc[:-1])[1] + [loc[-1]]

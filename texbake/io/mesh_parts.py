@@ -29,19 +29,18 @@ def labels_of(per_face: list[str]) -> Labels:
     return Labels(names, np.fromiter((index[n] for n in per_face), np.int64, len(per_face)))
 
 
-def obj_names_parts(path: Path) -> bool:
-    """Whether an OBJ names objects, groups or materials (`o`, `g`, `usemtl` lines)."""
-    return re.search(rb"^(o|g|usemtl) ", path.read_bytes(), re.MULTILINE) is not None
-
-
-def obj_in_file_order(path: Path, loaded: Any) -> tuple[Any, dict[str, Labels] | None]:
+def obj_in_file_order(path: Path, loaded: Any, pieces: bool) -> tuple[Any, dict[str, Labels] | None]:
     """The OBJ's triangles in file order, with per-triangle object (`o`, else `g`) and material names.
 
     A polygon of k corners is k - 2 fan triangles, as trimesh splits it. Where trimesh's pieces came back
     in another order they are matched to the file's triangles by their corner positions. Without a match
-    (a file trimesh read differently) the mesh stays as loaded, unlabelled.
+    (a file trimesh read differently) the mesh stays as loaded, unlabelled. A file trimesh read as one
+    piece and that names nothing (`o`, `g`, `usemtl`) is in file order already: it is not scanned.
     """
-    scan = _scan_obj(path)
+    data = path.read_bytes()
+    if not pieces and re.search(rb"^(o|g|usemtl) ", data, re.MULTILINE) is None:
+        return loaded, None
+    scan = _scan_obj(data)
     if scan is None:
         return loaded, None
     file_corners, labels = scan
@@ -59,12 +58,12 @@ def obj_in_file_order(path: Path, loaded: Any) -> tuple[Any, dict[str, Labels] |
     return loaded, labels or None
 
 
-def _scan_obj(path: Path) -> tuple[np.ndarray, dict[str, Labels]] | None:
+def _scan_obj(data: bytes) -> tuple[np.ndarray, dict[str, Labels]] | None:
     """An OBJ's triangles as corner positions (T, 3, 3) in file order, and their object/material labels.
 
     Vectorized: one pass sorts lines by their keyword; numbers are parsed in bulk.
     """
-    lines = path.read_bytes().splitlines()
+    lines = data.splitlines()
     kind = np.array([line[:2] for line in lines], dtype="S2")
     is_v, is_f = kind == b"v ", kind == b"f "
     v_at, f_at = np.flatnonzero(is_v), np.flatnonzero(is_f)

@@ -17,7 +17,7 @@ import numpy as np
 from texbake.errors import InputError, JobError
 from texbake.io.atomic import write_bytes_atomic, write_text_atomic
 from texbake.io.formats import MESH_EXTENSIONS
-from texbake.io.mesh_parts import Labels, merge_scene, obj_in_file_order, obj_names_parts
+from texbake.io.mesh_parts import Labels, merge_scene, obj_in_file_order
 
 
 
@@ -113,6 +113,15 @@ SEAM_SMOOTHING_ANGLE = 60.0
 _SAME_NORMAL = 1e-6
 
 
+def same_position(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices at one position (within 1e-7 of the mesh's size): the first vertex of each group (W,)
+    and every vertex's group (V,)."""
+    scale = float(np.ptp(positions, axis=0).max()) or 1.0
+    key = np.round(positions / (scale * 1e-7)).astype(np.int64)
+    _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return first, group.ravel()
+
+
 def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Vertex normals that agree across UV seams.
 
@@ -129,10 +138,8 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     sums = np.zeros_like(positions)
     for k in range(3):
         np.add.at(sums, faces[:, k], weighted)
-    scale = float(np.ptp(positions, axis=0).max()) or 1.0
-    key = np.round(positions / (scale * 1e-7)).astype(np.int64)
-    _, group, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    group = group.ravel()
+    _, group = same_position(positions)
+    counts = np.bincount(group)
     shared = np.flatnonzero(counts[group] > 1)
     if len(shared) == 0:
         return normals
@@ -222,9 +229,8 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         only = "" if isinstance(loaded, (trimesh.Trimesh, trimesh.Scene)) else f" (only a {type(loaded).__name__})"
         raise InputError(f"{p}: file holds no triangles{only}")
-    # A single OBJ piece is in file order already; the scan is for pieces and for names.
-    if suffix == ".obj" and (pieces_merged or obj_names_parts(p)):
-        loaded, groups = obj_in_file_order(p, loaded)
+    if suffix == ".obj":
+        loaded, groups = obj_in_file_order(p, loaded, pieces=pieces_merged)
     return replace(_from_trimesh(name or p.stem, loaded, p, smooth_seams=not stated), groups=groups)
 
 

@@ -281,13 +281,14 @@ def _bake_mesh(
         shading=shading, albedo=mesh_spec.albedo,
         layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
     )  # fmt: skip
-    _warn_unpaired(mesh, mesh_spec, job, warnings)
+    maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
+    _warn_unpaired(mesh, mesh_spec, maps, job, warnings)
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     albedo_srgb: np.ndarray | None = None
     normal_rgb8: np.ndarray | None = None
     albedo_path: Path | None = None
     first_dir: Path | None = None
-    for map_spec in (effective_map(m, mesh_spec) for m in spec.bake.maps):
+    for map_spec in maps:
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
@@ -340,13 +341,13 @@ def _bake_mesh(
     return result
 
 
-def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, job: LoadedJob, warnings: list[str]) -> None:
+def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, maps: list[Any], job: LoadedJob, warnings: list[str]) -> None:
     """Name `*_low` parts that find no `*_high` partner in a source (they see the whole high mesh)."""
     from texbake.bake.transfer import load_cached, pairing
 
     if not mesh_spec.pair_by_name:
         return
-    sources = {m.source for m in (effective_map(m, mesh_spec) for m in job.spec.bake.maps) if getattr(m, "source", None)}
+    sources = {m.source for m in maps if getattr(m, "source", None)}
     for source in sorted(sources):
         pairs, unpaired = pairing(mesh, load_cached(job.resolve(source)))
         if pairs and unpaired:
@@ -389,7 +390,7 @@ def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, c
     image = convert(rgb, working, SRGB, config)
     image[~covered] = 0.0
     image = dilate(image, covered, margin)
-    return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return _uint8(image)
 
 
 def _normal8(image: np.ndarray, pixel_type: str, convention: str) -> np.ndarray:
@@ -400,7 +401,12 @@ def _normal8(image: np.ndarray, pixel_type: str, convention: str) -> np.ndarray:
     if convention == "directx":
         encoded = encoded.copy()
         encoded[..., 1] = 1.0 - encoded[..., 1]
-    return (np.clip(encoded[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return _uint8(encoded[..., :3])
+
+
+def _uint8(image: np.ndarray) -> np.ndarray:
+    """[0, 1] values as the nearest 8-bit steps (what a GLB embeds)."""
+    return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
 def _write_meshes(

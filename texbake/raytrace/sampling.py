@@ -16,9 +16,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-SAMPLERS = ("sobol", "random")
-
-
 def base_pattern(samples: int, sampler: str = "sobol", seed: int = 0) -> np.ndarray:
     """(samples, 2) points in [0, 1)^2 shared by all texels (before each texel's shift)."""
     if sampler == "sobol":
@@ -99,8 +96,10 @@ def hemisphere_rays(position, normal, offset_normal, texel_ids, pattern, seed, e
             directions[r, 2] = x * tz + y * bz + z * nz
 
 
-def local_cosine_directions(points: np.ndarray) -> np.ndarray:
-    """(N, 2) points in [0, 1)^2 -> (N, 3) cosine-distributed directions around +z."""
-    u1, u2 = np.asarray(points, dtype=np.float64).T
-    r, phi = np.sqrt(u1), 2.0 * np.pi * u2
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u1))])
+@numba.njit(cache=True)
+def cosine_directions(points):
+    """(N, 2) points in [0, 1)^2 -> (N, 3) local directions around +z, density cos(theta) / pi."""
+    out = np.empty((points.shape[0], 3))
+    for k in range(points.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = cosine_direction(points[k, 0], points[k, 1])
+    return out
