@@ -21,6 +21,7 @@ from pydantic import BeforeValidator, Field, model_validator
 from texbake.config.base import StrictModel
 from texbake.config.lights import Light
 from texbake.config.textures import TextureNode, Value
+from texbake.rotation import euler_xyz
 
 # Hard limits that stop a typo from asking for 100 GB before any work starts.
 MAX_RESOLUTION = 16384
@@ -82,13 +83,8 @@ class Placement(StrictModel):
             m = np.array(self.matrix, dtype=np.float64)
         else:
             scale = (self.scale,) * 3 if isinstance(self.scale, (int, float)) else self.scale
-            m = np.diag([*map(float, scale), 1.0])
-            for axis, degrees in enumerate(self.rotate):
-                c, s_ = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
-                i, j = [k for k in range(3) if k != axis]
-                r = np.eye(4)
-                r[i, i], r[i, j], r[j, i], r[j, j] = c, -s_, s_, c
-                m = r @ m
+            m = np.eye(4)
+            m[:3, :3] = euler_xyz(self.rotate) @ np.diag([float(x) for x in scale])
             m[:3, 3] = self.translate
         return m
 

@@ -17,6 +17,7 @@ import numpy as np
 from texbake.config import textures as T
 from texbake.errors import TexbakeError
 from texbake.io.color import LINEAR
+from texbake.rotation import euler_xyz
 from texbake.textures import procedural as P
 from texbake.textures.image import texture_chain
 from texbake.textures.noise import fractal
@@ -87,12 +88,7 @@ def _rotation(rotate: float | tuple[float, ...], dims: int) -> np.ndarray:
     if dims == 2:
         a = r[0] if r.size == 1 else r[-1]
         return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-    rx, ry, rz = (0.0, 0.0, r[0]) if r.size == 1 else _vec(r, 3, 0.0)
-    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
-    mx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    my = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    mz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return mz @ my @ mx
+    return euler_xyz(np.degrees((0.0, 0.0, r[0]) if r.size == 1 else _vec(r, 3, 0.0)))
 
 
 @numba.njit(cache=True, parallel=True)

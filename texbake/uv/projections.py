@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from texbake.io.meshes import Mesh
+from texbake.rotation import euler_xyz
 from texbake.uv.layout import UVLayout
 
 
@@ -32,12 +33,7 @@ def frame_matrix(rotate=None, axes=None) -> np.ndarray:
         if abs(np.linalg.det(m)) < 1e-12:
             raise ValueError("the frame's axes are linearly dependent")
         return m
-    rx, ry, rz = np.radians(np.asarray(rotate if rotate is not None else (0, 0, 0), dtype=np.float64))
-    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
-    mx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    my = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    mz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return mz @ my @ mx
+    return euler_xyz(rotate if rotate is not None else (0.0, 0.0, 0.0))
 
 
 def to_frame(points: np.ndarray, origin, matrix: np.ndarray) -> np.ndarray:
