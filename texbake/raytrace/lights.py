@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from texbake.config import lights as L
+from texbake.raytrace.sampling import orthonormal_frames
 
 NEE_TYPES = (L.PointLight, L.SpotLight, L.SunLight, L.RectLight, L.DiskLight)
 
@@ -36,13 +37,9 @@ def _unit(v) -> np.ndarray:
 
 
 def orthonormal_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tangent and bitangent for unit normals (N, 3) or (3,) (Duff et al. 2017)."""
-    sign = np.where(n[..., 2] >= 0, 1.0, -1.0)
-    a = -1.0 / (sign + n[..., 2])
-    b = n[..., 0] * n[..., 1] * a
-    t = np.stack([1 + sign * n[..., 0] ** 2 * a, sign * b, -sign * n[..., 0]], axis=-1)
-    bt = np.stack([b, sign + n[..., 1] ** 2 * a, -n[..., 1]], axis=-1)
-    return t, bt
+    """Tangent and bitangent for unit normals (N, 3) or (3,) (Duff et al. 2017, as the ray generators)."""
+    t, b = orthonormal_frames(np.ascontiguousarray(np.reshape(n, (-1, 3)), np.float64))
+    return (t, b) if np.ndim(n) == 2 else (t[0], b[0])
 
 
 def _towards(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

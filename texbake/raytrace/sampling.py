@@ -97,6 +97,16 @@ def hemisphere_rays(position, normal, offset_normal, texel_ids, pattern, seed, e
 
 
 @numba.njit(cache=True)
+def orthonormal_frames(normals):
+    """Tangents (N, 3) and bitangents (N, 3) of unit normals (N, 3), as the ray generators build them."""
+    t = np.empty((normals.shape[0], 3))
+    b = np.empty((normals.shape[0], 3))
+    for k in range(normals.shape[0]):
+        t[k, 0], t[k, 1], t[k, 2], b[k, 0], b[k, 1], b[k, 2] = _frame(normals[k, 0], normals[k, 1], normals[k, 2])
+    return t, b
+
+
+@numba.njit(cache=True)
 def cosine_directions(points):
     """(N, 2) points in [0, 1)^2 -> (N, 3) local directions around +z, density cos(theta) / pi."""
     out = np.empty((points.shape[0], 3))
