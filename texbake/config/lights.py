@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import Field
+from pydantic import model_validator, Field
 
-from texbake.config.base import StrictModel
+from texbake.config.base import Direction, StrictModel
 
 Color = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
@@ -40,7 +40,7 @@ class SpotLight(PointLight):
     type: Literal["spot"]  # type: ignore[assignment]
     """Light type."""
 
-    direction: Vec3
+    direction: Direction
     """The cone's axis."""
 
     angle: float = Field(default=45.0, gt=0, le=180)
@@ -56,7 +56,7 @@ class SunLight(StrictModel):
     type: Literal["sun"]
     """Light type."""
 
-    direction: Vec3
+    direction: Direction
     """Direction the light travels (from the sun toward the scene)."""
 
     irradiance: float = Field(default=1.0, ge=0)
@@ -84,6 +84,14 @@ class RectLight(StrictModel):
     edge_v: Vec3
     """The other full edge vector; the light faces edge_u x edge_v."""
 
+    @model_validator(mode="after")
+    def _area(self) -> RectLight:
+        u, v = self.edge_u, self.edge_v
+        cross = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+        if max(abs(c) for c in cross) == 0.0:
+            raise ValueError("edge_u and edge_v are parallel or zero: the rectangle has no area")
+        return self
+
     radiance: float = Field(default=1.0, ge=0)
     """Emitted radiance, W/(m^2 sr)."""
 
@@ -100,7 +108,7 @@ class DiskLight(StrictModel):
     center: Vec3
     """Center of the disc."""
 
-    normal: Vec3
+    normal: Direction
     """Side it emits toward."""
 
     radius: float = Field(gt=0)
@@ -134,7 +142,7 @@ class SkyLight(StrictModel):
     strength: float = Field(default=1.0, ge=0)
     """Multiplies the sky's radiance."""
 
-    up: Vec3 = (0.0, 1.0, 0.0)
+    up: Direction = (0.0, 1.0, 0.0)
     """The zenith direction."""
 
     rotation: float = 0.0

@@ -125,18 +125,64 @@ def format_path(path: Iterable[str | int]) -> str:
     return out or "(top level)"
 
 
-def _check_duplicate_keys(node: yaml.Node | None, file: Path) -> None:
-    """YAML silently keeps the last of two equal keys; we call it an error."""
+# Bounds on what a config may expand to: an alias bomb or a deep nest is refused before any walk.
+MAX_CONFIG_BYTES = 16 * 2**20
+MAX_NODES = 200_000
+MAX_DEPTH = 64
+
+
+def _check_tree(root: yaml.Node | None, file: Path) -> None:
+    """Refuse trees too large (after alias expansion) or too deep, then duplicate keys.
+
+    Sizes are counted once per distinct node (aliases share nodes), so the count itself is linear in
+    the file even when the expansion is exponential.
+    """
+    if root is None:
+        return
+    size: dict[int, int] = {}
+    # Iterative post-order walk over distinct nodes: (node, depth, children done?).
+    stack: list[tuple[yaml.Node, int, bool]] = [(root, 1, False)]
+    while stack:
+        node, depth, done = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{_where(file, node)}: nested more than {MAX_DEPTH} levels deep")
+        children = _children(node)
+        if done:
+            size[id(node)] = 1 + sum(size[id(c)] for c in children)
+            if size[id(node)] > MAX_NODES:
+                raise ConfigError(
+                    f"{_where(file, node)}: expands to more than {MAX_NODES:,} values (aliases repeated too often)"
+                )
+        elif id(node) not in size:
+            stack.append((node, depth, True))
+            stack.extend((c, depth + 1, False) for c in children if id(c) not in size)
+    _check_duplicate_keys(root, file, set())
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    return []
+
+
+def _check_duplicate_keys(node: yaml.Node, file: Path, seen_nodes: set[int]) -> None:
+    """YAML silently keeps the last of two equal keys; we call it an error (each distinct node once).
+
+    A merge key (`<<: *base`) brings keys that the mapping's own keys may override, as YAML intends.
+    """
+    if id(node) in seen_nodes:
+        return
+    seen_nodes.add(id(node))
     if isinstance(node, yaml.MappingNode):
         seen: set[str] = set()
         for k, v in node.value:
-            if k.value in seen:
+            if k.tag != "tag:yaml.org,2002:merge" and k.value in seen:
                 raise ConfigError(f"{_where(file, k)}: duplicate key '{k.value}'")
             seen.add(k.value)
-            _check_duplicate_keys(v, file)
-    elif isinstance(node, yaml.SequenceNode):
-        for v in node.value:
-            _check_duplicate_keys(v, file)
+    for child in _children(node):
+        _check_duplicate_keys(child, file, seen_nodes)
 
 
 # Model introspection for suggestions ------------------------------------------
@@ -193,7 +239,8 @@ def _suggest(value: object, choices: Iterable[str]) -> str:
 
 
 def _quoted(text: str) -> list[str]:
-    return re.findall(r"'([^']*)'", text)
+    """The choices in pydantic's "'a', 'b' or 'c'" (or "1 or 2" for numbers)."""
+    return re.findall(r"'([^']*)'", text) or [t for t in re.split(r",\s*|\s+or\s+", text) if t]
 
 
 def _describe(err: dict[str, Any], root: type[BaseModel] = Job) -> str:
@@ -388,18 +435,38 @@ def config_hash(job: Job) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _parse(file: Path) -> tuple[Any, _Marks]:
-    """Read and safe-load a YAML file, keeping node positions."""
+def _read_config(file: Path) -> str:
+    """The text of a config file: a regular file of at most MAX_CONFIG_BYTES, UTF-8."""
+    import stat
+
     try:
-        text = file.read_text(encoding="utf-8")
+        st = file.stat()
     except FileNotFoundError:
         raise ConfigError(f"{file}: config file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{file}: cannot read config: {exc}") from None
+    except OSError as exc:
+        raise ConfigError(f"{file}: cannot read config: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ConfigError(f"{file}: is a directory, not a config file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError(f"{file}: not a regular file (a device or a pipe); give a YAML file")
+    if st.st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{file}: {st.st_size / 2**20:.0f} MiB is too large for a config (at most {MAX_CONFIG_BYTES >> 20} MiB)")
+    try:
+        return file.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{file}: not UTF-8 text (byte {exc.start}); a config is a YAML file") from None
+    except OSError as exc:
+        raise ConfigError(f"{file}: cannot read config: {exc.strerror or exc}") from None
+
+
+def _parse(file: Path) -> tuple[Any, _Marks]:
+    """Read and safe-load a YAML file, keeping node positions."""
+    text = _read_config(file)
     try:
         loader = yaml.SafeLoader(text)
         try:
             root = loader.get_single_node()
+            _check_tree(root, file)
             data = loader.construct_document(root) if root is not None else None
         finally:
             loader.dispose()
@@ -409,7 +476,8 @@ def _parse(file: Path) -> tuple[Any, _Marks]:
         raise ConfigError(f"{where}: YAML syntax error: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{file}: YAML error: {exc}") from None
-    _check_duplicate_keys(root, file)
+    except RecursionError:
+        raise ConfigError(f"{file}: nested more than {MAX_DEPTH} levels deep") from None
     return data, _Marks(root)
 
 

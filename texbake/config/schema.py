@@ -18,7 +18,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
-from texbake.config.base import StrictModel
+from texbake.config.base import Direction, Seed, StrictModel
 from texbake.config.lights import Light
 from texbake.config.textures import TextureNode, Value
 from texbake.rotation import euler_xyz
@@ -227,11 +227,19 @@ class PlanarSpec(StrictModel):
     offset: tuple[float, float] = (0.0, 0.0)
     """Added to (u, v)."""
 
+    @model_validator(mode="after")
+    def _frame(self) -> PlanarSpec:
+        if self.axes is not None and abs(np.linalg.det(np.array(self.axes))) < 1e-12:
+            raise ValueError("axes are linearly dependent (the frame is singular)")
+        if 0.0 in self.scale:
+            raise ValueError("scale must not be 0")
+        return self
+
 
 class CylindricalSpec(StrictModel):
     """Cylindrical projection: u = alpha phi / 2 pi + offset_u, v = z / height + offset_v."""
 
-    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    axis: Direction = (0.0, 0.0, 1.0)
     """The cylinder's axis."""
 
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -253,7 +261,7 @@ class SphericalSpec(StrictModel):
     center: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Center of the sphere."""
 
-    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    up: Direction = (0.0, 0.0, 1.0)
     """Direction of the north pole."""
 
 
@@ -266,7 +274,7 @@ class ProjectiveSpec(StrictModel):
     target: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Point it looks at."""
 
-    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    up: Direction = (0.0, 1.0, 0.0)
     """Up direction of the image."""
 
     fov: float = Field(default=45.0, gt=0, lt=180)
@@ -277,6 +285,15 @@ class ProjectiveSpec(StrictModel):
 
     aspect: float = Field(default=1.0, gt=0)
     """Image width / height."""
+
+    @model_validator(mode="after")
+    def _frame(self) -> ProjectiveSpec:
+        view = np.subtract(self.target, self.position)
+        if np.linalg.norm(view) < 1e-12:
+            raise ValueError("position and target are the same point: the projector has no view direction")
+        if np.linalg.norm(np.cross(view, self.up)) < 1e-9 * np.linalg.norm(view) * np.linalg.norm(self.up):
+            raise ValueError("up is parallel to the view direction (target - position): the image has no up")
+        return self
 
 
 class UVSpec(StrictModel):
@@ -440,7 +457,7 @@ class AOMap(MapOutput, Transfer):
     sampler: Literal["sobol", "random"] = "sobol"
     """Hemisphere sample pattern: scrambled Sobol' (low discrepancy) or independent random points."""
 
-    seed: int = 0
+    seed: Seed = 0
     """Seed of the sample pattern and of each texel's rotation of it."""
 
     bent_normal: str | None = None
@@ -481,7 +498,7 @@ class LightmapMap(MapOutput):
     denoise: bool = False
     """Denoise with Intel Open Image Denoise (PyPI pyoidn) when installed, guided by albedo and normal."""
 
-    seed: int = 0
+    seed: Seed = 0
     """Seed of the paths' random numbers."""
 
 
@@ -525,7 +542,7 @@ class ThicknessMap(MapOutput):
     max_distance: float | None = Field(default=None, gt=0)
     """Distance that maps to 1 (and what a ray that escapes counts as); default: the scene diagonal / 4."""
 
-    seed: int = 0
+    seed: Seed = 0
     """Seed of the sample pattern."""
 
 

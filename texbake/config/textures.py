@@ -15,7 +15,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field
 
-from texbake.config.base import StrictModel
+from texbake.config.base import Seed, StrictModel
 
 Color = tuple[float, float, float]
 Vector = Union[float, tuple[float, float], tuple[float, float, float]]
@@ -55,7 +55,7 @@ class NodeBase(StrictModel):
 class NoiseParams(StrictModel):
     """Keys every noise-based node has."""
 
-    seed: int = 0
+    seed: Seed = 0
     """Permutes the noise's lattice table; 0 is Ken Perlin's own table."""
 
     time: float = 0.0
@@ -482,15 +482,17 @@ for _model in list(globals().values()):
 def walk(node: StrictModel, loc: tuple[str | int, ...] = ()):
     """Yield (loc, item) for `node`, every node nested in it, and every texture name it refers to.
 
-    Items are node models or `str` names; `loc` is the key path below `node`.
+    Items are node models or `str` names; `loc` is the key path below `node`. A string is a texture
+    name only where the schema says a texture may stand (a `Value`), never in an enum or a path.
     """
     yield loc, node
-    for key in type(node).model_fields:
-        yield from _walk_value(getattr(node, key), loc + (key,))
+    for key, field in type(node).model_fields.items():
+        if _takes_node(field.annotation):
+            yield from _walk_value(getattr(node, key), loc + (key,))
 
 
 def _walk_value(value: object, loc: tuple[str | int, ...]):
-    if isinstance(value, str) and loc and loc[-1] not in _STRING_KEYS:
+    if isinstance(value, str):
         yield loc, value
     elif isinstance(value, NodeBase):
         yield from walk(value, loc)
@@ -499,5 +501,16 @@ def _walk_value(value: object, loc: tuple[str | int, ...]):
             yield from _walk_value(item, loc + (i,))
 
 
-# String-valued keys that are not texture names.
-_STRING_KEYS = {"type", "coords", "uv_set", "path", "colorspace", "filter", "sample_centers", "wrap", "mipmap", "basis", "interpolation"}
+def _takes_node(tp: object) -> bool:
+    """True if a field of type `tp` can hold a texture node (and so a node's name)."""
+    import types
+    import typing
+
+    if isinstance(tp, type):
+        return issubclass(tp, NodeBase)
+    origin = typing.get_origin(tp)
+    if origin is typing.Literal:
+        return False
+    return any(_takes_node(arg) for arg in typing.get_args(tp) if arg is not Ellipsis) if origin or isinstance(
+        tp, types.UnionType
+    ) else False
