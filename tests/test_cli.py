@@ -168,10 +168,10 @@ def test_memory_estimate_refuses_before_work(tmp_path, write_config, monkeypatch
     )
     import texbake.pipeline.run as run_mod
 
-    monkeypatch.setattr(run_mod, "_available_memory", lambda: 8 << 30)
+    monkeypatch.setattr(run_mod, "available_memory", lambda: 8 << 30)
     result = CliRunner().invoke(cli, ["validate", str(config)])
     assert result.exit_code == 2
-    assert "bake.resolution: 16384x16384 needs about 30.0 GiB, this machine has 8.0 GiB" in result.output
+    assert "bake.resolution: 16384x16384 (supersample 1) needs about 30.0 GiB, this process may use 8.0 GiB" in result.output
 
 
 def test_validate_and_schema():
@@ -263,7 +263,7 @@ def test_second_uv_set_keeps_the_input_uvs(tmp_path, write_config):
     np.testing.assert_allclose(mesh.visual.uv.max(axis=0), [0.5, 0.5], atol=1e-6)  # the input set is TEXCOORD_0
 
 
-def test_unwritable_output_is_a_one_line_job_error(tmp_path, write_config):
+def test_unwritable_output_is_refused_before_work(tmp_path, write_config):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     config = write_config(
@@ -275,8 +275,10 @@ def test_unwritable_output_is_a_one_line_job_error(tmp_path, write_config):
           maps: [{{type: normal, output: "{blocker}/n.png"}}]
         """
     )
-    proc = run("bake", str(config))
-    assert proc.returncode == 1 and proc.stderr.count("\n") == 1 and "cannot write here" in proc.stderr
+    for command in ("validate", "bake"):
+        proc = run(command, str(config), "--allow-outside")
+        assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+        assert f"bake.maps[0].output: {blocker}/n.png: {blocker} is a file, not a folder" in proc.stderr
 
 
 def test_bad_option_values_are_usage_errors(tmp_path):

@@ -13,19 +13,31 @@ from texbake.cli.unwrap import unwrap
 from texbake.cli.validate import validate
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group; `--debug` is accepted anywhere before `--` (after the subcommand too)."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        end = args.index("--") if "--" in args else len(args)
+        if "--debug" in args[:end]:
+            args = ["--debug"] + [a for a in args[:end] if a != "--debug"] + args[end:]
+        return super().parse_args(ctx, args)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="texbake")
-@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+@click.option("--debug", is_flag=True, help="Show tracebacks and library warnings (anywhere on the line).")
 def cli(debug: bool) -> None:
     """Texture baking for game-asset and VFX pipelines.
 
-    Exit codes: 0 success, 1 a job failed, 2 bad usage or config.
+    Exit codes: 0 success, 1 a job failed, 2 bad usage or config, 128+N stopped by signal N.
     """
+    from texbake.cli.options import install_signal_handlers, quiet_libraries
+
+    install_signal_handlers()
+    if not debug:
+        quiet_libraries()
 
 
-cli.add_command(bake)
-cli.add_command(validate)
-cli.add_command(info)
-cli.add_command(schema)
-cli.add_command(texture)
-cli.add_command(unwrap)
+for _command in (bake, validate, info, schema, texture, unwrap):
+    cli.add_command(_command)
+

@@ -9,6 +9,8 @@ from typing import Any, Callable
 
 import click
 
+from texbake.process import Stopped as _Stopped
+
 json_option = click.option("--json", "as_json", is_flag=True, help="Print a machine-readable JSON summary on stdout.")
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 out_option = click.option(
@@ -18,6 +20,9 @@ out_option = click.option(
     type=click.Path(file_okay=False, path_type=str),
     default=None,
     help="Folder that output paths are relative to (default: the config's folder).",
+)
+allow_outside_option = click.option(
+    "--allow-outside", is_flag=True, help="Let outputs lie outside the output folder (../ or absolute paths)."
 )
 threads_option = click.option(
     "--threads", "-j", type=click.IntRange(min=1), default=None, help="Worker threads (default: all cores)."
@@ -30,6 +35,37 @@ def set_threads(threads: int | None) -> None:
         import numba
 
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+
+def install_signal_handlers() -> None:
+    """SIGINT, SIGTERM and SIGHUP stop texbake the same way: children killed at once, then the
+    stack unwinds (temporary files removed, nothing half-written), exit 128 + signal."""
+    import signal
+
+    def stop(signum: int, frame: object) -> None:
+        from texbake.process import stop_children
+
+        stop_children()
+        raise Interrupted(signum)
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, stop)
+
+
+class Interrupted(KeyboardInterrupt):
+    """A stop signal arrived (a KeyboardInterrupt, so code that lets Ctrl-C through lets it through)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def quiet_libraries() -> None:
+    """Library chatter (numpy's RuntimeWarnings and other Python warnings) stays off the user's
+    terminal: texbake reports what matters itself, in one line each."""
+    import warnings
+
+    warnings.simplefilter("ignore")
 
 
 def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -53,9 +89,21 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             # The reader went away (`texbake ... | head`): nothing more to say to it.
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             sys.exit(1)
-        except KeyboardInterrupt:
-            click.echo("texbake: interrupted; no output was written", err=True)
-            sys.exit(130)
+        except (KeyboardInterrupt, _Stopped) as exc:
+            import signal
+
+            signum = getattr(exc, "signum", signal.SIGINT)
+            click.echo(f"texbake: stopped by {signal.Signals(signum).name}; no output was written", err=True)
+            sys.exit(128 + signum)
+        except MemoryError:
+            click.echo("texbake: error: out of memory (lower bake.resolution, supersample or samples)", err=True)
+            sys.exit(1)
+        except OSError as exc:
+            if debug:
+                raise
+            where = f"{exc.filename}: " if exc.filename else ""
+            click.echo(f"texbake: error: {where}{exc.strerror or exc}", err=True)
+            sys.exit(1)
         except Exception as exc:  # noqa: BLE001 - last line of defence for the user
             if debug:
                 raise

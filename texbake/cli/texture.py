@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
+from typing import Any
 
 import click
 
@@ -58,14 +60,11 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
     `render: NAME`. Color (3/4-channel) results written to 8/16-bit files are
     sRGB-encoded; one-channel results are written as data.
     """
-    from pathlib import Path
-
-    from texbake._version import __version__
     from texbake.config.loader import load_texture_file
     from texbake.errors import ConfigError
-    from texbake.io.color import LINEAR, SRGB, convert
-    from texbake.io.images import INTEGER_TYPES, write_image
-    from texbake.textures.render import render as render_texture
+    from texbake.io.atomic import OutputSet
+    from texbake.io.formats import OUTPUT_IMAGE_EXTENSIONS
+    from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
     width, height = _size(size)
@@ -74,25 +73,44 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
         raise ConfigError(f"--output '{output}': a frame range needs {{frame}} in the name")
     tex = load_texture_file(spec)
     kind = pixel_type or ("half" if output.lower().endswith(".exr") else "uint8")
-    written = []
+    names = []
     for frame in frame_list:
-        time = 0.0 if frame is None else frame / fps
         try:
             name = output.format(frame=frame if frame is not None else 0)
-        except (KeyError, IndexError, ValueError) as exc:
+        except (KeyError, IndexError, ValueError, AttributeError) as exc:
             raise ConfigError(f"--output '{output}': bad placeholder ({exc}); only {{frame}} is known") from None
-        image = render_texture(tex.node, width, height, named=tex.named, base_dir=tex.base_dir, time=time)
-        colorspace = None
-        if image.shape[2] >= 3 and not data:
-            colorspace = SRGB if kind in INTEGER_TYPES else LINEAR
-            image = convert(image, LINEAR, colorspace)
-        write_image(Path(name), image, pixel_type=kind, compression="zip" if name.lower().endswith(".exr") else None,
-                    colorspace=colorspace, metadata={"Software": f"texbake {__version__}"})  # fmt: skip
-        written.append({"path": name, "frame": frame, "width": width, "height": height, "channels": image.shape[2]})
-        if not quiet and not as_json:
-            click.echo(f"{name}: {width}x{height}x{image.shape[2]} {kind}")
+        check_command_output("--output", name, [spec, *tex.image_paths()], OUTPUT_IMAGE_EXTENSIONS)
+        names.append(name)
+    if kind in ("half", "float") and any(n.lower().endswith(".png") for n in names):
+        raise ConfigError(f"--pixel-type {kind}: PNG stores uint8 or uint16 pixels")
+    written = []
+    with OutputSet() as outputs:
+        for frame, name in zip(frame_list, names):
+            written.append(_render_frame(tex, frame, fps, name, outputs.path(name), width, height, kind, data))
+            if not quiet and not as_json:
+                click.echo(f"{name}: {width}x{height}x{written[-1]['channels']} {kind}")
     if as_json:
         click.echo(json.dumps(written, indent=2))
+
+
+def _render_frame(
+    tex: Any, frame: int | None, fps: float, name: str, tmp: Path, width: int, height: int, kind: str, data: bool
+) -> dict[str, Any]:
+    """Render one frame of a texture file into `tmp` (the temporary path of `name`)."""
+    from texbake._version import __version__
+    from texbake.io.color import LINEAR, SRGB, convert
+    from texbake.io.images import INTEGER_TYPES, write_image
+    from texbake.textures.render import render as render_texture
+
+    time = 0.0 if frame is None else frame / fps
+    image = render_texture(tex.node, width, height, named=tex.named, base_dir=tex.base_dir, time=time)
+    colorspace = None
+    if image.shape[2] >= 3 and not data:
+        colorspace = SRGB if kind in INTEGER_TYPES else LINEAR
+        image = convert(image, LINEAR, colorspace)
+    write_image(tmp, image, pixel_type=kind, compression="zip" if name.lower().endswith(".exr") else None,
+                colorspace=colorspace, metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+    return {"path": name, "frame": frame, "width": width, "height": height, "channels": image.shape[2]}
 
 
 @texture.command()
@@ -104,27 +122,30 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
 @handle_errors
 def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads: int | None) -> None:
     """Render each texture in SPECS and lay them out, labelled, on one contact sheet."""
-    from pathlib import Path
-
     import numpy as np
 
     from texbake._version import __version__
     from texbake.config.loader import load_texture_file
     from texbake.io.color import LINEAR, SRGB, convert
     from texbake.io.images import write_image
+    from texbake.io.atomic import OutputSet
+    from texbake.pipeline.plan import check_command_output
     from texbake.textures.render import contact_sheet
     from texbake.textures.render import render as render_texture
 
     set_threads(threads)
+    texs = [load_texture_file(spec) for spec in specs]
+    reads = [str(p) for spec, tex in zip(specs, texs) for p in (spec, *tex.image_paths())]
+    target = check_command_output("--output", output, reads, (".png",))
     tiles = []
-    for spec in specs:
-        tex = load_texture_file(spec)
+    for spec, tex in zip(specs, texs):
         image = render_texture(tex.node, size, size, named=tex.named, base_dir=tex.base_dir)
         if image.shape[2] < 3:  # scalar: show as gray data
             image = np.repeat(np.clip(image[..., :1], 0, 1), 3, axis=2)
         else:
             image = np.clip(convert(image[..., :3], LINEAR, SRGB), 0, 1)
         tiles.append((Path(spec).stem, image))
-    write_image(Path(output), contact_sheet(tiles, columns), pixel_type="uint8", colorspace=SRGB,
-                metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+    with OutputSet() as outputs:
+        write_image(outputs.path(target), contact_sheet(tiles, columns), pixel_type="uint8", colorspace=SRGB,
+                    metadata={"Software": f"texbake {__version__}"})  # fmt: skip
     click.echo(f"{output}: {len(tiles)} textures")

@@ -30,17 +30,22 @@ def unwrap(mesh: str, output: str, method: str, preset: str | None, resolution: 
     keys to set them.
     """
     import time
-    from pathlib import Path
 
     from texbake.config.schema import UVSpec
+    from texbake.config.loader import padding_problem
     from texbake.errors import ConfigError
+    from texbake.io.atomic import OutputSet
+    from texbake.io.formats import OUTPUT_IMAGE_EXTENSIONS
     from texbake.io.meshes import load_mesh, write_layout_mesh
+    from texbake.pipeline.plan import check_command_output
     from texbake.uv import make_layout
     from texbake.uv.metrics import layout_metrics
 
-    out = Path(output)
-    if out.suffix.lower() not in (".obj", ".glb", ".ply"):
-        raise ConfigError(f"--output '{output}': unsupported mesh format (valid: .obj, .glb, .ply)")
+    problem = padding_problem(padding, resolution)
+    if problem:
+        raise ConfigError(f"--padding {padding}: {problem}")
+    out = check_command_output("--output", output, [mesh], (".obj", ".glb", ".ply"))
+    preview_path = check_command_output("--preview", preview, [mesh, output], OUTPUT_IMAGE_EXTENSIONS) if preview else None
     warnings: list[str] = []
     source = load_mesh(mesh)
     start = time.perf_counter()
@@ -48,13 +53,16 @@ def unwrap(mesh: str, output: str, method: str, preset: str | None, resolution: 
     layout = make_layout(source, spec, resolution, warn=warnings.append)
     seconds = time.perf_counter() - start
     metrics = layout_metrics(source, layout, resolution)
-    write_layout_mesh(out, source, layout)
-    if preview:
-        from texbake.io.color import SRGB
-        from texbake.io.images import write_image
-        from texbake.uv.preview import layout_preview
+    # The mesh and its preview are one set: both appear, or neither.
+    with OutputSet() as outputs:
+        write_layout_mesh(outputs.path(out), source, layout)
+        if preview_path:
+            from texbake.io.color import SRGB
+            from texbake.io.images import write_image
+            from texbake.uv.preview import layout_preview
 
-        write_image(Path(preview), layout_preview(source, layout, min(resolution, 2048)), pixel_type="uint8", colorspace=SRGB)
+            picture = layout_preview(source, layout, min(resolution, 2048))
+            write_image(outputs.path(preview_path), picture, pixel_type="uint8", colorspace=SRGB)
     report = {"mesh": mesh, "output": output, "method": layout.method, "seconds": seconds, **metrics.to_dict(),
               "warnings": warnings}  # fmt: skip
     if as_json:

@@ -15,7 +15,7 @@ import re
 import string
 import types
 import typing
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -54,10 +54,15 @@ class LoadedJob:
     path: Path
     base_dir: Path
     config_hash: str
+    marks: _Marks | None = field(default=None, compare=False, repr=False)
 
     def resolve(self, relative: str) -> Path:
         """An input path from the config, made absolute."""
         return (self.base_dir / relative).resolve()
+
+    def where(self, loc: Loc) -> str:
+        """`file:line:column` of the config key at `loc` (the file alone for a job built from a dict)."""
+        return _where(self.path, self.marks.node_at(loc)[0] if self.marks else None)
 
 
 class TextureFile(StrictModel):
@@ -377,13 +382,39 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             elif path in outputs:
                 errors.append((loc, f"bake.maps[{outputs[path]}] writes the same file"))
             outputs.setdefault(path, i)
+    if job.bake.mesh_output:
+        problem = template_problem(job.bake.mesh_output)
+        if problem is None and baked_meshes > 1 and "{mesh" not in job.bake.mesh_output:
+            problem = "several meshes need '{mesh}' in the mesh output name"
+        if problem:
+            errors.append((("bake", "mesh_output"), problem))
+    problem = padding_problem(job.uv.padding, min(job.bake.resolution)) if job.uv.mode in ("unwrap", "box") else None
+    if problem:
+        errors.append((("uv", "padding"), problem))
+    if job.color.config is not None and not (base_dir / job.color.config).is_file():
+        errors.append((("color", "config"), f"file not found: {job.color.config}"))
     return errors
 
 
-def _output_problem(path: str, pixel_type: str | None, several_meshes: bool, formatter: string.Formatter) -> str | None:
-    """What is wrong with an output path template, if anything."""
+def padding_problem(padding: int, resolution: int) -> str | None:
+    """Why `padding` texels between charts cannot fit a `resolution`-texel map, or None.
+
+    Packing needs room for charts between the gaps: padding may be at most a quarter of the side.
+    """
+    if padding * 4 > resolution:
+        return (f"{padding} texels between charts cannot fit in a {resolution}-texel map"
+                f" (at most {resolution // 4} at this resolution)")  # fmt: skip
+    return None
+
+
+def template_problem(path: str) -> str | None:
+    """What is wrong with the placeholders of an output path template, if anything.
+
+    The template is filled with values of the real types, so a format spec that cannot apply
+    (`{mesh:d}`, `{width:s}`) is found here, not after baking.
+    """
     try:
-        fields = [f for _, f, _, _ in formatter.parse(path) if f is not None]
+        fields = [f for _, f, _, _ in string.Formatter().parse(path) if f is not None]
     except ValueError as exc:
         return f"bad placeholder in '{path}': {exc}"
     bad = [f for f in fields if f not in OUTPUT_FIELDS]
@@ -392,6 +423,21 @@ def _output_problem(path: str, pixel_type: str | None, several_meshes: bool, for
             f"unknown placeholder '{{{bad[0]}}}'{_suggest(bad[0], OUTPUT_FIELDS)}"
             f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})"
         )
+    try:
+        filled = path.format(mesh="mesh", type="albedo", width=1024, height=1024, config="job")
+    except (ValueError, KeyError, IndexError, AttributeError) as exc:
+        return f"bad placeholder in '{path}': {exc}"
+    if not filled.strip() or Path(filled).name in ("", ".", ".."):
+        return f"'{path}' names no file"
+    return None
+
+
+def _output_problem(path: str, pixel_type: str | None, several_meshes: bool, formatter: string.Formatter) -> str | None:
+    """What is wrong with an output path template, if anything."""
+    problem = template_problem(path)
+    if problem:
+        return problem
+    fields = [f for _, f, _, _ in formatter.parse(path) if f is not None]
     ext = Path(path).suffix.lower()
     if ext not in OUTPUT_IMAGE_EXTENSIONS:
         return f"unsupported image format '{ext}' (valid: {', '.join(OUTPUT_IMAGE_EXTENSIONS)})"
@@ -527,7 +573,11 @@ def load_job(path: str | Path) -> LoadedJob:
     job = _validate(Job, data, file, marks)
     base_dir = file.resolve().parent
     _raise_first(file, marks, _semantic_errors(job, base_dir))
-    return LoadedJob(spec=job, path=file, base_dir=base_dir, config_hash=config_hash(job))
+    digest = config_hash(job)
+    if job.color.config is not None:
+        # The OCIO config is read relative to the config file, like every other input.
+        job = job.model_copy(update={"color": job.color.model_copy(update={"config": str(base_dir / job.color.config)})})
+    return LoadedJob(spec=job, path=file, base_dir=base_dir, config_hash=digest, marks=marks)
 
 
 @dataclass(frozen=True)
@@ -538,6 +588,10 @@ class LoadedTexture:
     named: dict[str, Any]
     path: Path
     base_dir: Path
+
+    def image_paths(self) -> list[Path]:
+        """Every image file the texture reads."""
+        return [self.base_dir / item.path for node in self.named.values() for _, item in walk(node) if isinstance(item, Image)]
 
 
 def load_texture_file(path: str | Path) -> LoadedTexture:

@@ -136,6 +136,8 @@ class MeshSpec(StrictModel):
     def _one_source(self) -> MeshSpec:
         if (self.path is None) == (self.primitive is None):
             raise ValueError("give exactly one of 'path' or 'primitive'")
+        if self.name is not None and set(self.name) == {"."}:
+            raise ValueError(f"name {self.name!r} is not a name (it would point at a folder in output paths)")
         return self
 
     @property

@@ -441,6 +441,10 @@ class Image(NodeBase):
     colorspace: str | None = None
     """OCIO color space of the file; default: sRGB for 8/16-bit integer files, linear for float files."""
 
+    channels: tuple[str, ...] | None = Field(default=None, min_length=1, max_length=4)
+    """Channels to use, by name (`[R, G, B]`, `[diffuse.R, diffuse.G, diffuse.B]`): 1 is gray, 2 gray + alpha,
+    3 RGB, 4 RGBA. Default: all of a 1-4 channel file; of more, R, G, B (and A) by name, else the first four."""
+
     filter: Literal["nearest", "bilinear", "bicubic", "bspline"] = "bilinear"
     """Reconstruction: bicubic is the interpolating Catmull-Rom cubic, bspline the smoother cubic B-spline."""
 

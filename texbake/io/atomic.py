@@ -1,7 +1,9 @@
-"""Atomic file writes: a temporary file in the target folder, renamed into place.
+"""Atomic file writes: temporary files in the target folders, renamed into place together.
 
-A failed or interrupted write leaves no partial file under the final name,
-and never touches a file that already exists there until the rename.
+Writers (images, meshes) write to whatever path they are given; this module
+decides what that path is. A failed or interrupted job leaves no partial file
+under a final name, no temporary file, no folder it made, and the files that
+were there before it untouched.
 """
 
 from __future__ import annotations
@@ -12,31 +14,120 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
-from texbake.errors import JobError
+from texbake.errors import JobError, TexbakeError
+
+
+class OutputSet:
+    """Files of one job, written to temporary names and renamed together.
+
+    Use as a context manager: `path(final)` gives the temporary path to write;
+    on a clean exit every file is renamed into place (all or none: a failed
+    rename puts back what was there), on an exception every temporary file and
+    every folder the set made is removed, and a TexbakeError's message names
+    the final paths, not the temporary ones.
+    """
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+        self._made_dirs: list[Path] = []
+
+    def path(self, final: str | Path) -> Path:
+        """A temporary path beside `final` (same extension) to write it to."""
+        target = Path(final)
+        try:
+            self._make_parents(target.parent)
+            fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+        except OSError as exc:
+            raise JobError(f"{target}: cannot write here: {exc.strerror or exc}") from None
+        os.close(fd)
+        self._pending.append((Path(name), target))
+        return Path(name)
+
+    def _make_parents(self, folder: Path) -> None:
+        missing = []
+        while not folder.exists() and folder.parent != folder:
+            missing.append(folder)
+            folder = folder.parent
+        for d in reversed(missing):
+            d.mkdir()
+            self._made_dirs.append(d)
+
+    @property
+    def finals(self) -> list[Path]:
+        """Final paths, in the order they were asked for."""
+        return [final for _, final in self._pending]
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, exc_type: object, exc: BaseException | None, tb: object) -> None:
+        try:
+            if exc is None:
+                self._commit()
+        except BaseException as failed:
+            self._discard()
+            raise self._renamed(failed) from None
+        if exc is not None:
+            self._discard()
+            if isinstance(exc, (TexbakeError, OSError)):
+                raise self._renamed(exc) from None
+
+    def _commit(self) -> None:
+        """Rename every file into place; on a failure, undo the renames done so far."""
+        for _, final in self._pending:
+            if final.is_dir():
+                raise JobError(f"{final}: is a directory")
+        mode = 0o666 & ~_umask()
+        placed: list[tuple[Path, Path | None]] = []  # (final, backup of the file it replaced)
+        try:
+            for tmp, final in self._pending:
+                os.chmod(tmp, mode)
+                backup = None
+                if final.exists():
+                    backup = final.with_name(f".{final.name}.{os.getpid()}.bak")
+                    os.replace(final, backup)
+                placed.append((final, backup))
+                os.replace(tmp, final)
+        except BaseException:
+            for final, backup in reversed(placed):
+                with contextlib.suppress(OSError):
+                    if backup is not None:
+                        os.replace(backup, final)
+                    elif final.exists():
+                        final.unlink()
+            raise
+        for _, backup in placed:
+            if backup is not None:
+                with contextlib.suppress(OSError):
+                    backup.unlink()
+
+    def _discard(self) -> None:
+        for tmp, _ in self._pending:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        for d in reversed(self._made_dirs):
+            with contextlib.suppress(OSError):
+                d.rmdir()  # only if empty
+
+    def _renamed(self, exc: BaseException) -> BaseException:
+        """`exc` with temporary names replaced by final ones (an OSError becomes a JobError)."""
+        if isinstance(exc, OSError):
+            name = Path(exc.filename) if exc.filename else None
+            final = next((f for t, f in self._pending if t == name), name)
+            return JobError(f"{final or 'output'}: cannot write: {exc.strerror or exc}")
+        if isinstance(exc, TexbakeError) and exc.args:
+            message = str(exc.args[0])
+            for tmp, final in self._pending:
+                message = message.replace(str(tmp), str(final))
+            exc.args = (message, *exc.args[1:])
+        return exc
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside `path`; rename it onto `path` on success.
-
-    The temporary name keeps the extension, so writers that choose the format
-    by extension (OpenImageIO, trimesh) write the right one.
-    """
-    final = Path(path)
-    try:
-        final.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=f".tmp{final.suffix}", dir=final.parent)
-    except OSError as exc:
-        raise JobError(f"{final}: cannot write here: {exc.strerror or exc}") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, final)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    """Yield a temporary path beside `path`; rename it onto `path` on success (a set of one)."""
+    with OutputSet() as outputs:
+        yield outputs.path(path)
 
 
 def _umask() -> int:
@@ -50,50 +141,3 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     """Write `data` to `path` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
-
-
-def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write `text` (UTF-8) to `path` atomically."""
-    write_bytes_atomic(path, text.encode("utf-8"))
-
-
-class OutputSet:
-    """Files of one job, written to temporary names and renamed together.
-
-    Use as a context manager: `path(final)` gives the temporary path to write;
-    on a clean exit every file is renamed into place, on an exception every
-    temporary file is removed, so a failed job leaves nothing behind.
-    """
-
-    def __init__(self) -> None:
-        self._pending: list[tuple[Path, Path]] = []
-
-    def path(self, final: str | Path) -> Path:
-        """A temporary path beside `final` (same extension) to write it to."""
-        target = Path(final)
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
-        except OSError as exc:
-            raise JobError(f"{target}: cannot write here: {exc.strerror or exc}") from None
-        os.close(fd)
-        self._pending.append((Path(name), target))
-        return Path(name)
-
-    @property
-    def finals(self) -> list[Path]:
-        """Final paths, in the order they were asked for."""
-        return [final for _, final in self._pending]
-
-    def __enter__(self) -> OutputSet:
-        return self
-
-    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
-        if exc_type is None:
-            mode = 0o666 & ~_umask()
-            for tmp, final in self._pending:
-                os.chmod(tmp, mode)
-                os.replace(tmp, final)
-        for tmp, _ in self._pending:
-            if tmp.exists():
-                tmp.unlink()

@@ -29,13 +29,28 @@ def _config(source: str) -> Any:
         if source == BUILTIN_CONFIG:
             return ocio.Config.CreateFromBuiltinConfig("default")
         return ocio.Config.CreateFromFile(source)
-    except ocio.Exception as exc:
-        raise ConfigError(f"cannot load OCIO config '{source}': {exc}") from None
+    except (ocio.Exception, UnicodeDecodeError, OSError) as exc:
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"{source}: cannot load OCIO config: {detail}") from None
 
 
 def config_source(path: str | None = None) -> str:
     """The OCIO config to use: `path`, else `$OCIO`, else the built-in one."""
     return path or os.environ.get("OCIO") or BUILTIN_CONFIG
+
+
+def colorspace_problem(name: str, config: str | None = None) -> str | None:
+    """Why `name` is not a color space (or alias) of the OCIO config, or None; the config must load."""
+    source = config_source(config)
+    cfg = _config(source)
+    if cfg.getColorSpace(name) is not None:
+        return None
+    names = [cs.getName() for cs in cfg.getColorSpaces()]
+    import difflib
+
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.5)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return f"unknown color space '{name}'{hint} (known: {', '.join(names)})"
 
 
 @functools.lru_cache(maxsize=64)

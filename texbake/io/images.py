@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from texbake.errors import InputError, JobError
-from texbake.io.atomic import atomic_path
 
 # Pixel type names in the config -> OIIO type names.
 _OIIO_TYPES = {"uint8": "uint8", "uint16": "uint16", "half": "half", "float": "float"}
@@ -132,7 +131,7 @@ def write_image(
     colorspace: str | None = None,
     metadata: dict[str, str] | None = None,
 ) -> None:
-    """Write an image atomically; OIIO converts float pixels to the stored type.
+    """Write an image file; OIIO converts float pixels to the stored type (atomicity: texbake.io.atomic).
 
     Parameters
     ----------
@@ -163,19 +162,16 @@ def write_image(
     spec.attribute("DateTime", "")
     for key, value in (metadata or {}).items():
         spec.attribute(key, value)
-    try:
-        with atomic_path(p) as tmp:
-            out = oiio.ImageOutput.create(str(tmp))
-            if out is None:
-                raise JobError(f"{p}: no image writer for this format: {oiio.geterror()}")
-            if not out.open(str(tmp), spec):
-                raise JobError(f"{p}: cannot write image: {out.geterror()}")
-            ok = out.write_image(data)
-            ok = out.close() and ok
-            if not ok:
-                raise JobError(f"{p}: cannot write image: {out.geterror()}")
-    except OSError as exc:
-        raise JobError(f"{p}: cannot write image: {exc}") from None
+    out = oiio.ImageOutput.create(str(p))
+    if out is None:
+        oiio.geterror()  # clear OIIO's global error: it names no more than the extension
+        raise JobError(f"{p}: no image writer for '{p.suffix}' files")
+    if not out.open(str(p), spec):
+        raise JobError(f"{p}: cannot write image: {out.geterror()}")
+    ok = out.write_image(data)
+    ok = out.close() and ok
+    if not ok:
+        raise JobError(f"{p}: cannot write image: {out.geterror()}")
 
 
 def downsample_half(pixels: np.ndarray) -> np.ndarray:

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from texbake.errors import InputError, JobError
-from texbake.io.atomic import write_bytes_atomic, write_text_atomic
 from texbake.io.formats import MESH_EXTENSIONS
 from texbake.io.mesh_parts import Labels, merge_scene, obj_in_file_order
 
@@ -107,6 +106,8 @@ def _quads_in_file_order(faces: np.ndarray) -> np.ndarray:
     return np.stack([first, second], axis=1).reshape(-1, 3)
 
 
+# Largest vertex coordinate accepted: beyond it, extents and ray offsets lose all precision.
+MAX_COORDINATE = 1e12
 # Copies of a vertex (split at UV seams) whose normals differ by less than this are smoothed together.
 SEAM_SMOOTHING_ANGLE = 60.0
 # Copies whose normals differ by no more than this per component already agree.
@@ -176,7 +177,10 @@ def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = 
     if faces.size == 0 or positions.size == 0:
         raise InputError(f"{where}: mesh has no triangles")
     if not np.isfinite(positions).all():
-        raise InputError(f"{where}: mesh has non-finite vertex positions")
+        raise InputError(f"{where}: mesh has non-finite vertex positions (NaN or infinity)")
+    reach = float(np.abs(positions).max())
+    if reach > MAX_COORDINATE:
+        raise InputError(f"{where}: vertex coordinates reach {reach:.3g}, beyond {MAX_COORDINATE:.0e} (units gone wrong?)")
     if faces.min() < 0 or faces.max() >= len(positions):
         raise InputError(f"{where}: face indices out of range")
     normals = np.asarray(tm.vertex_normals, dtype=np.float64)
@@ -301,7 +305,7 @@ def write_obj(
     mtl_name: str | None = None,
     mtl_path: str | Path | None = None,
 ) -> None:
-    """Write OBJ (+ MTL when `texture` is given) atomically.
+    """Write OBJ (+ MTL when `texture` is given).
 
     Parameters
     ----------
@@ -336,8 +340,8 @@ def write_obj(
     np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
     if texture is not None:
         mtl = f"# written by texbake\nnewmtl baked\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture}\n"
-        write_text_atomic(mtl_path or p.with_suffix(".mtl"), mtl)
-    write_text_atomic(p, out.getvalue())
+        _write(mtl_path or p.with_suffix(".mtl"), mtl.encode("utf-8"))
+    _write(p, out.getvalue().encode("utf-8"))
 
 
 def write_glb(
@@ -351,7 +355,7 @@ def write_glb(
     normal_rgb8: np.ndarray | None = None,
     tangents: np.ndarray | None = None,
 ) -> None:
-    """Write a binary glTF atomically, with the albedo (and a tangent-space normal map) embedded as PNG.
+    """Write a binary glTF, with the albedo (and a tangent-space normal map) embedded as PNG.
 
     Parameters
     ----------
@@ -404,7 +408,15 @@ def write_glb(
         data = _rename_glb_attribute(data, "_TEXCOORD_1", "TEXCOORD_1", texture_set=1)
     if tangents is not None:
         data = _rename_glb_attribute(data, "_TANGENT", "TANGENT")
-    write_bytes_atomic(path, data)
+    _write(path, data)
+
+
+def _write(path: str | Path, data: bytes) -> None:
+    """Write a file as it is (atomicity is the caller's: texbake.io.atomic)."""
+    try:
+        Path(path).write_bytes(data)
+    except OSError as exc:
+        raise JobError(f"{path}: cannot write: {exc.strerror or exc}") from None
 
 
 def _rename_glb_attribute(glb: bytes, old: str, new: str, texture_set: int | None = None) -> bytes:
@@ -436,7 +448,7 @@ def _rename_glb_attribute(glb: bytes, old: str, new: str, texture_set: int | Non
 
 
 def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
-    """A mesh with a UV layout (vertices split at its seams), as OBJ, GLB or PLY, atomically."""
+    """A mesh with a UV layout (vertices split at its seams), as OBJ, GLB or PLY."""
     import trimesh
 
     positions = mesh.positions[layout.vertex_map]
@@ -450,4 +462,4 @@ def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
     else:
         tm = trimesh.Trimesh(vertices=positions, faces=layout.faces, vertex_normals=normals,
                              visual=trimesh.visual.TextureVisuals(uv=layout.uv), process=False)  # fmt: skip
-        write_bytes_atomic(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))
+        _write(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))

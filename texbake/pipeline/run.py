@@ -99,30 +99,57 @@ class _Timer:
         self.seconds[self.name] = self.seconds.get(self.name, 0.0) + time.perf_counter() - self.start
 
 
-def _available_memory() -> int:
+def available_memory() -> int:
+    """Bytes this process may use: the least of physical memory, its address-space limit (RLIMIT_AS)
+    and its cgroup's memory.max (containers)."""
+    import resource
+
+    limits = []
     try:
-        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        limits.append(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     except (ValueError, OSError):
-        return 1 << 40
+        pass
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        limits.append(soft)
+    limits += _cgroup_limits()
+    return min(limits, default=1 << 40)
+
+
+def _cgroup_limits() -> list[int]:
+    """memory.max (cgroup v2) or memory.limit_in_bytes (v1) of this process's cgroup, if set."""
+    found = []
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return found
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        rel = parts[2].lstrip("/")
+        for name in ("memory.max", "memory.limit_in_bytes"):
+            for base in (Path("/sys/fs/cgroup") / rel, Path("/sys/fs/cgroup/memory") / rel):
+                try:
+                    text = (base / name).read_text().strip()
+                except OSError:
+                    continue
+                if text.isdigit() and int(text) < 1 << 60:
+                    found.append(int(text))
+    return found
 
 
 def check_budget(job: LoadedJob) -> None:
     """Refuse, before any work, a job whose estimated memory exceeds this machine's."""
     width, height = job.spec.bake.resolution
     estimate = width * height * job.spec.bake.supersample**2 * BYTES_PER_TEXEL
-    available = _available_memory()
+    available = available_memory()
     if estimate > available:
         raise ConfigError(
-            f"{job.path}: bake.resolution: {width}x{height} needs about {estimate / 2**30:.1f} GiB,"
-            f" this machine has {available / 2**30:.1f} GiB"
+            f"{job.where(('bake', 'resolution'))}: bake.resolution: {width}x{height}"
+            f" (supersample {job.spec.bake.supersample}) needs about {estimate / 2**30:.1f} GiB,"
+            f" this process may use {available / 2**30:.1f} GiB"
         )
-
-
-def output_path(template: str, job: LoadedJob, mesh: str, kind: str, out_dir: Path | None) -> Path:
-    """Fill `{mesh}`, `{type}`, ... and resolve against `out_dir` or the config's folder."""
-    width, height = job.spec.bake.resolution
-    name = template.format(mesh=mesh, type=kind, width=width, height=height, config=job.path.stem)
-    return ((out_dir or job.base_dir) / name).resolve()
 
 
 def _load(spec: MeshSpec, job: LoadedJob) -> Any:
@@ -151,7 +178,9 @@ def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
     return map_spec.model_copy(update=update) if update else map_spec
 
 
-def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | None = None) -> JobSummary:
+def run_job(
+    job: LoadedJob, out_dir: Path | None = None, progress: Progress | None = None, allow_outside: bool = False
+) -> JobSummary:
     """Bake every map of every mesh of `job`; all files appear together or not at all.
 
     Parameters
@@ -160,14 +189,20 @@ def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | No
         Folder output paths are relative to; default: the config's folder.
     progress : callable, optional
         `progress(mesh, stage)` as each stage starts.
+    allow_outside : bool
+        Let outputs lie outside the output folder (`../`, absolute paths).
 
     Raises
     ------
     TexbakeError
         ConfigError for problems of the config, JobError/InputError for the rest.
     """
+    from texbake.pipeline.plan import check_inputs, check_outputs
+
     start = time.perf_counter()
     check_budget(job)
+    planned = {(o.mesh, o.map_index, o.key): o.path for o in check_outputs(job, out_dir, allow_outside)}
+    check_inputs(job, meshes=False)  # meshes are checked as they load, before any baking
     spec = job.spec
     width, height = spec.bake.resolution
     summary = JobSummary(
@@ -198,7 +233,7 @@ def run_job(job: LoadedJob, out_dir: Path | None = None, progress: Progress | No
                 seconds.update(scene_seconds)  # the shared scene is reported with the first mesh baked
                 scene_seconds = {}
                 summary.meshes.append(
-                    _bake_mesh(mesh_spec, mesh, scene, shading, job, out_dir, outputs, summary.warnings, progress, seconds)
+                    _bake_mesh(mesh_spec, mesh, scene, shading, job, planned, outputs, summary.warnings, progress, seconds)
                 )
     finally:
         if scene is not None:
@@ -220,7 +255,7 @@ def _bake_mesh(
     scene: Any,
     shading: Any,
     job: LoadedJob,
-    out_dir: Path | None,
+    planned: dict[tuple[str, int | None, str], Path],
     outputs: OutputSet,
     warnings: list[str],
     progress: Progress | None,
@@ -247,6 +282,8 @@ def _bake_mesh(
         surface, stats = rasterize(mesh, layout, width * factor, height * factor)
         coverage = surface.mask
         covered = coverage.reshape(height, factor, width, factor).any(axis=(1, 3))
+    if not coverage.any():
+        raise ConfigError(_nothing_covered(mesh, job, layout.method, stats.outside_faces, (width * factor, height * factor)))
     if stats.overlap_texels:
         warnings.append(
             f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
@@ -287,8 +324,7 @@ def _bake_mesh(
     albedo_srgb: np.ndarray | None = None
     normal_rgb8: np.ndarray | None = None
     albedo_path: Path | None = None
-    first_dir: Path | None = None
-    for map_spec in maps:
+    for index, map_spec in enumerate(maps):
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
@@ -301,8 +337,7 @@ def _bake_mesh(
             template = map_spec.output if key == "output" else getattr(map_spec, key)
             # `pixel_type` is the main output's; extra outputs take their format's default.
             pixel_type = (map_spec.pixel_type if key == "output" else None) or default_pixel_type(template)
-            final = output_path(template, job, mesh.name, map_spec.type, out_dir)
-            first_dir = first_dir or final.parent
+            final = planned[(mesh_spec.label, index, key)]
             label = map_spec.type if key == "output" else key
             with timer.stage(map_spec.type):
                 linear, sources = _resolve(surface.to_image(values), coverage, valid_image, factor)
@@ -330,15 +365,23 @@ def _bake_mesh(
                 albedo_path = final
                 albedo_srgb = _srgb8(linear, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
 
-    if spec.bake.mesh_output and spec.bake.mesh_formats:
+    mesh_files = {key[len("mesh:"):]: path for (name, _, key), path in planned.items() if name == mesh_spec.label and key.startswith("mesh:")}
+    if mesh_files:
         with timer.stage("mesh"):
-            assert first_dir is not None
-            stem = spec.bake.mesh_output.format(
-                mesh=mesh.name, width=width, height=height, config=job.path.stem, type="mesh"
-            )
-            _write_meshes(first_dir / stem, mesh, layout, albedo_path, albedo_srgb, spec.bake.mesh_formats, outputs, result,
+            _write_meshes(mesh_files, mesh, layout, albedo_path, albedo_srgb, outputs, result,
                           second_uv_set=spec.bake.second_uv_set, normal_rgb8=normal_rgb8)  # fmt: skip
     return result
+
+
+def _nothing_covered(mesh: Any, job: LoadedJob, method: str, outside: int, size: tuple[int, int]) -> str:
+    """Why a mesh's layout covers no texel center, and what to do."""
+    where = f"{job.where(('uv', 'mode'))}: uv.mode: {method}"
+    faces = len(mesh.faces)
+    if outside == faces:
+        return (f"{where}: all {faces} faces of {mesh.name} lie outside the unit UV square [0, 1]^2, so no texel"
+                " is baked; use uv: {mode: unwrap} (or move the UVs into the square)")  # fmt: skip
+    return (f"{where}: the layout of {mesh.name} covers no texel center at {size[0]}x{size[1]}"
+            f" ({outside} of {faces} faces outside [0, 1]^2); raise bake.resolution or use uv: {{mode: unwrap}}")  # fmt: skip
 
 
 def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, maps: list[Any], job: LoadedJob, warnings: list[str]) -> None:
@@ -410,12 +453,11 @@ def _uint8(image: np.ndarray) -> np.ndarray:
 
 
 def _write_meshes(
-    stem: Path,
+    files: dict[str, Path],
     mesh: Any,
     layout: Any,
     albedo_path: Path | None,
     albedo_srgb: np.ndarray | None,
-    formats: list[str],
     outputs: OutputSet,
     result: MeshSummary,
     second_uv_set: bool = False,
@@ -432,11 +474,12 @@ def _write_meshes(
 
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
     positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
-    for fmt in formats:
-        final = stem.with_name(stem.name + f".{fmt}")
+    for fmt, final in files.items():
+        if fmt == "mtl":
+            continue  # written with the OBJ
         if fmt == "obj":
             texture = os.path.relpath(albedo_path, final.parent) if albedo_path else None
-            mtl = final.with_suffix(".mtl")
+            mtl = files.get("mtl", final.with_suffix(".mtl"))
             write_obj(
                 outputs.path(final), positions, layout.faces, layout.uv, normals, texture,
                 mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,

@@ -373,7 +373,7 @@ def _image(node, s):
     if points.shape[1] != 2:
         raise TexbakeError("image textures need 2D coordinates (coords: uv)")
     mips = node.mipmap != "none"
-    chain = texture_chain(s.base_dir / node.path, node.colorspace, s.working_space, s.ocio_config, mips)
+    chain = texture_chain(s.base_dir / node.path, node.colorspace, s.working_space, s.ocio_config, mips, node.channels)
     wrap = (node.wrap, node.wrap) if isinstance(node.wrap, str) else node.wrap
     border = _fit_channels(np.asarray(node.border_color), chain.channels)
     duv = None if deriv is None else np.broadcast_to(deriv.reshape(-1, 4), (len(points), 4))
@@ -403,9 +403,10 @@ def _triplanar(node: T.NodeBase, s: Samples) -> np.ndarray:
     total = None
     for axis, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
         duv = None if dp is None else dp[:, :, [a, b]].reshape(-1, 4)
+        # Named inputs differ per plane: each plane has a cache of its own.
         plane = Samples(uv=p[:, [a, b]], position=s.position, normal=s.normal, duv=duv, dposition=s.dposition,
                         base_dir=s.base_dir, named=s.named, working_space=s.working_space, ocio_config=s.ocio_config,
-                        time=s.time, _cache=s._cache)  # fmt: skip
+                        time=s.time, _cache={})  # fmt: skip
         part = evaluate_node(flat, plane) * w[:, axis : axis + 1]
         if total is None:
             total = part

@@ -50,7 +50,7 @@ def coordinates_read(node: Any, named: dict[str, Any]) -> set[str]:
                     seen.add(item)
                     stack.append(named[item])
             elif isinstance(item, NodeBase):
-                needs.add(item.coords)
+                needs |= {"position", "normal"} if item.coords == "triplanar" else {item.coords}
                 if isinstance(item, Slope):
                     needs.add("normal")
     return needs

@@ -13,6 +13,7 @@ pack   : uv (V, 2), faces (F, 3) -> the given charts packed by xatlas
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import xatlas
@@ -60,4 +61,9 @@ def main(mode: str, src: str, dst: str) -> None:
 
 
 if __name__ == "__main__":
+    # Die with texbake (argv[4] is its pid): a stopped or killed bake leaves no xatlas running.
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from texbake.process import die_with_parent
+
+    die_with_parent(int(sys.argv[4]))
     main(*sys.argv[1:4])

@@ -21,6 +21,7 @@ import numpy as np
 
 from texbake.errors import UnwrapError
 from texbake.io.meshes import Mesh
+from texbake.process import run_child
 from texbake.uv.box import box_charts
 from texbake.uv.layout import UVLayout
 
@@ -50,12 +51,7 @@ def _run_child(mode: str, inputs: dict[str, np.ndarray], timeout: float) -> dict
         src, dst = Path(tmp, "in.npz"), Path(tmp, "out.npz")
         np.savez(src, **inputs)
         try:
-            proc = subprocess.run(
-                [sys.executable, str(_CHILD), mode, str(src), str(dst)],
-                capture_output=True,
-                timeout=timeout,
-                stdin=subprocess.DEVNULL,
-            )
+            proc = run_child([sys.executable, str(_CHILD), mode, str(src), str(dst), str(os.getpid())], timeout)
         except subprocess.TimeoutExpired:
             raise UnwrapError(f"xatlas {mode} timed out after {timeout:g} s") from None
         if proc.returncode != 0 or not dst.exists():

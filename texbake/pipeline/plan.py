@@ -1,0 +1,289 @@
+"""What a job reads and writes, known before any work: the checks `validate` and `bake` share.
+
+Every output path is resolved (placeholders filled, normalized, symlinks
+followed) once, here; the runner writes exactly these paths. A job is refused
+with a ConfigError (exit 2), naming the config key, when an output
+
+- is the same file as another output, or as any file the job reads;
+- lies outside the output folder (unless `allow_outside`);
+- cannot be written (its folder is a file, is not writable, or it is a directory).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from texbake.config.loader import LoadedJob, Loc, format_path
+from texbake.config.textures import Image, NodeBase, walk
+from texbake.errors import ConfigError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+# Map keys that name extra output images beside `output`.
+EXTRA_OUTPUTS = ("bent_normal", "preview", "ray_miss")
+
+
+@dataclass(frozen=True)
+class PlannedOutput:
+    """One file a job writes.
+
+    Attributes
+    ----------
+    path : Path
+        Resolved final path.
+    loc : tuple
+        Config key it comes from (`bake.maps[2].output`, `bake.mesh_output`).
+    mesh : str
+        The mesh it belongs to.
+    key : str
+        `output`, an extra (`bent_normal`, ...), or `mesh:obj`, `mesh:mtl`, `mesh:glb`.
+    map_index : int or None
+        Index into `bake.maps`; None for mesh files.
+    """
+
+    path: Path
+    loc: Loc
+    mesh: str
+    key: str
+    map_index: int | None = None
+
+
+def fill(template: str, job: LoadedJob, mesh: str, kind: str) -> str:
+    """A path template with `{mesh}`, `{type}`, `{width}`, `{height}`, `{config}` filled."""
+    width, height = job.spec.bake.resolution
+    return template.format(mesh=mesh, type=kind, width=width, height=height, config=job.path.stem)
+
+
+def _resolved(path: str | Path) -> Path:
+    return Path(os.path.realpath(path))
+
+
+def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[PlannedOutput]:
+    """Every file the job will write, in the order the runner writes them."""
+    spec = job.spec
+    root = out_dir or job.base_dir
+    planned: list[PlannedOutput] = []
+    for mesh_spec in spec.meshes:
+        if mesh_spec.shadow_only:
+            continue
+        mesh = mesh_spec.label
+        first_dir: Path | None = None
+        has_albedo = False
+        for i, m in enumerate(spec.bake.maps):
+            for key in ("output", *EXTRA_OUTPUTS):
+                template = getattr(m, key, None)
+                if not template:
+                    continue
+                path = _resolved(root / fill(template, job, mesh, m.type))
+                first_dir = first_dir or path.parent
+                planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, key, i))
+            has_albedo = has_albedo or m.type == "albedo"
+        if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
+            stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
+            for fmt in spec.bake.mesh_formats:
+                suffixes = ["obj", "mtl"] if fmt == "obj" and has_albedo else [fmt]
+                for suffix in suffixes:
+                    path = _resolved(stem.with_name(stem.name + f".{suffix}"))
+                    planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
+    return planned
+
+
+def input_files(job: LoadedJob) -> list[tuple[Path, Loc, str]]:
+    """Every file the job reads (resolved), with the key that names it and its kind
+    (`config`, `mesh`, `image`, `ocio`, or `material`: an OBJ's MTL and the images it names);
+    the config itself first."""
+    spec = job.spec
+    found: list[tuple[Path, Loc, str]] = [(_resolved(job.path), (), "config")]
+
+    def add(relative: str | None, loc: Loc, kind: str) -> None:
+        if relative:
+            path = _resolved(job.base_dir / relative)
+            found.append((path, loc, kind))
+            if kind == "mesh" and path.suffix.lower() == ".obj":
+                found.extend((p, loc, "material") for p in _obj_references(path))
+
+    def add_images(node: object, loc: Loc) -> None:
+        if isinstance(node, NodeBase):
+            for sub, item in walk(node):
+                if isinstance(item, Image):
+                    add(item.path, (*loc, *sub, "path"), "image")
+
+    for i, mesh in enumerate(spec.meshes):
+        for key in ("path", "source", "cage"):
+            add(getattr(mesh, key), ("meshes", i, key), "mesh")
+        for key in ("albedo", "emission"):
+            add_images(getattr(mesh, key), ("meshes", i, key))
+    for name, node in spec.textures.items():
+        add_images(node, ("textures", name))
+    for i, light in enumerate(spec.lights):
+        add(getattr(light, "image", None), ("lights", i, "image"), "image")
+    for i, m in enumerate(spec.bake.maps):
+        for key in ("source", "cage"):
+            add(getattr(m, key, None), ("bake", "maps", i, key), "mesh")
+        add(getattr(m, "source_texture", None), ("bake", "maps", i, "source_texture"), "image")
+    add(spec.color.config, ("color", "config"), "ocio")
+    return found
+
+
+_MTLLIB = re.compile(rb"^\s*mtllib\s+(.+?)\s*$", re.MULTILINE)
+_MAPS = re.compile(rb"^\s*(?:map_\w+|bump|disp|decal|norm)\s+(?:-\S+\s+\S+\s+)*(\S.*?)\s*$", re.MULTILINE)
+
+
+def _obj_references(obj: Path) -> list[Path]:
+    """Material libraries an OBJ names, and the images those name (what trimesh reads with it)."""
+    try:
+        data = obj.read_bytes()
+    except OSError:
+        return []
+    found = []
+    for m in _MTLLIB.finditer(data):
+        mtl = _resolved(obj.parent / m.group(1).decode("utf-8", "replace"))
+        found.append(mtl)
+        try:
+            text = mtl.read_bytes()
+        except OSError:
+            continue
+        found.extend(_resolved(mtl.parent / t.group(1).decode("utf-8", "replace")) for t in _MAPS.finditer(text))
+    return found
+
+
+def check_outputs(job: LoadedJob, out_dir: Path | None = None, allow_outside: bool = False) -> list[PlannedOutput]:
+    """The planned outputs, after refusing any that collide, overwrite an input, escape or cannot be written.
+
+    Raises
+    ------
+    ConfigError
+        `file:line:col: key: message` naming the path and what is wrong.
+    """
+    planned = planned_outputs(job, out_dir)
+    root = _resolved(out_dir or job.base_dir)
+    inputs = {path: loc for path, loc, _ in reversed(input_files(job))}
+    seen: dict[Path, PlannedOutput] = {}
+    for out in planned:
+        problem = None
+        if out.path in inputs:
+            read_by = format_path(inputs[out.path]) if inputs[out.path] else "the config file itself"
+            problem = f"would overwrite an input of the job ({read_by})"
+        elif out.path in seen:
+            other = seen[out.path]
+            problem = f"the same file as {format_path(other.loc)} (mesh {other.mesh})"
+        elif not allow_outside and not out.path.is_relative_to(root):
+            problem = f"lies outside the output folder {root} (pass --allow-outside to allow it)"
+        else:
+            problem = writable_problem(out.path)
+        if problem:
+            raise ConfigError(f"{job.where(out.loc)}: {format_path(out.loc)}: {out.path}: {problem}")
+        seen[out.path] = out
+    return planned
+
+
+def writable_problem(path: Path) -> str | None:
+    """Why `path` cannot be written as a file, or None.
+
+    The nearest existing folder is probed by creating and removing an entry in it (as root,
+    permission bits say yes where the file system says no).
+    """
+    if path.is_dir():
+        return "is a directory"
+    parent = path.parent
+    while not parent.exists():
+        if parent.parent == parent:
+            return "no existing folder above it"
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{parent} is a file, not a folder"
+    missing = path.parent.relative_to(parent).parts
+    probe = parent / (missing[0] if missing else f".texbake-probe-{os.getpid()}")
+    try:
+        if missing:
+            probe.mkdir()
+            probe.rmdir()
+        else:
+            probe.touch(exist_ok=False)
+            probe.unlink()
+    except OSError as exc:
+        return f"cannot write in {parent}: {exc.strerror or exc}"
+    return None
+
+
+def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
+    """Open what the job reads, as `bake` will: meshes (parsed), images (headers), the OCIO config and
+    every color space named, and (with `meshes`) a mesh's own UVs where the layout is `existing`.
+
+    Raises
+    ------
+    ConfigError
+        For the config's own values (color spaces, a layout that covers nothing).
+    InputError
+        For a file that cannot be read as what it should be.
+    """
+    from texbake.io.color import colorspace_problem
+    from texbake.io.images import read_info
+    from texbake.io.meshes import load_mesh
+    from texbake.textures.image import select_channels
+
+    spec = job.spec
+    files = input_files(job)
+    for path, _, kind in files:
+        if kind == "image":
+            read_info(path)
+    for name, node in spec.textures.items():
+        for loc, item in walk(node):
+            if isinstance(item, Image) and item.channels:
+                path = job.resolve(item.path)
+                select_channels(read_info(path).channel_names, item.channels, str(path))
+    # Color spaces: the OCIO config loads, and every name the job uses is in it.
+    named = [(spec.color.working_space, ("color", "working_space"))]
+    for name, node in spec.textures.items():
+        for loc, item in walk(node):
+            if isinstance(item, Image) and item.colorspace:
+                named.append((item.colorspace, ("textures", name, *loc, "colorspace")))
+    for i, m in enumerate(spec.bake.maps):
+        if getattr(m, "colorspace", None):
+            named.append((m.colorspace, ("bake", "maps", i, "colorspace")))
+    for value, loc in named:
+        problem = colorspace_problem(value, spec.color.config)
+        if problem:
+            raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: {problem}")
+    # Meshes parse; a mesh baked into its own UVs has some in the unit square.
+    loaded: dict[Path, object] = {}
+    for path, loc, kind in files if meshes else []:
+        if kind != "mesh":
+            continue
+        mesh = loaded[path] = loaded.get(path) or load_mesh(path)
+        if loc[0] != "meshes" or loc[2] != "path" or spec.uv.mode != "existing" or spec.meshes[loc[1]].shadow_only:
+            continue
+        if mesh.uv is None:
+            raise ConfigError(f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but {path.name} has no UVs; use mode: unwrap")
+        if not _any_face_in_unit_square(mesh.uv[mesh.faces]):
+            raise ConfigError(
+                f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but none of the {len(mesh.faces)} faces of"
+                f" {path.name} has UVs in the unit square [0, 1]^2, so no texel would be baked; use mode: unwrap"
+            )
+
+
+def _any_face_in_unit_square(tri_uv: np.ndarray) -> bool:
+    """True if some face's (F, 3, 2) UV bounding box overlaps the open unit square."""
+    return bool(((tri_uv.max(axis=1) > 0) & (tri_uv.min(axis=1) < 1)).all(axis=1).any())
+
+
+def check_command_output(option: str, path: str, reads: list[str], extensions: tuple[str, ...]) -> Path:
+    """A command's output file, refused (ConfigError) when its format is not one of `extensions`, when it
+    is a file the command reads, or when it cannot be written.
+
+    `option` names it in the message (`--output`, `--preview`).
+    """
+    resolved = _resolved(path)
+    if resolved.suffix.lower() not in extensions:
+        raise ConfigError(f"{option} '{path}': unsupported format '{resolved.suffix}' (valid: {', '.join(extensions)})")
+    if resolved in {_resolved(r) for r in reads}:
+        raise ConfigError(f"{option} '{path}': would overwrite an input of the command")
+    problem = writable_problem(resolved)
+    if problem:
+        raise ConfigError(f"{option} '{path}': {problem}")
+    return resolved
