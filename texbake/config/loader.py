@@ -292,8 +292,8 @@ def _texture_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         graph[key] = set()
         for loc, item in walk(tex):
             where = ("textures", key, *loc)
-            if isinstance(item, Image) and not (base_dir / item.path).is_file():
-                errors.append((where + ("path",), f"file not found: {item.path}"))
+            if isinstance(item, Image) and (missing := _missing(base_dir, item.path)):
+                errors.append((where + ("path",), missing))
             elif isinstance(item, str):
                 if item in job.textures:
                     graph[key].add(item)
@@ -308,13 +308,23 @@ def _texture_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 where = ("meshes", i, key, *loc)
                 if isinstance(item, str) and item not in job.textures:
                     errors.append((where, f"no texture named '{item}'{_suggest(item, job.textures)}"))
-                elif isinstance(item, Image) and not (base_dir / item.path).is_file():
-                    errors.append((where + ("path",), f"file not found: {item.path}"))
+                elif isinstance(item, Image) and (missing := _missing(base_dir, item.path)):
+                    errors.append((where + ("path",), missing))
     cycle = _find_cycle(graph)
     if cycle:
         errors.append((("textures", cycle[0]), "texture graph has a cycle: " + " -> ".join(cycle)))
 
     return errors
+
+
+def _missing(base_dir: Path, relative: str) -> str | None:
+    """Why the input file `relative` cannot be read, or None if it is a file."""
+    path = base_dir / relative
+    if path.is_file():
+        return None
+    if path.is_dir():
+        return f"{relative} is a directory, not a file"
+    return f"file not found: {relative}"
 
 
 def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
@@ -324,8 +334,8 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     # Mesh files exist, names are unique.
     names: dict[str, int] = {}
     for i, mesh in enumerate(job.meshes):
-        if mesh.path is not None and not (base_dir / mesh.path).is_file():
-            errors.append((("meshes", i, "path"), f"file not found: {mesh.path}"))
+        if mesh.path is not None and (missing := _missing(base_dir, mesh.path)):
+            errors.append((("meshes", i, "path"), missing))
         elif mesh.path is not None and Path(mesh.path).suffix.lower() not in MESH_EXTENSIONS:
             errors.append(
                 (("meshes", i, "path"), f"unsupported mesh format '{Path(mesh.path).suffix}' (valid: {', '.join(MESH_EXTENSIONS)})")
@@ -335,14 +345,14 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         names[mesh.label] = i
         for key in ("source", "cage"):
             path = getattr(mesh, key)
-            if path is not None and not (base_dir / path).is_file():
-                errors.append((("meshes", i, key), f"file not found: {path}"))
+            if path is not None and (missing := _missing(base_dir, path)):
+                errors.append((("meshes", i, key), missing))
 
     errors += _texture_errors(job, base_dir)
     for i, light in enumerate(job.lights):
         image = getattr(light, "image", None)
-        if image is not None and not (base_dir / image).is_file():
-            errors.append((("lights", i, "image"), f"file not found: {image}"))
+        if image is not None and (missing := _missing(base_dir, image)):
+            errors.append((("lights", i, "image"), missing))
 
     # Maps: texture references, output paths, no two maps on one file.
     baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
@@ -369,8 +379,8 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         paths = [("output", m.output)]
         for key in ("source", "source_texture", "cage"):
             path = getattr(m, key, None)
-            if path is not None and not (base_dir / path).is_file():
-                errors.append((("bake", "maps", i, key), f"file not found: {path}"))
+            if path is not None and (missing := _missing(base_dir, path)):
+                errors.append((("bake", "maps", i, key), missing))
         for extra in ("bent_normal", "preview", "ray_miss"):
             if getattr(m, extra, None):
                 paths.append((extra, getattr(m, extra)))
@@ -391,8 +401,8 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     problem = padding_problem(job.uv.padding, min(job.bake.resolution)) if job.uv.mode in ("unwrap", "box") else None
     if problem:
         errors.append((("uv", "padding"), problem))
-    if job.color.config is not None and not (base_dir / job.color.config).is_file():
-        errors.append((("color", "config"), f"file not found: {job.color.config}"))
+    if job.color.config is not None and (missing := _missing(base_dir, job.color.config)):
+        errors.append((("color", "config"), missing))
     return errors
 
 

@@ -311,8 +311,9 @@ class UVSpec(StrictModel):
     """Seconds the unwrapper may run on one mesh before it is stopped and the fallback used."""
 
     preset: Literal["texture", "lightmap"] | None = None
-    """xatlas presets: `texture` (xatlas defaults), `lightmap` (block-aligned, no chart rotation to axis,
-    bilinear padding: what light maps need); explicit `charts`/`pack` keys override them."""
+    """xatlas presets: `texture` (xatlas defaults), `lightmap` (bigger charts: normal_seam_weight 1 and
+    max_cost 4, since normal seams matter little for light; block-aligned and bilinear-padded packing);
+    the `charts`/`pack` keys you set override them one by one."""
 
     charts: ChartOptions | None = None
     """xatlas chart options."""

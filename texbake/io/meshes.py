@@ -170,6 +170,47 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     return out
 
 
+# Faces meeting at more than this keep a hard edge (split normals) where texbake welds a mesh itself.
+HARD_EDGE_ANGLE = 60.0
+
+
+def auto_smooth(positions: np.ndarray, faces: np.ndarray, angle: float = HARD_EDGE_ANGLE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weld a triangle soup by position, keeping hard edges: a vertex is split between faces whose
+    normals differ by more than `angle` degrees (a cube keeps its six flat sides).
+
+    Each corner's normal is the area-weighted sum of the normals of the faces around its position
+    that lie within `angle` of its own face; corners with the same position and normal become one vertex.
+
+    Returns
+    -------
+    positions : (V', 3) float64
+    faces : (F, 3) int64
+    normals : (V', 3) float64, unit
+    """
+    tri = positions[faces]
+    weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
+    unit = weighted / np.maximum(np.linalg.norm(weighted, axis=1, keepdims=True), 1e-300)
+    _, weld = same_position(positions)
+    corner_vertex = weld[faces.reshape(-1)]  # (3F,)
+    corner_face = np.repeat(np.arange(len(faces)), 3)
+    # Every pair of corners at one position (both orders, and each with itself).
+    order = np.argsort(corner_vertex, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(corner_vertex[order]) != 0])
+    sizes = np.diff(np.r_[starts, len(order)])
+    group_of = np.repeat(np.arange(len(starts)), sizes)
+    a = np.repeat(np.arange(len(order)), sizes[group_of])
+    b = starts[group_of[a]] + (np.arange(len(a)) - np.repeat(np.cumsum(sizes[group_of]) - sizes[group_of], sizes[group_of]))
+    ca, cb = order[a], order[b]
+    near = (unit[corner_face[ca]] * unit[corner_face[cb]]).sum(axis=1) >= np.cos(np.radians(angle)) - 1e-12
+    normals = np.zeros((len(corner_vertex), 3))
+    np.add.at(normals, ca[near], weighted[corner_face[cb[near]]])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    # One vertex per (position, normal).
+    key = np.column_stack([corner_vertex, np.round(normals * 1e6).astype(np.int64)])
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return positions[faces.reshape(-1)[first]], inverse.reshape(-1, 3).astype(np.int64), normals[first]
+
+
 def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = True) -> Mesh:
     positions = np.asarray(tm.vertices, dtype=np.float64)
     faces = _quads_in_file_order(np.asarray(tm.faces, dtype=np.int64))
@@ -218,6 +259,9 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
     suffix = p.suffix.lower()
     if suffix not in MESH_EXTENSIONS:
         raise InputError(f"{p}: unsupported mesh format '{p.suffix}' (valid: {', '.join(MESH_EXTENSIONS)})")
+    problem = _sniff(p, suffix)
+    if problem:
+        raise InputError(f"{p}: {problem}")
     try:
         # Not force="mesh": trimesh's scene merge drops the file's normals.
         loaded = trimesh.load(str(p), process=False)
@@ -232,10 +276,43 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
         loaded, groups = merge_scene(loaded, gltf=suffix in (".glb", ".gltf"))
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         only = "" if isinstance(loaded, (trimesh.Trimesh, trimesh.Scene)) else f" (only a {type(loaded).__name__})"
-        raise InputError(f"{p}: file holds no triangles{only}")
+        raise InputError(f"{p}: no triangles could be read from it{only} (not a valid {suffix[1:].upper()} file?)")
     if suffix == ".obj":
         loaded, groups = obj_in_file_order(p, loaded, pieces=pieces_merged)
+    if suffix == ".stl":
+        # STL is a triangle soup: weld it (hard edges kept), or every triangle is a chart of its own.
+        loaded, stated = _welded(loaded), True
     return replace(_from_trimesh(name or p.stem, loaded, p, smooth_seams=not stated), groups=groups)
+
+
+def _welded(tm: Any) -> Any:
+    """A trimesh welded by `auto_smooth`, its normals stated."""
+    import trimesh
+
+    positions, faces, normals = auto_smooth(np.asarray(tm.vertices, np.float64), np.asarray(tm.faces, np.int64))
+    return trimesh.Trimesh(vertices=positions, faces=faces, vertex_normals=normals, process=False)
+
+
+# What each binary format's file starts with.
+_MAGIC = {".glb": (b"glTF", "a GLB"), ".ply": (b"ply", "a PLY")}
+
+
+def _sniff(path: Path, suffix: str) -> str | None:
+    """Why `path` cannot be a mesh file of its extension's format (cheap checks), or None."""
+    if path.is_dir():
+        return "is a directory, not a mesh file"
+    try:
+        with path.open("rb") as f:
+            head = f.read(1 << 16)
+    except OSError as exc:
+        return f"cannot read: {exc.strerror or exc}"
+    if not head:
+        return "the file is empty"
+    if suffix in _MAGIC and not head.startswith(_MAGIC[suffix][0]):
+        return f"not {_MAGIC[suffix][1]} file (it does not start with {_MAGIC[suffix][0].decode()!r})"
+    if suffix in (".obj", ".off", ".gltf") and b"\0" in head:
+        return f"holds binary data: not a text {suffix[1:].upper()} file"
+    return None
 
 
 def primitive_mesh(kind: str, name: str | None = None) -> Mesh:
@@ -253,7 +330,10 @@ def primitive_mesh(kind: str, name: str | None = None) -> Mesh:
         ),
         "cylinder": lambda: trimesh.creation.cylinder(radius=0.5, height=1.0, sections=48),
     }
-    return _from_trimesh(name or kind, makers[kind](), None)
+    tm = makers[kind]()
+    if kind in ("box", "cylinder"):
+        return _from_trimesh(name or kind, _welded(tm), None, smooth_seams=False)  # hard edges stay hard
+    return _from_trimesh(name or kind, tm, None)
 
 
 # Facts for `texbake info` ------------------------------------------------------
@@ -285,11 +365,30 @@ def mesh_facts(path: str | Path) -> dict[str, Any]:
         "bounds": mesh.bounds.tolist(),
         "uv_sets": uv_sets,
         "parts": list(mesh.labels("part").names) if mesh.groups and "part" in mesh.groups else [],
-        "materials": list(mesh.labels("material").names) if mesh.groups and "material" in mesh.groups else [],
+        "materials": list(mesh.labels("material").names) if mesh.groups and "material" in mesh.groups else _gltf_materials(Path(path)),
         "watertight": bool(welded.is_watertight),
         "degenerate_faces": degenerate,
         "surface_area": float(areas.sum()),
     }
+
+
+def _gltf_materials(path: Path) -> list[str]:
+    """Material names a glTF/GLB file declares (`material N` for unnamed ones); [] for other formats."""
+    import json
+    import struct
+
+    try:
+        if path.suffix.lower() == ".gltf":
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        elif path.suffix.lower() == ".glb":
+            data = path.read_bytes()
+            (length,) = struct.unpack_from("<I", data, 12)
+            doc = json.loads(data[20 : 20 + length])
+        else:
+            return []
+    except (OSError, ValueError, struct.error):
+        return []
+    return [m.get("name") or f"material {i}" for i, m in enumerate(doc.get("materials", []))]
 
 
 # Export -------------------------------------------------------------------------

@@ -291,20 +291,22 @@ def _bake_mesh(
         )
     if stats.outside_faces:
         warnings.append(f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked")
+    # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
+    metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
     result = MeshSummary(
         name=mesh.name,
         source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
         faces=len(mesh.faces),
         vertices=len(mesh.positions),
         uv_method=layout.method,
-        charts=layout.charts,
+        charts=int(metrics["charts"]),
         covered_texels=int(covered.sum()),
         coverage=float(covered.mean()),
         overlap_texels=stats.overlap_texels,
         overlap_faces=len(stats.overlap_faces),
         degenerate_uv_faces=stats.degenerate_faces,
         outside_uv_faces=stats.outside_faces,
-        layout=layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict(),
+        layout=metrics,
         seconds=seconds,
     )
 

@@ -20,10 +20,10 @@ PRESETS: dict[str, dict[str, dict]] = {
 
 
 def xatlas_options(spec) -> dict:
-    """{"charts": {...}, "pack": {...}} from a UVSpec: preset first, then explicit keys."""
+    """{"charts": {...}, "pack": {...}} from a UVSpec: preset first, then the keys the user set."""
     base = PRESETS.get(spec.preset or "texture", PRESETS["texture"])
-    charts = {**base["charts"], **(spec.charts.model_dump() if spec.charts else {})}
-    pack = {**base["pack"], **(spec.pack.model_dump() if spec.pack else {})}
+    charts = {**base["charts"], **(spec.charts.model_dump(exclude_unset=True) if spec.charts else {})}
+    pack = {**base["pack"], **(spec.pack.model_dump(exclude_unset=True) if spec.pack else {})}
     return {"charts": charts, "pack": pack}
 
 

@@ -155,3 +155,29 @@ def box(mesh: Mesh, resolution: int, padding: int, timeout: float = 600.0) -> UV
 
     chart_uv, chart_faces, chart_vertices, n_charts = box_charts(mesh)
     return pack_charts(mesh, chart_uv, chart_faces, chart_vertices, resolution, padding, timeout, "box", n_charts)
+
+
+def fitted_parameters(mesh: Mesh, method: str) -> dict[str, object]:
+    """Parameters that fit a projection's default frame to the mesh's bounds, so its UVs fill the
+    unit square (planar: the XY extent scaled uniformly and centered; cylindrical: the Z axis through
+    the center, v spanning the height; spherical: centered; projective: an orthographic view down -Z
+    framing the mesh)."""
+    lo, hi = mesh.bounds
+    center = (lo + hi) / 2
+    size = hi - lo
+    if method == "planar":
+        s = 1.0 / max(float(size[:2].max()), 1e-300)
+        offset = -lo[:2] * s + (1.0 - size[:2] * s) / 2
+        return {"scale": (s, s), "offset": tuple(float(x) for x in offset)}
+    if method == "cylindrical":
+        height = max(float(size[2]), 1e-300)
+        return {"origin": (float(center[0]), float(center[1]), float(lo[2])), "height": height}
+    if method == "spherical":
+        return {"center": tuple(float(x) for x in center)}
+    if method == "projective":
+        diag = float(np.linalg.norm(size)) or 1.0
+        position = (float(center[0]), float(center[1]), float(hi[2] + diag))
+        aspect = float(size[0] / size[1]) if size[1] > 0 and size[0] > 0 else 1.0
+        return {"position": position, "target": tuple(float(x) for x in center), "extent": float(size[1]) or diag,
+                "aspect": aspect}  # fmt: skip
+    return {}
