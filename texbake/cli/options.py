@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import os
 import sys
+import traceback
 from typing import Any, Callable
 
 import click
@@ -50,6 +51,8 @@ def install_signal_handlers() -> None:
 
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, stop)
+    # A file-size limit (ulimit -f) makes a write fail with an error instead of killing the process.
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -61,11 +64,29 @@ class Interrupted(KeyboardInterrupt):
 
 
 def quiet_libraries() -> None:
-    """Library chatter (numpy's RuntimeWarnings and other Python warnings) stays off the user's
-    terminal: texbake reports what matters itself, in one line each."""
+    """Library chatter stays off the user's terminal: texbake reports what matters itself, one line each.
+
+    Python warnings (numpy's RuntimeWarnings) are ignored, and what native libraries print straight to
+    file descriptor 2 (libpng's "libpng error: ..." lines) goes to /dev/null, while texbake's own
+    messages keep the real stderr (a duplicate of it becomes sys.stderr).
+    """
     import warnings
 
     warnings.simplefilter("ignore")
+    try:
+        sys.stderr.flush()
+        real = os.dup(2)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 2)
+        os.close(devnull)
+        sys.stderr = os.fdopen(real, "w", buffering=1, encoding=sys.stderr.encoding, errors="backslashreplace")
+    except (OSError, ValueError, AttributeError):  # no real descriptor 2 (an embedding host): leave it
+        pass
+
+
+def one_line(message: str) -> str:
+    """A message on one line (native libraries' errors can span several)."""
+    return "; ".join(line.strip() for line in message.splitlines() if line.strip())
 
 
 def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -82,8 +103,8 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             raise  # usage errors: click prints them and exits 2
         except TexbakeError as exc:
             if debug:
-                raise
-            click.echo(f"texbake: error: {exc}", err=True)
+                traceback.print_exc()
+            click.echo(f"texbake: error: {one_line(str(exc))}", err=True)
             sys.exit(exc.exit_code)
         except BrokenPipeError:
             # The reader went away (`texbake ... | head`): nothing more to say to it.
@@ -100,14 +121,14 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             sys.exit(1)
         except OSError as exc:
             if debug:
-                raise
+                traceback.print_exc()
             where = f"{exc.filename}: " if exc.filename else ""
-            click.echo(f"texbake: error: {where}{exc.strerror or exc}", err=True)
+            click.echo(f"texbake: error: {where}{one_line(str(exc.strerror or exc))}", err=True)
             sys.exit(1)
         except Exception as exc:  # noqa: BLE001 - last line of defence for the user
             if debug:
                 raise
-            click.echo(f"texbake: internal error: {type(exc).__name__}: {exc} (run with --debug for a traceback)", err=True)
+            click.echo(f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)", err=True)
             sys.exit(1)
 
     return wrapper

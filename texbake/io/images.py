@@ -172,6 +172,34 @@ def write_image(
     ok = out.close() and ok
     if not ok:
         raise JobError(f"{p}: cannot write image: {out.geterror()}")
+    _verify_written(p, height)
+
+
+# The last 12 bytes of every whole PNG: the IEND chunk.
+_PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def _verify_written(path: Path, height: int) -> None:
+    """Make sure the file is whole: OIIO's writers can miss a failed write (a full disk, a file-size
+    limit) and report success on a truncated file.
+
+    PNG must end with its IEND chunk; other formats must give back their last scanline.
+    """
+    oiio = _oiio()
+    if path.suffix.lower() == ".png":
+        with path.open("rb") as f:
+            f.seek(0, 2)
+            whole = f.tell() >= len(_PNG_END) and (f.seek(-len(_PNG_END), 2) or True) and f.read() == _PNG_END
+    else:
+        inp = oiio.ImageInput.open(str(path))
+        whole = inp is not None
+        if inp is not None:
+            whole = inp.read_scanline(height - 1, 0, "float") is not None and not inp.has_error
+            inp.geterror()
+            inp.close()
+        oiio.geterror()
+    if not whole:
+        raise JobError(f"{path}: cannot write image: the file came out truncated (disk full or file size limit?)")
 
 
 def downsample_half(pixels: np.ndarray) -> np.ndarray:
