@@ -41,6 +41,7 @@ def test_quickstart_summary(quickstart):
     (mesh,) = summary["meshes"]
     assert mesh["name"] == "crate" and mesh["faces"] == 12 and mesh["uv_method"] == "xatlas"
     assert mesh["overlap_texels"] == 0 and 0.3 < mesh["coverage"] < 0.9
+    assert mesh["charts"] == mesh["layout"]["charts"]  # one chart count everywhere
     kinds = [o["kind"] for o in mesh["outputs"]]
     assert kinds == ["albedo", "albedo", "normal", "position", "mesh:obj", "mesh:glb"]
     for o in mesh["outputs"]:

@@ -40,7 +40,7 @@ def test_obj_uvs_keep_their_seams():
 @pytest.mark.parametrize(
     "content, message",
     [
-        ("", "no triangle"),
+        ("", "empty"),
         ("v 0 0 0\nv 1 0 0\n", "no triangle"),
         ("v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2\n", "no triangle"),
     ],
@@ -146,3 +146,35 @@ def test_obj_names_with_vertex_colors(tmp_path):
     assert part.names == ("a", "b")
     np.testing.assert_allclose(mesh.positions[mesh.faces[part.face == 1]][:, :, 2], 1)
     assert mesh.colors is not None
+
+
+def test_stl_is_welded_with_hard_edges_kept(tmp_path):
+    """STL is a triangle soup: welded by position, split where faces meet at more than 60 degrees."""
+    trimesh.creation.box().export(tmp_path / "box.stl")
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    sphere.export(tmp_path / "sphere.stl")
+    box = load_mesh(tmp_path / "box.stl")
+    assert len(box.positions) == 24  # 4 corners per side: each side flat
+    np.testing.assert_allclose(np.abs(box.normals).max(axis=1), 1.0)
+    assert len(load_mesh(tmp_path / "sphere.stl").positions) == len(sphere.vertices)  # smooth: one vertex each
+
+
+def test_box_and_cylinder_primitives_keep_hard_edges():
+    from texbake.io.meshes import primitive_mesh
+
+    box = primitive_mesh("box")
+    assert len(box.positions) == 24 and sorted(np.round(box.normals, 9).tolist()) == sorted(
+        [list(v) for v in np.repeat(np.vstack([np.eye(3), -np.eye(3)]), 4, axis=0)]
+    )
+    cylinder = primitive_mesh("cylinder")
+    caps = np.abs(cylinder.normals[:, 2]) > 0.999
+    sides = np.abs(cylinder.normals[:, 2]) < 1e-9
+    assert (caps | sides).all() and caps.sum() == 2 * 48 + 2
+
+
+def test_info_lists_a_glb_material(tmp_path):
+    from texbake.io.meshes import mesh_facts, write_glb
+
+    write_glb(tmp_path / "m.glb", np.eye(3), np.array([[0, 1, 2]]), np.zeros((3, 2)), np.tile([0, 0, 1.0], (3, 1)),
+              texture_rgb8=np.zeros((4, 4, 3), np.uint8))  # fmt: skip
+    assert mesh_facts(tmp_path / "m.glb")["materials"] == ["material 0"]

@@ -324,3 +324,43 @@ def test_texture_transfer_to_a_new_layout_looks_the_same(tmp_path, write_config)
     baked = evaluate_texture({"type": "image", "path": str(tmp_path / "t.exr"), "mipmap": "none"}, uv=uv_new)
     err = np.abs(original - baked).max(axis=1)
     assert np.median(err) < 0.01 and np.mean(err < 0.05) > 0.95
+
+
+def test_triplanar_reads_a_named_input_on_each_plane():
+    """A named checker inside a triplanar node is evaluated per plane (not plane 0's values three times)."""
+    named = {"cells": {"type": "checker", "scale": [2, 2], "colors": [BLACK, WHITE]}}
+    spec = {"type": "mix", "coords": "triplanar", "a": "cells", "b": "cells", "factor": 0.0, "triplanar_sharpness": 1}
+    p = np.array([[0.3, 0.1, 0.7]] * 3)
+    n = np.array([[1.0, 0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
+    out = evaluate_texture(spec, position=p, normal=n, textures=named)[:, 0]
+    np.testing.assert_allclose(out, [1.0, 0.0, 1.0])
+
+
+def test_texture_render_of_a_triplanar_node(tmp_path):
+    """The render's flat square (position (u, v, 0), normal +z) gives the xy plane's lookup."""
+    (tmp_path / "t.yaml").write_text("type: checker\ncoords: triplanar\nscale: [2, 2]\ncolors: [0, 1]\n")
+    result = CliRunner().invoke(cli, ["texture", "render", str(tmp_path / "t.yaml"), "-o", str(tmp_path / "t.exr"),
+                                      "--size", "4", "--pixel-type", "float"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    pixels, _ = read_image(tmp_path / "t.exr")
+    expect = np.array([[1, 1, 0, 0], [1, 1, 0, 0], [0, 0, 1, 1], [0, 0, 1, 1]], np.float32)  # v up, row 0 on top
+    np.testing.assert_array_equal(pixels[..., 0], expect)
+
+
+def test_per_axis_wrap_from_yaml(tmp_path, write_config):
+    from texbake.io.images import write_image
+
+    write_image(tmp_path / "t.png", np.zeros((2, 2, 3), np.float32), pixel_type="uint8")
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane}]
+        uv: {mode: planar}
+        textures:
+          t: {type: image, path: t.png, wrap: [repeat, clamp]}
+        bake:
+          resolution: 8
+          maps: [{type: albedo, texture: t, output: a.png}]
+        """
+    )
+    assert load_job(config).spec.textures["t"].wrap == ("repeat", "clamp")

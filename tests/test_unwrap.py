@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import trimesh
@@ -94,3 +97,31 @@ def test_split_faces_into_compact_pieces():
     # Cut along x first (the longest axis): pieces are slabs in x.
     spans = sorted((centers[p, 0].min(), centers[p, 0].max()) for p in pieces)
     assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:]))
+
+
+def test_a_preset_keeps_its_values_under_explicit_keys():
+    from texbake.config.schema import UVSpec
+    from texbake.uv import xatlas_options
+
+    options = xatlas_options(UVSpec(mode="unwrap", preset="lightmap", charts={"max_iterations": 2}))
+    assert options["charts"] == {"normal_seam_weight": 1.0, "max_cost": 4.0, "max_iterations": 2}
+    assert options["pack"] == {"bilinear": True, "block_align": True}
+
+
+def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
+    import json
+
+    mesh = trimesh.creation.box(extents=(8.0, 3.0, 2.0))
+    mesh.apply_translation((10.0, -4.0, 1.0))
+    mesh.export(tmp_path / "b.obj")
+    for method in ("planar", "cylindrical", "spherical", "projective"):
+        proc = subprocess.run([sys.executable, "-m", "texbake", "unwrap", str(tmp_path / "b.obj"), "-o",
+                               str(tmp_path / f"{method}.obj"), "--method", method, "--json"],
+                              capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        report = json.loads(proc.stdout)
+        uv = load_mesh(tmp_path / f"{method}.obj").uv
+        if method in ("planar", "projective"):
+            assert report["outside_faces"] == 0 and uv.min() > -1e-9 and uv.max() < 1 + 1e-9, (method, uv.min(), uv.max())
+        else:  # the seam's triangles reach just past u = 1
+            assert uv[:, 1].min() > -1e-9 and uv[:, 1].max() < 1 + 1e-9 and uv[:, 0].max() < 2

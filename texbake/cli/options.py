@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import io
 import os
 import sys
 import traceback
@@ -74,13 +75,15 @@ def quiet_libraries() -> None:
 
     warnings.simplefilter("ignore")
     try:
+        if sys.stderr.fileno() != 2:  # already redirected (a test runner's capture): leave it
+            return
         sys.stderr.flush()
         real = os.dup(2)
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, 2)
         os.close(devnull)
         sys.stderr = os.fdopen(real, "w", buffering=1, encoding=sys.stderr.encoding, errors="backslashreplace")
-    except (OSError, ValueError, AttributeError):  # no real descriptor 2 (an embedding host): leave it
+    except (OSError, ValueError, AttributeError, io.UnsupportedOperation):  # no real descriptor 2: leave it
         pass
 
 
