@@ -48,7 +48,14 @@ def raw_embreex_rate(scene: RayScene, origins: np.ndarray, directions: np.ndarra
     spans = [(a, min(a + step, len(origins))) for a in range(0, len(origins), step)]
     start = time.perf_counter()
     with ThreadPoolExecutor(scene.threads) as pool:
-        list(pool.map(lambda ab: emb.run(origins[ab[0]:ab[1]], directions[ab[0]:ab[1]], dists=scene.diagonal, query="OCCLUDED"), spans))
+        list(
+            pool.map(
+                lambda ab: emb.run(
+                    origins[ab[0] : ab[1]], directions[ab[0] : ab[1]], dists=scene.diagonal, query="OCCLUDED"
+                ),
+                spans,
+            )
+        )
     return len(origins) / (time.perf_counter() - start)
 
 
@@ -87,7 +94,9 @@ def main() -> int:
         ao1024 = bake_ao(surface, scene, face_normals, samples=1024).ao
 
     ours = rays / bake_seconds
-    print(f"mesh: {MESH.name}, {len(mesh.faces)} faces; {SIZE}^2, {len(surface)} texels x {SAMPLES} = {rays / 1e6:.1f} M rays; threads {numba.get_num_threads()}")
+    print(
+        f"mesh: {MESH.name}, {len(mesh.faces)} faces; {SIZE}^2, {len(surface)} texels x {SAMPLES} = {rays / 1e6:.1f} M rays; threads {numba.get_num_threads()}"
+    )
     print(f"whole process (texbake bake):   {process:6.2f} s   (target <= 6.5 s; Cycles: 26 s)")
     print(f"AO bake (rays + sampling):      {bake_seconds:6.2f} s   {ours / 1e6:.2f} M rays/s")
     print(f"raw embreex OCCLUDED, same rays:          {raw / 1e6:.2f} M rays/s")

@@ -14,13 +14,13 @@ from __future__ import annotations
 import sys
 
 import numba
-from _timing import best_of
 import numpy as np
+from _timing import best_of
 
 from texbake.io.images import resample_to
+from texbake.textures import parse_node
 from texbake.textures.noise import fractal
 from texbake.textures.render import render
-from texbake.textures import parse_node
 from texbake.textures.sampling import MipChain, build_mip_chain, sample_image
 
 N = 4096
@@ -61,7 +61,9 @@ def main() -> int:
         met = sec <= target
         ok &= met
         print(f"{name:44s} {sec:6.3f} s  (target <= {target} s: {'met' if met else 'MISSED'})")
-    print(f"{'OIIO ImageBufAlgo.resample, same sizes':44s} {t_oiio:6.3f} s  (texbake bilinear is {t_oiio / t_bilinear:.1f}x faster)")
+    print(
+        f"{'OIIO ImageBufAlgo.resample, same sizes':44s} {t_oiio:6.3f} s  (texbake bilinear is {t_oiio / t_bilinear:.1f}x faster)"
+    )
     return 0 if ok else 1
 
 

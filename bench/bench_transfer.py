@@ -53,7 +53,9 @@ def main() -> int:
     ao_rays = texels * SAMPLES  # the match is shared with the normal map
     print(f"{SIZE}^2, {texels} texels: whole process {seconds:.1f} s, peak memory {peak:.2f} GiB")
     print(f"stages: {', '.join(f'{k} {v:.2f}s' for k, v in mesh['seconds'].items())}")
-    print(f"AO stage in the process: {ao_rays / ao_seconds / 1e6:.2f} M rays/s ({SAMPLES} hemisphere rays a texel; the normal map found the matches)")
+    print(
+        f"AO stage in the process: {ao_rays / ao_seconds / 1e6:.2f} M rays/s ({SAMPLES} hemisphere rays a texel; the normal map found the matches)"
+    )
 
     # Same rays, same run: texbake's AO of the high mesh at the matched points against raw embreex
     # OCCLUDED on exactly the rays it traces (its own generator, pattern and seed), both on 2 threads.
@@ -76,7 +78,12 @@ def main() -> int:
     m = match(surface, low, MESH, None, None, corners=layout.vertex_map[layout.faces])
     match_seconds = time.perf_counter() - t
     face_normals = geometric_normals(whole.mesh.positions, whole.mesh.faces)
-    at = replace(surface, position=m.position.astype(np.float32), normal=m.normal.astype(np.float32), face=m.face.astype(np.int32))
+    at = replace(
+        surface,
+        position=m.position.astype(np.float32),
+        normal=m.normal.astype(np.float32),
+        face=m.face.astype(np.int32),
+    )
     origins = np.empty((len(at) * SAMPLES, 3), np.float32)
     directions = np.empty_like(origins)
     hemisphere_rays(at.position, at.normal, offset_normals(at, face_normals), at.linear_index, base_pattern(SAMPLES, "sobol", 0),
@@ -93,12 +100,21 @@ def main() -> int:
         ours_times.append(time.perf_counter() - t)
         t = time.perf_counter()
         with ThreadPoolExecutor(2) as pool:
-            list(pool.map(lambda s: scene.run(origins[s[0]:s[1]], directions[s[0]:s[1]], dists=reach, query="OCCLUDED"), spans))
+            list(
+                pool.map(
+                    lambda s: scene.run(origins[s[0] : s[1]], directions[s[0] : s[1]], dists=reach, query="OCCLUDED"),
+                    spans,
+                )
+            )
         raw_times.append(time.perf_counter() - t)
     ours, raw = len(origins) / min(ours_times), len(origins) / min(raw_times)
-    print(f"match: {len(at)} rays in {match_seconds:.2f} s ({100 * (1 - m.hit.mean()):.2f}% fall back to the closest point)")
-    print(f"AO of the high mesh at the matches: texbake {ours / 1e6:.2f} M rays/s, raw embreex OCCLUDED on the same "
-          f"{len(origins) / 1e6:.1f} M rays {raw / 1e6:.2f} M rays/s ({100 * ours / raw:.0f}%)")
+    print(
+        f"match: {len(at)} rays in {match_seconds:.2f} s ({100 * (1 - m.hit.mean()):.2f}% fall back to the closest point)"
+    )
+    print(
+        f"AO of the high mesh at the matches: texbake {ours / 1e6:.2f} M rays/s, raw embreex OCCLUDED on the same "
+        f"{len(origins) / 1e6:.1f} M rays {raw / 1e6:.2f} M rays/s ({100 * ours / raw:.0f}%)"
+    )
     return 0
 
 

@@ -9,11 +9,10 @@ stanford-bunny.obj with utilization and stretch no worse than xatlas's.
 
 from __future__ import annotations
 
+import importlib
 import sys
 import time
 from pathlib import Path
-
-import importlib
 
 from texbake.io.meshes import load_mesh
 from texbake.uv.metrics import layout_metrics
@@ -37,14 +36,19 @@ def main() -> int:
     if not MESHES.is_dir():
         print(f"skipped: {MESHES} not present")
         return 0
-    print(f"{'mesh':24s} {'faces':>6s}  {'method':34s} {'seconds':>7s} {'util':>6s} {'L2':>6s} {'angle':>6s} {'charts':>6s}")
+    print(
+        f"{'mesh':24s} {'faces':>6s}  {'method':34s} {'seconds':>7s} {'util':>6s} {'L2':>6s} {'angle':>6s} {'charts':>6s}"
+    )
     ok = True
     for path in sorted(MESHES.glob("*.obj")):
         mesh = load_mesh(path)
         rows = [("xatlas, same settings", *timed(mesh, native=True)), ("texbake", *timed(mesh, native=False))]
         if path.name == "stanford-bunny.obj":
             # xatlas's own defaults (padding 0, its own resolution), against texbake at padding 0.
-            rows += [("xatlas defaults (pad 0)", *timed(mesh, True, 0, 0)), ("texbake (pad 0)", *timed(mesh, False, RESOLUTION, 0))]
+            rows += [
+                ("xatlas defaults (pad 0)", *timed(mesh, True, 0, 0)),
+                ("texbake (pad 0)", *timed(mesh, False, RESOLUTION, 0)),
+            ]
         for label, sec, m, method in rows:
             name = f"{label}: {method}"
             print(f"{path.name:24s} {len(mesh.faces):6d}  {name:34s} {sec:7.2f} {m.utilization:6.1%} {m.stretch_l2:6.3f} "
@@ -53,7 +57,9 @@ def main() -> int:
             (_, t0, m0, _), (_, t1, m1, _), (_, t2, m2, _), (_, t3, m3, _) = rows
             met = t1 <= 10 and m1.utilization >= m0.utilization - 0.005 and m1.stretch_l2 <= m0.stretch_l2 + 1e-3
             ok &= met
-            print(f"bunny, same settings: {t0 / t1:.1f}x faster; <= 10 s with utilization and stretch no worse: {'met' if met else 'MISSED'}")
+            print(
+                f"bunny, same settings: {t0 / t1:.1f}x faster; <= 10 s with utilization and stretch no worse: {'met' if met else 'MISSED'}"
+            )
             print(f"bunny, padding 0: {t2 / t3:.1f}x faster; utilization {m3.utilization:.1%} vs {m2.utilization:.1%},"
                   f" stretch {m3.stretch_l2:.3f} vs {m2.stretch_l2:.3f}")  # fmt: skip
     return 0 if ok else 1

@@ -38,7 +38,9 @@ def planar_mesh(tm: trimesh.Trimesh, name: str) -> Mesh:
 
 def ground(size=2.0) -> Mesh:
     tm = trimesh.Trimesh(
-        vertices=[[-size, -size, 0], [size, -size, 0], [size, size, 0], [-size, size, 0]], faces=[[0, 1, 2], [0, 2, 3]], process=False
+        vertices=[[-size, -size, 0], [size, -size, 0], [size, size, 0], [-size, size, 0]],
+        faces=[[0, 1, 2], [0, 2, 3]],
+        process=False,
     )
     return planar_mesh(tm, "ground")
 
@@ -134,7 +136,9 @@ def test_cosine_sampler_passes_chi_square():
     assert chisquare(counts.ravel()).pvalue > 0.01
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1, atol=1e-6)
     # The light maps' bounces use the same mapping.
-    np.testing.assert_allclose(cosine_directions(np.array([[0.25, 0.25], [0.0, 0.5]])), [[0, 0.5, 0.75**0.5], [0, 0, 1]], atol=1e-12)
+    np.testing.assert_allclose(
+        cosine_directions(np.array([[0.25, 0.25], [0.0, 0.5]])), [[0, 0.5, 0.75**0.5], [0, 0, 1]], atol=1e-12
+    )
 
 
 def test_world_rays_follow_the_normal_and_leave_the_surface():

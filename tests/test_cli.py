@@ -72,7 +72,12 @@ def test_quickstart_normals_and_positions(quickstart):
     # A flat-shaded box: every texel holds one of the six axis directions.
     assert np.allclose(np.abs(n).max(axis=1), 1, atol=1e-3) and np.allclose(np.abs(n).sum(axis=1), 1, atol=1e-3)
     assert {tuple(np.round(v).astype(int)) for v in n[::50]} == {
-        (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)
+        (1, 0, 0),
+        (-1, 0, 0),
+        (0, 1, 0),
+        (0, -1, 0),
+        (0, 0, 1),
+        (0, 0, -1),
     }
     position, info = read_image(out / "out" / "crate_position.exr")
     assert info.pixel_type == "float"
@@ -99,7 +104,14 @@ def test_bake_is_deterministic(tmp_path, quickstart):
     out, _ = quickstart
     result = CliRunner().invoke(cli, ["bake", str(QUICKSTART / "quickstart.yaml"), "--out", str(tmp_path), "-q"])
     assert result.exit_code == 0 and result.output == ""
-    for name in ("crate_albedo.png", "crate_wood.png", "crate_normal.exr", "crate_position.exr", "crate_baked.obj", "crate_baked.glb"):
+    for name in (
+        "crate_albedo.png",
+        "crate_wood.png",
+        "crate_normal.exr",
+        "crate_position.exr",
+        "crate_baked.obj",
+        "crate_baked.glb",
+    ):
         a = hashlib.sha256((out / "out" / name).read_bytes()).hexdigest()
         b = hashlib.sha256((tmp_path / "out" / name).read_bytes()).hexdigest()
         assert a == b, name
@@ -172,7 +184,10 @@ def test_memory_estimate_refuses_before_work(tmp_path, write_config, monkeypatch
     monkeypatch.setattr(run_mod, "available_memory", lambda: 8 << 30)
     result = CliRunner().invoke(cli, ["validate", str(config)])
     assert result.exit_code == 2
-    assert "bake.resolution: 16384x16384 (supersample 1) needs about 30.0 GiB, this process may use 8.0 GiB" in result.output
+    assert (
+        "bake.resolution: 16384x16384 (supersample 1) needs about 30.0 GiB, this process may use 8.0 GiB"
+        in result.output
+    )
 
 
 def test_validate_and_schema():
@@ -189,7 +204,11 @@ def test_info_on_a_mesh_and_an_image(quickstart):
     assert facts["faces"] == 12 and facts["watertight"] is True and facts["uv_sets"] == []
     result = CliRunner().invoke(cli, ["info", str(out / "out" / "crate_albedo.png")])
     assert result.exit_code == 0
-    assert "width: 1024" in result.output and "pixel_type: uint8" in result.output and "texbake:config_hash" in result.output
+    assert (
+        "width: 1024" in result.output
+        and "pixel_type: uint8" in result.output
+        and "texbake:config_hash" in result.output
+    )
 
 
 def test_info_on_a_bad_file_exit_1(tmp_path):

@@ -74,13 +74,19 @@ def test_unknown_key_in_map(write_config, box_obj):
 
 def test_bad_enum_value_suggests(write_config, box_obj):
     msg = error_of(write_config, VALID.replace("mode: unwrap", "mode: unwarp"))
-    assert msg == "job.yaml:6:9: uv.mode: invalid value 'unwarp'; did you mean 'unwrap'? (valid: existing, unwrap, planar, cylindrical, spherical, projective, box)"
+    assert (
+        msg
+        == "job.yaml:6:9: uv.mode: invalid value 'unwarp'; did you mean 'unwrap'? (valid: existing, unwrap, planar, cylindrical, spherical, projective, box)"
+    )
 
 
 def test_unknown_map_type(write_config, box_obj):
     msg = error_of(write_config, VALID.replace("type: normal", "type: normals"))
     assert msg.startswith("job.yaml:19:13: bake.maps[1].type: unknown type 'normals'; did you mean 'normal'?")
-    assert "(valid: albedo, position, normal, world_normal, ao, lightmap, uv_mask, id, wireframe, thickness, curvature, cavity, height)" in msg
+    assert (
+        "(valid: albedo, position, normal, world_normal, ao, lightmap, uv_mask, id, wireframe, thickness, curvature, cavity, height)"
+        in msg
+    )
 
 
 def test_wrong_type(write_config, box_obj):
@@ -88,7 +94,9 @@ def test_wrong_type(write_config, box_obj):
     assert msg.startswith("job.yaml:7:12: uv.padding: Input should be a valid integer")
 
 
-@pytest.mark.parametrize("value, expect", [("0", "greater than or equal to 1"), ("100000", "less than or equal to 16384")])
+@pytest.mark.parametrize(
+    "value, expect", [("0", "greater than or equal to 1"), ("100000", "less than or equal to 16384")]
+)
 def test_impossible_resolution(write_config, box_obj, value, expect):
     msg = error_of(write_config, VALID.replace("resolution: 64", f"resolution: {value}"))
     assert msg.startswith("job.yaml:13:15: bake.resolution")
@@ -102,7 +110,9 @@ def test_missing_required_key(write_config, box_obj):
 
 def test_short_list(tmp_path, write_config):
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    config = write_config("version: 1\nmeshes: [{path: m.obj, transform: {rotate: [0, 90]}}]\nbake: {maps: [{type: position, output: p.exr}]}\n")
+    config = write_config(
+        "version: 1\nmeshes: [{path: m.obj, transform: {rotate: [0, 90]}}]\nbake: {maps: [{type: position, output: p.exr}]}\n"
+    )
     with pytest.raises(ConfigError) as info:
         load_job(config)
     assert str(info.value) == f"{config}:2:44: meshes[0].transform.rotate: too few values: needs at least 3"
@@ -144,12 +154,16 @@ def test_yaml_is_loaded_safely(write_config):
 
 
 def test_png_cannot_hold_float(write_config, box_obj):
-    msg = error_of(write_config, VALID.replace("output: out/{mesh}_albedo.png", "output: out/a.png\n      pixel_type: half"))
+    msg = error_of(
+        write_config, VALID.replace("output: out/{mesh}_albedo.png", "output: out/a.png\n      pixel_type: half")
+    )
     assert msg.endswith("bake.maps[0].output: PNG cannot store half pixels (use uint8 or uint16 in pixel_type)")
 
 
 def test_several_meshes_need_mesh_placeholder(write_config, box_obj):
-    text = VALID.replace("    path: box.obj\n", "    path: box.obj\n  - primitive: sphere\n").replace("{mesh}_albedo", "albedo")
+    text = VALID.replace("    path: box.obj\n", "    path: box.obj\n  - primitive: sphere\n").replace(
+        "{mesh}_albedo", "albedo"
+    )
     msg = error_of(write_config, text)
     assert msg.endswith("bake.maps[0].output: several meshes need '{mesh}' in the output path")
 
@@ -186,7 +200,9 @@ def test_schema_is_json_and_rejects_unknown_keys():
 
 def test_committed_json_schema_is_up_to_date():
     committed = json.loads((ROOT / "configs" / "texbake.schema.json").read_text())
-    assert committed == json.loads(json.dumps(json_schema())), "regenerate: texbake schema > configs/texbake.schema.json"
+    assert committed == json.loads(json.dumps(json_schema())), (
+        "regenerate: texbake schema > configs/texbake.schema.json"
+    )
 
 
 @pytest.mark.parametrize("name", ["ao.yaml", "lightmap.yaml"])

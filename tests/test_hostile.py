@@ -14,8 +14,8 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -54,7 +54,14 @@ bake:
     - {type: normal, output: "out/{mesh}_normal.exr"}
 """
 # What BASE writes: three maps and the mesh (OBJ + MTL, GLB).
-BASE_OUTPUTS = {"grid_albedo.png", "grid_photo.png", "grid_normal.exr", "grid_baked.obj", "grid_baked.mtl", "grid_baked.glb"}
+BASE_OUTPUTS = {
+    "grid_albedo.png",
+    "grid_photo.png",
+    "grid_normal.exr",
+    "grid_baked.obj",
+    "grid_baked.mtl",
+    "grid_baked.glb",
+}
 
 
 def _write_png(path: Path, channels: int = 3, size: int = 8) -> None:
@@ -84,7 +91,11 @@ def texbake(cwd: Path, *args: str, timeout: float = 120, limits: Callable[[], No
 
 def snapshot(folder: Path) -> dict[str, bytes]:
     """Every file below `folder` (outputs under out/ excluded), by relative path."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file() and "out" not in p.parts}
+    return {
+        str(p.relative_to(folder)): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and "out" not in p.parts
+    }
 
 
 def assert_one_line(proc: subprocess.CompletedProcess[str], code: int, *needles: str) -> None:
@@ -106,7 +117,9 @@ def out_names(folder: Path) -> set[str]:
 def assert_whole_or_nothing(folder: Path, expected: set[str] | None = None, existing: set[str] | None = None) -> None:
     """No temporary or backup file anywhere; out/ holds what it held before (`existing`) and either
     nothing more or exactly `expected` more."""
-    leftovers = [p for p in folder.rglob("*") if ".tmp" in p.name or p.name.endswith(".bak") or p.name.startswith(".texbake")]
+    leftovers = [
+        p for p in folder.rglob("*") if ".tmp" in p.name or p.name.endswith(".bak") or p.name.startswith(".texbake")
+    ]
     assert not leftovers, leftovers
     new = out_names(folder) - (existing or set())
     assert new in (set(), expected or set()), new
@@ -143,76 +156,260 @@ _BOMB = "version: 1\na: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
 CASES: list[tuple[str, Callable[[Path], None], tuple[str, ...], int, tuple[str, ...]]] = [
     # Hangs: refused at once.
     ("alias bomb", _yaml(_BOMB), ("bake", "job.yaml"), 2, ("expands to more than",)),
-    ("deep nesting", _yaml("version: 1\nx: " + "[" * 3000 + "]" * 3000 + "\n"), ("bake", "job.yaml"), 2, ("nested more than",)),
-    ("padding that cannot fit", _edit("{mode: existing}", "{mode: unwrap, padding: 256}"), ("bake", "job.yaml"), 2,
-     ("uv.padding", "cannot fit in a 32-texel map")),
-    ("coordinates of 1e308", _also(_file("grid.obj", b"v 1e308 0 0\nv -1e308 0 0\nv 0 1e308 0\nf 1 2 3\n"),
-                                    _edit("{mode: existing}", "{mode: unwrap}")), ("bake", "job.yaml"), 1,
-     ("grid.obj", "vertex coordinates reach 1e+308")),
-    ("NaN translate", _edit("[{path: grid.obj}]", "[{path: grid.obj, transform: {translate: [.nan, 0, 0]}}]"),
-     ("bake", "job.yaml"), 2, ("meshes[0].transform.translate[0]", "finite")),
-    ("inf in a matrix", _edit("[{path: grid.obj}]", "[{path: grid.obj, transform: {matrix: [[1,0,0,.inf],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}]"),
-     ("validate", "job.yaml"), 2, ("matrix", "finite")),
-    ("zero up", _edit("{mode: existing}", "{mode: spherical, spherical: {up: [0, 0, 0]}}"), ("bake", "job.yaml"), 2,
-     ("uv.spherical.up", "zero vector")),
-    ("zero axis", _edit("{mode: existing}", "{mode: cylindrical, cylindrical: {axis: [0, 0, 0]}}"), ("bake", "job.yaml"), 2,
-     ("uv.cylindrical.axis",)),
-    ("up parallel to the view", _edit("{mode: existing}", "{mode: projective, projective: {position: [0, 5, 0], up: [0, 1, 0]}}"),
-     ("bake", "job.yaml"), 2, ("uv.projective", "up is parallel")),
-    ("zero light direction", _edit("bake:\n", "lights: [{type: sun, direction: [0, 0, 0]}]\nbake:\n"), ("bake", "job.yaml"), 2,
-     ("lights[0].direction",)),
+    (
+        "deep nesting",
+        _yaml("version: 1\nx: " + "[" * 3000 + "]" * 3000 + "\n"),
+        ("bake", "job.yaml"),
+        2,
+        ("nested more than",),
+    ),
+    (
+        "padding that cannot fit",
+        _edit("{mode: existing}", "{mode: unwrap, padding: 256}"),
+        ("bake", "job.yaml"),
+        2,
+        ("uv.padding", "cannot fit in a 32-texel map"),
+    ),
+    (
+        "coordinates of 1e308",
+        _also(
+            _file("grid.obj", b"v 1e308 0 0\nv -1e308 0 0\nv 0 1e308 0\nf 1 2 3\n"),
+            _edit("{mode: existing}", "{mode: unwrap}"),
+        ),
+        ("bake", "job.yaml"),
+        1,
+        ("grid.obj", "vertex coordinates reach 1e+308"),
+    ),
+    (
+        "NaN translate",
+        _edit("[{path: grid.obj}]", "[{path: grid.obj, transform: {translate: [.nan, 0, 0]}}]"),
+        ("bake", "job.yaml"),
+        2,
+        ("meshes[0].transform.translate[0]", "finite"),
+    ),
+    (
+        "inf in a matrix",
+        _edit(
+            "[{path: grid.obj}]",
+            "[{path: grid.obj, transform: {matrix: [[1,0,0,.inf],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}}]",
+        ),
+        ("validate", "job.yaml"),
+        2,
+        ("matrix", "finite"),
+    ),
+    (
+        "zero up",
+        _edit("{mode: existing}", "{mode: spherical, spherical: {up: [0, 0, 0]}}"),
+        ("bake", "job.yaml"),
+        2,
+        ("uv.spherical.up", "zero vector"),
+    ),
+    (
+        "zero axis",
+        _edit("{mode: existing}", "{mode: cylindrical, cylindrical: {axis: [0, 0, 0]}}"),
+        ("bake", "job.yaml"),
+        2,
+        ("uv.cylindrical.axis",),
+    ),
+    (
+        "up parallel to the view",
+        _edit("{mode: existing}", "{mode: projective, projective: {position: [0, 5, 0], up: [0, 1, 0]}}"),
+        ("bake", "job.yaml"),
+        2,
+        ("uv.projective", "up is parallel"),
+    ),
+    (
+        "zero light direction",
+        _edit("bake:\n", "lights: [{type: sun, direction: [0, 0, 0]}]\nbake:\n"),
+        ("bake", "job.yaml"),
+        2,
+        ("lights[0].direction",),
+    ),
     # Inputs overwritten: refused before work.
-    ("map over its texture", _edit('"out/{mesh}_photo.png"', "photo.png"), ("bake", "job.yaml"), 2,
-     ("bake.maps[1].output", "would overwrite an input", "textures.photo.path")),
-    ("map over the config", _edit('"out/{mesh}_photo.png"', "job.yaml"), ("bake", "job.yaml"), 2, ("bake.maps[1].output",)),
+    (
+        "map over its texture",
+        _edit('"out/{mesh}_photo.png"', "photo.png"),
+        ("bake", "job.yaml"),
+        2,
+        ("bake.maps[1].output", "would overwrite an input", "textures.photo.path"),
+    ),
+    (
+        "map over the config",
+        _edit('"out/{mesh}_photo.png"', "job.yaml"),
+        ("bake", "job.yaml"),
+        2,
+        ("bake.maps[1].output",),
+    ),
     # Two outputs on one file after normalization.
-    ("same file twice", _edit('"out/{mesh}_photo.png"', '"out/./grid_albedo.png"'), ("bake", "job.yaml"), 2,
-     ("bake.maps[1].output", "the same file as bake.maps[0].output")),
+    (
+        "same file twice",
+        _edit('"out/{mesh}_photo.png"', '"out/./grid_albedo.png"'),
+        ("bake", "job.yaml"),
+        2,
+        ("bake.maps[1].output", "the same file as bake.maps[0].output"),
+    ),
     # Outputs that cannot be written: found by validate too.
-    ("output is a directory", lambda d: (d / "out" / "grid_normal.exr").mkdir(parents=True), ("validate", "job.yaml"), 2,
-     ("bake.maps[2].output", "is a directory")),
-    ("parent is a file", lambda d: (d / "out").write_text("x"), ("validate", "job.yaml"), 2, ("out is a file, not a folder",)),
-    ("under /proc", _edit('"out/{mesh}_albedo.png"', '"/proc/nope/{mesh}.png"'), ("validate", "job.yaml", "--allow-outside"), 2,
-     ("cannot write in /proc",)),
-    ("outside the output folder", _edit('"out/{mesh}_albedo.png"', '"../{mesh}_albedo.png"'), ("bake", "job.yaml"), 2,
-     ("lies outside the output folder", "--allow-outside")),
-    ("mesh named ..", _edit("[{path: grid.obj}]", "[{path: grid.obj, name: '..'}]"), ("validate", "job.yaml"), 2, ("meshes[0]",)),
+    (
+        "output is a directory",
+        lambda d: (d / "out" / "grid_normal.exr").mkdir(parents=True),
+        ("validate", "job.yaml"),
+        2,
+        ("bake.maps[2].output", "is a directory"),
+    ),
+    (
+        "parent is a file",
+        lambda d: (d / "out").write_text("x"),
+        ("validate", "job.yaml"),
+        2,
+        ("out is a file, not a folder",),
+    ),
+    (
+        "under /proc",
+        _edit('"out/{mesh}_albedo.png"', '"/proc/nope/{mesh}.png"'),
+        ("validate", "job.yaml", "--allow-outside"),
+        2,
+        ("cannot write in /proc",),
+    ),
+    (
+        "outside the output folder",
+        _edit('"out/{mesh}_albedo.png"', '"../{mesh}_albedo.png"'),
+        ("bake", "job.yaml"),
+        2,
+        ("lies outside the output folder", "--allow-outside"),
+    ),
+    (
+        "mesh named ..",
+        _edit("[{path: grid.obj}]", "[{path: grid.obj, name: '..'}]"),
+        ("validate", "job.yaml"),
+        2,
+        ("meshes[0]",),
+    ),
     # Internal errors that are now messages.
-    ("UVs outside the square", _file("grid.obj", _grid_obj(uv_offset=5.0)), ("bake", "job.yaml"), 2,
-     ("uv.mode", "outside the unit UV square", "mode: unwrap")),
+    (
+        "UVs outside the square",
+        _file("grid.obj", _grid_obj(uv_offset=5.0)),
+        ("bake", "job.yaml"),
+        2,
+        ("uv.mode", "outside the unit UV square", "mode: unwrap"),
+    ),
     ("UVs of 1e300", _file("grid.obj", _grid_obj(uv_offset=1e300)), ("validate", "job.yaml"), 2, ("unit square",)),
-    ("resolution 1 covers nothing", _also(_edit("resolution: 32", "resolution: 1"), _file("grid.obj", _grid_obj(uv_offset=0.6))),
-     ("bake", "job.yaml"), 2, ("covers no texel center at 1x1",)),
-    ("format spec {mesh:d}", _edit("{mesh}_albedo", "{mesh:d}_albedo"), ("validate", "job.yaml"), 2, ("bad placeholder", "{mesh:d}")),
-    ("format spec {width:s}", _edit("{mesh}_albedo", "{width:s}_albedo"), ("validate", "job.yaml"), 2, ("bad placeholder",)),
-    ("unknown {foo} in mesh_output", _edit("bake:\n", "bake:\n  mesh_output: '{foo}'\n"), ("validate", "job.yaml"), 2,
-     ("bake.mesh_output", "unknown placeholder '{foo}'")),
-    ("seed beyond 64 bits", _edit("    - {type: normal", "    - {type: ao, samples: 2, seed: 99999999999999999999999, output: out/ao.png}\n    - {type: normal"),
-     ("validate", "job.yaml"), 2, ("bake.maps[2].seed",)),
-    ("missing OCIO config", _edit("bake:\n", "color: {config: nope.ocio}\nbake:\n"), ("validate", "job.yaml"), 2,
-     ("color.config", "file not found: nope.ocio")),
-    ("garbage OCIO config", _also(_edit("bake:\n", "color: {config: g.ocio}\nbake:\n"), _file("g.ocio", bytes(range(256)) * 4)),
-     ("validate", "job.yaml"), 2, ("g.ocio", "cannot load OCIO config")),
-    ("unknown color space", _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: photo.png, colorspace: nope}"),
-     ("validate", "job.yaml"), 2, ("textures.photo.colorspace", "unknown color space 'nope'")),
+    (
+        "resolution 1 covers nothing",
+        _also(_edit("resolution: 32", "resolution: 1"), _file("grid.obj", _grid_obj(uv_offset=0.6))),
+        ("bake", "job.yaml"),
+        2,
+        ("covers no texel center at 1x1",),
+    ),
+    (
+        "format spec {mesh:d}",
+        _edit("{mesh}_albedo", "{mesh:d}_albedo"),
+        ("validate", "job.yaml"),
+        2,
+        ("bad placeholder", "{mesh:d}"),
+    ),
+    (
+        "format spec {width:s}",
+        _edit("{mesh}_albedo", "{width:s}_albedo"),
+        ("validate", "job.yaml"),
+        2,
+        ("bad placeholder",),
+    ),
+    (
+        "unknown {foo} in mesh_output",
+        _edit("bake:\n", "bake:\n  mesh_output: '{foo}'\n"),
+        ("validate", "job.yaml"),
+        2,
+        ("bake.mesh_output", "unknown placeholder '{foo}'"),
+    ),
+    (
+        "seed beyond 64 bits",
+        _edit(
+            "    - {type: normal",
+            "    - {type: ao, samples: 2, seed: 99999999999999999999999, output: out/ao.png}\n    - {type: normal",
+        ),
+        ("validate", "job.yaml"),
+        2,
+        ("bake.maps[2].seed",),
+    ),
+    (
+        "missing OCIO config",
+        _edit("bake:\n", "color: {config: nope.ocio}\nbake:\n"),
+        ("validate", "job.yaml"),
+        2,
+        ("color.config", "file not found: nope.ocio"),
+    ),
+    (
+        "garbage OCIO config",
+        _also(_edit("bake:\n", "color: {config: g.ocio}\nbake:\n"), _file("g.ocio", bytes(range(256)) * 4)),
+        ("validate", "job.yaml"),
+        2,
+        ("g.ocio", "cannot load OCIO config"),
+    ),
+    (
+        "unknown color space",
+        _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: photo.png, colorspace: nope}"),
+        ("validate", "job.yaml"),
+        2,
+        ("textures.photo.colorspace", "unknown color space 'nope'"),
+    ),
     ("version 2", _edit("version: 1", "version: 2"), ("bake", "job.yaml"), 2, ("version: invalid value 2 (valid: 1)",)),
     ("/dev/zero as config", lambda d: None, ("bake", "/dev/zero"), 2, ("/dev/zero", "not a regular file")),
     ("huge config", _file("big.yaml", b"#" * (17 << 20)), ("bake", "big.yaml"), 2, ("too large for a config",)),
     ("binary config", _file("bin.yaml", bytes(range(128, 256))), ("bake", "bin.yaml"), 2, ("not UTF-8",)),
     # Inputs that are not what they claim.
-    ("mesh is a directory", _also(_edit("grid.obj", "sub.obj"), lambda d: (d / "sub.obj").mkdir()), ("bake", "job.yaml"), 2,
-     ("meshes[0].path", "is a directory")),
-    ("random bytes as a mesh", _file("grid.obj", bytes(range(256)) * 8), ("bake", "job.yaml"), 1, ("grid.obj", "binary data")),
-    ("empty GLB", _also(_edit("grid.obj", "e.glb"), _file("e.glb", b"")), ("validate", "job.yaml"), 1, ("e.glb", "empty")),
-    ("text as GLB", _also(_edit("grid.obj", "e.glb"), _file("e.glb", b"hello")), ("bake", "job.yaml"), 1, ("e.glb", "not a GLB")),
+    (
+        "mesh is a directory",
+        _also(_edit("grid.obj", "sub.obj"), lambda d: (d / "sub.obj").mkdir()),
+        ("bake", "job.yaml"),
+        2,
+        ("meshes[0].path", "is a directory"),
+    ),
+    (
+        "random bytes as a mesh",
+        _file("grid.obj", bytes(range(256)) * 8),
+        ("bake", "job.yaml"),
+        1,
+        ("grid.obj", "binary data"),
+    ),
+    (
+        "empty GLB",
+        _also(_edit("grid.obj", "e.glb"), _file("e.glb", b"")),
+        ("validate", "job.yaml"),
+        1,
+        ("e.glb", "empty"),
+    ),
+    (
+        "text as GLB",
+        _also(_edit("grid.obj", "e.glb"), _file("e.glb", b"hello")),
+        ("bake", "job.yaml"),
+        1,
+        ("e.glb", "not a GLB"),
+    ),
     ("image that is not one", _file("photo.png", b"not a png"), ("validate", "job.yaml"), 1, ("photo.png",)),
-    ("truncated PNG texture", lambda d: (d / "photo.png").write_bytes((d / "photo.png").read_bytes()[:60]),
-     ("bake", "job.yaml"), 1, ("photo.png", "hit end of file")),
-    ("per-axis wrap", _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: photo.png, wrap: [repeat, clamp]}"),
-     ("validate", "job.yaml"), 0, ()),
-    ("5-channel EXR, named channels missing", _also(
-        _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: five.exr, channels: [R, G, Q]}"),
-        lambda d: _write_exr(d / "five.exr", 5)), ("validate", "job.yaml"), 1, ("five.exr", "no channel named 'Q'")),
+    (
+        "truncated PNG texture",
+        lambda d: (d / "photo.png").write_bytes((d / "photo.png").read_bytes()[:60]),
+        ("bake", "job.yaml"),
+        1,
+        ("photo.png", "hit end of file"),
+    ),
+    (
+        "per-axis wrap",
+        _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: photo.png, wrap: [repeat, clamp]}"),
+        ("validate", "job.yaml"),
+        0,
+        (),
+    ),
+    (
+        "5-channel EXR, named channels missing",
+        _also(
+            _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: five.exr, channels: [R, G, Q]}"),
+            lambda d: _write_exr(d / "five.exr", 5),
+        ),
+        ("validate", "job.yaml"),
+        1,
+        ("five.exr", "no channel named 'Q'"),
+    ),
 ]
 
 
@@ -283,8 +480,12 @@ def test_unwrap_and_render_refuse_to_overwrite_their_inputs(job):
     (job / "t.yaml").write_text("type: image\npath: photo.png\n")
     (job / "link.png").symlink_to(job / "photo.png")
     before = snapshot(job)
-    assert_one_line(texbake(job, "unwrap", "grid.obj", "-o", "grid.obj", "--method", "box"), 2, "--output 'grid.obj'", "input")
-    assert_one_line(texbake(job, "texture", "render", "t.yaml", "-o", "t.yaml"), 2, "--output 't.yaml'", "unsupported format")
+    assert_one_line(
+        texbake(job, "unwrap", "grid.obj", "-o", "grid.obj", "--method", "box"), 2, "--output 'grid.obj'", "input"
+    )
+    assert_one_line(
+        texbake(job, "texture", "render", "t.yaml", "-o", "t.yaml"), 2, "--output 't.yaml'", "unsupported format"
+    )
     # Through a symlink: link.png is photo.png, which the texture reads.
     assert_one_line(texbake(job, "texture", "render", "t.yaml", "-o", "link.png"), 2, "--output 'link.png'", "input")
     assert snapshot(job) == before

@@ -27,7 +27,9 @@ def plane(size=1.0, z=0.0) -> Mesh:
 
 
 def from_trimesh(tm: trimesh.Trimesh, name: str) -> Mesh:
-    return Mesh(name, np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), np.asarray(tm.vertex_normals, float), None)
+    return Mesh(
+        name, np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), np.asarray(tm.vertex_normals, float), None
+    )
 
 
 def irradiance(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=None, **kw):
@@ -64,7 +66,9 @@ def test_a_small_spheres_shadow_falls_where_geometry_says():
     sphere.apply_translation([0.0, 0.0, 0.5])
     d = np.array([0.3, 0.0, -1.0])
     sun = L.SunLight(type="sun", direction=tuple(d), irradiance=1.0)
-    surface, e, _ = irradiance(plane(), [sun], others=[(from_trimesh(sphere, "ball"), 0.5, None)], res=64, samples=1, bounces=0)
+    surface, e, _ = irradiance(
+        plane(), [sun], others=[(from_trimesh(sphere, "ball"), 0.5, None)], res=64, samples=1, bounces=0
+    )
     # The shadow's center: the sphere's center projected along d onto z = 0.
     center = np.array([0.0, 0.0, 0.5]) - d * (0.5 / d[2])
     r = np.linalg.norm(surface.position[:, :2] - center[:2], axis=1)
@@ -82,7 +86,9 @@ def test_point_light_inverse_square():
 
 
 def test_spot_light_cone():
-    spot = L.SpotLight(type="spot", position=(0.0, 0.0, 1.0), direction=(0, 0, -1), intensity=1.0, angle=60.0, blend=0.0)
+    spot = L.SpotLight(
+        type="spot", position=(0.0, 0.0, 1.0), direction=(0, 0, -1), intensity=1.0, angle=60.0, blend=0.0
+    )
     surface, e, _ = irradiance(plane(), [spot], res=32, samples=1, bounces=0)
     r = np.linalg.norm(surface.position[:, :2], axis=1)
     edge = np.tan(np.radians(30))
@@ -158,7 +164,9 @@ def test_texels_under_a_box_are_leaks():
     box = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
     box.apply_translation([0.0, 0.0, 0.25])  # resting on the plane
     sun = L.SunLight(type="sun", direction=(0, 0, -1.0), irradiance=1.0)
-    surface, e, valid = irradiance(plane(), [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=32, samples=16, bounces=1)
+    surface, e, valid = irradiance(
+        plane(), [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=32, samples=16, bounces=1
+    )
     under = (np.abs(surface.position[:, :2]) < 0.2).all(axis=1)
     outside = (np.abs(surface.position[:, :2]) > 0.3).any(axis=1)
     assert not valid[under].any() and valid[outside].all()

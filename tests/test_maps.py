@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
-
 from conftest import job_config
+
 from texbake.cli.main import cli
 from texbake.io.images import read_image
-
 
 PLANE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
 
@@ -149,7 +148,9 @@ def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
     # Rotated 90 degrees and shifted, the image is read at (1 - v, u): h = a (1 - v) falls with v, so the
     # normal leans toward +v: (0, a, 1) in OpenGL, green flipped to (0, -a, 1) in DirectX.
     dx, _ = read_image(tmp_path / "dx.exr")
-    np.testing.assert_allclose(dx[4:-4, 4:-4].reshape(-1, 3), np.tile([0, -a, 1] / np.sqrt(1 + a * a), (576, 1)), atol=1e-4)
+    np.testing.assert_allclose(
+        dx[4:-4, 4:-4].reshape(-1, 3), np.tile([0, -a, 1] / np.sqrt(1 + a * a), (576, 1)), atol=1e-4
+    )
 
 
 def transfer_job(tmp_path, write_config, low, high, maps):
@@ -247,7 +248,9 @@ def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_conf
     from texbake.io.images import write_image
 
     (tmp_path / "plane.obj").write_text(PLANE)
-    high = trimesh.Trimesh([[-1, -1, 0.01], [2, -1, 0.01], [2, 2, 0.01], [-1, 2, 0.01]], [[0, 1, 2], [0, 2, 3]], process=False)
+    high = trimesh.Trimesh(
+        [[-1, -1, 0.01], [2, -1, 0.01], [2, 2, 0.01], [-1, 2, 0.01]], [[0, 1, 2], [0, 2, 3]], process=False
+    )
     high.visual = trimesh.visual.ColorVisuals(high, vertex_colors=np.tile([255, 0, 0, 255], (4, 1)))
     high.export(tmp_path / "high.ply")
     # A textured high: the plane itself with a texture half black, half white along u.
@@ -262,10 +265,14 @@ def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_conf
     assert read_image(tmp_path / "miss.exr")[0].max() == 0.0
     t, _ = read_image(tmp_path / "t.exr")
     # Bilinear, repeating: texels 1-2 see only black, 5-6 only white; the border columns blend across the wrap.
-    assert (t[:, 1:3, 0] == 0).all() and np.allclose(t[:, 5:7, 0], 1, atol=1e-4) and t[0, 0, 0] == pytest.approx(0.25, abs=1e-4)
+    assert (
+        (t[:, 1:3, 0] == 0).all()
+        and np.allclose(t[:, 5:7, 0], 1, atol=1e-4)
+        and t[0, 0, 0] == pytest.approx(0.25, abs=1e-4)
+    )
 
 
-def seam_points(mesh, t=np.linspace(0.2, 0.8, 4)):
+def seam_points(mesh, t=(0.2, 0.4, 0.6, 0.8)):
     """Points on UV seams seen from both sides: per side (face, barycentrics, uv), inside the unit square.
 
     A seam edge: two faces share the 3D edge (welded positions) but not its UVs.
@@ -357,4 +364,8 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
                                       ("bump.exr", 0.05, 0.15), ("h.exr", 5e-4, 2e-3)):  # fmt: skip
         a, b = read(name, side1), read(name, side2)
         diff = np.linalg.norm(a - b, axis=1)
-        assert np.median(diff) < median_tol and np.quantile(diff, 0.95) < p95_tol, (name, np.median(diff), np.quantile(diff, 0.95))
+        assert np.median(diff) < median_tol and np.quantile(diff, 0.95) < p95_tol, (
+            name,
+            np.median(diff),
+            np.quantile(diff, 0.95),
+        )

@@ -111,7 +111,9 @@ def test_obj_parts_and_materials_in_file_order(tmp_path):
 
 def test_gltf_nodes_are_parts_placed_by_their_transforms(tmp_path):
     scene = trimesh.Scene()
-    scene.add_geometry(trimesh.creation.box(), node_name="lid_low", transform=trimesh.transformations.translation_matrix([3, 0, 0]))
+    scene.add_geometry(
+        trimesh.creation.box(), node_name="lid_low", transform=trimesh.transformations.translation_matrix([3, 0, 0])
+    )
     scene.add_geometry(trimesh.creation.icosphere(subdivisions=1), node_name="body_low")
     scene.export(tmp_path / "s.glb")
     mesh = load_mesh(tmp_path / "s.glb")

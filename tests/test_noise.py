@@ -10,7 +10,6 @@ import pytest
 from texbake.textures import evaluate_texture
 from texbake.textures.noise import PERLIN_PERMUTATION, band_weight, fractal, perlin2, perlin3, permutation
 
-
 # Ken Perlin's "Improved Noise" reference implementation (2002), transcribed line by line.
 P = list(PERLIN_PERMUTATION) * 2
 
@@ -121,7 +120,9 @@ def band_energy(img):
     spec = np.abs(np.fft.fft2(img - img.mean())) ** 2
     f = np.fft.fftfreq(img.shape[0]) * img.shape[0]
     radius = np.hypot(*np.meshgrid(f, f))
-    return np.array([spec[(radius >= 2**k) & (radius < 2 ** (k + 1))].sum() for k in range(int(np.log2(img.shape[0] // 2)))])
+    return np.array(
+        [spec[(radius >= 2**k) & (radius < 2 ** (k + 1))].sum() for k in range(int(np.log2(img.shape[0] // 2)))]
+    )
 
 
 def test_spectrum_falls_off_per_octave():

@@ -65,7 +65,13 @@ def test_projective_frustum_and_facing():
 
 def test_seam_rule_on_a_uv_sphere():
     sphere = trimesh.creation.uv_sphere(radius=1.0, count=[16, 24])
-    mesh = Mesh("s", np.asarray(sphere.vertices, float), np.asarray(sphere.faces, np.int64), np.asarray(sphere.vertex_normals, float), None)
+    mesh = Mesh(
+        "s",
+        np.asarray(sphere.vertices, float),
+        np.asarray(sphere.faces, np.int64),
+        np.asarray(sphere.vertex_normals, float),
+        None,
+    )
     layout = P.spherical(mesh, up=(0, 0, 1))
     span = np.ptp(layout.uv[layout.faces][:, :, 0], axis=1)
     assert span.max() <= 0.5  # no triangle straddles the wrap-around

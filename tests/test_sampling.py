@@ -137,7 +137,9 @@ def test_equals_oiio_interpolation(rgba, far_coords, wrap, filter, method):
 def test_nearest_equals_oiio_getpixel(rgba, far_coords, wrap):
     buf = oiio_buf(rgba)
     got = sample_image(MipChain.single(rgba), far_coords, filter="nearest", wrap=(wrap, wrap))
-    ref = np.array([buf.getpixel(int(np.floor(u * 7)), int(np.floor((1 - v) * 5)), 0, OIIO_WRAP[wrap]) for u, v in far_coords])
+    ref = np.array(
+        [buf.getpixel(int(np.floor(u * 7)), int(np.floor((1 - v) * 5)), 0, OIIO_WRAP[wrap]) for u, v in far_coords]
+    )
     np.testing.assert_allclose(got, ref, atol=1e-6)
 
 
@@ -191,7 +193,9 @@ def test_anisotropic_keeps_detail_across_a_long_footprint():
 def test_magnification_ignores_the_mip_chain():
     chain = build_mip_chain(RAMP)
     uv = np.array([[0.4, 0.55]])
-    assert sample_image(chain, uv, mipmap="trilinear", duv=footprint(4, 0.1, 0.1, 1))[0, 0] == pytest.approx(6.3, abs=1e-5)
+    assert sample_image(chain, uv, mipmap="trilinear", duv=footprint(4, 0.1, 0.1, 1))[0, 0] == pytest.approx(
+        6.3, abs=1e-5
+    )
 
 
 def test_v_up_row_zero_is_the_top():

@@ -9,9 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-
 from conftest import shared_mesh
-from texbake.bake.tangents import corner_tangents, from_tangent_space, layout_corners, object_tangents, tangent_basis, to_tangent_space
+
+from texbake.bake.tangents import (
+    corner_tangents,
+    from_tangent_space,
+    layout_corners,
+    object_tangents,
+    tangent_basis,
+    to_tangent_space,
+)
 from texbake.io.meshes import Mesh, load_mesh, primitive_mesh
 from texbake.uv import projections as P
 from texbake.uv.layout import UVLayout, existing_layout
@@ -25,7 +32,13 @@ def mikktspace(tmp_path_factory):
     if shutil.which("node") is None or shutil.which("npm") is None:
         pytest.skip("Node.js and npm are needed to run the MikkTSpace reference")
     if not (REFERENCE / "node_modules" / "mikktspace").is_dir():
-        done = subprocess.run(["npm", "ci", "--silent", "--no-audit", "--no-fund"], cwd=REFERENCE, capture_output=True, text=True, timeout=300)
+        done = subprocess.run(
+            ["npm", "ci", "--silent", "--no-audit", "--no-fund"],
+            cwd=REFERENCE,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         if done.returncode != 0:
             pytest.skip(f"npm could not install the MikkTSpace reference: {done.stderr.strip()[-300:]}")
     work = tmp_path_factory.mktemp("mikktspace")
@@ -153,7 +166,9 @@ def test_tangent_space_round_trip():
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1, atol=1e-12)
     np.testing.assert_allclose(from_tangent_space(v, tangent, bitangent, normal), n, atol=1e-12)
     # The normal itself encodes as (0, 0, 1).
-    np.testing.assert_allclose(to_tangent_space(normal, tangent, bitangent, normal), np.tile([0, 0, 1.0], (100, 1)), atol=1e-12)
+    np.testing.assert_allclose(
+        to_tangent_space(normal, tangent, bitangent, normal), np.tile([0, 0, 1.0], (100, 1)), atol=1e-12
+    )
 
 
 def test_basis_interpolates_corner_values():

@@ -94,7 +94,12 @@ def test_mix_multiply_add_remap():
 
 
 def test_mix_by_a_mask_texture():
-    spec = {"type": "mix", "a": BLACK, "b": WHITE, "factor": {"type": "checker", "scale": [2, 1], "colors": [BLACK, WHITE]}}
+    spec = {
+        "type": "mix",
+        "a": BLACK,
+        "b": WHITE,
+        "factor": {"type": "checker", "scale": [2, 1], "colors": [BLACK, WHITE]},
+    }
     assert ev(spec, [[0.25, 0.5], [0.75, 0.5]])[:, 0].tolist() == [0, 1]
 
 
@@ -159,7 +164,9 @@ def job_with(textures: str, tmp_path, write_config) -> Path:
 
 
 def test_cycle_in_texture_graph_is_an_error(tmp_path, write_config):
-    config = job_with("  t: {type: mix, a: u, b: 0.0}\n          u: {type: multiply, a: t, b: 1.0}", tmp_path, write_config)
+    config = job_with(
+        "  t: {type: mix, a: u, b: 0.0}\n          u: {type: multiply, a: t, b: 1.0}", tmp_path, write_config
+    )
     with pytest.raises(ConfigError, match=r"texture graph has a cycle: t -> u -> t"):
         load_job(config)
 
@@ -180,7 +187,9 @@ def test_baked_noise_keeps_no_octave_above_nyquist(tmp_path, write_config):
     baked, _ = read_image(tmp_path / "t.exr")
     u = (np.arange(256) + 0.5) / 256
     uu, vv = np.meshgrid(u, 1 - u)
-    one_octave = evaluate_texture({"type": "perlin", "transform": {"scale": 64}}, uv=np.column_stack([uu.ravel(), vv.ravel()]))
+    one_octave = evaluate_texture(
+        {"type": "perlin", "transform": {"scale": 64}}, uv=np.column_stack([uu.ravel(), vv.ravel()])
+    )
     np.testing.assert_allclose(baked[..., 0].ravel(), one_octave[:, 0], atol=1e-6)
 
 
@@ -215,7 +224,9 @@ def test_texture_render_errors(tmp_path):
     spec.write_text("type: checkr\n")
     result = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(tmp_path / "x.png")])
     assert result.exit_code == 2
-    assert "bad.yaml:1:7: type: unknown type 'checkr'; did you mean 'checker'?" in result.output.replace(str(tmp_path) + "/", "")
+    assert "bad.yaml:1:7: type: unknown type 'checkr'; did you mean 'checker'?" in result.output.replace(
+        str(tmp_path) + "/", ""
+    )
     assert not (tmp_path / "x.png").exists()
 
 
@@ -252,7 +263,9 @@ def test_image_formats_and_default_colorspaces(tmp_path, name, pixel_type, chann
     stored = np.round(value * (255 if pixel_type == "uint8" else 65535)) / (255 if pixel_type == "uint8" else 65535)
     if pixel_type == "half":
         stored = value
-    expect = convert(np.array([[stored] * 3], np.float32), "srgb_texture", "lin_rec709")[0, 0] if expect_linear else stored
+    expect = (
+        convert(np.array([[stored] * 3], np.float32), "srgb_texture", "lin_rec709")[0, 0] if expect_linear else stored
+    )
     np.testing.assert_allclose(out[0, :3] if channels >= 3 else out[0, :1], expect, atol=2e-5)
     if channels == 4:
         assert out[0, 3] == pytest.approx(value, abs=1e-3)  # alpha is never color-converted
@@ -265,9 +278,15 @@ def test_large_texture_baked_small_does_not_alias(tmp_path, write_config):
     write_image(tmp_path / "fine.exr", checker, pixel_type="half")
     means = {}
     for mipmap in ("none", "trilinear"):
-        config = job_with(f"  t: {{type: image, path: fine.exr, filter: nearest, mipmap: {mipmap}}}", tmp_path, write_config)
+        config = job_with(
+            f"  t: {{type: image, path: fine.exr, filter: nearest, mipmap: {mipmap}}}", tmp_path, write_config
+        )
         config = config.rename(tmp_path / f"{mipmap}.yaml")
-        text = config.read_text().replace("resolution: 256", "resolution: 64").replace("output: t.exr", f"output: {mipmap}.exr")
+        text = (
+            config.read_text()
+            .replace("resolution: 256", "resolution: 64")
+            .replace("output: t.exr", f"output: {mipmap}.exr")
+        )
         config.write_text(text)
         assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
         img, _ = read_image(tmp_path / f"{mipmap}.exr")
@@ -286,7 +305,13 @@ def test_top_level_api():
 
 
 def test_triplanar_blends_three_planar_lookups():
-    spec = {"type": "checker", "coords": "triplanar", "scale": [2, 2], "colors": [BLACK, WHITE], "triplanar_sharpness": 1}
+    spec = {
+        "type": "checker",
+        "coords": "triplanar",
+        "scale": [2, 2],
+        "colors": [BLACK, WHITE],
+        "triplanar_sharpness": 1,
+    }
     p = np.array([[0.3, 0.1, 0.7]] * 3)
     n = np.array([[1.0, 0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
     out = evaluate_texture(spec, position=p, normal=n)[:, 0]

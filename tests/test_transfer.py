@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
-
 from conftest import job_config
+
 from texbake.cli.main import cli
 from texbake.io.images import read_image
 from texbake.io.meshes import Mesh, load_mesh
@@ -26,7 +26,15 @@ def bake_ok(config, *args):
     return result
 
 
-def plane_obj(z: float, x0: float = 0.0, x1: float = 1.0, u0: float = 0.0, u1: float = 1.0, name: str | None = None, first: int = 1) -> str:
+def plane_obj(
+    z: float,
+    x0: float = 0.0,
+    x1: float = 1.0,
+    u0: float = 0.0,
+    u1: float = 1.0,
+    name: str | None = None,
+    first: int = 1,
+) -> str:
     """An OBJ square at height z over [x0, x1] x [0, 1], UVs [u0, u1] x [0, 1]; vertex numbering from `first`."""
     v = first
     head = f"o {name}\n" if name else ""
@@ -55,7 +63,9 @@ def test_closest_points_are_exact():
     q = rng.uniform(-6, 8, size=(400, 3))
     got = ClosestPoints(mesh).query(q)
     tri = p[f]
-    brute = np.array([np.linalg.norm(trimesh.triangles.closest_point(tri, np.tile(x, (len(tri), 1))) - x, axis=1).min() for x in q])
+    brute = np.array(
+        [np.linalg.norm(trimesh.triangles.closest_point(tri, np.tile(x, (len(tri), 1))) - x, axis=1).min() for x in q]
+    )
     np.testing.assert_allclose(got.distance, brute, atol=1e-12)
     np.testing.assert_allclose((got.bary[:, :, None] * tri[got.face]).sum(axis=1), got.point, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(got.point - q, axis=1), got.distance, atol=1e-12)
@@ -156,7 +166,9 @@ def test_separate_low_meshes_pair_by_their_names(tmp_path, write_config):
 
 
 def test_unpaired_low_parts_are_named_in_a_warning(tmp_path, write_config):
-    (tmp_path / "low.obj").write_text(plane_obj(0.0, u1=0.5, name="A_low") + plane_obj(0.5, u0=0.5, name="C_low", first=5))
+    (tmp_path / "low.obj").write_text(
+        plane_obj(0.0, u1=0.5, name="A_low") + plane_obj(0.5, u0=0.5, name="C_low", first=5)
+    )
     (tmp_path / "high.obj").write_text(plane_obj(0.04, name="A_high") + plane_obj(0.45, name="B_high", first=5))
     config = job(write_config, "[{type: height, source: high.obj, output: h.exr, pixel_type: float}]")
     result = CliRunner().invoke(cli, ["bake", str(config), "--json"])
@@ -169,7 +181,9 @@ def test_a_mesh_source_serves_all_its_maps(tmp_path, write_config):
     trimesh.creation.icosphere(subdivisions=4, radius=0.97).export(tmp_path / "high.obj")
     maps = ("[{type: normal, space: tangent, output: '{config}_n.exr', pixel_type: float},"
             " {type: height, output: '{config}_h.exr', pixel_type: float}]")  # fmt: skip
-    on_map = maps.replace("space: tangent,", "space: tangent, source: high.obj, back: 0.1,").replace("type: height,", "type: height, source: high.obj, back: 0.1,")
+    on_map = maps.replace("space: tangent,", "space: tangent, source: high.obj, back: 0.1,").replace(
+        "type: height,", "type: height, source: high.obj, back: 0.1,"
+    )
     config = write_config(
         f"""
         version: 1
@@ -201,7 +215,10 @@ def test_a_mesh_source_serves_all_its_maps(tmp_path, write_config):
     ("maps", "message"),
     [
         ("[{type: height, output: h.exr}]", "bake.maps[0]: height needs a 'source' mesh, on the map or on mesh low"),
-        ("[{type: albedo, output: a.png}]", "bake.maps[0]: albedo needs 'texture' or a 'source' mesh, on the map or on mesh low"),
+        (
+            "[{type: albedo, output: a.png}]",
+            "bake.maps[0]: albedo needs 'texture' or a 'source' mesh, on the map or on mesh low",
+        ),
         ("[{type: normal, source: nowhere.obj, output: n.exr}]", "bake.maps[0].source: file not found: nowhere.obj"),
     ],
 )
@@ -241,7 +258,9 @@ def test_placed_meshes_bake_world_and_object_spaces(tmp_path, write_config):
     np.testing.assert_allclose(wp[..., 2], 2 * p[..., 1] + 2, atol=1e-5)
     # Object-space maps and solid textures do not move with the mesh.
     for kind in ("n", "p", "t"):
-        np.testing.assert_allclose(read_image(tmp_path / f"still_{kind}.exr")[0], read_image(tmp_path / f"placed_{kind}.exr")[0], atol=1e-6)
+        np.testing.assert_allclose(
+            read_image(tmp_path / f"still_{kind}.exr")[0], read_image(tmp_path / f"placed_{kind}.exr")[0], atol=1e-6
+        )
     assert np.ptp(read_image(tmp_path / "still_t.exr")[0]) > 0.1
     # The output mesh keeps the file's coordinates.
     baked = load_mesh(tmp_path / "placed_baked.obj")
@@ -277,7 +296,9 @@ def test_placement_moves_a_mesh_in_the_scene(tmp_path, write_config):
 )
 def test_bad_placements(tmp_path, write_config, transform, message):
     (tmp_path / "low.obj").write_text(plane_obj(0.0))
-    config = job(write_config, "[{type: position, output: p.exr}]", meshes=f"[{{path: low.obj, transform: {transform}}}]")
+    config = job(
+        write_config, "[{type: position, output: p.exr}]", meshes=f"[{{path: low.obj, transform: {transform}}}]"
+    )
     result = CliRunner().invoke(cli, ["validate", str(config)])
     assert result.exit_code == 2 and message in result.output, result.output
 

@@ -122,6 +122,10 @@ def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
         report = json.loads(proc.stdout)
         uv = load_mesh(tmp_path / f"{method}.obj").uv
         if method in ("planar", "projective"):
-            assert report["outside_faces"] == 0 and uv.min() > -1e-9 and uv.max() < 1 + 1e-9, (method, uv.min(), uv.max())
+            assert report["outside_faces"] == 0 and uv.min() > -1e-9 and uv.max() < 1 + 1e-9, (
+                method,
+                uv.min(),
+                uv.max(),
+            )
         else:  # the seam's triangles reach just past u = 1
             assert uv[:, 1].min() > -1e-9 and uv[:, 1].max() < 1 + 1e-9 and uv[:, 0].max() < 2

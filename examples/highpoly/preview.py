@@ -49,7 +49,9 @@ def shade(mesh: Mesh, normal_map: Path | None, rays: tuple[np.ndarray, np.ndarra
     if normal_map is not None:
         layout = existing_layout(mesh)
         uv = (bary[:, :, None] * layout.uv[layout.faces[face]]).sum(axis=1)
-        local = evaluate_texture({"type": "image", "path": str(normal_map), "colorspace": "Raw", "mipmap": "none"}, uv=uv)
+        local = evaluate_texture(
+            {"type": "image", "path": str(normal_map), "colorspace": "Raw", "mipmap": "none"}, uv=uv
+        )
         basis = tangent_basis(*object_tangents(mesh, layout), face, bary.astype(np.float32))
         n = from_tangent_space(local.astype(np.float64) * 2 - 1, *basis)
     n /= np.linalg.norm(n, axis=1, keepdims=True)

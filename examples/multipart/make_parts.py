@@ -25,7 +25,7 @@ def box(extents, z0, high: bool, planks_along: int) -> trimesh.Trimesh:
     mesh = trimesh.Trimesh(vertices, faces, process=False)
     # Planks 0.1 wide along one axis: a 4 mm deep groove of smooth profile at every seam between them.
     x = mesh.vertices[:, planks_along]
-    groove = np.exp(-(((x / 0.1) - np.round(x / 0.1)) * 0.1 / 0.008) ** 2)
+    groove = np.exp(-((((x / 0.1) - np.round(x / 0.1)) * 0.1 / 0.008) ** 2))
     mesh.vertices -= 0.004 * groove[:, None] * mesh.vertex_normals
     return mesh
 

@@ -30,8 +30,8 @@ from texbake.config import lights as L
 from texbake.io.meshes import Mesh, to_object
 from texbake.raytrace.lights import NEE_TYPES, Sky, orthonormal_frame, sample
 from texbake.raytrace.rng import path_keys, uniform
-from texbake.raytrace.scene import RayScene
 from texbake.raytrace.sampling import cosine_directions
+from texbake.raytrace.scene import RayScene
 from texbake.textures.graph import Samples, value
 
 # Paths per batch: bounds memory (a few hundred bytes a path).
@@ -60,13 +60,13 @@ class SceneShading:
 
     def _samples(self, mesh: Mesh, local_face: np.ndarray, bary: np.ndarray, position: np.ndarray,
                  normal: np.ndarray) -> Samples:  # fmt: skip
-        uv = None
+        uv: np.ndarray | None = None
         if mesh.uv is not None:
             tri = mesh.uv[mesh.faces[local_face]]
             uv = (1 - bary[:, 0] - bary[:, 1])[:, None] * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
         # Solid textures read the file's coordinates, as the mesh's own bakes do.
-        position, normal = to_object(mesh, position, normal)
-        return Samples(uv=uv, position=position, normal=normal, base_dir=self.base_dir, named=self.textures,
+        object_position, object_normal = to_object(mesh, position, normal)
+        return Samples(uv=uv, position=object_position, normal=object_normal, base_dir=self.base_dir, named=self.textures,
                        working_space=self.working, ocio_config=self.ocio)  # fmt: skip
 
     def _material(self, which: str, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray,
@@ -79,7 +79,7 @@ class SceneShading:
                 continue
             local = face[sel] - self.scene.face_offsets[k]
             s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel])
-            raw = value(v, s)  # type: ignore[arg-type]
+            raw = value(v, s)  # type: ignore[arg-type]  # a Value: number, color, name or node
             got = np.broadcast_to(raw, (len(sel), raw.shape[1]))
             rgb = got[:, :3] if got.shape[1] >= 3 else np.repeat(got[:, :1], 3, axis=1)
             out[sel] = rgb * (1.0 if which == "albedo" else sm.emission_strength)

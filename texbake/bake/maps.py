@@ -10,21 +10,39 @@ positions) happens in `encode`, so float outputs keep the raw values.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from texbake.bake.surface import Surface
 from texbake.config.schema import (
-    AlbedoMap, AOMap, CavityMap, CurvatureMap, HeightMap, IDMap, Job, LightmapMap, MapSpec, NormalMap, PositionMap,
-    ThicknessMap, Transfer,
+    AlbedoMap,
+    AOMap,
+    CavityMap,
+    CurvatureMap,
+    HeightMap,
+    IDMap,
+    Job,
+    LightmapMap,
+    MapSpec,
+    NormalMap,
+    PositionMap,
+    ThicknessMap,
+    Transfer,
+    WireframeMap,
 )  # fmt: skip
 from texbake.io.color import DATA, SRGB, convert, distinct_colors
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import Mesh, to_object
 from texbake.textures.graph import Samples, value
+
+if TYPE_CHECKING:
+    from texbake.bake.lightmap import SceneShading
+    from texbake.raytrace.scene import RayScene
+    from texbake.uv.layout import UVLayout
 
 # Texels evaluated at once by texture graphs: bounds their temporaries.
 CHUNK = 1 << 20
@@ -41,15 +59,15 @@ class BakeContext:
     base_dir: Path
     face_dposition: np.ndarray
     """(F, 6) per-face position change per texel step (dP/dx, dP/dy)."""
-    scene: object | None = None
+    scene: RayScene | None = None
     """The job's RayScene (every mesh), when a map needs rays."""
     face_normals: np.ndarray | None = None
     """(F, 3) unit geometric normals of `mesh`, when a map needs rays."""
-    shading: object | None = None
+    shading: SceneShading | None = None
     """Materials of every mesh at ray hits (light maps)."""
     albedo: object = 0.8
     """This mesh's albedo Value (radiosity)."""
-    layout: object | None = None
+    layout: UVLayout | None = None
     """This mesh's UVLayout."""
     mesh_index: int = 0
     """Index of this mesh in the job's `meshes`."""
@@ -63,7 +81,9 @@ class BakeContext:
     """Transfer matches already found for this Surface, by (source, cage, front, back): maps share them."""
 
 
-def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def evaluate_surface(
+    node: object, surface: Surface, ctx: BakeContext, shift: tuple[float, float] = (0.0, 0.0)
+) -> np.ndarray:
     """A texture graph (or any Value: number, color, name) on every texel of a Surface, in chunks; (N, C) float32.
 
     `shift` moves every sample by (dx, dy) texels (x right, y down) along the surface: UVs,
@@ -76,7 +96,7 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
     for chunk in surface.chunks(CHUNK):
         uv_input = duv_input = None
         dpos = ctx.face_dposition[chunk.face]
-        if ctx.input_uv is not None:
+        if ctx.input_uv is not None and ctx.face_input_duv is not None:
             corners = ctx.input_uv[chunk.face]  # (n, 3, 2)
             duv_input = ctx.face_input_duv[chunk.face]
             uv_input = (chunk.bary[:, :, None] * corners).sum(axis=1) + dx * duv_input[:, :2] + dy * duv_input[:, 2:]
@@ -87,7 +107,7 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
         if ctx.mesh.world_from_object is not None:
             # Solid textures stick to the object: they read the file's coordinates, not the placed ones.
             linear = np.linalg.inv(ctx.mesh.world_from_object[:3, :3]).T
-            position, normal = (a.astype(np.float32) for a in to_object(ctx.mesh, position, normal))  # type: ignore[union-attr]
+            position, normal = (a.astype(np.float32) for a in to_object(ctx.mesh, position, normal))  # type: ignore[union-attr]  # to_object returns arrays for arrays given
             dpos = np.concatenate([dpos[:, :3] @ linear, dpos[:, 3:] @ linear], axis=1)
         samples = Samples(
             uv=uv,
@@ -102,7 +122,7 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
             working_space=ctx.job.color.working_space,
             ocio_config=ctx.job.color.config,
         )
-        got = value(node, samples)  # type: ignore[arg-type]
+        got = value(node, samples)  # type: ignore[arg-type]  # a Value: number, color, name or node
         parts.append(np.broadcast_to(got, (len(chunk), got.shape[1])).astype(np.float32))
     if not parts:
         return np.zeros((0, 3), np.float32)
@@ -112,7 +132,7 @@ def evaluate_surface(node: object, surface: Surface, ctx: BakeContext, shift: tu
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
     """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear."""
     if spec.source is None:
-        return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}  # type: ignore[index]
+        return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}  # type: ignore[index]  # validated: the name is defined
     from dataclasses import replace
 
     from texbake.bake.transfer import transfer_albedo
@@ -129,7 +149,7 @@ def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outp
     """Position, object or world space; (N, 3)."""
     if spec.space == "world":
         return {"output": surface.position}
-    return {"output": to_object(ctx.mesh, surface.position)[0].astype(np.float32)}  # type: ignore[union-attr]
+    return {"output": to_object(ctx.mesh, surface.position)[0].astype(np.float32)}  # type: ignore[union-attr]  # to_object returns arrays for arrays given
 
 
 def _transfer(surface: Surface, ctx: BakeContext, spec: Transfer):
@@ -140,7 +160,7 @@ def _transfer(surface: Surface, ctx: BakeContext, spec: Transfer):
     key = (spec.source, spec.cage, spec.front, spec.back)
     if key not in ctx.matches:
         cage = None if spec.cage is None else load_cage(ctx.base_dir / spec.cage, ctx.mesh)
-        corners = ctx.layout.vertex_map[ctx.layout.faces]  # type: ignore[attr-defined]
+        corners = ctx.layout.vertex_map[ctx.layout.faces]
         ctx.matches[key] = match(surface, ctx.mesh, ctx.base_dir / spec.source, spec.front, spec.back, cage, corners,
                                  ctx.pair_by_name)  # fmt: skip
     return ctx.matches[key]
@@ -180,12 +200,12 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     if spec.space == "world":
         return {"output": n.astype(np.float32), **extra}
     # Object and tangent space: in the file's coordinates, where engines compute the tangents.
-    n = to_object(ctx.mesh, normals=n)[1]
+    n = _object_normals(ctx.mesh, n)
     if spec.space == "object":
-        return {"output": n.astype(np.float32), **extra}  # type: ignore[union-attr]
+        return {"output": n.astype(np.float32), **extra}
     from texbake.bake.tangents import object_tangents, tangent_basis, to_tangent_space
 
-    frames, corner_normals = object_tangents(ctx.mesh, ctx.layout)  # type: ignore[arg-type]
+    frames, corner_normals = object_tangents(ctx.mesh, ctx.layout)  # type: ignore[arg-type]  # every bake has a layout
     basis = tangent_basis(frames, corner_normals, surface.face, surface.bary)
     local = to_tangent_space(n, *basis)
     if spec.normal_convention == "directx":
@@ -195,7 +215,10 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
 
 def _bumped(n: np.ndarray, surface: Surface, ctx: BakeContext, spec: NormalMap) -> np.ndarray:
     """Blinn's bump mapping with central differences of the height over one texel."""
-    h = {s: evaluate_surface(spec.bump, surface, ctx, s)[:, 0].astype(np.float64) for s in ((1, 0), (-1, 0), (0, 1), (0, -1))}
+    h = {
+        s: evaluate_surface(spec.bump, surface, ctx, s)[:, 0].astype(np.float64)
+        for s in ((1, 0), (-1, 0), (0, 1), (0, -1))
+    }
     dpos = ctx.face_dposition[surface.face]
     # Per texel step: dh/dx, dh/dy; the surface's P_x, P_y (x right, y down), so P_u = W P_x, P_v = -H P_y.
     hx = (h[(1, 0)] - h[(-1, 0)]) / 2 * spec.strength
@@ -222,6 +245,7 @@ def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
     if spec.by == "chart":
         from texbake.uv.metrics import chart_labels
 
+        assert ctx.layout is not None
         n, label = chart_labels(ctx.layout)
         return {"output": distinct_colors(n)[label[surface.face]]}
     if spec.by in ("material", "part"):
@@ -230,10 +254,11 @@ def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
     return {"output": np.repeat(distinct_colors(ctx.mesh_index + 1)[-1:], len(surface), axis=0)}
 
 
-def bake_wireframe(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
+def bake_wireframe(surface: Surface, ctx: BakeContext, spec: WireframeMap) -> Outputs:
     """(N, 1): 1 within `width` texels of the texel's triangle's edges (in the layout), fading over a texel."""
     from texbake.bake.rasterize import pixel_coordinates
 
+    assert ctx.layout is not None
     xy = pixel_coordinates(ctx.layout.uv, surface.width, surface.height)[ctx.layout.faces]  # (F, 3, 2)
     e = np.stack([xy[:, 2] - xy[:, 1], xy[:, 0] - xy[:, 2], xy[:, 1] - xy[:, 0]], axis=1)  # edge opposite corner k
     length = np.linalg.norm(e, axis=2)  # (F, 3)
@@ -241,7 +266,7 @@ def bake_wireframe(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs
     # Distance to the edge opposite corner k: bary_k times that corner's height over the edge.
     height = twice_area[:, None] / np.maximum(length, 1e-30)
     d = (surface.bary * height[surface.face]).min(axis=1)
-    w = spec.width / 2  # type: ignore[attr-defined]
+    w = spec.width / 2
     return {"output": np.clip(w + 0.5 - d, 0.0, 1.0).astype(np.float32)[:, None]}
 
 
@@ -252,7 +277,7 @@ def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Ou
 
     assert ctx.scene is not None and ctx.face_normals is not None
     scene = ctx.scene
-    reach = float(spec.max_distance or scene.diagonal / 4)  # type: ignore[attr-defined]
+    reach = float(spec.max_distance or scene.diagonal / 4)
     inward = -offset_normals(surface, ctx.face_normals)
     pattern = base_pattern(spec.samples, "sobol", spec.seed)
     out = np.empty(len(surface), np.float32)
@@ -269,7 +294,7 @@ def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Ou
         t = np.minimum(scene.intersect_batch(origins, directions, reach), reach)
         out[start:stop] = (t.reshape(-1, spec.samples).mean(axis=1) / reach).astype(np.float32)
 
-    scene.map(task, range(0, len(surface), per_task))  # type: ignore[attr-defined]
+    scene.map(task, range(0, len(surface), per_task))
     return {"output": out[:, None]}
 
 
@@ -278,7 +303,8 @@ def _at_vertices(of_mesh: Callable[[Mesh], np.ndarray], surface: Surface, ctx: B
     from texbake.bake.rasterize import interpolate
 
     if spec.source is None:
-        corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)  # type: ignore[attr-defined]
+        assert ctx.layout is not None
+        corners = np.ascontiguousarray(ctx.layout.vertex_map[ctx.layout.faces], dtype=np.int64)
         values = np.ascontiguousarray(of_mesh(ctx.mesh), np.float64)
         return {"output": interpolate(values, corners, surface.face, surface.bary)}
 
@@ -326,12 +352,12 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
         where = replace(surface, position=m.position.astype(np.float32), normal=m.normal.astype(np.float32),
                         face=m.face.astype(np.int32))  # fmt: skip
     result = bake_ao(
-        where, scene, face_normals, samples=spec.samples, max_distance=spec.max_distance,  # type: ignore[arg-type]
+        where, scene, face_normals, samples=spec.samples, max_distance=spec.max_distance,
         falloff=spec.falloff, sampler=spec.sampler, seed=spec.seed, bent_normal=spec.bent_normal is not None,
     )  # fmt: skip
     out: Outputs = {"output": result.ao[:, None]}
     if result.bent_normal is not None:
-        out["bent_normal"] = to_object(ctx.mesh, normals=result.bent_normal)[1].astype(np.float32)  # type: ignore[union-attr]
+        out["bent_normal"] = to_object(ctx.mesh, normals=result.bent_normal)[1].astype(np.float32)  # type: ignore[union-attr]  # to_object returns arrays for arrays given
     return out if m is None else _with_miss(out, spec, m)
 
 
@@ -342,7 +368,7 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
 
     assert ctx.scene is not None and ctx.face_normals is not None
     result = bake_lightmap(
-        surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]
+        surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
         samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
         leak_threshold=spec.leak_threshold, seed=spec.seed, base_dir=ctx.base_dir,
         working=ctx.job.color.working_space, ocio=ctx.job.color.config,
@@ -353,7 +379,11 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
 
         irradiance = denoise_lightmap(irradiance, surface, result.valid)
     scale = 2.0**spec.exposure
-    albedo = _rgb(evaluate_surface(ctx.albedo, surface, ctx)) if (spec.preview or spec.output_quantity == "radiosity") else None
+    albedo = (
+        _rgb(evaluate_surface(ctx.albedo, surface, ctx))
+        if (spec.preview or spec.output_quantity == "radiosity")
+        else None
+    )
     if spec.composite is not None:
         values = irradiance * _rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
     elif spec.output_quantity == "radiosity":
@@ -374,7 +404,8 @@ def _rgb(values: np.ndarray) -> np.ndarray:
 class MapKind:
     """A map type: its baker, whether it holds color (color-managed), whether it casts rays."""
 
-    bake: Callable[[Surface, BakeContext, MapSpec], Outputs]
+    bake: Callable[[Surface, BakeContext, Any], Outputs]
+    """baker(surface, ctx, spec): `spec` is the map's own config model (AOMap for `ao`, ...)."""
     is_color: bool
     needs_rays: bool = False
     background: float = 0.0
@@ -382,20 +413,20 @@ class MapKind:
 
 
 MAP_KINDS: dict[str, MapKind] = {
-    "albedo": MapKind(bake_albedo, is_color=True),  # type: ignore[arg-type]
-    "position": MapKind(bake_position, is_color=False),  # type: ignore[arg-type]
-    "normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
-    "world_normal": MapKind(bake_normal, is_color=False),  # type: ignore[arg-type]
-    "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),  # type: ignore[arg-type]
-    "uv_mask": MapKind(bake_uv_mask, is_color=False),  # type: ignore[arg-type]
-    "id": MapKind(bake_id, is_color=True),  # type: ignore[arg-type]
-    "wireframe": MapKind(bake_wireframe, is_color=False),  # type: ignore[arg-type]
-    "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),  # type: ignore[arg-type]
-    "curvature": MapKind(bake_curvature, is_color=False, background=0.0),  # type: ignore[arg-type]
-    "cavity": MapKind(bake_cavity, is_color=False, background=1.0),  # type: ignore[arg-type]
-    "height": MapKind(bake_height, is_color=False),  # type: ignore[arg-type]
+    "albedo": MapKind(bake_albedo, is_color=True),
+    "position": MapKind(bake_position, is_color=False),
+    "normal": MapKind(bake_normal, is_color=False),
+    "world_normal": MapKind(bake_normal, is_color=False),
+    "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),
+    "uv_mask": MapKind(bake_uv_mask, is_color=False),
+    "id": MapKind(bake_id, is_color=True),
+    "wireframe": MapKind(bake_wireframe, is_color=False),
+    "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),
+    "curvature": MapKind(bake_curvature, is_color=False, background=0.0),
+    "cavity": MapKind(bake_cavity, is_color=False, background=1.0),
+    "height": MapKind(bake_height, is_color=False),
     # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
-    "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),  # type: ignore[arg-type]
+    "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),
 }
 
 
@@ -443,9 +474,17 @@ def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: Ba
     return values
 
 
+def _object_normals(mesh: Mesh, normals: np.ndarray) -> np.ndarray:
+    """(N, 3) world-space unit normals in the file's coordinates."""
+    out = to_object(mesh, normals=normals)[1]
+    assert out is not None
+    return out
+
+
 def position_bounds(mesh: Mesh, spec: PositionMap) -> np.ndarray:
     """(2, 3) bounds integer position maps are normalized to: the mesh's, in the map's space."""
     if spec.space == "world":
         return mesh.bounds
     p = to_object(mesh, mesh.positions)[0]
-    return np.stack([p.min(axis=0), p.max(axis=0)])  # type: ignore[index]
+    assert p is not None
+    return np.stack([p.min(axis=0), p.max(axis=0)])

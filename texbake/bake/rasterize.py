@@ -265,9 +265,7 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
     area = (xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1]) - (xy[:, 1, 1] - xy[:, 0, 1]) * (
         xy[:, 2, 0] - xy[:, 0, 0]
     )
-    surface = Surface(
-        width=width, height=height, pixel=pixel, face=face, bary=bary, position=position, normal=normal
-    )
+    surface = Surface(width=width, height=height, pixel=pixel, face=face, bary=bary, position=position, normal=normal)
     stats = RasterStats(
         width=width,
         height=height,

@@ -51,7 +51,7 @@ def object_tangents(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarra
     """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) in the file's coordinates, where engines
     compute them (a placed mesh is moved back first)."""
     p, n, uv = layout_corners(mesh, layout)
-    p, n = (a.reshape(-1, 3, 3) for a in to_object(mesh, p.reshape(-1, 3), n.reshape(-1, 3)))  # type: ignore[union-attr]
+    p, n = (a.reshape(-1, 3, 3) for a in to_object(mesh, p.reshape(-1, 3), n.reshape(-1, 3)))  # type: ignore[union-attr]  # to_object returns arrays for arrays given
     return corner_tangents(p, n, uv), n
 
 
@@ -284,7 +284,9 @@ def _eval_frame(p, weld, anything, faces, mine, vertex, normal, ps):
     return _normalize_safe(acc)
 
 
-def tangent_basis(corner_frames: np.ndarray, corner_normals: np.ndarray, face: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tangent_basis(
+    corner_frames: np.ndarray, corner_normals: np.ndarray, face: np.ndarray, bary: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The per-texel basis a MikkTSpace shader decodes with: interpolated, unnormalized T and N, B = w (N x T).
 
     Parameters
@@ -299,8 +301,12 @@ def tangent_basis(corner_frames: np.ndarray, corner_normals: np.ndarray, face: n
     tangent, bitangent, normal : (N, 3) float64
     """
     corners = np.arange(3 * len(corner_frames), dtype=np.int64).reshape(-1, 3)
-    frame = interpolate(np.ascontiguousarray(corner_frames.reshape(-1, 4), np.float64), corners, face, bary).astype(np.float64)
-    normal = interpolate(np.ascontiguousarray(corner_normals.reshape(-1, 3), np.float64), corners, face, bary).astype(np.float64)
+    frame = interpolate(np.ascontiguousarray(corner_frames.reshape(-1, 4), np.float64), corners, face, bary).astype(
+        np.float64
+    )
+    normal = interpolate(np.ascontiguousarray(corner_normals.reshape(-1, 3), np.float64), corners, face, bary).astype(
+        np.float64
+    )
     tangent = frame[:, :3]
     bitangent = np.where(frame[:, 3:] < 0, -1.0, 1.0) * np.cross(normal, tangent)
     return tangent, bitangent, normal
@@ -314,9 +320,16 @@ def to_tangent_space(n: np.ndarray, tangent: np.ndarray, bitangent: np.ndarray, 
     """
     det = (tangent * np.cross(bitangent, normal)).sum(axis=1, keepdims=True)
     det = np.where(np.abs(det) > 1e-30, det, 1e-30)
-    v = np.column_stack(
-        [(np.cross(bitangent, normal) * n).sum(1), (np.cross(normal, tangent) * n).sum(1), (np.cross(tangent, bitangent) * n).sum(1)]
-    ) / det
+    v = (
+        np.column_stack(
+            [
+                (np.cross(bitangent, normal) * n).sum(1),
+                (np.cross(normal, tangent) * n).sum(1),
+                (np.cross(tangent, bitangent) * n).sum(1),
+            ]
+        )
+        / det
+    )
     return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-30)
 
 

@@ -167,7 +167,9 @@ def match(
 
     # Attributes of the matches on the whole high mesh.
     high = whole.mesh
-    normal, height = _attributes(out.hit, out.face, out.bary, out.position, out.t, start, p, n, high.normals, high.faces)
+    normal, height = _attributes(
+        out.hit, out.face, out.bary, out.position, out.t, start, p, n, high.normals, high.faces
+    )
     return Match(hit=out.hit, face=out.face, bary=out.bary, position=out.position, normal=normal, height=height)
 
 
@@ -185,7 +187,11 @@ def _attributes(hit, face, bary, position, t, start, p, n, normals, faces):
         if hit[i]:
             height[i] = start[i] - t[i]
         else:
-            height[i] = (position[i, 0] - p[i, 0]) * n[i, 0] + (position[i, 1] - p[i, 1]) * n[i, 1] + (position[i, 2] - p[i, 2]) * n[i, 2]
+            height[i] = (
+                (position[i, 0] - p[i, 0]) * n[i, 0]
+                + (position[i, 1] - p[i, 1]) * n[i, 1]
+                + (position[i, 2] - p[i, 2]) * n[i, 2]
+            )
     return normal, height
 
 

@@ -9,7 +9,15 @@ from typing import Any
 
 import click
 
-from texbake.cli.options import allow_outside_option, handle_errors, json_option, out_option, quiet_option, set_threads, threads_option
+from texbake.cli.options import (
+    allow_outside_option,
+    handle_errors,
+    json_option,
+    out_option,
+    quiet_option,
+    set_threads,
+    threads_option,
+)
 
 
 @click.command()
@@ -20,7 +28,9 @@ from texbake.cli.options import allow_outside_option, handle_errors, json_option
 @threads_option
 @allow_outside_option
 @handle_errors
-def bake(config: str, out_dir: str | None, as_json: bool, quiet: bool, threads: int | None, allow_outside: bool) -> None:
+def bake(
+    config: str, out_dir: str | None, as_json: bool, quiet: bool, threads: int | None, allow_outside: bool
+) -> None:
     """Bake the maps of CONFIG (a YAML job file)."""
     from texbake.config import load_job
     from texbake.pipeline.run import run_job
@@ -34,7 +44,9 @@ def bake(config: str, out_dir: str | None, as_json: bool, quiet: bool, threads: 
         console = Console(stderr=True)
         with console.status("starting") as status:
             summary = run_job(
-                job, Path(out_dir) if out_dir else None, lambda mesh, stage: status.update(f"{mesh}: {stage}"),
+                job,
+                Path(out_dir) if out_dir else None,
+                lambda mesh, stage: status.update(f"{mesh}: {stage}"),
                 allow_outside=allow_outside,
             )
     else:

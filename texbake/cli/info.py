@@ -12,7 +12,6 @@ from texbake.cli.options import handle_errors, json_option
 from texbake.io.formats import MESH_EXTENSIONS
 
 
-
 @click.command()
 @click.argument("path", type=click.Path(exists=True, dir_okay=False, path_type=str))
 @json_option
@@ -49,7 +48,10 @@ def info(path: str, as_json: bool) -> None:
             for k, v in value.items():
                 click.echo(f"  {k}: {v}")
         elif key == "uv_sets":
-            sets = ", ".join(f"{s['name']} u[{s['min'][0]:.3g}, {s['max'][0]:.3g}] v[{s['min'][1]:.3g}, {s['max'][1]:.3g}]" for s in value)
+            sets = ", ".join(
+                f"{s['name']} u[{s['min'][0]:.3g}, {s['max'][0]:.3g}] v[{s['min'][1]:.3g}, {s['max'][1]:.3g}]"
+                for s in value
+            )
             click.echo(f"uv_sets: {sets or 'none'}")
         elif key in ("parts", "materials"):
             click.echo(f"{key}: {', '.join(value) or 'none'}")

@@ -40,4 +40,3 @@ def cli(debug: bool) -> None:
 
 for _command in (bake, validate, info, schema, texture, unwrap):
     cli.add_command(_command)
-

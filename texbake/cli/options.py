@@ -7,7 +7,8 @@ import io
 import os
 import sys
 import traceback
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import click
 
@@ -36,7 +37,7 @@ def set_threads(threads: int | None) -> None:
     if threads is not None:
         import numba
 
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]  # numba sets it at import
 
 
 def install_signal_handlers() -> None:
@@ -131,7 +132,10 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
         except Exception as exc:  # noqa: BLE001 - last line of defence for the user
             if debug:
                 raise
-            click.echo(f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)", err=True)
+            click.echo(
+                f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)",
+                err=True,
+            )
             sys.exit(1)
 
     return wrapper

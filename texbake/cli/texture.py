@@ -79,7 +79,7 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
             name = output.format(frame=frame if frame is not None else 0)
         except (KeyError, IndexError, ValueError, AttributeError) as exc:
             raise ConfigError(f"--output '{output}': bad placeholder ({exc}); only {{frame}} is known") from None
-        check_command_output("--output", name, [spec, *tex.image_paths()], OUTPUT_IMAGE_EXTENSIONS)
+        check_command_output("--output", name, [spec, *map(str, tex.image_paths())], OUTPUT_IMAGE_EXTENSIONS)
         names.append(name)
     if kind in ("half", "float") and any(n.lower().endswith(".png") for n in names):
         raise ConfigError(f"--pixel-type {kind}: PNG stores uint8 or uint16 pixels")
@@ -126,9 +126,9 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
 
     from texbake._version import __version__
     from texbake.config.loader import load_texture_file
+    from texbake.io.atomic import OutputSet
     from texbake.io.color import LINEAR, SRGB, convert
     from texbake.io.images import write_image
-    from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
     from texbake.textures.render import contact_sheet
     from texbake.textures.render import render as render_texture

@@ -49,7 +49,9 @@ def unwrap(mesh: str, output: str, method: str, preset: str | None, resolution: 
     if problem:
         raise ConfigError(f"--padding {padding}: {problem}")
     out = check_command_output("--output", output, [mesh], (".obj", ".glb", ".ply"))
-    preview_path = check_command_output("--preview", preview, [mesh, output], OUTPUT_IMAGE_EXTENSIONS) if preview else None
+    preview_path = (
+        check_command_output("--preview", preview, [mesh, output], OUTPUT_IMAGE_EXTENSIONS) if preview else None
+    )
     warnings: list[str] = []
     source = load_mesh(mesh)
     start = time.perf_counter()
@@ -109,7 +111,9 @@ def _uv_spec(mesh: Any, method: str, padding: int, preset: str | None, params: t
             numbers = value
         keys[key.strip()] = numbers[0] if isinstance(numbers, list) and len(numbers) == 1 else numbers
     try:
-        return UVSpec(mode=mode, padding=padding, preset=preset, **({mode: keys} if keys else {}))
+        return UVSpec.model_validate(
+            {"mode": mode, "padding": padding, "preset": preset, **({mode: keys} if keys else {})}
+        )
     except ValidationError as exc:
         err = exc.errors(include_url=False)[0]
         where = ".".join(str(p) for p in err["loc"][1:]) or mode

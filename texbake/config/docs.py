@@ -42,7 +42,14 @@ def _type_of(prop: dict[str, Any], defs: dict[str, Any]) -> str:
 
 
 def _section(name: str, model: dict[str, Any], defs: dict[str, Any]) -> list[str]:
-    lines = [f"## {name}", "", model.get("description", ""), "", "| key | type | default | description |", "| --- | --- | --- | --- |"]
+    lines = [
+        f"## {name}",
+        "",
+        model.get("description", ""),
+        "",
+        "| key | type | default | description |",
+        "| --- | --- | --- | --- |",
+    ]
     required = set(model.get("required", []))
     for key, prop in model.get("properties", {}).items():
         default = "required" if key in required else f"`{json.dumps(prop.get('default'))}`"

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import model_validator, Field
+from pydantic import Field, model_validator
 
 from texbake.config.base import Direction, StrictModel
 
@@ -37,7 +37,7 @@ class PointLight(StrictModel):
 class SpotLight(PointLight):
     """A point light restricted to a cone, with a smooth edge."""
 
-    type: Literal["spot"]  # type: ignore[assignment]
+    type: Literal["spot"]  # type: ignore[assignment]  # narrows the parent's literal
     """Light type."""
 
     direction: Direction
@@ -149,6 +149,4 @@ class SkyLight(StrictModel):
     """Turns the image about `up`, degrees."""
 
 
-Light = Annotated[
-    Union[PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight], Field(discriminator="type")
-]
+Light = Annotated[Union[PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight], Field(discriminator="type")]

@@ -15,9 +15,10 @@ import re
 import string
 import types
 import typing
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -89,7 +90,7 @@ class _Marks:
 
         Elements of `loc` that are not YAML keys (pydantic's union tags) are skipped.
         """
-        node, path = self.root, []
+        node, path = self.root, list[str | int]()
         for part in loc:
             if isinstance(node, yaml.MappingNode):
                 child = next((v for k, v in node.value if k.value == str(part)), None)
@@ -182,7 +183,7 @@ def _check_duplicate_keys(node: yaml.Node, file: Path, seen_nodes: set[int]) -> 
     seen_nodes.add(id(node))
     if isinstance(node, yaml.MappingNode):
         seen: set[str] = set()
-        for k, v in node.value:
+        for k, _ in node.value:
             if k.tag != "tag:yaml.org,2002:merge" and k.value in seen:
                 raise ConfigError(f"{_where(file, k)}: duplicate key '{k.value}'")
             seen.add(k.value)
@@ -248,7 +249,7 @@ def _quoted(text: str) -> list[str]:
     return re.findall(r"'([^']*)'", text) or [t for t in re.split(r",\s*|\s+or\s+", text) if t]
 
 
-def _describe(err: dict[str, Any], root: type[BaseModel] = Job) -> str:
+def _describe(err: Any, root: type[BaseModel] = Job) -> str:
     """One pydantic error as a short sentence, with a suggestion where one fits."""
     kind, loc, ctx = err["type"], tuple(err["loc"]), err.get("ctx", {})
     if kind == "extra_forbidden":
@@ -258,16 +259,10 @@ def _describe(err: dict[str, Any], root: type[BaseModel] = Job) -> str:
         return f"unknown key '{loc[-1]}'{hint}"
     if kind == "literal_error":
         choices = _quoted(ctx.get("expected", ""))
-        return (
-            f"invalid value {err['input']!r}{_suggest(err['input'], choices)}"
-            f" (valid: {', '.join(choices)})"
-        )
+        return f"invalid value {err['input']!r}{_suggest(err['input'], choices)} (valid: {', '.join(choices)})"
     if kind == "union_tag_invalid":
         choices = _quoted(ctx.get("expected_tags", ""))
-        return (
-            f"unknown type {ctx.get('tag')!r}{_suggest(ctx.get('tag'), choices)}"
-            f" (valid: {', '.join(choices)})"
-        )
+        return f"unknown type {ctx.get('tag')!r}{_suggest(ctx.get('tag'), choices)} (valid: {', '.join(choices)})"
     if kind == "union_tag_not_found":
         return "missing key 'type'"
     if kind == "missing" and isinstance(loc[-1], int):
@@ -338,7 +333,10 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             errors.append((("meshes", i, "path"), missing))
         elif mesh.path is not None and Path(mesh.path).suffix.lower() not in MESH_EXTENSIONS:
             errors.append(
-                (("meshes", i, "path"), f"unsupported mesh format '{Path(mesh.path).suffix}' (valid: {', '.join(MESH_EXTENSIONS)})")
+                (
+                    ("meshes", i, "path"),
+                    f"unsupported mesh format '{Path(mesh.path).suffix}' (valid: {', '.join(MESH_EXTENSIONS)})",
+                )
             )
         if mesh.label in names:
             errors.append((("meshes", i, "name"), f"mesh name '{mesh.label}' is used twice"))
@@ -375,7 +373,9 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             lacking = [mesh.label for mesh in job.meshes if not mesh.shadow_only and mesh.source is None]
             if lacking:
                 what = "a 'source' mesh" if isinstance(m, HeightMap) else "'texture' or a 'source' mesh"
-                errors.append((("bake", "maps", i), f"{m.type} needs {what}, on the map or on mesh {', '.join(lacking)}"))
+                errors.append(
+                    (("bake", "maps", i), f"{m.type} needs {what}, on the map or on mesh {', '.join(lacking)}")
+                )
         paths = [("output", m.output)]
         for key in ("source", "source_texture", "cage"):
             path = getattr(m, key, None)
@@ -458,7 +458,6 @@ def _output_problem(path: str, pixel_type: str | None, several_meshes: bool, for
     return None
 
 
-
 def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     """A cycle of node names (first name repeated at the end), or None."""
     state: dict[str, int] = {}  # 1 visiting, 2 done
@@ -506,7 +505,9 @@ def _read_config(file: Path) -> str:
     if not stat.S_ISREG(st.st_mode):
         raise ConfigError(f"{file}: not a regular file (a device or a pipe); give a YAML file")
     if st.st_size > MAX_CONFIG_BYTES:
-        raise ConfigError(f"{file}: {st.st_size / 2**20:.0f} MiB is too large for a config (at most {MAX_CONFIG_BYTES >> 20} MiB)")
+        raise ConfigError(
+            f"{file}: {st.st_size / 2**20:.0f} MiB is too large for a config (at most {MAX_CONFIG_BYTES >> 20} MiB)"
+        )
     try:
         return file.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -586,7 +587,9 @@ def load_job(path: str | Path) -> LoadedJob:
     digest = config_hash(job)
     if job.color.config is not None:
         # The OCIO config is read relative to the config file, like every other input.
-        job = job.model_copy(update={"color": job.color.model_copy(update={"config": str(base_dir / job.color.config)})})
+        job = job.model_copy(
+            update={"color": job.color.model_copy(update={"config": str(base_dir / job.color.config)})}
+        )
     return LoadedJob(spec=job, path=file, base_dir=base_dir, config_hash=digest, marks=marks)
 
 
@@ -601,7 +604,12 @@ class LoadedTexture:
 
     def image_paths(self) -> list[Path]:
         """Every image file the texture reads."""
-        return [self.base_dir / item.path for node in self.named.values() for _, item in walk(node) if isinstance(item, Image)]
+        return [
+            self.base_dir / item.path
+            for node in self.named.values()
+            for _, item in walk(node)
+            if isinstance(item, Image)
+        ]
 
 
 def load_texture_file(path: str | Path) -> LoadedTexture:
@@ -615,7 +623,9 @@ def load_texture_file(path: str | Path) -> LoadedTexture:
     spec = _validate(TextureFile, data, file, marks)
     base_dir = file.resolve().parent
     if spec.render not in spec.textures:
-        _raise_first(file, marks, [(("render",), f"no texture named '{spec.render}'{_suggest(spec.render, spec.textures)}")])
+        _raise_first(
+            file, marks, [(("render",), f"no texture named '{spec.render}'{_suggest(spec.render, spec.textures)}")]
+        )
     shell = Job.model_construct(textures=spec.textures, meshes=[], bake=None)
     _raise_first(file, marks, _texture_errors(shell, base_dir))
     return LoadedTexture(node=spec.textures[spec.render], named=dict(spec.textures), path=file, base_dir=base_dir)

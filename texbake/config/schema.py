@@ -566,7 +566,7 @@ class CurvatureMap(MapOutput, Transfer):
 class WorldNormalMap(NormalMap):
     """World-space normal (a data map): `normal` with `space: world`."""
 
-    type: Literal["world_normal"]  # type: ignore[assignment]
+    type: Literal["world_normal"]  # type: ignore[assignment]  # narrows the parent's literal
     """Map type."""
 
     space: Literal["world"] = "world"
@@ -592,8 +592,21 @@ class CavityMap(MapOutput, Transfer):
 
 
 MapSpec = Annotated[
-    Union[AlbedoMap, PositionMap, NormalMap, WorldNormalMap, AOMap, LightmapMap, UVMaskMap, IDMap, WireframeMap,
-          ThicknessMap, CurvatureMap, CavityMap, HeightMap],
+    Union[
+        AlbedoMap,
+        PositionMap,
+        NormalMap,
+        WorldNormalMap,
+        AOMap,
+        LightmapMap,
+        UVMaskMap,
+        IDMap,
+        WireframeMap,
+        ThicknessMap,
+        CurvatureMap,
+        CavityMap,
+        HeightMap,
+    ],
     Field(discriminator="type"),
 ]
 

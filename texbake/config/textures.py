@@ -242,7 +242,12 @@ class Marble(NodeBase, NoiseParams):
     turbulence: Turbulated = Turbulated(amplitude=0.8, octaves=6, scale=3.0)
     """Turbulence added to the phase (amplitude in vein periods)."""
 
-    colors: list[Stop] = [(0.0, (0.1, 0.1, 0.12)), (0.15, (0.45, 0.45, 0.48)), (0.4, (0.85, 0.84, 0.8)), (1.0, (0.95, 0.94, 0.91))]
+    colors: list[Stop] = [
+        (0.0, (0.1, 0.1, 0.12)),
+        (0.15, (0.45, 0.45, 0.48)),
+        (0.4, (0.85, 0.84, 0.8)),
+        (1.0, (0.95, 0.94, 0.91)),
+    ]
     """Ramp stops [position, color] over 0.5 + 0.5 sin(...): dark veins near 0."""
 
 
@@ -277,7 +282,12 @@ class Granite(NodeBase, NoiseParams):
     frequency: float = 40.0
     """Speckle frequency."""
 
-    colors: list[Stop] = [(0.0, (0.08, 0.08, 0.08)), (0.45, (0.45, 0.42, 0.4)), (0.55, (0.7, 0.62, 0.58)), (1.0, (0.95, 0.93, 0.9))]
+    colors: list[Stop] = [
+        (0.0, (0.08, 0.08, 0.08)),
+        (0.45, (0.45, 0.42, 0.4)),
+        (0.55, (0.7, 0.62, 0.58)),
+        (1.0, (0.95, 0.93, 0.9)),
+    ]
     """Ramp stops [position, color] over the remapped fBm."""
 
 
@@ -515,6 +525,8 @@ def _takes_node(tp: object) -> bool:
     origin = typing.get_origin(tp)
     if origin is typing.Literal:
         return False
-    return any(_takes_node(arg) for arg in typing.get_args(tp) if arg is not Ellipsis) if origin or isinstance(
-        tp, types.UnionType
-    ) else False
+    return (
+        any(_takes_node(arg) for arg in typing.get_args(tp) if arg is not Ellipsis)
+        if origin or isinstance(tp, types.UnionType)
+        else False
+    )

@@ -11,8 +11,8 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 from texbake.errors import JobError, TexbakeError
 
@@ -64,7 +64,7 @@ class OutputSet:
         try:
             if exc is None:
                 self._commit()
-        except BaseException as failed:
+        except BaseException as failed:  # noqa: BLE001 - anything (a signal too): clean up, then re-raise
             self._discard()
             raise self._renamed(failed) from None
         if exc is not None:

@@ -227,7 +227,9 @@ def resample_to(pixels: np.ndarray, width: int, height: int, interpolate: bool =
     return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(height, width, channels)
 
 
-def draw_text(pixels: np.ndarray, labels: list[tuple[int, int, str]], size: int = 16, color=(1.0, 1.0, 1.0)) -> np.ndarray:
+def draw_text(
+    pixels: np.ndarray, labels: list[tuple[int, int, str]], size: int = 16, color=(1.0, 1.0, 1.0)
+) -> np.ndarray:
     """A copy of an (H, W, 3) image with each (x, y, text) drawn by OIIO (baseline at row y), in one pass."""
     oiio = _oiio()
     height, width, channels = pixels.shape

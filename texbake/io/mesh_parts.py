@@ -70,7 +70,9 @@ def _scan_obj(data: bytes) -> tuple[np.ndarray, dict[str, Labels]] | None:
     if len(f_at) == 0:
         return None
     try:
-        positions = np.array([lines[i].split()[1:4] for i in v_at], dtype=np.float64).reshape(-1, 3)  # (x y z [w | r g b])
+        positions = np.array([lines[i].split()[1:4] for i in v_at], dtype=np.float64).reshape(
+            -1, 3
+        )  # (x y z [w | r g b])
         face_lines = [lines[i][2:] for i in f_at]
         counts = np.fromiter((len(line.split()) for line in face_lines), np.int64, len(face_lines))
         corners = np.array(re.sub(rb"/\S*", b"", b" ".join(face_lines)).split(), dtype=np.int64)
@@ -95,7 +97,7 @@ def _scan_obj(data: bytes) -> tuple[np.ndarray, dict[str, Labels]] | None:
         at = [k for k in np.flatnonzero(kind == keyword[:2]) if lines[k].startswith(keyword)]
         if not at:
             return None
-        names = [lines[k][len(keyword):].strip().decode("utf-8", "replace") or "default" for k in at]
+        names = [lines[k][len(keyword) :].strip().decode("utf-8", "replace") or "default" for k in at]
         which = np.searchsorted(at, f_at[line], side="right") - 1
         return [names[w] if w >= 0 else "default" for w in which]
 

@@ -19,20 +19,23 @@ from texbake.io.formats import MESH_EXTENSIONS
 from texbake.io.mesh_parts import Labels, merge_scene, obj_in_file_order
 
 
-
 def place(mesh: Mesh, world_from_object: np.ndarray | None) -> Mesh:
     """The mesh moved into the world by an affine (4, 4) matrix; normals by its inverse transpose."""
     if world_from_object is None or np.array_equal(world_from_object, np.eye(4)):
         return mesh
     m = np.asarray(world_from_object, np.float64)
     if np.linalg.det(m[:3, :3]) < 0:
-        raise InputError(f"{mesh.source or mesh.name}: transform mirrors the mesh (negative determinant); not supported")
+        raise InputError(
+            f"{mesh.source or mesh.name}: transform mirrors the mesh (negative determinant); not supported"
+        )
     normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # n' = M^-T n, as rows
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
     return replace(mesh, positions=mesh.positions @ m[:3, :3].T + m[:3, 3], normals=normals, world_from_object=m)
 
 
-def to_object(mesh: Mesh, points: np.ndarray | None = None, normals: np.ndarray | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
+def to_object(
+    mesh: Mesh, points: np.ndarray | None = None, normals: np.ndarray | None = None
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """World-space (N, 3) points and unit normals of a placed mesh, back in its file's coordinates."""
     m = mesh.world_from_object
     if m is None:
@@ -174,7 +177,9 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
 HARD_EDGE_ANGLE = 60.0
 
 
-def auto_smooth(positions: np.ndarray, faces: np.ndarray, angle: float = HARD_EDGE_ANGLE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def auto_smooth(
+    positions: np.ndarray, faces: np.ndarray, angle: float = HARD_EDGE_ANGLE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weld a triangle soup by position, keeping hard edges: a vertex is split between faces whose
     normals differ by more than `angle` degrees (a cube keeps its six flat sides).
 
@@ -199,7 +204,9 @@ def auto_smooth(positions: np.ndarray, faces: np.ndarray, angle: float = HARD_ED
     sizes = np.diff(np.r_[starts, len(order)])
     group_of = np.repeat(np.arange(len(starts)), sizes)
     a = np.repeat(np.arange(len(order)), sizes[group_of])
-    b = starts[group_of[a]] + (np.arange(len(a)) - np.repeat(np.cumsum(sizes[group_of]) - sizes[group_of], sizes[group_of]))
+    b = starts[group_of[a]] + (
+        np.arange(len(a)) - np.repeat(np.cumsum(sizes[group_of]) - sizes[group_of], sizes[group_of])
+    )
     ca, cb = order[a], order[b]
     near = (unit[corner_face[ca]] * unit[corner_face[cb]]).sum(axis=1) >= np.cos(np.radians(angle)) - 1e-12
     normals = np.zeros((len(corner_vertex), 3))
@@ -221,7 +228,9 @@ def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = 
         raise InputError(f"{where}: mesh has non-finite vertex positions (NaN or infinity)")
     reach = float(np.abs(positions).max())
     if reach > MAX_COORDINATE:
-        raise InputError(f"{where}: vertex coordinates reach {reach:.3g}, beyond {MAX_COORDINATE:.0e} (units gone wrong?)")
+        raise InputError(
+            f"{where}: vertex coordinates reach {reach:.3g}, beyond {MAX_COORDINATE:.0e} (units gone wrong?)"
+        )
     if faces.min() < 0 or faces.max() >= len(positions):
         raise InputError(f"{where}: face indices out of range")
     normals = np.asarray(tm.vertex_normals, dtype=np.float64)
@@ -365,7 +374,9 @@ def mesh_facts(path: str | Path) -> dict[str, Any]:
         "bounds": mesh.bounds.tolist(),
         "uv_sets": uv_sets,
         "parts": list(mesh.labels("part").names) if mesh.groups and "part" in mesh.groups else [],
-        "materials": list(mesh.labels("material").names) if mesh.groups and "material" in mesh.groups else _gltf_materials(Path(path)),
+        "materials": list(mesh.labels("material").names)
+        if mesh.groups and "material" in mesh.groups
+        else _gltf_materials(Path(path)),
         "watertight": bool(welded.is_watertight),
         "degenerate_faces": degenerate,
         "surface_area": float(areas.sum()),
@@ -491,9 +502,7 @@ def write_glb(
         visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     else:
         visual = trimesh.visual.TextureVisuals(uv=uv)
-    tm = trimesh.Trimesh(
-        vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False
-    )
+    tm = trimesh.Trimesh(vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False)
     # trimesh writes extra attributes as "_NAME"; renamed below. glTF's v runs down.
     if uv1 is not None:
         tm.vertex_attributes["TEXCOORD_1"] = np.column_stack([uv1[:, 0], 1.0 - uv1[:, 1]]).astype(np.float32)

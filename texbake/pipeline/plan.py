@@ -18,11 +18,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from texbake.config.loader import LoadedJob, Loc, format_path
+from texbake.config.schema import AlbedoMap
 from texbake.config.textures import Image, NodeBase, walk
 from texbake.errors import ConfigError
 
 if TYPE_CHECKING:
     import numpy as np
+
+    from texbake.io.meshes import Mesh
 
 # Map keys that name extra output images beside `output`.
 EXTRA_OUTPUTS = ("bent_normal", "preview", "ray_miss")
@@ -232,34 +235,36 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     for path, _, kind in files:
         if kind == "image":
             read_info(path)
-    for name, node in spec.textures.items():
-        for loc, item in walk(node):
+    for node in spec.textures.values():
+        for _, item in walk(node):
             if isinstance(item, Image) and item.channels:
                 path = job.resolve(item.path)
                 select_channels(read_info(path).channel_names, item.channels, str(path))
     # Color spaces: the OCIO config loads, and every name the job uses is in it.
-    named = [(spec.color.working_space, ("color", "working_space"))]
+    named: list[tuple[str, Loc]] = [(spec.color.working_space, ("color", "working_space"))]
     for name, node in spec.textures.items():
         for loc, item in walk(node):
             if isinstance(item, Image) and item.colorspace:
                 named.append((item.colorspace, ("textures", name, *loc, "colorspace")))
     for i, m in enumerate(spec.bake.maps):
-        if getattr(m, "colorspace", None):
+        if isinstance(m, AlbedoMap) and m.colorspace:
             named.append((m.colorspace, ("bake", "maps", i, "colorspace")))
     for value, loc in named:
         problem = colorspace_problem(value, spec.color.config)
         if problem:
             raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: {problem}")
     # Meshes parse; a mesh baked into its own UVs has some in the unit square.
-    loaded: dict[Path, object] = {}
+    loaded: dict[Path, Mesh] = {}
     for path, loc, kind in files if meshes else []:
         if kind != "mesh":
             continue
         mesh = loaded[path] = loaded.get(path) or load_mesh(path)
-        if loc[0] != "meshes" or loc[2] != "path" or spec.uv.mode != "existing" or spec.meshes[loc[1]].shadow_only:
+        if loc[0] != "meshes" or loc[2] != "path" or spec.uv.mode != "existing" or spec.meshes[int(loc[1])].shadow_only:
             continue
         if mesh.uv is None:
-            raise ConfigError(f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but {path.name} has no UVs; use mode: unwrap")
+            raise ConfigError(
+                f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but {path.name} has no UVs; use mode: unwrap"
+            )
         if not _any_face_in_unit_square(mesh.uv[mesh.faces]):
             raise ConfigError(
                 f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but none of the {len(mesh.faces)} faces of"

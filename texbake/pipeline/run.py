@@ -8,15 +8,16 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from texbake._version import __version__
-from texbake.config.loader import LoadedJob
 from texbake.bake.maps import MAP_KINDS
+from texbake.config.loader import LoadedJob
 from texbake.config.schema import AlbedoMap, MeshSpec, NormalMap, Transfer
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
@@ -118,7 +119,7 @@ def available_memory() -> int:
 
 def _cgroup_limits() -> list[int]:
     """memory.max (cgroup v2) or memory.limit_in_bytes (v1) of this process's cgroup, if set."""
-    found = []
+    found: list[int] = []
     try:
         lines = Path("/proc/self/cgroup").read_text().splitlines()
     except OSError:
@@ -174,7 +175,11 @@ def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
     """
     if not isinstance(map_spec, Transfer) or (isinstance(map_spec, AlbedoMap) and map_spec.texture is not None):
         return map_spec
-    update = {k: getattr(mesh_spec, k) for k in _TRANSFER_KEYS if getattr(map_spec, k) is None and getattr(mesh_spec, k) is not None}
+    update = {
+        k: getattr(mesh_spec, k)
+        for k in _TRANSFER_KEYS
+        if getattr(map_spec, k) is None and getattr(mesh_spec, k) is not None
+    }
     return map_spec.model_copy(update=update) if update else map_spec
 
 
@@ -233,7 +238,9 @@ def run_job(
                 seconds.update(scene_seconds)  # the shared scene is reported with the first mesh baked
                 scene_seconds = {}
                 summary.meshes.append(
-                    _bake_mesh(mesh_spec, mesh, scene, shading, job, planned, outputs, summary.warnings, progress, seconds)
+                    _bake_mesh(
+                        mesh_spec, mesh, scene, shading, job, planned, outputs, summary.warnings, progress, seconds
+                    )
                 )
     finally:
         if scene is not None:
@@ -281,16 +288,20 @@ def _bake_mesh(
     with timer.stage("rasterize"):
         surface, stats = rasterize(mesh, layout, width * factor, height * factor)
         coverage = surface.mask
-        covered = coverage.reshape(height, factor, width, factor).any(axis=(1, 3))
+        covered = np.asarray(coverage.reshape(height, factor, width, factor).any(axis=(1, 3)))
     if not coverage.any():
-        raise ConfigError(_nothing_covered(mesh, job, layout.method, stats.outside_faces, (width * factor, height * factor)))
+        raise ConfigError(
+            _nothing_covered(mesh, job, layout.method, stats.outside_faces, (width * factor, height * factor))
+        )
     if stats.overlap_texels:
         warnings.append(
             f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
             f" ({len(stats.overlap_faces)} faces overlap in UV space)"
         )
     if stats.outside_faces:
-        warnings.append(f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked")
+        warnings.append(
+            f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked"
+        )
     # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
     metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
     result = MeshSummary(
@@ -334,7 +345,9 @@ def _bake_mesh(
         valid = baked.pop("valid", None)
         valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
         if valid is not None and not valid.all():
-            warnings.append(f"{mesh.name}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours")
+            warnings.append(
+                f"{mesh.name}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours"
+            )
         for key, values in baked.items():
             template = map_spec.output if key == "output" else getattr(map_spec, key)
             # `pixel_type` is the main output's; extra outputs take their format's default.
@@ -361,13 +374,22 @@ def _bake_mesh(
                     metadata={**metadata, "texbake:map": label, **_map_metadata(map_spec, label, mesh, pixel_type)},
                 )
             result.outputs.append(OutputInfo(str(final), label, width, height, image.shape[2], pixel_type, colorspace))
-            if isinstance(map_spec, NormalMap) and map_spec.space == "tangent" and key == "output" and normal_rgb8 is None:
+            if (
+                isinstance(map_spec, NormalMap)
+                and map_spec.space == "tangent"
+                and key == "output"
+                and normal_rgb8 is None
+            ):
                 normal_rgb8 = _normal8(image, pixel_type, map_spec.normal_convention)
             if isinstance(map_spec, AlbedoMap) and key == "output" and albedo_srgb is None:
                 albedo_path = final
                 albedo_srgb = _srgb8(linear, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
 
-    mesh_files = {key[len("mesh:"):]: path for (name, _, key), path in planned.items() if name == mesh_spec.label and key.startswith("mesh:")}
+    mesh_files = {
+        key[len("mesh:") :]: path
+        for (name, _, key), path in planned.items()
+        if name == mesh_spec.label and key.startswith("mesh:")
+    }
     if mesh_files:
         with timer.stage("mesh"):
             _write_meshes(mesh_files, mesh, layout, albedo_path, albedo_srgb, outputs, result,
@@ -396,7 +418,9 @@ def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, maps: list[Any], job: LoadedJ
     for source in sorted(sources):
         pairs, unpaired = pairing(mesh, load_cached(job.resolve(source)))
         if pairs and unpaired:
-            warnings.append(f"{mesh.name}: parts {', '.join(unpaired)} have no *_high partner in {source}; they see all of it")
+            warnings.append(
+                f"{mesh.name}: parts {', '.join(unpaired)} have no *_high partner in {source}; they see all of it"
+            )
 
 
 def _map_metadata(map_spec: Any, label: str, mesh: Any, pixel_type: str) -> dict[str, str]:
@@ -476,6 +500,7 @@ def _write_meshes(
 
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
     positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
+    assert positions is not None and normals is not None
     for fmt, final in files.items():
         if fmt == "mtl":
             continue  # written with the OBJ
@@ -483,8 +508,14 @@ def _write_meshes(
             texture = os.path.relpath(albedo_path, final.parent) if albedo_path else None
             mtl = files.get("mtl", final.with_suffix(".mtl"))
             write_obj(
-                outputs.path(final), positions, layout.faces, layout.uv, normals, texture,
-                mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
+                outputs.path(final),
+                positions,
+                layout.faces,
+                layout.uv,
+                normals,
+                texture,
+                mtl_name=mtl.name,
+                mtl_path=outputs.path(mtl) if texture else None,
             )
         else:
             # With a normal map: its MikkTSpace frames as TANGENT (three.js and others do not compute them).

@@ -40,7 +40,9 @@ class ClosestPoints:
     def query(self, points: np.ndarray) -> Closest:
         """Closest mesh points to (N, 3) `points`; ties go to the lowest face index."""
         points = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
-        face, bary, distance = _query(points, self.triangles, self.lo, self.hi, self.child, self.first, self.count, self.order)
+        face, bary, distance = _query(
+            points, self.triangles, self.lo, self.hi, self.child, self.first, self.count, self.order
+        )
         point = np.einsum("nk,nkc->nc", bary, self.triangles[face]) if len(points) else np.zeros((0, 3))
         return Closest(face, bary, point, distance)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +49,7 @@ def _towards(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return d / np.maximum(dist, 1e-30)[:, None], dist
 
 
-def sample(light: object, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+def sample(light: Any, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     """One light sample per point.
 
     Parameters

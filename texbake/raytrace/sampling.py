@@ -16,6 +16,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+
 def base_pattern(samples: int, sampler: str = "sobol", seed: int = 0) -> np.ndarray:
     """(samples, 2) points in [0, 1)^2 shared by all texels (before each texel's shift)."""
     if sampler == "sobol":

@@ -13,9 +13,10 @@ offset callers put between a surface and a ray leaving it.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Callable, Iterable, TypeVar
+from typing import TypeVar
 
 import numpy as np
 
@@ -125,7 +126,7 @@ class RayScene:
         """
         o = np.ascontiguousarray(origins, dtype=np.float32)
         d = np.ascontiguousarray(directions, dtype=np.float32)
-        t = float(tmax) if np.isscalar(tmax) else np.ascontiguousarray(tmax, dtype=np.float32)
+        t = float(np.asarray(tmax)) if np.isscalar(tmax) else np.ascontiguousarray(tmax, dtype=np.float32)
         out = np.empty(len(o), dtype=bool)
 
         def run(a: int, b: int) -> None:
@@ -141,7 +142,11 @@ class RayScene:
         d = np.ascontiguousarray(directions, dtype=np.float32)
         n = len(o)
         big = np.float32(3e38)
-        t = np.full(n, min(float(tmax), 3e38), np.float32) if np.isscalar(tmax) else np.minimum(tmax, big).astype(np.float32)
+        t = (
+            np.full(n, min(float(np.asarray(tmax)), 3e38), np.float32)
+            if np.isscalar(tmax)
+            else np.minimum(tmax, big).astype(np.float32)
+        )
         face = np.empty(n, np.int32)
         bary = np.empty((n, 2), np.float32)
         ng = np.empty((n, 3), np.float32)

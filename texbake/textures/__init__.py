@@ -6,8 +6,9 @@ mapping a YAML `textures:` node holds (nested nodes inline) and returns (N, C).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

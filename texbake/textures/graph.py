@@ -7,9 +7,9 @@ returns (N, C) float64: one channel for scalar nodes, three for colors.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numba
 import numpy as np
@@ -88,7 +88,7 @@ def _rotation(rotate: float | tuple[float, ...], dims: int) -> np.ndarray:
     if dims == 2:
         a = r[0] if r.size == 1 else r[-1]
         return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-    return euler_xyz(np.degrees((0.0, 0.0, r[0]) if r.size == 1 else _vec(r, 3, 0.0)))
+    return euler_xyz(np.degrees((0.0, 0.0, r[0]) if r.size == 1 else _vec(tuple(r.tolist()), 3, 0.0)))
 
 
 @numba.njit(cache=True, parallel=True)
@@ -117,11 +117,15 @@ def coordinates(node: T.NodeBase, s: Samples) -> tuple[np.ndarray, np.ndarray | 
     source = {"uv": (s.uv, s.duv), "position": (s.position, s.dposition), "normal": (s.normal, None)}
     if node.uv_set == "input":
         if s.uv_input is None:
-            raise TexbakeError(f"{type(node).__name__.lower()} texture reads the mesh's own UVs (uv_set: input); the mesh has none")
+            raise TexbakeError(
+                f"{type(node).__name__.lower()} texture reads the mesh's own UVs (uv_set: input); the mesh has none"
+            )
         source["uv"] = (s.uv_input, s.duv_input)
     points, d = source[node.coords]
     if points is None:
-        raise TexbakeError(f"{type(node).__name__.lower()} texture reads '{node.coords}' coordinates, which are not available here")
+        raise TexbakeError(
+            f"{type(node).__name__.lower()} texture reads '{node.coords}' coordinates, which are not available here"
+        )
     points = np.asarray(points, dtype=np.float64)
     dims = points.shape[1]
     # Footprints may be one row for all samples (a constant texel step).
@@ -155,9 +159,9 @@ def value(v: T.Value, s: Samples) -> np.ndarray:
         if v not in s._cache:
             if v not in s.named:
                 raise TexbakeError(f"no texture named '{v}'")
-            s._cache[v] = evaluate_node(s.named[v], s)  # type: ignore[arg-type]
+            s._cache[v] = evaluate_node(s.named[v], s)  # type: ignore[arg-type]  # named values are nodes
         return s._cache[v]
-    return evaluate_node(v, s)  # type: ignore[arg-type]
+    return evaluate_node(v, s)  # type: ignore[arg-type]  # a node here, not a constant
 
 
 def _match(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -232,7 +236,9 @@ def _checker(node, s):
 @node_evaluator(T.Tiles)
 def _tiles(node, s):
     points, _ = coordinates(node, s)
-    return _select(P.tiles(points, node.scale, node.mortar).astype(int), [value(node.tile_color, s), value(node.mortar_color, s)])
+    return _select(
+        P.tiles(points, node.scale, node.mortar).astype(int), [value(node.tile_color, s), value(node.mortar_color, s)]
+    )
 
 
 @node_evaluator(T.Bricks)
@@ -413,6 +419,7 @@ def _triplanar(node: T.NodeBase, s: Samples) -> np.ndarray:
         else:
             total, part = _match(total, part)
             total = total + part
+    assert total is not None  # three planes
     return total
 
 

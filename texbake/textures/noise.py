@@ -321,5 +321,7 @@ def fractal(
     if len(fp) not in (1, len(pts)):
         raise ValueError(f"footprint must have 1 or {len(pts)} values, got {len(fp)}")
     out = np.empty(len(pts), dtype=np.float64)
-    _fractal(pts, fp, BASES[basis], int(octaves), float(lacunarity), float(gain), bool(absolute), permutation(seed), out)
+    _fractal(
+        pts, fp, BASES[basis], int(octaves), float(lacunarity), float(gain), bool(absolute), permutation(seed), out
+    )
     return out

@@ -5,7 +5,7 @@ from __future__ import annotations
 from enum import Enum
 
 
-class Wrap(str, Enum):
+class Wrap(str, Enum):  # noqa: UP042 - str(Wrap.X) stays as it was
     """What lies outside the image along one axis."""
 
     REPEAT = "repeat"

@@ -99,9 +99,15 @@ def layout_metrics(mesh: Mesh, layout: UVLayout, resolution: int = 1024, stats=N
     stretch_linf = float(big[ok].max() * scale) if ok.any() else float("inf")
     angle = float((w * big[ok] / np.maximum(small[ok], 1e-300)).sum() / total_surf) if ok.any() else float("inf")
     ratio = (np.abs(uv_area[ok]) / surf_area[ok]) / (total_uv / total_surf) if ok.any() else np.ones(0)
-    area = float((w * np.maximum(ratio, 1 / np.maximum(ratio, 1e-300))).sum() / total_surf) if ok.any() else float("inf")
+    area = (
+        float((w * np.maximum(ratio, 1 / np.maximum(ratio, 1e-300))).sum() / total_surf) if ok.any() else float("inf")
+    )
     density = np.sqrt(np.abs(uv_area[ok]) / surf_area[ok]) * resolution
-    spread = float(_weighted_quantile(density, w, 0.95) / max(_weighted_quantile(density, w, 0.05), 1e-300)) if ok.any() else float("inf")
+    spread = (
+        float(_weighted_quantile(density, w, 0.95) / max(_weighted_quantile(density, w, 0.05), 1e-300))
+        if ok.any()
+        else float("inf")
+    )
     return LayoutMetrics(
         charts=int(n_charts),
         utilization=stats.covered / (stats.width * stats.height),

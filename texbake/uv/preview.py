@@ -23,16 +23,16 @@ def layout_preview(mesh: Mesh, layout: UVLayout, size: int = 1024) -> np.ndarray
     _, label = chart_labels(layout)
     chart = np.full(size * size, -1, np.int64)
     chart[surface.linear_index] = label[surface.face]
-    chart = chart.reshape(size, size)
+    grid = chart.reshape(size, size)
 
     image = np.empty((size, size, 3), np.float32)
     image[:] = 0.08
-    j, i = np.nonzero(chart >= 0)
+    j, i = np.nonzero(grid >= 0)
     cell = ((i * 16 // size) + (j * 16 // size)) % 2
-    hue = distinct_colors(int(label.max()) + 1, soft=0.45)[chart[j, i]]
+    hue = distinct_colors(int(label.max()) + 1, soft=0.45)[grid[j, i]]
     image[j, i] = (0.55 + 0.3 * cell)[:, None] * hue
     # Outlines: covered texels with a 4-neighbour of another chart or none.
-    padded = np.pad(chart, 1, constant_values=-1)
+    padded = np.pad(grid, 1, constant_values=-1)
     center = padded[1:-1, 1:-1]
     edge = np.zeros_like(center, dtype=bool)
     for dj, di in ((0, 1), (2, 1), (1, 0), (1, 2)):

@@ -130,6 +130,7 @@ def projective(mesh: Mesh, position, target, up=(0, 1, 0), fov: float | None = 4
         half_h = extent / 2
         sx, sy = x / (half_h * aspect), y / half_h
     else:
+        assert fov is not None, "perspective needs a field of view"
         t = np.tan(np.radians(fov) / 2)
         d = np.where(depth > 1e-12, depth, 1e-12)
         sx, sy = x / (d * t * aspect), y / (d * t)

@@ -14,8 +14,9 @@ import signal
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
+from typing import Any
 
 import numpy as np
 
@@ -45,11 +46,11 @@ def _describe_exit(code: int) -> str:
     return f"exited with status {code}"
 
 
-def _run_child(mode: str, inputs: dict[str, np.ndarray], timeout: float) -> dict[str, np.ndarray]:
+def _run_child(mode: str, inputs: dict[str, Any], timeout: float) -> dict[str, np.ndarray]:
     """Run xatlas in a child process; raise UnwrapError with the reason on failure."""
     with tempfile.TemporaryDirectory(prefix="texbake-xatlas-") as tmp:
         src, dst = Path(tmp, "in.npz"), Path(tmp, "out.npz")
-        np.savez(src, **inputs)
+        np.savez(src, allow_pickle=False, **inputs)
         try:
             proc = run_child([sys.executable, str(_CHILD), mode, str(src), str(dst), str(os.getpid())], timeout)
         except subprocess.TimeoutExpired:
@@ -140,7 +141,13 @@ def unwrap(
                 scope = "" if len(pieces) == 1 else f" (a piece of {len(piece)} faces)"
                 warn(f"{where}: {failed}{scope}; using {FALLBACK} there")
         q = uv[pf]
-        uv_area = 0.5 * np.abs((q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1]) - (q[:, 1, 1] - q[:, 0, 1]) * (q[:, 2, 0] - q[:, 0, 0])).sum()
+        uv_area = (
+            0.5
+            * np.abs(
+                (q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1])
+                - (q[:, 1, 1] - q[:, 0, 1]) * (q[:, 2, 0] - q[:, 0, 0])
+            ).sum()
+        )
         p = tri[piece]
         area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()
         scaled = (uv - uv.min(axis=0)) * (np.sqrt(area / uv_area) if uv_area > 0 else 1.0)
@@ -175,7 +182,9 @@ def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, cha
         failed_at = None
         for _ in range(12):
             try:
-                denser, _, dsize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, start)
+                denser, _, dsize = _pack_once(
+                    mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, start
+                )
                 if max(dsize) <= resolution:
                     if failed_at is None:
                         return denser
@@ -193,7 +202,9 @@ def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, cha
             failed_at = start
             start *= 0.92
     try:
-        layout, tpu, size = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, 0.0)
+        layout, tpu, size = _pack_once(
+            mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, 0.0
+        )
     except UnwrapError as exc:
         raise UnwrapError(f"{where}: packing the charts failed: {exc}") from None
     # xatlas's own density often leaves much of the square empty: also try a denser packing aimed at
@@ -204,7 +215,9 @@ def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, cha
         if target <= tpu * 1.02:
             break
         try:
-            denser, _, dsize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, target)
+            denser, _, dsize = _pack_once(
+                mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, target
+            )
         except UnwrapError:
             target *= 0.92
             continue
@@ -217,7 +230,13 @@ def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, cha
 def _coverage(layout: UVLayout) -> float:
     """Share of the unit square covered by the layout's triangles (a cheap stand-in for utilization)."""
     t = layout.uv[layout.faces]
-    return float(0.5 * np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])).sum())
+    return float(
+        0.5
+        * np.abs(
+            (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+            - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+        ).sum()
+    )
 
 
 def _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, tpu):
@@ -225,7 +244,9 @@ def _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method
               "options": np.array(json.dumps({"pack": {**pack, "texels_per_unit": tpu}}))}  # fmt: skip
     out = _run_child("pack", {"uv": uv, "faces": faces, **common}, timeout)
     _checked(out, len(mesh.faces), "pack")
-    layout = UVLayout(uv=out["uv"], faces=out["indices"], vertex_map=vertex_map[out["vmapping"]], method=method, charts=charts)
+    layout = UVLayout(
+        uv=out["uv"], faces=out["indices"], vertex_map=vertex_map[out["vmapping"]], method=method, charts=charts
+    )
     return layout, float(out["texels_per_unit"]), tuple(int(v) for v in out["size"])
 
 
@@ -251,7 +272,11 @@ def pack_charts(
     options: dict | None = None,
 ) -> UVLayout:
     """Pack ready-made charts (laid apart, in any units) into the unit square with xatlas, out of process."""
-    common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array(json.dumps(options or {}))}
+    common = {
+        "resolution": np.int64(resolution),
+        "padding": np.int64(padding),
+        "options": np.array(json.dumps(options or {})),
+    }
     out = _run_child("pack", {"uv": chart_uv, "faces": chart_faces, **common}, timeout)
     _checked(out, len(mesh.faces), "pack")
     return UVLayout(

@@ -1,0 +1,76 @@
+"""The package's layering (DESIGN.md): lower layers never import higher ones; only the CLI imports click."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "texbake"
+
+# Lower numbers sit lower: a module may import its own layer and those below it.
+RANK = {
+    "errors": 0, "_version": 0, "rotation": 0, "process": 0,
+    "io": 1,
+    "config": 2,
+    "uv": 3, "textures": 3,
+    "raytrace": 4,
+    "bake": 5,
+    "outputs": 6,
+    "pipeline": 7,
+    "cli": 8, "__main__": 8, "__init__": 8,
+}  # fmt: skip
+
+# Imports that break the order today, each to be removed (the test fails once one is gone, so the list
+# only shrinks): uv.metrics and uv.preview use the rasterizer in bake/ (it should sit below both).
+KNOWN = {("uv", "bake")}
+
+
+def _imports() -> dict[tuple[str, str], set[str]]:
+    """(layer, file) -> the texbake layers it imports, at module level or inside functions."""
+    found: dict[tuple[str, str], set[str]] = {}
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE).with_suffix("")
+        layer = rel.parts[0]
+        names = found.setdefault((layer, str(rel)), set())
+        for node in ast.walk(ast.parse(path.read_text())):
+            modules = [node.module] if isinstance(node, ast.ImportFrom) and node.module else []
+            modules += [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            names.update(m.split(".")[1] for m in modules if m.startswith("texbake."))
+    return found
+
+
+def test_no_layer_imports_a_higher_one():
+    seen = set()
+    for (layer, file), targets in _imports().items():
+        for target in targets - {layer}:
+            if RANK[target] > RANK[layer]:
+                seen.add((layer, target))
+                assert (layer, target) in KNOWN, f"texbake/{file}.py imports texbake.{target}, a higher layer"
+    assert seen == KNOWN, f"no longer imported, remove from KNOWN: {KNOWN - seen}"
+
+
+def test_only_the_cli_imports_click():
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE)
+        if rel.parts[0] == "cli":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            names += [node.module] if isinstance(node, ast.ImportFrom) and node.module else []
+            assert not any(n == "click" or n.startswith("click.") for n in names), f"texbake/{rel} imports click"
+
+
+def test_the_library_works_without_click():
+    """Load a job and evaluate a texture with click made unimportable."""
+    code = (
+        "import sys; sys.modules['click'] = None\n"
+        "import texbake, numpy as np\n"
+        "from texbake.config import load_job\n"
+        "print(texbake.evaluate_texture({'type': 'checker'}, uv=np.array([[0.01, 0.01]]))[0, 0])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert float(proc.stdout) == 0.1
