@@ -89,8 +89,9 @@ def quiet_libraries() -> None:
 
 
 def one_line(message: str) -> str:
-    """A message on one line (native libraries' errors can span several)."""
-    return "; ".join(line.strip() for line in message.splitlines() if line.strip())
+    """A message on one line, printable (native libraries' errors can span several, and quote raw bytes)."""
+    lines = (line.strip() for line in message.splitlines())
+    return "; ".join("".join(c if c.isprintable() else "?" for c in line) for line in lines if line)
 
 
 def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
