@@ -13,7 +13,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "texbake"
 RANK = {
     "errors": 0, "_version": 0, "rotation": 0, "process": 0,
     "io": 1,
-    "config": 2,
+    "config": 2, "raster": 2,
     "uv": 3, "textures": 3,
     "raytrace": 4,
     "bake": 5,
@@ -23,8 +23,8 @@ RANK = {
 }  # fmt: skip
 
 # Imports that break the order today, each to be removed (the test fails once one is gone, so the list
-# only shrinks): uv.metrics and uv.preview use the rasterizer in bake/ (it should sit below both).
-KNOWN = {("uv", "bake")}
+# only shrinks).
+KNOWN: set[tuple[str, str]] = set()
 
 
 def _imports() -> dict[tuple[str, str], set[str]]:

@@ -277,6 +277,7 @@ def seam_points(mesh, t=(0.2, 0.4, 0.6, 0.8)):
 
     A seam edge: two faces share the 3D edge (welded positions) but not its UVs.
     """
+    t = np.asarray(t)
     key = {tuple(np.round(p, 6)): i for i, p in enumerate(mesh.positions)}
     weld = np.array([key[tuple(np.round(p, 6))] for p in mesh.positions])
     edges = {}

@@ -7,8 +7,9 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from texbake.bake.rasterize import rasterize, rasterize_texels
+from texbake.bake.rasterize import rasterize
 from texbake.io.meshes import Mesh
+from texbake.raster import rasterize_texels
 from texbake.uv.layout import UVLayout
 
 

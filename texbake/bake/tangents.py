@@ -33,8 +33,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from texbake.bake.rasterize import interpolate
 from texbake.io.meshes import Mesh, to_object
+from texbake.raster import interpolate
 from texbake.uv.layout import UVLayout
 
 # The reference's NotZero(): |x| > FLT_MIN.

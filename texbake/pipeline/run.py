@@ -271,7 +271,7 @@ def _bake_mesh(
     from texbake.bake.ao import geometric_normals
     from texbake.bake.maps import BakeContext, default_pixel_type, encode, output_colorspace
     from texbake.bake.padding import dilate
-    from texbake.bake.rasterize import face_derivatives, face_position_derivatives, rasterize
+    from texbake.bake.rasterize import face_position_derivatives, layout_derivatives, rasterize
     from texbake.io.color import DATA
     from texbake.io.images import write_image
     from texbake.uv import make_layout
@@ -326,7 +326,7 @@ def _bake_mesh(
         mesh=mesh, job=spec, base_dir=job.base_dir,
         face_dposition=face_position_derivatives(mesh, layout, width * factor, height * factor),
         input_uv=input_uv,
-        face_input_duv=None if input_uv is None else face_derivatives(input_uv, layout, width * factor, height * factor),
+        face_input_duv=None if input_uv is None else layout_derivatives(input_uv, layout, width * factor, height * factor),
         scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
         shading=shading, albedo=mesh_spec.albedo,
         layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,

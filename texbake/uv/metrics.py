@@ -80,10 +80,10 @@ def layout_metrics(mesh: Mesh, layout: UVLayout, resolution: int = 1024, stats=N
 
     `stats` (RasterStats of a bake at that resolution) saves rasterizing again.
     """
-    from texbake.bake.rasterize import rasterize
+    from texbake.raster import cover
 
     if stats is None:
-        _, stats = rasterize(mesh, layout, resolution, resolution)
+        *_, stats = cover(layout.uv, layout.faces, resolution, resolution, layout.face_rank)
     n_charts, label = chart_labels(layout)
     big, small, uv_area, surf_area = singular_values(mesh, layout)
     ok = (np.abs(uv_area) > 0) & (surf_area > 0)

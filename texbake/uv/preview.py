@@ -17,12 +17,12 @@ def layout_preview(mesh: Mesh, layout: UVLayout, size: int = 1024) -> np.ndarray
     chart outlines are dark; texels covered more than once are red; the rest is
     the dark background.
     """
-    from texbake.bake.rasterize import rasterize
+    from texbake.raster import cover
 
-    surface, stats = rasterize(mesh, layout, size, size)
+    pixel, face, _, stats = cover(layout.uv, layout.faces, size, size, layout.face_rank)
     _, label = chart_labels(layout)
     chart = np.full(size * size, -1, np.int64)
-    chart[surface.linear_index] = label[surface.face]
+    chart[pixel[:, 1].astype(np.int64) * size + pixel[:, 0]] = label[face]
     grid = chart.reshape(size, size)
 
     image = np.empty((size, size, 3), np.float32)
