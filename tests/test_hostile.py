@@ -332,6 +332,16 @@ CASES: list[tuple[str, Callable[[Path], None], tuple[str, ...], int, tuple[str, 
         ("bake.maps[2].seed",),
     ),
     (
+        "light map composite naming no texture",
+        _edit(
+            "    - {type: normal",
+            "    - {type: lightmap, samples: 1, composite: nope, output: out/l.exr}\n    - {type: normal",
+        ),
+        ("validate", "job.yaml"),
+        2,
+        ("bake.maps[2].composite", "no texture named 'nope'"),
+    ),
+    (
         "missing OCIO config",
         _edit("bake:\n", "color: {config: nope.ocio}\nbake:\n"),
         ("validate", "job.yaml"),

@@ -26,9 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.config import lights as L
 from texbake.io.meshes import Mesh, to_object
-from texbake.raytrace.lights import NEE_TYPES, Sky, orthonormal_frame, sample
+from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, orthonormal_frame
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.sampling import cosine_directions
 from texbake.raytrace.scene import RayScene
@@ -152,9 +151,10 @@ def bake_lightmap(
         Per texel, the geometric normal on the shading normal's side (ray offsets).
     lights : list of config lights
     """
-    nee = [lt for lt in lights if isinstance(lt, NEE_TYPES)]
-    skies = [Sky(lt, base_dir, working, ocio) for lt in lights if isinstance(lt, L.SkyLight)]
-    direct = nee + [s for s in skies if s.sampled_directly]
+    # Lights with a sampler are sampled directly; skies are the environment rays miss into (HDR ones too).
+    nee = [DirectLight(lt) for lt in lights if lt.type in LIGHT_SAMPLERS]
+    skies = [Sky(lt, base_dir, working, ocio) for lt in lights if lt.type == "sky"]
+    direct: list[DirectLight | Sky] = [*nee, *(s for s in skies if s.sampled_directly)]
     # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light.
     dims_per_bounce = 4 + 2 * len(direct)
     n_tex = len(surface)
@@ -181,7 +181,7 @@ def bake_lightmap(
             # Next-event estimation: every explicit light, one sample each.
             for j, light in enumerate(direct):
                 u = uniform(k, dim + 4 + 2 * j, 2)
-                ls = light.sample(xa, na, u) if isinstance(light, Sky) else sample(light, xa, na, u)
+                ls = light.sample(xa, na, u)
                 lit = ls.irradiance.max(axis=1) > 0
                 if not lit.any():
                     continue

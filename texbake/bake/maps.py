@@ -34,8 +34,7 @@ from texbake.config.schema import (
     Transfer,
     WireframeMap,
 )  # fmt: skip
-from texbake.io.color import DATA, SRGB, convert, distinct_colors
-from texbake.io.images import INTEGER_TYPES
+from texbake.io.color import distinct_colors
 from texbake.io.meshes import Mesh, to_object
 from texbake.textures.graph import Samples, value
 
@@ -129,6 +128,76 @@ def evaluate_surface(
     return np.concatenate(parts)
 
 
+# Map types ----------------------------------------------------------------------------------------
+
+# How an extra output is stored: `color` is color-managed like a color map, `unit_vector` is n * 0.5 + 0.5
+# in integer files (raw in float files), `data` is stored as it is (masks).
+ExtraKind = str
+
+
+@dataclass(frozen=True)
+class MapKind:
+    """A map type: its baker and what the output stage needs to know to store its values.
+
+    Attributes
+    ----------
+    bake : callable
+        baker(surface, ctx, spec) -> {"output": (N, C), extra key: (N, C), "valid": (N,) bool}; `spec`
+        is the map's own config model (AOMap for `ao`, ...).
+    is_color : bool
+        Color-managed (converted to the output color space) rather than data.
+    needs_rays : bool
+        Asks for the job's RayScene.
+    background : float
+        Value of texels outside every chart and beyond the margin.
+    extras : dict
+        Extra outputs it may write (a config key naming a path) and how each is stored (ExtraKind).
+    integer_encoding : callable, optional
+        encode(values, spec, ctx) -> values stored in 8/16-bit files, for data maps that are not in [0, 1].
+    float_metadata, integer_metadata : callable, optional
+        metadata(spec, mesh) -> file attributes telling how to decode the stored values.
+    material_slot : callable
+        slot(spec) -> "base_color", "normal" or None: where an output mesh's material uses the map.
+    """
+
+    bake: Callable[[Surface, BakeContext, Any], Outputs]
+    is_color: bool
+    needs_rays: bool = False
+    background: float = 0.0
+    extras: dict[str, ExtraKind] = field(default_factory=dict)
+    integer_encoding: Callable[[np.ndarray, Any, BakeContext], np.ndarray] | None = None
+    float_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
+    integer_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
+    material_slot: Callable[[Any], str | None] = lambda spec: None
+
+
+MAP_KINDS: dict[str, MapKind] = {}
+"""Every map type by its `type:` name."""
+
+
+def map_type(name: str, **options: Any) -> Callable[[Callable[..., Outputs]], Callable[..., Outputs]]:
+    """Register the decorated baker as map type `name` (options: the other MapKind fields)."""
+
+    def register(baker: Callable[..., Outputs]) -> Callable[..., Outputs]:
+        MAP_KINDS[name] = MapKind(bake=baker, **options)
+        return baker
+
+    return register
+
+
+def _unit_vectors(values: np.ndarray, spec: Any, ctx: BakeContext) -> np.ndarray:
+    return values * 0.5 + 0.5
+
+
+def _normal_metadata(encoding: str) -> Callable[[Any, Mesh], dict[str, str]]:
+    return lambda spec, mesh: {"texbake:normal_encoding": encoding}
+
+
+# Transfer maps may also write where their rays missed.
+_TRANSFER_EXTRAS = {"ray_miss": "data"}
+
+
+@map_type("albedo", is_color=True, extras=_TRANSFER_EXTRAS, material_slot=lambda spec: "base_color")
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
     """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear."""
     if spec.source is None:
@@ -145,6 +214,10 @@ def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
     return _with_miss({"output": transfer_albedo(high, m, ctx.job.color.working_space, ctx.job.color.config)}, spec, m)
 
 
+@map_type(
+    "position", is_color=False, integer_encoding=lambda v, spec, ctx: _encode_position(v, spec, ctx),
+    integer_metadata=lambda spec, mesh: _position_metadata(spec, mesh),
+)  # fmt: skip
 def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outputs:
     """Position, object or world space; (N, 3)."""
     if spec.space == "world":
@@ -181,12 +254,26 @@ def _with_miss(out: Outputs, spec: Transfer, m) -> Outputs:
     return out
 
 
+@map_type("height", is_color=False, extras=_TRANSFER_EXTRAS)
 def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     """(N, 1): signed distance from the low surface to the high one (+ outside), mesh units."""
     m = _transfer(surface, ctx, spec)
     return _with_miss({"output": m.height.astype(np.float32)[:, None]}, spec, m)
 
 
+@map_type(
+    "normal",
+    is_color=False,
+    extras=_TRANSFER_EXTRAS,
+    integer_encoding=_unit_vectors,
+    float_metadata=_normal_metadata("raw"),
+    integer_metadata=_normal_metadata("n*0.5+0.5"),
+    material_slot=lambda spec: "normal" if spec.space == "tangent" else None,
+)
+@map_type(
+    "world_normal", is_color=False, extras=_TRANSFER_EXTRAS, integer_encoding=_unit_vectors,
+    float_metadata=_normal_metadata("raw"), integer_metadata=_normal_metadata("n*0.5+0.5"),
+)  # fmt: skip
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     """Unit normal in object, world or tangent space: the surface's, bump-mapped, or a high mesh's; (N, 3)."""
     n = surface.normal.astype(np.float64)
@@ -233,6 +320,7 @@ def _bumped(n: np.ndarray, surface: Surface, ctx: BakeContext, spec: NormalMap) 
     return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-30)
 
 
+@map_type("uv_mask", is_color=False)
 def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     """(N, 1): 1 where the texel's face is valid in the layout."""
     face_valid = getattr(ctx.layout, "face_valid", None)
@@ -240,6 +328,7 @@ def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     return {"output": valid.astype(np.float32)[:, None]}
 
 
+@map_type("id", is_color=True)
 def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
     """(N, 3): one flat color per mesh (its index in the job), UV chart, material or part."""
     if spec.by == "chart":
@@ -254,6 +343,7 @@ def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
     return {"output": np.repeat(distinct_colors(ctx.mesh_index + 1)[-1:], len(surface), axis=0)}
 
 
+@map_type("wireframe", is_color=False)
 def bake_wireframe(surface: Surface, ctx: BakeContext, spec: WireframeMap) -> Outputs:
     """(N, 1): 1 within `width` texels of the texel's triangle's edges (in the layout), fading over a texel."""
     from texbake.raster import pixel_coordinates
@@ -270,6 +360,7 @@ def bake_wireframe(surface: Surface, ctx: BakeContext, spec: WireframeMap) -> Ou
     return {"output": np.clip(w + 0.5 - d, 0.0, 1.0).astype(np.float32)[:, None]}
 
 
+@map_type("thickness", is_color=False, needs_rays=True)
 def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Outputs:
     """(N, 1): mean hit distance of rays cast into the surface, over max_distance, in [0, 1]."""
     from texbake.bake.ao import offset_normals
@@ -314,6 +405,12 @@ def _at_vertices(of_mesh: Callable[[Mesh], np.ndarray], surface: Surface, ctx: B
     return _with_miss({"output": out}, spec, m)
 
 
+@map_type(
+    "curvature",
+    is_color=False,
+    extras=_TRANSFER_EXTRAS,
+    integer_encoding=lambda v, spec, ctx: _encode_curvature(v, spec, ctx),
+)
 def bake_curvature(surface: Surface, ctx: BakeContext, spec: CurvatureMap) -> Outputs:
     """(N, 1) mean curvature at each texel (vertex estimates interpolated), 1 / mesh units."""
     from texbake.bake.curvature import vertex_curvature
@@ -321,6 +418,7 @@ def bake_curvature(surface: Surface, ctx: BakeContext, spec: CurvatureMap) -> Ou
     return _at_vertices(lambda mesh: vertex_curvature(mesh)[:, None], surface, ctx, spec)
 
 
+@map_type("cavity", is_color=False, background=1.0, extras=_TRANSFER_EXTRAS)
 def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
     """(N, 1) cavity in [0, 1]: 1 open, darker in creases (see CavityMap)."""
     from texbake.bake.curvature import vertex_cavity
@@ -332,6 +430,9 @@ def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
     return _at_vertices(of, surface, ctx, spec)
 
 
+@map_type(
+    "ao", is_color=False, needs_rays=True, background=1.0, extras={**_TRANSFER_EXTRAS, "bent_normal": "unit_vector"}
+)
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     """Ambient occlusion (N, 1), and the bent normal (N, 3) when asked for."""
     from texbake.bake.ao import bake_ao
@@ -361,6 +462,8 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     return out if m is None else _with_miss(out, spec, m)
 
 
+# Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
+@map_type("lightmap", is_color=True, needs_rays=True, extras={"preview": "color"})
 def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
     """Irradiance, radiosity or a composite with a base texture; (N, 3) linear HDR, plus validity."""
     from texbake.bake.ao import offset_normals
@@ -400,78 +503,22 @@ def _rgb(values: np.ndarray) -> np.ndarray:
     return values[:, :3] if values.shape[1] >= 3 else np.repeat(values[:, :1], 3, axis=1)
 
 
-@dataclass(frozen=True)
-class MapKind:
-    """A map type: its baker, whether it holds color (color-managed), whether it casts rays."""
-
-    bake: Callable[[Surface, BakeContext, Any], Outputs]
-    """baker(surface, ctx, spec): `spec` is the map's own config model (AOMap for `ao`, ...)."""
-    is_color: bool
-    needs_rays: bool = False
-    background: float = 0.0
-    """Value of texels outside every chart and beyond the margin."""
+def _encode_curvature(values: np.ndarray, spec: CurvatureMap, ctx: BakeContext) -> np.ndarray:
+    """0.5 + 0.5 * clamp(curvature * scale): 0.5 is flat."""
+    scale = spec.scale or float(np.linalg.norm(np.ptp(ctx.mesh.positions, axis=0))) / 20
+    return (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)
 
 
-MAP_KINDS: dict[str, MapKind] = {
-    "albedo": MapKind(bake_albedo, is_color=True),
-    "position": MapKind(bake_position, is_color=False),
-    "normal": MapKind(bake_normal, is_color=False),
-    "world_normal": MapKind(bake_normal, is_color=False),
-    "ao": MapKind(bake_ao_map, is_color=False, needs_rays=True, background=1.0),
-    "uv_mask": MapKind(bake_uv_mask, is_color=False),
-    "id": MapKind(bake_id, is_color=True),
-    "wireframe": MapKind(bake_wireframe, is_color=False),
-    "thickness": MapKind(bake_thickness, is_color=False, needs_rays=True),
-    "curvature": MapKind(bake_curvature, is_color=False, background=0.0),
-    "cavity": MapKind(bake_cavity, is_color=False, background=1.0),
-    "height": MapKind(bake_height, is_color=False),
-    # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
-    "lightmap": MapKind(bake_lightmap_map, is_color=True, needs_rays=True),
-}
+def _encode_position(values: np.ndarray, spec: PositionMap, ctx: BakeContext) -> np.ndarray:
+    """Positions normalized to the mesh's bounding box (recorded as `texbake:bounds`)."""
+    lo, hi = position_bounds(ctx.mesh, spec)
+    extent = np.where(hi > lo, hi - lo, 1.0)
+    return ((values - lo) / extent).astype(np.float32)
 
 
-def default_pixel_type(output: str) -> str:
-    """uint8 for PNG/TIFF, half for EXR."""
-    return "half" if output.lower().endswith(".exr") else "uint8"
-
-
-def output_colorspace(spec: MapSpec, pixel_type: str, working: str) -> str:
-    """Color space a map's file is tagged with; data maps are `Raw` (PNGs get no sRGB/gAMA chunks)."""
-    if not MAP_KINDS[spec.type].is_color:
-        return DATA
-    explicit = getattr(spec, "colorspace", None)
-    if explicit:
-        return explicit
-    return SRGB if pixel_type in INTEGER_TYPES else working
-
-
-def encode(values: np.ndarray, spec: MapSpec, key: str, pixel_type: str, ctx: BakeContext) -> np.ndarray:
-    """Values (..., C) as they are stored in the file.
-
-    Color maps are converted from the working space to the output color space
-    (OCIO). Data maps are never color-converted; in integer files normals
-    (and bent normals) are n * 0.5 + 0.5 and positions are normalized to the
-    mesh's bounding box.
-    """
-    integer = pixel_type in INTEGER_TYPES
-    working = ctx.job.color.working_space
-    if (key == "output" and MAP_KINDS[spec.type].is_color) or key == "preview":
-        dst = output_colorspace(spec, pixel_type, working)
-        return convert(values, working, dst, ctx.job.color.config)
-    if not integer:
-        return values
-    if (isinstance(spec, NormalMap) and key == "output") or key == "bent_normal":
-        return values * 0.5 + 0.5
-    if key != "output":
-        return values  # masks and other extras are stored as they are
-    if spec.type == "curvature":
-        scale = getattr(spec, "scale", None) or float(np.linalg.norm(np.ptp(ctx.mesh.positions, axis=0))) / 20
-        return (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)
-    if isinstance(spec, PositionMap):
-        lo, hi = position_bounds(ctx.mesh, spec)
-        extent = np.where(hi > lo, hi - lo, 1.0)
-        return ((values - lo) / extent).astype(np.float32)
-    return values
+def _position_metadata(spec: PositionMap, mesh: Mesh) -> dict[str, str]:
+    lo, hi = position_bounds(mesh, spec)
+    return {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
 
 
 def _object_normals(mesh: Mesh, normals: np.ndarray) -> np.ndarray:

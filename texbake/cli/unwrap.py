@@ -13,8 +13,9 @@ from texbake.cli.options import handle_errors, json_option, quiet_option
 @click.command()
 @click.argument("mesh", type=click.Path(exists=True, dir_okay=False, path_type=str))
 @click.option("-o", "--output", required=True, help="Output mesh (.obj, .glb, .ply) with the new UVs.")
-@click.option("--method", type=click.Choice(["xatlas", "planar", "cylindrical", "spherical", "projective", "box"]),
-              default="xatlas", show_default=True)  # fmt: skip
+@click.option("--method", type=click.Choice(["unwrap", "xatlas", "planar", "cylindrical", "spherical", "projective", "box"]),
+              default="unwrap", show_default=True,
+              help="The config's uv.mode names; xatlas is another name for unwrap.")  # fmt: skip
 @click.option("--preset", type=click.Choice(["texture", "lightmap"]), default=None, help="xatlas preset.")
 @click.option("--resolution", type=click.IntRange(16, 16384), default=1024, show_default=True,
               help="Texels the layout is packed and measured for.")  # fmt: skip

@@ -24,7 +24,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from texbake.config.base import StrictModel
-from texbake.config.schema import AlbedoMap, HeightMap, Job
+from texbake.config.schema import Job
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
 from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS
@@ -359,29 +359,26 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     outputs: dict[str, int] = {}
     formatter = string.Formatter()
     for i, m in enumerate(job.bake.maps):
-        if isinstance(m, AlbedoMap) and m.texture is not None and m.texture not in job.textures:
-            errors.append(
-                (
-                    ("bake", "maps", i, "texture"),
-                    f"no texture named '{m.texture}'{_suggest(m.texture, job.textures)}"
-                    + (f" (defined: {', '.join(job.textures)})" if job.textures else " (none defined)"),
+        for key, name in m.texture_names().items():
+            if name not in job.textures:
+                defined = f" (defined: {', '.join(job.textures)})" if job.textures else " (none defined)"
+                errors.append(
+                    (("bake", "maps", i, key), f"no texture named '{name}'{_suggest(name, job.textures)}{defined}")
                 )
-            )
         # A transfer map needs a source, its own or every baked mesh's.
-        needs_source = isinstance(m, HeightMap) or (isinstance(m, AlbedoMap) and m.texture is None)
-        if needs_source and getattr(m, "source", None) is None:
+        need = m.source_need()
+        if need and getattr(m, "source", None) is None:
             lacking = [mesh.label for mesh in job.meshes if not mesh.shadow_only and mesh.source is None]
             if lacking:
-                what = "a 'source' mesh" if isinstance(m, HeightMap) else "'texture' or a 'source' mesh"
                 errors.append(
-                    (("bake", "maps", i), f"{m.type} needs {what}, on the map or on mesh {', '.join(lacking)}")
+                    (("bake", "maps", i), f"{m.type} needs {need}, on the map or on mesh {', '.join(lacking)}")
                 )
         paths = [("output", m.output)]
         for key in ("source", "source_texture", "cage"):
             path = getattr(m, key, None)
             if path is not None and (missing := _missing(base_dir, path)):
                 errors.append((("bake", "maps", i, key), missing))
-        for extra in ("bent_normal", "preview", "ray_miss"):
+        for extra in getattr(m, "extra_outputs", ()):
             if getattr(m, extra, None):
                 paths.append((extra, getattr(m, extra)))
         for key, path in paths:

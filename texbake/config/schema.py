@@ -13,7 +13,7 @@ Conventions stated once:
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
@@ -352,6 +352,18 @@ class MapOutput(StrictModel):
     compression: ExrCompression = "zip"
     """EXR compression."""
 
+    def texture_names(self) -> dict[str, str]:
+        """Keys of this map that name a node under `textures:`, and the names."""
+        return {}
+
+    def source_need(self) -> str | None:
+        """What the map lacks without a `source` mesh ("a 'source' mesh"), or None if it needs none."""
+        return None
+
+    def declared_colorspace(self) -> str | None:
+        """The color space the map's file is written in, if the config names one."""
+        return None
+
 
 class Transfer(StrictModel):
     """Keys of maps whose values can come from a high-poly mesh (default: the mesh's `source`, `cage`, ...).
@@ -378,6 +390,13 @@ class Transfer(StrictModel):
     ray_miss: str | None = None
     """Also write a mask here: 1 where the ray met nothing and the closest high point was used."""
 
+    extra_outputs: ClassVar[tuple[str, ...]] = ("ray_miss",)
+    """Keys naming extra output images beside `output`."""
+
+    def takes_source(self) -> bool:
+        """True if the map's values can come from a `source` mesh."""
+        return True
+
 
 class AlbedoMap(MapOutput, Transfer):
     """Base color: a texture evaluated at every texel (a color map)."""
@@ -394,6 +413,18 @@ class AlbedoMap(MapOutput, Transfer):
 
     colorspace: str | None = None
     """OCIO color space written to the file; default: sRGB for integer pixel types, linear for float."""
+
+    def texture_names(self) -> dict[str, str]:
+        return {"texture": self.texture} if self.texture is not None else {}
+
+    def source_need(self) -> str | None:
+        return "'texture' or a 'source' mesh" if self.texture is None else None
+
+    def takes_source(self) -> bool:
+        return self.texture is None  # with a texture it evaluates that
+
+    def declared_colorspace(self) -> str | None:
+        return self.colorspace
 
     @model_validator(mode="after")
     def _one_source(self) -> AlbedoMap:
@@ -441,6 +472,9 @@ class HeightMap(MapOutput, Transfer):
     type: Literal["height"]
     """Map type."""
 
+    def source_need(self) -> str | None:
+        return "a 'source' mesh"
+
 
 class AOMap(MapOutput, Transfer):
     """Ambient occlusion (a data map, one channel): the cosine-weighted share of the hemisphere that is open."""
@@ -465,6 +499,8 @@ class AOMap(MapOutput, Transfer):
 
     bent_normal: str | None = None
     """Also write the bent normal (mean open direction, object space) to this path; placeholders as in `output`."""
+
+    extra_outputs: ClassVar[tuple[str, ...]] = ("ray_miss", "bent_normal")
 
 
 class LightmapMap(MapOutput):
@@ -493,6 +529,11 @@ class LightmapMap(MapOutput):
 
     preview: str | None = None
     """Also write a display preview here (radiosity times 2^exposure, sRGB-encoded in PNG); placeholders as in `output`."""
+
+    extra_outputs: ClassVar[tuple[str, ...]] = ("preview",)
+
+    def texture_names(self) -> dict[str, str]:
+        return {"composite": self.composite} if self.composite is not None else {}
 
     leak_threshold: float = Field(default=0.5, gt=0, le=1)
     """A texel whose first rays hit back faces more often than this sits inside geometry: it is invalid

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from texbake.config.loader import LoadedJob, Loc, format_path
-from texbake.config.schema import AlbedoMap
 from texbake.config.textures import Image, NodeBase, walk
 from texbake.errors import ConfigError
 
@@ -26,9 +25,6 @@ if TYPE_CHECKING:
     import numpy as np
 
     from texbake.io.meshes import Mesh
-
-# Map keys that name extra output images beside `output`.
-EXTRA_OUTPUTS = ("bent_normal", "preview", "ray_miss")
 
 
 @dataclass(frozen=True)
@@ -78,7 +74,7 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
         first_dir: Path | None = None
         has_albedo = False
         for i, m in enumerate(spec.bake.maps):
-            for key in ("output", *EXTRA_OUTPUTS):
+            for key in ("output", *getattr(m, "extra_outputs", ())):
                 template = getattr(m, key, None)
                 if not template:
                     continue
@@ -247,8 +243,8 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
             if isinstance(item, Image) and item.colorspace:
                 named.append((item.colorspace, ("textures", name, *loc, "colorspace")))
     for i, m in enumerate(spec.bake.maps):
-        if isinstance(m, AlbedoMap) and m.colorspace:
-            named.append((m.colorspace, ("bake", "maps", i, "colorspace")))
+        if declared := m.declared_colorspace():
+            named.append((declared, ("bake", "maps", i, "colorspace")))
     for value, loc in named:
         problem = colorspace_problem(value, spec.color.config)
         if problem:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,67 +17,16 @@ import numpy as np
 from texbake._version import __version__
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob
-from texbake.config.schema import AlbedoMap, MeshSpec, NormalMap, Transfer
+from texbake.config.schema import MeshSpec, Transfer
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
+from texbake.summary import JobSummary, MeshSummary
 
 # Bytes of memory per texel of the target, peak, for the estimate made before work.
 BYTES_PER_TEXEL = 120
 
 Progress = Callable[[str, str], None]
 """progress(mesh_name, stage): called as each stage starts."""
-
-
-@dataclass
-class OutputInfo:
-    """One file written."""
-
-    path: str
-    kind: str
-    width: int
-    height: int
-    channels: int
-    pixel_type: str
-    colorspace: str | None
-
-
-@dataclass
-class MeshSummary:
-    """What happened to one mesh."""
-
-    name: str
-    source: str
-    faces: int
-    vertices: int
-    uv_method: str
-    charts: int | None
-    covered_texels: int
-    coverage: float
-    overlap_texels: int
-    overlap_faces: int
-    degenerate_uv_faces: int
-    outside_uv_faces: int
-    layout: dict[str, float] = field(default_factory=dict)
-    """Layout quality (texbake.uv.metrics): stretch, distortion, density spread, folds."""
-    outputs: list[OutputInfo] = field(default_factory=list)
-    seconds: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass
-class JobSummary:
-    """What a job did, for people (the CLI's table) and scripts (`--json`)."""
-
-    config: str
-    config_hash: str
-    version: str
-    resolution: tuple[int, int]
-    meshes: list[MeshSummary] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-    seconds: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready data."""
-        return asdict(self)
 
 
 class _Timer:
@@ -173,7 +121,7 @@ def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
 
     An albedo map with a `texture` evaluates it and takes no `source`.
     """
-    if not isinstance(map_spec, Transfer) or (isinstance(map_spec, AlbedoMap) and map_spec.texture is not None):
+    if not isinstance(map_spec, Transfer) or not map_spec.takes_source():
         return map_spec
     update = {
         k: getattr(mesh_spec, k)
@@ -269,11 +217,11 @@ def _bake_mesh(
     seconds: dict[str, float],
 ) -> MeshSummary:
     from texbake.bake.ao import geometric_normals
-    from texbake.bake.maps import BakeContext, default_pixel_type, encode, output_colorspace
-    from texbake.bake.padding import dilate
+    from texbake.bake.maps import BakeContext
     from texbake.bake.rasterize import face_position_derivatives, layout_derivatives, rasterize
-    from texbake.io.color import DATA
-    from texbake.io.images import write_image
+    from texbake.outputs.encode import Coverage
+    from texbake.outputs.maps import finish_map, write_map
+    from texbake.outputs.meshes import Material, write_meshes
     from texbake.uv import make_layout
     from texbake.uv.metrics import layout_metrics
 
@@ -287,9 +235,8 @@ def _bake_mesh(
     factor = spec.bake.supersample
     with timer.stage("rasterize"):
         surface, stats = rasterize(mesh, layout, width * factor, height * factor)
-        coverage = surface.mask
-        covered = np.asarray(coverage.reshape(height, factor, width, factor).any(axis=(1, 3)))
-    if not coverage.any():
+        coverage = Coverage.of(surface.mask, factor)
+    if not len(surface):
         raise ConfigError(
             _nothing_covered(mesh, job, layout.method, stats.outside_faces, (width * factor, height * factor))
         )
@@ -311,8 +258,8 @@ def _bake_mesh(
         vertices=len(mesh.positions),
         uv_method=layout.method,
         charts=int(metrics["charts"]),
-        covered_texels=int(covered.sum()),
-        coverage=float(covered.mean()),
+        covered_texels=int(coverage.texels.sum()),
+        coverage=float(coverage.texels.mean()),
         overlap_texels=stats.overlap_texels,
         overlap_faces=len(stats.overlap_faces),
         degenerate_uv_faces=stats.degenerate_faces,
@@ -334,56 +281,27 @@ def _bake_mesh(
     maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
     _warn_unpaired(mesh, mesh_spec, maps, job, warnings)
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
-    albedo_srgb: np.ndarray | None = None
-    normal_rgb8: np.ndarray | None = None
-    albedo_path: Path | None = None
+    material = Material()
     for index, map_spec in enumerate(maps):
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
         valid = baked.pop("valid", None)
-        valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
         if valid is not None and not valid.all():
             warnings.append(
                 f"{mesh.name}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours"
             )
+        valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
         for key, values in baked.items():
-            template = map_spec.output if key == "output" else getattr(map_spec, key)
-            # `pixel_type` is the main output's; extra outputs take their format's default.
-            pixel_type = (map_spec.pixel_type if key == "output" else None) or default_pixel_type(template)
             final = planned[(mesh_spec.label, index, key)]
-            label = map_spec.type if key == "output" else key
             with timer.stage(map_spec.type):
-                linear, sources = _resolve(surface.to_image(values), coverage, valid_image, factor)
-                image = encode(linear, map_spec, key, pixel_type, ctx)
-                image[~covered] = kind.background if key == "output" else 0.0
-                if not np.array_equal(sources, covered):
-                    inside = covered & ~sources
-                    image[inside] = dilate(image, sources, width + height)[inside]
-                image = dilate(image, covered, spec.bake.margin)
+                stored = finish_map(surface.to_image(values), valid_image, coverage, kind, map_spec, key, final, ctx,
+                                    metadata)  # fmt: skip
             with timer.stage("write"):
-                colored = key == "output" or key == "preview"
-                colorspace = output_colorspace(map_spec, pixel_type, spec.color.working_space) if colored else DATA
-                write_image(
-                    outputs.path(final),
-                    image,
-                    pixel_type=pixel_type,
-                    compression=map_spec.compression if final.suffix.lower() == ".exr" else None,
-                    colorspace=colorspace,
-                    metadata={**metadata, "texbake:map": label, **_map_metadata(map_spec, label, mesh, pixel_type)},
-                )
-            result.outputs.append(OutputInfo(str(final), label, width, height, image.shape[2], pixel_type, colorspace))
-            if (
-                isinstance(map_spec, NormalMap)
-                and map_spec.space == "tangent"
-                and key == "output"
-                and normal_rgb8 is None
-            ):
-                normal_rgb8 = _normal8(image, pixel_type, map_spec.normal_convention)
-            if isinstance(map_spec, AlbedoMap) and key == "output" and albedo_srgb is None:
-                albedo_path = final
-                albedo_srgb = _srgb8(linear, covered, spec.bake.margin, spec.color.working_space, spec.color.config)
+                write_map(stored, outputs)
+            result.outputs.append(stored.info)
+            material.offer(kind, map_spec, key, stored, coverage, ctx)
 
     mesh_files = {
         key[len("mesh:") :]: path
@@ -392,8 +310,7 @@ def _bake_mesh(
     }
     if mesh_files:
         with timer.stage("mesh"):
-            _write_meshes(mesh_files, mesh, layout, albedo_path, albedo_srgb, outputs, result,
-                          second_uv_set=spec.bake.second_uv_set, normal_rgb8=normal_rgb8)  # fmt: skip
+            write_meshes(mesh_files, mesh, layout, material, outputs, result, spec.bake.second_uv_set)
     return result
 
 
@@ -421,109 +338,3 @@ def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, maps: list[Any], job: LoadedJ
             warnings.append(
                 f"{mesh.name}: parts {', '.join(unpaired)} have no *_high partner in {source}; they see all of it"
             )
-
-
-def _map_metadata(map_spec: Any, label: str, mesh: Any, pixel_type: str) -> dict[str, str]:
-    """How to decode a data map: positions in integer files are bounds-normalized."""
-    from texbake.bake.maps import position_bounds
-    from texbake.io.images import INTEGER_TYPES
-
-    if label == "position" and pixel_type in INTEGER_TYPES:
-        lo, hi = position_bounds(mesh, map_spec)
-        return {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
-    if label in ("normal", "world_normal", "bent_normal"):
-        return {"texbake:normal_encoding": "n*0.5+0.5" if pixel_type in INTEGER_TYPES else "raw"}
-    return {}
-
-
-def _resolve(image: np.ndarray, coverage: np.ndarray, valid: np.ndarray | None, factor: int):
-    """Average a (factor H, factor W, C) image down to (H, W, C), weighted by coverage (and validity).
-
-    Returns the image and the (H, W) mask of texels with valid samples (the fill's sources).
-    """
-    weight = coverage.astype(np.float32) if valid is None else coverage * valid
-    if factor == 1:
-        return image, weight > 0
-    h, w = image.shape[0] // factor, image.shape[1] // factor
-    wsum = weight.reshape(h, factor, w, factor).sum(axis=(1, 3))
-    total = (image * weight[..., None]).reshape(h, factor, w, factor, -1).sum(axis=(1, 3))
-    return total / np.maximum(wsum, 1e-30)[..., None], wsum > 0
-
-
-def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, config: str | None) -> np.ndarray:
-    """The albedo (H, W, C linear image) as padded 8-bit sRGB RGB: what a GLB embeds."""
-    from texbake.bake.padding import dilate
-    from texbake.io.color import SRGB, convert
-
-    rgb = linear[..., :3] if linear.shape[2] >= 3 else np.repeat(linear[..., :1], 3, axis=2)
-    image = convert(rgb, working, SRGB, config)
-    image[~covered] = 0.0
-    image = dilate(image, covered, margin)
-    return _uint8(image)
-
-
-def _normal8(image: np.ndarray, pixel_type: str, convention: str) -> np.ndarray:
-    """A stored tangent-space normal map (H, W, 3) as glTF embeds it: 8-bit n * 0.5 + 0.5, green up."""
-    from texbake.io.images import INTEGER_TYPES
-
-    encoded = image if pixel_type in INTEGER_TYPES else image * 0.5 + 0.5
-    if convention == "directx":
-        encoded = encoded.copy()
-        encoded[..., 1] = 1.0 - encoded[..., 1]
-    return _uint8(encoded[..., :3])
-
-
-def _uint8(image: np.ndarray) -> np.ndarray:
-    """[0, 1] values as the nearest 8-bit steps (what a GLB embeds)."""
-    return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-
-
-def _write_meshes(
-    files: dict[str, Path],
-    mesh: Any,
-    layout: Any,
-    albedo_path: Path | None,
-    albedo_srgb: np.ndarray | None,
-    outputs: OutputSet,
-    result: MeshSummary,
-    second_uv_set: bool = False,
-    normal_rgb8: np.ndarray | None = None,
-) -> None:
-    """The mesh with its bake UVs: OBJ + MTL (referencing the albedo) and GLB (embedding it, and the first
-    tangent-space normal map with the TANGENT frames it was baked with).
-
-    With `second_uv_set`, the GLB keeps the mesh's own UVs as TEXCOORD_0 and
-    carries the bake layout as TEXCOORD_1.
-    """
-    from texbake.bake.tangents import object_tangents
-    from texbake.io.meshes import to_object, write_glb, write_obj
-
-    # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
-    positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
-    assert positions is not None and normals is not None
-    for fmt, final in files.items():
-        if fmt == "mtl":
-            continue  # written with the OBJ
-        if fmt == "obj":
-            texture = os.path.relpath(albedo_path, final.parent) if albedo_path else None
-            mtl = files.get("mtl", final.with_suffix(".mtl"))
-            write_obj(
-                outputs.path(final),
-                positions,
-                layout.faces,
-                layout.uv,
-                normals,
-                texture,
-                mtl_name=mtl.name,
-                mtl_path=outputs.path(mtl) if texture else None,
-            )
-        else:
-            # With a normal map: its MikkTSpace frames as TANGENT (three.js and others do not compute them).
-            tangents = None if normal_rgb8 is None else object_tangents(mesh, layout)[0]
-            if second_uv_set and mesh.uv is not None:
-                write_glb(outputs.path(final), positions, layout.faces, mesh.uv[layout.vertex_map], normals, albedo_srgb,
-                          uv1=layout.uv, normal_rgb8=normal_rgb8, tangents=tangents)  # fmt: skip
-            else:
-                write_glb(outputs.path(final), positions, layout.faces, layout.uv, normals, albedo_srgb,
-                          normal_rgb8=normal_rgb8, tangents=tangents)  # fmt: skip
-        result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))

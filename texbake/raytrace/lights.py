@@ -10,6 +10,7 @@ gradient skies are found by bounce rays only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,8 +19,6 @@ import numpy as np
 
 from texbake.config import lights as L
 from texbake.raytrace.sampling import orthonormal_frames
-
-NEE_TYPES = (L.PointLight, L.SpotLight, L.SunLight, L.RectLight, L.DiskLight)
 
 
 @dataclass(frozen=True)
@@ -49,6 +48,34 @@ def _towards(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return d / np.maximum(dist, 1e-30)[:, None], dist
 
 
+Sampler = Callable[[Any, np.ndarray, np.ndarray, np.ndarray], LightSample]
+"""sampler(light, x, n, u) -> LightSample: one sample per point (see `sample`)."""
+
+LIGHT_SAMPLERS: dict[str, Sampler] = {}
+"""Next-event estimation for every light `type` but the sky (which texbake.raytrace.lights.Sky samples)."""
+
+
+def light_sampler(name: str) -> Callable[[Sampler], Sampler]:
+    """Register the decorated function as the sampler of lights with `type: name`."""
+
+    def register(fn: Sampler) -> Sampler:
+        LIGHT_SAMPLERS[name] = fn
+        return fn
+
+    return register
+
+
+@dataclass(frozen=True)
+class DirectLight:
+    """A light sampled by next-event estimation (every `type` in LIGHT_SAMPLERS)."""
+
+    spec: Any
+
+    def sample(self, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+        """One sample per point; see `sample`."""
+        return sample(self.spec, x, n, u)
+
+
 def sample(light: Any, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     """One light sample per point.
 
@@ -63,48 +90,77 @@ def sample(light: Any, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSamp
     -------
     LightSample
     """
-    color = np.asarray(light.color, dtype=np.float64)
-    if isinstance(light, (L.PointLight, L.SpotLight)):
-        wi, dist = _towards(x, np.asarray(light.position, dtype=np.float64)[None, :])
-        e = light.intensity * np.maximum((n * wi).sum(axis=1), 0.0) / np.maximum(dist, 1e-30) ** 2
-        if isinstance(light, L.SpotLight):
-            axis = _unit(light.direction)
-            cos_a = -(wi @ axis)
-            outer = np.cos(np.radians(light.angle / 2))
-            inner = np.cos(np.radians(light.angle / 2 * (1 - light.blend)))
-            t = np.clip((cos_a - outer) / max(inner - outer, 1e-12), 0.0, 1.0)
-            e = e * t * t * (3 - 2 * t)
-        return LightSample(wi, dist, e[:, None] * color)
-    if isinstance(light, L.SunLight):
-        toward = -_unit(light.direction)
-        half = np.radians(light.angle / 2)
-        cos_t = 1.0 - u[:, 0] * (1.0 - np.cos(half))  # uniform in the sun's cone
-        sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t**2))
-        phi = 2 * np.pi * u[:, 1]
-        t, b = orthonormal_frame(toward)
-        wi = (sin_t * np.cos(phi))[:, None] * t + (sin_t * np.sin(phi))[:, None] * b + cos_t[:, None] * toward
-        e = light.irradiance * np.maximum((n * wi).sum(axis=1), 0.0)
-        return LightSample(wi, np.full(len(x), np.inf), e[:, None] * color)
-    if isinstance(light, L.RectLight):
-        eu, ev = np.asarray(light.edge_u, np.float64), np.asarray(light.edge_v, np.float64)
-        normal = np.cross(eu, ev)
-        area = float(np.linalg.norm(normal))
-        normal /= area
-        y = np.asarray(light.center, np.float64) + (u[:, :1] - 0.5) * eu + (u[:, 1:] - 0.5) * ev
-    elif isinstance(light, L.DiskLight):
-        normal = _unit(light.normal)
-        t, b = orthonormal_frame(normal)
-        r = light.radius * np.sqrt(u[:, 0])
-        phi = 2 * np.pi * u[:, 1]
-        y = np.asarray(light.center, np.float64) + (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b
-        area = np.pi * light.radius**2
-    else:
-        raise TypeError(f"no light sampling for {type(light).__name__}")
+    return LIGHT_SAMPLERS[light.type](light, x, n, u)
+
+
+def _point_irradiance(light: Any, x: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Direction, distance and irradiance (inverse square, cosine) of a point emitter."""
+    wi, dist = _towards(x, np.asarray(light.position, dtype=np.float64)[None, :])
+    e = light.intensity * np.maximum((n * wi).sum(axis=1), 0.0) / np.maximum(dist, 1e-30) ** 2
+    return wi, dist, e
+
+
+@light_sampler("point")
+def _point(light: L.PointLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+    wi, dist, e = _point_irradiance(light, x, n)
+    return LightSample(wi, dist, e[:, None] * np.asarray(light.color, dtype=np.float64))
+
+
+@light_sampler("spot")
+def _spot(light: L.SpotLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+    wi, dist, e = _point_irradiance(light, x, n)
+    # A smoothstep from the cone's edge to its inner `blend` part.
+    axis = _unit(light.direction)
+    cos_a = -(wi @ axis)
+    outer = np.cos(np.radians(light.angle / 2))
+    inner = np.cos(np.radians(light.angle / 2 * (1 - light.blend)))
+    t = np.clip((cos_a - outer) / max(inner - outer, 1e-12), 0.0, 1.0)
+    e = e * t * t * (3 - 2 * t)
+    return LightSample(wi, dist, e[:, None] * np.asarray(light.color, dtype=np.float64))
+
+
+@light_sampler("sun")
+def _sun(light: L.SunLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+    toward = -_unit(light.direction)
+    half = np.radians(light.angle / 2)
+    cos_t = 1.0 - u[:, 0] * (1.0 - np.cos(half))  # uniform in the sun's cone
+    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t**2))
+    phi = 2 * np.pi * u[:, 1]
+    t, b = orthonormal_frame(toward)
+    wi = (sin_t * np.cos(phi))[:, None] * t + (sin_t * np.sin(phi))[:, None] * b + cos_t[:, None] * toward
+    e = light.irradiance * np.maximum((n * wi).sum(axis=1), 0.0)
+    return LightSample(wi, np.full(len(x), np.inf), e[:, None] * np.asarray(light.color, dtype=np.float64))
+
+
+@light_sampler("rect")
+def _rect(light: L.RectLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+    eu, ev = np.asarray(light.edge_u, np.float64), np.asarray(light.edge_v, np.float64)
+    normal = np.cross(eu, ev)
+    area = float(np.linalg.norm(normal))
+    normal /= area
+    y = np.asarray(light.center, np.float64) + (u[:, :1] - 0.5) * eu + (u[:, 1:] - 0.5) * ev
+    return _area_sample(light, x, n, y, normal, area)
+
+
+@light_sampler("disk")
+def _disk(light: L.DiskLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+    normal = _unit(light.normal)
+    t, b = orthonormal_frame(normal)
+    r = light.radius * np.sqrt(u[:, 0])
+    phi = 2 * np.pi * u[:, 1]
+    y = np.asarray(light.center, np.float64) + (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b
+    return _area_sample(light, x, n, y, normal, np.pi * light.radius**2)
+
+
+def _area_sample(
+    light: Any, x: np.ndarray, n: np.ndarray, y: np.ndarray, normal: np.ndarray, area: float
+) -> LightSample:
+    """A one-sided area light sampled at points y (N, 3) spread uniformly over its `area`."""
     wi, dist = _towards(x, y)
     cos_x = np.maximum((n * wi).sum(axis=1), 0.0)
     cos_l = np.maximum(-(wi @ normal), 0.0)  # one-sided: emits toward its normal
     e = light.radiance * cos_x * cos_l * area / np.maximum(dist, 1e-30) ** 2
-    return LightSample(wi, dist, e[:, None] * color)
+    return LightSample(wi, dist, e[:, None] * np.asarray(light.color, dtype=np.float64))
 
 
 # Skies ------------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from texbake.io.meshes import Mesh
 from texbake.uv.layout import UVLayout, existing_layout
@@ -27,27 +28,74 @@ def xatlas_options(spec) -> dict:
     return {"charts": charts, "pack": pack}
 
 
-def make_layout(mesh: Mesh, spec, resolution: int, warn: Callable[[str], None] | None = None) -> UVLayout:
+LayoutMaker = Callable[[Mesh, Any, int, Callable[[str], None] | None], UVLayout]
+"""make(mesh, uv_spec, resolution, warn) -> UVLayout."""
+
+UV_METHODS: dict[str, LayoutMaker] = {}
+"""Every `uv.mode` by name."""
+
+
+def uv_method(name: str) -> Callable[[LayoutMaker], LayoutMaker]:
+    """Register the decorated function as the layout maker of `uv: {mode: name}`."""
+
+    def register(make: LayoutMaker) -> LayoutMaker:
+        UV_METHODS[name] = make
+        return make
+
+    return register
+
+
+def make_layout(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None = None) -> UVLayout:
     """The layout a UVSpec asks for (resolution: texels along the map's longer side)."""
+    return UV_METHODS[spec.mode](mesh, spec, resolution, warn)
+
+
+@uv_method("existing")
+def _existing(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+    return existing_layout(mesh)
+
+
+@uv_method("unwrap")
+def _unwrap(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+    return unwrap(mesh, resolution, spec.padding, spec.timeout, warn=warn, options=xatlas_options(spec))
+
+
+@uv_method("box")
+def _box(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
     from texbake.uv import projections as P
 
-    mode = spec.mode
-    if mode == "existing":
-        return existing_layout(mesh)
-    if mode == "unwrap":
-        return unwrap(mesh, resolution, spec.padding, spec.timeout, warn=warn, options=xatlas_options(spec))
-    if mode == "box":
-        return P.box(mesh, resolution, spec.padding, spec.timeout)
-    if mode == "planar":
-        p = spec.planar
-        return P.planar(mesh, p.origin, p.rotate, p.axes, p.scale, p.offset)
-    if mode == "cylindrical":
-        c = spec.cylindrical
-        return P.cylindrical(mesh, c.axis, c.origin, c.height, c.alpha, c.offset)
-    if mode == "spherical":
-        return P.spherical(mesh, spec.spherical.center, spec.spherical.up)
+    return P.box(mesh, resolution, spec.padding, spec.timeout)
+
+
+@uv_method("planar")
+def _planar(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+    from texbake.uv import projections as P
+
+    p = spec.planar
+    return P.planar(mesh, p.origin, p.rotate, p.axes, p.scale, p.offset)
+
+
+@uv_method("cylindrical")
+def _cylindrical(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+    from texbake.uv import projections as P
+
+    c = spec.cylindrical
+    return P.cylindrical(mesh, c.axis, c.origin, c.height, c.alpha, c.offset)
+
+
+@uv_method("spherical")
+def _spherical(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+    from texbake.uv import projections as P
+
+    return P.spherical(mesh, spec.spherical.center, spec.spherical.up)
+
+
+@uv_method("projective")
+def _projective(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+    from texbake.uv import projections as P
+
     p = spec.projective
     return P.projective(mesh, p.position, p.target, p.up, p.fov, p.extent, p.aspect)
 
 
-__all__ = ["UVLayout", "existing_layout", "make_layout", "unwrap", "xatlas_options"]
+__all__ = ["UV_METHODS", "UVLayout", "existing_layout", "make_layout", "unwrap", "uv_method", "xatlas_options"]

@@ -1,0 +1,41 @@
+"""One extension point per concept: each registry and the schema name the same types."""
+
+from __future__ import annotations
+
+import typing
+
+from texbake.bake.maps import MAP_KINDS
+from texbake.config import schema
+from texbake.config.lights import Light
+from texbake.config.textures import TextureNode
+from texbake.raytrace.lights import LIGHT_SAMPLERS
+from texbake.textures.graph import EVALUATORS
+from texbake.uv import UV_METHODS
+
+
+def _union_models(annotated: object) -> list[type]:
+    """The models of a discriminated union (Annotated[Union[...], Field(discriminator=...)])."""
+    return list(typing.get_args(typing.get_args(annotated)[0]))
+
+
+def _tag(model: type) -> str:
+    return typing.get_args(model.model_fields["type"].annotation)[0]  # type: ignore[attr-defined]  # a config model
+
+
+def test_every_map_type_has_a_baker_and_its_extra_outputs_agree():
+    models = {_tag(m): m for m in _union_models(schema.MapSpec)}
+    assert set(models) == set(MAP_KINDS)
+    for name, model in models.items():
+        assert set(getattr(model, "extra_outputs", ())) == set(MAP_KINDS[name].extras), name
+
+
+def test_every_uv_mode_has_a_layout_maker():
+    assert set(typing.get_args(schema.UVSpec.model_fields["mode"].annotation)) == set(UV_METHODS)
+
+
+def test_every_texture_node_has_an_evaluator():
+    assert set(_union_models(TextureNode)) == set(EVALUATORS)
+
+
+def test_every_light_has_a_sampler():
+    assert {_tag(m) for m in _union_models(Light)} == set(LIGHT_SAMPLERS) | {"sky"}

@@ -1,0 +1,117 @@
+"""Baked per-texel values to the pixels a file stores.
+
+Order, per output: average supersamples (weighted by coverage and validity), encode (OCIO for color,
+the map type's integer encoding for data), fill texels inside geometry from valid neighbours, and pad
+the charts by `margin` texels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from texbake.bake.maps import BakeContext, MapKind
+from texbake.bake.padding import dilate
+from texbake.io.color import DATA, SRGB, convert
+from texbake.io.images import INTEGER_TYPES
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Which texels a mesh covers, at the bake's (supersampled) and the output's resolution.
+
+    Attributes
+    ----------
+    samples : (factor H, factor W) bool
+        Texels of the supersampled Surface.
+    texels : (H, W) bool
+        Output texels with any covered sample.
+    factor : int
+        Supersamples per axis.
+    """
+
+    samples: np.ndarray
+    texels: np.ndarray
+    factor: int
+
+    @staticmethod
+    def of(mask: np.ndarray, factor: int) -> Coverage:
+        h, w = mask.shape[0] // factor, mask.shape[1] // factor
+        return Coverage(mask, np.asarray(mask.reshape(h, factor, w, factor).any(axis=(1, 3))), factor)
+
+
+def default_pixel_type(output: str) -> str:
+    """uint8 for PNG/TIFF, half for EXR."""
+    return "half" if output.lower().endswith(".exr") else "uint8"
+
+
+def is_color(kind: MapKind, key: str) -> bool:
+    """True when output `key` of a map of `kind` is color-managed."""
+    return kind.is_color if key == "output" else kind.extras.get(key) == "color"
+
+
+def output_colorspace(kind: MapKind, spec: Any, key: str, pixel_type: str, working: str) -> str:
+    """Color space a file is tagged with; data is `Raw` (PNGs get no sRGB/gAMA chunks)."""
+    if not is_color(kind, key):
+        return DATA
+    explicit = spec.declared_colorspace() if key == "output" else None
+    if explicit:
+        return explicit
+    return SRGB if pixel_type in INTEGER_TYPES else working
+
+
+def encode(values: np.ndarray, kind: MapKind, spec: Any, key: str, pixel_type: str, ctx: BakeContext) -> np.ndarray:
+    """Values (..., C) as they are stored in the file.
+
+    Color is converted from the working space to the output color space (OCIO). Data is never
+    color-converted; in integer files unit vectors are n * 0.5 + 0.5 and a map type may define its
+    own encoding (positions normalized to the mesh's bounds, curvature around 0.5).
+    """
+    working = ctx.job.color.working_space
+    if is_color(kind, key):
+        return convert(values, working, output_colorspace(kind, spec, key, pixel_type, working), ctx.job.color.config)
+    if pixel_type not in INTEGER_TYPES:
+        return values
+    if key != "output":
+        return values * 0.5 + 0.5 if kind.extras.get(key) == "unit_vector" else values
+    return kind.integer_encoding(values, spec, ctx) if kind.integer_encoding else values
+
+
+def decode_metadata(kind: MapKind, spec: Any, key: str, mesh: Any, pixel_type: str) -> dict[str, str]:
+    """File attributes that tell how to decode the stored values (normal encoding, position bounds)."""
+    integer = pixel_type in INTEGER_TYPES
+    if key != "output":
+        if kind.extras.get(key) == "unit_vector":
+            return {"texbake:normal_encoding": "n*0.5+0.5" if integer else "raw"}
+        return {}
+    describe = kind.integer_metadata if integer else kind.float_metadata
+    return describe(spec, mesh) if describe else {}
+
+
+def resolve(image: np.ndarray, coverage: Coverage, valid: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Average a (factor H, factor W, C) image down to (H, W, C), weighted by coverage (and validity).
+
+    Returns the image and the (H, W) mask of texels with valid samples (the fill's sources).
+    """
+    weight = coverage.samples.astype(np.float32) if valid is None else coverage.samples * valid
+    factor = coverage.factor
+    if factor == 1:
+        return image, weight > 0
+    h, w = image.shape[0] // factor, image.shape[1] // factor
+    wsum = weight.reshape(h, factor, w, factor).sum(axis=(1, 3))
+    total = (image * weight[..., None]).reshape(h, factor, w, factor, -1).sum(axis=(1, 3))
+    return total / np.maximum(wsum, 1e-30)[..., None], wsum > 0
+
+
+def finish(stored: np.ndarray, sources: np.ndarray, coverage: Coverage, background: float, margin: int) -> np.ndarray:
+    """The stored (H, W, C) image with the background outside the charts, texels inside geometry filled
+    from valid neighbours (`sources`), and the charts padded by `margin` texels."""
+    covered = coverage.texels
+    height, width = covered.shape
+    stored[~covered] = background
+    if not np.array_equal(sources, covered):
+        inside = covered & ~sources
+        stored[inside] = dilate(stored, sources, width + height)[inside]
+    return dilate(stored, covered, margin)

@@ -1,0 +1,95 @@
+"""One map output from baked values to a file in the job's output set."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from texbake.bake.maps import BakeContext, MapKind
+from texbake.io.atomic import OutputSet
+from texbake.io.images import write_image
+from texbake.outputs.encode import (
+    Coverage,
+    decode_metadata,
+    default_pixel_type,
+    encode,
+    finish,
+    output_colorspace,
+    resolve,
+)
+from texbake.summary import OutputInfo
+
+
+@dataclass(frozen=True)
+class StoredMap:
+    """A map output ready to write.
+
+    Attributes
+    ----------
+    info : OutputInfo
+        The file it becomes.
+    linear : (H, W, C) float
+        The values before encoding (working space), at the output resolution.
+    stored : (H, W, C) float
+        What the file holds (encoded, filled, padded), before quantization.
+    compression : str or None
+        EXR compression.
+    metadata : dict
+        File attributes (how to decode the values, which map and mesh it is).
+    """
+
+    info: OutputInfo
+    linear: np.ndarray
+    stored: np.ndarray
+    compression: str | None
+    metadata: dict[str, str]
+
+
+def finish_map(
+    image: np.ndarray,
+    valid: np.ndarray | None,
+    coverage: Coverage,
+    kind: MapKind,
+    spec: Any,
+    key: str,
+    final: Path,
+    ctx: BakeContext,
+    metadata: dict[str, str],
+) -> StoredMap:
+    """Resolve, encode, fill and pad output `key` of a map, to be written as `final`.
+
+    Parameters
+    ----------
+    image : (factor H, factor W, C) float
+        Baked values on the Surface's grid.
+    valid : (factor H, factor W) bool, optional
+        Texels whose values count (texels inside geometry do not).
+    """
+    template = spec.output if key == "output" else getattr(spec, key)
+    # `pixel_type` is the main output's; extra outputs take their format's default.
+    pixel_type = (spec.pixel_type if key == "output" else None) or default_pixel_type(template)
+    label = spec.type if key == "output" else key
+    linear, sources = resolve(image, coverage, valid)
+    stored = encode(linear, kind, spec, key, pixel_type, ctx)
+    stored = finish(stored, sources, coverage, kind.background if key == "output" else 0.0, ctx.job.bake.margin)
+    colorspace = output_colorspace(kind, spec, key, pixel_type, ctx.job.color.working_space)
+    height, width = coverage.texels.shape
+    info = OutputInfo(str(final), label, width, height, stored.shape[2], pixel_type, colorspace)
+    compression = spec.compression if final.suffix.lower() == ".exr" else None
+    attributes = {**metadata, "texbake:map": label, **decode_metadata(kind, spec, key, ctx.mesh, pixel_type)}
+    return StoredMap(info, linear, stored, compression, attributes)
+
+
+def write_map(stored: StoredMap, outputs: OutputSet) -> None:
+    """Write a finished map into the job's output set."""
+    write_image(
+        outputs.path(stored.info.path),
+        stored.stored,
+        pixel_type=stored.info.pixel_type,
+        compression=stored.compression,
+        colorspace=stored.info.colorspace,
+        metadata=stored.metadata,
+    )

@@ -1,0 +1,58 @@
+"""What a job did, for people (the CLI's table) and scripts (`--json`): filled by the stages that do it."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+
+@dataclass
+class OutputInfo:
+    """One file written."""
+
+    path: str
+    kind: str
+    width: int
+    height: int
+    channels: int
+    pixel_type: str
+    colorspace: str | None
+
+
+@dataclass
+class MeshSummary:
+    """What happened to one mesh."""
+
+    name: str
+    source: str
+    faces: int
+    vertices: int
+    uv_method: str
+    charts: int | None
+    covered_texels: int
+    coverage: float
+    overlap_texels: int
+    overlap_faces: int
+    degenerate_uv_faces: int
+    outside_uv_faces: int
+    layout: dict[str, float] = field(default_factory=dict)
+    """Layout quality (texbake.uv.metrics): stretch, distortion, density spread, folds."""
+    outputs: list[OutputInfo] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class JobSummary:
+    """What a job did."""
+
+    config: str
+    config_hash: str
+    version: str
+    resolution: tuple[int, int]
+    meshes: list[MeshSummary] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready data."""
+        return asdict(self)
