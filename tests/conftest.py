@@ -55,3 +55,15 @@ def job_config(write_config, maps: str, meshes: str, res: int = 16) -> Path:
           mesh_output: null
         """
     )
+
+
+def bake_cli(config: Path, *args: str, ok: bool = True):
+    """`texbake bake CONFIG -q ARGS` in process (click's runner); with `ok`, assert it succeeded."""
+    from click.testing import CliRunner
+
+    from texbake.cli.main import cli
+
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q", *args])
+    if ok:
+        assert result.exit_code == 0, result.output
+    return result

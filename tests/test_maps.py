@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
-from conftest import job_config
+from conftest import bake_cli, job_config
 
 from texbake.cli.main import cli
 from texbake.io.images import read_image
@@ -16,9 +16,7 @@ PLANE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1
 
 def bake(tmp_path, write_config, maps: str, meshes: str = "[{path: plane.obj}]", res: int = 16):
     (tmp_path / "plane.obj").write_text(PLANE)
-    config = job_config(write_config, maps, meshes, res)
-    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
-    assert result.exit_code == 0, result.output
+    bake_cli(job_config(write_config, maps, meshes, res))
 
 
 def test_wireframe_marks_the_edges(tmp_path, write_config):

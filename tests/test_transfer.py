@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
-from conftest import job_config
+from conftest import bake_cli, job_config
 
 from texbake.cli.main import cli
 from texbake.io.images import read_image
@@ -16,14 +16,11 @@ from texbake.raytrace.closest import ClosestPoints
 
 
 def run(config, *args):
-    result = CliRunner().invoke(cli, ["bake", str(config), "-q", *args])
-    return result
+    return bake_cli(config, *args, ok=False)
 
 
 def bake_ok(config, *args):
-    result = run(config, *args)
-    assert result.exit_code == 0, result.output
-    return result
+    return bake_cli(config, *args)
 
 
 def plane_obj(

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from texbake.bake.surface import Surface
+from texbake.io.color import as_rgb
 from texbake.io.meshes import Mesh, to_object
 from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, orthonormal_frame
 from texbake.raytrace.rng import path_keys, uniform
@@ -80,8 +81,7 @@ class SceneShading:
             s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel])
             raw = value(v, s)  # type: ignore[arg-type]  # a Value: number, color, name or node
             got = np.broadcast_to(raw, (len(sel), raw.shape[1]))
-            rgb = got[:, :3] if got.shape[1] >= 3 else np.repeat(got[:, :1], 3, axis=1)
-            out[sel] = rgb * (1.0 if which == "albedo" else sm.emission_strength)
+            out[sel] = as_rgb(got) * (1.0 if which == "albedo" else sm.emission_strength)
         return out
 
     def albedo(self, *args) -> np.ndarray:

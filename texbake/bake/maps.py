@@ -34,7 +34,7 @@ from texbake.config.schema import (
     Transfer,
     WireframeMap,
 )  # fmt: skip
-from texbake.io.color import distinct_colors
+from texbake.io.color import as_rgb, distinct_colors
 from texbake.io.meshes import Mesh, to_object
 from texbake.textures.graph import Samples, value
 
@@ -483,12 +483,12 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
         irradiance = denoise_lightmap(irradiance, surface, result.valid)
     scale = 2.0**spec.exposure
     albedo = (
-        _rgb(evaluate_surface(ctx.albedo, surface, ctx))
+        as_rgb(evaluate_surface(ctx.albedo, surface, ctx))
         if (spec.preview or spec.output_quantity == "radiosity")
         else None
     )
     if spec.composite is not None:
-        values = irradiance * _rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
+        values = irradiance * as_rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
     elif spec.output_quantity == "radiosity":
         values = irradiance * albedo
     else:
@@ -497,10 +497,6 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     if spec.preview:
         out["preview"] = (irradiance * albedo * scale).astype(np.float32)
     return out
-
-
-def _rgb(values: np.ndarray) -> np.ndarray:
-    return values[:, :3] if values.shape[1] >= 3 else np.repeat(values[:, :1], 3, axis=1)
 
 
 def _encode_curvature(values: np.ndarray, spec: CurvatureMap, ctx: BakeContext) -> np.ndarray:

@@ -99,6 +99,11 @@ def convert(pixels: np.ndarray, src: str, dst: str, config: str | None = None) -
     return out
 
 
+def as_rgb(values: np.ndarray) -> np.ndarray:
+    """(..., C) values as (..., 3) RGB: the first three channels, or gray repeated (C < 3)."""
+    return values[..., :3] if values.shape[-1] >= 3 else np.repeat(values[..., :1], 3, axis=-1)
+
+
 def distinct_colors(n: int, soft: float = 0.0) -> np.ndarray:
     """(n, 3) linear RGB colors well apart in hue (golden-ratio steps); the same for the same index.
 

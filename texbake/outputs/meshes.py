@@ -13,7 +13,7 @@ import numpy as np
 from texbake.bake.maps import MapKind
 from texbake.bake.padding import dilate
 from texbake.io.atomic import OutputSet
-from texbake.io.color import SRGB, convert
+from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.outputs.encode import Coverage
 from texbake.outputs.maps import StoredMap
@@ -53,8 +53,7 @@ class Material:
 
 def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, config: str | None) -> np.ndarray:
     """A (H, W, C) linear image as padded 8-bit sRGB RGB: what a GLB embeds."""
-    rgb = linear[..., :3] if linear.shape[2] >= 3 else np.repeat(linear[..., :1], 3, axis=2)
-    image = convert(rgb, working, SRGB, config)
+    image = convert(as_rgb(linear), working, SRGB, config)
     image[~covered] = 0.0
     image = dilate(image, covered, margin)
     return _uint8(image)

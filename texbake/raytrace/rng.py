@@ -6,16 +6,23 @@ path asks for its own dimension, so no state is carried between batches.
 
 from __future__ import annotations
 
+from typing import Any
+
+import numba
 import numpy as np
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
-def _mix(x: np.ndarray) -> np.ndarray:
-    # splitmix64 finalizer, on uint64 arrays (wrapping arithmetic).
+def _mix(x: Any) -> Any:
+    """The splitmix64 finalizer, on uint64 arrays or scalars (wrapping arithmetic)."""
     x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
     return x ^ (x >> np.uint64(31))
+
+
+hash64: Any = numba.njit(cache=True, inline="always")(_mix)
+"""The same finalizer compiled, for one uint64 inside kernels."""
 
 
 def path_keys(seed: int, texels: np.ndarray, samples: int) -> np.ndarray:

@@ -16,6 +16,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from texbake.raytrace.rng import hash64
+
 
 def base_pattern(samples: int, sampler: str = "sobol", seed: int = 0) -> np.ndarray:
     """(samples, 2) points in [0, 1)^2 shared by all texels (before each texel's shift)."""
@@ -26,14 +28,6 @@ def base_pattern(samples: int, sampler: str = "sobol", seed: int = 0) -> np.ndar
         m = int(np.ceil(np.log2(max(samples, 1))))
         return engine.random_base2(m)[:samples]
     return np.random.default_rng(seed).random((samples, 2))
-
-
-@numba.njit(cache=True, inline="always")
-def _hash(x: np.uint64) -> np.uint64:
-    # splitmix64 finalizer
-    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return x ^ (x >> np.uint64(31))
 
 
 @numba.njit(cache=True, inline="always")
@@ -76,9 +70,9 @@ def hemisphere_rays(position, normal, offset_normal, texel_ids, pattern, seed, e
     s_count = pattern.shape[0]
     # Serial and GIL-free: callers run one batch per worker thread.
     for k in range(t_count):
-        h = _hash(np.uint64(texel_ids[k]) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(seed))
+        h = hash64(np.uint64(texel_ids[k]) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(seed))
         shift_u = _unit(h)
-        shift_v = _unit(_hash(h))
+        shift_v = _unit(hash64(h))
         nx, ny, nz = np.float64(normal[k, 0]), np.float64(normal[k, 1]), np.float64(normal[k, 2])
         tx, ty, tz, bx, by, bz = _frame(nx, ny, nz)
         ox = position[k, 0] + epsilon * offset_normal[k, 0]
