@@ -368,3 +368,31 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
             np.median(diff),
             np.quantile(diff, 0.95),
         )
+
+
+def test_proximity_under_a_parallel_plane(tmp_path, write_config):
+    """1 - d / max_distance under a plane at height d (nearest of 64 cosine rays: the one closest to the normal)."""
+    job = """
+        version: 1
+        meshes:
+          - {primitive: plane, name: floor}
+          %s
+        uv: {mode: planar, planar: {offset: [0.5, 0.5]}}
+        bake:
+          resolution: 8
+          margin: 0
+          maps: [{type: proximity, samples: 64, max_distance: 1.0, output: "%s.exr", pixel_type: float}]
+          mesh_output: null
+        """
+    lid = "- {primitive: plane, name: lid, shadow_only: true, transform: {scale: 20, translate: [0, 0, 0.25]}}"
+    bake_cli(write_config(job % (lid, "under"), "under.yaml"))
+    bake_cli(write_config(job % ("", "open"), "open.yaml"))
+    under, _ = read_image(tmp_path / "under.exr")
+    np.testing.assert_allclose(under[..., 0], 0.75, atol=0.01)
+    # No ray is shorter than d, less the offset rays start at (a fraction of the scene's diagonal).
+    from texbake.raytrace.scene import EPSILON_FRACTION
+
+    epsilon = EPSILON_FRACTION * float(np.linalg.norm([20.0, 20.0, 0.25]))
+    assert (under[..., 0] <= 0.75 + epsilon * 1.001).all()
+    open_sky, _ = read_image(tmp_path / "open.exr")
+    assert (open_sky[..., 0] == 0.0).all()

@@ -531,3 +531,7 @@ def position_bounds(mesh: Mesh, spec: PositionMap) -> np.ndarray:
     p = to_object(mesh, mesh.positions)[0]
     assert p is not None
     return np.stack([p.min(axis=0), p.max(axis=0)])
+
+
+# Map types kept in modules of their own register as they are imported.
+from texbake.bake import proximity as _proximity  # noqa: E402, F401

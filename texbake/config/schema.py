@@ -590,6 +590,27 @@ class ThicknessMap(MapOutput):
     """Seed of the sample pattern."""
 
 
+class ProximityMap(MapOutput):
+    """Proximity (a data map, one channel): how near other surfaces are, seen from the surface.
+
+    1 - t_min / max_distance, where t_min is the nearest hit of cosine-weighted rays over the outer
+    hemisphere (clamped to [0, 1]; 0 where nothing is within reach). Under a parallel plane at
+    distance d it is 1 - d / max_distance.
+    """
+
+    type: Literal["proximity"]
+    """Map type."""
+
+    samples: int = Field(default=32, ge=1, le=4096)
+    """Rays per texel."""
+
+    max_distance: float | None = Field(default=None, gt=0)
+    """Distance that maps to 0; default: the scene diagonal / 4."""
+
+    seed: Seed = 0
+    """Seed of the sample pattern."""
+
+
 class CurvatureMap(MapOutput, Transfer):
     """Mean curvature from the mesh (a data map): convex > 0, concave < 0, in 1 / mesh units; with `source`,
     the high mesh's at the matched points.
@@ -644,6 +665,7 @@ MapSpec = Annotated[
         IDMap,
         WireframeMap,
         ThicknessMap,
+        ProximityMap,
         CurvatureMap,
         CavityMap,
         HeightMap,
