@@ -83,10 +83,10 @@ def test_bad_enum_value_suggests(write_config, box_obj):
 def test_unknown_map_type(write_config, box_obj):
     msg = error_of(write_config, VALID.replace("type: normal", "type: normals"))
     assert msg.startswith("job.yaml:19:13: bake.maps[1].type: unknown type 'normals'; did you mean 'normal'?")
-    assert (
-        "(valid: albedo, position, normal, world_normal, ao, lightmap, uv_mask, id, wireframe, thickness, curvature, cavity, height)"
-        in msg
-    )
+    from texbake.bake.maps import MAP_KINDS
+
+    listed = msg.split("(valid: ", 1)[1].rstrip(")").split(", ")
+    assert sorted(listed) == sorted(MAP_KINDS)  # every registered map type, and nothing else
 
 
 def test_wrong_type(write_config, box_obj):
