@@ -194,7 +194,12 @@ def test_validate_and_schema():
     result = CliRunner().invoke(cli, ["validate", str(QUICKSTART / "quickstart.yaml")])
     assert result.exit_code == 0 and "valid (1 meshes, 4 maps, 1024x1024)" in result.output
     schema = json.loads(CliRunner().invoke(cli, ["schema"]).output)
-    assert "bake" in schema["properties"]
+    assert schema["required"] == ["version", "meshes", "bake"]
+    maps = schema["$defs"]["BakeSpec"]["properties"]["maps"]["items"]["discriminator"]["mapping"]
+    from texbake.bake.maps import MAP_KINDS
+
+    assert set(maps) == set(MAP_KINDS)  # an editor completes exactly the types texbake bakes
+    assert maps["ao"] == "#/$defs/AOMap" and "samples" in schema["$defs"]["AOMap"]["properties"]
 
 
 def test_info_on_a_mesh_and_an_image(quickstart):

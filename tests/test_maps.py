@@ -122,7 +122,7 @@ def test_supersampling_averages_subtexel_detail(tmp_path, write_config):
     fine = evaluate_texture({"type": "checker", "scale": [3, 3], "colors": [[0, 0, 0], [1, 1, 1]]},
                             uv=np.column_stack([uu.ravel(), vv.ravel()]))[:, 0].reshape(16, 16)  # fmt: skip
     np.testing.assert_allclose(got[..., 0], fine.reshape(4, 4, 4, 4).mean(axis=(1, 3)), atol=1e-6)
-    assert 0 < got[..., 0].min() or 1 > got[..., 0].max()  # some texels are mixtures
+    assert ((got[..., 0] > 0) & (got[..., 0] < 1)).any()  # cell edges cross texels: some are mixtures
 
 
 def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):

@@ -229,7 +229,7 @@ def glb_attribute(path: Path, name: str) -> np.ndarray:
     return np.frombuffer(binary, np.float32, accessor["count"] * width, start).reshape(-1, width)
 
 
-def test_glb_carries_the_normal_map_and_its_tangents(tmp_path, write_config):
+def test_glb_carries_the_normal_map_and_its_tangents(tmp_path, write_config, mikktspace):
     config = write_config(
         """
         version: 1
@@ -254,9 +254,11 @@ def test_glb_carries_the_normal_map_and_its_tangents(tmp_path, write_config):
     assert mesh.visual.material.normalTexture is not None
     tangent = glb_attribute(glb, "TANGENT")
     assert tangent.shape == (len(mesh.vertices), 4)
-    # The file's TANGENT is MikkTSpace of the file's own positions, normals and UVs (v up, as loaded).
+    # The file's TANGENT is what the reference MikkTSpace computes from the file's own positions, normals
+    # and UVs (v up, as loaded): what a viewer that generates tangents would get.
     corners = mesh.faces
     p, n = np.asarray(mesh.vertices)[corners], glb_attribute(glb, "NORMAL")[corners]
     uv = np.asarray(mesh.visual.uv)[corners]
-    expect = corner_tangents(p.astype(np.float64), n.astype(np.float64), uv.astype(np.float64))
-    np.testing.assert_allclose(tangent[corners], expect, atol=1e-5)
+    reference = mikktspace(p.astype(np.float64), n.astype(np.float64), uv.astype(np.float64))
+    assert np.array_equal(tangent[corners][..., 3], reference[..., 3])
+    np.testing.assert_allclose(tangent[corners][..., :3], reference[..., :3], atol=1e-5)

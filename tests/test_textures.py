@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 from texbake.cli.main import cli
 from texbake.config import load_job
-from texbake.errors import ConfigError
+from texbake.errors import ConfigError, TexbakeError
 from texbake.io.color import convert
 from texbake.io.images import read_image
 from texbake.textures import evaluate_texture, parse_node
@@ -136,7 +136,9 @@ def test_invalid_node_is_a_config_error():
 
 
 def test_missing_coordinates_are_reported():
-    with pytest.raises(Exception, match="position"):
+    with pytest.raises(
+        TexbakeError, match=r"^checker3d texture reads 'position' coordinates, which are not available here$"
+    ):
         evaluate_texture({"type": "checker3d"}, uv=np.zeros((1, 2)))
 
 
