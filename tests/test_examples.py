@@ -1,0 +1,125 @@
+"""Every example config bakes as shipped, at a small size, through the real CLI; its outputs are read back.
+
+Each example folder is copied to a temporary folder (its own scripts make the meshes it needs there),
+its config is shrunk (resolution 64, at most 16 samples, one bounce) and baked.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from texbake.io.images import read_image
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+SHARED = ROOT.parent / "shared" / "meshes"
+
+
+def shrink(config: Path, resolution: int = 64) -> None:
+    """Rewrite a copied config to bake small and fast (same maps, same outputs)."""
+    data = yaml.safe_load(config.read_text())
+    data["bake"]["resolution"] = resolution
+    data["bake"]["margin"] = min(data["bake"].get("margin", 8), 2)
+    for m in data["bake"]["maps"]:
+        if "samples" in m:
+            m["samples"] = min(m["samples"], 16)
+        if "bounces" in m:
+            m["bounces"] = min(m["bounces"], 1)
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
+
+
+def bake(config: Path, *args: str) -> dict:
+    """`texbake bake --json`, in a child process; the summary."""
+    proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(config), "--json", *args],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def copy_example(name: str, tmp_path: Path) -> Path:
+    folder = tmp_path / name
+    shutil.copytree(EXAMPLES / name, folder, ignore=shutil.ignore_patterns("out"))
+    return folder
+
+
+def maps_of(summary: dict) -> dict[str, tuple[np.ndarray, str]]:
+    """{file name: (pixels, kind)} of every image the job wrote, read back, all finite."""
+    found = {}
+    for mesh in summary["meshes"]:
+        for o in mesh["outputs"]:
+            path = Path(o["path"])
+            assert path.is_file(), path
+            if o["kind"].startswith("mesh:"):
+                continue
+            pixels, _ = read_image(path)
+            assert pixels.shape == (o["height"], o["width"], o["channels"]) and np.isfinite(pixels).all(), path
+            found[path.name] = (pixels, o["kind"])
+    return found
+
+
+def test_quickstart(tmp_path):
+    folder = copy_example("quickstart", tmp_path)
+    shrink(folder / "quickstart.yaml")
+    images = maps_of(bake(folder / "quickstart.yaml"))
+    assert set(images) == {"crate_albedo.png", "crate_wood.png", "crate_normal.exr", "crate_position.exr"}
+    normal = images["crate_normal.exr"][0]
+    covered = np.linalg.norm(normal, axis=2) > 0.5
+    assert covered.mean() > 0.3
+    # A box: every covered texel's normal is an axis (the crate keeps its hard edges).
+    assert (np.abs(normal[covered]).max(axis=1) > 0.99).mean() > 0.95
+
+
+def test_cornell(tmp_path):
+    folder = copy_example("cornell", tmp_path)
+    shrink(folder / "cornell.yaml")
+    summary = bake(folder / "cornell.yaml")
+    images = maps_of(summary)
+    assert len(summary["meshes"]) == 7
+    floor = images["floor_irradiance.exr"][0]
+    lit = floor[np.linalg.norm(floor, axis=2) > 0]
+    assert lit.size and (lit >= 0).all() and lit.mean() > 0.1  # the ceiling light reaches the floor
+    red_wall = images["red_irradiance.exr"][0]
+    assert red_wall.max() > 0
+
+
+def test_multipart(tmp_path):
+    folder = copy_example("multipart", tmp_path)
+    subprocess.run([sys.executable, str(folder / "make_parts.py")], check=True, capture_output=True, timeout=300)
+    shrink(folder / "chest.yaml")
+    images = maps_of(bake(folder / "chest.yaml"))
+    normal = images["chest_low_normal.png"][0]
+    decoded = normal * 2 - 1
+    covered = images["chest_low_parts.png"][0].max(axis=2) > 0
+    # Tangent space: the high surface mostly follows the low one (z up), grooves tilt it.
+    assert np.median(decoded[covered][:, 2]) > 0.9
+    assert (decoded[covered][:, 2] < 0.99).mean() > 0.02  # the planks' grooves are there
+    assert images["chest_low_ray_miss.png"][0][covered].mean() < 0.05
+
+
+def test_highpoly(tmp_path):
+    pytest.importorskip("fast_simplification")
+    high = SHARED / "stanford-bunny.obj"
+    if not high.is_file():
+        pytest.skip(f"{high} not present")
+    folder = copy_example("highpoly", tmp_path)
+    import trimesh
+
+    # What make_low.py does, beside the copied config.
+    low = trimesh.load(high, process=False, force="mesh").simplify_quadric_decimation(face_count=5000)
+    low.export(folder / "bunny_low.obj")
+    data = yaml.safe_load((folder / "highpoly.yaml").read_text())
+    data["meshes"][0]["source"] = str(high)
+    (folder / "highpoly.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    shrink(folder / "highpoly.yaml", resolution=128)
+    images = maps_of(bake(folder / "highpoly.yaml"))
+    miss = images["bunny_low_ray_miss.png"][0]
+    ao = images["bunny_low_ao.png"][0]
+    assert miss.mean() < 0.05 and 0.3 < ao.mean() < 1.0
