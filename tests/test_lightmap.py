@@ -249,3 +249,41 @@ def test_composite_multiplies_the_base_texture(tmp_path, write_config):
     c, _ = read_image(tmp_path / "c.exr")
     covered = c[..., 0][c[..., 0] > 0]
     assert set(np.round(np.unique(covered), 5)) == {0.5, 2.0}  # 2 W/m^2 times 0.25 and 1
+
+
+def test_sky_rotation_turns_the_image_about_up(tmp_path):
+    """rotation r: the radiance from d is the unrotated image's from d turned by +r about `up`."""
+    from texbake.raytrace.lights import Sky
+    from texbake.rotation import euler_xyz
+
+    img = np.repeat(np.arange(64, dtype=np.float32)[None, :, None], 32, axis=0).repeat(3, axis=2)  # u -> column
+    write_image(tmp_path / "cols.exr", img, pixel_type="float")
+    plain = Sky(L.SkyLight(type="sky", image="cols.exr", up=(0.0, 0.0, 1.0)), tmp_path)
+    turned = Sky(L.SkyLight(type="sky", image="cols.exr", up=(0.0, 0.0, 1.0), rotation=90.0), tmp_path)
+    d = np.random.default_rng(3).normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    spun = d @ euler_xyz((0.0, 0.0, 90.0)).T
+    same = (turned.radiance(d)[:, 0] == plain.radiance(spun)[:, 0]).mean()
+    assert same > 0.99  # (directions on a column border may round to either side)
+    assert (turned.radiance(d)[:, 0] == plain.radiance(d)[:, 0]).mean() < 0.1
+
+
+def test_exposure_scales_by_powers_of_two(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane}]
+        lights: [{type: sun, direction: [0.3, 0, -1], irradiance: 2}]
+        bake:
+          resolution: 8
+          maps:
+            - {type: lightmap, samples: 2, bounces: 0, output: e0.exr, pixel_type: float}
+            - {type: lightmap, samples: 2, bounces: 0, exposure: 1.5, output: e1.exr, pixel_type: float}
+          mesh_output: null
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    e0, _ = read_image(tmp_path / "e0.exr")
+    e1, _ = read_image(tmp_path / "e1.exr")
+    assert e0.max() > 0
+    np.testing.assert_allclose(e1, e0 * 2**1.5, rtol=1e-6)

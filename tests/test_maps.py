@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import trimesh
@@ -396,3 +398,25 @@ def test_proximity_under_a_parallel_plane(tmp_path, write_config):
     assert (under[..., 0] <= 0.75 + epsilon * 1.001).all()
     open_sky, _ = read_image(tmp_path / "open.exr")
     assert (open_sky[..., 0] == 0.0).all()
+
+
+def test_id_by_chart_gives_one_color_per_chart(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: box}]
+        uv: {mode: unwrap, padding: 4}
+        bake:
+          resolution: 128
+          margin: 0
+          maps: [{type: id, by: chart, output: id.png}]
+          mesh_output: null
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "--json"])
+    assert result.exit_code == 0, result.output
+    (mesh,) = json.loads(result.stdout)["meshes"]
+    ids, _ = read_image(tmp_path / "id.png")
+    covered = ids.max(axis=2) > 0
+    colors = np.unique(ids[covered].round(3), axis=0)
+    assert len(colors) == mesh["charts"] == 6  # a box unwraps into its six sides

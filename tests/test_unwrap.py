@@ -129,3 +129,19 @@ def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
             )
         else:  # the seam's triangles reach just past u = 1
             assert uv[:, 1].min() > -1e-9 and uv[:, 1].max() < 1 + 1e-9 and uv[:, 0].max() < 2
+
+
+def test_chart_and_pack_options_reach_xatlas():
+    """A chart-area limit makes more, smaller charts; a texel density sets the layout's scale."""
+    from texbake.config.schema import UVSpec
+    from texbake.uv import make_layout
+    from texbake.uv.metrics import layout_metrics
+
+    sphere = primitive_mesh("sphere")
+    free = make_layout(sphere, UVSpec(mode="unwrap"), 256)
+    small = make_layout(sphere, UVSpec(mode="unwrap", charts={"max_chart_area": 0.05}), 256)
+    assert layout_metrics(sphere, small, 256).charts > layout_metrics(sphere, free, 256).charts
+    dense = make_layout(sphere, UVSpec(mode="unwrap", pack={"texels_per_unit": 40.0}), 256)
+    sparse = make_layout(sphere, UVSpec(mode="unwrap", pack={"texels_per_unit": 20.0}), 256)
+    ratio = layout_metrics(sphere, dense, 256).utilization / layout_metrics(sphere, sparse, 256).utilization
+    assert ratio == pytest.approx(4.0, rel=0.15)  # UV area grows with the density squared

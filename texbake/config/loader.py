@@ -395,7 +395,8 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             problem = "several meshes need '{mesh}' in the mesh output name"
         if problem:
             errors.append((("bake", "mesh_output"), problem))
-    problem = padding_problem(job.uv.padding, min(job.bake.resolution)) if job.uv.mode in ("unwrap", "box") else None
+    packs = job.uv.mode in ("unwrap", "box") and "padding" in job.uv.model_fields_set  # a default padding is fitted
+    problem = padding_problem(job.uv.padding, min(job.bake.resolution)) if packs else None
     if problem:
         errors.append((("uv", "padding"), problem))
     if job.color.config is not None and (missing := _missing(base_dir, job.color.config)):
@@ -582,6 +583,10 @@ def load_job(path: str | Path) -> LoadedJob:
     base_dir = file.resolve().parent
     _raise_first(file, marks, _semantic_errors(job, base_dir))
     digest = config_hash(job)
+    fitted = min(job.uv.padding, min(job.bake.resolution) // 4)
+    if fitted != job.uv.padding:
+        # The default padding shrinks to fit small maps (a padding the config sets is checked above).
+        job = job.model_copy(update={"uv": job.uv.model_copy(update={"padding": fitted})})
     if job.color.config is not None:
         # The OCIO config is read relative to the config file, like every other input.
         job = job.model_copy(
