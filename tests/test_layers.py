@@ -7,7 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "texbake"
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "texbake"
+CLI = ROOT / "cli"  # installed as texbake.cli
 
 # Lower numbers sit lower: a module may import its own layer and those below it.
 RANK = {
@@ -27,12 +29,17 @@ RANK = {
 KNOWN: set[tuple[str, str]] = set()
 
 
+def _sources() -> list[tuple[str, Path]]:
+    """(layer, file) of every module of the library and of the CLI."""
+    library = [(p.relative_to(PACKAGE).with_suffix("").parts[0], p) for p in PACKAGE.rglob("*.py")]
+    return library + [("cli", p) for p in CLI.rglob("*.py")]
+
+
 def _imports() -> dict[tuple[str, str], set[str]]:
     """(layer, file) -> the texbake layers it imports, at module level or inside functions."""
     found: dict[tuple[str, str], set[str]] = {}
-    for path in PACKAGE.rglob("*.py"):
-        rel = path.relative_to(PACKAGE).with_suffix("")
-        layer = rel.parts[0]
+    for layer, path in _sources():
+        rel = path.relative_to(ROOT).with_suffix("")
         names = found.setdefault((layer, str(rel)), set())
         for node in ast.walk(ast.parse(path.read_text())):
             modules = [node.module] if isinstance(node, ast.ImportFrom) and node.module else []
@@ -47,20 +54,20 @@ def test_no_layer_imports_a_higher_one():
         for target in targets - {layer}:
             if RANK[target] > RANK[layer]:
                 seen.add((layer, target))
-                assert (layer, target) in KNOWN, f"texbake/{file}.py imports texbake.{target}, a higher layer"
+                assert (layer, target) in KNOWN, f"{file}.py imports texbake.{target}, a higher layer"
     assert seen == KNOWN, f"no longer imported, remove from KNOWN: {KNOWN - seen}"
 
 
 def test_only_the_cli_imports_click():
-    for path in PACKAGE.rglob("*.py"):
-        rel = path.relative_to(PACKAGE)
-        if rel.parts[0] == "cli":
+    for layer, path in _sources():
+        rel = path.relative_to(ROOT)
+        if layer == "cli":
             continue
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
             names += [node.module] if isinstance(node, ast.ImportFrom) and node.module else []
-            assert not any(n == "click" or n.startswith("click.") for n in names), f"texbake/{rel} imports click"
+            assert not any(n == "click" or n.startswith("click.") for n in names), f"{rel} imports click"
 
 
 def test_the_library_works_without_click():
@@ -74,3 +81,14 @@ def test_the_library_works_without_click():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert float(proc.stdout) == 0.1
+
+
+def test_every_package_is_installed():
+    """pyproject.toml lists the packages (cli/ is mapped in as texbake.cli): none may be forgotten."""
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {".".join(("texbake", *p.parent.relative_to(PACKAGE).parts)) for p in PACKAGE.rglob("__init__.py")}
+    found |= {".".join(("texbake.cli", *p.parent.relative_to(CLI).parts)) for p in CLI.rglob("__init__.py")}
+    assert set(config["packages"]) == found
+    assert config["package-dir"] == {"texbake.cli": "cli"}

@@ -4,8 +4,16 @@ The package imports nothing heavy at import time, so the CLI starts fast;
 native engines (OpenImageIO, OpenColorIO, xatlas, Embree) load on first use.
 """
 
+from pathlib import Path as _Path
+
 from texbake._version import __version__
 from texbake.errors import ConfigError, JobError, TexbakeError
+
+# Run from a source checkout (not installed), the command-line layer is the top-level cli/ folder beside
+# this package; an installed texbake has it as texbake/cli (pyproject.toml's package-dir).
+_checkout = _Path(__file__).resolve().parent.parent
+if (_checkout / "cli" / "__init__.py").is_file() and not (_Path(__file__).parent / "cli").is_dir():
+    __path__.append(str(_checkout))  # noqa: F821 - the package's own search path
 
 __all__ = ["__version__", "TexbakeError", "ConfigError", "JobError", "evaluate_texture"]
 
