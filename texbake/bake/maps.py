@@ -78,6 +78,18 @@ class BakeContext:
     """Transfer: texels of a part `X_low` only see the high part `X_high`."""
     matches: dict = field(default_factory=dict)
     """Transfer matches already found for this Surface, by (source, cage, front, back): maps share them."""
+    memo: dict[str, Any] = field(default_factory=dict)
+    """Per-mesh results computed once on first use (tangent frames)."""
+
+    def tangent_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) of the mesh in its layout, in the file's
+        coordinates; computed once, for every map and the output mesh."""
+        if "tangents" not in self.memo:
+            from texbake.bake.tangents import object_tangents
+
+            assert self.layout is not None
+            self.memo["tangents"] = object_tangents(self.mesh, self.layout)
+        return self.memo["tangents"]
 
 
 def evaluate_surface(
@@ -290,9 +302,9 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     n = _object_normals(ctx.mesh, n)
     if spec.space == "object":
         return {"output": n.astype(np.float32), **extra}
-    from texbake.bake.tangents import object_tangents, tangent_basis, to_tangent_space
+    from texbake.bake.tangents import tangent_basis, to_tangent_space
 
-    frames, corner_normals = object_tangents(ctx.mesh, ctx.layout)  # type: ignore[arg-type]  # every bake has a layout
+    frames, corner_normals = ctx.tangent_frames()
     basis = tangent_basis(frames, corner_normals, surface.face, surface.bary)
     local = to_tangent_space(n, *basis)
     if spec.normal_convention == "directx":

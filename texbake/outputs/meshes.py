@@ -32,17 +32,21 @@ class Material:
         sRGB base color, padded: what a GLB embeds.
     normal : (H, W, 3) uint8 or None
         Tangent-space normal map, n * 0.5 + 0.5, green up (glTF's convention).
+    tangents : (F, 3, 4) float or None
+        The MikkTSpace frames the normal map was baked with (a GLB's TANGENT).
     """
 
     base_color_path: Path | None = None
     base_color: np.ndarray | None = None
     normal: np.ndarray | None = None
+    tangents: np.ndarray | None = None
 
     def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any) -> None:
         """Take a map output for its material slot, if the slot is still free."""
         slot = kind.material_slot(spec) if key == "output" else None
         if slot == "normal" and self.normal is None:
             self.normal = _normal8(stored.stored, stored.info.pixel_type, spec.normal_convention)
+            self.tangents = ctx.tangent_frames()[0]
         elif slot == "base_color" and self.base_color is None:
             color = ctx.job.color
             self.base_color_path = Path(stored.info.path)
@@ -87,7 +91,6 @@ def write_meshes(
     With `second_uv_set`, the GLB keeps the mesh's own UVs as TEXCOORD_0 and carries the bake layout as
     TEXCOORD_1.
     """
-    from texbake.bake.tangents import object_tangents
     from texbake.io.meshes import to_object, write_glb, write_obj
 
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
@@ -106,11 +109,10 @@ def write_meshes(
             )  # fmt: skip
         else:
             # With a normal map: its MikkTSpace frames as TANGENT (three.js and others do not compute them).
-            tangents = None if material.normal is None else object_tangents(mesh, layout)[0]
             two_sets = second_uv_set and mesh.uv is not None
             write_glb(
                 outputs.path(final), positions, layout.faces, mesh.uv[layout.vertex_map] if two_sets else layout.uv,
                 normals, material.base_color, uv1=layout.uv if two_sets else None, normal_rgb8=material.normal,
-                tangents=tangents,
+                tangents=material.tangents,
             )  # fmt: skip
         result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))
