@@ -39,3 +39,10 @@ def test_every_texture_node_has_an_evaluator():
 
 def test_every_light_has_a_sampler():
     assert {_tag(m) for m in _union_models(Light)} == set(LIGHT_SAMPLERS) | {"sky"}
+
+
+def test_every_mesh_format_has_a_writer():
+    from texbake.outputs.meshes import MESH_FORMATS
+
+    formats = typing.get_args(typing.get_args(schema.BakeSpec.model_fields["mesh_formats"].annotation)[0])
+    assert set(formats) == set(MESH_FORMATS)

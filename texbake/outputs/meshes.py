@@ -4,6 +4,7 @@ maps its material uses, with the TANGENT frames the normal map was baked with)."
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -77,6 +78,81 @@ def _uint8(image: np.ndarray) -> np.ndarray:
     return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
+@dataclass(frozen=True)
+class MeshGeometry:
+    """The output mesh in the bake layout, in the file's coordinates.
+
+    Attributes
+    ----------
+    positions, normals : (V, 3) float
+    faces : (F, 3) int
+    uv : (V, 2) float
+        The bake layout (v up).
+    own_uv : (V, 2) float or None
+        The mesh's own UVs at the same vertices, if it has any.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    own_uv: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class MeshFormat:
+    """An output mesh format: its writer, and the files it writes besides its own (by suffix)."""
+
+    write: Callable[[Path, dict[str, Path], MeshGeometry, Material, OutputSet, bool], None]
+    """write(final, files, geometry, material, outputs, second_uv_set)."""
+    companions: Callable[[bool], tuple[str, ...]] = lambda has_base_color: ()
+    """companions(has_base_color) -> suffixes of the other files it writes (OBJ: its MTL)."""
+
+
+MESH_FORMATS: dict[str, MeshFormat] = {}
+"""Every `bake.mesh_formats` entry by name."""
+
+
+def mesh_format(name: str, **options: Any) -> Callable[[Callable[..., None]], Callable[..., None]]:
+    """Register the decorated writer as output mesh format `name` (options: MeshFormat's other fields)."""
+
+    def register(write: Callable[..., None]) -> Callable[..., None]:
+        MESH_FORMATS[name] = MeshFormat(write, **options)
+        return write
+
+    return register
+
+
+@mesh_format("obj", companions=lambda has_base_color: ("mtl",) if has_base_color else ())
+def _obj(final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet,
+         second_uv_set: bool) -> None:  # fmt: skip
+    """OBJ + MTL referencing the base-color map (OBJ holds one UV set: the bake's)."""
+    from texbake.io.meshes import write_obj
+
+    albedo = material.base_color_path
+    texture = os.path.relpath(albedo, final.parent) if albedo else None
+    mtl = files.get("mtl", final.with_suffix(".mtl"))
+    write_obj(
+        outputs.path(final), g.positions, g.faces, g.uv, g.normals, texture,
+        mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
+    )  # fmt: skip
+
+
+@mesh_format("glb")
+def _glb(final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet,
+         second_uv_set: bool) -> None:  # fmt: skip
+    """Binary glTF embedding the material's maps; with a normal map, its MikkTSpace frames as TANGENT
+    (three.js and others do not compute them). `second_uv_set`: the mesh's own UVs stay TEXCOORD_0 and
+    the bake layout is TEXCOORD_1."""
+    from texbake.io.meshes import write_glb
+
+    own = g.own_uv if second_uv_set else None
+    write_glb(
+        outputs.path(final), g.positions, g.faces, g.uv if own is None else own, g.normals, material.base_color,
+        uv1=None if own is None else g.uv, normal_rgb8=material.normal, tangents=material.tangents,
+    )  # fmt: skip
+
+
 def write_meshes(
     files: dict[str, Path],
     mesh: Any,
@@ -86,33 +162,15 @@ def write_meshes(
     result: MeshSummary,
     second_uv_set: bool = False,
 ) -> None:
-    """Write the mesh in each format of `files` ({"obj": path, "mtl": path, "glb": path}).
-
-    With `second_uv_set`, the GLB keeps the mesh's own UVs as TEXCOORD_0 and carries the bake layout as
-    TEXCOORD_1.
-    """
-    from texbake.io.meshes import to_object, write_glb, write_obj
+    """Write the mesh in each format of `files` ({format or companion suffix: path}, as the plan made it)."""
+    from texbake.io.meshes import to_object
 
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
     positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
     assert positions is not None and normals is not None
+    own_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map]
+    geometry = MeshGeometry(positions, normals, layout.faces, layout.uv, own_uv)
     for fmt, final in files.items():
-        if fmt == "mtl":
-            continue  # written with the OBJ
-        if fmt == "obj":
-            albedo = material.base_color_path
-            texture = os.path.relpath(albedo, final.parent) if albedo else None
-            mtl = files.get("mtl", final.with_suffix(".mtl"))
-            write_obj(
-                outputs.path(final), positions, layout.faces, layout.uv, normals, texture,
-                mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
-            )  # fmt: skip
-        else:
-            # With a normal map: its MikkTSpace frames as TANGENT (three.js and others do not compute them).
-            two_sets = second_uv_set and mesh.uv is not None
-            write_glb(
-                outputs.path(final), positions, layout.faces, mesh.uv[layout.vertex_map] if two_sets else layout.uv,
-                normals, material.base_color, uv1=layout.uv if two_sets else None, normal_rgb8=material.normal,
-                tangents=material.tangents,
-            )  # fmt: skip
-        result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))
+        if fmt in MESH_FORMATS:  # companions are written by their format
+            MESH_FORMATS[fmt].write(final, files, geometry, material, outputs, second_uv_set)
+            result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))

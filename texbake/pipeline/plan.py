@@ -17,9 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob, Loc, format_path
 from texbake.config.textures import Image, NodeBase, walk
 from texbake.errors import ConfigError
+from texbake.outputs.meshes import MESH_FORMATS
 
 if TYPE_CHECKING:
     import numpy as np
@@ -81,12 +83,11 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
                 path = _resolved(root / fill(template, job, mesh, m.type))
                 first_dir = first_dir or path.parent
                 planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, key, i))
-            has_albedo = has_albedo or m.type == "albedo"
+            has_albedo = has_albedo or MAP_KINDS[m.type].material_slot(m) == "base_color"
         if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
             for fmt in spec.bake.mesh_formats:
-                suffixes = ["obj", "mtl"] if fmt == "obj" and has_albedo else [fmt]
-                for suffix in suffixes:
+                for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_albedo)):
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
                     planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
     return planned
