@@ -56,8 +56,6 @@ class BakeContext:
     mesh: Mesh
     job: Job
     base_dir: Path
-    face_dposition: np.ndarray
-    """(F, 6) per-face position change per texel step (dP/dx, dP/dy)."""
     scene: RayScene | None = None
     """The job's RayScene (every mesh), when a map needs rays."""
     face_normals: np.ndarray | None = None
@@ -70,10 +68,6 @@ class BakeContext:
     """This mesh's UVLayout."""
     mesh_index: int = 0
     """Index of this mesh in the job's `meshes`."""
-    input_uv: np.ndarray | None = None
-    """(F, 3, 2) the mesh's own UVs at each face's corners (layout corner order), if it has any."""
-    face_input_duv: np.ndarray | None = None
-    """(F, 4) their change per texel step (du/dx, dv/dx, du/dy, dv/dy)."""
     pair_by_name: bool = True
     """Transfer: texels of a part `X_low` only see the high part `X_high`."""
     matches: dict = field(default_factory=dict)
@@ -105,12 +99,10 @@ def evaluate_surface(
     dx, dy = shift
     parts = []
     for chunk in surface.chunks(CHUNK):
-        uv_input = duv_input = None
-        dpos = ctx.face_dposition[chunk.face]
-        if ctx.input_uv is not None and ctx.face_input_duv is not None:
-            corners = ctx.input_uv[chunk.face]  # (n, 3, 2)
-            duv_input = ctx.face_input_duv[chunk.face]
-            uv_input = (chunk.bary[:, :, None] * corners).sum(axis=1) + dx * duv_input[:, :2] + dy * duv_input[:, 2:]
+        dpos = chunk.dposition
+        uv_input, duv_input = chunk.input_uv, chunk.input_duv
+        if uv_input is not None and duv_input is not None:
+            uv_input = uv_input + dx * duv_input[:, :2] + dy * duv_input[:, 2:]
         uv, position, normal = chunk.uv, chunk.position, chunk.normal
         if dx or dy:
             uv = uv + np.array([dx / surface.width, -dy / surface.height], np.float32)
@@ -318,7 +310,7 @@ def _bumped(n: np.ndarray, surface: Surface, ctx: BakeContext, spec: NormalMap) 
         s: evaluate_surface(spec.bump, surface, ctx, s)[:, 0].astype(np.float64)
         for s in ((1, 0), (-1, 0), (0, 1), (0, -1))
     }
-    dpos = ctx.face_dposition[surface.face]
+    dpos = surface.dposition
     # Per texel step: dh/dx, dh/dy; the surface's P_x, P_y (x right, y down), so P_u = W P_x, P_v = -H P_y.
     hx = (h[(1, 0)] - h[(-1, 0)]) / 2 * spec.strength
     hy = (h[(0, 1)] - h[(0, -1)]) / 2 * spec.strength

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from texbake.bake.surface import Surface
+from texbake.bake.surface import FaceData, Surface
 from texbake.io.meshes import Mesh
 from texbake.raster import RasterStats, cover, face_derivatives, interpolate, normalize_rows
 from texbake.uv.layout import UVLayout
@@ -18,7 +18,14 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
     position = interpolate(np.ascontiguousarray(mesh.positions, dtype=np.float64), corners, face, bary)
     normal = interpolate(np.ascontiguousarray(mesh.normals, dtype=np.float64), corners, face, bary)
     normalize_rows(normal)
-    surface = Surface(width=width, height=height, pixel=pixel, face=face, bary=bary, position=position, normal=normal)
+    # What texels read through their face: footprints, and the mesh's own UVs (texture transfer).
+    input_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map[layout.faces]]
+    faces = FaceData(
+        dposition=face_position_derivatives(mesh, layout, width, height),
+        input_uv=input_uv,
+        input_duv=None if input_uv is None else layout_derivatives(input_uv, layout, width, height),
+    )
+    surface = Surface(width, height, pixel, face, bary, position, normal, faces)
     return surface, stats
 
 

@@ -9,6 +9,25 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class FaceData:
+    """What a Surface's texels read through their face: per-face arrays (F rows), never sliced.
+
+    Attributes
+    ----------
+    dposition : (F, 6) float
+        Position change per texel step, (dP/dx, dP/dy): x one texel right, y one texel down.
+    input_uv : (F, 3, 2) float or None
+        The mesh's own UVs at each face's corners (the layout's corner order), if it has any.
+    input_duv : (F, 4) float or None
+        Their change per texel step (du/dx, dv/dx, du/dy, dv/dy).
+    """
+
+    dposition: np.ndarray
+    input_uv: np.ndarray | None = None
+    input_duv: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
 class Surface:
     """Per-texel samples of a mesh in its UV layout, all arrays of length N.
 
@@ -26,6 +45,8 @@ class Surface:
         Object-space position.
     normal : (N, 3) float32
         Interpolated, normalized vertex normal.
+    faces : FaceData or None
+        Per-face footprints and input UVs, read per texel through `dposition`, `input_uv`, `input_duv`.
     """
 
     width: int
@@ -35,6 +56,7 @@ class Surface:
     bary: np.ndarray
     position: np.ndarray
     normal: np.ndarray
+    faces: FaceData | None = None
 
     def __post_init__(self) -> None:
         n = len(self.pixel)
@@ -45,7 +67,7 @@ class Surface:
 
     @classmethod
     def _array_fields(cls) -> list[str]:
-        return [f.name for f in fields(cls) if f.name not in ("width", "height")]
+        return [f.name for f in fields(cls) if f.name not in ("width", "height", "faces")]
 
     def __len__(self) -> int:
         return len(self.pixel)
@@ -55,6 +77,7 @@ class Surface:
         return Surface(
             width=self.width,
             height=self.height,
+            faces=self.faces,
             **{f: getattr(self, f)[index] for f in self._array_fields()},
         )
 
@@ -70,6 +93,26 @@ class Surface:
         uv[:, 0] = (self.pixel[:, 0] + 0.5) / self.width
         uv[:, 1] = 1.0 - (self.pixel[:, 1] + 0.5) / self.height
         return uv
+
+    @property
+    def dposition(self) -> np.ndarray:
+        """(N, 6): each texel's position change per texel step (dP/dx, dP/dy), from its face."""
+        assert self.faces is not None, "a Surface from bake.rasterize carries its faces' footprints"
+        return self.faces.dposition[self.face]
+
+    @property
+    def input_uv(self) -> np.ndarray | None:
+        """(N, 2): the mesh's own UVs at each texel center, or None when it has none."""
+        if self.faces is None or self.faces.input_uv is None:
+            return None
+        return (self.bary[:, :, None] * self.faces.input_uv[self.face]).sum(axis=1)
+
+    @property
+    def input_duv(self) -> np.ndarray | None:
+        """(N, 4): their change per texel step (du/dx, dv/dx, du/dy, dv/dy), or None."""
+        if self.faces is None or self.faces.input_duv is None:
+            return None
+        return self.faces.input_duv[self.face]
 
     @property
     def linear_index(self) -> np.ndarray:

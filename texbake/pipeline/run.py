@@ -218,7 +218,7 @@ def _bake_mesh(
 ) -> MeshSummary:
     from texbake.bake.ao import geometric_normals
     from texbake.bake.maps import BakeContext
-    from texbake.bake.rasterize import face_position_derivatives, layout_derivatives, rasterize
+    from texbake.bake.rasterize import rasterize
     from texbake.outputs.encode import Coverage
     from texbake.outputs.maps import finish_map, write_map
     from texbake.outputs.meshes import Material, write_meshes
@@ -268,13 +268,8 @@ def _bake_mesh(
         seconds=seconds,
     )
 
-    input_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map[layout.faces]]
     ctx = BakeContext(
-        mesh=mesh, job=spec, base_dir=job.base_dir,
-        face_dposition=face_position_derivatives(mesh, layout, width * factor, height * factor),
-        input_uv=input_uv,
-        face_input_duv=None if input_uv is None else layout_derivatives(input_uv, layout, width * factor, height * factor),
-        scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
+        mesh=mesh, job=spec, base_dir=job.base_dir, scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
         shading=shading, albedo=mesh_spec.albedo,
         layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
     )  # fmt: skip
