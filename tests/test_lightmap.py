@@ -253,13 +253,13 @@ def test_composite_multiplies_the_base_texture(tmp_path, write_config):
 
 def test_sky_rotation_turns_the_image_about_up(tmp_path):
     """rotation r: the radiance from d is the unrotated image's from d turned by +r about `up`."""
-    from texbake.raytrace.lights import Sky
+    from texbake.raytrace.lights import Sky, SkyLight
     from texbake.rotation import euler_xyz
 
     img = np.repeat(np.arange(64, dtype=np.float32)[None, :, None], 32, axis=0).repeat(3, axis=2)  # u -> column
     write_image(tmp_path / "cols.exr", img, pixel_type="float")
-    plain = Sky(L.SkyLight(type="sky", image="cols.exr", up=(0.0, 0.0, 1.0)), tmp_path)
-    turned = Sky(L.SkyLight(type="sky", image="cols.exr", up=(0.0, 0.0, 1.0), rotation=90.0), tmp_path)
+    plain = Sky(SkyLight(image="cols.exr", up=(0.0, 0.0, 1.0)), tmp_path)
+    turned = Sky(SkyLight(image="cols.exr", up=(0.0, 0.0, 1.0), rotation=90.0), tmp_path)
     d = np.random.default_rng(3).normal(size=(2000, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     spun = d @ euler_xyz((0.0, 0.0, 90.0)).T

@@ -37,8 +37,15 @@ def test_every_texture_node_has_an_evaluator():
     assert set(_union_models(TextureNode)) == set(EVALUATORS)
 
 
-def test_every_light_has_a_sampler():
-    assert {_tag(m) for m in _union_models(Light)} == set(LIGHT_SAMPLERS) | {"sky"}
+def test_every_light_has_a_sampler_and_an_engine_record_with_its_keys():
+    import dataclasses
+
+    from texbake.raytrace.lights import LIGHT_RECORDS
+
+    models = {_tag(m): m for m in _union_models(Light)}
+    assert set(models) == set(LIGHT_SAMPLERS) | {"sky"} == set(LIGHT_RECORDS)
+    for name, model in models.items():
+        assert {f.name for f in dataclasses.fields(LIGHT_RECORDS[name])} == set(model.model_fields), name
 
 
 def test_every_mesh_format_has_a_writer():

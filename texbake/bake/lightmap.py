@@ -28,7 +28,7 @@ import numpy as np
 from texbake.bake.surface import Surface
 from texbake.io.color import as_rgb
 from texbake.io.meshes import Mesh, to_object
-from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, orthonormal_frame
+from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record, orthonormal_frame
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.sampling import cosine_directions
 from texbake.raytrace.scene import RayScene
@@ -152,8 +152,9 @@ def bake_lightmap(
     lights : list of config lights
     """
     # Lights with a sampler are sampled directly; skies are the environment rays miss into (HDR ones too).
-    nee = [DirectLight(lt) for lt in lights if lt.type in LIGHT_SAMPLERS]
-    skies = [Sky(lt, base_dir, working, ocio) for lt in lights if lt.type == "sky"]
+    records = [light_record(lt) for lt in lights]
+    nee = [DirectLight(lt) for lt in records if lt.type in LIGHT_SAMPLERS]
+    skies = [Sky(lt, base_dir, working, ocio) for lt in records if lt.type == "sky"]
     direct: list[DirectLight | Sky] = [*nee, *(s for s in skies if s.sampled_directly)]
     # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light.
     dims_per_bounce = 4 + 2 * len(direct)

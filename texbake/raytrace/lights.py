@@ -11,13 +11,12 @@ gradient skies are found by bounce rays only.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from texbake.config import lights as L
 from texbake.raytrace.sampling import orthonormal_frames
 
 
@@ -46,6 +45,90 @@ def _towards(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d = y - x
     dist = np.linalg.norm(d, axis=1)
     return d / np.maximum(dist, 1e-30)[:, None], dist
+
+
+# Lights as the engine sees them: plain records (config-independent), one per `type`. -------------
+
+Vec = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class PointLight:
+    """An isotropic point emitter: intensity I (W/sr)."""
+
+    position: Vec
+    intensity: float = 1.0
+    color: Vec = (1.0, 1.0, 1.0)
+    type: str = "point"
+
+
+@dataclass(frozen=True)
+class SpotLight(PointLight):
+    """A point emitter limited to a cone of full `angle` degrees about `direction`, `blend` soft."""
+
+    direction: Vec = (0.0, 0.0, -1.0)
+    angle: float = 45.0
+    blend: float = 0.15
+    type: str = "spot"
+
+
+@dataclass(frozen=True)
+class SunLight:
+    """A distant light of irradiance E, a disc `angle` degrees wide, shining along `direction`."""
+
+    direction: Vec
+    irradiance: float = 1.0
+    angle: float = 0.0
+    color: Vec = (1.0, 1.0, 1.0)
+    type: str = "sun"
+
+
+@dataclass(frozen=True)
+class RectLight:
+    """A one-sided rectangle of radiance L, emitting toward edge_u x edge_v."""
+
+    center: Vec
+    edge_u: Vec
+    edge_v: Vec
+    radiance: float = 1.0
+    color: Vec = (1.0, 1.0, 1.0)
+    type: str = "rect"
+
+
+@dataclass(frozen=True)
+class DiskLight:
+    """A one-sided disc of radiance L, emitting toward `normal`."""
+
+    center: Vec
+    normal: Vec
+    radius: float
+    radiance: float = 1.0
+    color: Vec = (1.0, 1.0, 1.0)
+    type: str = "disk"
+
+
+@dataclass(frozen=True)
+class SkyLight:
+    """Radiance from every direction: constant, a zenith-horizon gradient, or a lat-long image."""
+
+    color: Vec = (1.0, 1.0, 1.0)
+    horizon: Vec | None = None
+    ground: Vec | None = None
+    image: str | None = None
+    strength: float = 1.0
+    up: Vec = (0.0, 1.0, 0.0)
+    rotation: float = 0.0
+    type: str = "sky"
+
+
+LIGHT_RECORDS: dict[str, type] = {r.type: r for r in (PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight)}
+"""The engine's record of each light `type`; its fields are the config's keys."""
+
+
+def light_record(config: Any) -> Any:
+    """The engine record of a config light (any object with the same attributes, such as the schema model)."""
+    kind = LIGHT_RECORDS[config.type]
+    return kind(**{f.name: getattr(config, f.name) for f in fields(kind) if f.name != "type"})
 
 
 Sampler = Callable[[Any, np.ndarray, np.ndarray, np.ndarray], LightSample]
@@ -81,7 +164,7 @@ def sample(light: Any, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSamp
 
     Parameters
     ----------
-    light : a NEE light of the config (point, spot, sun, rect, disk)
+    light : a light record (PointLight, SpotLight, SunLight, RectLight, DiskLight)
     x, n : (N, 3) float64
         Shading points and their unit normals.
     u : (N, 2) float64 in [0, 1)
@@ -101,13 +184,13 @@ def _point_irradiance(light: Any, x: np.ndarray, n: np.ndarray) -> tuple[np.ndar
 
 
 @light_sampler("point")
-def _point(light: L.PointLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+def _point(light: PointLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     wi, dist, e = _point_irradiance(light, x, n)
     return LightSample(wi, dist, e[:, None] * np.asarray(light.color, dtype=np.float64))
 
 
 @light_sampler("spot")
-def _spot(light: L.SpotLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+def _spot(light: SpotLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     wi, dist, e = _point_irradiance(light, x, n)
     # A smoothstep from the cone's edge to its inner `blend` part.
     axis = _unit(light.direction)
@@ -120,7 +203,7 @@ def _spot(light: L.SpotLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> Li
 
 
 @light_sampler("sun")
-def _sun(light: L.SunLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+def _sun(light: SunLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     toward = -_unit(light.direction)
     half = np.radians(light.angle / 2)
     cos_t = 1.0 - u[:, 0] * (1.0 - np.cos(half))  # uniform in the sun's cone
@@ -133,7 +216,7 @@ def _sun(light: L.SunLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> Ligh
 
 
 @light_sampler("rect")
-def _rect(light: L.RectLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+def _rect(light: RectLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     eu, ev = np.asarray(light.edge_u, np.float64), np.asarray(light.edge_v, np.float64)
     normal = np.cross(eu, ev)
     area = float(np.linalg.norm(normal))
@@ -143,7 +226,7 @@ def _rect(light: L.RectLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> Li
 
 
 @light_sampler("disk")
-def _disk(light: L.DiskLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
+def _disk(light: DiskLight, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
     normal = _unit(light.normal)
     t, b = orthonormal_frame(normal)
     r = light.radius * np.sqrt(u[:, 0])
@@ -174,7 +257,7 @@ class Sky:
     frame's x axis toward its y axis, plus `rotation`.
     """
 
-    def __init__(self, spec: L.SkyLight, base_dir: Path = Path("."), working: str = "lin_rec709",
+    def __init__(self, spec: SkyLight, base_dir: Path = Path("."), working: str = "lin_rec709",
                  ocio: str | None = None) -> None:  # fmt: skip
         self.spec = spec
         self.up = _unit(spec.up)
