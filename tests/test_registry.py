@@ -33,8 +33,16 @@ def test_every_uv_mode_has_a_layout_maker():
     assert set(typing.get_args(schema.UVSpec.model_fields["mode"].annotation)) == set(UV_METHODS)
 
 
-def test_every_texture_node_has_an_evaluator():
-    assert set(_union_models(TextureNode)) == set(EVALUATORS)
+def test_every_texture_node_has_an_evaluator_of_its_record():
+    """The texture engine evaluates plain records of the config's nodes, never the pydantic models."""
+    import dataclasses
+
+    from pydantic import BaseModel
+
+    from texbake.textures.nodes import record_type
+
+    assert {record_type(m) for m in _union_models(TextureNode)} == set(EVALUATORS)
+    assert all(dataclasses.is_dataclass(k) and not issubclass(k, BaseModel) for k in EVALUATORS)
 
 
 def test_every_light_has_a_sampler_and_an_engine_record_with_its_keys():

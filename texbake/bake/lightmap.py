@@ -20,7 +20,7 @@ results do not depend on batching or threads.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,7 @@ from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.sampling import cosine_directions
 from texbake.raytrace.scene import RayScene
 from texbake.textures.graph import Samples, value
+from texbake.textures.nodes import record
 
 # Paths per batch: bounds memory (a few hundred bytes a path).
 PATHS_PER_BATCH = 1 << 18
@@ -53,9 +54,10 @@ class SceneShading:
 
     def __init__(self, meshes: list[ShadedMesh], scene: RayScene, textures: dict, base_dir: Path,
                  working: str, ocio: str | None) -> None:  # fmt: skip
-        self.meshes = meshes
+        # The texture engine reads records of the config's nodes (texbake.textures.nodes).
+        self.meshes = [replace(m, albedo=record(m.albedo), emission=record(m.emission)) for m in meshes]
         self.scene = scene
-        self.textures, self.base_dir, self.working, self.ocio = textures, base_dir, working, ocio
+        self.textures, self.base_dir, self.working, self.ocio = record(textures), base_dir, working, ocio
         self.normals = np.concatenate([m.mesh.normals for m in meshes])
 
     def _samples(self, mesh: Mesh, local_face: np.ndarray, bary: np.ndarray, position: np.ndarray,
@@ -79,7 +81,7 @@ class SceneShading:
                 continue
             local = face[sel] - self.scene.face_offsets[k]
             s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel])
-            raw = value(v, s)  # type: ignore[arg-type]  # a Value: number, color, name or node
+            raw = value(v, s)
             got = np.broadcast_to(raw, (len(sel), raw.shape[1]))
             out[sel] = as_rgb(got) * (1.0 if which == "albedo" else sm.emission_strength)
         return out

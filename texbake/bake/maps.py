@@ -37,6 +37,7 @@ from texbake.config.schema import (
 from texbake.io.color import as_rgb, distinct_colors
 from texbake.io.meshes import Mesh, to_object
 from texbake.textures.graph import Samples, value
+from texbake.textures.nodes import record
 
 if TYPE_CHECKING:
     from texbake.bake.lightmap import SceneShading
@@ -75,6 +76,12 @@ class BakeContext:
     memo: dict[str, Any] = field(default_factory=dict)
     """Per-mesh results computed once on first use (tangent frames)."""
 
+    def texture_records(self) -> dict[str, Any]:
+        """The job's named texture nodes as the texture engine reads them; made once."""
+        if "textures" not in self.memo:
+            self.memo["textures"] = record(dict(self.job.textures))
+        return self.memo["textures"]
+
     def tangent_frames(self) -> tuple[np.ndarray, np.ndarray]:
         """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) of the mesh in its layout, in the file's
         coordinates; computed once, for every map and the output mesh."""
@@ -94,6 +101,7 @@ def evaluate_surface(
     `shift` moves every sample by (dx, dy) texels (x right, y down) along the surface: UVs,
     positions and input UVs alike (finite differences of bump textures).
     """
+    node = record(node)  # the texture engine reads records of the config's nodes
     # One texel step: u grows by 1/W to the right, v falls by 1/H downwards.
     step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])
     dx, dy = shift
@@ -121,11 +129,11 @@ def evaluate_surface(
             uv_input=uv_input,
             duv_input=duv_input,
             base_dir=ctx.base_dir,
-            named=dict(ctx.job.textures),
+            named=ctx.texture_records(),
             working_space=ctx.job.color.working_space,
             ocio_config=ctx.job.color.config,
         )
-        got = value(node, samples)  # type: ignore[arg-type]  # a Value: number, color, name or node
+        got = value(node, samples)
         parts.append(np.broadcast_to(got, (len(chunk), got.shape[1])).astype(np.float32))
     if not parts:
         return np.zeros((0, 3), np.float32)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from texbake.textures.graph import Samples, evaluate
+from texbake.textures.nodes import record
 
 
 def parse_node(spec: Mapping[str, Any]) -> Any:
@@ -62,8 +63,8 @@ def evaluate_texture(
     -------
     (N, C) float64, scene-linear; C = 1 for scalar nodes, 3 for colors.
     """
-    node = parse_node(spec)
-    named = {k: parse_node(v) for k, v in (textures or {}).items()}
+    node = record(parse_node(spec))
+    named = {k: record(parse_node(v)) for k, v in (textures or {}).items()}
     samples = Samples(uv=uv, position=position, normal=normal, duv=duv, dposition=dposition,
                       base_dir=Path(base_dir), named=named)  # fmt: skip
     return evaluate(node, samples)

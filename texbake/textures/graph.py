@@ -7,9 +7,11 @@ returns (N, C) float64: one channel for scalar nodes, three for colors.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numba
 import numpy as np
@@ -20,9 +22,13 @@ from texbake.io.color import LINEAR
 from texbake.rotation import euler_xyz
 from texbake.textures import procedural as P
 from texbake.textures.image import texture_chain
+from texbake.textures.nodes import record_type
 from texbake.textures.noise import fractal
 from texbake.textures.sampling import Centers, sample_image
 from texbake.textures.wrap import Wrap
+
+Node = Any
+"""A texture node record (texbake.textures.nodes.record of a config node)."""
 
 
 @dataclass
@@ -105,7 +111,7 @@ def _affine(points, m, offset):
     return out
 
 
-def coordinates(node: T.NodeBase, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
+def coordinates(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     """The node's points after its transform, and their footprint.
 
     Returns
@@ -149,7 +155,7 @@ def footprint(deriv: np.ndarray | None, n: int) -> np.ndarray | None:
 # Values and channel matching -----------------------------------------------------
 
 
-def value(v: T.Value, s: Samples) -> np.ndarray:
+def value(v: Any, s: Samples) -> np.ndarray:
     """A node parameter as (N, C) or (1, C): constants stay (1, C) and broadcast."""
     if isinstance(v, (int, float)):
         return np.array([[float(v)]])
@@ -159,9 +165,9 @@ def value(v: T.Value, s: Samples) -> np.ndarray:
         if v not in s._cache:
             if v not in s.named:
                 raise TexbakeError(f"no texture named '{v}'")
-            s._cache[v] = evaluate_node(s.named[v], s)  # type: ignore[arg-type]  # named values are nodes
+            s._cache[v] = evaluate_node(s.named[v], s)
         return s._cache[v]
-    return evaluate_node(v, s)  # type: ignore[arg-type]  # a node here, not a constant
+    return evaluate_node(v, s)
 
 
 def _match(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -192,29 +198,30 @@ def _lerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     return a * (1 - t) + b * t
 
 
-def _stops(stops: list[T.Stop]) -> tuple[np.ndarray, np.ndarray]:
+def _stops(stops: tuple[Any, ...]) -> tuple[np.ndarray, np.ndarray]:
     order = sorted(stops, key=lambda st: st[0])
     return np.array([p for p, _ in order]), np.array([c for _, c in order])
 
 
 # Nodes ----------------------------------------------------------------------------
 
-Evaluator = Callable[[T.NodeBase, Samples], np.ndarray]
+Evaluator = Callable[[Node, Samples], np.ndarray]
 EVALUATORS: dict[type, Evaluator] = {}
+"""The evaluator of every node record type (texbake.textures.nodes)."""
 
 
 def node_evaluator(*types: type) -> Callable[[Evaluator], Evaluator]:
-    """Register the evaluator of one or more node types."""
+    """Register the evaluator of one or more node types (config models; it evaluates their records)."""
 
     def register(fn: Evaluator) -> Evaluator:
         for t in types:
-            EVALUATORS[t] = fn
+            EVALUATORS[record_type(t)] = fn
         return fn
 
     return register
 
 
-def _noise_points(node: T.NoiseParams, points: np.ndarray, s: Samples) -> np.ndarray:
+def _noise_points(node: Node, points: np.ndarray, s: Samples) -> np.ndarray:
     """Time as a third noise axis for 2D points, as a moving offset for 3D points."""
     time = node.time + s.time
     if points.shape[1] == 2:
@@ -222,14 +229,15 @@ def _noise_points(node: T.NoiseParams, points: np.ndarray, s: Samples) -> np.nda
     return points + time
 
 
-def _turbulence(points: np.ndarray, fp: np.ndarray | None, t: T.Turbulated, seed: int) -> np.ndarray:
+def _turbulence(points: np.ndarray, fp: np.ndarray | None, t: Any, seed: int) -> np.ndarray:
     return fractal(points * t.scale, None if fp is None else fp * t.scale, octaves=t.octaves, absolute=True, seed=seed)
 
 
 @node_evaluator(T.Checker, T.Checker3D)
 def _checker(node, s):
     points, _ = coordinates(node, s)
-    scale = node.scale if isinstance(node, T.Checker) else _vec(node.scale, points.shape[1], 1.0)
+    planar = type(node) is record_type(T.Checker)  # checker3d scales per axis of its 3D points
+    scale = node.scale if planar else _vec(node.scale, points.shape[1], 1.0)
     return _select(P.checker(points, scale), [value(c, s) for c in node.colors])
 
 
@@ -397,14 +405,14 @@ def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
     return np.concatenate([base, np.zeros(max(channels - len(base), 0))])[:channels]
 
 
-def _triplanar(node: T.NodeBase, s: Samples) -> np.ndarray:
+def _triplanar(node: Node, s: Samples) -> np.ndarray:
     """Blend of the node evaluated on the position's yz, zx and xy planes, weighted by |n|^sharpness."""
     if s.position is None or s.normal is None:
         raise TexbakeError("triplanar coordinates need positions and normals, which are not available here")
     p = np.asarray(s.position, dtype=np.float64)
     w = np.abs(np.asarray(s.normal, dtype=np.float64)) ** node.triplanar_sharpness
     w /= np.maximum(w.sum(axis=1, keepdims=True), 1e-30)
-    flat = node.model_copy(update={"coords": "uv"})
+    flat = dataclasses.replace(node, coords="uv")
     dp = None if s.dposition is None else np.asarray(s.dposition, dtype=np.float64).reshape(-1, 2, 3)
     total = None
     for axis, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
@@ -423,7 +431,7 @@ def _triplanar(node: T.NodeBase, s: Samples) -> np.ndarray:
     return total
 
 
-def evaluate_node(node: T.NodeBase, s: Samples) -> np.ndarray:
+def evaluate_node(node: Node, s: Samples) -> np.ndarray:
     """(N, C) float64 values of one node (constants broadcast to N rows)."""
     if node.coords == "triplanar":
         return _triplanar(node, s)
@@ -434,6 +442,6 @@ def evaluate_node(node: T.NodeBase, s: Samples) -> np.ndarray:
     return np.broadcast_to(out, (len(s), out.shape[1]))
 
 
-def evaluate(node: T.NodeBase, s: Samples) -> np.ndarray:
+def evaluate(node: Node, s: Samples) -> np.ndarray:
     """(N, C) float64, contiguous: the node's values at every sample."""
     return np.ascontiguousarray(evaluate_node(node, s), dtype=np.float64)

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from texbake.textures.graph import Samples, evaluate
+from texbake.textures.nodes import record
 
 # Rows evaluated at once: bounds memory for 8K renders.
 ROWS_PER_CHUNK = 256
@@ -58,9 +59,11 @@ def coordinates_read(node: Any, named: dict[str, Any]) -> set[str]:
 
 def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None = None,
            base_dir: Path = Path("."), time: float = 0.0) -> np.ndarray:  # fmt: skip
-    """(H, W, C) float32 image of a texture node over the unit square, row 0 at the top."""
+    """(H, W, C) float32 image of a texture node (a config node, `named` likewise) over the unit square,
+    row 0 at the top."""
     named = dict(named or {})
     needs = coordinates_read(node, named)
+    node, named = record(node), record(named)
     rows = []
     for row0 in range(0, height, ROWS_PER_CHUNK):
         row1 = min(row0 + ROWS_PER_CHUNK, height)
