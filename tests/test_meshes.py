@@ -180,3 +180,32 @@ def test_info_lists_a_glb_material(tmp_path):
     write_glb(tmp_path / "m.glb", np.eye(3), np.array([[0, 1, 2]]), np.zeros((3, 2)), np.tile([0, 0, 1.0], (3, 1)),
               texture_rgb8=np.zeros((4, 4, 3), np.uint8))  # fmt: skip
     assert mesh_facts(tmp_path / "m.glb")["materials"] == ["material 0"]
+
+
+def test_a_placed_mesh_keeps_its_file_coordinates_exactly():
+    """What is defined in the file's coordinates (tangent frames, the output mesh, position bounds) comes
+    from the file's own arrays, bit for bit, not from a world round trip."""
+    from texbake.bake.tangents import object_tangents
+    from texbake.io.meshes import place
+    from texbake.rotation import euler_xyz
+    from texbake.uv import existing_layout
+
+    mesh = load_mesh_from_trimesh(trimesh.creation.icosphere(subdivisions=2))
+    m = np.eye(4)
+    m[:3, :3] = euler_xyz((30.0, 40.0, 50.0)) * 3.7
+    m[:3, 3] = (10.0, -20.0, 30.0)
+    placed = place(mesh, m)
+    assert not np.array_equal(placed.positions, mesh.positions)
+    assert np.array_equal(placed.file_positions, mesh.positions) and np.array_equal(placed.file_normals, mesh.normals)
+    layout = existing_layout(mesh)
+    for a, b in zip(object_tangents(placed, layout), object_tangents(mesh, layout)):
+        assert np.array_equal(a, b)
+
+
+def load_mesh_from_trimesh(tm: trimesh.Trimesh):
+    """A texbake Mesh of a trimesh, with spherical UVs (so it has a layout of its own)."""
+    from texbake.io.meshes import Mesh
+
+    p = np.asarray(tm.vertices, np.float64)
+    uv = np.column_stack([np.arctan2(p[:, 1], p[:, 0]) / (2 * np.pi) + 0.5, p[:, 2] * 0.5 + 0.5])
+    return Mesh("ico", p, np.asarray(tm.faces, np.int64), np.asarray(tm.vertex_normals, np.float64), uv=uv)

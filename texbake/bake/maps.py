@@ -540,8 +540,7 @@ def position_bounds(mesh: Mesh, spec: PositionMap) -> np.ndarray:
     """(2, 3) bounds integer position maps are normalized to: the mesh's, in the map's space."""
     if spec.space == "world":
         return mesh.bounds
-    p = to_object(mesh, mesh.positions)[0]
-    assert p is not None
+    p = mesh.file_positions
     return np.stack([p.min(axis=0), p.max(axis=0)])
 
 

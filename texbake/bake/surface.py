@@ -42,9 +42,9 @@ class Surface:
     bary : (N, 3) float32
         Barycentric coordinates of the texel center in that face (sum to 1).
     position : (N, 3) float32
-        Object-space position.
+        World-space position (the mesh as its `transform` places it; the file's coordinates when unplaced).
     normal : (N, 3) float32
-        Interpolated, normalized vertex normal.
+        Interpolated, normalized vertex normal, world space.
     faces : FaceData or None
         Per-face footprints and input UVs, read per texel through `dposition`, `input_uv`, `input_duv`.
     """

@@ -33,7 +33,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from texbake.io.meshes import Mesh, to_object
+from texbake.io.meshes import Mesh
 from texbake.raster import interpolate
 from texbake.uv.layout import UVLayout
 
@@ -49,10 +49,10 @@ def layout_corners(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarray
 
 def object_tangents(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarray]:
     """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) in the file's coordinates, where engines
-    compute them (a placed mesh is moved back first)."""
-    p, n, uv = layout_corners(mesh, layout)
-    p, n = (a.reshape(-1, 3, 3) for a in to_object(mesh, p.reshape(-1, 3), n.reshape(-1, 3)))  # type: ignore[union-attr]  # to_object returns arrays for arrays given
-    return corner_tangents(p, n, uv), n
+    compute them (a placed mesh's own file coordinates)."""
+    vertex = layout.vertex_map[layout.faces]
+    n = mesh.file_normals[vertex]
+    return corner_tangents(mesh.file_positions[vertex], n, layout.uv[layout.faces]), n
 
 
 def corner_tangents(positions: np.ndarray, normals: np.ndarray, uv: np.ndarray) -> np.ndarray:

@@ -30,7 +30,10 @@ def place(mesh: Mesh, world_from_object: np.ndarray | None) -> Mesh:
         )
     normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # n' = M^-T n, as rows
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    return replace(mesh, positions=mesh.positions @ m[:3, :3].T + m[:3, 3], normals=normals, world_from_object=m)
+    return replace(
+        mesh, positions=mesh.positions @ m[:3, :3].T + m[:3, 3], normals=normals, world_from_object=m,
+        file_space=(mesh.positions, mesh.normals),
+    )  # fmt: skip
 
 
 def to_object(
@@ -80,6 +83,18 @@ class Mesh:
     """Named face labellings from the file: "part" (OBJ objects or groups, glTF nodes), "material"."""
     world_from_object: np.ndarray | None = None
     """(4, 4) placement applied to `positions` and `normals` (they are world space); None: identity."""
+    file_space: tuple[np.ndarray, np.ndarray] | None = None
+    """(positions, normals) as the file has them, kept when the mesh is placed (exact, no round trip)."""
+
+    @property
+    def file_positions(self) -> np.ndarray:
+        """(V, 3) positions in the file's coordinates (object space)."""
+        return self.positions if self.file_space is None else self.file_space[0]
+
+    @property
+    def file_normals(self) -> np.ndarray:
+        """(V, 3) unit normals in the file's coordinates."""
+        return self.normals if self.file_space is None else self.file_space[1]
 
     def labels(self, kind: str) -> Labels:
         """The file's `kind` labelling ("part" or "material"); one label, the mesh's name, where it has none."""

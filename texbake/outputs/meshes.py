@@ -163,11 +163,8 @@ def write_meshes(
     second_uv_set: bool = False,
 ) -> None:
     """Write the mesh in each format of `files` ({format or companion suffix: path}, as the plan made it)."""
-    from texbake.io.meshes import to_object
-
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
-    positions, normals = to_object(mesh, mesh.positions[layout.vertex_map], mesh.normals[layout.vertex_map])
-    assert positions is not None and normals is not None
+    positions, normals = mesh.file_positions[layout.vertex_map], mesh.file_normals[layout.vertex_map]
     own_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map]
     geometry = MeshGeometry(positions, normals, layout.faces, layout.uv, own_uv)
     for fmt, final in files.items():
