@@ -123,3 +123,28 @@ def test_highpoly(tmp_path):
     miss = images["bunny_low_ray_miss.png"][0]
     ao = images["bunny_low_ao.png"][0]
     assert miss.mean() < 0.05 and 0.3 < ao.mean() < 1.0
+
+
+@pytest.mark.parametrize("name", ["ao.yaml", "lightmap.yaml"])
+def test_starting_point_configs_bake(tmp_path, name):
+    """configs/ presets, copied beside a mesh with UVs (`model.obj`) as their README says, bake small."""
+    import trimesh
+
+    shutil.copy(ROOT / "configs" / name, tmp_path / name)
+    box = trimesh.creation.box()
+    box.unmerge_vertices()
+    # Six sides side by side in the unit square: a layout of its own, for `mode: existing`.
+    uv = np.zeros((len(box.vertices), 2))
+    for face_pair in range(6):
+        corners = box.faces[2 * face_pair : 2 * face_pair + 2].ravel()
+        local = box.vertices[corners] @ np.linalg.svd(box.vertices[corners] - box.vertices[corners].mean(0))[2][:2].T
+        local = (local - local.min(0)) / np.ptp(local, axis=0).max() * 0.3
+        uv[corners] = local + [0.02 + 0.33 * (face_pair % 3), 0.02 + 0.5 * (face_pair // 3)]
+    box.visual = trimesh.visual.TextureVisuals(uv=uv)
+    box.export(tmp_path / "model.obj")
+    shrink(tmp_path / name)
+    images = maps_of(bake(tmp_path / name))
+    assert images, "the preset wrote no map"
+    for pixels, kind in images.values():
+        if kind == "ao":
+            assert 0.3 < pixels[pixels > 0].mean() <= 1.0  # an open box: mostly unoccluded
