@@ -106,3 +106,36 @@ def bake_ao(
 
     scene.map(task, range(0, n, per_task))
     return AOResult(ao=ao, bent_normal=bent)
+
+
+def hit_distances(
+    surface: Surface, scene: RayScene, face_normals: np.ndarray, samples: int, seed: int, reach: float,
+    inward: bool, reduce: str,
+) -> np.ndarray:  # fmt: skip
+    """Per texel, the distances to the first hits of cosine-weighted rays, reduced over its samples.
+
+    Rays leave the surface outward (around n) or `inward` (around -n), offset to that side; a ray that
+    hits nothing within `reach` counts as `reach`.
+
+    Returns
+    -------
+    (N,) float32: the `reduce` ("mean" or "min") of each texel's `samples` distances.
+    """
+    side = offset_normals(surface, face_normals)
+    sign = -1.0 if inward else 1.0
+    pattern = base_pattern(samples, "sobol", seed)
+    out = np.empty(len(surface), np.float32)
+    per_task = max(1, (1 << 17) // samples)
+
+    def task(start: int) -> None:
+        stop = min(start + per_task, len(surface))
+        n = (stop - start) * samples
+        origins, directions = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+        hemisphere_rays(surface.position[start:stop], sign * surface.normal[start:stop], sign * side[start:stop],
+                        surface.linear_index[start:stop], pattern, np.uint64(seed), np.float32(scene.epsilon),
+                        origins, directions)  # fmt: skip
+        t = np.minimum(scene.intersect_batch(origins, directions, reach), reach).reshape(-1, samples)
+        out[start:stop] = t.mean(axis=1) if reduce == "mean" else t.min(axis=1)
+
+    scene.map(task, range(0, len(surface), per_task))
+    return out

@@ -375,30 +375,12 @@ def bake_wireframe(surface: Surface, ctx: BakeContext, spec: WireframeMap) -> Ou
 @map_type("thickness", is_color=False, needs_rays=True)
 def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Outputs:
     """(N, 1): mean hit distance of rays cast into the surface, over max_distance, in [0, 1]."""
-    from texbake.bake.ao import offset_normals
-    from texbake.raytrace.sampling import base_pattern, hemisphere_rays
+    from texbake.bake.ao import hit_distances
 
     assert ctx.scene is not None and ctx.face_normals is not None
-    scene = ctx.scene
-    reach = float(spec.max_distance or scene.diagonal / 4)
-    inward = -offset_normals(surface, ctx.face_normals)
-    pattern = base_pattern(spec.samples, "sobol", spec.seed)
-    out = np.empty(len(surface), np.float32)
-    per_task = max(1, (1 << 17) // spec.samples)
-
-    def task(start: int) -> None:
-        stop = min(start + per_task, len(surface))
-        n = (stop - start) * spec.samples
-        origins, directions = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
-        # Rays leave the surface inward: around -n, offset inward.
-        hemisphere_rays(surface.position[start:stop], -surface.normal[start:stop], inward[start:stop],
-                        surface.linear_index[start:stop], pattern, np.uint64(spec.seed), np.float32(scene.epsilon),
-                        origins, directions)  # fmt: skip
-        t = np.minimum(scene.intersect_batch(origins, directions, reach), reach)
-        out[start:stop] = (t.reshape(-1, spec.samples).mean(axis=1) / reach).astype(np.float32)
-
-    scene.map(task, range(0, len(surface), per_task))
-    return {"output": out[:, None]}
+    reach = float(spec.max_distance or ctx.scene.diagonal / 4)
+    t = hit_distances(surface, ctx.scene, ctx.face_normals, spec.samples, spec.seed, reach, inward=True, reduce="mean")
+    return {"output": (t / reach).astype(np.float32)[:, None]}
 
 
 def _at_vertices(of_mesh: Callable[[Mesh], np.ndarray], surface: Surface, ctx: BakeContext, spec: Transfer) -> Outputs:
