@@ -74,7 +74,7 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
             continue
         mesh = mesh_spec.label
         first_dir: Path | None = None
-        has_albedo = False
+        has_base_color = False
         for i, m in enumerate(spec.bake.maps):
             for key in ("output", *getattr(m, "extra_outputs", ())):
                 template = getattr(m, key, None)
@@ -83,11 +83,11 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
                 path = _resolved(root / fill(template, job, mesh, m.type))
                 first_dir = first_dir or path.parent
                 planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, key, i))
-            has_albedo = has_albedo or MAP_KINDS[m.type].material_slot(m) == "base_color"
+            has_base_color = has_base_color or MAP_KINDS[m.type].material_slot(m) == "base_color"
         if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
             for fmt in spec.bake.mesh_formats:
-                for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_albedo)):
+                for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_base_color)):
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
                     planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
     return planned

@@ -119,7 +119,7 @@ _TRANSFER_KEYS = ("source", "cage", "front", "back")
 def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
     """A map's spec with the mesh's transfer defaults (`source`, `cage`, `front`, `back`) filled in.
 
-    An albedo map with a `texture` evaluates it and takes no `source`.
+    A map that takes no source (an albedo map with a `texture`) is left as it is.
     """
     if not isinstance(map_spec, Transfer) or not map_spec.takes_source():
         return map_spec
