@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import click
 
-from texbake._version import __version__
-from texbake.cli.bake import bake
-from texbake.cli.info import info
-from texbake.cli.schema import schema
-from texbake.cli.texture import texture
-from texbake.cli.unwrap import unwrap
-from texbake.cli.validate import validate
+from texbake.cli.options import install_signal_handlers
+
+# Stop signals are handled from the first moment texbake's own code runs.
+install_signal_handlers()
+
+from texbake._version import __version__  # noqa: E402
+from texbake.cli.bake import bake  # noqa: E402
+from texbake.cli.info import info  # noqa: E402
+from texbake.cli.schema import schema  # noqa: E402
+from texbake.cli.texture import texture  # noqa: E402
+from texbake.cli.unwrap import unwrap  # noqa: E402
+from texbake.cli.validate import validate  # noqa: E402
 
 
 class _Group(click.Group):
@@ -31,9 +36,8 @@ def cli(debug: bool) -> None:
 
     Exit codes: 0 success, 1 a job failed, 2 bad usage or config, 128+N stopped by signal N.
     """
-    from texbake.cli.options import install_signal_handlers, quiet_libraries
+    from texbake.cli.options import quiet_libraries
 
-    install_signal_handlers()
     if not debug:
         quiet_libraries()
 

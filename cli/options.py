@@ -13,6 +13,7 @@ from typing import Any
 import click
 
 from texbake.process import Stopped as _Stopped
+from texbake.process import stopped_by
 
 json_option = click.option("--json", "as_json", is_flag=True, help="Print a machine-readable JSON summary on stdout.")
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
@@ -48,11 +49,20 @@ def install_signal_handlers() -> None:
     def stop(signum: int, frame: object) -> None:
         from texbake.process import stop_children
 
-        stop_children()
+        stop_children(signum)
         raise Interrupted(signum)
 
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, stop)
+    # A stop raised where Python cannot propagate it (a weakref callback during an import) is "ignored":
+    # say nothing of it; the job still stops at its next stage (texbake.process.raise_if_stopped).
+    default_hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:
+        if not isinstance(info.exc_value, Interrupted):
+            default_hook(info)
+
+    sys.unraisablehook = unraisable
     # A file-size limit (ulimit -f) makes a write fail with an error instead of killing the process.
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 
@@ -99,44 +109,45 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from texbake.errors import TexbakeError
-
         debug = bool(click.get_current_context().find_root().params.get("debug"))
         try:
             return func(*args, **kwargs)
-        except click.ClickException:
-            raise  # usage errors: click prints them and exits 2
-        except TexbakeError as exc:
+        except (click.ClickException, click.exceptions.Exit, SystemExit):
+            raise  # usage errors (click prints them, exit 2) and deliberate exits
+        except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+            if isinstance(exc, BrokenPipeError):
+                # The reader went away (`texbake ... | head`): nothing more to say to it.
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                sys.exit(1)
+            message, code = _failure(exc)
             if debug:
                 traceback.print_exc()
-            click.echo(f"texbake: error: {one_line(str(exc))}", err=True)
-            sys.exit(exc.exit_code)
-        except BrokenPipeError:
-            # The reader went away (`texbake ... | head`): nothing more to say to it.
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-            sys.exit(1)
-        except (KeyboardInterrupt, _Stopped) as exc:
-            import signal
-
-            signum = getattr(exc, "signum", signal.SIGINT)
-            click.echo(f"texbake: stopped by {signal.Signals(signum).name}; no output was written", err=True)
-            sys.exit(128 + signum)
-        except MemoryError:
-            click.echo("texbake: error: out of memory (lower bake.resolution, supersample or samples)", err=True)
-            sys.exit(1)
-        except OSError as exc:
-            if debug:
-                traceback.print_exc()
-            where = f"{exc.filename}: " if exc.filename else ""
-            click.echo(f"texbake: error: {where}{one_line(str(exc.strerror or exc))}", err=True)
-            sys.exit(1)
-        except Exception as exc:  # noqa: BLE001 - last line of defence for the user
-            if debug:
-                raise
-            click.echo(
-                f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)",
-                err=True,
-            )
-            sys.exit(1)
+            click.echo(message, err=True)
+            sys.exit(code)
 
     return wrapper
+
+
+def _failure(exc: BaseException) -> tuple[str, int]:
+    """The one line and the exit code for a failure.
+
+    Once a stop signal has arrived, whatever it interrupted (a library may wrap the KeyboardInterrupt
+    in an error of its own) is reported as the stop.
+    """
+    import signal
+
+    from texbake.errors import TexbakeError
+
+    signum = stopped_by()
+    if signum is None and isinstance(exc, (KeyboardInterrupt, _Stopped)):
+        signum = getattr(exc, "signum", None) or signal.SIGINT
+    if signum is not None:
+        return f"texbake: stopped by {signal.Signals(signum).name}; no output was written", 128 + signum
+    if isinstance(exc, TexbakeError):
+        return f"texbake: error: {one_line(str(exc))}", exc.exit_code
+    if isinstance(exc, MemoryError):
+        return "texbake: error: out of memory (lower bake.resolution, supersample or samples)", 1
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"texbake: error: {where}{one_line(str(exc.strerror or exc))}", 1
+    return f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)", 1

@@ -18,6 +18,7 @@ import threading
 _live: set[subprocess.Popen[bytes]] = set()
 _lock = threading.Lock()
 _stopping = threading.Event()
+_signal: list[int] = []  # the first stop signal received
 
 # Linux prctl option: the signal a process gets when its parent dies.
 _PR_SET_PDEATHSIG = 1
@@ -56,8 +57,10 @@ def run_child(args: list[str], timeout: float) -> subprocess.CompletedProcess[by
     return subprocess.CompletedProcess(args, proc.returncode, out, err)
 
 
-def stop_children() -> None:
-    """Kill every running child and refuse new ones (called as texbake stops)."""
+def stop_children(signum: int | None = None) -> None:
+    """Kill every running child and refuse new ones (called as texbake stops, with the signal if any)."""
+    if signum is not None and not _signal:
+        _signal.append(signum)
     _stopping.set()
     with _lock:
         for proc in list(_live):
@@ -65,6 +68,18 @@ def stop_children() -> None:
                 proc.kill()
             except OSError:
                 pass
+
+
+def raise_if_stopped() -> None:
+    """Raise Stopped once texbake is being stopped: called where work may not go on (a stage starting,
+    outputs about to be renamed into place), so a stop that some library swallowed still stops."""
+    if _stopping.is_set():
+        raise Stopped
+
+
+def stopped_by() -> int | None:
+    """The signal texbake is being stopped by, if one arrived."""
+    return _signal[0] if _signal else None
 
 
 def die_with_parent(parent: int) -> None:

@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from texbake.errors import JobError, TexbakeError
+from texbake.process import raise_if_stopped
 
 
 class OutputSet:
@@ -74,6 +75,7 @@ class OutputSet:
 
     def _commit(self) -> None:
         """Rename every file into place; on a failure, undo the renames done so far."""
+        raise_if_stopped()  # never rename outputs into place after a stop signal
         for _, final in self._pending:
             if final.is_dir():
                 raise JobError(f"{final}: is a directory")

@@ -20,6 +20,7 @@ from texbake.config.loader import LoadedJob
 from texbake.config.schema import MeshSpec, Transfer
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
+from texbake.process import raise_if_stopped
 from texbake.summary import JobSummary, MeshSummary
 
 # Bytes of memory per texel of the target, peak, for the estimate made before work.
@@ -36,6 +37,7 @@ class _Timer:
         self.mesh, self.seconds, self.progress = mesh, seconds, progress
 
     def stage(self, name: str) -> _Timer:
+        raise_if_stopped()  # a stop signal ends the job between stages, also if a library swallowed it
         self.name = name
         if self.progress is not None:
             self.progress(self.mesh, name)
