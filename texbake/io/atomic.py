@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 from texbake.errors import JobError, TexbakeError
@@ -125,21 +124,8 @@ class OutputSet:
         return exc
 
 
-@contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside `path`; rename it onto `path` on success (a set of one)."""
-    with OutputSet() as outputs:
-        yield outputs.path(path)
-
-
 def _umask() -> int:
     """The process umask (mkstemp creates files 0600; finished files get the usual mode)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def write_bytes_atomic(path: str | Path, data: bytes) -> None:
-    """Write `data` to `path` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
