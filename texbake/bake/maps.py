@@ -36,6 +36,7 @@ from texbake.config.schema import (
 )  # fmt: skip
 from texbake.io.color import as_rgb, distinct_colors
 from texbake.io.meshes import Mesh, to_object
+from texbake.registry import registrar
 from texbake.textures.graph import Samples, value
 from texbake.textures.nodes import record
 
@@ -187,14 +188,8 @@ MAP_KINDS: dict[str, MapKind] = {}
 """Every map type by its `type:` name."""
 
 
-def map_type(name: str, **options: Any) -> Callable[[Callable[..., Outputs]], Callable[..., Outputs]]:
-    """Register the decorated baker as map type `name` (options: the other MapKind fields)."""
-
-    def register(baker: Callable[..., Outputs]) -> Callable[..., Outputs]:
-        MAP_KINDS[name] = MapKind(bake=baker, **options)
-        return baker
-
-    return register
+map_type = registrar(MAP_KINDS, lambda baker, **options: MapKind(bake=baker, **options))
+"""@map_type(name, **options): register the decorated baker as map type `name` (options: MapKind's other fields)."""
 
 
 def _unit_vectors(values: np.ndarray, spec: Any, ctx: BakeContext) -> np.ndarray:

@@ -18,6 +18,7 @@ from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.outputs.encode import Coverage
 from texbake.outputs.maps import StoredMap
+from texbake.registry import registrar
 from texbake.summary import MeshSummary, OutputInfo
 
 
@@ -113,14 +114,8 @@ MESH_FORMATS: dict[str, MeshFormat] = {}
 """Every `bake.mesh_formats` entry by name."""
 
 
-def mesh_format(name: str, **options: Any) -> Callable[[Callable[..., None]], Callable[..., None]]:
-    """Register the decorated writer as output mesh format `name` (options: MeshFormat's other fields)."""
-
-    def register(write: Callable[..., None]) -> Callable[..., None]:
-        MESH_FORMATS[name] = MeshFormat(write, **options)
-        return write
-
-    return register
+mesh_format = registrar(MESH_FORMATS, MeshFormat)
+"""@mesh_format(name, **options): register the decorated writer as output mesh format `name`."""
 
 
 @mesh_format("obj", companions=lambda has_base_color: ("mtl",) if has_base_color else ())

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from texbake.raytrace.sampling import orthonormal_frames
+from texbake.registry import registrar
 
 
 @dataclass(frozen=True)
@@ -138,14 +139,8 @@ LIGHT_SAMPLERS: dict[str, Sampler] = {}
 """Next-event estimation for every light `type` but the sky (which texbake.raytrace.lights.Sky samples)."""
 
 
-def light_sampler(name: str) -> Callable[[Sampler], Sampler]:
-    """Register the decorated function as the sampler of lights with `type: name`."""
-
-    def register(fn: Sampler) -> Sampler:
-        LIGHT_SAMPLERS[name] = fn
-        return fn
-
-    return register
+light_sampler = registrar(LIGHT_SAMPLERS)
+"""@light_sampler(name): register the decorated function as the sampler of lights with `type: name`."""
 
 
 @dataclass(frozen=True)

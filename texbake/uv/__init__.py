@@ -6,6 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from texbake.io.meshes import Mesh
+from texbake.registry import registrar
 from texbake.uv.layout import UVLayout, existing_layout
 from texbake.uv.unwrap import unwrap
 
@@ -35,14 +36,8 @@ UV_METHODS: dict[str, LayoutMaker] = {}
 """Every `uv.mode` by name."""
 
 
-def uv_method(name: str) -> Callable[[LayoutMaker], LayoutMaker]:
-    """Register the decorated function as the layout maker of `uv: {mode: name}`."""
-
-    def register(make: LayoutMaker) -> LayoutMaker:
-        UV_METHODS[name] = make
-        return make
-
-    return register
+uv_method = registrar(UV_METHODS)
+"""@uv_method(name): register the decorated function as the layout maker of `uv: {mode: name}`."""
 
 
 def make_layout(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None = None) -> UVLayout:
