@@ -635,3 +635,14 @@ def test_signal_during_an_unwrap_leaves_no_child(tmp_path, sig):
         assert f"stopped by {sig.name}" in err and err.count("\n") == 1, err
         assert not list((tmp_path / "tmp").iterdir()), "a texbake-xatlas-* folder was left"
     assert_whole_or_nothing(tmp_path)
+
+
+def test_an_image_the_meshs_material_names_is_an_input(job):
+    """An OBJ's MTL and the images it names are read with the mesh: no output may overwrite them."""
+    (job / "grid.obj").write_bytes(_grid_obj(header=b"mtllib grid.mtl\n"))
+    (job / "grid.mtl").write_text("newmtl m\nmap_Kd -bm 1.0 skin.png\n")
+    _write_png(job / "skin.png")
+    _edit('"out/{mesh}_photo.png"', "skin.png")(job)
+    before = snapshot(job)
+    assert_one_line(texbake(job, "bake", "job.yaml"), 2, "bake.maps[1].output", "skin.png: would overwrite an input")
+    assert snapshot(job) == before
