@@ -357,7 +357,6 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     if baked_meshes == 0:
         errors.append((("meshes",), "every mesh is shadow_only: nothing to bake"))
     outputs: dict[str, int] = {}
-    formatter = string.Formatter()
     for i, m in enumerate(job.bake.maps):
         for key, name in m.texture_names().items():
             if name not in job.textures:
@@ -383,7 +382,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 paths.append((extra, getattr(m, extra)))
         for key, path in paths:
             loc = ("bake", "maps", i, key)
-            problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1, formatter)
+            problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1)
             if problem:
                 errors.append((loc, problem))
             elif path in outputs:
@@ -391,7 +390,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             outputs.setdefault(path, i)
     if job.bake.mesh_output:
         problem = template_problem(job.bake.mesh_output)
-        if problem is None and baked_meshes > 1 and "{mesh" not in job.bake.mesh_output:
+        if problem is None and baked_meshes > 1 and "mesh" not in _placeholders(job.bake.mesh_output):
             problem = "several meshes need '{mesh}' in the mesh output name"
         if problem:
             errors.append((("bake", "mesh_output"), problem))
@@ -422,7 +421,7 @@ def template_problem(path: str) -> str | None:
     (`{mesh:d}`, `{width:s}`) is found here, not after baking.
     """
     try:
-        fields = [f for _, f, _, _ in string.Formatter().parse(path) if f is not None]
+        fields = _placeholders(path)
     except ValueError as exc:
         return f"bad placeholder in '{path}': {exc}"
     bad = [f for f in fields if f not in OUTPUT_FIELDS]
@@ -440,18 +439,22 @@ def template_problem(path: str) -> str | None:
     return None
 
 
-def _output_problem(path: str, pixel_type: str | None, several_meshes: bool, formatter: string.Formatter) -> str | None:
+def _placeholders(path: str) -> list[str]:
+    """The placeholder names of a template (`{mesh}_{type}.png` -> mesh, type); raises ValueError when malformed."""
+    return [f for _, f, _, _ in string.Formatter().parse(path) if f is not None]
+
+
+def _output_problem(path: str, pixel_type: str | None, several_meshes: bool) -> str | None:
     """What is wrong with an output path template, if anything."""
     problem = template_problem(path)
     if problem:
         return problem
-    fields = [f for _, f, _, _ in formatter.parse(path) if f is not None]
     ext = Path(path).suffix.lower()
     if ext not in OUTPUT_IMAGE_EXTENSIONS:
         return f"unsupported image format '{ext}' (valid: {', '.join(OUTPUT_IMAGE_EXTENSIONS)})"
     if ext == ".png" and pixel_type in ("half", "float"):
         return f"PNG cannot store {pixel_type} pixels (use uint8 or uint16 in pixel_type)"
-    if several_meshes and "mesh" not in fields:
+    if several_meshes and "mesh" not in _placeholders(path):
         return "several meshes need '{mesh}' in the output path"
     return None
 
