@@ -11,6 +11,7 @@ install_signal_handlers()
 
 from texbake._version import __version__  # noqa: E402
 from texbake.cli.bake import bake  # noqa: E402
+from texbake.cli.envmap import envmap  # noqa: E402
 from texbake.cli.info import info  # noqa: E402
 from texbake.cli.schema import schema  # noqa: E402
 from texbake.cli.texture import texture  # noqa: E402
@@ -42,5 +43,5 @@ def cli(debug: bool) -> None:
         quiet_libraries()
 
 
-for _command in (bake, validate, info, schema, texture, unwrap):
+for _command in (bake, validate, info, schema, texture, unwrap, envmap):
     cli.add_command(_command)

@@ -16,7 +16,7 @@ RANK = {
     "errors": 0, "_version": 0, "rotation": 0, "process": 0, "summary": 0, "registry": 0,
     "io": 1,
     "config": 2, "raster": 2,
-    "uv": 3, "textures": 3,
+    "uv": 3, "textures": 3, "envmap": 3,
     "raytrace": 4,
     "bake": 5,
     "outputs": 6,

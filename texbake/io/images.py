@@ -175,6 +175,40 @@ def write_image(
     _verify_written(p, height)
 
 
+def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: str = "half",
+                    metadata: dict[str, str] | None = None, tile: int = 64) -> None:  # fmt: skip
+    """Write a tiled, MIP-mapped file (OpenEXR) with the given levels, finest first, each half the last.
+
+    levels : list of (H, W, C) float arrays, row 0 at the top
+    """
+    oiio = _oiio()
+    p = Path(path)
+    out = oiio.ImageOutput.create(str(p))
+    if out is None or not out.supports("mipmap"):
+        oiio.geterror()
+        raise JobError(f"{p}: '{p.suffix}' files cannot hold MIP levels (write .exr, or name levels with {{level}})")
+    for i, level in enumerate(levels):
+        data = np.ascontiguousarray(level, dtype=np.float32)
+        height, width, channels = data.shape
+        spec = oiio.ImageSpec(width, height, channels, _OIIO_TYPES[pixel_type])
+        spec.channelnames = channel_names(channels)
+        spec.tile_width = spec.tile_height = tile
+        spec.attribute("compression", "zip")
+        spec.attribute("openexr:levelmode", 1)
+        spec.attribute("openexr:roundingmode", 0)
+        spec.attribute("DateTime", "")
+        for key, value in (metadata or {}).items():
+            spec.attribute(key, value)
+        mode = "Create" if i == 0 else "AppendMIPLevel"
+        if not out.open(str(p), spec, mode) or not out.write_image(data):
+            msg = out.geterror()
+            out.close()
+            raise JobError(f"{p}: cannot write MIP level {i}: {msg}")
+    if not out.close():
+        raise JobError(f"{p}: cannot write image: {out.geterror()}")
+    _verify_written(p, levels[0].shape[0])
+
+
 # The last 12 bytes of every whole PNG: the IEND chunk.
 _PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
 

@@ -1,0 +1,252 @@
+"""`texbake envmap ...`: convert environment maps between projections, filter them for image-based lighting."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import click
+
+from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, threads_option
+
+PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
+LAYOUT_NAMES = ("faces", "hcross", "vcross", "strip", "vstrip", "envcube")
+CONVENTION_NAMES = ("opengl", "gltf", "directx", "unity", "unreal")
+ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff")
+
+
+def _input_options(fn: Any) -> Any:
+    for option in reversed((
+        click.argument("source", type=str),
+        click.option("--from", "from_", type=click.Choice(PROJECTION_NAMES), default=None,
+                     help="Input projection (default: from metadata, else the aspect ratio: 2:1 lat-long, crosses, strips)."),
+        click.option("--in-layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Input cube layout."),
+        click.option("--in-convention", type=click.Choice(CONVENTION_NAMES), default="opengl",
+                     help="Input cube convention."),
+        click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
+        click.option("--rotate", type=float, default=0.0, help="Turn the input about its pole, degrees."),
+        click.option("--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."),
+    )):  # fmt: skip
+        fn = option(fn)
+    return fn
+
+
+def _load(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
+          colorspace: str | None) -> Any:  # fmt: skip
+    from texbake.envmap.tasks import load
+    from texbake.io.color import colorspace_problem
+
+    if colorspace and (problem := colorspace_problem(colorspace)):
+        raise click.BadParameter(problem, param_hint="--colorspace")
+    return load(source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention, colorspace)
+
+
+def _run(source: str, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
+    from texbake.envmap.tasks import planned_files, process
+    from texbake.io.atomic import OutputSet
+    from texbake.pipeline.plan import check_command_output
+
+    reads = [source.replace("{face}", f) for f in ("px", "nx", "py", "ny", "pz", "nz", "front", "back")]
+    for path in planned_files(spec):
+        check_command_output("--output", path, reads, (*ENV_EXTENSIONS, ".json"))
+    with OutputSet() as outputs:
+        report = process(env, spec, outputs)
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    elif not quiet:
+        for path in report["files"]:
+            click.echo(path)
+        if report.get("sun"):
+            sun = report["sun"]
+            click.echo(f"sun: direction {tuple(round(x, 4) for x in sun['direction'])}, irradiance "
+                       f"{tuple(round(x, 4) for x in sun['irradiance'])} W/m^2 from {sun['texels']} texels")  # fmt: skip
+
+
+@click.group()
+def envmap() -> None:
+    """Environment maps: every projection, irradiance, GGX prefiltering, the BRDF LUT.
+
+    Directions are texbake's world (right-handed, +Y up); lat-long maps follow OIIO's convention
+    (center +Z, a quarter in +X), cube faces OpenGL's table (docs/envmaps.md).
+    """
+
+
+@envmap.command()
+@_input_options
+@click.option("-o", "--output", required=True, help="Output file; {face} for separate cube faces.")
+@click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube", help="Output projection.")
+@click.option("--size", type=click.IntRange(1, 16384), default=None,
+              help="Face height in texels (lat-long: half the width); default keeps the input's.")
+@click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Output cube layout (default: faces).")
+@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Output cube convention.")
+@click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None, help="Limit every channel to this.")
+@click.option("--sun-threshold", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Take texels brighter than this (luminance) out as a sun; its direction and irradiance are reported.")
+@click.option("--filter", "filters", multiple=True, type=click.Choice(["irradiance", "ggx", "sh9"]),
+              help="Also write filtered maps beside the output (repeat).")
+@click.option("--samples", type=click.IntRange(1, 65536), default=1024, help="GGX samples per texel.")
+@click.option("--irradiance-method", type=click.Choice(["sh9", "exact"]), default="sh9")
+@json_option
+@quiet_option
+@threads_option
+@handle_errors
+def convert(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
+            colorspace: str | None, output: str, to: str, size: int | None, layout: str | None, convention: str,
+            clamp: float | None, sun_threshold: float | None, filters: tuple[str, ...], samples: int,
+            irradiance_method: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+    """Convert SOURCE to another projection, size or layout (and filter it)."""
+    from texbake.envmap.tasks import EnvOutput
+
+    set_threads(threads)
+    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
+    face = size or _default_size(env, to)
+    spec = EnvOutput(output, to, face, layout if to == "cube" else None, convention, filters,
+                     samples=samples, irradiance_method=irradiance_method, clamp=clamp,
+                     sun_threshold=sun_threshold)  # fmt: skip
+    if layout not in (None, "faces") and to != "cube":
+        raise click.BadParameter(f"'{layout}' lays out cube faces; --to is {to}", param_hint="--layout")
+    _run(source, env, spec, as_json, quiet)
+
+
+def _default_size(env: Any, to: str) -> int:
+    """A face size keeping about the input's texel density."""
+    import math
+
+    texels = env.faces.shape[0] * env.faces.shape[1] * env.faces.shape[2]
+    faces, aspect = {"cube": (6, 1), "latlong": (1, 2), "dualparaboloid": (2, 1)}.get(to, (1, 1))
+    return max(1, int(round(math.sqrt(texels / (faces * aspect)))))
+
+
+@envmap.command()
+@_input_options
+@click.option("-o", "--output", required=True, help="Irradiance map, or a .json for the SH9 coefficients only.")
+@click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube")
+@click.option("--size", type=click.IntRange(1, 4096), default=32)
+@click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None)
+@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
+@click.option("--method", type=click.Choice(["sh9", "exact"]), default="sh9",
+              help="sh9: from the nine coefficients; exact: brute-force cosine convolution.")
+@json_option
+@quiet_option
+@threads_option
+@handle_errors
+def irradiance(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
+               colorspace: str | None, output: str, to: str, size: int, layout: str | None, convention: str,
+               method: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+    """Diffuse irradiance of SOURCE: SH9 coefficients (JSON) and/or an irradiance map."""
+    from texbake.envmap import filters
+    from texbake.envmap.files import write_envmap
+    from texbake.envmap.projections import frame
+    from texbake.io.atomic import OutputSet
+    from texbake.pipeline.plan import check_command_output
+
+    set_threads(threads)
+    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
+    check_command_output("--output", output, [source], (*ENV_EXTENSIONS, ".json"))
+    coefficients = filters.sh9(env)
+    report: dict[str, Any] = {"sh9_radiance": coefficients.tolist(),
+                              "sh9_irradiance": (coefficients * filters.COSINE_LOBE[:, None]).tolist(), "files": []}  # fmt: skip
+    with OutputSet() as outputs:
+        if output.lower().endswith(".json"):
+            outputs.path(output).write_text(json.dumps(report, indent=1) + "\n")
+            report["files"].append(output)
+        else:
+            irr = filters.irradiance_map(env, to, size, method, frame("y", 0.0, convention))
+            report["files"] += write_envmap(irr, output, outputs, layout if to == "cube" else None)
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    elif not quiet:
+        click.echo("\n".join(report["files"]))
+
+
+@envmap.command()
+@_input_options
+@click.option("-o", "--output", required=True,
+              help="A MIP-mapped .exr holding the chain, or a name with {level} (and {face}) for one file per level.")
+@click.option("--size", type=click.IntRange(1, 8192), default=256, help="Level 0's face size.")
+@click.option("--samples", type=click.IntRange(1, 65536), default=1024, help="Importance samples per texel.")
+@click.option("--roughness-mapping", type=click.Choice(["linear", "quadratic"]), default="linear",
+              help="Roughness of mip m of L: m / (L - 1), or its square.")
+@click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None,
+              help="Cube layout (one MIP-mapped file: default strip; per level: default faces).")
+@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
+@click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None)
+@json_option
+@quiet_option
+@threads_option
+@handle_errors
+def prefilter(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
+              colorspace: str | None, output: str, size: int, samples: int, roughness_mapping: str,
+              layout: str | None, convention: str, clamp: float | None, as_json: bool, quiet: bool,
+              threads: int | None) -> None:  # fmt: skip
+    """GGX-prefiltered cube mips of SOURCE for split-sum image-based lighting (Karis 2013)."""
+    from texbake.envmap import filters
+    from texbake.envmap.files import encoded, images_of, output_paths, write_envmap
+    from texbake.envmap.projections import frame
+    from texbake.io.atomic import OutputSet
+    from texbake.io.images import write_mipmapped
+    from texbake.pipeline.plan import check_command_output
+
+    set_threads(threads)
+    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
+    if clamp is not None:
+        env = filters.clamp(env, clamp)
+    target = frame("y", 0.0, convention)
+    per_level = "{level}" in output
+    levels = int(size).bit_length()
+    if per_level:
+        names = [n for lv in range(levels) for n in output_paths(env.convert("cube", 1), output.replace("{level}", str(lv)), layout)]
+    else:
+        names = [output]
+        if not output.lower().endswith(".exr"):
+            raise click.BadParameter(f"'{output}': a MIP-mapped chain is an .exr; name levels with {{level}} otherwise",
+                                     param_hint="--output")  # fmt: skip
+    for name in names:
+        check_command_output("--output", name, [source], ENV_EXTENSIONS)
+    chain = filters.ggx_chain(env.convert("cube", size, target), size, samples, roughness_mapping)
+    roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
+    with OutputSet() as outputs:
+        if per_level:
+            files = [f for i, c in enumerate(chain) for f in write_envmap(c, output.replace("{level}", str(i)), outputs, layout)]
+        else:
+            one = layout if layout not in (None, "faces") else "strip"
+            write_mipmapped(outputs.path(output), [encoded(images_of(c, output, one)[0][1], ".exr")[0] for c in chain],
+                            metadata={"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness),
+                                      "texbake:layout": one, "texbake:convention": convention})  # fmt: skip
+            files = [output]
+    report = {"files": files, "levels": len(chain), "roughness": roughness, "samples": samples}
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    elif not quiet:
+        click.echo(f"{len(chain)} levels, roughness {', '.join(f'{r:.3g}' for r in roughness)}")
+        click.echo("\n".join(files))
+
+
+@envmap.command("brdf-lut")
+@click.option("-o", "--output", required=True, help="LUT image (.exr float, .png/.tif 16-bit).")
+@click.option("--size", type=click.IntRange(2, 1024), default=128)
+@click.option("--samples", type=click.IntRange(1, 65536), default=1024)
+@quiet_option
+@handle_errors
+def brdf_lut(output: str, size: int, samples: int, quiet: bool) -> None:
+    """The split-sum BRDF integration LUT: R scale and G bias of F0 by n.v (across) and roughness (up)."""
+    from texbake.envmap.tasks import write_lut
+    from texbake.io.atomic import OutputSet
+    from texbake.pipeline.plan import check_command_output
+
+    check_command_output("--output", output, [], (".exr", ".png", ".tif", ".tiff"))
+    with OutputSet() as outputs:
+        write_lut(output, size, samples, outputs)
+    if not quiet:
+        click.echo(output)
+
+
+@envmap.command()
+@_input_options
+@handle_errors
+def info(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
+         colorspace: str | None) -> None:  # fmt: skip
+    """What SOURCE holds: its projection (as detected), size, mean radiance, brightest value (JSON)."""
+    from texbake.envmap.tasks import describe
+
+    click.echo(json.dumps(describe(_load(source, from_, in_layout, in_convention, up, rotate, colorspace)), indent=2))

@@ -1,0 +1,197 @@
+"""Environment maps on disk: projections and cube layouts detected or given, read into EnvMaps and written.
+
+Cube layouts (faces always in OpenGL's orientation, texbake.envmap.projections):
+- faces: six files, `{face}` in the path standing for px nx py ny pz nz;
+- hcross (4:3):  +Y above; -X +Z +X -Z across; -Y below;
+- vcross (3:4):  +Y; -X +Z +X; -Y; -Z turned 180 degrees at the bottom;
+- strip (6:1):   +X -X +Y -Y +Z -Z left to right; vstrip (1:6) top to bottom;
+- envcube (3:2): OIIO's maketx --envcube layout: +X +Y +Z over -X -Y -Z.
+A dual paraboloid is two files (`{face}`: front back) or one 2:1 image, front on the left.
+Detection from the aspect ratio follows cmgen: 2:1 lat-long, 4:3 / 3:4 crosses, 6:1 / 1:6 strips,
+3:2 envcube; square images need the projection named (mirror ball, angular, octahedral are all 1:1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from texbake.envmap.image import EnvMap
+from texbake.envmap.projections import PROJECTIONS, get
+from texbake.errors import ConfigError, InputError
+from texbake.io.atomic import OutputSet
+from texbake.io.color import LINEAR, SRGB, convert
+from texbake.io.images import read_image, write_image
+
+FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
+PARABOLOID_NAMES = ("front", "back")
+
+# Cube layouts in one image: (columns, rows) and, per face, (column, row, quarter turns).
+CUBE_LAYOUTS: dict[str, tuple[tuple[int, int], tuple[tuple[int, int, int], ...]]] = {
+    "hcross": ((4, 3), ((2, 1, 0), (0, 1, 0), (1, 0, 0), (1, 2, 0), (1, 1, 0), (3, 1, 0))),
+    "vcross": ((3, 4), ((2, 1, 0), (0, 1, 0), (1, 0, 0), (1, 2, 0), (1, 1, 0), (1, 3, 2))),
+    "strip": ((6, 1), tuple((i, 0, 0) for i in range(6))),
+    "vstrip": ((1, 6), tuple((0, i, 0) for i in range(6))),
+    "envcube": ((3, 2), ((0, 0, 0), (0, 1, 0), (1, 0, 0), (1, 1, 0), (2, 0, 0), (2, 1, 0))),
+}
+LAYOUTS = ("faces", *CUBE_LAYOUTS)
+_BY_ASPECT = {(4, 3): "hcross", (3, 4): "vcross", (6, 1): "strip", (1, 6): "vstrip", (3, 2): "envcube"}
+
+
+@dataclass(frozen=True)
+class EnvSource:
+    """How to read an environment file: None fields are detected."""
+
+    path: str
+    projection: str | None = None
+    layout: str | None = None
+    colorspace: str | None = None
+
+
+def _face_paths(path: str, names: tuple[str, ...]) -> list[Path]:
+    return [Path(path.replace("{face}", n)) for n in names]
+
+
+def _read(path: Path, colorspace: str | None, ocio: str | None) -> tuple[np.ndarray, dict]:
+    if not path.is_file():
+        raise InputError(f"{path}: no such environment map")
+    pixels, info = read_image(path)
+    if pixels.shape[2] == 2:
+        pixels = pixels[..., :1]
+    if pixels.shape[2] not in (1, 3, 4):
+        pixels = pixels[..., :3]
+    src = colorspace or info.colorspace or (LINEAR if info.is_float else SRGB)
+    if pixels.shape[2] == 4:
+        pixels = pixels[..., :3]
+    return convert(pixels, src, LINEAR, ocio) if src != LINEAR else pixels, info.metadata
+
+
+def _detect(width: int, height: int, metadata: dict, path: Path) -> tuple[str, str | None]:
+    """(projection, cube layout) of one image from its metadata, else its aspect ratio."""
+    if str(metadata.get("texbake:projection", "")) in PROJECTIONS:
+        name = str(metadata["texbake:projection"])
+        return name, (str(metadata.get("texbake:layout")) or None) if name == "cube" else None
+    fmt = str(metadata.get("textureformat", ""))
+    if fmt == "LatLong Environment":
+        return "latlong", None
+    if fmt == "CubeFace Environment":
+        return "cube", "envcube"
+    if width == 2 * height:
+        return "latlong", None
+    for (a, b), layout in _BY_ASPECT.items():
+        if width * b == height * a:
+            return "cube", layout
+    if width == height:
+        raise ConfigError(f"{path}: a square image may be a mirror ball, an angular map or an octahedral map: "
+                          "name its projection")  # fmt: skip
+    raise ConfigError(f"{path}: a {width}x{height} image is no environment layout texbake knows "
+                      "(2:1 lat-long, 4:3 or 3:4 cross, 6:1 or 1:6 strip, 3:2 envcube)")  # fmt: skip
+
+
+def unpack_cube(image: np.ndarray, layout: str, path: Path | str = "") -> np.ndarray:
+    """(6, S, S, C) faces from one image in a cube layout."""
+    (cols, rows), places = CUBE_LAYOUTS[layout]
+    h, w, _ = image.shape
+    if w * rows != h * cols or w % cols:
+        raise ConfigError(f"{path}: a {w}x{h} image is no {layout} layout ({cols}:{rows} of square faces)")
+    size = w // cols
+    faces = [np.rot90(image[r * size : (r + 1) * size, c * size : (c + 1) * size], -turns) for c, r, turns in places]
+    return np.ascontiguousarray(np.stack(faces), np.float32)
+
+
+def pack_cube(faces: np.ndarray, layout: str) -> np.ndarray:
+    """One (rows * S, cols * S, C) image of the six faces (F, S, S, C) in a cube layout (black elsewhere)."""
+    (cols, rows), places = CUBE_LAYOUTS[layout]
+    _, size, _, c = faces.shape
+    out = np.zeros((rows * size, cols * size, c), np.float32)
+    for face, (col, row, turns) in zip(faces, places):
+        out[row * size : (row + 1) * size, col * size : (col + 1) * size] = np.rot90(face, turns)
+    return out
+
+
+def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | None = None) -> EnvMap:
+    """An environment file as an EnvMap (linear), its projection and layout given or detected."""
+    frame = np.eye(3) if frame is None else frame
+    proj = get(source.projection) if source.projection else None
+    if "{face}" in source.path:
+        names = PARABOLOID_NAMES if proj is not None and proj.name == "dualparaboloid" else FACE_NAMES
+        images = [_read(p, source.colorspace, ocio)[0] for p in _face_paths(source.path, names)]
+        shapes = {im.shape for im in images}
+        if len(shapes) != 1 or images[0].shape[0] != images[0].shape[1] * (1 if len(names) == 6 else 1):
+            raise InputError(f"{source.path}: the {len(names)} face images must be square and of one size")
+        return EnvMap("cube" if len(names) == 6 else "dualparaboloid", np.stack(images), frame)
+    path = Path(source.path)
+    image, metadata = _read(path, source.colorspace, ocio)
+    h, w, _ = image.shape
+    if proj is None:
+        name, layout = _detect(w, h, metadata, path)
+        proj = PROJECTIONS[name]
+    else:
+        layout = source.layout
+    if proj.name == "cube":
+        layout = source.layout or layout or _detect(w, h, metadata, path)[1]
+        if layout not in CUBE_LAYOUTS:
+            raise ConfigError(f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})")
+        return EnvMap("cube", unpack_cube(image, layout, path), frame)
+    if proj.name == "dualparaboloid":
+        if w != 2 * h:
+            raise ConfigError(f"{path}: a dual paraboloid in one image is 2:1 (front left, back right), not {w}x{h}")
+        return EnvMap("dualparaboloid", np.stack([image[:, :h], image[:, h:]]), frame)
+    if w != h * proj.aspect:
+        raise ConfigError(f"{path}: a {proj.name} map is {proj.aspect}:1, this image is {w}x{h}")
+    border = proj.name == "latlong" and str(metadata.get("oiio:sampleborder", "0")) == "1"
+    return EnvMap(proj.name, image[None].copy(), frame, border=border)
+
+
+def encoded(pixels: np.ndarray, suffix: str, ocio: str | None = None) -> tuple[np.ndarray, str, str]:
+    """(pixels, pixel type, color space) to store: float files linear (half), 8/16-bit files sRGB-encoded."""
+    suffix = suffix.lower()
+    if suffix in (".exr",):
+        return pixels, "half", LINEAR
+    if suffix in (".hdr",):
+        return pixels, "float", LINEAR
+    pixel_type = "uint16" if suffix in (".tif", ".tiff") else "uint8"
+    return np.clip(convert(np.maximum(pixels, 0.0), LINEAR, SRGB, ocio), 0.0, 1.0), pixel_type, SRGB
+
+
+def output_paths(env: EnvMap, path: str, layout: str | None) -> list[str]:
+    """Final file names `write_envmap` makes of `path`."""
+    if env.projection == "cube" and (layout or "faces") == "faces":
+        if "{face}" not in path:
+            raise ConfigError(f"{path}: six cube faces need {{face}} in the output name (or a layout: "
+                              f"{', '.join(CUBE_LAYOUTS)})")  # fmt: skip
+        return [str(p) for p in _face_paths(path, FACE_NAMES)]
+    if env.projection == "dualparaboloid" and "{face}" in path:
+        return [str(p) for p in _face_paths(path, PARABOLOID_NAMES)]
+    return [path]
+
+
+def images_of(env: EnvMap, path: str, layout: str | None) -> list[tuple[str, np.ndarray]]:
+    """(final name, (H, W, C) image) of every file the map is stored as."""
+    finals = output_paths(env, path, layout)
+    if env.projection == "cube" and layout not in (None, "faces"):
+        return [(finals[0], pack_cube(env.faces, layout))]
+    if len(finals) == len(env.faces):
+        return list(zip(finals, env.faces))
+    return [(finals[0], np.concatenate(list(env.faces), axis=1))]
+
+
+def write_envmap(env: EnvMap, path: str, outputs: OutputSet, layout: str | None = None, ocio: str | None = None,
+                 metadata: dict[str, str] | None = None) -> list[str]:  # fmt: skip
+    """Write the map (through the OutputSet: whole or not at all); returns the final names."""
+    written = []
+    images = images_of(env, path, layout)
+    for final, image in images:
+        pixels, pixel_type, space = encoded(image, Path(final).suffix, ocio)
+        meta = dict(metadata or {})
+        if len(images) == 1:
+            # What the file holds, for texbake to read it back without guessing (square maps need it).
+            meta["texbake:projection"] = env.projection
+            if env.projection == "cube":
+                meta["texbake:layout"] = layout or ""
+        write_image(outputs.path(final), pixels, pixel_type=pixel_type, colorspace=space,
+                    compression="zip" if pixel_type == "half" else None, metadata=meta)  # fmt: skip
+        written.append(final)
+    return written

@@ -1,0 +1,157 @@
+"""Environment projections (one registered entry per `projection` name) and the frames maps are read in.
+
+Every projection maps a unit direction of the map's canonical frame (right-handed, +Y up, as OIIO's
+lat-long) to image coordinates (face, s, t), s left to right and t top to bottom, and back:
+
+- latlong: s = 0.5 - atan2(x, z) / 2 pi, t = acos(y) / pi: the center looks along +Z, s = 0.25 along
+  +X, row 0 is the zenith (equal to OIIO's `environment()` lookups).
+- cube: six square faces +X -X +Y -Y +Z -Z with OpenGL's face table (as KTX2 and Vulkan): on +X,
+  s -> -z and t -> -y; -X: s -> +z, t -> -y; +Y: s -> +x, t -> +z; -Y: s -> +x, t -> -z;
+  +Z: s -> +x, t -> -y; -Z: s -> -x, t -> -y.
+- mirrorball: a chrome ball seen from +Z by an orthographic camera looking down -Z.
+- angular: Debevec's light probe: the distance from the center is the angle from -Z over pi.
+- dualparaboloid: two faces, z >= 0 and z < 0 (Heidrich & Seidel 1998).
+- octahedral: Cigolle et al. 2014 with the pole on +Y (the upper hemisphere is the inner diamond).
+- octahedral_equal_area: pbrt-v4's equal-area octahedral square (Clarberg 2008), pole on +Y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from texbake.envmap import _kernels as k
+from texbake.errors import ConfigError
+from texbake.registry import registrar
+
+
+@dataclass(frozen=True)
+class Projection:
+    """An environment projection.
+
+    Attributes
+    ----------
+    name : str
+    kernel : int
+        The compiled kernels' id of this projection (texbake.envmap._kernels).
+    faces : int
+        Images per map (6 for a cube, 2 for a dual paraboloid).
+    aspect : int
+        A face's width over its height (2 for lat-long).
+    """
+
+    name: str
+    kernel: int
+    faces: int = 1
+    aspect: int = 1
+    disc: bool = False
+    """Only a disc of the image holds directions (mirror ball, angular map)."""
+
+
+PROJECTIONS: dict[str, Projection] = {}
+projection = registrar(PROJECTIONS, lambda fn, **kw: Projection(fn.__name__, **kw))
+
+
+@projection("latlong", kernel=k.LATLONG, aspect=2)
+def latlong() -> None:
+    """Equirectangular: longitude across, latitude down."""
+
+
+@projection("cube", kernel=k.CUBE, faces=6)
+def cube() -> None:
+    """Six faces of a cube, OpenGL's face table."""
+
+
+@projection("mirrorball", kernel=k.MIRRORBALL, disc=True)
+def mirrorball() -> None:
+    """What a photograph of a chrome ball holds (sphere map)."""
+
+
+@projection("angular", kernel=k.ANGULAR, disc=True)
+def angular() -> None:
+    """Debevec's angular map (light probe)."""
+
+
+@projection("dualparaboloid", kernel=k.DUALPARABOLOID, faces=2)
+def dualparaboloid() -> None:
+    """Two paraboloid images, front (z >= 0) and back."""
+
+
+@projection("octahedral", kernel=k.OCTAHEDRAL)
+def octahedral() -> None:
+    """The sphere folded onto an octahedron, unfolded to a square."""
+
+
+@projection("octahedral_equal_area", kernel=k.EQUAL_AREA)
+def octahedral_equal_area() -> None:
+    """Equal-area octahedral square: every texel covers the same solid angle."""
+
+
+def get(name: str) -> Projection:
+    """The projection called `name`; a ConfigError naming the choices otherwise."""
+    try:
+        return PROJECTIONS[name]
+    except KeyError:
+        raise ConfigError(f"unknown projection '{name}' (choose from {', '.join(PROJECTIONS)})") from None
+
+
+def face_shape(proj: Projection, size: int) -> tuple[int, int, int]:
+    """(faces, height, width) of a map whose faces are `size` texels high."""
+    return proj.faces, size, size * proj.aspect
+
+
+# Frames: where a file's canonical frame sits in texbake's world ---------------------------------
+
+# Cube conventions: the matrix taking texbake's world directions (right-handed, +Y up, glTF's) to the
+# direction a `samplerCube` of that API is looked up with; faces always follow OpenGL's table.
+CONVENTIONS: dict[str, np.ndarray] = {
+    # OpenGL, Vulkan and KTX2: the world's directions as they are.
+    "opengl": np.eye(3),
+    # Right-handed viewers of glTF scenes (three.js's flipped cube maps): x mirrored, so a face reads
+    # unmirrored from inside a right-handed world.
+    "gltf": np.diag([-1.0, 1.0, 1.0]),
+    # Left-handed +Y-up APIs and engines (Direct3D, Unity): z flips between the handednesses.
+    "directx": np.diag([1.0, 1.0, -1.0]),
+    "unity": np.diag([1.0, 1.0, -1.0]),
+    # Unreal: left-handed, +Z up, X forward (glTF's +Z), Y right (glTF's -X), Z = glTF's +Y.
+    "unreal": np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+}
+
+# The map's pole: `y` (texbake's and OIIO's default) or `z` (maps made for a +Z-up world: the map's
+# row 0 is the world's +Z, its center looks along the world's -Y).
+UP_AXES: dict[str, np.ndarray] = {
+    "y": np.eye(3),
+    "z": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),
+}
+
+
+def frame(up: str = "y", rotation: float = 0.0, convention: str = "opengl") -> np.ndarray:
+    """(3, 3) matrix taking world directions to the map's canonical frame.
+
+    Parameters
+    ----------
+    up : the world axis of the map's pole, `y` or `z`.
+    rotation : degrees the map is turned about its pole (counterclockwise seen from above).
+    convention : cube-map convention (CONVENTIONS); `opengl` for other projections.
+    """
+    if up not in UP_AXES:
+        raise ConfigError(f"unknown up axis '{up}' (choose from {', '.join(UP_AXES)})")
+    if convention not in CONVENTIONS:
+        raise ConfigError(f"unknown convention '{convention}' (choose from {', '.join(CONVENTIONS)})")
+    a = np.radians(rotation)
+    turn = np.array([[np.cos(a), 0.0, -np.sin(a)], [0.0, 1.0, 0.0], [np.sin(a), 0.0, np.cos(a)]])
+    return CONVENTIONS[convention] @ turn @ UP_AXES[up]
+
+
+def to_image(proj: Projection, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Image coordinates of canonical unit directions (N, 3): face (N,) int, s (N,), t (N,)."""
+    return k.to_image_many(proj.kernel, np.ascontiguousarray(dirs, np.float64).reshape(-1, 3))
+
+
+def to_world(proj: Projection, face: np.ndarray, s: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical unit directions (N, 3) of image points, and (N,) whether each lies on the map."""
+    return k.to_direction_many(
+        proj.kernel, np.ascontiguousarray(face, np.int64), np.ascontiguousarray(s, np.float64),
+        np.ascontiguousarray(t, np.float64),
+    )  # fmt: skip

@@ -1,0 +1,178 @@
+"""Environment-map work as the CLI and job steps run it: read, convert, filter, write (whole or not at all).
+
+File names: the converted map goes to `output` (`{face}` for a cube's six faces or a dual paraboloid's
+two); filters add to its stem: `_irradiance` (a cosine-convolved map, same projection and layout),
+`_sh9.json` (the coefficients), `_ggx` (the GGX chain: one MIP-mapped EXR, cube faces in a strip unless
+a one-image layout is given; or, with `{level}` in `ggx_output`, one file set per level).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from texbake.envmap import filters
+from texbake.envmap.files import EnvSource, encoded, images_of, output_paths, read_envmap, write_envmap
+from texbake.envmap.image import EnvMap
+from texbake.envmap.projections import PROJECTIONS, frame, get
+from texbake.errors import ConfigError
+from texbake.io.atomic import OutputSet
+from texbake.io.images import write_image, write_mipmapped
+from texbake.process import raise_if_stopped
+
+FILTERS = ("irradiance", "ggx", "sh9")
+
+
+@dataclass(frozen=True)
+class EnvOutput:
+    """Where and how a map is written, and which filtered maps go beside it.
+
+    Attributes
+    ----------
+    output : file name (`{face}` for separate faces)
+    projection : target projection (projections.PROJECTIONS)
+    size : face height in texels (a lat-long's is half its width)
+    layout : cube layout in one image (files.CUBE_LAYOUTS) or `faces`
+    convention : cube convention (projections.CONVENTIONS)
+    filters : any of `irradiance`, `ggx`, `sh9`
+    """
+
+    output: str
+    projection: str = "cube"
+    size: int = 256
+    layout: str | None = None
+    convention: str = "opengl"
+    filters: tuple[str, ...] = ()
+    irradiance_size: int = 32
+    irradiance_method: str = "sh9"
+    samples: int = 1024
+    roughness_mapping: str = "linear"
+    ggx_output: str | None = None
+    clamp: float | None = None
+    sun_threshold: float | None = None
+
+
+def load(path: str, projection: str | None = None, layout: str | None = None, up: str = "y",
+         rotation: float = 0.0, convention: str = "opengl", colorspace: str | None = None,
+         ocio: str | None = None) -> EnvMap:  # fmt: skip
+    """An environment file placed in texbake's world (its pole on `up`, turned `rotation` degrees)."""
+    return read_envmap(EnvSource(path, projection, layout, colorspace), frame(up, rotation, convention), ocio)
+
+
+def _beside(path: str, suffix: str, ext: str | None = None) -> str:
+    p = Path(path)
+    return str(p.with_name(p.stem + suffix + (ext or p.suffix)))
+
+
+def _probe(spec: EnvOutput) -> EnvMap:
+    proj = get(spec.projection)
+    return EnvMap(proj.name, np.zeros((proj.faces, 1, proj.aspect, 1), np.float32))
+
+
+def _ggx_single_layout(spec: EnvOutput) -> str | None:
+    return (spec.layout if spec.layout not in (None, "faces") else "strip") if spec.projection == "cube" else None
+
+
+def _ggx_files(spec: EnvOutput) -> list[list[str]]:
+    """Per level, its files (all levels in one file: one list)."""
+    if spec.ggx_output is None:
+        return [[_beside(spec.output.replace("{face}", "").rstrip("_."), "_ggx", ".exr")]]
+    if "{level}" not in spec.ggx_output:
+        raise ConfigError(f"ggx_output '{spec.ggx_output}': name the levels with {{level}}")
+    levels = int(np.log2(spec.size)) + 1
+    return [output_paths(_probe(spec), spec.ggx_output.replace("{level}", str(lv)), spec.layout) for lv in range(levels)]
+
+
+def planned_files(spec: EnvOutput) -> list[str]:
+    """Every file `process` writes for `spec`, known before any work (validate's output checks use it)."""
+    probe = _probe(spec)
+    if spec.layout is not None and spec.projection != "cube":
+        raise ConfigError(f"layout '{spec.layout}' is for cube maps, not {spec.projection}")
+    files = list(output_paths(probe, spec.output, spec.layout))
+    for name in spec.filters:
+        if name not in FILTERS:
+            raise ConfigError(f"unknown filter '{name}' (choose from {', '.join(FILTERS)})")
+        if name == "sh9":
+            files.append(_beside(spec.output.replace("{face}", "").rstrip("_."), "_sh9", ".json"))
+        elif name == "irradiance":
+            files += output_paths(probe, _beside(spec.output, "_irradiance"), spec.layout)
+        else:
+            files += [f for level in _ggx_files(spec) for f in level]
+    return list(dict.fromkeys(files))
+
+
+def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None = None) -> dict[str, Any]:
+    """Convert `env` as `spec` says and apply its filters; returns a report (files, SH9, sun)."""
+    planned_files(spec)
+    report: dict[str, Any] = {"files": []}
+    if spec.sun_threshold is not None:
+        env, sun = filters.extract_sun(env, spec.sun_threshold)
+        report["sun"] = None if sun is None else sun.__dict__
+    if spec.clamp is not None:
+        env = filters.clamp(env, spec.clamp)
+    target = frame("y", 0.0, spec.convention)
+    report["files"] += write_envmap(env.convert(spec.projection, spec.size, target), spec.output, outputs, spec.layout, ocio)
+    for name in spec.filters:
+        raise_if_stopped()
+        if name == "sh9":
+            coefficients = filters.sh9(env)
+            report["sh9"] = coefficients.tolist()
+            path = _beside(spec.output.replace("{face}", "").rstrip("_."), "_sh9", ".json")
+            doc = {
+                "basis": "real spherical harmonics l <= 2 (Ramamoorthi & Hanrahan 2001 order: 00, 1-1, 10, 11, 2-2, 2-1, 20, 21, 22)",
+                "frame": "texbake world: right-handed, +Y up",
+                "radiance": coefficients.tolist(),
+                "irradiance": (coefficients * filters.COSINE_LOBE[:, None]).tolist(),
+            }  # fmt: skip
+            outputs.path(path).write_text(json.dumps(doc, indent=1) + "\n")
+            report["files"].append(path)
+        elif name == "irradiance":
+            irr = filters.irradiance_map(env, spec.projection, spec.irradiance_size, spec.irradiance_method, target)
+            report["files"] += write_envmap(irr, _beside(spec.output, "_irradiance"), outputs, spec.layout, ocio)
+        else:
+            report["files"] += _write_ggx(env, spec, target, outputs, ocio)
+    return report
+
+
+def _write_ggx(env: EnvMap, spec: EnvOutput, target: np.ndarray, outputs: OutputSet, ocio: str | None) -> list[str]:
+    chain = filters.ggx_chain(env.convert("cube", spec.size, target), spec.size, spec.samples, spec.roughness_mapping)
+    if spec.projection != "cube":
+        chain = [c.convert(spec.projection, max(spec.size >> i, 1), target) for i, c in enumerate(chain)]
+    files = _ggx_files(spec)
+    roughness = [filters.roughness_of(i, len(chain), spec.roughness_mapping) for i in range(len(chain))]
+    if spec.ggx_output is None:
+        layout = _ggx_single_layout(spec)
+        levels = [encoded(images_of(c, files[0][0], layout)[0][1], ".exr")[0] for c in chain]
+        meta = {"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness), "texbake:projection": spec.projection,
+                "texbake:layout": layout or "", "texbake:convention": spec.convention}  # fmt: skip
+        write_mipmapped(outputs.path(files[0][0]), levels, metadata=meta)
+        return files[0]
+    written = []
+    for i, c in enumerate(chain):
+        written += write_envmap(c, spec.ggx_output.replace("{level}", str(i)), outputs, spec.layout, ocio)
+    return written
+
+
+def write_lut(path: str, size: int, samples: int, outputs: OutputSet) -> str:
+    """The split-sum BRDF LUT (R scale, G bias, B 0) as data: EXR float, 16-bit PNG/TIFF."""
+    lut = filters.brdf_lut(size, samples)
+    rgb = np.concatenate([lut, np.zeros_like(lut[..., :1])], axis=2)
+    suffix = Path(path).suffix.lower()
+    pixel_type = "float" if suffix in (".exr", ".hdr") else "uint16" if suffix in (".png", ".tif", ".tiff") else "uint8"
+    write_image(outputs.path(path), rgb, pixel_type=pixel_type)
+    return path
+
+
+def describe(env: EnvMap) -> dict[str, Any]:
+    """What a map holds: projection, size, faces, channels, mean radiance and the brightest texel."""
+    src = env.cell_centered()
+    omega = src.solid_angles()
+    mean = (src.faces * omega[..., None]).reshape(-1, src.channels).sum(0) / omega.sum()
+    return {"projection": env.projection, "faces": len(env.faces), "size": env.size,
+            "width": int(env.faces.shape[2]), "channels": env.channels, "border_sampled": env.border,
+            "mean_radiance": [float(x) for x in mean], "max": float(src.faces.max()),
+            "projections": list(PROJECTIONS)}  # fmt: skip
