@@ -75,15 +75,28 @@ def envmap() -> None:
 @_input_options
 @click.option("-o", "--output", required=True, help="Output file; {face} for separate cube faces.")
 @click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube", help="Output projection.")
-@click.option("--size", type=click.IntRange(1, 16384), default=None,
-              help="Face height in texels (lat-long: half the width); default keeps the input's.")
+@click.option(
+    "--size",
+    type=click.IntRange(1, 16384),
+    default=None,
+    help="Face height in texels (lat-long: half the width); default keeps the input's.",
+)
 @click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Output cube layout (default: faces).")
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Output cube convention.")
 @click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None, help="Limit every channel to this.")
-@click.option("--sun-threshold", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Take texels brighter than this (luminance) out as a sun; its direction and irradiance are reported.")
-@click.option("--filter", "filters", multiple=True, type=click.Choice(["irradiance", "ggx", "sh9"]),
-              help="Also write filtered maps beside the output (repeat).")
+@click.option(
+    "--sun-threshold",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Take texels brighter than this (luminance) out as a sun; its direction and irradiance are reported.",
+)
+@click.option(
+    "--filter",
+    "filters",
+    multiple=True,
+    type=click.Choice(["irradiance", "ggx", "sh9"]),
+    help="Also write filtered maps beside the output (repeat).",
+)
 @click.option("--samples", type=click.IntRange(1, 65536), default=1024, help="GGX samples per texel.")
 @click.option("--irradiance-method", type=click.Choice(["sh9", "exact"]), default="sh9")
 @json_option
@@ -101,7 +114,7 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
     face = size or _default_size(env, to)
     spec = EnvOutput(output, to, face, layout if to == "cube" else None, convention, filters,
-                     samples=samples, irradiance_method=irradiance_method, clamp=clamp,
+                     ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp,
                      sun_threshold=sun_threshold)  # fmt: skip
     if layout not in (None, "faces") and to != "cube":
         raise click.BadParameter(f"'{layout}' lays out cube faces; --to is {to}", param_hint="--layout")
@@ -124,8 +137,12 @@ def _default_size(env: Any, to: str) -> int:
 @click.option("--size", type=click.IntRange(1, 4096), default=32)
 @click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None)
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
-@click.option("--method", type=click.Choice(["sh9", "exact"]), default="sh9",
-              help="sh9: from the nine coefficients; exact: brute-force cosine convolution.")
+@click.option(
+    "--method",
+    type=click.Choice(["sh9", "exact"]),
+    default="sh9",
+    help="sh9: from the nine coefficients; exact: brute-force cosine convolution.",
+)
 @json_option
 @quiet_option
 @threads_option
@@ -161,14 +178,26 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
 
 @envmap.command()
 @_input_options
-@click.option("-o", "--output", required=True,
-              help="A MIP-mapped .exr holding the chain, or a name with {level} (and {face}) for one file per level.")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    help="A MIP-mapped .exr holding the chain, or a name with {level} (and {face}) for one file per level.",
+)
 @click.option("--size", type=click.IntRange(1, 8192), default=256, help="Level 0's face size.")
 @click.option("--samples", type=click.IntRange(1, 65536), default=1024, help="Importance samples per texel.")
-@click.option("--roughness-mapping", type=click.Choice(["linear", "quadratic"]), default="linear",
-              help="Roughness of mip m of L: m / (L - 1), or its square.")
-@click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None,
-              help="Cube layout (one MIP-mapped file: default strip; per level: default faces).")
+@click.option(
+    "--roughness-mapping",
+    type=click.Choice(["linear", "quadratic"]),
+    default="linear",
+    help="Roughness of mip m of L: m / (L - 1), or its square.",
+)
+@click.option(
+    "--layout",
+    type=click.Choice(LAYOUT_NAMES),
+    default=None,
+    help="Cube layout (one MIP-mapped file: default strip; per level: default faces).",
+)
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
 @click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None)
 @json_option
@@ -195,7 +224,11 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     per_level = "{level}" in output
     levels = int(size).bit_length()
     if per_level:
-        names = [n for lv in range(levels) for n in output_paths(env.convert("cube", 1), output.replace("{level}", str(lv)), layout)]
+        names = [
+            n
+            for lv in range(levels)
+            for n in output_paths(env.convert("cube", 1), output.replace("{level}", str(lv)), layout)
+        ]
     else:
         names = [output]
         if not output.lower().endswith(".exr"):
@@ -207,7 +240,11 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
     with OutputSet() as outputs:
         if per_level:
-            files = [f for i, c in enumerate(chain) for f in write_envmap(c, output.replace("{level}", str(i)), outputs, layout)]
+            files = [
+                f
+                for i, c in enumerate(chain)
+                for f in write_envmap(c, output.replace("{level}", str(i)), outputs, layout)
+            ]
         else:
             one = layout if layout not in (None, "faces") else "strip"
             write_mipmapped(outputs.path(output), [encoded(images_of(c, output, one)[0][1], ".exr")[0] for c in chain],

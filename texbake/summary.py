@@ -50,6 +50,8 @@ class JobSummary:
     version: str
     resolution: tuple[int, int]
     meshes: list[MeshSummary] = field(default_factory=list)
+    environments: list[dict[str, Any]] = field(default_factory=list)
+    """Per environment step and probe: its key, files, and SH9 coefficients or sun when made."""
     warnings: list[str] = field(default_factory=list)
     seconds: float = 0.0
 

@@ -38,13 +38,23 @@ def radiance(d: np.ndarray) -> np.ndarray:
 
 
 def main() -> None:
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 and not sys.argv[1].startswith("--") else Path(__file__).with_name("sky.exr")
+    out = (
+        Path(sys.argv[1])
+        if len(sys.argv) > 1 and not sys.argv[1].startswith("--")
+        else Path(__file__).with_name("sky.exr")
+    )
     size = int(sys.argv[sys.argv.index("--size") + 1]) if "--size" in sys.argv else 1024
     # 2 x 2 samples per texel, so the sun's disc is antialiased.
     env = from_function("latlong", size * 2, radiance).convert("latlong", size)
     with OutputSet() as outputs:
-        write_image(outputs.path(out), env.faces[0], pixel_type="float", compression="zip", colorspace="lin_rec709",
-                    metadata={"texbake:projection": "latlong"})
+        write_image(
+            outputs.path(out),
+            env.faces[0],
+            pixel_type="float",
+            compression="zip",
+            colorspace="lin_rec709",
+            metadata={"texbake:projection": "latlong"},
+        )
     print(out)
 
 

@@ -153,24 +153,65 @@ def bake_lightmap(
         Per texel, the geometric normal on the shading normal's side (ray offsets).
     lights : list of config lights
     """
-    # Lights with a sampler are sampled directly; skies are the environment rays miss into (HDR ones too).
+    direct, skies = scene_lights(lights, base_dir, working, ocio)
+    irradiance, backface = trace_irradiance(
+        surface.position, surface.normal, offset_normals, surface.linear_index, scene, shading, direct, skies,
+        samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed,
+    )  # fmt: skip
+    return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold)
+
+
+def scene_lights(lights: list, base_dir: Path, working: str, ocio: str | None) -> tuple[list, list[Sky]]:
+    """(lights sampled directly, skies) of config lights: lights with a sampler and HDR skies are sampled
+    directly; every sky is what rays miss into."""
     records = [light_record(lt) for lt in lights]
     nee = [DirectLight(lt) for lt in records if lt.type in LIGHT_SAMPLERS]
     skies = [Sky(lt, base_dir, working, ocio) for lt in records if lt.type == "sky"]
-    direct: list[DirectLight | Sky] = [*nee, *(s for s in skies if s.sampled_directly)]
+    return [*nee, *(s for s in skies if s.sampled_directly)], skies
+
+
+def trace_irradiance(
+    position: np.ndarray,
+    normal: np.ndarray,
+    offset_normals: np.ndarray,
+    linear_index: np.ndarray,
+    scene: RayScene,
+    shading: SceneShading,
+    direct: list,
+    skies: list[Sky],
+    *,
+    samples: int,
+    bounces: int,
+    russian_roulette: int,
+    seed: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Irradiance at points by path tracing, and the share of first rays that hit back faces.
+
+    Parameters
+    ----------
+    position, normal, offset_normals : (N, 3) world points, shading normals, geometric normals on the
+        shading normal's side
+    linear_index : (N,) int
+        A distinct index per point: its paths' random numbers derive from (seed, index, sample).
+
+    Returns
+    -------
+    irradiance : (N, 3) float32
+    backface : (N,) float, in [0, 1]
+    """
     # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light.
     dims_per_bounce = 4 + 2 * len(direct)
-    n_tex = len(surface)
+    n_tex = len(position)
     irradiance = np.zeros((n_tex, 3), np.float32)
-    valid = np.ones(n_tex, bool)
+    backface_share = np.zeros(n_tex)
     per_batch = max(1, PATHS_PER_BATCH // samples)
     far = np.float32(3e37)
     for start in range(0, n_tex, per_batch):
-        part = surface[start : start + per_batch]
-        keys = path_keys(seed, part.linear_index, samples)
-        x = np.repeat(part.position.astype(np.float64), samples, axis=0)
-        n = np.repeat(part.normal.astype(np.float64), samples, axis=0)
-        ng = np.repeat(offset_normals[start : start + per_batch].astype(np.float64), samples, axis=0)
+        stop = min(start + per_batch, n_tex)
+        keys = path_keys(seed, linear_index[start:stop], samples)
+        x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
+        n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
+        ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
         total = np.zeros((len(keys), 3))
         beta = np.ones((len(keys), 3))
         backface = np.zeros(len(keys), bool)
@@ -222,6 +263,6 @@ def bake_lightmap(
                 beta[nxt[keep]] /= q[keep, None]
             x[nxt], n[nxt], ng[nxt] = hp, hn, hng
             alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]
-        irradiance[start : start + len(part)] = total.reshape(-1, samples, 3).mean(axis=1)
-        valid[start : start + len(part)] = backface.reshape(-1, samples).mean(axis=1) <= leak_threshold
-    return LightmapResult(irradiance=irradiance, valid=valid)
+        irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
+        backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
+    return irradiance, backface_share

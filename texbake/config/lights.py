@@ -13,6 +13,7 @@ from typing import Annotated, Literal, Union
 from pydantic import Field, model_validator
 
 from texbake.config.base import Direction, StrictModel
+from texbake.config.envmaps import LayoutName, ProjectionName
 
 Color = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
@@ -137,7 +138,16 @@ class SkyLight(StrictModel):
     """Radiance below the horizon (default: the horizon's, or the constant color)."""
 
     image: str | None = None
-    """HDR latitude-longitude image (EXR/HDR), importance-sampled; overrides the colors."""
+    """HDR environment image (EXR/HDR) in any projection, importance-sampled; overrides the colors."""
+
+    projection: ProjectionName | None = None
+    """The image's projection (default: from its metadata or aspect ratio, as `texbake envmap` reads it)."""
+
+    layout: LayoutName | None = None
+    """Cube layout of a one-image cube (default: from the aspect ratio)."""
+
+    colorspace: str | None = None
+    """Color space of the image (default: linear for float files)."""
 
     strength: float = Field(default=1.0, ge=0)
     """Multiplies the sky's radiance."""
@@ -146,7 +156,8 @@ class SkyLight(StrictModel):
     """The zenith direction."""
 
     rotation: float = 0.0
-    """Turns the image about `up`, degrees."""
+    """Turns the image about `up`, degrees: a direction d reads the unturned image at d turned by
+    +rotation about `up` (right-hand rule)."""
 
 
 Light = Annotated[Union[PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight], Field(discriminator="type")]

@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
 from texbake.config.base import Direction, Seed, StrictModel
+from texbake.config.envmaps import EnvmapStep, ProbeSpec
 from texbake.config.lights import Light
 from texbake.config.textures import TextureNode, Value
 from texbake.rotation import euler_xyz
@@ -687,8 +688,14 @@ class BakeSpec(StrictModel):
     """Samples per texel along each axis (anti-aliasing): the bake runs at this many times the
     resolution and is averaged down, weighted by coverage."""
 
-    maps: list[MapSpec] = Field(min_length=1)
+    maps: list[MapSpec] = []
     """The maps to bake for every mesh."""
+
+    envmaps: list[EnvmapStep] = []
+    """Environment map files converted to other projections and filtered (irradiance, GGX, SH9)."""
+
+    probes: list[ProbeSpec] = []
+    """Environment probes ray-traced from points of the scene."""
 
     mesh_output: str | None = "{mesh}_baked"
     """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""
@@ -699,6 +706,12 @@ class BakeSpec(StrictModel):
     second_uv_set: bool = False
     """Keep the mesh's own UVs as the output GLB's TEXCOORD_0 and write the bake layout as TEXCOORD_1
     (light-map UVs, as engines expect); the albedo then uses the second set. OBJ holds one set: the bake's."""
+
+    @model_validator(mode="after")
+    def _something_to_bake(self) -> BakeSpec:
+        if not (self.maps or self.envmaps or self.probes):
+            raise ValueError("nothing to bake: list maps, envmaps or probes")
+        return self
 
 
 class ColorSpec(StrictModel):

@@ -542,7 +542,9 @@ def ggx_filter(buf: np.ndarray, offsets: np.ndarray, sizes: np.ndarray, size: in
             total = 0.0
             for q in range(samples.shape[0]):
                 lx, ly, lz, wgt, lod = samples[q, 0], samples[q, 1], samples[q, 2], samples[q, 3], samples[q, 4]
-                face, s, t = _cube_from(lx * tx + ly * bx + lz * nx, lx * ty + ly * by + lz * ny, lx * tz + ly * bz + lz * nz)
+                face, s, t = _cube_from(
+                    lx * tx + ly * bx + lz * nx, lx * ty + ly * by + lz * ny, lx * tz + ly * bz + lz * nz
+                )
                 lod = min(lod, float(top))
                 l0 = int(lod)
                 fl = lod - l0

@@ -133,7 +133,9 @@ def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | 
     if proj.name == "cube":
         layout = source.layout or layout or _detect(w, h, metadata, path)[1]
         if layout not in CUBE_LAYOUTS:
-            raise ConfigError(f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})")
+            raise ConfigError(
+                f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})"
+            )
         return EnvMap("cube", unpack_cube(image, layout, path), frame)
     if proj.name == "dualparaboloid":
         if w != 2 * h:
@@ -143,6 +145,46 @@ def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | 
         raise ConfigError(f"{path}: a {proj.name} map is {proj.aspect}:1, this image is {w}x{h}")
     border = proj.name == "latlong" and str(metadata.get("oiio:sampleborder", "0")) == "1"
     return EnvMap(proj.name, image[None].copy(), frame, border=border)
+
+
+def check_source(source: EnvSource) -> None:
+    """Refuse, from the files' headers only, what `read_envmap` would refuse."""
+    from texbake.io.images import read_info
+
+    proj = get(source.projection) if source.projection else None
+    if "{face}" in source.path:
+        names = PARABOLOID_NAMES if proj is not None and proj.name == "dualparaboloid" else FACE_NAMES
+        sizes = set()
+        for p in _face_paths(source.path, names):
+            if not p.is_file():
+                raise InputError(f"{p}: no such environment map")
+            info = read_info(p)
+            sizes.add((info.width, info.height))
+        if len(sizes) != 1 or any(w != h for w, h in sizes):
+            raise InputError(f"{source.path}: the {len(names)} face images must be square and of one size")
+        return
+    path = Path(source.path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such environment map")
+    info = read_info(path)
+    w, h = info.width, info.height
+    if proj is None:
+        name, layout = _detect(w, h, info.metadata, path)
+        proj = PROJECTIONS[name]
+    if proj.name == "cube":
+        layout = source.layout or _detect(w, h, info.metadata, path)[1]
+        if layout not in CUBE_LAYOUTS:
+            raise ConfigError(
+                f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})"
+            )
+        (cols, rows), _ = CUBE_LAYOUTS[layout]
+        if w * rows != h * cols or w % cols:
+            raise ConfigError(f"{path}: a {w}x{h} image is no {layout} layout ({cols}:{rows} of square faces)")
+    elif proj.name == "dualparaboloid":
+        if w != 2 * h:
+            raise ConfigError(f"{path}: a dual paraboloid in one image is 2:1 (front left, back right), not {w}x{h}")
+    elif w != h * proj.aspect:
+        raise ConfigError(f"{path}: a {proj.name} map is {proj.aspect}:1, this image is {w}x{h}")
 
 
 def encoded(pixels: np.ndarray, suffix: str, ocio: str | None = None) -> tuple[np.ndarray, str, str]:

@@ -16,14 +16,18 @@ from texbake.envmap import _kernels as k
 from texbake.envmap.image import EnvMap, from_function
 
 # Ramamoorthi & Hanrahan 2001: the clamped cosine's zonal coefficients A_l.
-COSINE_LOBE = np.array([np.pi, 2 * np.pi / 3, 2 * np.pi / 3, 2 * np.pi / 3, np.pi / 4, np.pi / 4, np.pi / 4, np.pi / 4, np.pi / 4])
+COSINE_LOBE = np.array(
+    [np.pi, 2 * np.pi / 3, 2 * np.pi / 3, 2 * np.pi / 3, np.pi / 4, np.pi / 4, np.pi / 4, np.pi / 4, np.pi / 4]
+)
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 def sh9(env: EnvMap) -> np.ndarray:
     """(9, C) SH coefficients of the map's radiance in world directions (basis: _kernels.sh9_basis)."""
     src = env.cell_centered()
-    return k.sh9_project(src.proj.kernel, np.ascontiguousarray(src.faces, np.float32), np.ascontiguousarray(src.frame.T))
+    return k.sh9_project(
+        src.proj.kernel, np.ascontiguousarray(src.faces, np.float32), np.ascontiguousarray(src.frame.T)
+    )
 
 
 def sh9_basis(dirs: np.ndarray) -> np.ndarray:

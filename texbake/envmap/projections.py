@@ -118,30 +118,40 @@ CONVENTIONS: dict[str, np.ndarray] = {
     "unreal": np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
 }
 
-# The map's pole: `y` (texbake's and OIIO's default) or `z` (maps made for a +Z-up world: the map's
-# row 0 is the world's +Z, its center looks along the world's -Y).
-UP_AXES: dict[str, np.ndarray] = {
-    "y": np.eye(3),
-    "z": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),
-}
+# The map's pole by name: `y` (texbake's and OIIO's default) or `z` (maps made for a +Z-up world).
+UP_AXES: dict[str, tuple[float, float, float]] = {"y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
-def frame(up: str = "y", rotation: float = 0.0, convention: str = "opengl") -> np.ndarray:
+def pole_frame(up: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+    """(3, 3) the smallest rotation taking the unit direction `up` to +Y (identity for +Y; a half turn
+    about +X for -Y)."""
+    u = np.asarray(up, np.float64) / np.linalg.norm(up)
+    y = np.array([0.0, 1.0, 0.0])
+    c = float(u @ y)
+    if c < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    v = np.cross(u, y)
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+def frame(up: str | tuple[float, float, float] = "y", rotation: float = 0.0, convention: str = "opengl") -> np.ndarray:
     """(3, 3) matrix taking world directions to the map's canonical frame.
 
     Parameters
     ----------
-    up : the world axis of the map's pole, `y` or `z`.
-    rotation : degrees the map is turned about its pole (counterclockwise seen from above).
-    convention : cube-map convention (CONVENTIONS); `opengl` for other projections.
+    up : the world direction of the map's pole: `y`, `z` or a vector (pole_frame).
+    rotation : degrees the map is turned about its pole: a direction d reads the unturned map at d
+        turned by +rotation about `up` (right-hand rule).
+    convention : cube-map convention (CONVENTIONS).
     """
-    if up not in UP_AXES:
+    if isinstance(up, str) and up not in UP_AXES:
         raise ConfigError(f"unknown up axis '{up}' (choose from {', '.join(UP_AXES)})")
     if convention not in CONVENTIONS:
         raise ConfigError(f"unknown convention '{convention}' (choose from {', '.join(CONVENTIONS)})")
     a = np.radians(rotation)
-    turn = np.array([[np.cos(a), 0.0, -np.sin(a)], [0.0, 1.0, 0.0], [np.sin(a), 0.0, np.cos(a)]])
-    return CONVENTIONS[convention] @ turn @ UP_AXES[up]
+    turn = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    return CONVENTIONS[convention] @ turn @ pole_frame(UP_AXES[up] if isinstance(up, str) else up)
 
 
 def to_image(proj: Projection, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

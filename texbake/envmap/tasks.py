@@ -49,7 +49,7 @@ class EnvOutput:
     filters: tuple[str, ...] = ()
     irradiance_size: int = 32
     irradiance_method: str = "sh9"
-    samples: int = 1024
+    ggx_samples: int = 1024
     roughness_mapping: str = "linear"
     ggx_output: str | None = None
     clamp: float | None = None
@@ -84,7 +84,9 @@ def _ggx_files(spec: EnvOutput) -> list[list[str]]:
     if "{level}" not in spec.ggx_output:
         raise ConfigError(f"ggx_output '{spec.ggx_output}': name the levels with {{level}}")
     levels = int(np.log2(spec.size)) + 1
-    return [output_paths(_probe(spec), spec.ggx_output.replace("{level}", str(lv)), spec.layout) for lv in range(levels)]
+    return [
+        output_paths(_probe(spec), spec.ggx_output.replace("{level}", str(lv)), spec.layout) for lv in range(levels)
+    ]
 
 
 def planned_files(spec: EnvOutput) -> list[str]:
@@ -115,7 +117,9 @@ def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None =
     if spec.clamp is not None:
         env = filters.clamp(env, spec.clamp)
     target = frame("y", 0.0, spec.convention)
-    report["files"] += write_envmap(env.convert(spec.projection, spec.size, target), spec.output, outputs, spec.layout, ocio)
+    report["files"] += write_envmap(
+        env.convert(spec.projection, spec.size, target), spec.output, outputs, spec.layout, ocio
+    )
     for name in spec.filters:
         raise_if_stopped()
         if name == "sh9":
@@ -139,7 +143,9 @@ def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None =
 
 
 def _write_ggx(env: EnvMap, spec: EnvOutput, target: np.ndarray, outputs: OutputSet, ocio: str | None) -> list[str]:
-    chain = filters.ggx_chain(env.convert("cube", spec.size, target), spec.size, spec.samples, spec.roughness_mapping)
+    chain = filters.ggx_chain(
+        env.convert("cube", spec.size, target), spec.size, spec.ggx_samples, spec.roughness_mapping
+    )
     if spec.projection != "cube":
         chain = [c.convert(spec.projection, max(spec.size >> i, 1), target) for i, c in enumerate(chain)]
     files = _ggx_files(spec)

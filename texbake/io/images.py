@@ -179,8 +179,14 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
                     metadata: dict[str, str] | None = None, tile: int = 64) -> None:  # fmt: skip
     """Write a tiled, MIP-mapped file (OpenEXR) with the given levels, finest first, each half the last.
 
-    levels : list of (H, W, C) float arrays, row 0 at the top
+    levels : list of (H, W, C) float arrays, row 0 at the top. OpenEXR's chain halves (rounding down)
+        while both sides exceed 1; levels missing at its end are 2x2 box averages of the last given.
     """
+    levels = list(levels)
+    while levels[-1].shape[0] > 1 and levels[-1].shape[1] > 1:
+        last = levels[-1]
+        h, w = last.shape[0] // 2, last.shape[1] // 2
+        levels.append(last[: 2 * h, : 2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3)))
     oiio = _oiio()
     p = Path(path)
     out = oiio.ImageOutput.create(str(p))
@@ -194,7 +200,7 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         spec.channelnames = channel_names(channels)
         spec.tile_width = spec.tile_height = tile
         spec.attribute("compression", "zip")
-        spec.attribute("openexr:levelmode", 1)
+        spec.attribute("textureformat", "Plain Texture")  # OIIO's EXR writer makes MIP levels only for textures
         spec.attribute("openexr:roundingmode", 0)
         spec.attribute("DateTime", "")
         for key, value in (metadata or {}).items():
@@ -206,7 +212,17 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
             raise JobError(f"{p}: cannot write MIP level {i}: {msg}")
     if not out.close():
         raise JobError(f"{p}: cannot write image: {out.geterror()}")
-    _verify_written(p, levels[0].shape[0])
+    # Whole when its last level reads back (OpenEXR writes levels in order).
+    inp = oiio.ImageInput.open(str(p))
+    whole = (
+        inp is not None and inp.seek_subimage(0, len(levels) - 1) and inp.read_image(0, 0, 0, -1, "float") is not None
+    )
+    if inp is not None:
+        inp.geterror()
+        inp.close()
+    oiio.geterror()
+    if not whole:
+        raise JobError(f"{p}: cannot write image: the file came out truncated (disk full or file size limit?)")
 
 
 # The last 12 bytes of every whole PNG: the IEND chunk.

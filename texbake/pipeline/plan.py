@@ -90,6 +90,10 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
                 for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_base_color)):
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
                     planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
+    from texbake.pipeline.environments import planned as environment_outputs
+
+    for path_text, loc in environment_outputs(job, root):
+        planned.append(PlannedOutput(_resolved(path_text), loc, "-", "envmap"))
     return planned
 
 
@@ -127,6 +131,9 @@ def input_files(job: LoadedJob) -> list[tuple[Path, Loc, str]]:
             add(getattr(m, key, None), ("bake", "maps", i, key), "mesh")
         add(getattr(m, "source_texture", None), ("bake", "maps", i, "source_texture"), "image")
     add(spec.color.config, ("color", "config"), "ocio")
+    from texbake.pipeline.environments import input_paths
+
+    found.extend((_resolved(p), loc, "envmap") for p, loc in input_paths(job))
     return found
 
 
@@ -224,6 +231,18 @@ def _folder_problem(folder: Path) -> str | None:
     return None
 
 
+def _check_envmap(job: LoadedJob, i: int) -> None:
+    """An envmap step's input opens as the environment map it says it is (headers only)."""
+    from texbake.envmap.files import EnvSource, check_source
+
+    src = job.spec.bake.envmaps[i].input
+    try:
+        check_source(EnvSource(str(job.base_dir / src.path), src.projection, src.layout))
+    except ConfigError as exc:
+        loc = ("bake", "envmaps", i, "input")
+        raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: {exc}") from None
+
+
 def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     """Open what the job reads, as `bake` will: meshes (parsed), images (headers), the OCIO config and
     every color space named, and (with `meshes`) a mesh's own UVs where the layout is `existing`.
@@ -259,6 +278,10 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     for i, m in enumerate(spec.bake.maps):
         if declared := m.declared_colorspace():
             named.append((declared, ("bake", "maps", i, "colorspace")))
+    for i, step in enumerate(spec.bake.envmaps):
+        if step.input.colorspace:
+            named.append((step.input.colorspace, ("bake", "envmaps", i, "input", "colorspace")))
+        _check_envmap(job, i)
     for value, loc in named:
         problem = colorspace_problem(value, spec.color.config)
         if problem:

@@ -171,7 +171,7 @@ def run_job(
             meshes.append(_load(mesh_spec, job))
     scene_seconds: dict[str, float] = {}
     scene = shading = None
-    if any(MAP_KINDS[m.type].needs_rays for m in spec.bake.maps):
+    if spec.bake.probes or any(MAP_KINDS[m.type].needs_rays for m in spec.bake.maps):
         from texbake.bake.lightmap import SceneShading, ShadedMesh
         from texbake.raytrace.scene import RayScene
 
@@ -183,7 +183,7 @@ def run_job(
     try:
         with OutputSet() as outputs:
             for mesh_spec, mesh, seconds in zip(spec.meshes, meshes, mesh_seconds):
-                if mesh_spec.shadow_only:
+                if mesh_spec.shadow_only or not spec.bake.maps:
                     continue
                 seconds.update(scene_seconds)  # the shared scene is reported with the first mesh baked
                 scene_seconds = {}
@@ -192,6 +192,12 @@ def run_job(
                         mesh_spec, mesh, scene, shading, job, planned, outputs, summary.warnings, progress, seconds
                     )
                 )
+            if spec.bake.envmaps or spec.bake.probes:
+                from texbake.pipeline.environments import run_environments
+
+                if progress is not None:
+                    progress("scene", "environments")
+                summary.environments = run_environments(job, out_dir or job.base_dir, scene, shading, outputs)
     finally:
         if scene is not None:
             scene.close()

@@ -119,6 +119,9 @@ class SkyLight:
     strength: float = 1.0
     up: Vec = (0.0, 1.0, 0.0)
     rotation: float = 0.0
+    projection: str | None = None
+    layout: str | None = None
+    colorspace: str | None = None
     type: str = "sky"
 
 
@@ -247,21 +250,31 @@ def _area_sample(
 class Sky:
     """A sky light: radiance by direction, and importance sampling for HDR images.
 
-    Lat-long convention: with `up` as the pole, v = 1 - theta / pi (row 0 is
-    the zenith), u = phi / (2 pi) with phi measured about `up` from the
-    frame's x axis toward its y axis, plus `rotation`.
+    An image is any environment projection (texbake.envmap), placed with its pole on `up` and turned
+    `rotation` degrees about it; lat-long images follow OIIO's convention. Importance sampling runs
+    on a lat-long of the image (the image itself when it is one) by luminance x sin(theta).
     """
 
     def __init__(self, spec: SkyLight, base_dir: Path = Path("."), working: str = "lin_rec709",
                  ocio: str | None = None) -> None:  # fmt: skip
         self.spec = spec
         self.up = _unit(spec.up)
-        self.tangent, self.bitangent = orthonormal_frame(self.up)
-        self.image = None
+        self.env = None
         if spec.image is not None:
-            from texbake.textures.image import load_texture_image
+            from texbake.envmap.projections import frame
+            from texbake.envmap.tasks import load
 
-            self.image = load_texture_image(base_dir / spec.image, None, working, ocio)[..., :3].astype(np.float64)
+            layout = None if spec.layout == "faces" else spec.layout
+            env = load(str(base_dir / spec.image), spec.projection, layout, "y", 0.0, "opengl", spec.colorspace, ocio)
+            env = replace_frame(env, frame(tuple(self.up), spec.rotation))
+            self.env = env
+            latlong = (
+                env.cell_centered() if env.projection == "latlong" else env.convert("latlong", max(2 * env.size, 32))
+            )
+            self.image = latlong.faces[0][..., :3].astype(np.float64)
+            if self.image.shape[2] < 3:
+                self.image = np.repeat(self.image[..., :1], 3, axis=2)
+            self.latlong = latlong
             h, w, _ = self.image.shape
             theta = (np.arange(h) + 0.5) / h * np.pi
             lum = self.image @ np.array([0.2126, 0.7152, 0.0722])
@@ -270,27 +283,19 @@ class Sky:
             self.row_cdf /= self.row_cdf[-1]
             self.col_cdf = np.cumsum(weight, axis=1)
             self.col_cdf /= self.col_cdf[:, -1:]
-            self.pdf_uv = weight / weight.sum() * (w * h)  # density over the unit (u, v) square
+            self.pdf_uv = weight / weight.sum() * (w * h)  # density over the unit (s, t) square
 
     @property
     def sampled_directly(self) -> bool:
         """HDR images are light-sampled; constant and gradient skies are found by bounce rays."""
-        return self.image is not None
-
-    def _local(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        cos_t = np.clip(d @ self.up, -1.0, 1.0)
-        phi = np.arctan2(d @ self.bitangent, d @ self.tangent) + np.radians(self.spec.rotation)
-        return np.arccos(cos_t), np.mod(phi, 2 * np.pi)
+        return self.env is not None
 
     def radiance(self, d: np.ndarray) -> np.ndarray:
         """(N, 3) radiance arriving from unit directions d (N, 3)."""
         s = self.spec
-        if self.image is not None:
-            h, w, _ = self.image.shape
-            theta, phi = self._local(d)
-            row = np.clip((theta / np.pi * h).astype(np.int64), 0, h - 1)
-            col = np.clip((phi / (2 * np.pi) * w).astype(np.int64), 0, w - 1)
-            return self.image[row, col] * s.strength
+        if self.env is not None:
+            values = self.env.lookup(d).astype(np.float64)
+            return (values if values.shape[1] >= 3 else np.repeat(values[:, :1], 3, axis=1))[:, :3] * s.strength
         zenith = np.asarray(s.color, np.float64)
         if s.horizon is None and s.ground is None:
             return np.broadcast_to(zenith * s.strength, (len(d), 3)).copy()
@@ -302,7 +307,9 @@ class Sky:
 
     def sample(self, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> LightSample:
         """Importance-sample the image by luminance x sin(theta); E = L cos / pdf."""
-        assert self.image is not None
+        from texbake.envmap.projections import PROJECTIONS, to_world
+
+        assert self.env is not None
         h, w, _ = self.image.shape
         row = np.minimum(np.searchsorted(self.row_cdf, u[:, 0], side="right"), h - 1)
         col = _search_rows(self.col_cdf, row, u[:, 1])
@@ -311,17 +318,21 @@ class Sky:
         fr = np.clip((u[:, 0] - lo_r) / np.maximum(self.row_cdf[row] - lo_r, 1e-300), 0, 1)
         lo_c = np.where(col > 0, self.col_cdf[row, col - 1], 0.0)
         fc = np.clip((u[:, 1] - lo_c) / np.maximum(self.col_cdf[row, col] - lo_c, 1e-300), 0, 1)
-        uu = (col + fc) / w
-        vv = 1.0 - (row + fr) / h
-        theta = (1.0 - vv) * np.pi
-        phi = uu * 2 * np.pi - np.radians(self.spec.rotation)
-        sin_t = np.sin(theta)
-        wi = (sin_t * np.cos(phi))[:, None] * self.tangent + (sin_t * np.sin(phi))[:, None] * self.bitangent
-        wi += np.cos(theta)[:, None] * self.up
+        t = (row + fr) / h
+        canonical, _ = to_world(PROJECTIONS["latlong"], np.zeros(len(u), np.int64), (col + fc) / w, t)
+        wi = canonical @ self.latlong.frame  # canonical -> world
+        sin_t = np.sin(t * np.pi)
         pdf = self.pdf_uv[row, col] / (2 * np.pi**2 * np.maximum(sin_t, 1e-12))
         cos_x = np.maximum((n * wi).sum(axis=1), 0.0)
         e = self.image[row, col] * self.spec.strength * (cos_x / pdf)[:, None]
         return LightSample(wi, np.full(len(x), np.inf), e)
+
+
+def replace_frame(env: Any, world_to_map: np.ndarray) -> Any:
+    """The same map placed in the world by another frame (the file's own placement replaced)."""
+    from dataclasses import replace
+
+    return replace(env, frame=world_to_map)
 
 
 def _search_rows(cdf: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -1,0 +1,83 @@
+"""The job's environment stages: `bake.envmaps` (files converted and filtered) and `bake.probes`
+(environment maps ray-traced from the scene), planned before work and run after the maps."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from texbake.config.envmaps import EnvOutputSpec
+from texbake.config.loader import LoadedJob, Loc
+from texbake.envmap.tasks import EnvOutput, load, planned_files, process
+from texbake.errors import ConfigError
+from texbake.io.atomic import OutputSet
+from texbake.process import raise_if_stopped
+
+_FIELDS = {f.name for f in dataclasses.fields(EnvOutput)}
+
+
+def env_output(spec: EnvOutputSpec, root: Path) -> EnvOutput:
+    """The envmap engine's record of a config output (paths made absolute under `root`)."""
+    values = {k: v for k, v in spec.model_dump().items() if k in _FIELDS}
+    values["filters"] = tuple(values["filters"])
+    values["output"] = str(root / spec.output)
+    if spec.ggx_output is not None:
+        values["ggx_output"] = str(root / spec.ggx_output)
+    return EnvOutput(**values)
+
+
+def steps(job: LoadedJob) -> list[tuple[Loc, EnvOutputSpec]]:
+    """(config key, spec) of every envmap step and probe, in the order they run."""
+    bake = job.spec.bake
+    return [(("bake", "envmaps", i), s) for i, s in enumerate(bake.envmaps)] + [
+        (("bake", "probes", i), s) for i, s in enumerate(bake.probes)
+    ]
+
+
+def planned(job: LoadedJob, root: Path) -> list[tuple[str, Loc]]:
+    """(path, config key) of every file the environment stages write."""
+    out = []
+    for loc, spec in steps(job):
+        try:
+            files = planned_files(env_output(spec, root))
+        except ConfigError as exc:
+            raise ConfigError(f"{job.where((*loc, 'output'))}: {exc}") from None
+        out += [(f, (*loc, "output")) for f in files]
+    return out
+
+
+def input_paths(job: LoadedJob) -> list[tuple[str, Loc]]:
+    """(path, config key) of every file the envmap steps read (`{face}` expanded)."""
+    found: list[tuple[str, Loc]] = []
+    for i, step in enumerate(job.spec.bake.envmaps):
+        path = str(job.base_dir / step.input.path)
+        names = ("front", "back") if step.input.projection == "dualparaboloid" else ("px", "nx", "py", "ny", "pz", "nz")
+        for p in [path.replace("{face}", n) for n in names] if "{face}" in path else [path]:
+            found.append((p, ("bake", "envmaps", i, "input", "path")))
+    return found
+
+
+def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outputs: OutputSet) -> list[dict[str, Any]]:
+    """Run every envmap step and probe into `outputs`; a report per step."""
+    spec = job.spec
+    reports = []
+    for i, step in enumerate(spec.bake.envmaps):
+        raise_if_stopped()
+        src = step.input
+        env = load(str(job.base_dir / src.path), src.projection, None if src.layout == "faces" else src.layout, src.up,
+                   src.rotation, src.convention, src.colorspace, spec.color.config)  # fmt: skip
+        reports.append(
+            {"step": f"bake.envmaps[{i}]", **process(env, env_output(step, root), outputs, spec.color.config)}
+        )
+    if spec.bake.probes:
+        from texbake.bake.probes import bake_probe
+
+        for i, probe in enumerate(spec.bake.probes):
+            raise_if_stopped()
+            env = bake_probe(probe, scene, shading, list(spec.lights), job.base_dir, spec.color.working_space,
+                             spec.color.config)  # fmt: skip
+            reports.append(
+                {"step": f"bake.probes[{i}]", **process(env, env_output(probe, root), outputs, spec.color.config)}
+            )
+    return reports
