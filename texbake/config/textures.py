@@ -15,7 +15,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field
 
-from texbake.config.base import Seed, StrictModel
+from texbake.config.base import Direction, Seed, StrictModel
+from texbake.config.envmaps import EnvSourceSpec
 
 Color = tuple[float, float, float]
 Vector = Union[float, tuple[float, float], tuple[float, float, float]]
@@ -477,10 +478,28 @@ class Image(NodeBase):
     """Most probes along the footprint's long axis (anisotropic mode)."""
 
 
+class Environment(NodeBase, EnvSourceSpec):
+    """An environment map (any projection) read by direction: the surface normal (diffuse lookups, e.g.
+    of an irradiance map), or the reflection of a fixed view direction about it (a reflection map baked
+    for one camera, matcap-style). Directions are the mesh file's, as solid textures read positions."""
+
+    type: Literal["environment"]
+    """Node type."""
+
+    direction: Literal["normal", "reflect"] = "normal"
+    """Look up along the normal n, or along the reflection r = v - 2 (v . n) n of `view`."""
+
+    view: Direction = (0.0, 0.0, -1.0)
+    """The direction the camera looks, for `direction: reflect` (default: down -Z, a camera in front)."""
+
+    strength: float = Field(default=1.0, ge=0)
+    """Multiplies the map's values."""
+
+
 TextureNode = Annotated[
     Union[
         Checker, Checker3D, Tiles, Bricks, CircularTiles, OctagonalTiles, Noise, Fractal, Marble, Wood, Granite,
-        Clouds, Bark, Ramp, Mix, Multiply, Add, Remap, Slope, Image,
+        Clouds, Bark, Ramp, Mix, Multiply, Add, Remap, Slope, Image, Environment,
     ],
     Field(discriminator="type"),
 ]  # fmt: skip

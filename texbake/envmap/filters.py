@@ -235,6 +235,6 @@ def extract_sun(env: EnvMap, threshold: float) -> tuple[EnvMap, Sun | None]:
     weight = energy[:, :3] @ LUMINANCE if src.channels >= 3 else energy[:, 0]
     d = (dirs.reshape(-1, 3) * weight[:, None]).sum(0)
     d /= np.linalg.norm(d)
-    sun = Sun(tuple(float(x) for x in d), tuple(float(x) for x in energy.sum(0)), float((omega[..., 0] * hot).sum()),
+    sun = Sun((float(d[0]), float(d[1]), float(d[2])), tuple(float(x) for x in energy.sum(0)), float((omega[..., 0] * hot).sum()),
               int(hot.sum()))  # fmt: skip
     return EnvMap(src.projection, (src.faces * scale).astype(np.float32), src.frame), sun

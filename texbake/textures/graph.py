@@ -8,6 +8,7 @@ returns (N, C) float64: one channel for scalar nodes, three for colors.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -397,6 +398,38 @@ def _image(node, s):
         clamp_overshoot=node.clamp_overshoot, mipmap=node.mipmap if duv is not None else "none",
         duv=duv, max_anisotropy=node.max_anisotropy,
     )  # fmt: skip
+
+
+@node_evaluator(T.Environment)
+def _environment(node, s):
+    if s.normal is None:
+        raise TexbakeError("environment textures need normals, which are not available here")
+    n = np.asarray(s.normal, dtype=np.float64)
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    d = n
+    if node.direction == "reflect":
+        v = np.asarray(node.view, dtype=np.float64)
+        v = v / np.linalg.norm(v)
+        d = v - 2.0 * (n @ v)[:, None] * n
+    path = s.base_dir / node.path
+    mtime = path.stat().st_mtime_ns if path.is_file() else 0
+    env = _environment_map(str(path), mtime, node.projection, node.layout, node.convention, node.up,
+                           node.rotation, node.colorspace, s.working_space, s.ocio_config)  # fmt: skip
+    return env.lookup(d).astype(np.float64) * node.strength
+
+
+@functools.lru_cache(maxsize=8)
+def _environment_map(path: str, mtime_ns: int, projection: str | None, layout: str | None, convention: str, up: str, rotation: float,
+                     colorspace: str | None, working: str, ocio: str | None):  # fmt: skip
+    """An environment file, read once per process (in the working space)."""
+    from texbake.envmap.tasks import load
+    from texbake.io.color import LINEAR, convert
+
+    env = load(path, projection, None if layout == "faces" else layout, up, rotation, convention, colorspace, ocio)
+    if working != LINEAR:
+        env = dataclasses.replace(env, faces=convert(env.faces.reshape(-1, env.channels), LINEAR, working, ocio)
+                                  .reshape(env.faces.shape).astype(np.float32))  # fmt: skip
+    return env
 
 
 def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
