@@ -37,7 +37,9 @@ def _load(source: str, from_: str | None, in_layout: str | None, in_convention: 
     from texbake.io.color import colorspace_problem
 
     if colorspace and (problem := colorspace_problem(colorspace)):
-        raise click.BadParameter(problem, param_hint="--colorspace")
+        from texbake.errors import ConfigError
+
+        raise ConfigError(f"--colorspace: {problem}")
     return load(source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention, colorspace)
 
 
@@ -109,15 +111,16 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
             irradiance_method: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Convert SOURCE to another projection, size or layout (and filter it)."""
     from texbake.envmap.tasks import EnvOutput
+    from texbake.errors import ConfigError
 
     set_threads(threads)
+    if layout not in (None, "faces") and to != "cube":
+        raise ConfigError(f"--layout {layout}: lays out cube faces; --to is {to}")
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
     face = size or _default_size(env, to)
     spec = EnvOutput(output, to, face, layout if to == "cube" else None, convention, filters,
                      ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp,
                      sun_threshold=sun_threshold)  # fmt: skip
-    if layout not in (None, "faces") and to != "cube":
-        raise click.BadParameter(f"'{layout}' lays out cube faces; --to is {to}", param_hint="--layout")
     _run(source, env, spec, as_json, quiet)
 
 
@@ -212,6 +215,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     from texbake.envmap import filters
     from texbake.envmap.files import encoded, images_of, output_paths, write_envmap
     from texbake.envmap.projections import frame
+    from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
     from texbake.io.images import write_mipmapped
     from texbake.pipeline.plan import check_command_output
@@ -232,8 +236,9 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     else:
         names = [output]
         if not output.lower().endswith(".exr"):
-            raise click.BadParameter(f"'{output}': a MIP-mapped chain is an .exr; name levels with {{level}} otherwise",
-                                     param_hint="--output")  # fmt: skip
+            raise ConfigError(
+                f"--output '{output}': a MIP-mapped chain is an .exr; name levels with {{level}} otherwise"
+            )
     for name in names:
         check_command_output("--output", name, [source], ENV_EXTENSIONS)
     chain = filters.ggx_chain(env.convert("cube", size, target), size, samples, roughness_mapping)

@@ -61,3 +61,15 @@ def test_every_mesh_format_has_a_writer():
 
     formats = typing.get_args(typing.get_args(schema.BakeSpec.model_fields["mesh_formats"].annotation)[0])
     assert set(formats) == set(MESH_FORMATS)
+
+
+def test_every_environment_name_of_the_schema_is_registered():
+    from texbake.config import envmaps as E
+    from texbake.envmap.files import LAYOUTS
+    from texbake.envmap.projections import CONVENTIONS, PROJECTIONS
+    from texbake.envmap.tasks import FILTERS
+
+    assert set(typing.get_args(E.ProjectionName)) == set(PROJECTIONS)
+    assert set(typing.get_args(E.LayoutName)) == set(LAYOUTS)
+    assert set(typing.get_args(E.ConventionName)) == set(CONVENTIONS)
+    assert set(typing.get_args(E.FilterName)) == set(FILTERS)

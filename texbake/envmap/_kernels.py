@@ -181,6 +181,16 @@ def solid_angle_density(proj: int, f: int, s: float, t: float) -> float:
         return 4.0 / (1.0 + a * a + b * b) ** 1.5
     if proj == EQUAL_AREA:
         return 4.0 * math.pi
+    # Disc projections by their radius r in the unit disc (a, b) = (2s - 1, 1 - 2t): dA(a, b) = 4 ds dt.
+    a, b = 2.0 * s - 1.0, 1.0 - 2.0 * t
+    r2 = a * a + b * b
+    if proj == MIRRORBALL:
+        return 16.0 if r2 <= 1.0 else 0.0  # theta = 2 asin(r): Omega(r) = 4 pi r^2, uniform in area
+    if proj == ANGULAR:
+        r = math.sqrt(r2)
+        return 4.0 * math.pi * (math.sin(math.pi * r) / r if r > 1e-9 else math.pi) if r <= 1.0 else 0.0
+    if proj == DUALPARABOLOID:
+        return 16.0 / (1.0 + r2) ** 2 if r2 <= 1.0 else 0.0
     # Central differences of the mapping, clamped inside the unit square.
     h = 1e-4
     s0, s1 = max(s - h, 0.0), min(s + h, 1.0)
@@ -193,6 +203,28 @@ def solid_angle_density(proj: int, f: int, s: float, t: float) -> float:
     vx, vy, vz = (cx - dx) / (t1 - t0), (cy - dy) / (t1 - t0), (cz - dz) / (t1 - t0)
     wx, wy, wz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     return math.sqrt(wx * wx + wy * wy + wz * wz)
+
+
+@numba.njit(cache=True)
+def texel_solid_angle(proj: int, f: int, i: int, j: int, w: int, h: int) -> float:
+    """Solid angle of texel (i, j) of face f: exact for lat-long rows and cube texels, else the density at
+    its center times its area (0 when its center is off the map)."""
+    if proj == LATLONG:
+        return 2.0 * math.pi / w * (math.cos(j * math.pi / h) - math.cos((j + 1) * math.pi / h))
+    if proj == CUBE:
+        a0, a1 = 2.0 * i / w - 1.0, 2.0 * (i + 1) / w - 1.0
+        b0, b1 = 2.0 * j / h - 1.0, 2.0 * (j + 1) / h - 1.0
+        return _corner(a0, b0) - _corner(a0, b1) - _corner(a1, b0) + _corner(a1, b1)
+    s, t = (i + 0.5) / w, (j + 0.5) / h
+    if not to_direction(proj, f, s, t)[3]:
+        return 0.0
+    return solid_angle_density(proj, f, s, t) / (w * h)
+
+
+@numba.njit(cache=True)
+def _corner(x: float, y: float) -> float:
+    """Solid angle of the rectangle (0, 0)-(x, y) on the plane z = 1 seen from the origin (signed)."""
+    return math.atan2(x * y, math.sqrt(x * x + y * y + 1.0))
 
 
 # Padding across seams ----------------------------------------------------------------------
@@ -367,14 +399,12 @@ def directions(proj: int, f: int, h: int, w: int) -> tuple[np.ndarray, np.ndarra
 
 @numba.njit(cache=True, parallel=True)
 def solid_angles(proj: int, nf: int, h: int, w: int) -> np.ndarray:
-    """(F, H, W) solid angle of every texel (density at its center over the texel count; 0 off the map)."""
+    """(F, H, W) solid angle of every texel (texel_solid_angle)."""
     out = np.zeros((nf, h, w))
     for row in numba.prange(nf * h):
         f, j = row // h, row % h
         for i in range(w):
-            s, t = (i + 0.5) / w, (j + 0.5) / h
-            if to_direction(proj, f, s, t)[3]:
-                out[f, j, i] = solid_angle_density(proj, f, s, t) / (w * h)
+            out[f, j, i] = texel_solid_angle(proj, f, i, j, w, h)
     return out
 
 
@@ -469,7 +499,7 @@ def sh9_project(proj: int, faces: np.ndarray, rotation: np.ndarray) -> np.ndarra
             rx = rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z
             ry = rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z
             rz = rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z
-            d_omega = solid_angle_density(proj, f, s, t)
+            d_omega = texel_solid_angle(proj, f, i, j, w, h)
             sh9_basis(rx, ry, rz, basis)
             for m in range(9):
                 for k in range(c):

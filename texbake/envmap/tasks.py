@@ -9,6 +9,7 @@ a one-image layout is given; or, with `{level}` in `ggx_output`, one file set pe
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -68,6 +69,11 @@ def _beside(path: str, suffix: str, ext: str | None = None) -> str:
     return str(p.with_name(p.stem + suffix + (ext or p.suffix)))
 
 
+def _one_file(path: str) -> str:
+    """`path` with `{face}` (and the separator before it) taken out: the name of a file for all faces."""
+    return re.sub(r"[_.\-]?\{face\}", "", path)
+
+
 def _probe(spec: EnvOutput) -> EnvMap:
     proj = get(spec.projection)
     return EnvMap(proj.name, np.zeros((proj.faces, 1, proj.aspect, 1), np.float32))
@@ -80,7 +86,7 @@ def _ggx_single_layout(spec: EnvOutput) -> str | None:
 def _ggx_files(spec: EnvOutput) -> list[list[str]]:
     """Per level, its files (all levels in one file: one list)."""
     if spec.ggx_output is None:
-        return [[_beside(spec.output.replace("{face}", "").rstrip("_."), "_ggx", ".exr")]]
+        return [[_beside(_one_file(spec.output), "_ggx", ".exr")]]
     if "{level}" not in spec.ggx_output:
         raise ConfigError(f"ggx_output '{spec.ggx_output}': name the levels with {{level}}")
     levels = int(np.log2(spec.size)) + 1
@@ -99,7 +105,7 @@ def planned_files(spec: EnvOutput) -> list[str]:
         if name not in FILTERS:
             raise ConfigError(f"unknown filter '{name}' (choose from {', '.join(FILTERS)})")
         if name == "sh9":
-            files.append(_beside(spec.output.replace("{face}", "").rstrip("_."), "_sh9", ".json"))
+            files.append(_beside(_one_file(spec.output), "_sh9", ".json"))
         elif name == "irradiance":
             files += output_paths(probe, _beside(spec.output, "_irradiance"), spec.layout)
         else:
@@ -125,7 +131,7 @@ def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None =
         if name == "sh9":
             coefficients = filters.sh9(env)
             report["sh9"] = coefficients.tolist()
-            path = _beside(spec.output.replace("{face}", "").rstrip("_."), "_sh9", ".json")
+            path = _beside(_one_file(spec.output), "_sh9", ".json")
             doc = {
                 "basis": "real spherical harmonics l <= 2 (Ramamoorthi & Hanrahan 2001 order: 00, 1-1, 10, 11, 2-2, 2-1, 20, 21, 22)",
                 "frame": "texbake world: right-handed, +Y up",

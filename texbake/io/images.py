@@ -179,14 +179,16 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
                     metadata: dict[str, str] | None = None, tile: int = 64) -> None:  # fmt: skip
     """Write a tiled, MIP-mapped file (OpenEXR) with the given levels, finest first, each half the last.
 
-    levels : list of (H, W, C) float arrays, row 0 at the top. OpenEXR's chain halves (rounding down)
-        while both sides exceed 1; levels missing at its end are 2x2 box averages of the last given.
+    levels : list of (H, W, C) float arrays, row 0 at the top. OpenEXR's chain halves each side
+        (rounding down, at least 1) until both are 1; levels missing at its end are box averages of
+        the last given.
     """
     levels = list(levels)
-    while levels[-1].shape[0] > 1 and levels[-1].shape[1] > 1:
+    while max(levels[-1].shape[:2]) > 1:
         last = levels[-1]
-        h, w = last.shape[0] // 2, last.shape[1] // 2
-        levels.append(last[: 2 * h, : 2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3)))
+        fy, fx = (2 if last.shape[0] > 1 else 1), (2 if last.shape[1] > 1 else 1)
+        h, w = last.shape[0] // fy, last.shape[1] // fx
+        levels.append(last[: fy * h, : fx * w].reshape(h, fy, w, fx, -1).mean(axis=(1, 3)))
     oiio = _oiio()
     p = Path(path)
     out = oiio.ImageOutput.create(str(p))
