@@ -92,3 +92,6 @@ def test_every_package_is_installed():
     found |= {".".join(("texbake.cli", *p.parent.relative_to(CLI).parts)) for p in CLI.rglob("__init__.py")}
     assert set(config["packages"]) == found
     assert config["package-dir"] == {"texbake.cli": "cli"}
+    # Every folder of modules is a package (a namespace package would be left out of an install).
+    for folder in {p.parent for p in (*PACKAGE.rglob("*.py"), *CLI.rglob("*.py"))}:
+        assert (folder / "__init__.py").is_file(), f"{folder} has modules but no __init__.py"

@@ -491,6 +491,10 @@ def sh9_project(proj: int, faces: np.ndarray, rotation: np.ndarray) -> np.ndarra
     for row in numba.prange(rows):
         f, j = row // h, row % h
         basis = np.zeros(9)
+        acc = np.zeros((9, c))
+        total = 0.0
+        # A lat-long row shares one solid angle.
+        row_omega = texel_solid_angle(proj, f, 0, j, w, h) if proj == LATLONG else 0.0
         for i in range(w):
             s, t = (i + 0.5) / w, (j + 0.5) / h
             x, y, z, ok = to_direction(proj, f, s, t)
@@ -499,12 +503,15 @@ def sh9_project(proj: int, faces: np.ndarray, rotation: np.ndarray) -> np.ndarra
             rx = rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z
             ry = rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z
             rz = rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z
-            d_omega = texel_solid_angle(proj, f, i, j, w, h)
+            d_omega = row_omega if proj == LATLONG else texel_solid_angle(proj, f, i, j, w, h)
             sh9_basis(rx, ry, rz, basis)
-            for m in range(9):
-                for k in range(c):
-                    partial[row, m, k] += faces[f, j, i, k] * basis[m] * d_omega
-            partial[row, 0, c] += d_omega
+            for k in range(c):
+                v = faces[f, j, i, k] * d_omega
+                for m in range(9):
+                    acc[m, k] += v * basis[m]
+            total += d_omega
+        partial[row, :, :c] = acc
+        partial[row, 0, c] = total
     total = partial.sum(axis=0)
     scale = 4.0 * math.pi / total[0, c]
     return total[:, :c] * scale
