@@ -21,7 +21,14 @@ SIZE = 160
 # Per face (OpenGL's table): its name, and the world axes s (right) and t (down) run along.
 FACES = [("+X  px", "-Z", "-Y"), ("-X  nx", "+Z", "-Y"), ("+Y  py", "+X", "+Z"), ("-Y  ny", "+X", "-Z"),
          ("+Z  pz", "+X", "-Y"), ("-Z  nz", "-X", "-Y")]  # fmt: skip
-COLORS = [(0.85, 0.25, 0.2), (0.45, 0.12, 0.1), (0.25, 0.75, 0.3), (0.1, 0.35, 0.12), (0.25, 0.4, 0.9), (0.1, 0.15, 0.45)]
+COLORS = [
+    (0.85, 0.25, 0.2),
+    (0.45, 0.12, 0.1),
+    (0.25, 0.75, 0.3),
+    (0.1, 0.35, 0.12),
+    (0.25, 0.4, 0.9),
+    (0.1, 0.15, 0.45),
+]
 
 
 def labelled_cube() -> np.ndarray:
@@ -32,7 +39,9 @@ def labelled_cube() -> np.ndarray:
     for (name, s_axis, t_axis), color in zip(FACES, COLORS):
         face = np.broadcast_to(np.asarray(color, np.float32), (SIZE, SIZE, 3)) * np.where(grid, 0.8, 1.0)
         face = draw_text(face, [(SIZE // 2 - 36, SIZE // 2 + 8, name)], size=24)
-        face = draw_text(face, [(SIZE - 44, SIZE // 2 + 36, f"s {s_axis}"), (SIZE // 2 - 16, SIZE - 8, f"t {t_axis}")], size=14)
+        face = draw_text(
+            face, [(SIZE - 44, SIZE // 2 + 36, f"s {s_axis}"), (SIZE // 2 - 16, SIZE - 8, f"t {t_axis}")], size=14
+        )
         faces.append(face.astype(np.float32))
     return np.stack(faces)
 
@@ -46,6 +55,7 @@ def main() -> None:
         img = pack_cube(env.faces, "hcross") if name == "cube" else np.concatenate(list(env.faces), axis=1)
         img = np.pad(img, ((26, 6), (6, 6), (0, 0)))
         panels.append(draw_text(img, [(6, 18, name)], size=16))
+
     def row(items: list[np.ndarray]) -> np.ndarray:
         height = max(p.shape[0] for p in items)
         return np.concatenate([np.pad(p, ((0, height - p.shape[0]), (0, 0), (0, 0))) for p in items], axis=1)

@@ -28,7 +28,14 @@ def shrink(config: Path, resolution: int = 64) -> None:
     data = yaml.safe_load(config.read_text())
     data["bake"]["resolution"] = resolution
     data["bake"]["margin"] = min(data["bake"].get("margin", 8), 2)
-    for m in data["bake"]["maps"]:
+    for step in data["bake"].get("envmaps", []) + data["bake"].get("probes", []):
+        step["size"] = min(step.get("size", 256), 16)
+        step["ggx_samples"] = min(step.get("ggx_samples", 1024), 16)
+        step["samples"] = min(step.get("samples", 64), 2)
+        step["bounces"] = min(step.get("bounces", 2), 1)
+    for step in data["bake"].get("envmaps", []):
+        del step["samples"], step["bounces"]
+    for m in data["bake"].get("maps", []):
         if "samples" in m:
             m["samples"] = min(m["samples"], 16)
         if "bounces" in m:
@@ -88,6 +95,30 @@ def test_cornell(tmp_path):
     assert lit.size and (lit >= 0).all() and lit.mean() > 0.1  # the ceiling light reaches the floor
     red_wall = images["red_irradiance.exr"][0]
     assert red_wall.max() > 0
+
+
+def test_envmap(tmp_path):
+    """The sky is made by its script, converted to a cross with its filters, and a probe of the ball scene."""
+    import OpenImageIO as oiio
+
+    folder = copy_example("envmap", tmp_path)
+    subprocess.run([sys.executable, str(folder / "make_sky.py"), "--size", "64"], check=True, capture_output=True,
+                   timeout=300)  # fmt: skip
+    shrink(folder / "envmap.yaml")
+    summary = bake(folder / "envmap.yaml")
+    files = {Path(f).name for step in summary["environments"] for f in step["files"]}
+    assert files == {"sky_cube.exr", "sky_cube_irradiance.exr", "sky_cube_sh9.json", "sky_cube_ggx.exr", "probe.exr",
+                     "probe_irradiance.exr", "probe_sh9.json"}  # fmt: skip
+    cross, _ = read_image(folder / "out" / "sky_cube.exr")
+    assert cross.shape == (48, 64, 3) and np.isfinite(cross).all()
+    # The probe sees the red ball toward -X (the ball sits at the origin, the probe at x = 1.2): the middle
+    # of the -X face (column 0, row 1 of the cross) is red.
+    probe, _ = read_image(folder / "out" / "probe.exr")
+    minus_x = probe[22:26, 6:10].reshape(-1, 3).mean(0)
+    assert minus_x[0] > 1.5 * minus_x[2]
+    inp = oiio.ImageInput.open(str(folder / "out" / "sky_cube_ggx.exr"))
+    assert inp.seek_subimage(0, 4) and inp.spec().width == 4
+    inp.close()
 
 
 def test_multipart(tmp_path):

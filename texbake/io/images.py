@@ -214,11 +214,11 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
             raise JobError(f"{p}: cannot write MIP level {i}: {msg}")
     if not out.close():
         raise JobError(f"{p}: cannot write image: {out.geterror()}")
+    del out
     # Whole when its last level reads back (OpenEXR writes levels in order).
     inp = oiio.ImageInput.open(str(p))
-    whole = (
-        inp is not None and inp.seek_subimage(0, len(levels) - 1) and inp.read_image(0, 0, 0, -1, "float") is not None
-    )
+    whole = inp is not None and inp.seek_subimage(0, len(levels) - 1)
+    whole = whole and inp.read_image(0, len(levels) - 1, 0, -1, "float") is not None
     if inp is not None:
         inp.geterror()
         inp.close()
