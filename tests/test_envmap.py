@@ -466,3 +466,42 @@ def test_kernels_pad_latlong_across_the_poles():
     values = env.lookup(np.concatenate([pole, tilted]))
     assert np.abs(values - values[0]).max() < 0.02
     assert K.LATLONG == PROJECTIONS["latlong"].kernel
+
+
+@pytest.mark.parametrize(
+    "step, code, words",
+    [("{input: sky.exr, size: 0, layout: hcross, output: c.exr}", 2, ["bake.envmaps[0].size"]),
+     ("{input: sky.exr, output: c.exr}", 2, ["{face}"]),
+     ("{input: sky.exr, projection: latlong, output: sky.exr}", 2, ["overwrite an input"]),
+     ("{input: sky.exr, projection: latlong, layout: strip, output: l.exr}", 2, ["lays out cube faces"]),
+     ("{input: broken.exr, projection: latlong, output: l.exr}", 1, ["broken.exr"]),
+     ("{input: {path: sky.exr, projection: cube}, projection: latlong, output: l.exr}", 2, ["cube", "sky.exr"])],
+)  # fmt: skip
+def test_bad_envmap_steps_are_refused_before_work(tmp_path, write_config, step, code, words):
+    sky = _sky(tmp_path)
+    (tmp_path / "broken.exr").write_bytes(sky.read_bytes()[:200])
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    config = write_config(f"version: 1\nmeshes: [{{primitive: sphere}}]\nbake:\n  envmaps: [{step}]\n")
+    for command in ("validate", "bake"):
+        r = CliRunner().invoke(cli, [command, str(config)])
+        assert r.exit_code == code, (command, r.output)
+        line = r.output.strip()
+        assert "\n" not in line and "Traceback" not in line and "internal error" not in line, line
+        for w in words:
+            assert w in line, line
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.name != "job.yaml"} == before
+
+
+def test_two_probes_on_one_file_are_refused(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: sphere}]
+        bake:
+          probes:
+            - {at: [0, 2, 0], size: 4, layout: strip, output: p.exr}
+            - {at: [0, 3, 0], size: 4, layout: strip, output: p.exr}
+        """
+    )
+    r = CliRunner().invoke(cli, ["validate", str(config)])
+    assert r.exit_code == 2 and "bake.probes[1].output" in r.output and "the same file" in r.output

@@ -68,6 +68,14 @@ def _read(path: Path, colorspace: str | None, ocio: str | None) -> tuple[np.ndar
     return convert(pixels, src, LINEAR, ocio) if src != LINEAR else pixels, info.metadata
 
 
+def _detect_layout(width: int, height: int, metadata: dict, path: Path) -> str | None:
+    """The cube layout of one image, or None when neither metadata nor aspect ratio tells it."""
+    try:
+        return _detect(width, height, metadata, path)[1]
+    except ConfigError:
+        return None
+
+
 def _detect(width: int, height: int, metadata: dict, path: Path) -> tuple[str, str | None]:
     """(projection, cube layout) of one image from its metadata, else its aspect ratio."""
     if str(metadata.get("texbake:projection", "")) in PROJECTIONS:
@@ -88,6 +96,12 @@ def _detect(width: int, height: int, metadata: dict, path: Path) -> tuple[str, s
                           "name its projection")  # fmt: skip
     raise ConfigError(f"{path}: a {width}x{height} image is no environment layout texbake knows "
                       "(2:1 lat-long, 4:3 or 3:4 cross, 6:1 or 1:6 strip, 3:2 envcube)")  # fmt: skip
+
+
+def _no_layout(path: Path, w: int, h: int, layout: str | None) -> str:
+    if layout is None:
+        return f"{path}: a {w}x{h} image is no cube layout texbake knows: name its layout ({', '.join(CUBE_LAYOUTS)})"
+    return f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})"
 
 
 def unpack_cube(image: np.ndarray, layout: str, path: Path | str = "") -> np.ndarray:
@@ -131,11 +145,9 @@ def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | 
     else:
         layout = source.layout
     if proj.name == "cube":
-        layout = source.layout or layout or _detect(w, h, metadata, path)[1]
+        layout = source.layout or layout or _detect_layout(w, h, metadata, path)
         if layout not in CUBE_LAYOUTS:
-            raise ConfigError(
-                f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})"
-            )
+            raise ConfigError(_no_layout(path, w, h, layout))
         return EnvMap("cube", unpack_cube(image, layout, path), frame)
     if proj.name == "dualparaboloid":
         if w != 2 * h:
@@ -172,11 +184,9 @@ def check_source(source: EnvSource) -> None:
         name, layout = _detect(w, h, info.metadata, path)
         proj = PROJECTIONS[name]
     if proj.name == "cube":
-        layout = source.layout or _detect(w, h, info.metadata, path)[1]
+        layout = source.layout or _detect_layout(w, h, info.metadata, path)
         if layout not in CUBE_LAYOUTS:
-            raise ConfigError(
-                f"{path}: cube layout '{layout}' is not one image (choose from {', '.join(CUBE_LAYOUTS)})"
-            )
+            raise ConfigError(_no_layout(path, w, h, layout))
         (cols, rows), _ = CUBE_LAYOUTS[layout]
         if w * rows != h * cols or w % cols:
             raise ConfigError(f"{path}: a {w}x{h} image is no {layout} layout ({cols}:{rows} of square faces)")
