@@ -9,6 +9,7 @@ import click
 
 from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, threads_option
 
+# The library's registries, spelled out so the CLI loads without numpy (tests/test_registry.py keeps them equal).
 PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
 LAYOUT_NAMES = ("faces", "hcross", "vcross", "strip", "vstrip", "envcube")
 CONVENTION_NAMES = ("opengl", "gltf", "directx", "unity", "unreal")
@@ -44,11 +45,12 @@ def _load(source: str, from_: str | None, in_layout: str | None, in_convention: 
 
 
 def _run(source: str, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
+    from texbake.envmap.files import source_files
     from texbake.envmap.tasks import planned_files, process
     from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
 
-    reads = [source.replace("{face}", f) for f in ("px", "nx", "py", "ny", "pz", "nz", "front", "back")]
+    reads = source_files(source) + source_files(source, "dualparaboloid")
     for path in planned_files(spec):
         check_command_output("--output", path, reads, (*ENV_EXTENSIONS, ".json"))
     with OutputSet() as outputs:
@@ -215,12 +217,14 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     from texbake.envmap import filters
     from texbake.envmap.files import encoded, images_of, output_paths, write_envmap
     from texbake.envmap.projections import frame
+    from texbake.envmap.tasks import check_ggx_size
     from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
     from texbake.io.images import write_mipmapped
     from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
+    check_ggx_size(size)
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
     if clamp is not None:
         env = filters.clamp(env, clamp)

@@ -355,7 +355,8 @@ def test_cli_prefilter_per_level_files_and_lut(tmp_path):
      (["convert", "{sky}", "--to", "cube", "-o", "{o}"], 2, ["{face}"]),
      (["convert", "{sky}", "--to", "latlong", "-o", "{sky}"], 2, ["overwrite an input"]),
      (["convert", "{sky}", "--to", "latlong", "--layout", "hcross", "-o", "{o}"], 2, ["--layout"]),
-     (["prefilter", "{sky}", "-o", "{png}"], 2, ["MIP"])],
+     (["prefilter", "{sky}", "-o", "{png}"], 2, ["MIP"]),
+     (["prefilter", "{sky}", "--size", "100", "-o", "{o}"], 2, ["power-of-two"])],
 )  # fmt: skip
 def test_cli_refuses_bad_input_in_one_line(tmp_path, args, code, words):
     sky = _sky(tmp_path)
@@ -475,7 +476,9 @@ def test_kernels_pad_latlong_across_the_poles():
      ("{input: sky.exr, projection: latlong, output: sky.exr}", 2, ["overwrite an input"]),
      ("{input: sky.exr, projection: latlong, layout: strip, output: l.exr}", 2, ["lays out cube faces"]),
      ("{input: broken.exr, projection: latlong, output: l.exr}", 1, ["broken.exr"]),
-     ("{input: {path: sky.exr, projection: cube}, projection: latlong, output: l.exr}", 2, ["cube", "sky.exr"])],
+     ("{input: {path: sky.exr, projection: cube}, projection: latlong, output: l.exr}", 2, ["cube", "sky.exr"]),
+     ("{input: sky.exr, size: 48, layout: strip, output: c.exr, filters: [ggx]}", 2, ["power-of-two"]),
+     ("{input: sky.exr, layout: strip, output: c.jpg}", 2, ["unsupported format"])],
 )  # fmt: skip
 def test_bad_envmap_steps_are_refused_before_work(tmp_path, write_config, step, code, words):
     sky = _sky(tmp_path)

@@ -54,6 +54,15 @@ def _face_paths(path: str, names: tuple[str, ...]) -> list[Path]:
     return [Path(path.replace("{face}", n)) for n in names]
 
 
+def source_files(path: str, projection: str | None = None) -> list[str]:
+    """The files an environment source names: `{face}` expanded (px .. nz, or front back for a dual
+    paraboloid), else the path itself."""
+    if "{face}" not in path:
+        return [path]
+    names = PARABOLOID_NAMES if projection == "dualparaboloid" else FACE_NAMES
+    return [str(p) for p in _face_paths(path, names)]
+
+
 def _read(path: Path, colorspace: str | None, ocio: str | None) -> tuple[np.ndarray, dict]:
     if not path.is_file():
         raise InputError(f"{path}: no such environment map")

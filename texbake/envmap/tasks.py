@@ -26,6 +26,8 @@ from texbake.io.images import write_image, write_mipmapped
 from texbake.process import raise_if_stopped
 
 FILTERS = ("irradiance", "ggx", "sh9")
+# Files an environment map is written as (the SH9 coefficients are JSON).
+EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff")
 
 
 @dataclass(frozen=True)
@@ -98,6 +100,9 @@ def _ggx_files(spec: EnvOutput) -> list[list[str]]:
 def planned_files(spec: EnvOutput) -> list[str]:
     """Every file `process` writes for `spec`, known before any work (validate's output checks use it)."""
     probe = _probe(spec)
+    for name in (spec.output, spec.ggx_output):
+        if name is not None and Path(name).suffix.lower() not in EXTENSIONS:
+            raise ConfigError(f"'{name}': unsupported format '{Path(name).suffix}' (valid: {', '.join(EXTENSIONS)})")
     if spec.layout is not None and spec.projection != "cube":
         raise ConfigError(f"layout '{spec.layout}' is for cube maps, not {spec.projection}")
     files = list(output_paths(probe, spec.output, spec.layout))
@@ -109,8 +114,17 @@ def planned_files(spec: EnvOutput) -> list[str]:
         elif name == "irradiance":
             files += output_paths(probe, _beside(spec.output, "_irradiance"), spec.layout)
         else:
+            check_ggx_size(spec.size)
             files += [f for level in _ggx_files(spec) for f in level]
     return list(dict.fromkeys(files))
+
+
+def check_ggx_size(size: int) -> None:
+    """A GGX chain halves its cube down to 1 texel: its face size must be a power of two."""
+    if size & (size - 1):
+        raise ConfigError(
+            f"size {size}: a GGX chain needs a power-of-two face size (e.g. {1 << (size.bit_length() - 1)})"
+        )
 
 
 def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None = None) -> dict[str, Any]:

@@ -9,6 +9,7 @@ from typing import Any
 
 from texbake.config.envmaps import EnvOutputSpec
 from texbake.config.loader import LoadedJob, Loc
+from texbake.envmap.files import source_files
 from texbake.envmap.tasks import EnvOutput, load, planned_files, process
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
@@ -51,10 +52,8 @@ def input_paths(job: LoadedJob) -> list[tuple[str, Loc]]:
     """(path, config key) of every file the envmap steps read (`{face}` expanded)."""
     found: list[tuple[str, Loc]] = []
     for i, step in enumerate(job.spec.bake.envmaps):
-        path = str(job.base_dir / step.input.path)
-        names = ("front", "back") if step.input.projection == "dualparaboloid" else ("px", "nx", "py", "ny", "pz", "nz")
-        for p in [path.replace("{face}", n) for n in names] if "{face}" in path else [path]:
-            found.append((p, ("bake", "envmaps", i, "input", "path")))
+        for path in source_files(str(job.base_dir / step.input.path), step.input.projection):
+            found.append((path, ("bake", "envmaps", i, "input", "path")))
     return found
 
 

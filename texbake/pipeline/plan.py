@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob, Loc, format_path
 from texbake.config.textures import Environment, Image, NodeBase, walk
+from texbake.envmap.files import source_files
 from texbake.errors import ConfigError
 from texbake.outputs.meshes import MESH_FORMATS
 
@@ -117,17 +118,8 @@ def input_files(job: LoadedJob) -> list[tuple[Path, Loc, str]]:
                 if isinstance(item, Image):
                     add(item.path, (*loc, *sub, "path"), "image")
                 elif isinstance(item, Environment):
-                    names = (
-                        ("",)
-                        if "{face}" not in item.path
-                        else (
-                            ("front", "back")
-                            if item.projection == "dualparaboloid"
-                            else ("px", "nx", "py", "ny", "pz", "nz")
-                        )
-                    )
-                    for name in names:
-                        add(item.path.replace("{face}", name), (*loc, *sub, "path"), "envmap")
+                    for name in source_files(item.path, item.projection):
+                        add(name, (*loc, *sub, "path"), "envmap")
 
     for i, mesh in enumerate(spec.meshes):
         for key in ("path", "source", "cage"):
