@@ -52,6 +52,8 @@ class JobSummary:
     meshes: list[MeshSummary] = field(default_factory=list)
     environments: list[dict[str, Any]] = field(default_factory=list)
     """Per environment step and probe: its key, files, and SH9 coefficients or sun when made."""
+    impostors: list[dict[str, Any]] = field(default_factory=list)
+    """Per impostor: its key, files, frame grid and bounds."""
     warnings: list[str] = field(default_factory=list)
     seconds: float = 0.0
 

@@ -20,6 +20,7 @@ from pydantic import BeforeValidator, Field, model_validator
 
 from texbake.config.base import Direction, Seed, StrictModel
 from texbake.config.envmaps import EnvmapStep, ProbeSpec
+from texbake.config.impostors import ImpostorSpec
 from texbake.config.lights import Light
 from texbake.config.textures import TextureNode, Value
 from texbake.rotation import euler_xyz
@@ -697,6 +698,9 @@ class BakeSpec(StrictModel):
     probes: list[ProbeSpec] = []
     """Environment probes ray-traced from points of the scene."""
 
+    impostors: list[ImpostorSpec] = []
+    """Impostors and billboards: atlases of views of the meshes from many directions."""
+
     mesh_output: str | None = "{mesh}_baked"
     """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""
 
@@ -709,8 +713,8 @@ class BakeSpec(StrictModel):
 
     @model_validator(mode="after")
     def _something_to_bake(self) -> BakeSpec:
-        if not (self.maps or self.envmaps or self.probes):
-            raise ValueError("nothing to bake: list maps, envmaps or probes")
+        if not (self.maps or self.envmaps or self.probes or self.impostors):
+            raise ValueError("nothing to bake: list maps, envmaps, probes or impostors")
         return self
 
 

@@ -7,6 +7,7 @@ adapter turns every one into an exception that names the file. Arrays are
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -129,7 +130,7 @@ def write_image(
     pixel_type: str,
     compression: str | None = None,
     colorspace: str | None = None,
-    metadata: dict[str, str] | None = None,
+    metadata: Mapping[str, str | int] | None = None,
 ) -> None:
     """Write an image file; OIIO converts float pixels to the stored type (atomicity: texbake.io.atomic).
 

@@ -479,17 +479,20 @@ def write_glb(
     uv1: np.ndarray | None = None,
     normal_rgb8: np.ndarray | None = None,
     tangents: np.ndarray | None = None,
+    alpha_cutoff: float | None = None,
 ) -> None:
     """Write a binary glTF, with the albedo (and a tangent-space normal map) embedded as PNG.
 
     Parameters
     ----------
-    texture_rgb8 : (H, W, 3) uint8, optional
-        sRGB-encoded albedo, row 0 at the top (glTF's v-down flip is done by trimesh).
+    texture_rgb8 : (H, W, 3) or (H, W, 4) uint8, optional
+        sRGB-encoded albedo (and linear alpha), row 0 at the top (glTF's v-down flip is done by trimesh).
     uv1 : (V, 2) float, optional
         A second UV set (v up), written as TEXCOORD_1 (light-map UVs); the textures then read it.
     normal_rgb8 : (H, W, 3) uint8, optional
         Tangent-space normal map, n * 0.5 + 0.5, +Y up (glTF's convention): the material's normalTexture.
+    alpha_cutoff : float, optional
+        The material is alphaMode MASK with this cutoff, and double-sided (cut-out cards, billboards).
     tangents : (F, 3, 4) float, optional
         MikkTSpace frames per face corner, written as TANGENT (w: bitangent sign for v up, as glTF
         viewers expect); vertices are split where corners of one vertex differ.
@@ -509,11 +512,14 @@ def write_glb(
     visual: Any
     images = {}
     if texture_rgb8 is not None:
-        images["baseColorTexture"] = Image.fromarray(texture_rgb8, mode="RGB")
+        images["baseColorTexture"] = Image.fromarray(texture_rgb8, mode="RGBA" if texture_rgb8.shape[2] == 4 else "RGB")
     if normal_rgb8 is not None:
         images["normalTexture"] = Image.fromarray(normal_rgb8, mode="RGB")
     if images:
-        material = trimesh.visual.material.PBRMaterial(metallicFactor=0.0, roughnessFactor=1.0, **images)
+        masked: dict[str, Any] = {}
+        if alpha_cutoff is not None:
+            masked = {"alphaMode": "MASK", "alphaCutoff": alpha_cutoff, "doubleSided": True}
+        material = trimesh.visual.material.PBRMaterial(metallicFactor=0.0, roughnessFactor=1.0, **images, **masked)
         visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     else:
         visual = trimesh.visual.TextureVisuals(uv=uv)

@@ -95,6 +95,10 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
 
     for path_text, loc in environment_outputs(job, root):
         planned.append(PlannedOutput(_resolved(path_text), loc, "-", "envmap"))
+    from texbake.pipeline.impostors import planned as impostor_outputs
+
+    for path_text, loc in impostor_outputs(job, root):
+        planned.append(PlannedOutput(_resolved(path_text), loc, "-", "impostor"))
     return planned
 
 

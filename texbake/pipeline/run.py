@@ -198,6 +198,12 @@ def run_job(
                 if progress is not None:
                     progress("scene", "environments")
                 summary.environments = run_environments(job, out_dir or job.base_dir, scene, shading, outputs)
+            if spec.bake.impostors:
+                from texbake.pipeline.impostors import run_impostors
+
+                if progress is not None:
+                    progress("scene", "impostors")
+                summary.impostors = run_impostors(job, out_dir or job.base_dir, meshes, outputs)
     finally:
         if scene is not None:
             scene.close()

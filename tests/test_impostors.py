@@ -1,0 +1,152 @@
+"""Impostors and billboards: frame directions, an analytic sphere, reconstruction between frames, and the job
+step's files (atlases, JSON, billboard GLB)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from conftest import shared_mesh
+from PIL import Image
+
+from texbake.bake.impostors import (
+    bake_impostor,
+    frame_camera,
+    frame_directions,
+    hemi_octahedral_direction,
+    octahedral_direction,
+    reconstruct,
+)
+from texbake.bake.render import render_view
+from texbake.cli.main import cli
+from texbake.envmap import _kernels as K
+from texbake.io.meshes import load_mesh, primitive_mesh
+from texbake.raytrace.scene import RayScene
+
+
+def test_frame_directions_follow_the_octahedral_mapping():
+    n = 6
+    dirs, grid = frame_directions("octahedral", n)
+    assert grid == (n, n) and dirs.shape == (n * n, 3)
+    np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), 1.0, atol=1e-12)
+    for k, d in enumerate(dirs):
+        j, i = divmod(k, n)
+        _, s, t = K.from_direction(K.OCTAHEDRAL, *d)
+        assert (s, t) == pytest.approx(((i + 0.5) / n, (j + 0.5) / n), abs=1e-9)
+    # Octahedral: the formula of Cigolle et al. with the pole on +Y at a few points.
+    np.testing.assert_allclose(octahedral_direction(0.5, 0.5), [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(octahedral_direction(1.0, 0.5), [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(octahedral_direction(0.0, 0.0), [0, -1, 0], atol=1e-12)
+    # Hemi-octahedral: the upper hemisphere only, +Y in the middle, the square's corners on the horizon.
+    hemi, _ = frame_directions("hemi_octahedral", n)
+    assert (hemi[:, 1] >= 0).all()
+    np.testing.assert_allclose(hemi_octahedral_direction(0.5, 0.5), [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(hemi_octahedral_direction(1.0, 0.5), np.array([1, 0, 1]) / 2**0.5, atol=1e-12)
+    sides, grid = frame_directions("billboard", 0)
+    assert grid == (3, 3) and np.allclose(sides[2], [1, 0, 0]) and np.allclose(sides[8], [0, 1, 0])
+
+
+def test_sphere_impostor_has_its_analytic_normals_and_depth():
+    sphere = primitive_mesh("sphere")  # radius 0.5, centered
+    f = 64
+    with RayScene([sphere]) as scene:
+        atlas = bake_impostor(scene, None, [sphere], layout="octahedral", frames=4, frame_size=f, supersample=1,
+                              maps=["albedo", "normal", "depth"])  # fmt: skip
+    r = atlas.radius
+    j, i = np.mgrid[0:f, 0:f]
+    x, y = ((i + 0.5) / f * 2 - 1) * r, (1 - (j + 0.5) / f * 2) * r
+    rho = np.hypot(x, y)
+    inside = rho < 0.45
+    z = np.sqrt(np.maximum(0.25 - rho**2, 0))
+    for k in range(16):
+        row, col = divmod(k, 4)
+        right, up, forward = atlas.bases[k]
+        frame = atlas.maps["normal"][row * f : (row + 1) * f, col * f : (col + 1) * f]
+        analytic = (x[..., None] * right + y[..., None] * up - z[..., None] * forward) / 0.5
+        got = frame[..., :3] * 2 - 1
+        angle = np.degrees(np.arccos(np.clip((analytic * got).sum(-1), -1, 1)))
+        assert angle[inside].max() < 2.0, k
+        depth = (r - z) / (2 * r)  # the camera's near plane is the bounding sphere's front
+        assert np.abs(frame[..., 3] - depth)[inside].max() < 1.0 / f, k
+        alpha = atlas.maps["albedo"][row * f : (row + 1) * f, col * f : (col + 1) * f, 3]
+        assert alpha.mean() == pytest.approx(np.pi * 0.25 / (2 * r) ** 2, rel=0.03)
+
+
+def test_reconstruction_between_frames_is_closer_than_the_nearest_frame():
+    """The blend of the 3 frames around a direction (as an impostor shader does it, without parallax)
+    against a direct render of that view: its coverage RMS beats the nearest frame's."""
+    bunny = load_mesh(shared_mesh("stanford-bunny.obj"))
+    n, f = 12, 96
+    with RayScene([bunny]) as scene:
+        atlas = bake_impostor(scene, None, [bunny], layout="octahedral", frames=n, frame_size=f, supersample=2,
+                              maps=["albedo"])  # fmt: skip
+        for s, t in ((0.37, 0.41), (0.6, 0.3)):
+            d = octahedral_direction(s, t)
+            direct = render_view(scene, None, frame_camera(d, atlas.center, atlas.radius), f, f, 2, albedo=False,
+                                 normals=bunny.normals)  # fmt: skip
+            blended = reconstruct(atlas, "albedo", d)[..., 3]
+            i, j = min(int(s * n), n - 1), min(int(t * n), n - 1)
+            nearest = atlas.maps["albedo"][j * f : (j + 1) * f, i * f : (i + 1) * f, 3]
+            rms = np.sqrt(((blended - direct.alpha) ** 2).mean())
+            assert rms < np.sqrt(((nearest - direct.alpha) ** 2).mean())
+            assert rms < 0.2
+
+
+def test_impostor_and_billboard_job_writes_atlases_metadata_and_a_glb(tmp_path, write_config):
+    import trimesh
+
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: torus, name: ring, albedo: [0.8, 0.2, 0.1]}]
+        bake:
+          impostors:
+            - {mesh: ring, frames: 3, frame_size: 32, maps: [albedo, normal, depth], output: 'out/{mesh}_{map}.png'}
+            - {layout: billboard, frame_size: 32, maps: [albedo], output: out/bb.png, mesh_output: out/bb.glb}
+        """
+    )
+    r = CliRunner().invoke(cli, ["bake", str(config), "--json"])
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "out"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "bb.glb",
+        "bb.json",
+        "bb.png",
+        "ring_albedo.png",
+        "ring_impostor.json",
+        "ring_normal.png",
+    ]
+    meta = json.loads((out / "ring_impostor.json").read_text())
+    assert meta["grid"] == [3, 3] and len(meta["frames"]) == 9 and meta["atlases"]["normal"] == "ring_normal.png"
+    np.testing.assert_allclose(meta["frames"][4]["direction"], [0, 1, 0], atol=1e-12)  # the middle frame looks down
+    rgba = np.asarray(Image.open(out / "ring_albedo.png"))
+    assert rgba.shape == (96, 96, 4)
+    covered = rgba[..., 3] > 0
+    assert 0.1 < covered.mean() < 0.9
+    # Transparent texels carry the nearest covered color (no black halo in mips); covered ones the albedo.
+    assert (rgba[~covered][:, :3].astype(int).sum(axis=1) > 0).all()
+    assert np.abs(rgba[rgba[..., 3] == 255][:, :3].astype(int) - [231, 124, 89]).max() <= 2  # sRGB of 0.8, 0.2, 0.1
+    glb = trimesh.load(out / "bb.glb")
+    geometry = list(glb.geometry.values())[0]
+    assert len(geometry.faces) == 18 and geometry.visual.material.alphaMode == "MASK"
+    uv = geometry.visual.uv
+    assert uv.min() >= 0 and uv.max() <= 1
+
+
+@pytest.mark.parametrize(
+    "impostor, words",
+    [("{mesh: nope, output: 'o_{map}.png'}", ["bake.impostors[0].mesh", "nope"]),
+     ("{maps: [albedo, ao], output: o.png}", ["{map}"]),
+     ("{mesh_output: o.glb, output: 'o_{map}.png'}", ["billboard"]),
+     ("{output: 'o_{map}.jpg'}", ["unsupported format"])],
+)  # fmt: skip
+def test_bad_impostors_are_refused_before_work(tmp_path, write_config, impostor, words):
+    config = write_config(f"version: 1\nmeshes: [{{primitive: box, name: box}}]\nbake:\n  impostors: [{impostor}]\n")
+    r = CliRunner().invoke(cli, ["validate", str(config)])
+    assert r.exit_code == 2, r.output
+    line = r.output.strip()
+    assert "\n" not in line and "Traceback" not in line
+    for w in words:
+        assert w in line, line
