@@ -13,6 +13,7 @@ from texbake._version import __version__  # noqa: E402
 from texbake.cli.bake import bake  # noqa: E402
 from texbake.cli.envmap import envmap  # noqa: E402
 from texbake.cli.info import info  # noqa: E402
+from texbake.cli.preview import preview  # noqa: E402
 from texbake.cli.schema import schema  # noqa: E402
 from texbake.cli.texture import texture  # noqa: E402
 from texbake.cli.unwrap import unwrap  # noqa: E402
@@ -43,5 +44,5 @@ def cli(debug: bool) -> None:
         quiet_libraries()
 
 
-for _command in (bake, validate, info, schema, texture, unwrap, envmap):
+for _command in (bake, validate, info, schema, texture, unwrap, envmap, preview):
     cli.add_command(_command)

@@ -149,11 +149,20 @@ def test_highpoly(tmp_path):
     data = yaml.safe_load((folder / "highpoly.yaml").read_text())
     data["meshes"][0]["source"] = str(high)
     (folder / "highpoly.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-    shrink(folder / "highpoly.yaml", resolution=128)
+    shrink(folder / "highpoly.yaml", resolution=256)
     images = maps_of(bake(folder / "highpoly.yaml"))
     miss = images["bunny_low_ray_miss.png"][0]
     ao = images["bunny_low_ao.png"][0]
     assert miss.mean() < 0.05 and 0.3 < ao.mean() < 1.0
+    # `texbake preview`: the normal-mapped low bunny is closer to the high bunny than the plain low one.
+    proc = subprocess.run([sys.executable, "-m", "texbake", "preview", str(folder / "highpoly.yaml"), "-o",
+                           str(folder / "out" / "preview.png"), "--size", "128", "--json"],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    rms = json.loads(proc.stdout)["rms"]
+    assert len(rms) == 4 and all(r["normal_mapped_rms"] < r["plain_rms"] for r in rms), rms
+    sheet, _ = read_image(folder / "out" / "preview.png")
+    assert sheet.shape[1] > 3 * 128 and sheet.shape[2] == 3
 
 
 @pytest.mark.parametrize("name", ["ao.yaml", "lightmap.yaml"])

@@ -150,3 +150,30 @@ def test_bad_impostors_are_refused_before_work(tmp_path, write_config, impostor,
     assert "\n" not in line and "Traceback" not in line
     for w in words:
         assert w in line, line
+
+
+def test_preview_renders_a_baked_job_and_refuses_an_unbaked_one(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: torus, name: ring}]
+        uv: {mode: unwrap, padding: 2}
+        textures: {chk: {type: checker, scale: [8, 8]}}
+        bake:
+          resolution: 64
+          maps:
+            - {type: albedo, texture: chk, output: 'out/{mesh}_albedo.png'}
+            - {type: ao, samples: 8, output: 'out/{mesh}_ao.png'}
+        """
+    )
+    run = CliRunner()
+    r = run.invoke(cli, ["preview", str(config), "-o", str(tmp_path / "p.png")])
+    assert r.exit_code == 1 and "bake the job first" in r.output and "\n" not in r.output.strip()
+    assert not (tmp_path / "p.png").exists()
+    assert run.invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    r = run.invoke(cli, ["preview", str(config), "-o", str(tmp_path / "p.png"), "--turntable", "3", "--size", "64"])
+    assert r.exit_code == 0, r.output
+    sheet = np.asarray(Image.open(tmp_path / "p.png"))
+    assert sheet.shape[1] > 2 * 64 and sheet.shape[0] > 3 * 64  # 3 views x (plain, baked maps)
+    r = run.invoke(cli, ["preview", str(config), "-o", str(tmp_path / "q.png"), "--views", "nope"])
+    assert r.exit_code == 2 and "unknown view 'nope'" in r.output

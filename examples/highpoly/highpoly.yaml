@@ -1,7 +1,8 @@
 # High-poly -> low-poly: the 69k-face Stanford bunny baked onto a 5000-face copy.
 #   python examples/highpoly/make_low.py      # once: writes bunny_low.obj
 #   texbake bake examples/highpoly/highpoly.yaml
-#   python examples/highpoly/preview.py       # renders high | low | low + normal map: out/preview.png
+#   texbake preview examples/highpoly/highpoly.yaml -o examples/highpoly/out/preview.png
+#                                             # source | plain low | low with its maps, from 4 views
 # The high mesh comes from ../shared/meshes beside the project (not part of it).
 # `source` on the mesh serves every map that can transfer; a map's own `source` would win.
 version: 1
