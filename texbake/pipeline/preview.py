@@ -121,6 +121,7 @@ def render_mesh(mesh: Any, camera: Any, size: int, albedo: np.ndarray | None, ma
     uv = None if mesh.uv is None else (bary[:, :, None] * mesh.uv[mesh.faces[face]]).sum(axis=1)
 
     def lookup(img: np.ndarray) -> np.ndarray:
+        assert uv is not None  # maps are read only where the mesh has UVs
         return sample_image(MipChain.single(img.astype(np.float32)), uv, filter="bilinear")
 
     if "normal" in maps and uv is not None and tangents is not None:
