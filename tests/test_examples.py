@@ -35,6 +35,10 @@ def shrink(config: Path, resolution: int = 64) -> None:
         step["bounces"] = min(step.get("bounces", 2), 1)
     for step in data["bake"].get("envmaps", []):
         del step["samples"], step["bounces"]
+    for imp in data["bake"].get("impostors", []):
+        imp["frame_size"] = min(imp.get("frame_size", 256), 32)
+        imp["frames"] = min(imp.get("frames", 12), 4)
+        imp["ao_samples"] = min(imp.get("ao_samples", 32), 4)
     for m in data["bake"].get("maps", []):
         if "samples" in m:
             m["samples"] = min(m["samples"], 16)
@@ -119,6 +123,33 @@ def test_envmap(tmp_path):
     inp = oiio.ImageInput.open(str(folder / "out" / "sky_cube_ggx.exr"))
     assert inp.seek_subimage(0, 4) and inp.spec().width == 4
     inp.close()
+
+
+def test_impostor(tmp_path):
+    """The bunny's octahedral and hemi-octahedral impostors and its billboard: atlases, JSON and GLB."""
+    import trimesh
+    from PIL import Image
+
+    high = SHARED / "stanford-bunny.obj"
+    if not high.is_file():
+        pytest.skip(f"{high} not present")
+    folder = copy_example("impostor", tmp_path)
+    data = yaml.safe_load((folder / "impostor.yaml").read_text())
+    data["meshes"][0]["path"] = str(high)
+    (folder / "impostor.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    shrink(folder / "impostor.yaml")
+    summary = bake(folder / "impostor.yaml")
+    names = {Path(f).name for step in summary["impostors"] for f in step["files"]}
+    assert names == {"bunny_octahedral_albedo.png", "bunny_octahedral_normal.png", "bunny_octahedral_impostor.json",
+                     "bunny_hemi_albedo.png", "bunny_hemi_normal.png", "bunny_hemi_ao.png", "bunny_hemi_impostor.json",
+                     "bunny_billboard_albedo.png", "bunny_billboard_normal.png", "bunny_billboard_impostor.json",
+                     "bunny_billboard.glb"}  # fmt: skip
+    octa = np.asarray(Image.open(folder / "out" / "bunny_octahedral_albedo.png"))
+    assert octa.shape == (128, 128, 4) and 0.05 < (octa[..., 3] > 0).mean() < 0.9
+    meta = json.loads((folder / "out" / "bunny_hemi_impostor.json").read_text())
+    assert all(f["direction"][1] >= 0 for f in meta["frames"])  # the upper hemisphere only
+    glb = trimesh.load(folder / "out" / "bunny_billboard.glb")
+    assert len(list(glb.geometry.values())[0].faces) == 18
 
 
 def test_multipart(tmp_path):

@@ -63,7 +63,7 @@ def frame_camera(direction: np.ndarray, center: np.ndarray, radius: float) -> Ca
 
 @dataclass
 class ImpostorAtlas:
-    """The baked atlases (each (rows * F, cols * F, C) float32) and what a shader needs to read them."""
+    """The baked atlases (each (rows * F, cols * F, C) float16) and what a shader needs to read them."""
 
     grid: tuple[int, int]
     frame_size: int
@@ -118,7 +118,8 @@ def bake_impostor(scene, shading, meshes: list, *, layout: str, frames: int, fra
     normals = np.ascontiguousarray(shading.normals if shading is not None else _vertex_normals(scene), np.float32)
     for k, d in enumerate(directions):
         cam = frame_camera(d, center, radius)
-        view = render_view(scene, shading, cam, f, f, supersample, albedo="albedo" in maps, normals=normals)
+        view = render_view(scene, shading, cam, f, f, supersample, albedo="albedo" in maps, normals=normals,
+                           adaptive=True)  # fmt: skip
         atlas.bases.append(cam.basis())
         r, c = divmod(k, cols)
         values = [_frame_map(name, view, cam, radius, normal_space, "depth" in maps, scene, ao_samples, seed + k)
@@ -165,7 +166,10 @@ def _ambient_occlusion(view: View, scene, samples: int, seed: int, pixel: float)
     from texbake.bake.surface import Surface
 
     h, w = view.alpha.shape
-    covered = np.flatnonzero(view.alpha.ravel() > 0)
+    # Only wholly covered pixels: a partly covered one's mean position may lie off the surface (between an
+    # ear and the body behind it); they take their nearest whole neighbour's AO.
+    whole = view.alpha >= 1.0
+    covered = np.flatnonzero(whole.ravel())
     out = np.ones(h * w, np.float32)
     if len(covered) == 0:
         return out.reshape(h, w)
@@ -177,7 +181,7 @@ def _ambient_occlusion(view: View, scene, samples: int, seed: int, pixel: float)
                       position=view.position.reshape(-1, 3)[covered] + 0.5 * pixel * normal, normal=normal)  # fmt: skip
     result = bake_ao(surface, scene, normal, samples=samples, seed=seed)
     out[covered] = result.ao
-    return out.reshape(h, w)
+    return dilate(out.reshape(h, w, 1), whole, max(h, w))[..., 0]
 
 
 def reconstruct(atlas: ImpostorAtlas, name: str, direction: np.ndarray) -> np.ndarray:

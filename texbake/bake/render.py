@@ -37,26 +37,63 @@ class View:
 
 
 def render_view(scene: RayScene, shading: SceneShading | None, camera: Camera, width: int, height: int,
-                supersample: int = 1, albedo: bool = True, normals: np.ndarray | None = None) -> View:  # fmt: skip
+                supersample: int = 1, albedo: bool = True, normals: np.ndarray | None = None,
+                adaptive: bool = False) -> View:  # fmt: skip
     """Ray-cast one view; `shading` gives albedo (None or `albedo=False`: white).
 
     normals : (V, 3) the scene's vertex normals, in its vertex order (default: the shading's, else the
         area-weighted face normals)
+    adaptive : trace every pixel's center first and supersample only the pixels at an edge: where the
+        3 x 3 pixels around it do not all hit or all miss, or span more than 16 pixels of depth
+        (coverage is all that supersampling changes inside a smooth surface)
     """
-    origins, directions = camera.rays(width, height, supersample)
-    hits = scene.intersect(origins, directions)
-    s2 = supersample * supersample
-    _, _, forward = camera.basis()
     if normals is None:
         normals = shading.normals if shading is not None else _vertex_normals(scene)
     normals = np.ascontiguousarray(normals, np.float32)
+    if not adaptive or supersample == 1:
+        return _render(scene, shading, camera, width, height, supersample, albedo, normals, None)
+    first = _render(scene, shading, camera, width, height, 1, albedo, normals, None)
+    edge = _edges(first, camera.pixel_size(height))
+    pixels = np.flatnonzero(edge.ravel())
+    if len(pixels) == 0:
+        return first
+    fine = _render(scene, shading, camera, width, height, supersample, albedo, normals, pixels)
+    out = {}
+    for name in ("alpha", "albedo", "normal", "depth", "position"):
+        whole = getattr(first, name).copy()
+        flat = whole.reshape(width * height, -1)
+        flat[pixels] = getattr(fine, name).reshape(len(pixels), -1)
+        out[name] = whole
+    return View(**out)
+
+
+def _edges(view: View, pixel: float) -> np.ndarray:
+    """(H, W) bool: pixels whose 3 x 3 neighbourhood mixes hits and misses, or jumps more than 16 pixels in
+    depth (an occluding edge in front of a surface; smooth surfaces seen at a grazing angle stay below it)."""
+    from scipy.ndimage import maximum_filter, minimum_filter
+
+    hit = view.alpha > 0
+    mixed = maximum_filter(hit, 3) != minimum_filter(hit, 3)
+    depth = np.where(hit, view.depth, np.nan)
+    lo = minimum_filter(np.where(hit, depth, np.inf), 3)
+    hi = maximum_filter(np.where(hit, depth, -np.inf), 3)
+    return mixed | (hit & (hi - lo > 16 * pixel))
+
+
+def _render(scene: RayScene, shading: SceneShading | None, camera: Camera, width: int, height: int,
+            supersample: int, albedo: bool, normals: np.ndarray, pixels: np.ndarray | None) -> View:  # fmt: skip
+    """Trace the pixels (all, or `pixels`) with s x s samples each and resolve them."""
+    origins, directions = camera.rays(width, height, supersample, pixels)
+    hits = scene.intersect(origins, directions)
+    s2 = supersample * supersample
+    _, _, forward = camera.basis()
     orthographic = camera.projection == "orthographic"
     alpha, normal, depth, position = _resolve(
         scene.positions, scene.faces, normals, hits.face, hits.bary, hits.t, origins, directions,
         np.asarray(forward, np.float32), orthographic, s2,
     )  # fmt: skip
-    shape = (height, width)
-    color = np.ones((height * width, 3), np.float32) * (alpha.ravel() > 0)[:, None]
+    count = len(alpha)
+    color = np.ones((count, 3), np.float32) * (alpha > 0)[:, None]
     if shading is not None and albedo:
         hit = np.flatnonzero(hits.hit)
         if len(hit):
@@ -64,8 +101,8 @@ def render_view(scene: RayScene, shading: SceneShading | None, camera: Camera, w
             p, nrm, _ = shading.hit_frame(face, bary, directions[hit].astype(np.float64))
             values = np.zeros((len(origins), 3))
             values[hit] = shading.albedo(hits.mesh[hit], face, bary, p, nrm)
-            count = np.maximum(alpha.ravel() * s2, 1)[:, None]
-            color = (values.reshape(-1, s2, 3).sum(axis=1) / count).astype(np.float32)
+            color = (values.reshape(-1, s2, 3).sum(axis=1) / np.maximum(alpha * s2, 1)[:, None]).astype(np.float32)
+    shape = (height, width) if pixels is None else (count,)
     return View(alpha=alpha.reshape(shape), albedo=color.reshape(*shape, 3), normal=normal.reshape(*shape, 3),
                 depth=depth.reshape(shape), position=position.reshape(*shape, 3))  # fmt: skip
 

@@ -15,7 +15,8 @@ class ImpostorSpec(StrictModel):
     """An impostor or billboard of the job's meshes: orthographic views from many directions, one atlas per map."""
 
     mesh: str | None = None
-    """The mesh to view, by its name (`{mesh}`); default: every mesh of the job together."""
+    """The mesh to view, by its name; default: every mesh of the job together (`{mesh}` is then the only
+    mesh's name, or `scene`)."""
 
     layout: Literal["octahedral", "hemi_octahedral", "billboard"] = "octahedral"
     """Frame directions: an N x N octahedral grid over the sphere (Cigolle et al. 2014, as UE's

@@ -25,7 +25,7 @@ def files(job: LoadedJob, i: int, root: Path) -> dict[str, tuple[str, Loc]]:
     if spec.mesh is not None and spec.mesh not in names:
         raise ConfigError(f"{job.where((*loc, 'mesh'))}: bake.impostors[{i}].mesh: no mesh named '{spec.mesh}' "
                           f"(the job's meshes: {', '.join(names)})")  # fmt: skip
-    mesh = spec.mesh or "scene"
+    mesh = spec.mesh or (names[0] if len(names) == 1 else "scene")
 
     def filled(template: str, key: str) -> str:
         try:

@@ -49,13 +49,16 @@ class Camera:
         right /= np.linalg.norm(right)
         return right, np.cross(right, forward), forward
 
-    def rays(self, width: int, height: int, supersample: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Origins and unit directions, (H * W * s^2, 3) float32 each, pixel-major (row by row), then samples.
-
-        Also the pixel footprint: see `pixel_size`.
-        """
+    def rays(self, width: int, height: int, supersample: int = 1,
+             pixels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """Origins and unit directions, (N * s^2, 3) float32 each: every pixel row by row (or only `pixels`,
+        flat indices row * W + column), each pixel's s x s samples together."""
         right, up, forward = self.basis()
         x, y = _image_plane(width, height, supersample)
+        if pixels is not None:
+            s2 = supersample * supersample
+            pick = (np.asarray(pixels, np.int64)[:, None] * s2 + np.arange(s2)).ravel()
+            x, y = x[pick], y[pick]
         x = x * self.aspect
         n = len(x)
         if self.projection == "orthographic":
