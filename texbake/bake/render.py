@@ -53,7 +53,7 @@ def render_view(scene: RayScene, shading: SceneShading | None, camera: Camera, w
     if not adaptive or supersample == 1:
         return _render(scene, shading, camera, width, height, supersample, albedo, normals, None)
     first = _render(scene, shading, camera, width, height, 1, albedo, normals, None)
-    edge = _edges(first, camera.pixel_size(height))
+    edge = _edges(first, float(np.max(camera.pixel_size(height, first.depth))))
     pixels = np.flatnonzero(edge.ravel())
     if len(pixels) == 0:
         return first
