@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import click
 
@@ -10,8 +11,10 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 
 
 @click.command()
-@click.argument("config", type=click.Path(dir_okay=False, path_type=str))
-@click.option("-o", "--output", required=True, help="Contact sheet PNG.")
+@click.argument("configs", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=str))
+@click.option(
+    "-o", "--output", required=True, help="Contact sheet PNG; with several configs, {config} names each one's."
+)
 @click.option("--views", default=None, help="Comma-separated: front, back, side, left, top, three_quarter "
               "(default front,side,top,three_quarter).")  # fmt: skip
 @click.option("--turntable", type=click.IntRange(1, 64), default=None, help="N views around +Y instead of --views.")
@@ -27,14 +30,16 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 @quiet_option
 @threads_option
 @handle_errors
-def preview(config: str, output: str, views: str | None, turntable: int | None, size: int, out_dir: str | None,
-            as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
-    """Render every baked mesh of CONFIG under a fixed light rig: plain and with its baked maps (albedo or
-    light map, tangent-space normal map, AO), beside its high-poly source when it has one. Bake first."""
+def preview(configs: tuple[str, ...], output: str, views: str | None, turntable: int | None, size: int,
+            out_dir: str | None, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+    """Render every baked mesh of each CONFIG under a fixed light rig: plain and with its baked maps (albedo
+    or light map, tangent-space normal map, AO), beside its high-poly source when it has one; one sheet
+    per config. Bake first."""
     from pathlib import Path
 
     from texbake._version import __version__
     from texbake.config.loader import load_job
+    from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
     from texbake.io.color import SRGB
     from texbake.io.images import write_image
@@ -42,16 +47,26 @@ def preview(config: str, output: str, views: str | None, turntable: int | None, 
     from texbake.pipeline.preview import preview as make_preview
 
     set_threads(threads)
-    job = load_job(config)
-    target = check_command_output("--output", output, [config], (".png",))
-    result = make_preview(job, Path(out_dir) if out_dir else None, views.split(",") if views else None, turntable, size)
+    if len(configs) > 1 and "{config}" not in output:
+        raise ConfigError(f"--output '{output}': several configs need {{config}} in the name (one sheet each)")
+    jobs = [load_job(c) for c in configs]
+    names = [output.replace("{config}", Path(c).stem) for c in configs]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"--output '{output}': two configs share a name: {{config}} must tell them apart")
+    targets = [check_command_output("--output", n, list(configs), (".png",)) for n in names]
+    reports: list[dict[str, Any]] = []
     with OutputSet() as outputs:
-        write_image(outputs.path(target), result.sheet, pixel_type="uint8", colorspace=SRGB,
-                    metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+        for job, name, target in zip(jobs, names, targets):
+            result = make_preview(job, Path(out_dir) if out_dir else None, views.split(",") if views else None,
+                                  turntable, size)  # fmt: skip
+            write_image(outputs.path(target), result.sheet, pixel_type="uint8", colorspace=SRGB,
+                        metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+            reports.append({"config": str(job.path), "output": name, "rms": result.rms})
     if as_json:
-        click.echo(json.dumps({"output": output, "rms": result.rms}, indent=2))
+        click.echo(json.dumps(reports[0] if len(reports) == 1 else reports, indent=2))
     elif not quiet:
-        click.echo(output)
-        for r in result.rms:
-            click.echo(f"  {r['mesh']} {r['view']}: RMS from the source render: plain {r['plain_rms']:.4f}, "
-                       f"normal-mapped {r['normal_mapped_rms']:.4f}")  # fmt: skip
+        for report in reports:
+            click.echo(report["output"])
+            for r in report["rms"]:
+                click.echo(f"  {r['mesh']} {r['view']}: RMS from the source render: plain {r['plain_rms']:.4f}, "
+                           f"normal-mapped {r['normal_mapped_rms']:.4f}")  # fmt: skip

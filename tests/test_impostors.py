@@ -177,3 +177,20 @@ def test_preview_renders_a_baked_job_and_refuses_an_unbaked_one(tmp_path, write_
     assert sheet.shape[1] > 2 * 64 and sheet.shape[0] > 3 * 64  # 3 views x (plain, baked maps)
     r = run.invoke(cli, ["preview", str(config), "-o", str(tmp_path / "q.png"), "--views", "nope"])
     assert r.exit_code == 2 and "unknown view 'nope'" in r.output
+
+
+def test_perspective_camera_rays_follow_the_field_of_view():
+    from texbake.raytrace.camera import Camera
+
+    cam = Camera(position=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), projection="perspective", fov=90.0)
+    origins, directions = cam.rays(2, 2)
+    assert np.allclose(origins, 0)
+    # 90 degrees: the pixel centers sit at +-1/2 of the unit image plane at distance 1, row 0 on top.
+    expected = np.array([[-0.5, 0.5, -1], [0.5, 0.5, -1], [-0.5, -0.5, -1], [0.5, -0.5, -1]])
+    np.testing.assert_allclose(directions, expected / np.linalg.norm(expected, axis=1, keepdims=True), atol=1e-6)
+    ortho = Camera(position=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), extent=2.0)
+    o, d = ortho.rays(2, 2, supersample=2)
+    assert o.shape == (16, 3) and np.allclose(d, [0, 0, -1])
+    np.testing.assert_allclose(o[0], [-1.5, 1.5, 5.0], atol=1e-6)  # first sample of the top-left pixel
+    with pytest.raises(Exception, match="parallel"):
+        Camera(position=(0.0, 0.0, 0.0), target=(0.0, 1.0, 0.0)).basis()
