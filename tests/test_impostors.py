@@ -194,3 +194,25 @@ def test_perspective_camera_rays_follow_the_field_of_view():
     np.testing.assert_allclose(o[0], [-1.5, 1.5, 5.0], atol=1e-6)  # first sample of the top-left pixel
     with pytest.raises(Exception, match="parallel"):
         Camera(position=(0.0, 0.0, 0.0), target=(0.0, 1.0, 0.0)).basis()
+
+
+def test_views_filter_textures_by_the_pixel_footprint(tmp_path):
+    """A 1-texel checker image on a plane seen whole in 16 x 16 pixels: with the rays' footprints every
+    pixel averages many texels (mip-mapped), so the view is an even gray instead of point-sampled noise."""
+    from texbake.bake.lightmap import SceneShading, ShadedMesh
+    from texbake.io.images import write_image
+    from texbake.raytrace.camera import Camera
+
+    checker = (np.indices((256, 256)).sum(axis=0) % 2).astype(np.float32)[..., None].repeat(3, axis=2)
+    write_image(tmp_path / "fine.png", checker, pixel_type="uint8")
+    (tmp_path / "plane.obj").write_text("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                                        "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")  # fmt: skip
+    plane = load_mesh(tmp_path / "plane.obj")
+    from texbake.config.textures import Image as ImageNode
+
+    node = ImageNode(type="image", path="fine.png", colorspace="Raw")
+    with RayScene([plane]) as scene:
+        shading = SceneShading([ShadedMesh(plane, node, None, 1.0)], scene, {}, tmp_path, "lin_rec709", None)
+        view = render_view(scene, shading, Camera(position=(0, 0, 3), target=(0, 0, 0), extent=1.0), 16, 16)
+    assert view.alpha.min() == 1.0
+    assert np.abs(view.albedo - 0.5).max() < 0.05

@@ -61,18 +61,27 @@ class SceneShading:
         self.normals = np.concatenate([m.mesh.normals for m in meshes])
 
     def _samples(self, mesh: Mesh, local_face: np.ndarray, bary: np.ndarray, position: np.ndarray,
-                 normal: np.ndarray) -> Samples:  # fmt: skip
+                 normal: np.ndarray, dposition: np.ndarray | None = None) -> Samples:  # fmt: skip
         uv: np.ndarray | None = None
+        duv: np.ndarray | None = None
         if mesh.uv is not None:
             tri = mesh.uv[mesh.faces[local_face]]
             uv = (1 - bary[:, 0] - bary[:, 1])[:, None] * tri[:, 0] + bary[:, :1] * tri[:, 1] + bary[:, 1:] * tri[:, 2]
+            if dposition is not None:
+                duv = _uv_footprint(mesh, local_face, tri, dposition)
         # Solid textures read the file's coordinates, as the mesh's own bakes do.
         object_position, object_normal = to_object(mesh, position, normal)
-        return Samples(uv=uv, position=object_position, normal=object_normal, base_dir=self.base_dir, named=self.textures,
-                       working_space=self.working, ocio_config=self.ocio)  # fmt: skip
+        object_dp = None
+        if dposition is not None:
+            dp = dposition.reshape(-1, 2, 3)
+            if mesh.world_from_object is not None:
+                dp = dp @ np.linalg.inv(mesh.world_from_object[:3, :3]).T
+            object_dp = dp.reshape(-1, 6)
+        return Samples(uv=uv, position=object_position, normal=object_normal, duv=duv, dposition=object_dp,
+                       base_dir=self.base_dir, named=self.textures, working_space=self.working, ocio_config=self.ocio)  # fmt: skip
 
     def _material(self, which: str, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray,
-                  position: np.ndarray, normal: np.ndarray) -> np.ndarray:  # fmt: skip
+                  position: np.ndarray, normal: np.ndarray, dposition: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         out = np.zeros((len(face), 3))
         for k, sm in enumerate(self.meshes):
             sel = np.flatnonzero(mesh_idx == k)
@@ -80,15 +89,18 @@ class SceneShading:
             if len(sel) == 0 or v is None:
                 continue
             local = face[sel] - self.scene.face_offsets[k]
-            s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel])
+            s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel],
+                              None if dposition is None else dposition[sel])  # fmt: skip
             raw = value(v, s)
             got = np.broadcast_to(raw, (len(sel), raw.shape[1]))
             out[sel] = as_rgb(got) * (1.0 if which == "albedo" else sm.emission_strength)
         return out
 
-    def albedo(self, *args) -> np.ndarray:
-        """(N, 3) albedo at hits (mesh index, global face, bary, position, normal)."""
-        return np.clip(self._material("albedo", *args), 0.0, 1.0)
+    def albedo(self, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray, position: np.ndarray,
+               normal: np.ndarray, dposition: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """(N, 3) albedo at hits (mesh index, global face, bary, position, normal); `dposition` (N, 6): the
+        world footprint (dP/dx, dP/dy) of each hit, so textures filter over it (camera views)."""
+        return np.clip(self._material("albedo", mesh_idx, face, bary, position, normal, dposition), 0.0, 1.0)
 
     def emission(self, *args) -> np.ndarray:
         """(N, 3) emitted radiance at hits."""
@@ -112,6 +124,23 @@ class SceneShading:
         ng = np.where(((ng * wo).sum(axis=1) > 0)[:, None], -ng, ng)
         n = np.where(((n * ng).sum(axis=1) < 0)[:, None], -n, n)
         return position, n, ng
+
+
+def _uv_footprint(mesh: Mesh, face: np.ndarray, tri_uv: np.ndarray, dposition: np.ndarray) -> np.ndarray:
+    """(N, 4) UV footprint (du/dx, dv/dx, du/dy, dv/dy) of world footprints (N, 6) on the faces hit: each
+    dP is written in the face's edge basis, whose UV edges give its UV change."""
+    p = mesh.positions[mesh.faces[face]].astype(np.float64)
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    t1, t2 = tri_uv[:, 1] - tri_uv[:, 0], tri_uv[:, 2] - tri_uv[:, 0]
+    # Least squares: dP = a e1 + b e2 (dP lies in the face's plane), then dUV = a t1 + b t2.
+    g11, g12, g22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    det = np.where(np.abs(g11 * g22 - g12 * g12) > 1e-30, g11 * g22 - g12 * g12, 1e-30)
+    out = np.empty((len(face), 4))
+    for k, dp in enumerate((dposition[:, :3], dposition[:, 3:])):
+        r1, r2 = (dp * e1).sum(1), (dp * e2).sum(1)
+        a, b = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+        out[:, 2 * k : 2 * k + 2] = a[:, None] * t1 + b[:, None] * t2
+    return out
 
 
 @dataclass(frozen=True)

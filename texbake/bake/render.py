@@ -98,13 +98,29 @@ def _render(scene: RayScene, shading: SceneShading | None, camera: Camera, width
         hit = np.flatnonzero(hits.hit)
         if len(hit):
             face, bary = hits.face[hit], hits.bary[hit].astype(np.float64)
-            p, nrm, _ = shading.hit_frame(face, bary, directions[hit].astype(np.float64))
+            wi = directions[hit].astype(np.float64)
+            p, nrm, ng = shading.hit_frame(face, bary, wi)
+            footprint = _footprint(camera, height * supersample, wi, ng, hits.t[hit].astype(np.float64))
             values = np.zeros((len(origins), 3))
-            values[hit] = shading.albedo(hits.mesh[hit], face, bary, p, nrm)
+            values[hit] = shading.albedo(hits.mesh[hit], face, bary, p, nrm, dposition=footprint)
             color = (values.reshape(-1, s2, 3).sum(axis=1) / np.maximum(alpha * s2, 1)[:, None]).astype(np.float32)
     shape = (height, width) if pixels is None else (count,)
     return View(alpha=alpha.reshape(shape), albedo=color.reshape(*shape, 3), normal=normal.reshape(*shape, 3),
                 depth=depth.reshape(shape), position=position.reshape(*shape, 3))  # fmt: skip
+
+
+def _footprint(camera: Camera, rows: int, wi: np.ndarray, ng: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 6) world footprint (dP/dx, dP/dy) of one sample step at each hit: the ray differentials (one
+    sample apart along the image's x and y) carried to the hit's plane (Igehy 1999)."""
+    right, up, _ = camera.basis()
+    size = np.asarray(camera.pixel_size(rows, t), np.float64).reshape(-1, 1)
+    cos = (ng * wi).sum(axis=1, keepdims=True)
+    cos = np.where(np.abs(cos) > 1e-6, cos, np.copysign(1e-6, cos))
+    out = []
+    for axis in (right, up):
+        d = size * axis  # the neighbour ray's offset on the plane through the hit facing the camera
+        out.append(d - (d * ng).sum(axis=1, keepdims=True) / cos * wi)
+    return np.concatenate(out, axis=1)
 
 
 def _vertex_normals(scene: RayScene) -> np.ndarray:
