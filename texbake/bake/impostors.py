@@ -63,7 +63,7 @@ def frame_camera(direction: np.ndarray, center: np.ndarray, radius: float) -> Ca
 
 @dataclass
 class ImpostorAtlas:
-    """The baked atlases (each (rows * F, cols * F, C) float16) and what a shader needs to read them."""
+    """The baked atlases (each (rows * F, cols * F, C) float32) and what a shader needs to read them."""
 
     grid: tuple[int, int]
     frame_size: int
