@@ -106,3 +106,29 @@ def test_output_set_is_all_or_nothing(tmp_path):
         out.path(existing).write_text("new")
     assert existing.read_text() == "new"
     assert oct(existing.stat().st_mode & 0o777) != oct(0o600)
+
+
+@pytest.mark.parametrize(
+    "name, encoded, linear",
+    [("linear", 0.5, 0.5), ("Linear", 0.5, 0.5), ("sRGB", 0.5, ((0.5 + 0.055) / 1.055) ** 2.4),
+     ("raw", 0.5, 0.5), ("Rec709", 0.5, ((0.5 + 0.099) / 1.099) ** (1 / 0.45)),
+     ("Rec709", 0.9, ((0.9 + 0.099) / 1.099) ** (1 / 0.45))],
+)  # fmt: skip
+def test_oiio_color_space_names_are_accepted(name, encoded, linear):
+    """OIIO's everyday names work with OCIO's built-in config: aliases of its spaces, and Rec709 (the camera
+    OETF) added as an OCIO space; the values are the published transfer functions."""
+    from texbake.io.color import LINEAR, colorspace_problem, convert
+
+    assert colorspace_problem(name) is None
+    got = convert(np.full((1, 3), encoded, np.float32), name, LINEAR)[0, 0]
+    assert got == pytest.approx(linear, rel=1e-4)
+    back = convert(np.full((1, 3), linear, np.float32), LINEAR, name)[0, 0]
+    assert back == pytest.approx(encoded, rel=1e-4)
+
+
+def test_unknown_color_space_lists_the_real_names_and_the_aliases():
+    from texbake.io.color import colorspace_problem
+
+    problem = colorspace_problem("srgbb")
+    assert "did you mean" in problem and "lin_rec709" not in problem.split("known:")[0]
+    assert "Linear Rec.709 (sRGB)" in problem and "sRGB" in problem.split("OIIO's")[1]

@@ -209,3 +209,35 @@ def load_mesh_from_trimesh(tm: trimesh.Trimesh):
     p = np.asarray(tm.vertices, np.float64)
     uv = np.column_stack([np.arctan2(p[:, 1], p[:, 0]) / (2 * np.pi) + 0.5, p[:, 2] * 0.5 + 0.5])
     return Mesh("ico", p, np.asarray(tm.faces, np.int64), np.asarray(tm.vertex_normals, np.float64), uv=uv)
+
+
+def test_glb_normals_and_tangents_are_unit_even_on_degenerate_faces(tmp_path):
+    """The glTF validator's ACCESSOR_VECTOR3_NON_UNIT: a vertex of only degenerate faces has no normal and a
+    corner there no tangent; the GLB still stores unit vectors (and tangent w = +-1)."""
+    import json
+    import struct
+
+    from texbake.io.meshes import write_glb
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 0], [2, 2, 0]], float)
+    faces = np.array([[0, 1, 2], [3, 4, 3]])
+    normals = np.array([[0, 0, 1], [0, 0, 1], [0, 0, 1], [0, 0, 0], [np.nan, 0, 0]], float)
+    uv = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [1, 1]], float)
+    tangents = np.zeros((2, 3, 4))
+    tangents[0, :, :] = [1, 0, 0, 1]
+    tangents[1, :, :] = [0, 0, 0, 0]
+    path = tmp_path / "m.glb"
+    write_glb(path, positions, faces, uv, normals, np.full((2, 2, 3), 128, np.uint8), tangents=tangents)
+    data = path.read_bytes()
+    json_len = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + json_len])
+    binary = data[20 + json_len + 8 :]
+    attrs = doc["meshes"][0]["primitives"][0]["attributes"]
+    for name, width in (("NORMAL", 3), ("TANGENT", 4)):
+        acc = doc["accessors"][attrs[name]]
+        view = doc["bufferViews"][acc["bufferView"]]
+        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        values = np.frombuffer(binary, np.float32, acc["count"] * width, start).reshape(-1, width)
+        np.testing.assert_allclose(np.linalg.norm(values[:, :3], axis=1), 1.0, atol=1e-6)
+        if width == 4:
+            assert set(np.abs(values[:, 3])) == {1.0}

@@ -3,6 +3,11 @@
 The working space is scene-linear Rec.709 (`lin_rec709`). 8/16-bit images are
 sRGB-encoded (`srgb_texture`) unless declared otherwise. The config is, in
 order: an explicit file, `$OCIO`, OCIO's built-in default config.
+
+OIIO's everyday names are accepted where the config lacks them (ALIASES): `linear`
+(lin_rec709), `sRGB` (srgb_texture), `raw` (Raw), and `Rec709`: Rec.709 primaries with
+the Rec.709 camera OETF, made as an OCIO color space (ExponentWithLinearTransform,
+gamma 1/0.45, offset 0.099, to lin_rec709) when the config has lin_rec709 but no Rec709.
 """
 
 from __future__ import annotations
@@ -21,17 +26,56 @@ DATA = "Raw"  # tag of data maps: never color-converted
 BUILTIN_CONFIG = "ocio://default"
 
 
+# OIIO's common color space names -> the names to look up instead, when the config has none of its own.
+ALIASES = {"linear": LINEAR, "Linear": LINEAR, "sRGB": SRGB, "srgb": SRGB, "raw": DATA, "Raw": DATA,
+           "rec709": "Rec709"}  # fmt: skip
+REC709 = "Rec709"
+
+
 @functools.lru_cache(maxsize=8)
 def _config(source: str) -> Any:
     import PyOpenColorIO as ocio
 
     try:
         if source == BUILTIN_CONFIG:
-            return ocio.Config.CreateFromBuiltinConfig("default")
-        return ocio.Config.CreateFromFile(source)
+            config = ocio.Config.CreateFromBuiltinConfig("default")
+        else:
+            config = ocio.Config.CreateFromFile(source)
     except (ocio.Exception, UnicodeDecodeError, OSError) as exc:
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ConfigError(f"{source}: cannot load OCIO config: {detail}") from None
+    _add_rec709(config)
+    return config
+
+
+def _add_rec709(config: Any) -> None:
+    """Give a config that has lin_rec709 but no `Rec709` the Rec.709 OETF space (OIIO's `Rec709`)."""
+    import PyOpenColorIO as ocio
+
+    if config.getColorSpace(REC709) is not None or config.getColorSpace(LINEAR) is None:
+        return
+    # The scene reference: the scene-referred space with no transform of its own.
+    reference = next((cs.getName() for cs in config.getColorSpaces()
+                      if cs.getReferenceSpaceType() == ocio.REFERENCE_SPACE_SCENE and not cs.isData()
+                      and cs.getTransform(ocio.COLORSPACE_DIR_TO_REFERENCE) is None
+                      and cs.getTransform(ocio.COLORSPACE_DIR_FROM_REFERENCE) is None), None)  # fmt: skip
+    if reference is None:
+        return
+    decode = ocio.GroupTransform()
+    decode.appendTransform(ocio.ExponentWithLinearTransform(gamma=[1 / 0.45] * 3 + [1.0], offset=[0.099] * 3 + [0.0]))
+    decode.appendTransform(ocio.ColorSpaceTransform(src=LINEAR, dst=reference))
+    space = ocio.ColorSpace(ocio.REFERENCE_SPACE_SCENE, REC709)
+    space.setDescription("Rec.709 primaries, Rec.709 camera OETF (added by texbake as OIIO's Rec709)")
+    space.setTransform(decode, ocio.COLORSPACE_DIR_TO_REFERENCE)
+    config.addColorSpace(space)
+
+
+def resolve(name: str, config: Any) -> str | None:
+    """The config's own name for `name` (a name, an alias, or one of ALIASES), or None."""
+    for candidate in (name, ALIASES.get(name)):
+        if candidate is not None and (cs := config.getColorSpace(candidate)) is not None:
+            return str(cs.getName())
+    return None
 
 
 def config_source(path: str | None = None) -> str:
@@ -43,14 +87,15 @@ def colorspace_problem(name: str, config: str | None = None) -> str | None:
     """Why `name` is not a color space (or alias) of the OCIO config, or None; the config must load."""
     source = config_source(config)
     cfg = _config(source)
-    if cfg.getColorSpace(name) is not None:
+    if resolve(name, cfg) is not None:
         return None
     names = [cs.getName() for cs in cfg.getColorSpaces()]
     import difflib
 
-    close = difflib.get_close_matches(name, names, n=1, cutoff=0.5)
+    spellings = names + [a for cs in cfg.getColorSpaces() for a in cs.getAliases()] + list(ALIASES)
+    close = difflib.get_close_matches(name, spellings, n=1, cutoff=0.5)
     hint = f"; did you mean '{close[0]}'?" if close else ""
-    return f"unknown color space '{name}'{hint} (known: {', '.join(names)})"
+    return f"unknown color space '{name}'{hint} (known: {', '.join(names)}; and OIIO's {', '.join(sorted(ALIASES))})"
 
 
 @functools.lru_cache(maxsize=64)
@@ -58,12 +103,15 @@ def _processor(source: str, src: str, dst: str) -> Any:
     import PyOpenColorIO as ocio
 
     config = _config(source)
+    resolved = []
     for name in (src, dst):
-        if config.getColorSpace(name) is None:
+        real = resolve(name, config)
+        if real is None:
             names = [cs.getName() for cs in config.getColorSpaces()]
             raise ConfigError(f"unknown color space '{name}' in OCIO config '{source}' (known: {', '.join(names)})")
+        resolved.append(real)
     try:
-        return config.getProcessor(src, dst).getDefaultCPUProcessor()
+        return config.getProcessor(*resolved).getDefaultCPUProcessor()
     except ocio.Exception as exc:
         raise ConfigError(f"no OCIO conversion from '{src}' to '{dst}': {exc}") from None
 

@@ -509,6 +509,17 @@ def write_glb(
         uv1 = None if uv1 is None else uv1[source]
         faces = inverse.reshape(-1, 3)
         frame = tangents.reshape(-1, 4)[first]
+    # glTF wants unit NORMAL and TANGENT vectors (the validator's ACCESSOR_VECTOR3_NON_UNIT): degenerate
+    # faces leave zero or undefined ones, replaced by a unit vector (+Z; a tangent orthogonal to the normal).
+    normals = _unit_vectors(normals, np.array([0.0, 0.0, 1.0]))
+    if tangents is not None:
+        xyz = frame[:, :3] - (frame[:, :3] * normals).sum(axis=1, keepdims=True) * normals
+        side = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        fallback = np.cross(normals, side)
+        length = np.linalg.norm(xyz, axis=1, keepdims=True)
+        xyz = np.where((length > 1e-8) & np.isfinite(length), xyz, fallback)
+        frame = np.column_stack([_unit_vectors(xyz, np.array([1.0, 0.0, 0.0])),
+                                 np.where(frame[:, 3] < 0, -1.0, 1.0)])  # fmt: skip
     visual: Any
     images = {}
     if texture_rgb8 is not None:
@@ -538,6 +549,14 @@ def write_glb(
     if tangents is not None:
         data = _rename_glb_attribute(data, "_TANGENT", "TANGENT")
     _write(path, data)
+
+
+def _unit_vectors(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """(N, 3) v normalized; rows of zero or non-finite length become `fallback`."""
+    v = np.asarray(v, np.float64)
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    good = (length > 1e-12) & np.isfinite(length)
+    return np.where(good, v / np.where(good, length, 1.0), fallback)
 
 
 def _write(path: str | Path, data: bytes) -> None:
