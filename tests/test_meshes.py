@@ -241,3 +241,20 @@ def test_glb_normals_and_tangents_are_unit_even_on_degenerate_faces(tmp_path):
         np.testing.assert_allclose(np.linalg.norm(values[:, :3], axis=1), 1.0, atol=1e-6)
         if width == 4:
             assert set(np.abs(values[:, 3])) == {1.0}
+
+
+def test_glb_without_an_albedo_map_has_a_plain_material_and_no_placeholder_image(tmp_path):
+    import json
+    import struct
+
+    from texbake.io.meshes import write_glb
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    path = tmp_path / "plain.glb"
+    write_glb(path, positions, np.array([[0, 1, 2]]), positions[:, :2], np.tile([0.0, 0.0, 1.0], (3, 1)))
+    data = path.read_bytes()
+    doc = json.loads(data[20 : 20 + struct.unpack_from("<I", data, 12)[0]])
+    assert "images" not in doc and "textures" not in doc
+    pbr = doc["materials"][0]["pbrMetallicRoughness"]
+    assert pbr["baseColorFactor"] == [1.0, 1.0, 1.0, 1.0] and pbr["metallicFactor"] == 0.0
+    assert "TEXCOORD_0" in doc["meshes"][0]["primitives"][0]["attributes"]

@@ -526,14 +526,13 @@ def write_glb(
         images["baseColorTexture"] = Image.fromarray(texture_rgb8, mode="RGBA" if texture_rgb8.shape[2] == 4 else "RGB")
     if normal_rgb8 is not None:
         images["normalTexture"] = Image.fromarray(normal_rgb8, mode="RGB")
-    if images:
-        masked: dict[str, Any] = {}
-        if alpha_cutoff is not None:
-            masked = {"alphaMode": "MASK", "alphaCutoff": alpha_cutoff, "doubleSided": True}
-        material = trimesh.visual.material.PBRMaterial(metallicFactor=0.0, roughnessFactor=1.0, **images, **masked)
-        visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
-    else:
-        visual = trimesh.visual.TextureVisuals(uv=uv)
+    masked: dict[str, Any] = {}
+    if alpha_cutoff is not None:
+        masked = {"alphaMode": "MASK", "alphaCutoff": alpha_cutoff, "doubleSided": True}
+    # Without maps a plain default material: white, non-metal, rough (no placeholder image).
+    material = trimesh.visual.material.PBRMaterial(baseColorFactor=None if images else [255, 255, 255, 255],
+                                                   metallicFactor=0.0, roughnessFactor=1.0, **images, **masked)  # fmt: skip
+    visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     tm = trimesh.Trimesh(vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False)
     # trimesh writes extra attributes as "_NAME"; renamed below. glTF's v runs down.
     if uv1 is not None:
