@@ -214,13 +214,15 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
               layout: str | None, convention: str, clamp: float | None, as_json: bool, quiet: bool,
               threads: int | None) -> None:  # fmt: skip
     """GGX-prefiltered cube mips of SOURCE for split-sum image-based lighting (Karis 2013)."""
+    import numpy as np
+
     from texbake.envmap import filters
-    from texbake.envmap.files import encoded, images_of, output_paths, write_envmap
+    from texbake.envmap.files import output_paths
+    from texbake.envmap.image import EnvMap
     from texbake.envmap.projections import frame
-    from texbake.envmap.tasks import check_ggx_size
+    from texbake.envmap.tasks import check_ggx_size, write_ggx_chain
     from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
-    from texbake.io.images import write_mipmapped
     from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
@@ -235,7 +237,9 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
         names = [
             n
             for lv in range(levels)
-            for n in output_paths(env.convert("cube", 1), output.replace("{level}", str(lv)), layout)
+            for n in output_paths(
+                EnvMap("cube", np.zeros((6, 1, 1, 1), np.float32)), output.replace("{level}", str(lv)), layout
+            )  # fmt: skip
         ]
     else:
         names = [output]
@@ -248,18 +252,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     chain = filters.ggx_chain(env.convert("cube", size, target), size, samples, roughness_mapping)
     roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
     with OutputSet() as outputs:
-        if per_level:
-            files = [
-                f
-                for i, c in enumerate(chain)
-                for f in write_envmap(c, output.replace("{level}", str(i)), outputs, layout)
-            ]
-        else:
-            one = layout if layout not in (None, "faces") else "strip"
-            write_mipmapped(outputs.path(output), [encoded(images_of(c, output, one)[0][1], ".exr")[0] for c in chain],
-                            metadata={"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness),
-                                      "texbake:layout": one, "texbake:convention": convention})  # fmt: skip
-            files = [output]
+        files = write_ggx_chain(chain, output, outputs, layout, convention, roughness_mapping)
     report = {"files": files, "levels": len(chain), "roughness": roughness, "samples": samples}
     if as_json:
         click.echo(json.dumps(report, indent=2))

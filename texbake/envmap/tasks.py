@@ -81,10 +81,6 @@ def _probe(spec: EnvOutput) -> EnvMap:
     return EnvMap(proj.name, np.zeros((proj.faces, 1, proj.aspect, 1), np.float32))
 
 
-def _ggx_single_layout(spec: EnvOutput) -> str | None:
-    return (spec.layout if spec.layout not in (None, "faces") else "strip") if spec.projection == "cube" else None
-
-
 def _ggx_files(spec: EnvOutput) -> list[list[str]]:
     """Per level, its files (all levels in one file: one list)."""
     if spec.ggx_output is None:
@@ -168,19 +164,29 @@ def _write_ggx(env: EnvMap, spec: EnvOutput, target: np.ndarray, outputs: Output
     )
     if spec.projection != "cube":
         chain = [c.convert(spec.projection, max(spec.size >> i, 1), target) for i, c in enumerate(chain)]
-    files = _ggx_files(spec)
-    roughness = [filters.roughness_of(i, len(chain), spec.roughness_mapping) for i in range(len(chain))]
-    if spec.ggx_output is None:
-        layout = _ggx_single_layout(spec)
-        levels = [encoded(images_of(c, files[0][0], layout)[0][1], ".exr")[0] for c in chain]
-        meta = {"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness), "texbake:projection": spec.projection,
-                "texbake:layout": layout or "", "texbake:convention": spec.convention}  # fmt: skip
-        write_mipmapped(outputs.path(files[0][0]), levels, metadata=meta)
-        return files[0]
-    written = []
-    for i, c in enumerate(chain):
-        written += write_envmap(c, spec.ggx_output.replace("{level}", str(i)), outputs, spec.layout, ocio)
-    return written
+    path = _ggx_files(spec)[0][0] if spec.ggx_output is None else spec.ggx_output
+    return write_ggx_chain(chain, path, outputs, spec.layout, spec.convention, spec.roughness_mapping, ocio)
+
+
+def write_ggx_chain(chain: list[EnvMap], path: str, outputs: OutputSet, layout: str | None = None,
+                    convention: str = "opengl", mapping: str = "linear", ocio: str | None = None) -> list[str]:  # fmt: skip
+    """Write a GGX chain: one MIP-mapped EXR (cube faces in a strip unless a one-image `layout` is given),
+    or, with `{level}` in `path`, each level's files. Returns the final names."""
+    roughness = [filters.roughness_of(i, len(chain), mapping) for i in range(len(chain))]
+    if "{level}" in path:
+        return [
+            f
+            for i, c in enumerate(chain)
+            for f in write_envmap(c, path.replace("{level}", str(i)), outputs, layout, ocio)
+        ]
+    if Path(path).suffix.lower() != ".exr":
+        raise ConfigError(f"'{path}': a MIP-mapped chain is an .exr; name levels with {{level}} otherwise")
+    one = (layout if layout not in (None, "faces") else "strip") if chain[0].projection == "cube" else None
+    levels = [encoded(images_of(c, path, one)[0][1], ".exr")[0] for c in chain]
+    meta = {"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness), "texbake:projection": chain[0].projection,
+            "texbake:layout": one or "", "texbake:convention": convention}  # fmt: skip
+    write_mipmapped(outputs.path(path), levels, metadata=meta)
+    return [path]
 
 
 def write_lut(path: str, size: int, samples: int, outputs: OutputSet) -> str:
