@@ -25,6 +25,13 @@ LATLONG, CUBE, MIRRORBALL, ANGULAR, DUALPARABOLOID, OCTAHEDRAL, EQUAL_AREA = ran
 
 
 @numba.njit(cache=True, inline="always")
+def _rotate(m: np.ndarray, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """m (3, 3) times the vector (x, y, z)."""
+    return (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z, m[1, 0] * x + m[1, 1] * y + m[1, 2] * z,
+            m[2, 0] * x + m[2, 1] * y + m[2, 2] * z)  # fmt: skip
+
+
+@numba.njit(cache=True, inline="always")
 def _cube_from(x: float, y: float, z: float) -> tuple[int, float, float]:
     """OpenGL's cube-map face table: face (+X -X +Y -Y +Z -Z), sc, tc over the major axis."""
     ax, ay, az = abs(x), abs(y), abs(z)
@@ -430,9 +437,7 @@ def resample(src_proj: int, padded: np.ndarray, rotation: np.ndarray, dst_proj: 
             if not ok:
                 continue
             # Texels of the source under this texel: the ratio of their solid angles.
-            rx = rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z
-            ry = rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z
-            rz = rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z
+            rx, ry, rz = _rotate(rotation, x, y, z)
             g, s, t = from_direction(src_proj, rx, ry, rz)
             ratio = (solid_angle_density(dst_proj, f, s0, t0) / (w * h)) / max(
                 solid_angle_density(src_proj, g, s, t) / src_texels, 1e-30
@@ -451,9 +456,7 @@ def resample(src_proj: int, padded: np.ndarray, rotation: np.ndarray, dst_proj: 
                         if not ok:
                             continue
                         wgt = solid_angle_density(dst_proj, f, ss, tt) if dst_proj <= CUBE else 1.0
-                        rx = rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z
-                        ry = rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z
-                        rz = rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z
+                        rx, ry, rz = _rotate(rotation, x, y, z)
                         g, s, t = from_direction(src_proj, rx, ry, rz)
                         bilinear(padded, g, s, t, wgt, acc)
                         total += wgt
@@ -500,9 +503,7 @@ def sh9_project(proj: int, faces: np.ndarray, rotation: np.ndarray) -> np.ndarra
             x, y, z, ok = to_direction(proj, f, s, t)
             if not ok:
                 continue
-            rx = rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z
-            ry = rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z
-            rz = rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z
+            rx, ry, rz = _rotate(rotation, x, y, z)
             d_omega = row_omega if proj == LATLONG else texel_solid_angle(proj, f, i, j, w, h)
             sh9_basis(rx, ry, rz, basis)
             for k in range(c):

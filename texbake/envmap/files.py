@@ -63,18 +63,13 @@ def source_files(path: str, projection: str | None = None) -> list[str]:
     return [str(p) for p in _face_paths(path, names)]
 
 
-def _read(path: Path, colorspace: str | None, ocio: str | None) -> tuple[np.ndarray, dict]:
-    if not path.is_file():
-        raise InputError(f"{path}: no such environment map")
+def _read(path: Path, colorspace: str | None, ocio: str | None, working: str = LINEAR) -> np.ndarray:
+    """(H, W, 1 or 3) pixels of one file in the working space: gray for 1-2 channels, else its first three
+    (alpha dropped)."""
     pixels, info = read_image(path)
-    if pixels.shape[2] == 2:
-        pixels = pixels[..., :1]
-    if pixels.shape[2] not in (1, 3, 4):
-        pixels = pixels[..., :3]
+    pixels = np.ascontiguousarray(pixels[..., :1] if pixels.shape[2] <= 2 else pixels[..., :3])
     src = colorspace or info.colorspace or (LINEAR if info.is_float else SRGB)
-    if pixels.shape[2] == 4:
-        pixels = pixels[..., :3]
-    return convert(pixels, src, LINEAR, ocio) if src != LINEAR else pixels, info.metadata
+    return convert(pixels, src, working, ocio) if src != working else pixels
 
 
 def _detect_layout(width: int, height: int, metadata: dict, path: Path) -> str | None:
@@ -134,66 +129,39 @@ def pack_cube(faces: np.ndarray, layout: str) -> np.ndarray:
     return out
 
 
-def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | None = None) -> EnvMap:
-    """An environment file as an EnvMap (linear), its projection and layout given or detected."""
-    frame = np.eye(3) if frame is None else frame
-    proj = get(source.projection) if source.projection else None
-    if "{face}" in source.path:
-        names = PARABOLOID_NAMES if proj is not None and proj.name == "dualparaboloid" else FACE_NAMES
-        images = [_read(p, source.colorspace, ocio)[0] for p in _face_paths(source.path, names)]
-        shapes = {im.shape for im in images}
-        if len(shapes) != 1 or images[0].shape[0] != images[0].shape[1] * (1 if len(names) == 6 else 1):
-            raise InputError(f"{source.path}: the {len(names)} face images must be square and of one size")
-        return EnvMap("cube" if len(names) == 6 else "dualparaboloid", np.stack(images), frame)
-    path = Path(source.path)
-    image, metadata = _read(path, source.colorspace, ocio)
-    h, w, _ = image.shape
-    if proj is None:
-        name, layout = _detect(w, h, metadata, path)
-        proj = PROJECTIONS[name]
-    else:
-        layout = source.layout
-    if proj.name == "cube":
-        layout = source.layout or layout or _detect_layout(w, h, metadata, path)
-        if layout not in CUBE_LAYOUTS:
-            raise ConfigError(_no_layout(path, w, h, layout))
-        return EnvMap("cube", unpack_cube(image, layout, path), frame)
-    if proj.name == "dualparaboloid":
-        if w != 2 * h:
-            raise ConfigError(f"{path}: a dual paraboloid in one image is 2:1 (front left, back right), not {w}x{h}")
-        return EnvMap("dualparaboloid", np.stack([image[:, :h], image[:, h:]]), frame)
-    if w != h * proj.aspect:
-        raise ConfigError(f"{path}: a {proj.name} map is {proj.aspect}:1, this image is {w}x{h}")
-    border = proj.name == "latlong" and str(metadata.get("oiio:sampleborder", "0")) == "1"
-    return EnvMap(proj.name, image[None].copy(), frame, border=border)
+@dataclass(frozen=True)
+class _Plan:
+    """What a source's headers say: its projection, cube layout, border sampling and files."""
+
+    projection: str
+    layout: str | None
+    border: bool
+    files: list[Path]
 
 
-def check_source(source: EnvSource) -> None:
-    """Refuse, from the files' headers only, what `read_envmap` would refuse."""
+def _plan(source: EnvSource) -> _Plan:
+    """Open the source's headers and refuse what cannot be read as the map it says (or seems) it is."""
     from texbake.io.images import read_info
 
     proj = get(source.projection) if source.projection else None
-    if "{face}" in source.path:
-        names = PARABOLOID_NAMES if proj is not None and proj.name == "dualparaboloid" else FACE_NAMES
-        sizes = set()
-        for p in _face_paths(source.path, names):
-            if not p.is_file():
-                raise InputError(f"{p}: no such environment map")
-            info = read_info(p)
-            sizes.add((info.width, info.height))
+    paths = [Path(p) for p in source_files(source.path, proj.name if proj else None)]
+    for p in paths:
+        if not p.is_file():
+            raise InputError(f"{p}: no such environment map")
+    infos = [read_info(p) for p in paths]
+    if len(paths) > 1:
+        sizes = {(i.width, i.height) for i in infos}
         if len(sizes) != 1 or any(w != h for w, h in sizes):
-            raise InputError(f"{source.path}: the {len(names)} face images must be square and of one size")
-        return
-    path = Path(source.path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such environment map")
-    info = read_info(path)
+            raise InputError(f"{source.path}: the {len(paths)} face images must be square and of one size")
+        return _Plan("cube" if len(paths) == 6 else "dualparaboloid", None, False, paths)
+    path, info = paths[0], infos[0]
     w, h = info.width, info.height
+    layout = source.layout
     if proj is None:
         name, layout = _detect(w, h, info.metadata, path)
         proj = PROJECTIONS[name]
     if proj.name == "cube":
-        layout = source.layout or _detect_layout(w, h, info.metadata, path)
+        layout = source.layout or layout or _detect_layout(w, h, info.metadata, path)
         if layout not in CUBE_LAYOUTS:
             raise ConfigError(_no_layout(path, w, h, layout))
         (cols, rows), _ = CUBE_LAYOUTS[layout]
@@ -204,6 +172,31 @@ def check_source(source: EnvSource) -> None:
             raise ConfigError(f"{path}: a dual paraboloid in one image is 2:1 (front left, back right), not {w}x{h}")
     elif w != h * proj.aspect:
         raise ConfigError(f"{path}: a {proj.name} map is {proj.aspect}:1, this image is {w}x{h}")
+    border = proj.name == "latlong" and str(info.metadata.get("oiio:sampleborder", "0")) == "1"
+    return _Plan(proj.name, layout, border, paths)
+
+
+def check_source(source: EnvSource) -> None:
+    """Refuse, from the files' headers only, what `read_envmap` would refuse."""
+    _plan(source)
+
+
+def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | None = None,
+                working: str = LINEAR) -> EnvMap:  # fmt: skip
+    """An environment file as an EnvMap (in the working space), its projection and layout given or detected."""
+    frame = np.eye(3) if frame is None else frame
+    plan = _plan(source)
+    images = [_read(p, source.colorspace, ocio, working) for p in plan.files]
+    if len(images) > 1:
+        return EnvMap(plan.projection, np.stack(images), frame)
+    image = images[0]
+    if plan.projection == "cube":
+        assert plan.layout is not None
+        return EnvMap("cube", unpack_cube(image, plan.layout, plan.files[0]), frame)
+    if plan.projection == "dualparaboloid":
+        h = image.shape[0]
+        return EnvMap("dualparaboloid", np.stack([image[:, :h], image[:, h:]]), frame)
+    return EnvMap(plan.projection, image[None].copy(), frame, border=plan.border)
 
 
 def encoded(pixels: np.ndarray, suffix: str, ocio: str | None = None) -> tuple[np.ndarray, str, str]:

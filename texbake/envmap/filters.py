@@ -31,11 +31,12 @@ def sh9(env: EnvMap) -> np.ndarray:
 
 
 def sh9_basis(dirs: np.ndarray) -> np.ndarray:
-    """(N, 9) basis values at world directions (N, 3)."""
-    out = np.zeros((len(dirs), 9))
-    for i, d in enumerate(np.asarray(dirs, np.float64)):
-        k.sh9_basis(d[0], d[1], d[2], out[i])
-    return out
+    """(N, 9) basis values at world directions (N, 3) (the order and constants of _kernels.sh9_basis)."""
+    d = np.asarray(dirs, np.float64).reshape(-1, 3)
+    x, y, z = d[:, 0], d[:, 1], d[:, 2]
+    a, b, c, e = 0.4886025119029199, 1.0925484305920792, 0.31539156525252005, 0.5462742152960396
+    return np.stack([np.full_like(x, 0.28209479177387814), a * y, a * z, a * x, b * x * y, b * y * z,
+                     c * (3 * z * z - 1), b * x * z, e * (x * x - y * y)], axis=1)  # fmt: skip
 
 
 def sh9_irradiance(coefficients: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -175,26 +176,23 @@ def brdf_lut(size: int = 128, samples: int = 1024) -> np.ndarray:
     image reads as the usual LUT with roughness up (glTF-Sample-Viewer's orientation flipped).
     """
     u = hammersley(samples)
+    phi = 2 * np.pi * u[:, 1]
+    c = ((np.arange(size) + 0.5) / size)[:, None]  # n.v per column, against every sample
+    v_x = np.sqrt(1 - c * c)
     out = np.zeros((size, size, 2))
-    nv = (np.arange(size) + 0.5) / size
     for j in range(size):
-        rough = 1.0 - (j + 0.5) / size
-        a = rough * rough
-        a2 = a * a
+        a2 = (1.0 - (j + 0.5) / size) ** 4  # alpha^2 = roughness^4
         cos_h = np.sqrt((1 - u[:, 0]) / (1 + (a2 - 1) * u[:, 0]))
-        sin_h = np.sqrt(1 - cos_h**2)
-        phi = 2 * np.pi * u[:, 1]
-        hx = sin_h * np.cos(phi)
-        for i, c in enumerate(nv):
-            v = np.array([math.sqrt(1 - c * c), 0.0, c])
-            vh = v[0] * hx + v[2] * cos_h
-            lz = 2 * vh * cos_h - v[2]
-            ok = lz > 0
-            nl, nh, vh_ok = lz[ok], cos_h[ok], np.maximum(vh[ok], 0)
-            vis = 0.5 / (nl * np.sqrt(c * c * (1 - a2) + a2) + c * np.sqrt(nl * nl * (1 - a2) + a2))
-            g = vis * 4 * nl * vh_ok / nh  # visibility over the pdf D nh / (4 vh), times n.l
-            fc = (1 - vh_ok) ** 5
-            out[j, i] = [((1 - fc) * g).sum() / samples, (fc * g).sum() / samples]
+        hx = np.sqrt(1 - cos_h**2) * np.cos(phi)
+        vh = v_x * hx + c * cos_h
+        lz = 2 * vh * cos_h - c
+        ok = lz > 0
+        nl, vh = np.where(ok, lz, 1.0), np.maximum(vh, 0)
+        vis = 0.5 / (nl * np.sqrt(c * c * (1 - a2) + a2) + c * np.sqrt(nl * nl * (1 - a2) + a2))
+        g = np.where(ok, vis * 4 * nl * vh / cos_h, 0.0)  # visibility over the pdf D nh / (4 vh), times n.l
+        fc = (1 - vh) ** 5
+        out[j, :, 0] = ((1 - fc) * g).sum(axis=1) / samples
+        out[j, :, 1] = (fc * g).sum(axis=1) / samples
     return out.astype(np.float32)
 
 

@@ -22,6 +22,7 @@ from texbake.envmap.image import EnvMap
 from texbake.envmap.projections import PROJECTIONS, frame, get
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
+from texbake.io.color import LINEAR
 from texbake.io.images import write_image, write_mipmapped
 from texbake.process import raise_if_stopped
 
@@ -59,11 +60,14 @@ class EnvOutput:
     sun_threshold: float | None = None
 
 
-def load(path: str, projection: str | None = None, layout: str | None = None, up: str = "y",
+def load(path: str, projection: str | None = None, layout: str | None = None,
+         up: str | tuple[float, float, float] = "y",
          rotation: float = 0.0, convention: str = "opengl", colorspace: str | None = None,
-         ocio: str | None = None) -> EnvMap:  # fmt: skip
-    """An environment file placed in texbake's world (its pole on `up`, turned `rotation` degrees)."""
-    return read_envmap(EnvSource(path, projection, layout, colorspace), frame(up, rotation, convention), ocio)
+         ocio: str | None = None, working: str = LINEAR) -> EnvMap:  # fmt: skip
+    """An environment file placed in texbake's world (its pole on `up`: `y`, `z` or a direction; turned
+    `rotation` degrees about it), in the working space."""
+    frame_ = frame(up, rotation, convention)
+    return read_envmap(EnvSource(path, projection, layout, colorspace), frame_, ocio, working)
 
 
 def _beside(path: str, suffix: str, ext: str | None = None) -> str:

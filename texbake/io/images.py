@@ -161,6 +161,9 @@ def write_image(
         spec.attribute("oiio:ColorSpace", colorspace)
     # No write time: the same pixels give the same bytes.
     spec.attribute("DateTime", "")
+    if channels in (2, 4):
+        # texbake's alpha is straight (unassociated): OIIO would otherwise divide colors by it in PNG and TIFF.
+        spec.attribute("oiio:UnassociatedAlpha", 1)
     for key, value in (metadata or {}).items():
         spec.attribute(key, value)
     out = oiio.ImageOutput.create(str(p))

@@ -32,10 +32,8 @@ def write_atlas(name: str, image: np.ndarray, path: str, outputs: OutputSet, wor
         colorspace = SRGB if pixel_type != "half" else LINEAR
     if pixel_type != "half":
         data = np.clip(data, 0.0, 1.0)
-    # Straight (unassociated) alpha: OIIO would otherwise divide PNG colors by alpha as it writes them.
-    meta: dict[str, str | int] | None = {"oiio:UnassociatedAlpha": 1} if data.shape[2] == 4 else None
     write_image(outputs.path(path), data, pixel_type=pixel_type, colorspace=colorspace,
-                compression="zip" if pixel_type == "half" else None, metadata=meta)  # fmt: skip
+                compression="zip" if pixel_type == "half" else None)  # fmt: skip
 
 
 def write_metadata(atlas: ImpostorAtlas, layout: str, files: dict[str, str], path: str, outputs: OutputSet) -> None:

@@ -95,21 +95,20 @@ def _rig(normal: np.ndarray, right: np.ndarray, up: np.ndarray, forward: np.ndar
     return 0.08 + 0.7 * np.clip(normal @ key, 0, 1) + 0.2 * np.clip(normal @ fill, 0, 1)
 
 
-def render_mesh(mesh: Any, camera: Any, size: int, albedo: np.ndarray | None, maps: dict[str, np.ndarray],
+def render_mesh(scene: Any, mesh: Any, camera: Any, size: int, albedo: np.ndarray | None, maps: dict[str, np.ndarray],
                 tangents: tuple[np.ndarray, np.ndarray] | None, exposure: float = 0.0) -> np.ndarray:  # fmt: skip
-    """(size, size, 3) linear image of one mesh from one camera: plain when `maps` is empty.
+    """(size, size, 3) linear image of one mesh (alone in `scene`, a RayScene) from one camera: plain when
+    `maps` is empty.
 
     albedo : (3,) color when no albedo map is given (default 0.8 gray)
     maps : decoded images by kind: `albedo` (linear RGB), `normal` (tangent space, [-1, 1]), `ao`, `lightmap`
     tangents : the mesh's MikkTSpace (tangent, sign) corner frames, for a normal map
     """
     from texbake.bake.tangents import from_tangent_space, tangent_basis
-    from texbake.raytrace.scene import RayScene
     from texbake.textures.sampling import MipChain, sample_image
 
     origins, directions = camera.rays(size, size, 1)
-    with RayScene([mesh]) as scene:
-        hits = scene.intersect(origins, directions)
+    hits = scene.intersect(origins, directions)
     hit = np.flatnonzero(hits.hit)
     image = np.full((size * size, 3), BACKGROUND)
     if len(hit) == 0:
@@ -174,6 +173,7 @@ def preview(job: LoadedJob, out_dir: Path | None = None, views: list[str] | None
     from texbake.bake.tangents import object_tangents
     from texbake.io.color import LINEAR, SRGB, convert
     from texbake.io.meshes import load_mesh
+    from texbake.raytrace.scene import RayScene
     from texbake.textures.render import contact_sheet
     from texbake.uv.layout import existing_layout
 
@@ -191,21 +191,24 @@ def preview(job: LoadedJob, out_dir: Path | None = None, views: list[str] | None
         points = np.asarray(mesh.positions, np.float64)
         center = (points.min(axis=0) + points.max(axis=0)) / 2
         radius = float(np.linalg.norm(points - center, axis=1).max()) * 1.02
-        for label, d in directions:
-            cam = frame_camera(d, center, radius)
-            row = []
-            if source is not None:
-                row.append((f"{baked.name} {label}: source", render_mesh(source, cam, size, color, {}, None)))
-            row.append((f"{baked.name} {label}: plain", render_mesh(mesh, cam, size, color, {}, None)))
-            row.append((f"{baked.name} {label}: baked maps",
-                        render_mesh(mesh, cam, size, color, maps, tangents, baked.exposure)))  # fmt: skip
-            columns = max(columns, len(row))
-            if source is not None:
-                # Judged on shape alone: the source has no AO or albedo map, so neither does this render.
-                normal_only = render_mesh(mesh, cam, size, color, {k: v for k, v in maps.items() if k == "normal"},
-                                          tangents)  # fmt: skip
-                figures.append({"mesh": baked.name, "view": label, **_rms(row[0][1], row[1][1], normal_only)})
-            tiles += row
+        # One BVH per mesh for all its views.
+        with RayScene([mesh]) as scene, RayScene([source] if source is not None else [mesh]) as source_scene:
+            for label, d in directions:
+                cam = frame_camera(d, center, radius)
+                row = []
+                if source is not None:
+                    row.append((f"{baked.name} {label}: source",
+                                render_mesh(source_scene, source, cam, size, color, {}, None)))  # fmt: skip
+                row.append((f"{baked.name} {label}: plain", render_mesh(scene, mesh, cam, size, color, {}, None)))
+                row.append((f"{baked.name} {label}: baked maps",
+                            render_mesh(scene, mesh, cam, size, color, maps, tangents, baked.exposure)))  # fmt: skip
+                columns = max(columns, len(row))
+                if source is not None:
+                    # Judged on shape alone: the source has no AO or albedo map, so neither does this render.
+                    normal_only = render_mesh(scene, mesh, cam, size, color,
+                                              {k: v for k, v in maps.items() if k == "normal"}, tangents)  # fmt: skip
+                    figures.append({"mesh": baked.name, "view": label, **_rms(row[0][1], row[1][1], normal_only)})
+                tiles += row
     display = [(name, np.clip(convert(img.astype(np.float32), LINEAR, SRGB), 0, 1)) for name, img in tiles]
     return Preview(contact_sheet(display, columns), figures)
 

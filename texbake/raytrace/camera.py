@@ -88,13 +88,15 @@ def _image_plane(width: int, height: int, s: int) -> tuple[np.ndarray, np.ndarra
     return x, y
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _orthographic_rays(x, y, position, right, up, forward):
-    """(N, 3) float32 origins on the image plane (position + x right + y up) and the shared direction."""
+    """(N, 3) float32 origins on the image plane (position + x right + y up) and the shared direction.
+
+    Sequential: a frame's 262k rays take a millisecond, and a parallel kernel would compile 0.3 s longer."""
     n = x.shape[0]
     origins = np.empty((n, 3), np.float32)
     directions = np.empty((n, 3), np.float32)
-    for i in numba.prange(n):
+    for i in range(n):
         for k in range(3):
             origins[i, k] = position[k] + x[i] * right[k] + y[i] * up[k]
             directions[i, k] = forward[k]

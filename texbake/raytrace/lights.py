@@ -261,12 +261,11 @@ class Sky:
         self.up = _unit(spec.up)
         self.env = None
         if spec.image is not None:
-            from texbake.envmap.projections import frame
             from texbake.envmap.tasks import load
 
             layout = None if spec.layout == "faces" else spec.layout
-            env = load(str(base_dir / spec.image), spec.projection, layout, "y", 0.0, "opengl", spec.colorspace, ocio)
-            env = replace_frame(env, frame(tuple(self.up), spec.rotation))
+            env = load(str(base_dir / spec.image), spec.projection, layout, tuple(self.up), spec.rotation, "opengl",
+                       spec.colorspace, ocio, working)  # fmt: skip
             self.env = env
             latlong = (
                 env.cell_centered() if env.projection == "latlong" else env.convert("latlong", max(2 * env.size, 32))
@@ -326,13 +325,6 @@ class Sky:
         cos_x = np.maximum((n * wi).sum(axis=1), 0.0)
         e = self.image[row, col] * self.spec.strength * (cos_x / pdf)[:, None]
         return LightSample(wi, np.full(len(x), np.inf), e)
-
-
-def replace_frame(env: Any, world_to_map: np.ndarray) -> Any:
-    """The same map placed in the world by another frame (the file's own placement replaced)."""
-    from dataclasses import replace
-
-    return replace(env, frame=world_to_map)
 
 
 def _search_rows(cdf: np.ndarray, rows: np.ndarray, values: np.ndarray) -> np.ndarray:

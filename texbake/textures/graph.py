@@ -423,13 +423,9 @@ def _environment_map(path: str, mtime_ns: int, projection: str | None, layout: s
                      colorspace: str | None, working: str, ocio: str | None):  # fmt: skip
     """An environment file, read once per process (in the working space)."""
     from texbake.envmap.tasks import load
-    from texbake.io.color import LINEAR, convert
 
-    env = load(path, projection, None if layout == "faces" else layout, up, rotation, convention, colorspace, ocio)
-    if working != LINEAR:
-        env = dataclasses.replace(env, faces=convert(env.faces.reshape(-1, env.channels), LINEAR, working, ocio)
-                                  .reshape(env.faces.shape).astype(np.float32))  # fmt: skip
-    return env
+    return load(path, projection, None if layout == "faces" else layout, up, rotation, convention, colorspace, ocio,
+                working)  # fmt: skip
 
 
 def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
