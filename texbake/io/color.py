@@ -99,6 +99,15 @@ def colorspace_problem(name: str, config: str | None = None) -> str | None:
 
 
 @functools.lru_cache(maxsize=64)
+def is_scene_linear(name: str, config: str | None = None) -> bool:
+    """True when `name` is a scene-linear space by the config's own `encoding` (HDR color, no transfer curve)."""
+    cfg = _config(config_source(config))
+    real = resolve(name, cfg)
+    space = cfg.getColorSpace(real) if real else None
+    return space is not None and not space.isData() and space.getEncoding() == "scene-linear"
+
+
+@functools.lru_cache(maxsize=64)
 def _processor(source: str, src: str, dst: str) -> Any:
     import PyOpenColorIO as ocio
 

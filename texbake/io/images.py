@@ -181,7 +181,7 @@ def write_image(
 
 def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: str = "half",
                     metadata: dict[str, str] | None = None, tile: int = 64) -> None:  # fmt: skip
-    """Write a tiled, MIP-mapped file (OpenEXR) with the given levels, finest first, each half the last.
+    """Write a tiled, MIP-mapped file (OpenEXR, or TIFF/.tx) with the given levels, finest first, each half the last.
 
     levels : list of (H, W, C) float arrays, row 0 at the top. OpenEXR's chain halves each side
         (rounding down, at least 1) until both are 1; levels missing at its end are box averages of
@@ -195,8 +195,10 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         levels.append(last[: fy * h, : fx * w].reshape(h, fy, w, fx, -1).mean(axis=(1, 3)))
     oiio = _oiio()
     p = Path(path)
-    out = oiio.ImageOutput.create(str(p))
-    if out is None or not out.supports("mipmap"):
+    out = oiio.ImageOutput.create("tiff" if p.suffix.lower() == ".tx" else str(p))  # .tx: maketx's tiled TIFF
+    mode_next = "AppendMIPLevel" if out is not None and out.supports("mipmap") else "AppendSubimage"
+    # TIFF holds the levels as subimages (as maketx writes them), read back as MIP levels of one texture.
+    if out is None or not (out.supports("mipmap") or out.supports("multiimage") and out.supports("tiles")):
         oiio.geterror()
         raise JobError(f"{p}: '{p.suffix}' files cannot hold MIP levels (write .exr, or name levels with {{level}})")
     for i, level in enumerate(levels):
@@ -211,7 +213,7 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         spec.attribute("DateTime", "")
         for key, value in (metadata or {}).items():
             spec.attribute(key, value)
-        mode = "Create" if i == 0 else "AppendMIPLevel"
+        mode = "Create" if i == 0 else mode_next
         if not out.open(str(p), spec, mode) or not out.write_image(data):
             msg = out.geterror()
             out.close()
@@ -229,6 +231,55 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
     oiio.geterror()
     if not whole:
         raise JobError(f"{p}: cannot write image: the file came out truncated (disk full or file size limit?)")
+
+
+def make_texture(path: str | Path, pixels: np.ndarray, *, pixel_type: str, tile: int = 64,
+                 options: Mapping[str, str | int] | None = None, metadata: Mapping[str, str] | None = None) -> int:  # fmt: skip
+    """A tiled, MIP-mapped texture by OIIO's make_texture (what maketx and `oiiotool --otex` run).
+
+    Parameters
+    ----------
+    pixels : (H, W, C) float
+        Level 0, row 0 at the top; maketx filters every level from it.
+    options : dict
+        maketx's configuration attributes (`maketx:filtername`, `wrapmodes`, ...).
+
+    Returns
+    -------
+    int
+        MIP levels written.
+    """
+    oiio = _oiio()
+    p = Path(path)
+    data = np.ascontiguousarray(pixels, dtype=np.float32)
+    height, width, channels = data.shape
+    src = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, "float"))
+    src.set_pixels(oiio.ROI(0, width, 0, height), data)
+    src.specmod().channelnames = channel_names(channels)
+    if channels in (2, 4):
+        src.specmod().alpha_channel = channels - 1
+    config = oiio.ImageSpec(width, height, channels, _OIIO_TYPES[pixel_type])
+    config.tile_width = config.tile_height = tile
+    config.attribute("DateTime", "")
+    # maketx's own SHA-1 of the pixels, where OIIO's TextureSystem looks for it (duplicate detection).
+    config.attribute("ImageDescription", "oiio:SHA-1=" + oiio.ImageBufAlgo.computePixelHashSHA1(src))
+    for key, value in {**(options or {}), **(metadata or {})}.items():
+        config.attribute(key, value)
+    if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, src, str(p), config):
+        raise JobError(f"{p}: cannot make texture: {oiio.geterror()}")
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        raise JobError(f"{p}: cannot write image: {oiio.geterror()}")
+    count = 0
+    while inp.seek_subimage(0, count):
+        count += 1
+    whole = inp.read_image(0, count - 1, 0, -1, "float") is not None
+    inp.geterror()
+    inp.close()
+    oiio.geterror()
+    if not whole:
+        raise JobError(f"{p}: cannot write image: the file came out truncated (disk full or file size limit?)")
+    return count
 
 
 # The last 12 bytes of every whole PNG: the IEND chunk.
@@ -260,15 +311,27 @@ def _verify_written(path: Path, height: int) -> None:
 
 def downsample_half(pixels: np.ndarray) -> np.ndarray:
     """The next mip level: (H, W, C) -> (ceil(H/2), ceil(W/2), C), box-filtered by OIIO."""
+    height, width = pixels.shape[:2]
+    return resize(pixels, max(1, (width + 1) // 2), max(1, (height + 1) // 2), "box")
+
+
+RESIZE_FILTERS = ("box", "triangle", "gaussian", "catmull-rom", "mitchell", "lanczos3", "blackman-harris")
+"""OIIO filters `resize` takes (by OIIO's names)."""
+
+
+def resize(pixels: np.ndarray, width: int, height: int, filtername: str = "lanczos3") -> np.ndarray:
+    """OIIO's ImageBufAlgo.resize of an (H, W, C) image to width x height with a named filter.
+
+    Texels beyond the edges are OIIO's (clamped); callers pad the image first for other wraps.
+    """
     oiio = _oiio()
-    height, width, channels = pixels.shape
-    src = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, "float"))
-    src.set_pixels(oiio.ROI(0, width, 0, height), np.ascontiguousarray(pixels, dtype=np.float32))
-    w, h = max(1, (width + 1) // 2), max(1, (height + 1) // 2)
-    dst = oiio.ImageBufAlgo.resize(src, filtername="box", roi=oiio.ROI(0, w, 0, h, 0, 1, 0, channels))
+    h0, w0, channels = pixels.shape
+    src = oiio.ImageBuf(oiio.ImageSpec(w0, h0, channels, "float"))
+    src.set_pixels(oiio.ROI(0, w0, 0, h0), np.ascontiguousarray(pixels, dtype=np.float32))
+    dst = oiio.ImageBufAlgo.resize(src, filtername=filtername, roi=oiio.ROI(0, width, 0, height, 0, 1, 0, channels))
     if dst.has_error:
-        raise JobError(f"mip level {w}x{h}: {dst.geterror()}")
-    return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(h, w, channels)
+        raise JobError(f"resize to {width}x{height}: {dst.geterror()}")
+    return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(height, width, channels)
 
 
 def resample_to(pixels: np.ndarray, width: int, height: int, interpolate: bool = True) -> np.ndarray:

@@ -1,0 +1,155 @@
+"""KTX2 files (Khronos KTX 2.0): BCn blocks in texbake's own container writer, Basis Universal (ETC1S,
+UASTC) through alktx2, which wraps basisu (the only place alktx2 is imported).
+
+Either way levels are given finest first, row 0 at the top (KTX2's default orientation, "rd": right,
+down, which glTF's KHR_texture_basisu expects), and the file's transfer function says sRGB or linear.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from texbake.errors import JobError
+from texbake.io.blocks import BLOCK_CODECS
+
+IDENTIFIER = b"\xabKTX 20\xbb\r\n\x1a\n"
+
+BASIS_CODECS = ("etc1s", "uastc")
+"""Basis Universal codecs (transcoded by the engine to whatever its GPU reads)."""
+
+# Khronos Data Format: color models of the BCn formats, and their samples (channel id, bit offset, bits).
+_DF_MODEL = {"bc1": 128, "bc3": 130, "bc4": 131, "bc5": 132, "bc6h": 133, "bc7": 134}
+_DF_SAMPLES = {
+    "bc1": [(0, 0, 64)],
+    "bc3": [(15, 0, 64), (0, 64, 64)],  # alpha block, then color
+    "bc4": [(0, 0, 64)],
+    "bc5": [(0, 0, 64), (1, 64, 64)],  # red, green
+    "bc6h": [(0, 0, 128)],
+    "bc7": [(0, 0, 128)],
+}
+_DF_PRIMARIES_BT709, _DF_TRANSFER_LINEAR, _DF_TRANSFER_SRGB = 1, 1, 2
+_DF_FLOAT = 0x80  # sample qualifier in the channel byte
+_ONE_F32 = 0x3F800000
+
+
+@dataclass(frozen=True)
+class Ktx2Header:
+    """What a KTX2 file's header and data format descriptor say.
+
+    Attributes
+    ----------
+    vk_format : int
+        0 for Basis Universal files.
+    width, height, levels, faces : int
+    supercompression : int
+        0 none, 1 BasisLZ (ETC1S), 2 Zstandard.
+    color_model : int
+        The DFD's color model (163 ETC1S, 166 UASTC, 128-134 BC1-BC7).
+    transfer : int
+        1 linear, 2 sRGB.
+    level_bytes : tuple of int
+        Stored bytes of each level, finest first.
+    """
+
+    vk_format: int
+    width: int
+    height: int
+    levels: int
+    faces: int
+    supercompression: int
+    color_model: int
+    transfer: int
+    level_bytes: tuple[int, ...]
+
+
+def read_header(data: bytes) -> Ktx2Header:
+    """Parse a KTX2 file's header, level index and basic DFD block."""
+    if data[:12] != IDENTIFIER or len(data) < 80:
+        raise JobError("not a KTX2 file (its first 12 bytes are not the KTX 2.0 identifier)")
+    vk, _type_size, w, h, _d, _layers, faces, levels, scheme = struct.unpack_from("<9I", data, 12)
+    dfd_offset, _dfd_length = struct.unpack_from("<2I", data, 48)
+    count = max(levels, 1)
+    index = [struct.unpack_from("<3Q", data, 80 + 24 * i) for i in range(count)]
+    word2 = struct.unpack_from("<I", data, dfd_offset + 4 + 8)[0]
+    return Ktx2Header(vk, w, h, levels, faces, scheme, word2 & 0xFF, (word2 >> 16) & 0xFF, tuple(e[1] for e in index))
+
+
+def _dfd(codec: str, srgb: bool) -> bytes:
+    """The data format descriptor of a BCn format: one basic block with its samples."""
+    spec = BLOCK_CODECS[codec]
+    samples = _DF_SAMPLES[codec]
+    transfer = _DF_TRANSFER_SRGB if srgb else _DF_TRANSFER_LINEAR
+    block = struct.pack(
+        "<IHHBBBB4B8B",
+        0,  # vendor 0 (Khronos), descriptor type 0 (basic)
+        2,  # version 1.3
+        24 + 16 * len(samples),
+        _DF_MODEL[codec], _DF_PRIMARIES_BT709, transfer, 0,  # flags: straight alpha
+        3, 3, 0, 0,  # texel block 4x4x1x1, each stored minus one
+        spec.block_bytes, 0, 0, 0, 0, 0, 0, 0,
+    )  # fmt: skip
+    for channel, offset, bits in samples:
+        qualifiers = _DF_FLOAT if spec.hdr else 0
+        upper = _ONE_F32 if spec.hdr else 0xFFFFFFFF
+        block += struct.pack("<HBB4BII", offset, bits - 1, channel | qualifiers, 0, 0, 0, 0, 0, upper)
+    return struct.pack("<I", 4 + len(block)) + block
+
+
+def block_ktx2_bytes(levels: list[bytes], width: int, height: int, codec: str, srgb: bool) -> bytes:
+    """A KTX2 file of BCn `levels` (finest first), without supercompression.
+
+    `srgb` picks the _SRGB VkFormat (BC1, BC3 and BC7 have one) and the sRGB transfer function.
+    """
+    spec = BLOCK_CODECS[codec]
+    srgb = srgb and spec.vk_srgb != 0
+    vk = spec.vk_srgb if srgb else spec.vk
+    dfd = _dfd(codec, srgb)
+    n = len(levels)
+    dfd_offset = 80 + 24 * n
+    # Levels are stored smallest first, each aligned to lcm(block bytes, 4) (= the block size).
+    position = dfd_offset + len(dfd)
+    offsets: list[int] = [0] * n
+    body = b""
+    for i in reversed(range(n)):
+        pad = -position % spec.block_bytes
+        body += b"\x00" * pad
+        position += pad
+        offsets[i] = position
+        body += levels[i]
+        position += len(levels[i])
+    header = IDENTIFIER + struct.pack("<9I", vk, 1, width, height, 0, 0, 1, n, 0)
+    header += struct.pack("<4I2Q", dfd_offset, len(dfd), 0, 0, 0, 0)
+    index = b"".join(struct.pack("<3Q", offsets[i], len(levels[i]), len(levels[i])) for i in range(n))
+    return header + index + dfd + body
+
+
+def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: int = 50,
+                     zstd: int | None = 9, threads: int = 2) -> bytes:  # fmt: skip
+    """A KTX2 file of Basis Universal `levels` (finest first; (H, W, 4) uint8 stored values).
+
+    Parameters
+    ----------
+    codec : {'etc1s', 'uastc'}
+        ETC1S (BasisLZ-supercompressed, smallest) or UASTC (highest quality; `zstd` supercompresses it).
+    quality : int
+        1-100, basisu's quality/size trade-off (ETC1S codebook size, UASTC RDO).
+    zstd : int or None
+        Zstandard level for UASTC (None: none).
+    """
+    import alktx2
+
+    raw = [(np.ascontiguousarray(level, np.uint8).tobytes(), level.shape[1], level.shape[0]) for level in levels]
+    alpha = bool(any((level[..., 3] < 255).any() for level in levels))
+    try:
+        return bytes(
+            alktx2.encode_raw_mips_to_ktx2(
+                raw, alpha, codec=codec, quality=quality, srgb=srgb,
+                linear=not srgb, threads=threads, check_for_alpha=False, force_alpha=alpha,
+                zstd_supercompression_level=zstd if codec == "uastc" else None,
+            )
+        )  # fmt: skip
+    except RuntimeError as exc:
+        raise JobError(f"Basis Universal ({codec}) encoding failed: {exc}") from None
