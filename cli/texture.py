@@ -11,6 +11,14 @@ import click
 
 from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, threads_option
 
+# Choices of `texture convert`, kept equal to the library's tables by tests/test_textures_convert.py
+# (importing them here would load numpy and OIIO for `texbake --help`).
+MIP_RULE_CHOICES = ("color", "normal", "data", "nearest")
+CODEC_CHOICES = ("etc1s", "uastc", "bc1", "bc3", "bc4", "bc5", "bc6h", "bc7")
+QUALITY_CHOICES = ("fast", "basic", "slow")
+FILTER_CHOICES = ("box", "triangle", "gaussian", "catmull-rom", "mitchell", "lanczos3", "blackman-harris")
+WRAP_CHOICES = ("clamp", "repeat", "mirror", "black")
+
 
 def _frames(text: str | None) -> list[int | None]:
     if text is None:
@@ -149,3 +157,67 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
         write_image(outputs.path(target), contact_sheet(tiles, columns), pixel_type="uint8", colorspace=SRGB,
                     metadata={"Software": f"texbake {__version__}"})  # fmt: skip
     click.echo(f"{output}: {len(tiles)} textures")
+
+
+@texture.command("convert")
+@click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=str))
+@click.option("-o", "--output", required=True,
+              help="Output texture: .tx .exr .tif (tiled, MIP-mapped), .dds .ktx2 (GPU-compressed), .png .jpg .tga.")  # fmt: skip
+@click.option("--kind", type=click.Choice(MIP_RULE_CHOICES), default=None,
+              help="How levels are filtered: color (linear light), normal (renormalized), data, nearest (IDs). "
+                   "Default: the map type texbake wrote, else color for RGB(A), data for 1-2 channels.")  # fmt: skip
+@click.option("--codec", type=click.Choice(CODEC_CHOICES), default=None,
+              help="DDS/KTX2 codec; default bc7 / uastc for color, bc5 for DDS normals, bc4 for one channel, bc6h for HDR.")  # fmt: skip
+@click.option("--quality", type=click.Choice(QUALITY_CHOICES), default="basic", help="Encoder effort.")
+@click.option("--filter", "filtername", type=click.Choice(FILTER_CHOICES), default="lanczos3", help="MIP filter.")
+@click.option("--wrap", type=click.Choice(WRAP_CHOICES), default="clamp", help="Wrap the filters see at the edges.")
+@click.option("--tile", type=click.IntRange(8, 1024), default=64, help="Tile size of TX/EXR/TIFF textures.")
+@click.option("--no-mips", is_flag=True, help="Level 0 only.")
+@click.option("--alpha-cutoff", type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True), default=None,
+              help="Keep the alpha-test coverage at this cutoff in every level (cut-outs, foliage).")  # fmt: skip
+@click.option("--colorspace", default=None, help="The source's color space (default: its tag, else sRGB / linear).")
+@click.option("--colorconvert", default=None, help="Color space of a TX/EXR/TIFF color texture (default linear).")
+@click.option("--zstd", type=click.IntRange(0, 22), default=18, help="Zstandard level of UASTC KTX2 (0: none).")
+@click.option("--toksvig", default=None, help="Also write the roughness the normals' spread adds per level here.")
+@click.option("--roughness", type=click.FloatRange(0.0, 1.0), default=0.0, help="Base roughness for --toksvig.")
+@click.option("--constant-color-detect", is_flag=True, help="maketx: a constant image becomes a tiny texture.")
+@click.option("--monochrome-detect", is_flag=True, help="maketx: an image with R = G = B becomes one channel.")
+@click.option("--fixnan", is_flag=True, help="maketx: NaN and Inf texels replaced by their neighbours' mean.")
+@click.option("--unpremult", is_flag=True, help="maketx: filter colors unassociated from alpha.")
+@json_option
+@quiet_option
+@threads_option
+@handle_errors
+def convert_(source: str, output: str, kind: str | None, codec: str | None, quality: str, filtername: str,
+             wrap: str, tile: int, no_mips: bool, alpha_cutoff: float | None, colorspace: str | None,
+             colorconvert: str | None, zstd: int, toksvig: str | None, roughness: float, constant_color_detect: bool,
+             monochrome_detect: bool, fixnan: bool, unpremult: bool, as_json: bool, quiet: bool,
+             threads: int | None) -> None:  # fmt: skip
+    """Convert SOURCE to a MIP-mapped, tiled or GPU-compressed texture, filtered the way its data needs."""
+    from texbake.io.atomic import OutputSet
+    from texbake.io.formats import TEXTURE_EXTENSIONS
+    from texbake.outputs.textures import TextureSettings, describe
+    from texbake.pipeline.convert import ConvertRequest, check, convert, load
+    from texbake.pipeline.plan import check_command_output
+
+    set_threads(threads)
+    reads = [source]
+    check_command_output("--output", output, reads, TEXTURE_EXTENSIONS)
+    if toksvig:
+        check_command_output("--toksvig", toksvig, [source, output], TEXTURE_EXTENSIONS)
+    settings = TextureSettings(
+        mips=not no_mips, codec=codec, quality=quality, filtername=filtername, wrap=wrap, tile=tile,
+        alpha_cutoff=alpha_cutoff, zstd=zstd or None, colorspace=colorconvert,
+        constant_color_detect=constant_color_detect, monochrome_detect=monochrome_detect, fixnan=fixnan,
+        unpremult=unpremult,
+    )  # fmt: skip
+    request = ConvertRequest(source, output, settings, kind, colorspace, toksvig, roughness)
+    image = load(request)
+    check(request, image)
+    with OutputSet() as outputs:
+        reports = convert(request, image, outputs)
+    if as_json:
+        click.echo(json.dumps(reports, indent=2))
+    elif not quiet:
+        for r in reports:
+            click.echo(f"{r['path']}: {r['width']}x{r['height']}x{r['channels']} {r['kind']}, {describe(r)}")

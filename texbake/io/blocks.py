@@ -61,7 +61,10 @@ BLOCK_CODECS: dict[str, BlockCodec] = {
 
 
 QUALITY = ("fast", "basic", "slow")
-"""Encoder effort, fastest first (ISPC's profiles of the same names)."""
+"""Encoder effort, fastest first."""
+
+# ISPC's profile for each effort.
+_PROFILES = {"fast": "veryfast", "basic": "basic", "slow": "slow"}
 
 
 def _padded(level: np.ndarray) -> np.ndarray:
@@ -101,7 +104,7 @@ def _compress(level: np.ndarray, codec: str, quality: str) -> bytes:
         rgba[..., :3] = np.clip(data[..., :3] if c >= 3 else data[..., :1], 0.0, 65504.0)
         rgba[..., 3] = 1.0
         surface = ispc.RGBASurface(rgba.tobytes(), w, h, w * 8)
-        profile = {"fast": "veryfast", "basic": "basic", "slow": "slow"}[quality]
+        profile: Any = _PROFILES[quality]
         return bytes(ispc.compress_blocks_bc6h(surface, ispc.BC6HEncSettings.from_profile(profile)))
     quantized = (np.clip(data, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
     if spec.channels < 4:
@@ -122,8 +125,8 @@ def _compress(level: np.ndarray, codec: str, quality: str) -> bytes:
     if codec == "bc3":
         return bytes(ispc.compress_blocks_bc3(surface))
     alpha = bool((rgba8[..., 3] < 255).any())
-    profile = {"fast": "veryfast", "basic": "basic", "slow": "slow"}[quality]
-    settings = ispc.BC7EncSettings.from_profile(f"alpha_{profile}" if alpha else profile)
+    name: Any = f"alpha_{_PROFILES[quality]}" if alpha else _PROFILES[quality]
+    settings = ispc.BC7EncSettings.from_profile(name)
     return bytes(ispc.compress_blocks_bc7(surface, settings))
 
 

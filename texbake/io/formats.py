@@ -5,3 +5,6 @@ MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
 OUTPUT_IMAGE_EXTENSIONS = (".png", ".exr", ".tif", ".tiff")
 """Image files a map can be written to."""
+
+TEXTURE_EXTENSIONS = (".png", ".exr", ".tif", ".tiff", ".tx", ".dds", ".ktx2", ".jpg", ".jpeg", ".tga")
+"""Texture files `texbake texture convert` and a map's `encoding:` write (TX, DDS and KTX2 MIP-mapped)."""

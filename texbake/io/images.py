@@ -93,8 +93,9 @@ def read_info(path: str | Path) -> ImageInfo:
         inp.close()
 
 
-def read_image(path: str | Path) -> tuple[np.ndarray, ImageInfo]:
-    """Read the first subimage as float32.
+def read_image(path: str | Path, straight_alpha: bool = False) -> tuple[np.ndarray, ImageInfo]:
+    """Read the first subimage as float32 (`straight_alpha`: colors not multiplied by alpha, as stored
+    in PNG and TIFF; OIIO's default associates them).
 
     Returns
     -------
@@ -104,7 +105,10 @@ def read_image(path: str | Path) -> tuple[np.ndarray, ImageInfo]:
     """
     oiio = _oiio()
     p = Path(path)
-    inp = oiio.ImageInput.open(str(p))
+    config = oiio.ImageSpec()
+    if straight_alpha:
+        config.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(p), config)
     if inp is None:
         raise InputError(f"{p}: cannot open image: {oiio.geterror() or 'unknown format'}")
     try:
@@ -180,9 +184,11 @@ def write_image(
 
 
 def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: str = "half",
-                    metadata: dict[str, str] | None = None, tile: int = 64) -> None:  # fmt: skip
+                    metadata: dict[str, str] | None = None, tile: int = 64, sha1: bool = False) -> None:  # fmt: skip
     """Write a tiled, MIP-mapped file (OpenEXR, or TIFF/.tx) with the given levels, finest first, each half the last.
 
+    sha1 : bool
+        Store level 0's pixel hash in ImageDescription, as maketx does (OIIO's TextureSystem reads it).
     levels : list of (H, W, C) float arrays, row 0 at the top. OpenEXR's chain halves each side
         (rounding down, at least 1) until both are 1; levels missing at its end are box averages of
         the last given.
@@ -201,6 +207,10 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
     if out is None or not (out.supports("mipmap") or out.supports("multiimage") and out.supports("tiles")):
         oiio.geterror()
         raise JobError(f"{p}: '{p.suffix}' files cannot hold MIP levels (write .exr, or name levels with {{level}})")
+    attributes = dict(metadata or {})
+    if sha1:
+        top = np.ascontiguousarray(levels[0], dtype=np.float32)
+        attributes["ImageDescription"] = "oiio:SHA-1=" + oiio.ImageBufAlgo.computePixelHashSHA1(oiio.ImageBuf(top))
     for i, level in enumerate(levels):
         data = np.ascontiguousarray(level, dtype=np.float32)
         height, width, channels = data.shape
@@ -211,7 +221,7 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         spec.attribute("textureformat", "Plain Texture")  # OIIO's EXR writer makes MIP levels only for textures
         spec.attribute("openexr:roundingmode", 0)
         spec.attribute("DateTime", "")
-        for key, value in (metadata or {}).items():
+        for key, value in attributes.items():
             spec.attribute(key, value)
         mode = "Create" if i == 0 else mode_next
         if not out.open(str(p), spec, mode) or not out.write_image(data):

@@ -146,7 +146,7 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
     try:
         return bytes(
             alktx2.encode_raw_mips_to_ktx2(
-                raw, alpha, codec=codec, quality=quality, srgb=srgb,
+                raw, alpha, codec=codec, quality=quality, srgb=srgb,  # type: ignore[arg-type]  # codec: one of BASIS_CODECS
                 linear=not srgb, threads=threads, check_for_alpha=False, force_alpha=alpha,
                 zstd_supercompression_level=zstd if codec == "uastc" else None,
             )

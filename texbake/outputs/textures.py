@@ -22,7 +22,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -102,6 +101,8 @@ class TextureImage:
     metadata : dict
         File attributes (TX/EXR/TIFF/PNG keep them).
     ocio_config : str or None
+    levels : tuple of (h, w, C) float
+        Precomputed MIP levels, finest first (level 0 = `pixels`), stored as they are instead of filtered.
     """
 
     pixels: np.ndarray
@@ -110,6 +111,7 @@ class TextureImage:
     normal_encoded: bool = True
     metadata: dict[str, str] = field(default_factory=dict)
     ocio_config: str | None = None
+    levels: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -201,8 +203,12 @@ def _encoded(level: np.ndarray, image: TextureImage, colorspace: str) -> np.ndar
     return level
 
 
-def levels(image: TextureImage, settings: TextureSettings, colorspace: str) -> tuple[list[np.ndarray], list[np.ndarray] | None]:
+def levels(
+    image: TextureImage, settings: TextureSettings, colorspace: str
+) -> tuple[list[np.ndarray], list[np.ndarray] | None]:
     """Every level as stored in `colorspace` (color) or as data, finest first, and the normals' lengths."""
+    if image.levels:
+        return list(image.levels if settings.mips else image.levels[:1]), None
     chain, lengths = mip_chain(
         _decoded(image), image.rule, filtername=settings.filtername, wrap=settings.wrap,
         count=None if settings.mips else 1, alpha_cutoff=settings.alpha_cutoff,
@@ -321,18 +327,18 @@ def _offline(path: Path, image: TextureImage, settings: TextureSettings) -> dict
     tag = colorspace if image.rule == "color" else DATA
     started = time.time()
     display = image.rule == "color" and colorspace != DATA and not is_scene_linear(colorspace, image.ocio_config)
-    if image.rule in ("normal", "nearest") or display:
+    if image.rule in ("normal", "nearest") or display or image.levels:
         from texbake.io.images import write_mipmapped
 
         chain, _ = levels(image, settings, colorspace)
         meta = {**image.metadata, "wrapmodes": _wrapmodes(settings.wrap), "oiio:ColorSpace": tag}
-        write_mipmapped(path, chain, pixel_type=pixel_type, metadata=meta, tile=settings.tile)
+        write_mipmapped(path, chain, pixel_type=pixel_type, metadata=meta, tile=settings.tile, sha1=True)
         count = len(chain)
     else:
         from texbake.io.images import make_texture
 
         chain, _ = levels(image, replace(settings, mips=False), colorspace)
-        options = {
+        options: dict[str, str | int] = {
             "maketx:filtername": settings.filtername,
             "maketx:constant_color_detect": int(settings.constant_color_detect),
             "maketx:monochrome_detect": int(settings.monochrome_detect),
@@ -366,8 +372,7 @@ def _fix_timestamps(path: Path, started: float) -> None:
         return
     ended = time.time()
     stamps = {
-        time.strftime("%Y:%m:%d %H:%M:%S", time.localtime(t)).encode()
-        for t in range(int(started) - 1, int(ended) + 2)
+        time.strftime("%Y:%m:%d %H:%M:%S", time.localtime(t)).encode() for t in range(int(started) - 1, int(ended) + 2)
     }
     data = path.read_bytes()
     fixed = _TIMESTAMP.sub(lambda m: b"0000:00:00 00:00:00" if m.group(0) in stamps else m.group(0), data)
