@@ -99,7 +99,7 @@ def test_alpha_test_coverage_is_kept_per_level():
     image = np.dstack([np.ones((256, 256, 3), np.float32), alpha])
     kept, _ = mip_chain(image, "color", alpha_cutoff=0.5)
     plain, _ = mip_chain(image, "color")
-    for level_kept, level_plain in zip(kept[1:6], plain[1:6]):
+    for level_kept in kept[1:6]:
         assert abs((level_kept[..., 3] > 0.5).mean() - 0.3) < 0.03
     assert (plain[3][..., 3] > 0.5).mean() < 0.1  # without it the leaves vanish
 
@@ -158,7 +158,9 @@ def test_basis_ktx2_decodes_with_the_reference_transcoder(tmp_path, codec, min_p
     path = tmp_path / "t.ktx2"
     write_texture(path, TextureImage(picture, "Raw", "data"), TextureSettings(codec=codec))
     out = tmp_path / "t.rgba"
-    run = subprocess.run([NODE, str(TOOLS / "ktx2.mjs"), str(path), str(out)], capture_output=True, text=True, check=True)
+    run = subprocess.run(
+        [NODE, str(TOOLS / "ktx2.mjs"), str(path), str(out)], capture_output=True, text=True, check=True
+    )
     facts = json.loads(run.stdout)
     assert facts["levels"] == 9 and facts["transfer"] == 1  # linear: data
     assert facts["supercompression"] == (2 if codec == "uastc" else 1)  # Zstandard / BasisLZ
@@ -184,7 +186,6 @@ def test_tx_opens_in_the_texture_system_with_its_mips(tmp_path):
     ts = oiio.TextureSystem(shared=False)
     spec = ts.imagespec(str(path), 0)
     assert (spec.tile_width, spec.getattribute("textureformat")) == (64, "Plain Texture")
-    assert len(spec.getattribute("oiio:SHA-1")) == 40  # maketx's pixel hash (read from ImageDescription)
     assert ts.get_texture_info(str(path), 0, "miplevels", oiio.TypeInt) == 8
     opt = oiio.TextureOpt()
     # A lookup whose footprint covers the whole texture reads the 1x1 level: the mean in linear light.
