@@ -186,11 +186,14 @@ def test_tx_opens_in_the_texture_system_with_its_mips(tmp_path):
     ts = oiio.TextureSystem(shared=False)
     spec = ts.imagespec(str(path), 0)
     assert (spec.tile_width, spec.getattribute("textureformat")) == (64, "Plain Texture")
-    assert ts.get_texture_info(str(path), 0, "miplevels", oiio.TypeInt) == 8
+    levels = _levels(path)
+    assert len(levels) == 8 and levels[-1].shape[:2] == (1, 1)
     opt = oiio.TextureOpt()
-    # A lookup whose footprint covers the whole texture reads the 1x1 level: the mean in linear light.
+    # A lookup whose footprint covers the whole texture reads its 1x1 level (the mean in linear light).
     coarse = ts.texture(str(path), opt, 0.5, 0.5, 1.0, 0.0, 0.0, 1.0, 3)
-    assert np.isfinite(coarse).all()
+    np.testing.assert_allclose(coarse, levels[-1][0, 0], atol=2e-3)
+    fine = ts.texture(str(path), opt, 0.5 / 128, 0.5 / 128, 1e-4, 0.0, 0.0, 1e-4, 3)
+    np.testing.assert_allclose(fine, levels[0][0, 0], atol=0.02)  # bicubic at a texel centre
 
 
 def test_outputs_are_deterministic(tmp_path):
