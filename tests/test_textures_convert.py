@@ -259,3 +259,58 @@ def test_convert_refuses_bad_options_with_exit_2(tmp_path, args, message):
 def test_convert_missing_source_is_exit_2(tmp_path):
     result = CliRunner().invoke(cli, ["texture", "convert", str(tmp_path / "no.png"), "-o", str(tmp_path / "x.dds")])
     assert result.exit_code == 2 and "does not exist" in result.output
+
+
+def test_job_writes_engine_textures(tmp_path, write_config, box_obj):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: box.obj}]
+        uv: {mode: unwrap}
+        textures:
+          wood: {type: wood}
+        bake:
+          resolution: 128
+          maps:
+            - {type: albedo, texture: wood, output: "{mesh}_albedo.ktx2"}
+            - {type: albedo, texture: wood, output: "{mesh}_albedo.dds"}
+            - {type: albedo, texture: wood, output: "{mesh}_albedo.png", encoding: {mips: false}}
+            - {type: normal, space: tangent, output: "{mesh}_normal.dds"}
+            - {type: id, output: "{mesh}_id.tx"}
+            - {type: position, output: "{mesh}_position.exr", encoding: {filter: box}}
+          mesh_output: null
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "--quiet"])
+    assert result.exit_code == 0, result.output
+    header = read_header((tmp_path / "box_albedo.ktx2").read_bytes())
+    assert (header.vk_format, header.levels, header.transfer) == (0, 8, 2)  # Basis, 128 -> 1, sRGB
+    albedo = _levels(tmp_path / "box_albedo.dds")
+    png = read_image(tmp_path / "box_albedo.png")[0]
+    assert len(albedo) == 8 and _psnr(albedo[0][..., :3], png) > 38  # BC7 of the same stored texels
+    normal = _levels(tmp_path / "box_normal.dds")
+    assert normal[0].shape[2] == 2  # BC5: X and Y
+    ids = _levels(tmp_path / "box_id.tx")
+    assert len(ids) == 8 and set(np.unique(ids[3])) <= set(np.unique(ids[0]))  # point-sampled
+    assert len(_levels(tmp_path / "box_position.exr")) == 8
+
+
+def test_validate_refuses_a_codec_the_format_cannot_hold(write_config, box_obj):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: box.obj}]
+        bake:
+          maps: [{type: ao, output: ao.png, encoding: {codec: bc4}}]
+        """
+    )
+    result = CliRunner().invoke(cli, ["validate", str(config)])
+    assert result.exit_code == 2
+    assert "encoding.codec 'bc4' cannot be written to ao.png: '.png' files take no codec" in result.output
+
+
+def test_format_codec_tables_agree():
+    from texbake.io.formats import TEXTURE_CODECS
+    from texbake.outputs.textures import TEXTURE_FORMATS
+
+    assert TEXTURE_CODECS == {f".{name}": TEXTURE_FORMATS[name].codecs for name in ("dds", "ktx2")}

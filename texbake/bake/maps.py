@@ -170,7 +170,10 @@ class MapKind:
     float_metadata, integer_metadata : callable, optional
         metadata(spec, mesh) -> file attributes telling how to decode the stored values.
     material_slot : callable
-        slot(spec) -> "base_color", "normal" or None: where an output mesh's material uses the map.
+        slot(spec) -> "base_color", "normal", "occlusion" or None: where an output mesh's material uses the map.
+    mip_rule : str
+        How its MIP levels are filtered (texbake.outputs.mips): color, normal, data or nearest; "" is
+        color for color maps and data for the others.
     """
 
     bake: Callable[[Surface, BakeContext, Any], Outputs]
@@ -182,6 +185,11 @@ class MapKind:
     float_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
     integer_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
     material_slot: Callable[[Any], str | None] = lambda spec: None
+    mip_rule: str = ""
+
+    def rule(self) -> str:
+        """The MIP rule of its main output."""
+        return self.mip_rule or ("color" if self.is_color else "data")
 
 
 MAP_KINDS: dict[str, MapKind] = {}
@@ -276,10 +284,11 @@ def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     float_metadata=_normal_metadata("raw"),
     integer_metadata=_normal_metadata("n*0.5+0.5"),
     material_slot=lambda spec: "normal" if spec.space == "tangent" else None,
+    mip_rule="normal",
 )
 @map_type(
     "world_normal", is_color=False, extras=_TRANSFER_EXTRAS, integer_encoding=_unit_vectors,
-    float_metadata=_normal_metadata("raw"), integer_metadata=_normal_metadata("n*0.5+0.5"),
+    float_metadata=_normal_metadata("raw"), integer_metadata=_normal_metadata("n*0.5+0.5"), mip_rule="normal",
 )  # fmt: skip
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     """Unit normal in object, world or tangent space: the surface's, bump-mapped, or a high mesh's; (N, 3)."""
@@ -335,7 +344,7 @@ def bake_uv_mask(surface: Surface, ctx: BakeContext, spec: MapSpec) -> Outputs:
     return {"output": valid.astype(np.float32)[:, None]}
 
 
-@map_type("id", is_color=True)
+@map_type("id", is_color=True, mip_rule="nearest")
 def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
     """(N, 3): one flat color per mesh (its index in the job), UV chart, material or part."""
     if spec.by == "chart":

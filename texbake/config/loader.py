@@ -27,7 +27,7 @@ from texbake.config.base import StrictModel
 from texbake.config.schema import Job
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
-from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS
+from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS, TEXTURE_CODECS, TEXTURE_EXTENSIONS
 
 Loc = tuple[str | int, ...]
 
@@ -382,7 +382,10 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 paths.append((extra, getattr(m, extra)))
         for key, path in paths:
             loc = ("bake", "maps", i, key)
-            problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1)
+            textures = TEXTURE_EXTENSIONS if key == "output" else OUTPUT_IMAGE_EXTENSIONS
+            problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1, textures)
+            if problem is None and key == "output":
+                problem = _encoding_problem(m, path)
             if problem:
                 errors.append((loc, problem))
             elif path in outputs:
@@ -444,18 +447,32 @@ def _placeholders(path: str) -> list[str]:
     return [f for _, f, _, _ in string.Formatter().parse(path) if f is not None]
 
 
-def _output_problem(path: str, pixel_type: str | None, several_meshes: bool) -> str | None:
+def _output_problem(path: str, pixel_type: str | None, several_meshes: bool,
+                    extensions: tuple[str, ...] = OUTPUT_IMAGE_EXTENSIONS) -> str | None:  # fmt: skip
     """What is wrong with an output path template, if anything."""
     problem = template_problem(path)
     if problem:
         return problem
     ext = Path(path).suffix.lower()
-    if ext not in OUTPUT_IMAGE_EXTENSIONS:
-        return f"unsupported image format '{ext}' (valid: {', '.join(OUTPUT_IMAGE_EXTENSIONS)})"
+    if ext not in extensions:
+        return f"unsupported image format '{ext}' (valid: {', '.join(extensions)})"
     if ext == ".png" and pixel_type in ("half", "float"):
         return f"PNG cannot store {pixel_type} pixels (use uint8 or uint16 in pixel_type)"
     if several_meshes and "mesh" not in _placeholders(path):
         return "several meshes need '{mesh}' in the output path"
+    return None
+
+
+def _encoding_problem(m: Any, path: str) -> str | None:
+    """What keeps a map's main output from taking its `encoding:` codec (the file format's codecs)."""
+    codec = m.encoding.codec if m.encoding is not None else None
+    if codec is None:
+        return None
+    ext = Path(path).suffix.lower()
+    codecs = TEXTURE_CODECS.get(ext, ())
+    if codec not in codecs:
+        takes = f"'{ext}' files take {', '.join(codecs)}" if codecs else f"'{ext}' files take no codec"
+        return f"encoding.codec '{codec}' cannot be written to {Path(path).name}: {takes}"
     return None
 
 

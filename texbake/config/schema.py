@@ -342,11 +342,49 @@ PixelType = Literal["uint8", "uint16", "half", "float"]
 ExrCompression = Literal["none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"]
 
 
+class TextureEncoding(StrictModel):
+    """How a map becomes an engine-ready texture file (MIP levels, tiles, GPU codec); the same options as
+    `texbake texture convert`. A map written to .tx, .dds or .ktx2 gets them by default."""
+
+    mips: bool = True
+    """Write the whole MIP chain, filtered by the map's rule (color in linear light, normals renormalized,
+    IDs point-sampled)."""
+
+    codec: Literal["etc1s", "uastc", "bc1", "bc3", "bc4", "bc5", "bc6h", "bc7"] | None = None
+    """GPU codec of .dds / .ktx2 files; default: bc7 (DDS) or uastc (KTX2) for color, bc5 for DDS
+    normals, bc4 for one channel, bc6h for HDR color."""
+
+    quality: Literal["fast", "basic", "slow"] = "basic"
+    """Encoder effort."""
+
+    filter: Literal["box", "triangle", "gaussian", "catmull-rom", "mitchell", "lanczos3", "blackman-harris"] = (
+        "lanczos3"
+    )
+    """Filter of the MIP levels (OIIO's)."""
+
+    wrap: Literal["clamp", "repeat", "mirror", "black"] = "clamp"
+    """What the filters see beyond the edges (repeat for tiling textures)."""
+
+    tile: int = Field(default=64, ge=8, le=1024)
+    """Tile size of .tx / .exr / .tif textures."""
+
+    alpha_cutoff: float | None = Field(default=None, gt=0, lt=1)
+    """Keep the alpha-test coverage at this cutoff in every level."""
+
+    zstd: int | None = Field(default=18, ge=1, le=22)
+    """Zstandard level of UASTC KTX2 files; null: none."""
+
+
 class MapOutput(StrictModel):
     """Keys every map shares: where and how its image is written."""
 
     output: str
-    """Output image path (.png, .exr, .tif); placeholders: {mesh}, {type}, {width}, {height}, {config}."""
+    """Output image path (.png, .exr, .tif, or the textures .tx, .dds, .ktx2); placeholders: {mesh}, {type},
+    {width}, {height}, {config}."""
+
+    encoding: TextureEncoding | None = None
+    """Write the main output as an engine-ready texture (MIP-mapped, GPU-compressed); default for .tx,
+    .dds and .ktx2 outputs."""
 
     pixel_type: PixelType | None = None
     """Stored pixel type; default: uint8 for PNG/TIFF, half for EXR."""

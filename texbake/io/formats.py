@@ -8,3 +8,7 @@ OUTPUT_IMAGE_EXTENSIONS = (".png", ".exr", ".tif", ".tiff")
 
 TEXTURE_EXTENSIONS = (".png", ".exr", ".tif", ".tiff", ".tx", ".dds", ".ktx2", ".jpg", ".jpeg", ".tga")
 """Texture files `texbake texture convert` and a map's `encoding:` write (TX, DDS and KTX2 MIP-mapped)."""
+
+_BLOCK_CODECS = ("bc1", "bc3", "bc4", "bc5", "bc6h", "bc7")
+TEXTURE_CODECS = {".dds": _BLOCK_CODECS, ".ktx2": ("etc1s", "uastc", *_BLOCK_CODECS)}
+"""GPU codecs each compressed texture format takes (the writers: texbake.outputs.textures)."""

@@ -10,7 +10,8 @@ import numpy as np
 
 from texbake.bake.maps import BakeContext, MapKind
 from texbake.io.atomic import OutputSet
-from texbake.io.images import write_image
+from texbake.io.color import DATA
+from texbake.io.images import INTEGER_TYPES, write_image
 from texbake.outputs.encode import (
     Coverage,
     decode_metadata,
@@ -20,6 +21,7 @@ from texbake.outputs.encode import (
     output_colorspace,
     resolve,
 )
+from texbake.outputs.textures import GPU_FORMATS, TextureImage, TextureSettings, format_of, settings_of, write_texture
 from texbake.summary import OutputInfo
 
 
@@ -39,6 +41,11 @@ class StoredMap:
         EXR compression.
     metadata : dict
         File attributes (how to decode the values, which map and mesh it is).
+    texture : TextureSettings or None
+        Written as an engine-ready texture (MIP-mapped, tiled or GPU-compressed) with these settings.
+    rule : str
+        How its MIP levels are filtered (texbake.outputs.mips).
+    ocio_config : str or None
     """
 
     info: OutputInfo
@@ -46,6 +53,9 @@ class StoredMap:
     stored: np.ndarray
     compression: str | None
     metadata: dict[str, str]
+    texture: TextureSettings | None = None
+    rule: str = "data"
+    ocio_config: str | None = None
 
 
 def finish_map(
@@ -80,11 +90,20 @@ def finish_map(
     info = OutputInfo(str(final), label, width, height, stored.shape[2], pixel_type, colorspace)
     compression = spec.compression if final.suffix.lower() == ".exr" else None
     attributes = {**metadata, "texbake:map": label, **decode_metadata(kind, spec, key, ctx.mesh, pixel_type)}
-    return StoredMap(info, linear, stored, compression, attributes)
+    encoding = spec.encoding if key == "output" else None
+    texture = settings_of(encoding) if encoding or format_of(final) in GPU_FORMATS else None
+    rule = kind.rule() if key == "output" else ("normal" if kind.extras.get(key) == "unit_vector" else "data")
+    return StoredMap(info, linear, stored, compression, attributes, texture, rule, ctx.job.color.config)
 
 
 def write_map(stored: StoredMap, outputs: OutputSet) -> None:
     """Write a finished map into the job's output set."""
+    if stored.texture is not None:
+        normal_encoded = stored.info.pixel_type in INTEGER_TYPES
+        image = TextureImage(stored.stored, stored.info.colorspace or DATA, stored.rule, normal_encoded,
+                             stored.metadata, stored.ocio_config)  # fmt: skip
+        write_texture(outputs.path(stored.info.path), image, stored.texture)
+        return
     write_image(
         outputs.path(stored.info.path),
         stored.stored,

@@ -22,6 +22,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -124,11 +125,24 @@ class TextureFormat:
     codecs: tuple[str, ...] = ()
 
 
+GPU_FORMATS = ("tx", "dds", "ktx2")
+"""Formats that are textures by nature: a map written to one is MIP-mapped without asking."""
+
 TEXTURE_FORMATS: dict[str, TextureFormat] = {}
 """Every texture file format by name."""
 
 texture_format = registrar(TEXTURE_FORMATS, TextureFormat)
 """@texture_format(name, extensions=..., codecs=...): register the decorated writer as format `name`."""
+
+
+def settings_of(encoding: Any) -> TextureSettings:
+    """TextureSettings from a map's `encoding:` (a config TextureEncoding), or the defaults for None."""
+    if encoding is None:
+        return TextureSettings()
+    return TextureSettings(
+        mips=encoding.mips, codec=encoding.codec, quality=encoding.quality, filtername=encoding.filter,
+        wrap=encoding.wrap, tile=encoding.tile, alpha_cutoff=encoding.alpha_cutoff, zstd=encoding.zstd,
+    )  # fmt: skip
 
 
 def format_of(path: str | Path) -> str:

@@ -1,0 +1,112 @@
+"""Every GLB texbake writes passes the Khronos glTF-Validator and reads back with trimesh and pygltflib."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from click.testing import CliRunner
+from conftest import ROOT, shared_mesh
+
+from texbake.cli.main import cli
+
+TOOLS = ROOT / "tools"
+NODE = shutil.which("node") if (TOOLS / "node_modules" / "gltf-validator").is_dir() else None
+
+
+def _validate(paths: list[Path]) -> list[dict]:
+    if NODE is None:
+        pytest.skip("needs Node.js and `npm ci --prefix tools` (the Khronos glTF-Validator)")
+    run = subprocess.run([NODE, str(TOOLS / "validate_gltf.mjs"), *map(str, paths)], capture_output=True, text=True,
+                         check=True, timeout=300)  # fmt: skip
+    return [json.loads(line) for line in run.stdout.splitlines()]
+
+
+def _bake(tmp_path: Path, mesh: Path, extra: str = "", res: int = 128) -> Path:
+    """Bake albedo + tangent normal + AO of `mesh` with a GLB; returns the GLB."""
+    config = tmp_path / "job.yaml"
+    config.write_text(
+        f"""
+version: 1
+meshes: [{{path: {mesh}, name: m}}]
+uv: {{mode: unwrap}}
+textures:
+  marble: {{type: marble}}
+bake:
+  resolution: {res}
+  maps:
+    - {{type: albedo, texture: marble, output: "out/{{mesh}}_albedo.png"}}
+    - {{type: normal, space: tangent, output: "out/{{mesh}}_normal.png"}}
+  mesh_formats: [glb]
+{extra}
+"""
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q", "--allow-outside"])
+    assert result.exit_code == 0, result.output
+    return tmp_path / "out" / "m_baked.glb"
+
+
+def _check_references(glb: Path) -> None:
+    """pygltflib (an independent reader) finds every texture, sampler, texCoord and image the material names."""
+    import pygltflib
+
+    doc = pygltflib.GLTF2().load(str(glb))
+    attributes = doc.meshes[0].primitives[0].attributes
+    for material in doc.materials:
+        slots = [material.pbrMetallicRoughness.baseColorTexture, material.normalTexture]
+        for slot in filter(None, slots):
+            texture = doc.textures[slot.index]
+            assert 0 <= texture.source < len(doc.images)
+            assert texture.sampler is None or 0 <= texture.sampler < len(doc.samplers)
+            assert getattr(attributes, f"TEXCOORD_{slot.texCoord or 0}") is not None
+            assert doc.images[texture.source].mimeType == "image/png"
+    loaded = trimesh.load(glb, force="mesh")
+    assert len(loaded.faces) > 0 and np.isfinite(loaded.vertices).all()
+
+
+def test_quickstart_and_shared_mesh_glbs_pass_the_validator(tmp_path):
+    quick = tmp_path / "quick"
+    result = CliRunner().invoke(
+        cli, ["bake", str(ROOT / "examples/quickstart/quickstart.yaml"), "--out", str(quick), "-q"]
+    )
+    assert result.exit_code == 0, result.output
+    glbs = sorted(quick.glob("*.glb"))
+    # Degenerate faces (suzanne) used to leave zero-length NORMAL/TANGENT vectors.
+    for name in ("suzanne.obj", "spot.obj"):
+        folder = tmp_path / Path(name).stem
+        folder.mkdir()
+        glbs.append(_bake(folder, shared_mesh(name)))
+    box_folder = tmp_path / "box"
+    box_folder.mkdir()
+    trimesh.creation.box().export(box_folder / "box.obj")
+    glbs.append(_bake(box_folder, box_folder / "box.obj", "  second_uv_set: false"))
+    for glb in glbs:
+        _check_references(glb)
+    reports = _validate(glbs)
+    assert [(Path(r["file"]).name, r["errors"], r["warnings"], r["messages"]) for r in reports] == [
+        (g.name, 0, 0, []) for g in glbs
+    ]
+
+
+def test_impostor_billboard_glb_passes_the_validator(tmp_path):
+    config = tmp_path / "job.yaml"
+    trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "ball.obj")
+    config.write_text(
+        """
+version: 1
+meshes: [{path: ball.obj, albedo: {type: marble, coords: position}}]
+bake:
+  impostors:
+    - {layout: billboard, frame_size: 32, maps: [albedo], output: "{mesh}_{map}.png", mesh_output: "{mesh}_cards.glb"}
+  mesh_output: null
+"""
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
+    assert result.exit_code == 0, result.output
+    (report,) = _validate([tmp_path / "ball_cards.glb"])
+    assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
