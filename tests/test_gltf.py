@@ -110,3 +110,23 @@ bake:
     assert result.exit_code == 0, result.output
     (report,) = _validate([tmp_path / "ball_cards.glb"])
     assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
+
+
+def test_planar_checker_on_positions_reads_their_first_two_coordinates(tmp_path):
+    # It used to fail with an internal error (a 2-vector scale broadcast against 3D points).
+    from texbake.textures.procedural import checker
+
+    points = np.array([[0.1, 0.1, 0.9], [0.6, 0.1, 0.2], [0.6, 0.6, 0.7]])
+    np.testing.assert_array_equal(checker(points[:, :2], (2.0, 2.0)), [0, 1, 0])
+    trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "ball.obj")
+    (tmp_path / "job.yaml").write_text(
+        """
+version: 1
+meshes: [{path: ball.obj, albedo: {type: checker, coords: position}}]
+bake:
+  impostors: [{layout: billboard, frame_size: 16, maps: [albedo], output: "{mesh}_{map}.png"}]
+  mesh_output: null
+"""
+    )
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q"])
+    assert result.exit_code == 0, result.output

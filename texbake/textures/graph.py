@@ -239,7 +239,8 @@ def _checker(node, s):
     points, _ = coordinates(node, s)
     planar = type(node) is record_type(T.Checker)  # checker3d scales per axis of its 3D points
     scale = node.scale if planar else _vec(node.scale, points.shape[1], 1.0)
-    return _select(P.checker(points, scale), [value(c, s) for c in node.colors])
+    # The planar checker reads the first two coordinates of 3D points (position, normal), as tiles do.
+    return _select(P.checker(points[:, :2] if planar else points, scale), [value(c, s) for c in node.colors])
 
 
 @node_evaluator(T.Tiles)
