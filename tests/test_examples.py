@@ -219,3 +219,28 @@ def test_starting_point_configs_bake(tmp_path, name):
     for pixels, kind in images.values():
         if kind == "ao":
             assert 0.3 < pixels[pixels > 0].mean() <= 1.0  # an open box: mostly unoccluded
+
+
+def test_engine(tmp_path):
+    """Engine-ready textures: KTX2 / DDS / TX maps and packs, and a GLB with the complete material."""
+    import OpenImageIO as oiio
+
+    from texbake.io.ktx2 import read_header
+
+    folder = copy_example("engine", tmp_path)
+    shrink(folder / "engine.yaml")
+    summary = bake(folder / "engine.yaml")
+    out = folder / "out"
+    assert {Path(o["path"]).name for o in summary["meshes"][0]["outputs"]} >= {
+        "ring_albedo.ktx2", "ring_albedo.dds", "ring_albedo.tx", "ring_normal.dds", "ring_orm.ktx2", "ring_mask.dds",
+    }  # fmt: skip
+    albedo = read_header((out / "ring_albedo.ktx2").read_bytes())
+    assert (albedo.vk_format, albedo.transfer, albedo.levels, albedo.supercompression) == (0, 2, 7, 2)
+    assert read_header((out / "ring_orm.ktx2").read_bytes()).transfer == 1  # data: linear
+    assert oiio.ImageBuf(str(out / "ring_normal.dds")).nmiplevels == 7
+    assert oiio.ImageBuf(str(out / "ring_mask.dds")).spec().nchannels == 4
+    data = (out / "ring_baked.glb").read_bytes()
+    material = json.loads(data[20 : 20 + int.from_bytes(data[12:16], "little")])["materials"][0]
+    pbr = material["pbrMetallicRoughness"]
+    assert material["occlusionTexture"]["index"] == pbr["metallicRoughnessTexture"]["index"]
+    assert {"baseColorTexture", "metallicRoughnessTexture"} <= set(pbr) and "normalTexture" in material

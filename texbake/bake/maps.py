@@ -170,7 +170,8 @@ class MapKind:
     float_metadata, integer_metadata : callable, optional
         metadata(spec, mesh) -> file attributes telling how to decode the stored values.
     material_slot : callable
-        slot(spec) -> "base_color", "normal", "occlusion" or None: where an output mesh's material uses the map.
+        slot(spec) -> "base_color", "normal", "occlusion", "emissive", "lightmap" or None: where an output
+        mesh's material uses the map.
     mip_rule : str
         How its MIP levels are filtered (texbake.outputs.mips): color, normal, data or nearest; "" is
         color for color maps and data for the others.
@@ -212,9 +213,22 @@ def _normal_metadata(encoding: str) -> Callable[[Any, Mesh], dict[str, str]]:
 _TRANSFER_EXTRAS = {"ray_miss": "data"}
 
 
-@map_type("albedo", is_color=True, extras=_TRANSFER_EXTRAS, material_slot=lambda spec: "base_color")
+@map_type("albedo", is_color=True, extras=_TRANSFER_EXTRAS,
+          material_slot=lambda spec: None if spec.material == "none" else spec.material)  # fmt: skip
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
-    """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear."""
+    """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear,
+    (N, 4) RGB + straight alpha with `opacity`."""
+    outputs = _albedo(surface, ctx, spec)
+    if spec.opacity is None:
+        return outputs
+    from texbake.io.color import as_rgb
+
+    alpha = np.clip(evaluate_surface(ctx.job.textures[spec.opacity], surface, ctx)[:, :1], 0.0, 1.0)
+    return {**outputs, "output": np.concatenate([as_rgb(outputs["output"]), alpha], axis=1).astype(np.float32)}
+
+
+def _albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
+    """The albedo's colors without opacity."""
     if spec.source is None:
         return {"output": evaluate_surface(ctx.job.textures[spec.texture], surface, ctx)}  # type: ignore[index]  # validated: the name is defined
     from dataclasses import replace
@@ -429,7 +443,12 @@ def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
 
 
 @map_type(
-    "ao", is_color=False, needs_rays=True, background=1.0, extras={**_TRANSFER_EXTRAS, "bent_normal": "unit_vector"}
+    "ao",
+    is_color=False,
+    needs_rays=True,
+    background=1.0,
+    extras={**_TRANSFER_EXTRAS, "bent_normal": "unit_vector"},
+    material_slot=lambda spec: "occlusion",
 )
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     """Ambient occlusion (N, 1), and the bent normal (N, 3) when asked for."""
@@ -461,7 +480,9 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
 
 
 # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
-@map_type("lightmap", is_color=True, needs_rays=True, extras={"preview": "color"})
+@map_type(
+    "lightmap", is_color=True, needs_rays=True, extras={"preview": "color"}, material_slot=lambda spec: "lightmap"
+)
 def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
     """Irradiance, radiosity or a composite with a base texture; (N, 3) linear HDR, plus validity."""
     from texbake.bake.ao import offset_normals

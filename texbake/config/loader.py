@@ -391,6 +391,25 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             elif path in outputs:
                 errors.append((loc, f"bake.maps[{outputs[path]}] writes the same file"))
             outputs.setdefault(path, i)
+    baked_types = {m.type for m in job.bake.maps}
+    for i, pack in enumerate(job.bake.pack):
+        where: tuple[str, str, int] = ("bake", "pack", i)
+        for source in pack.sources():
+            ref = source if isinstance(source, str) else getattr(source, "map", None)
+            if ref is not None and ref not in baked_types:
+                listed = ", ".join(sorted(baked_types)) or "none"
+                errors.append(
+                    (where, f"no map of type '{ref}' in bake.maps{_suggest(ref, baked_types)} (baked: {listed})")
+                )
+            texture = getattr(source, "texture", None)
+            if texture is not None and texture not in job.textures:
+                errors.append((where, f"no texture named '{texture}'{_suggest(texture, job.textures)}"))
+        pack_problem = _output_problem(pack.output, pack.pixel_type, baked_meshes > 1, TEXTURE_EXTENSIONS)
+        pack_problem = pack_problem or _encoding_problem(pack, pack.output)
+        if pack_problem:
+            errors.append(((*where, "output"), pack_problem))
+        elif pack.output in outputs:
+            errors.append(((*where, "output"), f"bake.maps[{outputs[pack.output]}] writes the same file"))
     if job.bake.mesh_output:
         problem = template_problem(job.bake.mesh_output)
         if problem is None and baked_meshes > 1 and "mesh" not in _placeholders(job.bake.mesh_output):

@@ -13,7 +13,7 @@ Conventions stated once:
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal, Union
+from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
@@ -454,8 +454,23 @@ class AlbedoMap(MapOutput, Transfer):
     colorspace: str | None = None
     """OCIO color space written to the file; default: sRGB for integer pixel types, linear for float."""
 
+    opacity: str | None = None
+    """Name of a node under `textures:` whose value (its first channel) is the alpha: the map is written
+    as RGBA with straight alpha (a fence's cut-out, the edge of a leaf or a cloud)."""
+
+    alpha_mode: Literal["mask", "blend"] = "mask"
+    """How the output mesh's material uses the alpha: `mask` (alpha test at `alpha_cutoff`; MIP levels
+    keep the share of texels that pass) or `blend` (transparency)."""
+
+    alpha_cutoff: float = Field(default=0.5, gt=0, lt=1)
+    """Alpha-test cutoff of `mask`."""
+
+    material: Literal["base_color", "emissive", "none"] = "base_color"
+    """The output mesh material's slot this map fills: base color, emission, or none."""
+
     def texture_names(self) -> dict[str, str]:
-        return {"texture": self.texture} if self.texture is not None else {}
+        names = {"texture": self.texture} if self.texture is not None else {}
+        return names | ({"opacity": self.opacity} if self.opacity is not None else {})
 
     def source_need(self) -> str | None:
         return "'texture' or a 'source' mesh" if self.texture is None else None
@@ -714,6 +729,115 @@ MapSpec = Annotated[
 ]
 
 
+class MapChannel(StrictModel):
+    """One channel of a map this job bakes, as its file stores it."""
+
+    map: str
+    """The map's type (`ao`, `height`, `curvature`, ...): the first map of that type in `bake.maps`."""
+
+    channel: int = Field(default=0, ge=0, le=3)
+    """Which of its channels."""
+
+    invert: bool = False
+    """Store 1 - value (roughness from a smoothness, or the reverse)."""
+
+
+class TextureChannel(StrictModel):
+    """One channel of a texture node evaluated at every texel (linear values, like a data map)."""
+
+    texture: str
+    """Name of a node under `textures:`."""
+
+    channel: int = Field(default=0, ge=0, le=3)
+    """Which of its channels."""
+
+    invert: bool = False
+    """Store 1 - value."""
+
+
+ChannelSource = Annotated[Union[float, str, MapChannel, TextureChannel], Field(union_mode="left_to_right")]
+"""A packed channel's value: a constant, a map type baked by the job (`ao`), `{map: ..., channel: ...}` or
+`{texture: ..., channel: ...}`."""
+
+PACK_PRESETS = {
+    "gltf_orm": {"r": "occlusion", "g": "roughness", "b": "metallic"},
+    "unreal_orm": {"r": "occlusion", "g": "roughness", "b": "metallic"},
+    "unity_mask": {"r": "metallic", "g": "occlusion", "b": "detail", "a": "smoothness"},
+}
+"""Channel roles of each packing preset."""
+
+
+class PackSpec(StrictModel):
+    """Channels of several maps, textures and constants packed into one data image (ORM, mask maps).
+
+    A preset names what each channel holds; its roles take `occlusion` (default: the job's `ao` map, else
+    1), `roughness` (default 1), `metallic` (default 0) and `detail` (default 1); `unity_mask` stores
+    smoothness = 1 - roughness in A. `r`, `g`, `b`, `a` set channels directly (and override a preset's).
+    The glTF presets also fill the output mesh's metallicRoughness and occlusion textures.
+    """
+
+    output: str
+    """Output image path (.png, .exr, .tif, .tx, .dds, .ktx2); placeholders as in maps' `output`."""
+
+    preset: Literal["gltf_orm", "unity_mask", "unreal_orm"] | None = None
+    """gltf_orm / unreal_orm: R occlusion, G roughness, B metallic; unity_mask: R metallic, G occlusion,
+    B detail mask, A smoothness."""
+
+    r: ChannelSource | None = None
+    """Red channel."""
+    g: ChannelSource | None = None
+    """Green channel."""
+    b: ChannelSource | None = None
+    """Blue channel."""
+    a: ChannelSource | None = None
+    """Alpha channel."""
+
+    occlusion: ChannelSource | None = None
+    """A preset's occlusion role."""
+    roughness: ChannelSource | None = None
+    """A preset's roughness role (unity_mask stores 1 - roughness)."""
+    metallic: ChannelSource | None = None
+    """A preset's metallic role."""
+    detail: ChannelSource | None = None
+    """unity_mask's detail-mask role."""
+
+    pixel_type: PixelType | None = None
+    """Stored pixel type; default: uint8 for PNG/TIFF, half for EXR."""
+
+    compression: ExrCompression = "zip"
+    """EXR compression."""
+
+    encoding: TextureEncoding | None = None
+    """Engine-texture options, as on maps."""
+
+    @model_validator(mode="after")
+    def _some_channel(self) -> PackSpec:
+        if self.preset is None and all(getattr(self, c) is None for c in "rgba"):
+            raise ValueError("name a preset or at least one of r, g, b, a")
+        return self
+
+    def channels(self) -> list[tuple[str, Any]]:
+        """(role or channel letter, source or None for the role's default) of every stored channel, R first."""
+        roles = PACK_PRESETS.get(self.preset or "", {})
+        given = [c for c in "rgba" if getattr(self, c) is not None or c in roles]
+        count = "rgba".index(given[-1]) + 1
+        out: list[tuple[str, Any]] = []
+        for c in "rgba"[:count]:
+            if getattr(self, c) is not None:
+                out.append((c, getattr(self, c)))
+            elif c in roles:
+                role = roles[c]
+                out.append((role, getattr(self, "roughness" if role == "smoothness" else role, None)))
+            else:
+                out.append((c, 0.0))
+        return out
+
+    def sources(self) -> list[Any]:
+        """Every source the pack names (for reference checks)."""
+        keys = ("r", "g", "b", "a", "occlusion", "roughness", "metallic", "detail")
+        return [getattr(self, k) for k in keys if getattr(self, k) is not None]
+
+
 class BakeSpec(StrictModel):
     """What is baked, at what size, and where it is written."""
 
@@ -736,6 +860,9 @@ class BakeSpec(StrictModel):
     probes: list[ProbeSpec] = []
     """Environment probes ray-traced from points of the scene."""
 
+    pack: list[PackSpec] = []
+    """Channel-packed images (ORM, Unity mask maps) of each mesh, from its maps, textures and constants."""
+
     impostors: list[ImpostorSpec] = []
     """Impostors and billboards: atlases of views of the meshes from many directions."""
 
@@ -745,14 +872,19 @@ class BakeSpec(StrictModel):
     mesh_formats: list[Literal["obj", "glb"]] = ["obj", "glb"]
     """Formats of the output mesh: OBJ + MTL referencing the albedo map, GLB with it embedded."""
 
+    glb_basisu: bool = False
+    """Also embed the maps written as Basis Universal KTX2 (etc1s, uastc) in the GLB, through
+    KHR_texture_basisu, with the PNGs kept as the fallback. The Khronos glTF-Validator (2.0.0-dev.3.10)
+    does not know the extension and warns about the image/ktx2 images."""
+
     second_uv_set: bool = False
     """Keep the mesh's own UVs as the output GLB's TEXCOORD_0 and write the bake layout as TEXCOORD_1
     (light-map UVs, as engines expect); the albedo then uses the second set. OBJ holds one set: the bake's."""
 
     @model_validator(mode="after")
     def _something_to_bake(self) -> BakeSpec:
-        if not (self.maps or self.envmaps or self.probes or self.impostors):
-            raise ValueError("nothing to bake: list maps, envmaps, probes or impostors")
+        if not (self.maps or self.pack or self.envmaps or self.probes or self.impostors):
+            raise ValueError("nothing to bake: list maps, pack, envmaps, probes or impostors")
         return self
 
 

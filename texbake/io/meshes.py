@@ -8,7 +8,7 @@ are split wherever UVs or normals are (one UV per vertex).
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -480,6 +480,7 @@ def write_glb(
     normal_rgb8: np.ndarray | None = None,
     tangents: np.ndarray | None = None,
     alpha_cutoff: float | None = None,
+    maps: GlbMaps | None = None,
 ) -> None:
     """Write a binary glTF, with the albedo (and a tangent-space normal map) embedded as PNG.
 
@@ -496,6 +497,9 @@ def write_glb(
     tangents : (F, 3, 4) float, optional
         MikkTSpace frames per face corner, written as TANGENT (w: bitangent sign for v up, as glTF
         viewers expect); vertices are split where corners of one vertex differ.
+    maps : GlbMaps, optional
+        The material's other maps (occlusion, metallic-roughness, emission, blended alpha), a light map
+        kept in the material's extras, and KTX2 versions of its textures (KHR_texture_basisu).
     """
     import trimesh
     from PIL import Image
@@ -526,12 +530,23 @@ def write_glb(
         images["baseColorTexture"] = Image.fromarray(texture_rgb8, mode="RGBA" if texture_rgb8.shape[2] == 4 else "RGB")
     if normal_rgb8 is not None:
         images["normalTexture"] = Image.fromarray(normal_rgb8, mode="RGB")
+    maps = maps or GlbMaps()
+    made: dict[int, Any] = {}  # one image per array: an ORM pack is both occlusion and metallic-roughness
+    for slot, image in maps.textures().items():
+        images[slot] = made.setdefault(id(image), Image.fromarray(image, mode="RGB"))
     masked: dict[str, Any] = {}
     if alpha_cutoff is not None:
         masked = {"alphaMode": "MASK", "alphaCutoff": alpha_cutoff, "doubleSided": True}
-    # Without maps a plain default material: white, non-metal, rough (no placeholder image).
-    material = trimesh.visual.material.PBRMaterial(baseColorFactor=None if images else [255, 255, 255, 255],
-                                                   metallicFactor=0.0, roughnessFactor=1.0, **images, **masked)  # fmt: skip
+    elif maps.blend:
+        masked = {"alphaMode": "BLEND"}
+    if maps.emissive is not None:
+        masked["emissiveFactor"] = [1.0, 1.0, 1.0]  # the texture is the emission
+    # Without maps a plain default material: white, non-metal, rough (no placeholder image). A
+    # metallic-roughness texture holds the values itself (the factors multiply it).
+    metallic = 1.0 if maps.metallic_roughness is not None else 0.0
+    base = None if "baseColorTexture" in images else [255, 255, 255, 255]
+    material = trimesh.visual.material.PBRMaterial(baseColorFactor=base, metallicFactor=metallic, roughnessFactor=1.0,
+                                                   **images, **masked)  # fmt: skip
     visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     tm = trimesh.Trimesh(vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False)
     # trimesh writes extra attributes as "_NAME"; renamed below. glTF's v runs down.
@@ -547,7 +562,162 @@ def write_glb(
         data = _rename_glb_attribute(data, "_TEXCOORD_1", "TEXCOORD_1", texture_set=1)
     if tangents is not None:
         data = _rename_glb_attribute(data, "_TANGENT", "TANGENT")
+    if len(made) < len(maps.textures()):
+        data = _share_images(data)
+    if maps.lightmap is not None or maps.ktx2:
+        data = _add_lightmap_and_ktx2(data, maps, texture_set=1 if uv1 is not None else 0)
     _write(path, data)
+
+
+def _share_images(glb: bytes) -> bytes:
+    """One texture for images of identical bytes (trimesh embeds an image once per slot): material slots
+    are pointed at the first, and the unused textures, images and buffer views are dropped."""
+    doc, binary = _split_glb(glb)
+    views = doc["bufferViews"]
+
+    def view_bytes(i: int) -> bytes:
+        v = views[i]
+        return binary[v.get("byteOffset", 0) : v.get("byteOffset", 0) + v["byteLength"]]
+
+    first_image: dict[bytes, int] = {}
+    image_of = [first_image.setdefault(view_bytes(im["bufferView"]), i) for i, im in enumerate(doc["images"])]
+    first_texture: dict[tuple, int] = {}
+    texture_of = [
+        first_texture.setdefault((image_of[t["source"]], t.get("sampler")), i) for i, t in enumerate(doc["textures"])
+    ]
+    for material in doc.get("materials", []):
+        for slot in [*material.get("pbrMetallicRoughness", {}).values(), *material.values()]:
+            if isinstance(slot, dict) and "index" in slot:
+                slot["index"] = texture_of[slot["index"]]
+    # Keep what is still used, renumbered in order.
+    kept_textures = sorted(set(texture_of))
+    kept_images = sorted({image_of[doc["textures"][t]["source"]] for t in kept_textures})
+    new_texture = {old: new for new, old in enumerate(kept_textures)}
+    new_image = {old: new for new, old in enumerate(kept_images)}
+    for material in doc.get("materials", []):
+        for slot in [*material.get("pbrMetallicRoughness", {}).values(), *material.values()]:
+            if isinstance(slot, dict) and "index" in slot:
+                slot["index"] = new_texture[slot["index"]]
+    doc["textures"] = [{**doc["textures"][t], "source": new_image[image_of[doc["textures"][t]["source"]]]}
+                       for t in kept_textures]  # fmt: skip
+    images = [doc["images"][i] for i in kept_images]
+    used_views = sorted({a["bufferView"] for a in doc.get("accessors", []) if "bufferView" in a}
+                        | {im["bufferView"] for im in images})  # fmt: skip
+    new_view, packed = {}, b""
+    for new, old in enumerate(used_views):
+        packed += b"\x00" * (-len(packed) % 4)
+        chunk = view_bytes(old)
+        new_view[old] = new
+        views[old] = {**views[old], "byteOffset": len(packed)}
+        packed += chunk
+    doc["bufferViews"] = [views[old] for old in used_views]
+    for accessor in doc.get("accessors", []):
+        if "bufferView" in accessor:
+            accessor["bufferView"] = new_view[accessor["bufferView"]]
+    doc["images"] = [{**im, "bufferView": new_view[im["bufferView"]]} for im in images]
+    doc["buffers"][0]["byteLength"] = len(packed)
+    return _join_glb(doc, packed)
+
+
+@dataclass
+class GlbMaps:
+    """A GLB material's maps besides base color and normal (8-bit, row 0 at the top).
+
+    Attributes
+    ----------
+    occlusion : (H, W, 3) uint8, optional
+        Ambient occlusion in R (glTF's occlusionTexture).
+    metallic_roughness : (H, W, 3) uint8, optional
+        Roughness in G, metallic in B (glTF's metallicRoughnessTexture; an ORM pack, R = occlusion).
+    emissive : (H, W, 3) uint8, optional
+        sRGB emission (emissiveTexture, emissiveFactor 1).
+    blend : bool
+        The base color's alpha is transparency (alphaMode BLEND).
+    lightmap : (H, W, 3) uint8, optional
+        sRGB light map (radiosity x 2^exposure), kept in the material's `extras.texbake_lightmap`.
+    lightmap_exposure : float
+    ktx2 : dict
+        KTX2 (Basis Universal) bytes by material slot (baseColorTexture, ...): added to that texture as
+        KHR_texture_basisu, the PNG staying as the fallback for readers without it.
+    """
+
+    occlusion: np.ndarray | None = None
+    metallic_roughness: np.ndarray | None = None
+    emissive: np.ndarray | None = None
+    blend: bool = False
+    lightmap: np.ndarray | None = None
+    lightmap_exposure: float = 0.0
+    ktx2: dict[str, bytes] = field(default_factory=dict)
+
+    def textures(self) -> dict[str, np.ndarray]:
+        """The PBR material slots these maps fill, by glTF name."""
+        slots = {"occlusionTexture": self.occlusion, "metallicRoughnessTexture": self.metallic_roughness,
+                 "emissiveTexture": self.emissive}  # fmt: skip
+        return {k: v for k, v in slots.items() if v is not None}
+
+
+def _split_glb(glb: bytes) -> tuple[dict, bytes]:
+    """(JSON document, BIN chunk) of a GLB."""
+    import json
+    import struct
+
+    json_len = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20 : 20 + json_len])
+    rest = glb[20 + json_len :]
+    binary = rest[8 : 8 + struct.unpack_from("<I", rest, 0)[0]] if rest else b""
+    return doc, binary
+
+
+def _join_glb(doc: dict, binary: bytes) -> bytes:
+    """A GLB of a JSON document and a BIN chunk (both padded to 4 bytes: JSON with spaces, BIN with zeros)."""
+    import json
+    import struct
+
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)
+    binary += b"\x00" * (-len(binary) % 4)
+    chunks = struct.pack("<I4s", len(text), b"JSON") + text + struct.pack("<I4s", len(binary), b"BIN\x00") + binary
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(chunks)) + chunks
+
+
+def _add_lightmap_and_ktx2(glb: bytes, maps: GlbMaps, texture_set: int) -> bytes:
+    """Add the light map (a texture named in the material's extras) and the KTX2 sources of textures."""
+    from PIL import Image
+
+    doc, binary = _split_glb(glb)
+    material = doc["materials"][0]
+
+    def add_image(data: bytes, mime: str) -> int:
+        nonlocal binary
+        binary += b"\x00" * (-len(binary) % 4)
+        doc["bufferViews"].append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data)})
+        binary += data
+        doc.setdefault("images", []).append({"bufferView": len(doc["bufferViews"]) - 1, "mimeType": mime})
+        return len(doc["images"]) - 1
+
+    for slot, data in maps.ktx2.items():
+        holder = (
+            material.get("pbrMetallicRoughness", {})
+            if slot in ("baseColorTexture", "metallicRoughnessTexture")
+            else material
+        )
+        if slot in holder:
+            texture = doc["textures"][holder[slot]["index"]]
+            texture["extensions"] = {"KHR_texture_basisu": {"source": add_image(data, "image/ktx2")}}
+    if maps.ktx2:
+        doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), "KHR_texture_basisu"})
+    if maps.lightmap is not None:
+        png = io.BytesIO()
+        Image.fromarray(maps.lightmap, mode="RGB").save(png, format="PNG")
+        doc.setdefault("textures", []).append({"source": add_image(png.getvalue(), "image/png")})
+        material["extras"] = {
+            "texbake_lightmap": {
+                "index": len(doc["textures"]) - 1, "texCoord": texture_set, "exposure": maps.lightmap_exposure,
+                "encoding": "sRGB of radiosity x 2^exposure",
+            }
+        }  # fmt: skip
+    doc["buffers"][0]["byteLength"] = len(binary)
+    return _join_glb(doc, binary)
 
 
 def _unit_vectors(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -92,23 +92,32 @@ def finish_map(
     attributes = {**metadata, "texbake:map": label, **decode_metadata(kind, spec, key, ctx.mesh, pixel_type)}
     encoding = spec.encoding if key == "output" else None
     texture = settings_of(encoding) if encoding or format_of(final) in GPU_FORMATS else None
+    if (
+        texture is not None
+        and texture.alpha_cutoff is None
+        and getattr(spec, "opacity", None)
+        and spec.alpha_mode == "mask"
+    ):
+        texture = replace(texture, alpha_cutoff=spec.alpha_cutoff)  # a cut-out's levels keep its coverage
     rule = kind.rule() if key == "output" else ("normal" if kind.extras.get(key) == "unit_vector" else "data")
     return StoredMap(info, linear, stored, compression, attributes, texture, rule, ctx.job.color.config)
 
 
-def write_map(stored: StoredMap, outputs: OutputSet) -> None:
-    """Write a finished map into the job's output set."""
+def write_map(stored: StoredMap, outputs: OutputSet) -> Path:
+    """Write a finished map into the job's output set; returns the temporary file it went to."""
+    path = outputs.path(stored.info.path)
     if stored.texture is not None:
         normal_encoded = stored.info.pixel_type in INTEGER_TYPES
         image = TextureImage(stored.stored, stored.info.colorspace or DATA, stored.rule, normal_encoded,
                              stored.metadata, stored.ocio_config)  # fmt: skip
-        write_texture(outputs.path(stored.info.path), image, stored.texture)
-        return
+        write_texture(path, image, stored.texture)
+        return path
     write_image(
-        outputs.path(stored.info.path),
+        path,
         stored.stored,
         pixel_type=stored.info.pixel_type,
         compression=stored.compression,
         colorspace=stored.info.colorspace,
         metadata=stored.metadata,
     )
+    return path

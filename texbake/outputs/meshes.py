@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,7 @@ from texbake.bake.padding import dilate
 from texbake.io.atomic import OutputSet
 from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.images import INTEGER_TYPES
+from texbake.io.meshes import GlbMaps
 from texbake.outputs.encode import Coverage
 from texbake.outputs.maps import StoredMap
 from texbake.registry import registrar
@@ -30,36 +31,89 @@ class Material:
     ----------
     base_color_path : Path or None
         The base-color map's file (OBJ's MTL references it).
-    base_color : (H, W, 3) uint8 or None
-        sRGB base color, padded: what a GLB embeds.
+    base_color : (H, W, 3 or 4) uint8 or None
+        sRGB base color (and straight alpha with `opacity`), padded: what a GLB embeds.
     normal : (H, W, 3) uint8 or None
         Tangent-space normal map, n * 0.5 + 0.5, green up (glTF's convention).
     tangents : (F, 3, 4) float or None
         The MikkTSpace frames the normal map was baked with (a GLB's TANGENT).
+    alpha : (mode, cutoff) or None
+        How the base color's alpha is used: ("mask", cutoff) or ("blend", cutoff).
+    maps : GlbMaps
+        Occlusion, metallic-roughness, emission, the light map and KTX2 sources.
     """
 
     base_color_path: Path | None = None
     base_color: np.ndarray | None = None
     normal: np.ndarray | None = None
     tangents: np.ndarray | None = None
+    alpha: tuple[str, float] | None = None
+    maps: GlbMaps = field(default_factory=GlbMaps)
 
-    def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any) -> None:
-        """Take a map output for its material slot, if the slot is still free."""
+    def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any,
+              written: Path | None = None) -> None:  # fmt: skip
+        """Take a map output for its material slot, if the slot is still free (`written`: the file it
+        went to, whose KTX2 bytes a GLB embeds)."""
         slot = kind.material_slot(spec) if key == "output" else None
+        color = ctx.job.color
+        margin = ctx.job.bake.margin
         if slot == "normal" and self.normal is None:
             self.normal = _normal8(stored.stored, stored.info.pixel_type, spec.normal_convention)
             self.tangents = ctx.tangent_frames()[0]
-        elif slot == "base_color" and self.base_color is None:
-            color = ctx.job.color
+            self._ktx2("normalTexture", written)
+        elif slot == "base_color" and self.base_color is not None:
+            # OBJ viewers read PNG, JPEG, TGA and TIFF: the MTL names such a file where there is one.
+            if _gpu_file(self.base_color_path) and not _gpu_file(Path(stored.info.path)):
+                self.base_color_path = Path(stored.info.path)
+        elif slot == "base_color":
             self.base_color_path = Path(stored.info.path)
-            self.base_color = _srgb8(
-                stored.linear, coverage.texels, ctx.job.bake.margin, color.working_space, color.config
-            )
+            self.base_color = _srgb8(stored.linear, coverage.texels, margin, color.working_space, color.config)
+            if getattr(spec, "opacity", None):
+                self.alpha = (spec.alpha_mode, spec.alpha_cutoff)
+            self._ktx2("baseColorTexture", written)
+        elif slot == "emissive" and self.maps.emissive is None:
+            rgb = as_rgb(stored.linear)
+            self.maps.emissive = _srgb8(rgb, coverage.texels, margin, color.working_space, color.config)
+            self._ktx2("emissiveTexture", written)
+        elif slot == "occlusion" and self.maps.occlusion is None:
+            self.maps.occlusion = _uint8(as_rgb(stored.stored))  # AO as stored: filled, padded, in R
+            self._ktx2("occlusionTexture", written)
+        elif slot == "lightmap" and self.maps.lightmap is None:
+            exposure = float(getattr(spec, "exposure", 0.0))
+            lit = as_rgb(stored.linear) * np.float32(2.0**exposure)
+            self.maps.lightmap = _srgb8(lit, coverage.texels, margin, color.working_space, color.config)
+            self.maps.lightmap_exposure = exposure
+
+    def offer_pack(self, preset: str | None, stored: StoredMap, written: Path | None = None) -> None:
+        """Take a glTF ORM pack (R occlusion, G roughness, B metallic) as metallic-roughness and occlusion."""
+        if preset not in ("gltf_orm", "unreal_orm") or self.maps.metallic_roughness is not None:
+            return
+        orm = _uint8(stored.stored[..., :3])
+        self.maps.metallic_roughness = orm
+        self.maps.occlusion = orm  # the same image: glTF reads occlusion from R
+        self.maps.ktx2.pop("occlusionTexture", None)
+        self._ktx2("metallicRoughnessTexture", written)
+        self._ktx2("occlusionTexture", written)
+
+    def _ktx2(self, slot: str, written: Path | None) -> None:
+        """Keep a slot's KTX2 file for KHR_texture_basisu when it is Basis Universal (the extension's format)."""
+        if written is None or written.suffix.lower() != ".ktx2":
+            return
+        from texbake.io.ktx2 import read_header
+
+        data = written.read_bytes()
+        if read_header(data).vk_format == 0:
+            self.maps.ktx2[slot] = data
+
+
+def _gpu_file(path: Path | None) -> bool:
+    """True for texture files an OBJ viewer does not read (DDS, KTX2, TX)."""
+    return path is not None and path.suffix.lower() in (".dds", ".ktx2", ".tx")
 
 
 def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, config: str | None) -> np.ndarray:
-    """A (H, W, C) linear image as padded 8-bit sRGB RGB: what a GLB embeds."""
-    image = convert(as_rgb(linear), working, SRGB, config)
+    """A (H, W, C) linear image as padded 8-bit sRGB RGB (RGBA with 4 channels, alpha as it is): what a GLB embeds."""
+    image = convert(linear if linear.shape[-1] == 4 else as_rgb(linear), working, SRGB, config)
     image[~covered] = 0.0
     image = dilate(image, covered, margin)
     return _uint8(image)
@@ -145,6 +199,8 @@ def _glb(final: Path, files: dict[str, Path], g: MeshGeometry, material: Materia
     write_glb(
         outputs.path(final), g.positions, g.faces, g.uv if own is None else own, g.normals, material.base_color,
         uv1=None if own is None else g.uv, normal_rgb8=material.normal, tangents=material.tangents,
+        alpha_cutoff=material.alpha[1] if material.alpha and material.alpha[0] == "mask" else None,
+        maps=replace(material.maps, blend=bool(material.alpha and material.alpha[0] == "blend")),
     )  # fmt: skip
 
 

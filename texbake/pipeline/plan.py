@@ -85,6 +85,10 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
                 first_dir = first_dir or path.parent
                 planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, key, i))
             has_base_color = has_base_color or MAP_KINDS[m.type].material_slot(m) == "base_color"
+        for i, pack in enumerate(spec.bake.pack):
+            path = _resolved(root / fill(pack.output, job, mesh, "pack"))
+            first_dir = first_dir or path.parent
+            planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, f"pack:{i}"))
         if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
             for fmt in spec.bake.mesh_formats:

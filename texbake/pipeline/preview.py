@@ -56,10 +56,13 @@ def baked_meshes(job: LoadedJob, out_dir: Path | None = None) -> list[BakedMesh]
         maps: dict[str, Path] = {}
         exposure = 0.0
         for o in mine:
-            if o.map_index is None or o.key != "output":
+            # KTX2 has no OIIO reader: a preview takes the map from another file of the job.
+            if o.map_index is None or o.key != "output" or o.path.suffix.lower() == ".ktx2":
                 continue
             spec = job.spec.bake.maps[o.map_index]
             slot = MAP_KINDS[spec.type].material_slot(spec)
+            if slot == "emissive":
+                continue
             kind = {"base_color": "albedo", "normal": "normal"}.get(slot or "", spec.type)
             if kind in ("albedo", "normal", "ao", "lightmap") and kind not in maps:
                 maps[kind] = o.path
@@ -153,7 +156,10 @@ def _decoded(kind: str, path: Path) -> np.ndarray:
     if kind == "albedo" and not info.is_float:
         return convert(np.ascontiguousarray(pixels[..., :3]), info.colorspace or SRGB, LINEAR)
     if kind == "normal":
-        return pixels[..., :3] * 2 - 1 if not info.is_float else pixels[..., :3]
+        n = pixels[..., :3] * 2 - 1 if not info.is_float else pixels[..., :3]
+        if n.shape[2] == 2:  # BC5 keeps X and Y: Z is what makes the normal unit, as shaders rebuild it
+            n = np.dstack([n, np.sqrt(np.clip(1.0 - (n**2).sum(axis=2), 0.0, 1.0))])
+        return n
     return pixels
 
 

@@ -183,7 +183,7 @@ def run_job(
     try:
         with OutputSet() as outputs:
             for mesh_spec, mesh, seconds in zip(spec.meshes, meshes, mesh_seconds):
-                if mesh_spec.shadow_only or not spec.bake.maps:
+                if mesh_spec.shadow_only or not (spec.bake.maps or spec.bake.pack):
                     continue
                 seconds.update(scene_seconds)  # the shared scene is reported with the first mesh baked
                 scene_seconds = {}
@@ -291,6 +291,7 @@ def _bake_mesh(
     _warn_unpaired(mesh, mesh_spec, maps, job, warnings)
     metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
     material = Material()
+    finished: dict[str, Any] = {}  # the first finished map of each type, for packs
     for index, map_spec in enumerate(maps):
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
@@ -308,9 +309,21 @@ def _bake_mesh(
                 stored = finish_map(surface.to_image(values), valid_image, coverage, kind, map_spec, key, final, ctx,
                                     metadata)  # fmt: skip
             with timer.stage("write"):
-                write_map(stored, outputs)
+                written = write_map(stored, outputs)
             result.outputs.append(stored.info)
-            material.offer(kind, map_spec, key, stored, coverage, ctx)
+            material.offer(kind, map_spec, key, stored, coverage, ctx, written)
+            if key == "output":
+                finished.setdefault(map_spec.type, stored)
+    for index, pack in enumerate(spec.bake.pack):
+        from texbake.outputs.packs import finish_pack
+
+        with timer.stage("pack"):
+            stored = finish_pack(pack, finished, surface, coverage, ctx, planned[(mesh_spec.label, None, f"pack:{index}")],
+                                 metadata)  # fmt: skip
+        with timer.stage("write"):
+            written = write_map(stored, outputs)
+        result.outputs.append(stored.info)
+        material.offer_pack(pack.preset, stored, written)
 
     mesh_files = {
         key[len("mesh:") :]: path
@@ -318,6 +331,8 @@ def _bake_mesh(
         if name == mesh_spec.label and key.startswith("mesh:")
     }
     if mesh_files:
+        if not spec.bake.glb_basisu:
+            material.maps.ktx2.clear()
         with timer.stage("mesh"):
             write_meshes(mesh_files, mesh, layout, material, outputs, result, spec.bake.second_uv_set)
     return result

@@ -1,0 +1,163 @@
+"""Channel packing, opacity and the complete glTF material (occlusion, metallic-roughness, emission,
+light map, KHR_texture_basisu), read back from the files a bake writes."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+from texbake.cli.main import cli
+from texbake.io.images import read_image
+
+
+def _glb_json(path) -> dict:
+    data = path.read_bytes()
+    return json.loads(data[20 : 20 + struct.unpack_from("<I", data, 12)[0]])
+
+
+def _bake(tmp_path, text: str, *args: str):
+    (tmp_path / "job.yaml").write_text(text)
+    trimesh.creation.box().export(tmp_path / "box.obj")
+    return CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q", *args])
+
+
+_JOB = """
+version: 1
+meshes: [{{path: box.obj}}]
+uv: {{mode: unwrap}}
+textures:
+  half: {{type: mix, a: [0.25, 0.5, 0.75], b: [0.25, 0.5, 0.75]}}
+  holes: {{type: checker, scale: [4, 4], colors: [0.0, 1.0]}}
+  wood: {{type: wood}}
+bake:
+  resolution: 64
+  maps:
+{maps}
+  pack:
+{pack}
+  mesh_formats: [glb]
+"""
+
+
+def test_gltf_orm_pack_holds_ao_roughness_and_metallic(tmp_path):
+    maps = "    - {type: ao, samples: 8, output: ao.png}"
+    pack = ("    - {preset: gltf_orm, output: orm.png, roughness: {texture: half, channel: 1}, metallic: 0.25}\n"
+            "    - {preset: unity_mask, output: mask.png, roughness: 0.2}\n"
+            "    - {output: two.png, r: {texture: half, channel: 2, invert: true}, g: ao}")  # fmt: skip
+    result = _bake(tmp_path, _JOB.format(maps=maps, pack=pack))
+    assert result.exit_code == 0, result.output
+    ao = read_image(tmp_path / "ao.png")[0][..., 0]
+    orm = read_image(tmp_path / "orm.png")[0]
+    assert orm.shape[2] == 3
+    np.testing.assert_allclose(orm[..., 0], ao, atol=0.5 / 255)  # R: the AO map as stored (padded alike)
+    covered = ao < 1.0  # texels the AO darkened are inside charts
+    np.testing.assert_allclose(orm[..., 1][covered], 0.5, atol=0.5 / 255)
+    np.testing.assert_allclose(orm[..., 2][covered], 0.25, atol=0.5 / 255)
+    mask = read_image(tmp_path / "mask.png", straight_alpha=True)[0]
+    assert mask.shape[2] == 4
+    np.testing.assert_allclose(mask[..., 1], ao, atol=0.5 / 255)  # G occlusion
+    np.testing.assert_allclose(mask[..., 0][covered], 0.0, atol=0.5 / 255)  # R metallic (default 0)
+    np.testing.assert_allclose(mask[..., 2][covered], 1.0, atol=0.5 / 255)  # B detail (default 1)
+    np.testing.assert_allclose(mask[..., 3][covered], 0.8, atol=0.5 / 255)  # A smoothness = 1 - 0.2
+    two = read_image(tmp_path / "two.png", straight_alpha=True)[0]
+    assert two.shape[2] == 2
+    np.testing.assert_allclose(two[..., 0][covered], 0.25, atol=0.5 / 255)  # 1 - 0.75
+    # The GLB's material reads occlusion and metallic-roughness from the one ORM image.
+    material = _glb_json(tmp_path / "box_baked.glb")["materials"][0]
+    pbr = material["pbrMetallicRoughness"]
+    assert material["occlusionTexture"]["index"] == pbr["metallicRoughnessTexture"]["index"]
+    assert pbr["metallicFactor"] == 1.0 and pbr["roughnessFactor"] == 1.0
+
+
+def test_ao_alone_is_the_occlusion_texture(tmp_path):
+    result = _bake(tmp_path, _JOB.format(maps="    - {type: ao, samples: 4, output: ao.png}", pack="    []"))
+    assert result.exit_code == 0, result.output
+    doc = _glb_json(tmp_path / "box_baked.glb")
+    material = doc["materials"][0]
+    assert "occlusionTexture" in material and "metallicRoughnessTexture" not in material["pbrMetallicRoughness"]
+    assert material["pbrMetallicRoughness"]["metallicFactor"] == 0.0
+
+
+def test_opacity_makes_an_rgba_cutout_with_a_masked_material(tmp_path):
+    maps = ("    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
+            "    - {type: albedo, texture: wood, opacity: holes, output: a.dds}\n"
+            "    - {type: albedo, texture: half, material: emissive, output: glow.png}")  # fmt: skip
+    result = _bake(tmp_path, _JOB.format(maps=maps, pack="    []"))
+    assert result.exit_code == 0, result.output
+    rgba = read_image(tmp_path / "a.png", straight_alpha=True)[0]
+    assert rgba.shape[2] == 4 and set(np.unique(rgba[..., 3])) <= {0.0, 1.0}
+    assert 0.3 < rgba[..., 3].mean() < 0.7
+    # The colors are not darkened by the alpha (straight alpha): where alpha is 0 they are still wood.
+    assert rgba[..., :3][rgba[..., 3] == 0].mean() > 0.2
+    import OpenImageIO as oiio
+
+    shares = []
+    for level in range(4):
+        alpha = oiio.ImageBuf(str(tmp_path / "a.dds"), 0, level).get_pixels(oiio.FLOAT)[..., 3]
+        shares.append(float((alpha > 0.5).mean()))
+    assert max(shares) - min(shares) < 0.06, shares  # alpha-test coverage kept through the MIP chain
+    material = _glb_json(tmp_path / "box_baked.glb")["materials"][0]
+    assert (material["alphaMode"], material["alphaCutoff"]) == ("MASK", 0.5)
+    assert material["emissiveFactor"] == [1.0, 1.0, 1.0] and "emissiveTexture" in material
+
+
+def test_lightmap_is_named_in_the_material_extras(tmp_path):
+    text = """
+version: 1
+meshes: [{primitive: plane, albedo: [0.5, 0.5, 0.5]}]
+lights: [{type: sun, direction: [0, 0, -1], irradiance: 2}]
+bake:
+  resolution: 16
+  maps: [{type: lightmap, samples: 2, bounces: 0, exposure: -1, output: "{mesh}_light.exr"}]
+  mesh_formats: [glb]
+"""
+    (tmp_path / "job.yaml").write_text(text)
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q"])
+    assert result.exit_code == 0, result.output
+    doc = _glb_json(next(tmp_path.glob("*_baked.glb")))
+    extra = doc["materials"][0]["extras"]["texbake_lightmap"]
+    assert extra["exposure"] == -1.0 and extra["texCoord"] == 0
+    assert doc["images"][doc["textures"][extra["index"]]["source"]]["mimeType"] == "image/png"
+
+
+def test_glb_basisu_embeds_the_ktx2_beside_the_png(tmp_path):
+    maps = "    - {type: albedo, texture: wood, output: a.ktx2}\n    - {type: albedo, texture: wood, output: a.dds}"
+    result = _bake(tmp_path, _JOB.format(maps=maps, pack="    []") + "  glb_basisu: true\n")
+    assert result.exit_code == 0, result.output
+    doc = _glb_json(tmp_path / "box_baked.glb")
+    texture = doc["textures"][doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"]]
+    source = texture["extensions"]["KHR_texture_basisu"]["source"]
+    assert doc["images"][source]["mimeType"] == "image/ktx2"
+    assert doc["images"][texture["source"]]["mimeType"] == "image/png"  # the fallback
+    assert doc["extensionsUsed"] == ["KHR_texture_basisu"]
+    view = doc["bufferViews"][doc["images"][source]["bufferView"]]
+    data = (tmp_path / "box_baked.glb").read_bytes()
+    bin_start = 20 + struct.unpack_from("<I", data, 12)[0] + 8
+    embedded = data[bin_start + view["byteOffset"] : bin_start + view["byteOffset"] + view["byteLength"]]
+    assert embedded == (tmp_path / "a.ktx2").read_bytes()
+
+
+@pytest.mark.parametrize(
+    "pack, message",
+    [
+        (
+            "    - {preset: gltf_orm, output: o.png, occlusion: aoo}",
+            "no map of type 'aoo' in bake.maps; did you mean 'ao'?",
+        ),
+        ("    - {preset: gltf_orm, output: o.png, roughness: {texture: nope}}", "no texture named 'nope'"),
+        ("    - {output: o.png}", "name a preset or at least one of r, g, b, a"),
+        ("    - {preset: gltf_orm, output: o.bmp}", "unsupported image format '.bmp'"),
+        ("    - {preset: gltf_orm, output: ao.png}", "writes the same file"),
+    ],
+)
+def test_validate_refuses_bad_packs(tmp_path, pack, message):
+    (tmp_path / "job.yaml").write_text(_JOB.format(maps="    - {type: ao, samples: 4, output: ao.png}", pack=pack))
+    trimesh.creation.box().export(tmp_path / "box.obj")
+    result = CliRunner().invoke(cli, ["validate", str(tmp_path / "job.yaml")])
+    assert result.exit_code == 2, result.output
+    assert message in result.output
