@@ -314,3 +314,12 @@ def test_format_codec_tables_agree():
     from texbake.outputs.textures import TEXTURE_FORMATS
 
     assert TEXTURE_CODECS == {f".{name}": TEXTURE_FORMATS[name].codecs for name in ("dds", "ktx2")}
+
+
+def test_color_conversion_in_parallel_blocks_equals_one_call():
+    from texbake.io.color import _processor, config_source, convert
+
+    pixels = np.random.default_rng(3).random((700, 1000, 3)).astype(np.float32)  # > one block
+    reference = pixels.reshape(-1, 3).copy()
+    _processor(config_source(None), "srgb_texture", "lin_rec709").applyRGB(reference)
+    assert np.array_equal(convert(pixels, "srgb_texture", "lin_rec709").reshape(-1, 3), reference)

@@ -144,16 +144,34 @@ def convert(pixels: np.ndarray, src: str, dst: str, config: str | None = None) -
         return out
     cpu = _processor(config_source(config), src, dst)
     channels = out.shape[-1]
-    if channels >= 3:
+    if channels == 3:
+        _apply(cpu, out.reshape(-1, 3))  # in place: the copy above is contiguous
+    elif channels > 3:
         rgb = np.ascontiguousarray(out[..., :3]).reshape(-1, 3)
-        cpu.applyRGB(rgb)
+        _apply(cpu, rgb)
         out[..., :3] = rgb.reshape(out.shape[:-1] + (3,))
     else:
         # Gray: convert as a neutral RGB triple and keep one channel.
         gray = np.repeat(out[..., :1].reshape(-1, 1), 3, axis=1)
-        cpu.applyRGB(gray)
+        _apply(cpu, gray)
         out[..., 0] = gray[:, 0].reshape(out.shape[:-1])
     return out
+
+
+# Pixels per OCIO call: cache-sized blocks, converted on every core (each pixel on its own: same result).
+_BLOCK = 1 << 18
+
+
+def _apply(cpu: Any, rgb: np.ndarray) -> None:
+    """Run an OCIO CPU processor over (N, 3) contiguous float32 RGB in place, in blocks on all cores."""
+    if len(rgb) <= _BLOCK:
+        cpu.applyRGB(rgb)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    blocks = [rgb[i : i + _BLOCK] for i in range(0, len(rgb), _BLOCK)]
+    with ThreadPoolExecutor(max(1, len(os.sched_getaffinity(0)))) as pool:
+        list(pool.map(cpu.applyRGB, blocks))
 
 
 def as_rgb(values: np.ndarray) -> np.ndarray:

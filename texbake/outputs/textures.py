@@ -209,7 +209,7 @@ def _decoded(image: TextureImage) -> np.ndarray:
 def _encoded(level: np.ndarray, image: TextureImage, colorspace: str) -> np.ndarray:
     """A filtered level as the file stores it: color in `colorspace`, normals re-encoded if they were."""
     if image.rule == "color" and image.colorspace != DATA:
-        return convert(level, LINEAR, colorspace, image.ocio_config)
+        return level if colorspace == LINEAR else convert(level, LINEAR, colorspace, image.ocio_config)
     if image.rule == "normal" and image.normal_encoded:
         out = level.copy()
         out[..., :3] = out[..., :3] * 0.5 + 0.5
