@@ -67,3 +67,28 @@ def bake_cli(config: Path, *args: str, ok: bool = True):
     if ok:
         assert result.exit_code == 0, result.output
     return result
+
+
+TOOLS = ROOT / "tools"
+
+
+def gltf_validator() -> list[str] | None:
+    """The command that runs the Khronos glTF-Validator over files, or None without Node.js and tools/."""
+    import shutil
+
+    node = shutil.which("node")
+    if node is None or not (TOOLS / "node_modules" / "gltf-validator").is_dir():
+        return None
+    return [node, str(TOOLS / "validate_gltf.mjs")]
+
+
+def validate_gltf(paths: list[Path]) -> list[dict]:
+    """The validator's report of each file (errors, warnings, infos, messages); skips without it."""
+    import json
+    import subprocess
+
+    command = gltf_validator()
+    if command is None:
+        pytest.skip("needs Node.js and `npm ci --prefix tools` (the Khronos glTF-Validator)")
+    run = subprocess.run([*command, *map(str, paths)], capture_output=True, text=True, check=True, timeout=300)
+    return [json.loads(line) for line in run.stdout.splitlines()]

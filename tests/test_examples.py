@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import gltf_validator, validate_gltf
 
 from texbake.io.images import read_image
 
@@ -52,7 +53,14 @@ def bake(config: Path, *args: str) -> dict:
     proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(config), "--json", *args],
                           capture_output=True, text=True, timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    return json.loads(proc.stdout)
+    summary = json.loads(proc.stdout)
+    # Every GLB an example writes passes the Khronos glTF-Validator, where it is installed (tools/).
+    glbs = [Path(o["path"]) for m in summary["meshes"] for o in m["outputs"] if o["kind"] == "mesh:glb"]
+    glbs += [Path(f) for i in summary.get("impostors", []) for f in i.get("files", []) if f.endswith(".glb")]
+    if glbs and gltf_validator() is not None:
+        reports = validate_gltf(glbs)
+        assert [(r["errors"], r["warnings"], r["messages"]) for r in reports] == [(0, 0, [])] * len(glbs), reports
+    return summary
 
 
 def copy_example(name: str, tmp_path: Path) -> Path:

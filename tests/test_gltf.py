@@ -2,39 +2,24 @@
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
-import pytest
 import trimesh
 from click.testing import CliRunner
-from conftest import ROOT, shared_mesh
+from conftest import ROOT, shared_mesh, validate_gltf
 
 from texbake.cli.main import cli
 
-TOOLS = ROOT / "tools"
-NODE = shutil.which("node") if (TOOLS / "node_modules" / "gltf-validator").is_dir() else None
 
-
-def _validate(paths: list[Path]) -> list[dict]:
-    if NODE is None:
-        pytest.skip("needs Node.js and `npm ci --prefix tools` (the Khronos glTF-Validator)")
-    run = subprocess.run([NODE, str(TOOLS / "validate_gltf.mjs"), *map(str, paths)], capture_output=True, text=True,
-                         check=True, timeout=300)  # fmt: skip
-    return [json.loads(line) for line in run.stdout.splitlines()]
-
-
-def _bake(tmp_path: Path, mesh: Path, extra: str = "", res: int = 128) -> Path:
-    """Bake albedo + tangent normal + AO of `mesh` with a GLB; returns the GLB."""
+def _bake(tmp_path: Path, mesh: Path, extra: str = "", res: int = 128, uv: str = "unwrap") -> Path:
+    """Bake albedo + tangent normal of `mesh` with a GLB; returns the GLB."""
     config = tmp_path / "job.yaml"
     config.write_text(
         f"""
 version: 1
 meshes: [{{path: {mesh}, name: m}}]
-uv: {{mode: unwrap}}
+uv: {{mode: {uv}}}
 textures:
   marble: {{type: marble}}
 bake:
@@ -77,17 +62,17 @@ def test_quickstart_and_shared_mesh_glbs_pass_the_validator(tmp_path):
     assert result.exit_code == 0, result.output
     glbs = sorted(quick.glob("*.glb"))
     # Degenerate faces (suzanne) used to leave zero-length NORMAL/TANGENT vectors.
-    for name in ("suzanne.obj", "spot.obj"):
+    for name in ("suzanne.obj", "spot.obj", "cow.obj", "teapot.obj", "stanford-bunny-uv.obj"):
         folder = tmp_path / Path(name).stem
         folder.mkdir()
-        glbs.append(_bake(folder, shared_mesh(name)))
+        glbs.append(_bake(folder, shared_mesh(name), uv="existing" if name == "stanford-bunny-uv.obj" else "unwrap"))
     box_folder = tmp_path / "box"
     box_folder.mkdir()
     trimesh.creation.box().export(box_folder / "box.obj")
     glbs.append(_bake(box_folder, box_folder / "box.obj", "  second_uv_set: false"))
     for glb in glbs:
         _check_references(glb)
-    reports = _validate(glbs)
+    reports = validate_gltf(glbs)
     assert [(Path(r["file"]).name, r["errors"], r["warnings"], r["messages"]) for r in reports] == [
         (g.name, 0, 0, []) for g in glbs
     ]
@@ -108,7 +93,7 @@ bake:
     )
     result = CliRunner().invoke(cli, ["bake", str(config), "-q"])
     assert result.exit_code == 0, result.output
-    (report,) = _validate([tmp_path / "ball_cards.glb"])
+    (report,) = validate_gltf([tmp_path / "ball_cards.glb"])
     assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
 
 

@@ -12,6 +12,6 @@ for (const file of process.argv.slice(2)) {
   const issues = report.issues;
   console.log(JSON.stringify({
     file, errors: issues.numErrors, warnings: issues.numWarnings, infos: issues.numInfos,
-    messages: issues.messages.filter((m) => m.severity <= 2).map((m) => `${m.code} ${m.pointer ?? ''}: ${m.message}`),
+    messages: issues.messages.filter((m) => m.severity <= 1).map((m) => `${m.code} ${m.pointer ?? ''}: ${m.message}`),
   }));
 }
