@@ -161,3 +161,18 @@ def test_validate_refuses_bad_packs(tmp_path, pack, message):
     result = CliRunner().invoke(cli, ["validate", str(tmp_path / "job.yaml")])
     assert result.exit_code == 2, result.output
     assert message in result.output
+
+
+def test_obj_mtl_names_the_maps_it_has_statements_for(tmp_path):
+    maps = ("    - {type: albedo, texture: wood, opacity: holes, output: a.ktx2}\n"
+            "    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
+            "    - {type: normal, space: tangent, output: n.png}\n"
+            "    - {type: albedo, texture: half, material: emissive, output: glow.png}")  # fmt: skip
+    text = _JOB.format(maps=maps, pack="    []").replace("mesh_formats: [glb]", "mesh_formats: [obj]")
+    result = _bake(tmp_path, text)
+    assert result.exit_code == 0, result.output
+    lines = (tmp_path / "box_baked.mtl").read_text().splitlines()
+    # The KTX2 comes first, but OBJ viewers read PNG: the MTL names the PNG.
+    assert {"map_Kd a.png", "map_d a.png", "norm n.png", "map_Ke glow.png", "Ke 1 1 1"} <= set(lines)
+    loaded = trimesh.load(tmp_path / "box_baked.obj", force="mesh")
+    assert loaded.visual.material.image is not None

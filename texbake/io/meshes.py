@@ -429,6 +429,7 @@ def write_obj(
     texture: str | None = None,
     mtl_name: str | None = None,
     mtl_path: str | Path | None = None,
+    mtl_maps: dict[str, str] | None = None,
 ) -> None:
     """Write OBJ (+ MTL when `texture` is given).
 
@@ -445,6 +446,8 @@ def write_obj(
     mtl_name, mtl_path : optional
         Name the OBJ's `mtllib` refers to, and where the MTL is written
         (default: the OBJ's stem + .mtl, beside it).
+    mtl_maps : dict, optional
+        More MTL statements and their image paths relative to the OBJ (`norm`, `map_Ke`, `map_d`).
     """
     p = Path(path)
     mtl_name = mtl_name or f"{p.stem}.mtl"
@@ -465,6 +468,9 @@ def write_obj(
     np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
     if texture is not None:
         mtl = f"# written by texbake\nnewmtl baked\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture}\n"
+        if mtl_maps and "map_Ke" in mtl_maps:
+            mtl += "Ke 1 1 1\n"  # the emission map's factor
+        mtl += "".join(f"{key} {value}\n" for key, value in (mtl_maps or {}).items())
         _write(mtl_path or p.with_suffix(".mtl"), mtl.encode("utf-8"))
     _write(p, out.getvalue().encode("utf-8"))
 

@@ -49,12 +49,17 @@ class Material:
     tangents: np.ndarray | None = None
     alpha: tuple[str, float] | None = None
     maps: GlbMaps = field(default_factory=GlbMaps)
+    files: dict[str, Path] = field(default_factory=dict)
 
     def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any,
               written: Path | None = None) -> None:  # fmt: skip
         """Take a map output for its material slot, if the slot is still free (`written`: the file it
         went to, whose KTX2 bytes a GLB embeds)."""
         slot = kind.material_slot(spec) if key == "output" else None
+        # For the OBJ's MTL: files a viewer reads; normals encoded n * 0.5 + 0.5 (integer files).
+        readable = not _gpu_file(Path(stored.info.path)) and stored.info.pixel_type in INTEGER_TYPES
+        if slot in ("normal", "emissive") and readable:
+            self.files.setdefault(slot, Path(stored.info.path))
         color = ctx.job.color
         margin = ctx.job.bake.margin
         if slot == "normal" and self.normal is None:
@@ -181,9 +186,14 @@ def _obj(final: Path, files: dict[str, Path], g: MeshGeometry, material: Materia
     albedo = material.base_color_path
     texture = os.path.relpath(albedo, final.parent) if albedo else None
     mtl = files.get("mtl", final.with_suffix(".mtl"))
+    # MTL's statements for the other maps: `norm` (tangent-space normals, the PBR extension three.js and
+    # Blender read), `map_Ke` (emission), `map_d` (the base color's alpha, a cut-out).
+    extra = {"norm": material.files.get("normal"), "map_Ke": material.files.get("emissive"),
+             "map_d": albedo if material.alpha else None}  # fmt: skip
+    mtl_maps = {k: os.path.relpath(v, final.parent) for k, v in extra.items() if v is not None}
     write_obj(
         outputs.path(final), g.positions, g.faces, g.uv, g.normals, texture,
-        mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None,
+        mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None, mtl_maps=mtl_maps,
     )  # fmt: skip
 
 
