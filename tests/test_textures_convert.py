@@ -152,7 +152,7 @@ def test_srgb_formats_follow_the_color_space(tmp_path):
 
 
 @needs_node
-@pytest.mark.parametrize("codec, min_psnr", [("uastc", 38), ("etc1s", 28)])
+@pytest.mark.parametrize("codec, min_psnr", [("uastc", 48), ("etc1s", 35)])
 def test_basis_ktx2_decodes_with_the_reference_transcoder(tmp_path, codec, min_psnr):
     picture = _picture()
     path = tmp_path / "t.ktx2"

@@ -126,7 +126,16 @@ def block_ktx2_bytes(levels: list[bytes], width: int, height: int, codec: str, s
     return header + index + dfd + body
 
 
-def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: int = 50,
+# basisu's (quality, effort) per effort name. UASTC's quality below 100 turns on rate-distortion
+# optimisation (smaller files, about 6 dB less): off here, Zstandard does the size. Measured on 1024^2:
+# UASTC effort 1 / 3 / 6: 0.5 / 1.3 / 3.7 s, 54.3 / 54.7 / 55.9 dB on a smooth picture.
+_BASIS_EFFORT = {
+    "uastc": {"fast": (100, 1), "basic": (100, 3), "slow": (100, 6)},
+    "etc1s": {"fast": (50, 1), "basic": (75, 3), "slow": (100, 5)},
+}
+
+
+def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: str = "basic",
                      zstd: int | None = 9, threads: int = 2) -> bytes:  # fmt: skip
     """A KTX2 file of Basis Universal `levels` (finest first; (H, W, 4) uint8 stored values).
 
@@ -134,8 +143,8 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
     ----------
     codec : {'etc1s', 'uastc'}
         ETC1S (BasisLZ-supercompressed, smallest) or UASTC (highest quality; `zstd` supercompresses it).
-    quality : int
-        1-100, basisu's quality/size trade-off (ETC1S codebook size, UASTC RDO).
+    quality : {'fast', 'basic', 'slow'}
+        Encoder effort (and ETC1S's codebook size).
     zstd : int or None
         Zstandard level for UASTC (None: none).
     """
@@ -143,10 +152,11 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
 
     raw = [(np.ascontiguousarray(level, np.uint8).tobytes(), level.shape[1], level.shape[0]) for level in levels]
     alpha = bool(any((level[..., 3] < 255).any() for level in levels))
+    basis_quality, effort = _BASIS_EFFORT[codec][quality]
     try:
         return bytes(
             alktx2.encode_raw_mips_to_ktx2(
-                raw, alpha, codec=codec, quality=quality, srgb=srgb,  # type: ignore[arg-type]  # codec: one of BASIS_CODECS
+                raw, alpha, codec=codec, quality=basis_quality, effort=effort, srgb=srgb,  # type: ignore[arg-type]  # codec: one of BASIS_CODECS
                 linear=not srgb, threads=threads, check_for_alpha=False, force_alpha=alpha,
                 zstd_supercompression_level=zstd if codec == "uastc" else None,
             )

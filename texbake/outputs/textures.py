@@ -37,9 +37,6 @@ from texbake.registry import registrar
 CODECS = (*BASIS_CODECS, *BLOCK_CODECS)
 """Every GPU codec by name."""
 
-# Basis Universal's quality (1-100) for each effort name.
-_BASIS_QUALITY = {"fast": 25, "basic": 50, "slow": 90}
-
 
 @dataclass(frozen=True)
 class TextureSettings:
@@ -272,7 +269,7 @@ def _ktx2(path: Path, image: TextureImage, settings: TextureSettings) -> dict[st
     h, w = chain[0].shape[:2]
     if codec in BASIS_CODECS:
         rgba = [_rgba8(level) for level in chain]
-        data = basis_ktx2_bytes(rgba, codec, srgb, _BASIS_QUALITY[settings.quality], settings.zstd)
+        data = basis_ktx2_bytes(rgba, codec, srgb, settings.quality, settings.zstd)
     else:
         data = block_ktx2_bytes(compress_levels(chain, codec, settings.quality), w, h, codec, srgb)
     _write_bytes(path, data)
