@@ -32,14 +32,14 @@ def _frames(text: str | None) -> list[int | None]:
     return list(range(first, last + 1))
 
 
-def _size(text: str) -> tuple[int, int]:
+def _size(text: str, option: str = "--size") -> tuple[int, int]:
     m = re.fullmatch(r"(\d+)(?:x(\d+))?", text.strip())
     if not m:
-        raise click.BadParameter(f"'{text}' is not N or WxH", param_hint="--size")
+        raise click.BadParameter(f"'{text}' is not N or WxH", param_hint=option)
     w = int(m.group(1))
     h = int(m.group(2) or w)
     if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise click.BadParameter(f"'{text}': each side must be 1..16384", param_hint="--size")
+        raise click.BadParameter(f"'{text}': each side must be 1..16384", param_hint=option)
     return w, h
 
 
@@ -172,6 +172,7 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
 @click.option("--filter", "filtername", type=click.Choice(FILTER_CHOICES), default="lanczos3", help="MIP filter.")
 @click.option("--wrap", type=click.Choice(WRAP_CHOICES), default="clamp", help="Wrap the filters see at the edges.")
 @click.option("--tile", type=click.IntRange(8, 1024), default=64, help="Tile size of TX/EXR/TIFF textures.")
+@click.option("--resize", default=None, help="N or WxH: resize first, by the data's rule (IDs point-sampled).")
 @click.option("--no-mips", is_flag=True, help="Level 0 only.")
 @click.option("--alpha-cutoff", type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True), default=None,
               help="Keep the alpha-test coverage at this cutoff in every level (cut-outs, foliage).")  # fmt: skip
@@ -189,7 +190,7 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
 @threads_option
 @handle_errors
 def convert_(source: str, output: str, kind: str | None, codec: str | None, quality: str, filtername: str,
-             wrap: str, tile: int, no_mips: bool, alpha_cutoff: float | None, colorspace: str | None,
+             wrap: str, tile: int, resize: str | None, no_mips: bool, alpha_cutoff: float | None, colorspace: str | None,
              colorconvert: str | None, zstd: int, toksvig: str | None, roughness: float, constant_color_detect: bool,
              monochrome_detect: bool, fixnan: bool, unpremult: bool, as_json: bool, quiet: bool,
              threads: int | None) -> None:  # fmt: skip
@@ -209,7 +210,7 @@ def convert_(source: str, output: str, kind: str | None, codec: str | None, qual
         mips=not no_mips, codec=codec, quality=quality, filtername=filtername, wrap=wrap, tile=tile,
         alpha_cutoff=alpha_cutoff, zstd=zstd or None, colorspace=colorconvert,
         constant_color_detect=constant_color_detect, monochrome_detect=monochrome_detect, fixnan=fixnan,
-        unpremult=unpremult,
+        unpremult=unpremult, size=_size(resize, "--resize") if resize else None,
     )  # fmt: skip
     request = ConvertRequest(source, output, settings, kind, colorspace, toksvig, roughness)
     image = load(request)

@@ -323,3 +323,23 @@ def test_color_conversion_in_parallel_blocks_equals_one_call():
     reference = pixels.reshape(-1, 3).copy()
     _processor(config_source(None), "srgb_texture", "lin_rec709").applyRGB(reference)
     assert np.array_equal(convert(pixels, "srgb_texture", "lin_rec709").reshape(-1, 3), reference)
+
+
+def test_convert_resize_follows_the_rule(tmp_path):
+    ids = np.repeat(np.repeat(np.arange(16, dtype=np.float32).reshape(4, 4) / 15, 32, 0), 32, 1)[..., None]
+    src = tmp_path / "ids.png"
+    oiio.ImageBuf(np.ascontiguousarray(ids)).write(str(src), "uint8")
+    for kind, name in (("nearest", "n.exr"), ("data", "d.exr")):
+        args = ["texture", "convert", str(src), "-o", str(tmp_path / name), "--kind", kind, "--resize", "50x30"]
+        result = CliRunner().invoke(cli, args)
+        assert result.exit_code == 0, result.output
+    point, filtered = _levels(tmp_path / "n.exr"), _levels(tmp_path / "d.exr")
+    assert point[0].shape[:2] == (30, 50) and len(point) == 6  # 50x30 -> 25x15 -> ... -> 1x1
+
+    def off_grid(values: np.ndarray) -> np.ndarray:  # distance from the nearest of the 16 IDs (8-bit steps)
+        return np.abs(values * 15 - np.round(values * 15))
+
+    assert off_grid(point[0]).max() < 0.01  # IDs stay IDs
+    assert off_grid(filtered[0]).max() > 0.2  # data is blended
+    bad = CliRunner().invoke(cli, ["texture", "convert", str(src), "-o", str(tmp_path / "x.exr"), "--resize", "0"])
+    assert bad.exit_code == 2 and "--resize" in bad.output

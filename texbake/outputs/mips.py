@@ -38,7 +38,8 @@ def level_sizes(width: int, height: int, count: int | None = None) -> list[tuple
 
 
 def _halve(level: np.ndarray, size: tuple[int, int], filtername: str, wrap: str) -> np.ndarray:
-    """One level filtered down to `size` (w, h), the image continued beyond its edges by `wrap`."""
+    """A level filtered to `size` (w, h) (the next level, or any size), the image continued beyond its
+    edges by `wrap`."""
     w, h = size
     if wrap == "clamp" or min(level.shape[:2]) < 2:
         return resize(level, w, h, filtername)
@@ -57,6 +58,21 @@ def _nearest(level: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     rows = (np.arange(h) * level.shape[0]) // h
     cols = (np.arange(w) * level.shape[1]) // w
     return level[rows][:, cols]
+
+
+def resample(image: np.ndarray, size: tuple[int, int], rule: str, *, filtername: str = "lanczos3",
+             wrap: str = "clamp") -> np.ndarray:  # fmt: skip
+    """`image` (H, W, C) resized to `size` (w, h) by its rule: point-sampled for `nearest`, filtered
+    otherwise, normals renormalized, color kept non-negative (values as `mip_chain` takes them)."""
+    if rule == "nearest":
+        return _nearest(image, size)
+    out = _halve(np.asarray(image, np.float32), size, filtername, wrap)
+    if rule == "normal":
+        length = np.linalg.norm(out[..., :3], axis=-1, keepdims=True)
+        out[..., :3] /= np.maximum(length, 1e-8)
+    elif rule == "color":
+        out = np.maximum(out, 0.0)
+    return out
 
 
 def _coverage(alpha: np.ndarray, cutoff: float) -> float:

@@ -31,7 +31,7 @@ from texbake.io.blocks import BLOCK_CODECS, QUALITY, compress_levels
 from texbake.io.color import DATA, LINEAR, SRGB, convert, is_scene_linear
 from texbake.io.dds import dds_bytes
 from texbake.io.ktx2 import BASIS_CODECS, basis_ktx2_bytes, block_ktx2_bytes
-from texbake.outputs.mips import MIP_RULES, WRAPS, mip_chain, toksvig_roughness
+from texbake.outputs.mips import MIP_RULES, WRAPS, mip_chain, resample, toksvig_roughness
 from texbake.registry import registrar
 
 CODECS = (*BASIS_CODECS, *BLOCK_CODECS)
@@ -80,6 +80,8 @@ class TextureSettings:
     monochrome_detect: bool = False
     fixnan: bool = False
     unpremult: bool = False
+    size: tuple[int, int] | None = None
+    """Resize level 0 to (width, height) first, by the data's rule (`texbake texture convert --resize`)."""
 
 
 @dataclass(frozen=True)
@@ -220,8 +222,11 @@ def levels(
     """Every level as stored in `colorspace` (color) or as data, finest first, and the normals' lengths."""
     if image.levels:
         return list(image.levels if settings.mips else image.levels[:1]), None
+    top = _decoded(image)
+    if settings.size and settings.size != (top.shape[1], top.shape[0]):
+        top = resample(top, settings.size, image.rule, filtername=settings.filtername, wrap=settings.wrap)
     chain, lengths = mip_chain(
-        _decoded(image), image.rule, filtername=settings.filtername, wrap=settings.wrap,
+        top, image.rule, filtername=settings.filtername, wrap=settings.wrap,
         count=None if settings.mips else 1, alpha_cutoff=settings.alpha_cutoff,
     )  # fmt: skip
     return [_encoded(level, image, colorspace) for level in chain], lengths
@@ -231,7 +236,11 @@ def toksvig_levels(image: TextureImage, settings: TextureSettings, roughness: fl
     """The roughness chain a normal map's spread widens (Toksvig), (h, w, 1) per level."""
     if image.rule != "normal":
         raise JobError("Toksvig roughness needs a normal map (kind normal)")
-    _, lengths = mip_chain(_decoded(image), "normal", filtername=settings.filtername, wrap=settings.wrap,
+    top = _decoded(image)
+    if settings.size and settings.size != (top.shape[1], top.shape[0]):
+        # Resized as data (not renormalized): the spread the resize averages away counts from level 0.
+        top = resample(top, settings.size, "data", filtername=settings.filtername, wrap=settings.wrap)
+    _, lengths = mip_chain(top, "normal", filtername=settings.filtername, wrap=settings.wrap,
                            count=None if settings.mips else 1)  # fmt: skip
     return [r[..., None] for r in toksvig_roughness(lengths or [], roughness)]
 

@@ -86,6 +86,7 @@ def check(request: ConvertRequest, image: TextureImage) -> None:
 def convert(request: ConvertRequest, image: TextureImage, outputs: OutputSet) -> list[dict[str, Any]]:
     """Write the texture (and its Toksvig roughness) into `outputs`; one report per file."""
     h, w, c = image.pixels.shape
+    w, h = request.settings.size or (w, h)
     info = write_texture(outputs.path(request.output), image, request.settings)
     reports = [{"path": request.output, "width": w, "height": h, "channels": c, "kind": image.rule, **info}]
     if request.toksvig:
