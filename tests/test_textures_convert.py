@@ -343,3 +343,12 @@ def test_convert_resize_follows_the_rule(tmp_path):
     assert off_grid(filtered[0]).max() > 0.2  # data is blended
     bad = CliRunner().invoke(cli, ["texture", "convert", str(src), "-o", str(tmp_path / "x.exr"), "--resize", "0"])
     assert bad.exit_code == 2 and "--resize" in bad.output
+
+
+@pytest.mark.parametrize("content", [b"garbage", b""])
+def test_convert_unreadable_source_is_exit_2(tmp_path, content):
+    src = tmp_path / "bad.png"
+    src.write_bytes(content)
+    result = CliRunner().invoke(cli, ["texture", "convert", str(src), "-o", str(tmp_path / "x.dds")])
+    assert result.exit_code == 2 and "bad.png: cannot open image" in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.png"]

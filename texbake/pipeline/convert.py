@@ -7,10 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from texbake.errors import ConfigError
+from texbake.errors import ConfigError, InputError
 from texbake.io.atomic import OutputSet
 from texbake.io.color import DATA, LINEAR, SRGB, colorspace_problem
 from texbake.outputs.textures import TextureImage, TextureSettings, settings_problem, toksvig_levels, write_texture
+
+# Float copies of level 0 a conversion holds at its peak (pixels, decoded, level chain, writer's buffer).
+_COPIES = 6
 
 # What a map written by texbake is, by its `texbake:map` attribute: its MIP rule.
 _RULES = {"normal": "normal", "world_normal": "normal", "id": "nearest", "albedo": "color", "lightmap": "color"}
@@ -55,9 +58,19 @@ def _rule(request: ConvertRequest, channels: int, metadata: dict[str, Any]) -> s
 
 def load(request: ConvertRequest) -> TextureImage:
     """The source image and how to filter it; every problem a ConfigError naming the file or option."""
-    from texbake.io.images import read_image
+    from texbake.io.images import read_image, read_info
+    from texbake.pipeline.run import available_memory
 
-    pixels, info = read_image(request.source, straight_alpha=True)
+    # An input that does not open, or would not fit, is refused before any work (exit 2, as `validate`).
+    try:
+        header = read_info(request.source)
+        need = header.width * header.height * max(header.channels, 4) * 4 * _COPIES
+        if need > available_memory():
+            raise ConfigError(f"{request.source}: {header.width}x{header.height}x{header.channels} needs about "
+                              f"{need / 2**30:.1f} GiB to convert, this process may use {available_memory() / 2**30:.1f} GiB")  # fmt: skip
+        pixels, info = read_image(request.source, straight_alpha=True)
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
     rule = _rule(request, info.channels, info.metadata)
     if request.colorspace:
         problem = colorspace_problem(request.colorspace, request.ocio_config)
