@@ -8,8 +8,9 @@ A texture is written in three steps, whatever the format:
    format's writer stores it.
 
 Formats (TEXTURE_FORMATS, by file extension):
-- `tx`, and `exr` with mips: OIIO's make_texture (maketx), tiled and MIP-mapped for offline renderers;
-  normal and nearest rules write texbake's own chain instead, since maketx cannot renormalize;
+- `tx`, and `exr`/`tif` with mips: tiled and MIP-mapped for offline renderers, by OIIO's make_texture
+  (maketx) for data and scene-linear color; maketx filters what the file stores, so display-encoded
+  (8-bit sRGB) color, normals and IDs get texbake's own chain;
 - `dds`: BCn blocks (DX10 header);
 - `ktx2`: Basis Universal (etc1s, uastc) or BCn blocks;
 - `image`: any other OIIO format (PNG, TIFF, JPEG, TGA, ...): level 0, or every level in tiled TIFF.
@@ -65,6 +66,8 @@ class TextureSettings:
         Color space of a TX/EXR color texture (maketx --colorconvert); default scene-linear.
     constant_color_detect, monochrome_detect, fixnan, unpremult : bool
         maketx's options of the same names (fixnan: NaNs replaced by their 3x3 neighbourhood's mean).
+    size : (width, height) or None
+        Resize level 0 first, by the data's rule (`texbake texture convert --resize`).
     """
 
     mips: bool = True
@@ -81,7 +84,6 @@ class TextureSettings:
     fixnan: bool = False
     unpremult: bool = False
     size: tuple[int, int] | None = None
-    """Resize level 0 to (width, height) first, by the data's rule (`texbake texture convert --resize`)."""
 
 
 @dataclass(frozen=True)
