@@ -1,4 +1,4 @@
-"""`texbake bake CONFIG`: run a job and report what it wrote."""
+"""`texbake bake CONFIG...`: run one job, or a batch of them, and report what they wrote."""
 
 from __future__ import annotations
 
@@ -21,42 +21,104 @@ from texbake.cli.options import (
 
 
 @click.command()
-@click.argument("config", type=click.Path(dir_okay=False, path_type=str))
+@click.argument("configs", nargs=-1, required=True, type=click.Path(path_type=str))
 @out_option
 @json_option
 @quiet_option
 @threads_option
 @allow_outside_option
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a config value (bake.resolution=4096, meshes[0].path=crate_v2.obj); repeatable.")  # fmt: skip
+@click.option("--only", default=None, metavar="TYPES",
+              help="Bake only these map types and steps (ao,normal; pack, envmaps, probes, impostors, mesh).")  # fmt: skip
+@click.option("--jobs", type=click.IntRange(min=1), default=1,
+              help="Configs baked at a time, each in its own process with its share of the cores.")  # fmt: skip
+@click.option("--keep-going", is_flag=True, help="A failed job does not stop the others.")
+@click.option("--stem", default=None, hidden=True)  # a batch template's {stem} (set by the batch runner)
 @handle_errors
-def bake(
-    config: str, out_dir: str | None, as_json: bool, quiet: bool, threads: int | None, allow_outside: bool
-) -> None:
-    """Bake the maps of CONFIG (a YAML job file)."""
-    from texbake.config import load_job
-    from texbake.pipeline.run import run_job
+def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
+         allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
+         stem: str | None) -> None:  # fmt: skip
+    """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
+
+    Exit codes: 0 when every job succeeded, 1 when one failed, 2 for a bad config or usage (before any
+    work; two jobs writing one file count as that too).
+    """
+    from texbake.config.loader import parse_override
+    from texbake.pipeline.batch import BatchItem, expand
 
     set_threads(threads)
-    job = load_job(config)
-    interactive = sys.stderr.isatty() and not (quiet or as_json)
-    if interactive:
-        from rich.console import Console
-
-        console = Console(stderr=True)
-        with console.status("starting") as status:
-            summary = run_job(
-                job,
-                Path(out_dir) if out_dir else None,
-                lambda mesh, stage: status.update(f"{mesh}: {stage}"),
-                allow_outside=allow_outside,
-            )
+    pairs = tuple(parse_override(o) for o in overrides)
+    only_list = [t.strip() for t in only.split(",") if t.strip()] if only is not None else None
+    items = [BatchItem(Path(configs[0]), pairs, configs[0], stem)] if stem else expand(configs, pairs)
+    if len(items) == 1 and items[0].label == configs[0]:
+        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside)
     else:
-        summary = run_job(job, Path(out_dir) if out_dir else None, allow_outside=allow_outside)
+        _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going)
+
+
+def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
+         allow_outside: bool) -> None:  # fmt: skip
+    """One job, with the progress line on a terminal; `--json` prints a document also on failure."""
+    from texbake.errors import TexbakeError
+    from texbake.pipeline.batch import load
+    from texbake.pipeline.run import run_job
+
+    try:
+        job = load(item, only)
+        interactive = sys.stderr.isatty() and not (quiet or as_json)
+        out = Path(out_dir) if out_dir else None
+        if interactive:
+            from rich.console import Console
+
+            console = Console(stderr=True)
+            with console.status("starting") as status:
+                summary = run_job(job, out, lambda mesh, stage: status.update(f"{mesh}: {stage}"),
+                                  allow_outside=allow_outside)  # fmt: skip
+        else:
+            summary = run_job(job, out, allow_outside=allow_outside)
+    except TexbakeError as exc:
+        if as_json:
+            click.echo(json.dumps({"config": item.label, "error": str(exc), "exit_code": exc.exit_code}, indent=2))
+        raise
     if as_json:
         click.echo(json.dumps(summary.to_dict(), indent=2))
     elif not quiet:
         for warning in summary.warnings:
             click.echo(f"texbake: warning: {warning}", err=True)
         _print_summary(summary.to_dict())
+
+
+def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
+           allow_outside: bool, jobs: int, keep_going: bool) -> None:  # fmt: skip
+    """Many jobs: a line per job as it ends, a table at the end; exit 0 only when all succeeded."""
+    from texbake.pipeline.batch import run_batch
+
+    def report(result: Any) -> None:
+        if not (quiet or as_json):
+            detail = f"  {result.error}" if result.error else ""
+            click.echo(f"{result.status:7} {result.seconds:7.2f} s  {_short(result.label)}{detail}", err=True)
+
+    from texbake.errors import TexbakeError
+
+    try:
+        summary = run_batch(items, out_dir=Path(out_dir) if out_dir else None, only=only,
+                            allow_outside=allow_outside, jobs=jobs, keep_going=keep_going, report=report)  # fmt: skip
+    except TexbakeError as exc:  # refused before any work: a bad config, two jobs on one file
+        if as_json:
+            click.echo(json.dumps({"jobs": [], "error": str(exc), "exit_code": exc.exit_code}, indent=2))
+        raise
+    if as_json:
+        click.echo(json.dumps(summary.to_dict(), indent=2))
+    elif not quiet:
+        doc = summary.to_dict()
+        click.echo(f"{len(summary.jobs)} jobs: {doc['ok']} ok, {doc['failed']} failed, {doc['skipped']} skipped,"
+                   f" in {summary.seconds:.2f} s")  # fmt: skip
+        for j in summary.jobs:
+            files = sum(len(m["outputs"]) for m in (j.summary or {}).get("meshes", []))
+            click.echo(f"  {j.status:7} {j.seconds:7.2f} s  {files:3} files  {_short(j.label)}")
+    if summary.exit_code:
+        sys.exit(summary.exit_code)
 
 
 def _print_summary(s: dict[str, Any]) -> None:

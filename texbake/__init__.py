@@ -15,7 +15,7 @@ _checkout = _Path(__file__).resolve().parent.parent
 if (_checkout / "cli" / "__init__.py").is_file() and not (_Path(__file__).parent / "cli").is_dir():
     __path__.append(str(_checkout))  # noqa: F821 - the package's own search path
 
-__all__ = ["__version__", "TexbakeError", "ConfigError", "JobError", "evaluate_texture"]
+__all__ = ["__version__", "TexbakeError", "ConfigError", "JobError", "evaluate_texture", "bake_job", "load_job"]
 
 
 def __getattr__(name: str) -> object:
@@ -24,4 +24,8 @@ def __getattr__(name: str) -> object:
         from texbake.textures import evaluate_texture
 
         return evaluate_texture
+    if name in ("bake_job", "load_job"):
+        from texbake.pipeline import api
+
+        return getattr(api, name)
     raise AttributeError(f"module 'texbake' has no attribute {name!r}")

@@ -24,7 +24,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from texbake.config.base import StrictModel
-from texbake.config.schema import Job
+from texbake.config.schema import Job, MapSpec
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
 from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS, TEXTURE_CODECS, TEXTURE_EXTENSIONS
@@ -606,8 +606,91 @@ def _raise_first(file: Path, marks: _Marks, problems: list[tuple[Loc, str]]) -> 
         raise ConfigError(f"{_where(file, marks.node_at(loc)[0])}: {format_path(loc)}: {msg}{more}")
 
 
-def load_job(path: str | Path) -> LoadedJob:
+_KEY = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+
+
+def _set_key(data: Any, dotted: str, value: Any) -> None:
+    """Set `dotted` (`bake.resolution`, `meshes[0].path`) in nested dicts and lists to `value`.
+
+    Mappings along the way are made if missing; list items must exist. Raises ConfigError naming `--set`.
+    """
+    where = f"--set {dotted}"
+    parts: list[str | int] = []
+    for piece in dotted.split("."):
+        m = _KEY.fullmatch(piece)
+        if not m:
+            raise ConfigError(f"{where}: '{piece}' is not a key (write keys as a.b[0].c)")
+        parts.append(m.group(1))
+        parts += [int(i) for i in re.findall(r"\d+", m.group(2))]
+    node = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                size = len(node) if isinstance(node, list) else 0
+                raise ConfigError(f"{where}: no item {part} (the list has {size})")
+            if last:
+                node[part] = value
+            else:
+                node = node[part]
+        elif not isinstance(node, dict):
+            raise ConfigError(f"{where}: '{part}' is under a value that is not a mapping")
+        elif last:
+            node[part] = value
+        else:
+            node = node.setdefault(part, {})
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """`KEY=VALUE` of `--set` as (key, value), the value read as YAML (`4096`, `[1, 2]`, `true`, `name`)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--set '{text}': write KEY=VALUE (bake.resolution=4096, meshes[0].path=crate_v2.obj)")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set '{text}': the value is not YAML: {str(exc).splitlines()[0]}") from None
+    return key.strip(), value
+
+
+ONLY_STEPS = ("pack", "envmaps", "probes", "impostors", "mesh")
+"""Steps `--only` names besides map types."""
+
+
+def _only(data: dict, only: Iterable[str], file: Path) -> None:
+    """Keep the maps whose type is in `only` (and the steps it names: pack, envmaps, probes, impostors, mesh)."""
+
+    types_ = [tag for m in _members(MapSpec) for tag in _tags(m)]
+    wanted = set(only)
+    unknown = sorted(wanted - set(types_) - set(ONLY_STEPS))
+    if unknown:
+        raise ConfigError(f"--only {','.join(unknown)}: not a map type or step (map types: {', '.join(types_)};"
+                          f" steps: {', '.join(ONLY_STEPS)})")  # fmt: skip
+    bake = data.get("bake")
+    if not isinstance(bake, dict):
+        return
+    if isinstance(bake.get("maps"), list):
+        bake["maps"] = [m for m in bake["maps"] if not isinstance(m, dict) or m.get("type") in wanted]
+    for step in ("pack", "envmaps", "probes", "impostors"):
+        if step not in wanted:
+            bake.pop(step, None)
+    if "mesh" not in wanted:
+        bake["mesh_output"] = None  # the output mesh embeds maps a partial re-bake does not make
+    if not any(bake.get(k) for k in ("maps", "pack", "envmaps", "probes", "impostors")):
+        raise ConfigError(f"{file}: --only {','.join(sorted(wanted))}: the config bakes none of these")
+
+
+def load_job(
+    path: str | Path, overrides: Iterable[tuple[str, Any]] = (), only: Iterable[str] | None = None
+) -> LoadedJob:
     """Read, parse and validate a config file.
+
+    Parameters
+    ----------
+    overrides : (key, value) pairs
+        `--set` values, applied before validation (`parse_override`).
+    only : map types and steps
+        `--only`: bake these maps (and steps) of the config and nothing else.
 
     Raises
     ------
@@ -618,6 +701,42 @@ def load_job(path: str | Path) -> LoadedJob:
     data, marks = _parse(file)
     if not isinstance(data, dict):
         raise ConfigError(f"{file}: a config must be a mapping of keys (version, meshes, bake, ...)")
+    return _load(data, file, marks, overrides, only)
+
+
+def load_job_data(data: dict, path: str | Path = "<dict>", base_dir: str | Path | None = None,
+                  overrides: Iterable[tuple[str, Any]] = (), only: Iterable[str] | None = None) -> LoadedJob:  # fmt: skip
+    """A job from a mapping (the Python API), through exactly the checks a file goes through.
+
+    `path` names it in messages and in `{config}`; relative inputs resolve against `base_dir` (default:
+    the current folder). The config's bounds (depth, size, finite numbers) are checked on its YAML dump.
+    """
+    import copy
+
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a config must be a mapping of keys (version, meshes, bake, ...)")
+    file = Path(base_dir or Path.cwd()) / Path(path).name
+    try:
+        text = yaml.safe_dump(copy.deepcopy(data), sort_keys=False)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not representable as YAML: {exc}") from None
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+        _check_tree(root, file)
+        parsed = loader.construct_document(root) if root is not None else None
+    finally:
+        loader.dispose()
+    return _load(parsed or {}, file, _Marks(None), overrides, only)
+
+
+def _load(data: dict, file: Path, marks: _Marks, overrides: Iterable[tuple[str, Any]],
+          only: Iterable[str] | None) -> LoadedJob:  # fmt: skip
+    """Validate parsed config data (after `--set` and `--only`) into a LoadedJob."""
+    for key, value in overrides:
+        _set_key(data, key, value)
+    if only is not None:
+        _only(data, only, file)
     job = _validate(Job, data, file, marks)
     base_dir = file.resolve().parent
     _raise_first(file, marks, _semantic_errors(job, base_dir))

@@ -1,0 +1,177 @@
+"""Batches (`texbake bake` of many configs, --jobs, --keep-going, batch files), --set, --only and the
+Python API, through the real CLI; outputs read back."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+import texbake
+from texbake.cli.main import cli
+from texbake.errors import ConfigError, JobError
+from texbake.io.images import read_image
+
+_JOB = """
+version: 1
+meshes: [{{path: box.obj, name: {name}}}]
+uv: {{mode: unwrap}}
+textures: {{grid: {{type: checker, scale: [4, 4]}}}}
+bake:
+  resolution: 32
+  maps:
+    - {{type: albedo, texture: grid, output: "out/{{mesh}}_albedo.png"}}
+    - {{type: uv_mask, output: "out/{{mesh}}_mask.png"}}
+  mesh_output: null
+"""
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    """Three small configs (a, b, c) over one box."""
+    trimesh.creation.box().export(tmp_path / "box.obj")
+    for name in "abc":
+        (tmp_path / f"{name}.yaml").write_text(_JOB.format(name=name))
+    return tmp_path
+
+
+def _run(*args: str):
+    return CliRunner().invoke(cli, ["bake", *map(str, args)])
+
+
+def test_several_configs_and_a_folder(folder):
+    result = _run(folder / "a.yaml", folder / "b.yaml", "--json")
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert (doc["ok"], doc["failed"], [Path(j["label"]).name for j in doc["jobs"]]) == (2, 0, ["a.yaml", "b.yaml"])
+    assert sorted(p.name for p in (folder / "out").iterdir()) == [
+        "a_albedo.png",
+        "a_mask.png",
+        "b_albedo.png",
+        "b_mask.png",
+    ]
+    result = _run(folder, "--json", "--set", "bake.resolution=16", "--only", "uv_mask")
+    doc = json.loads(result.stdout)
+    assert result.exit_code == 0 and doc["ok"] == 3
+    assert read_image(folder / "out" / "c_mask.png")[0].shape == (16, 16, 1)
+    assert read_image(folder / "out" / "a_albedo.png")[0].shape[0] == 32  # --only left it alone
+    assert not (folder / "out" / "c_albedo.png").exists()
+
+
+def test_parallel_jobs_give_the_bytes_of_a_sequential_run(folder, tmp_path_factory):
+    sequential = tmp_path_factory.mktemp("seq")
+    parallel = tmp_path_factory.mktemp("par")
+    assert _run(folder, "--out", sequential, "-q").exit_code == 0
+    result = _run(folder, "--out", parallel, "--jobs", "2", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["ok"] == 3
+    names = sorted(p.name for p in (sequential / "out").iterdir())
+    assert names == sorted(p.name for p in (parallel / "out").iterdir()) and len(names) == 6
+    for name in names:
+        assert (sequential / "out" / name).read_bytes() == (parallel / "out" / name).read_bytes(), name
+
+
+def test_a_bad_config_stops_the_batch_before_any_work(folder):
+    (folder / "b.yaml").write_text(_JOB.format(name="b").replace("box.obj", "nope.obj"))
+    result = _run(folder, "--json")
+    assert result.exit_code == 2
+    doc = json.loads(result.stdout)
+    assert doc["jobs"] == [] and "nope.obj" in doc["error"]
+    assert not (folder / "out").exists()
+    # With --keep-going the bad one fails and the others are baked.
+    result = _run(folder, "--json", "--keep-going")
+    assert result.exit_code == 2
+    doc = json.loads(result.stdout)
+    assert [(Path(j["label"]).name, j["status"]) for j in doc["jobs"]] == [
+        ("a.yaml", "ok"),
+        ("b.yaml", "failed"),
+        ("c.yaml", "ok"),
+    ]
+
+
+def test_two_jobs_writing_one_file_are_refused(folder):
+    (folder / "b.yaml").write_text(_JOB.format(name="a"))
+    result = _run(folder / "a.yaml", folder / "b.yaml")
+    assert result.exit_code == 2
+    assert (
+        "b.yaml: writes" in result.output
+        and "as " in result.output
+        and "two jobs of the batch, one file" in result.output
+    )
+    assert not (folder / "out").exists()
+
+
+def test_a_failing_job_without_keep_going_skips_the_rest(folder, monkeypatch):
+    import texbake.pipeline.run as run
+
+    real = run.run_job
+
+    def flaky(job, *args, **kwargs):
+        if job.path.name == "a.yaml":
+            raise JobError("disk on fire")
+        return real(job, *args, **kwargs)
+
+    monkeypatch.setattr(run, "run_job", flaky)
+    result = _run(folder, "--json")
+    assert result.exit_code == 1
+    assert [j["status"] for j in json.loads(result.stdout)["jobs"]] == ["failed", "skipped", "skipped"]
+    result = _run(folder, "--json", "--keep-going")
+    assert [j["status"] for j in json.loads(result.stdout)["jobs"]] == ["failed", "ok", "ok"]
+
+
+def test_batch_file_with_a_template(folder):
+    meshes = folder / "assets"
+    meshes.mkdir()
+    for name in ("rock_low", "tree_low"):
+        trimesh.creation.icosphere(subdivisions=1).export(meshes / f"{name}.obj")
+    template = folder / "base.yaml"
+    template.write_text(_JOB.format(name="x").replace('"out/{mesh}_albedo.png"', '"out/{stem}/albedo.png"'))
+    (folder / "batch.yaml").write_text(
+        "batch:\n  template: base.yaml\n  meshes_glob: 'assets/*_low.obj'\n"
+        "  items: [{mesh: box.obj, name: crate, set: {bake.resolution: 16}}]\n  configs: [a.yaml]\n"
+    )
+    result = _run(folder / "batch.yaml", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["ok"] == 4
+    assert (folder / "out" / "rock_low" / "albedo.png").is_file() and (folder / "out" / "tree_low_mask.png").is_file()
+    assert read_image(folder / "out" / "crate_mask.png")[0].shape[0] == 16
+    (folder / "batch2.yaml").write_text("batch:\n  items: [{mesh: box.obj}]\n")
+    result = _run(folder / "batch2.yaml")
+    assert result.exit_code == 2 and "items and meshes_glob need a template" in result.output
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--set", "bake.resolution"], "write KEY=VALUE"),
+        (["--set", "meshes[3].path=x.obj"], "--set meshes[3].path: no item 3 (the list has 1)"),
+        (["--set", "bake.resolution=[1, 2"], "the value is not YAML"),
+        (["--only", "ao"], "the config bakes none of these"),
+        (["--only", "aoo"], "--only aoo: not a map type or step"),
+    ],
+)
+def test_set_and_only_errors(folder, args, message):
+    result = _run(folder / "a.yaml", *args)
+    assert result.exit_code == 2 and message in result.output, result.output
+
+
+def test_python_api_file_and_dict_go_through_the_same_checks(folder):
+    summary = texbake.bake_job(folder / "a.yaml", overrides={"bake.resolution": 16})
+    assert summary.resolution == (16, 16)
+    import yaml
+
+    data = yaml.safe_load(_JOB.format(name="d"))
+    summary = texbake.bake_job(data, base_dir=folder)
+    mask = read_image(folder / "out" / "d_mask.png")[0]
+    assert summary.meshes[0].name == "d" and mask.shape == (32, 32, 1) and np.isin(mask, [0, 1]).all()
+    data["bake"]["maps"][0]["texture"] = "nope"
+    with pytest.raises(ConfigError, match="no texture named 'nope'"):
+        texbake.load_job(data, base_dir=folder)
+    data["bake"]["maps"][0]["texture"] = "grid"
+    data["meshes"][0]["path"] = "missing.obj"  # the loader's file checks run for a dict too
+    with pytest.raises(ConfigError, match="file not found: missing.obj"):
+        texbake.load_job(data, base_dir=folder)
