@@ -63,10 +63,13 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
     from texbake.errors import TexbakeError
     from texbake.pipeline.batch import load
     from texbake.pipeline.run import run_job
+    from texbake.pipeline.warmup import cache_is_cold
 
     try:
         job = load(item, only)
         interactive = sys.stderr.isatty() and not (quiet or as_json)
+        if not (quiet or as_json) and cache_is_cold():
+            click.echo("texbake: compiling kernels, first run only (`texbake warmup` does it ahead of time)", err=True)
         out = Path(out_dir) if out_dir else None
         if interactive:
             from rich.console import Console

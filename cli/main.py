@@ -32,6 +32,7 @@ from texbake.cli.schema import schema  # noqa: E402
 from texbake.cli.texture import texture  # noqa: E402
 from texbake.cli.unwrap import unwrap  # noqa: E402
 from texbake.cli.validate import validate  # noqa: E402
+from texbake.cli.warmup import warmup  # noqa: E402
 
 
 class _Group(click.Group):
@@ -58,5 +59,5 @@ def cli(debug: bool) -> None:
         quiet_libraries()
 
 
-for _command in (bake, validate, info, schema, texture, unwrap, envmap, preview):
+for _command in (bake, validate, info, schema, texture, unwrap, envmap, preview, warmup):
     cli.add_command(_command)

@@ -175,3 +175,18 @@ def test_python_api_file_and_dict_go_through_the_same_checks(folder):
     data["meshes"][0]["path"] = "missing.obj"  # the loader's file checks run for a dict too
     with pytest.raises(ConfigError, match="file not found: missing.obj"):
         texbake.load_job(data, base_dir=folder)
+
+
+def test_warmup_bakes_every_map_type_and_cache_state_is_read(tmp_path, monkeypatch):
+    from texbake.bake.maps import MAP_KINDS
+    from texbake.pipeline.warmup import _MAPS, cache_is_cold
+
+    assert {m["type"] for m in _MAPS} == set(MAP_KINDS)  # a new map type joins the warm-up
+    result = CliRunner().invoke(cli, ["warmup"])
+    assert result.exit_code == 0, result.output
+    assert "kernels" in result.output
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert cache_is_cold()
+    (tmp_path / "texbake").mkdir()
+    (tmp_path / "texbake" / "raster._count-131.py311.nbi").write_bytes(b"")
+    assert not cache_is_cold()

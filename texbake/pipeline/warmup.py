@@ -1,0 +1,112 @@
+"""`texbake warmup`: compile every kernel once, so the first real bake of a fresh install does not.
+
+texbake's compiled kernels (numba, `cache=True`) are compiled on their first call and kept in numba's
+cache: the package's `__pycache__`, or `NUMBA_CACHE_DIR` where the package folder is read-only. A
+pipeline image runs `texbake warmup` once when it is built; every container started from it then bakes
+at its warm speed. The warm-up bakes a tiny job that reaches every kernel: every map type, a light map
+with a sun and a sky, a transfer from a high mesh, every procedural texture, an environment map with its
+filters, a probe and an impostor.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+_TEXTURES = {
+    "checker": {"type": "checker"}, "checker3d": {"type": "checker3d", "coords": "position"},
+    "tiles": {"type": "tiles"}, "bricks": {"type": "bricks"}, "circles": {"type": "circular_tiles"},
+    "octagons": {"type": "octagonal_tiles"}, "perlin": {"type": "perlin"}, "value": {"type": "value_noise"},
+    "simplex": {"type": "simplex"}, "fbm": {"type": "fbm"}, "turbulence": {"type": "turbulence"},
+    "marble": {"type": "marble"}, "wood": {"type": "wood"}, "granite": {"type": "granite"},
+    "clouds": {"type": "clouds"}, "bark": {"type": "bark"}, "image": {"type": "image", "path": "sky.exr"},
+    "triplanar": {"type": "perlin", "coords": "triplanar"},
+}  # fmt: skip
+"""One node of every procedural type (and an image, and triplanar coordinates)."""
+
+_MAPS = [{"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES] + [
+    {"type": "albedo", "output": "out/{mesh}_transfer.png"},
+    {"type": "normal", "space": "tangent", "output": "out/{mesh}_normal.png", "ray_miss": "out/{mesh}_miss.png"},
+    {"type": "normal", "space": "tangent", "bump": "fbm", "source": None, "output": "out/{mesh}_bump.png"},
+    {"type": "world_normal", "output": "out/{mesh}_world.exr"},
+    {"type": "height", "output": "out/{mesh}_height.exr"},
+    {"type": "position", "output": "out/{mesh}_position.exr"},
+    {"type": "ao", "samples": 4, "output": "out/{mesh}_ao.png", "bent_normal": "out/{mesh}_bent.png"},
+    {"type": "ao", "samples": 4, "source": None, "output": "out/{mesh}_ao_low.png"},
+    {"type": "curvature", "output": "out/{mesh}_curvature.png"},
+    {"type": "cavity", "output": "out/{mesh}_cavity.png"},
+    {"type": "thickness", "samples": 4, "output": "out/{mesh}_thickness.png"},
+    {"type": "proximity", "output": "out/{mesh}_proximity.png"},
+    {"type": "uv_mask", "output": "out/{mesh}_mask.png"},
+    {"type": "id", "output": "out/{mesh}_id.png"},
+    {"type": "wireframe", "output": "out/{mesh}_wire.png"},
+    {"type": "lightmap", "samples": 2, "bounces": 1, "output": "out/{mesh}_light.exr"},
+    {"type": "albedo", "texture": "wood", "output": "out/{mesh}_wood.dds"},
+]
+"""Every map type at least once (transfer maps from the high mesh, bump and AO from the low one)."""
+
+
+def cache_is_cold() -> bool:
+    """True when texbake's kernels have no cache yet (a fresh install): the next bake compiles them."""
+    # Numba's cache: NUMBA_CACHE_DIR when set; else beside the sources, or the user's cache folder
+    # (~/.cache/numba) where the package folder is read-only.
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        roots = [Path(os.environ["NUMBA_CACHE_DIR"])]
+    else:
+        user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "numba"
+        roots = [Path(__file__).resolve().parents[1], user]
+    # Every bake rasterizes: its index file is there once any bake (or the warm-up) ran.
+    return not any(next(root.rglob("raster.*.nbi"), None) for root in roots if root.is_dir())
+
+
+def _sky(path: Path) -> None:
+    """A small lat-long sky: blue above, a bright sun, brown below."""
+    from texbake.io.images import write_image
+
+    h, w = 16, 32
+    theta = (np.arange(h) + 0.5) / h * np.pi
+    image = np.zeros((h, w, 3), np.float32)
+    image[theta < np.pi / 2] = (0.3, 0.5, 1.0)
+    image[theta >= np.pi / 2] = (0.3, 0.2, 0.1)
+    image[3, 8] = (500.0, 480.0, 450.0)
+    write_image(path, image, pixel_type="half")
+
+
+def warmup() -> dict[str, float]:
+    """Bake the warm-up job in a temporary folder; seconds it took and whether the cache was cold."""
+    import trimesh
+
+    from texbake.pipeline.api import bake_job
+
+    cold = cache_is_cold()
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="texbake-warmup-") as tmp:
+        folder = Path(tmp)
+        trimesh.creation.icosphere(subdivisions=3, radius=0.52).export(folder / "high.obj")
+        _sky(folder / "sky.exr")
+        maps = [{k: v for k, v in m.items() if v is not None} for m in _MAPS]
+        config = {
+            "version": 1,
+            "meshes": [{"primitive": "box", "source": "high.obj", "albedo": [0.6, 0.6, 0.6]},
+                       {"primitive": "plane", "shadow_only": True}],  # fmt: skip
+            "uv": {"mode": "unwrap"},
+            "textures": _TEXTURES,
+            "lights": [{"type": "sun", "direction": [0, -1, 0.3], "irradiance": 2},
+                       {"type": "sky", "image": "sky.exr"}],  # fmt: skip
+            "bake": {
+                "resolution": 32, "margin": 2, "maps": maps,
+                "pack": [{"preset": "gltf_orm", "output": "out/{mesh}_orm.png"}],
+                "envmaps": [{"input": "sky.exr", "projection": "cube", "layout": "hcross", "size": 8, "output": "out/sky_cube.exr",
+                             "filters": ["irradiance", "sh9", "ggx"], "ggx_samples": 8}],
+                "probes": [{"at": [0, 2, 0], "projection": "cube", "layout": "hcross", "size": 4, "samples": 2, "bounces": 1,
+                            "output": "out/probe.exr", "filters": ["irradiance", "sh9"]}],
+                "impostors": [{"layout": "octahedral", "frames": 2, "frame_size": 8, "maps": ["albedo", "normal", "ao"],
+                               "ao_samples": 2, "output": "out/{mesh}_imp_{map}.png"}],
+            },
+        }  # fmt: skip
+        bake_job(config, base_dir=folder)
+    return {"seconds": time.perf_counter() - start, "cold": float(cold)}
