@@ -14,6 +14,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ _TEXTURES = {
 }  # fmt: skip
 """One node of every procedural type (and an image, and triplanar coordinates)."""
 
-_MAPS = [{"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES] + [
+_MAPS: list[dict[str, Any]] = [{"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES] + [
     {"type": "albedo", "output": "out/{mesh}_transfer.png"},
     {"type": "normal", "space": "tangent", "output": "out/{mesh}_normal.png", "ray_miss": "out/{mesh}_miss.png"},
     {"type": "normal", "space": "tangent", "bump": "fbm", "source": None, "output": "out/{mesh}_bump.png"},
