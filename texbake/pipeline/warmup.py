@@ -29,15 +29,16 @@ _TEXTURES = {
 }  # fmt: skip
 """One node of every procedural type (and an image, and triplanar coordinates)."""
 
-_MAPS: list[dict[str, Any]] = [{"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES] + [
+_MAPS: list[dict[str, Any]] = [
+    {"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES
+] + [
     {"type": "albedo", "output": "out/{mesh}_transfer.png"},
     {"type": "normal", "space": "tangent", "output": "out/{mesh}_normal.png", "ray_miss": "out/{mesh}_miss.png"},
-    {"type": "normal", "space": "tangent", "bump": "fbm", "source": None, "output": "out/{mesh}_bump.png"},
+    {"type": "normal", "space": "tangent", "bump": "fbm", "output": "out/{mesh}_bump.png"},
     {"type": "world_normal", "output": "out/{mesh}_world.exr"},
     {"type": "height", "output": "out/{mesh}_height.exr"},
     {"type": "position", "output": "out/{mesh}_position.exr"},
     {"type": "ao", "samples": 4, "output": "out/{mesh}_ao.png", "bent_normal": "out/{mesh}_bent.png"},
-    {"type": "ao", "samples": 4, "source": None, "output": "out/{mesh}_ao_low.png"},
     {"type": "curvature", "output": "out/{mesh}_curvature.png"},
     {"type": "cavity", "output": "out/{mesh}_cavity.png"},
     {"type": "thickness", "samples": 4, "output": "out/{mesh}_thickness.png"},
@@ -48,7 +49,7 @@ _MAPS: list[dict[str, Any]] = [{"type": "albedo", "texture": name, "output": f"o
     {"type": "lightmap", "samples": 2, "bounces": 1, "output": "out/{mesh}_light.exr"},
     {"type": "albedo", "texture": "wood", "output": "out/{mesh}_wood.dds"},
 ]
-"""Every map type at least once (transfer maps from the high mesh, bump and AO from the low one)."""
+"""Every map type at least once (the mesh has a high-poly source: transfer maps read it)."""
 
 
 def cache_is_cold() -> bool:
@@ -89,7 +90,6 @@ def warmup() -> dict[str, float]:
         folder = Path(tmp)
         trimesh.creation.icosphere(subdivisions=3, radius=0.52).export(folder / "high.obj")
         _sky(folder / "sky.exr")
-        maps = [{k: v for k, v in m.items() if v is not None} for m in _MAPS]
         config = {
             "version": 1,
             "meshes": [{"primitive": "box", "source": "high.obj", "albedo": [0.6, 0.6, 0.6]},
@@ -99,7 +99,7 @@ def warmup() -> dict[str, float]:
             "lights": [{"type": "sun", "direction": [0, -1, 0.3], "irradiance": 2},
                        {"type": "sky", "image": "sky.exr"}],  # fmt: skip
             "bake": {
-                "resolution": 32, "margin": 2, "maps": maps,
+                "resolution": 32, "margin": 2, "maps": _MAPS,
                 "pack": [{"preset": "gltf_orm", "output": "out/{mesh}_orm.png"}],
                 "envmaps": [{"input": "sky.exr", "projection": "cube", "layout": "hcross", "size": 8, "output": "out/sky_cube.exr",
                              "filters": ["irradiance", "sh9", "ggx"], "ggx_samples": 8}],
