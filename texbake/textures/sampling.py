@@ -88,7 +88,7 @@ class MipChain:
 # Kernels ----------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _wrap(i, n, mode):
     """Index into [0, n), or -1 for a border sample."""
     if mode == 0:
@@ -104,7 +104,7 @@ def _wrap(i, n, mode):
     return i if 0 <= i < n else -1
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _cubic_weights(t, bspline):
     t2 = t * t
     t3 = t2 * t
@@ -125,18 +125,18 @@ def _cubic_weights(t, bspline):
     )
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _index(off, w, c, i, j):
     """Flat index of texel (i, j)'s first channel, or -1 for a border sample."""
     return -1 if (i < 0 or j < 0) else off + (j * w + i) * c
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _value(data, index, ch, border):
     return border[ch] if index < 0 else data[index + ch]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _sample_level(data, off, w, h, c, u, v, filt, wrap_u, wrap_v, border, centers, clamp_over, acc, scale):
     """acc += scale * sample of one level at (u, v)."""
     if centers == 0:
@@ -190,11 +190,27 @@ def _sample_level(data, off, w, h, c, u, v, filt, wrap_u, wrap_v, border, center
 @numba.njit(cache=True, parallel=True)
 def _sample(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers, clamp_over,
             mip, max_aniso, out):  # fmt: skip
+    # The parallel loop runs over blocks of samples and calls the sequential kernel per block: the
+    # loop stays small for numba's parallel passes (compiling it whole took 20 s of a first bake).
     n = uv.shape[0]
+    blocks = (n + _BLOCK - 1) // _BLOCK
+    for b in numba.prange(blocks):
+        _sample_block(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers,
+                      clamp_over, mip, max_aniso, out, b * _BLOCK, min(n, (b + 1) * _BLOCK))  # fmt: skip
+
+
+# Samples per block of the parallel loop.
+_BLOCK = 4096
+
+
+@numba.njit(cache=True)
+def _sample_block(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers, clamp_over,
+                  mip, max_aniso, out, start, stop):  # fmt: skip
+    """Samples start..stop-1 into `out` (see `sample_image`)."""
     levels = offsets.shape[0]
     w0 = widths[0]
     h0 = heights[0]
-    for k in numba.prange(n):
+    for k in range(start, stop):
         acc = out[k]
         acc[:] = 0.0
         u = uv[k, 0]
