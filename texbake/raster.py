@@ -25,10 +25,11 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numba
 import numpy as np
+
+from texbake.threads import in_threads
 
 
 @dataclass(frozen=True)
@@ -146,34 +147,17 @@ def _emit_range(xy, faces, width, height, offsets, out_pixel, out_face, out_bary
         _scan_face(xy, faces[f], width, height, True, offsets[f], out_pixel, out_face, out_bary, f)
 
 
-def _in_threads(kernel: Any, n: int, *args: Any) -> None:
-    """kernel(*args, start, stop) over 0..n-1 in one contiguous range per worker thread.
-
-    Sequential `nogil` kernels run by Python threads: they compile in a fraction of the time of a
-    numba `parallel=True` loop, which a first bake pays for (each range writes its own rows only).
-    """
-    threads = min(numba.get_num_threads(), max(1, n // 256))
-    if threads <= 1:
-        kernel(*args, 0, n)
-        return
-    from concurrent.futures import ThreadPoolExecutor
-
-    bounds = [n * t // threads for t in range(threads + 1)]
-    with ThreadPoolExecutor(threads) as pool:
-        list(pool.map(lambda t: kernel(*args, bounds[t], bounds[t + 1]), range(threads)))
-
-
 def _count(xy: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
     """(F,) texels of each face."""
     counts = np.zeros(faces.shape[0], dtype=np.int64)
-    _in_threads(_count_range, faces.shape[0], xy, faces, width, height, counts)
+    in_threads(_count_range, faces.shape[0], xy, faces, width, height, counts)
     return counts
 
 
 def _emit(xy: np.ndarray, faces: np.ndarray, width: int, height: int, offsets: np.ndarray, out_pixel: np.ndarray,
           out_face: np.ndarray, out_bary: np.ndarray) -> None:  # fmt: skip
     """Write every face's texels at its offset."""
-    _in_threads(_emit_range, faces.shape[0], xy, faces, width, height, offsets, out_pixel, out_face, out_bary)
+    in_threads(_emit_range, faces.shape[0], xy, faces, width, height, offsets, out_pixel, out_face, out_bary)
 
 
 @numba.njit(cache=True)

@@ -13,13 +13,14 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from texbake.threads import in_threads
 
-@numba.njit(cache=True, parallel=True)
-def _nearest_rows(covered, margin):
-    """For each texel, the nearest covered row in its column within `margin`, else -1."""
-    h, w = covered.shape
-    near = np.full((h, w), -1, dtype=np.int32)
-    for x in numba.prange(w):
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_rows(covered, margin, near, start, stop):
+    """near[:, x] = the nearest covered row in column x within `margin`, else -1, for x in start..stop-1."""
+    h = covered.shape[0]
+    for x in range(start, stop):
         last = -1
         for y in range(h):
             if covered[y, x]:
@@ -33,15 +34,14 @@ def _nearest_rows(covered, margin):
             if last >= 0 and last - y <= margin:
                 if near[y, x] < 0 or (last - y) < (y - near[y, x]):
                     near[y, x] = last
-    return near
 
 
-@numba.njit(cache=True, parallel=True)
-def _fill_rows(image, covered, near, margin):
-    """Per row: lower envelope of parabolas (x - x')^2 + dy(x')^2, then copy from the argmin."""
+@numba.njit(cache=True, nogil=True)
+def _fill_rows(image, covered, near, margin, start, stop):
+    """Rows start..stop-1: lower envelope of parabolas (x - x')^2 + dy(x')^2, then copy from the argmin."""
     h, w, c = image.shape
     limit = margin * margin
-    for y in numba.prange(h):
+    for y in range(start, stop):
         # Sites: columns with a covered texel within `margin` rows; f = dy^2.
         v = np.empty(w, dtype=np.int64)  # envelope's site columns
         z = np.empty(w + 1, dtype=np.float64)  # boundaries between parabolas
@@ -101,7 +101,8 @@ def dilate(image: np.ndarray, covered: np.ndarray, margin: int) -> np.ndarray:
     if margin <= 0 or covered.all() or not covered.any():
         return out
     mask = np.ascontiguousarray(covered, dtype=np.bool_)
-    near = _nearest_rows(mask, int(margin))
-    # Sources are covered texels only, which the fill never writes: safe to fill in place.
-    _fill_rows(out, mask, near, int(margin))
+    near = np.full(mask.shape, -1, dtype=np.int32)
+    in_threads(_nearest_rows, mask.shape[1], mask, int(margin), near, grain=64)
+    # Sources are covered texels only, which the fill never writes: safe to fill in place (rows in threads).
+    in_threads(_fill_rows, mask.shape[0], out, mask, near, int(margin), grain=64)
     return out
