@@ -182,8 +182,7 @@ def _first_owner(pixel, face, rank, width, height):
     return keep, overlapped, owner
 
 
-@numba.njit(cache=True, parallel=True)
-def interpolate(values, corners, face, bary):
+def interpolate(values: np.ndarray, corners: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """Barycentric interpolation of a per-vertex attribute.
 
     Parameters
@@ -198,20 +197,30 @@ def interpolate(values, corners, face, bary):
     -------
     (N, C) float32
     """
-    n, c = face.shape[0], values.shape[1]
-    out = np.empty((n, c), dtype=np.float32)
-    for k in numba.prange(n):
+    out = np.empty((face.shape[0], values.shape[1]), dtype=np.float32)
+    in_threads(_interpolate_range, face.shape[0], values, corners, face, bary, out, grain=4096)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _interpolate_range(values, corners, face, bary, out, start, stop):
+    """out[k] for k in start..stop-1 (see `interpolate`)."""
+    c = values.shape[1]
+    for k in range(start, stop):
         tri = corners[face[k]]
         b0, b1, b2 = bary[k, 0], bary[k, 1], bary[k, 2]
         for ch in range(c):
             out[k, ch] = b0 * values[tri[0], ch] + b1 * values[tri[1], ch] + b2 * values[tri[2], ch]
-    return out
 
 
-@numba.njit(cache=True, parallel=True)
-def normalize_rows(v):
+def normalize_rows(v: np.ndarray) -> None:
     """Scale each (N, 3) row to unit length in place (zero rows stay zero)."""
-    for k in numba.prange(v.shape[0]):
+    in_threads(_normalize_range, v.shape[0], v, grain=4096)
+
+
+@numba.njit(cache=True, nogil=True)
+def _normalize_range(v, start, stop):
+    for k in range(start, stop):
         norm = np.sqrt(v[k, 0] * v[k, 0] + v[k, 1] * v[k, 1] + v[k, 2] * v[k, 2])
         if norm > 0.0:
             inv = 1.0 / norm
