@@ -34,23 +34,21 @@ from texbake.cli.options import (
 @click.option("--jobs", type=click.IntRange(min=1), default=1,
               help="Configs baked at a time, each in its own process with its share of the cores.")  # fmt: skip
 @click.option("--keep-going", is_flag=True, help="A failed job does not stop the others.")
-@click.option("--stem", default=None, hidden=True)  # a batch template's {stem} (set by the batch runner)
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
-         allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
-         stem: str | None) -> None:  # fmt: skip
+         allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
 
     Exit codes: 0 when every job succeeded, 1 when one failed, 2 for a bad config or usage (before any
     work; two jobs writing one file count as that too).
     """
     from texbake.config.loader import parse_override
-    from texbake.pipeline.batch import BatchItem, expand
+    from texbake.pipeline.batch import expand
 
     set_threads(threads)
     pairs = tuple(parse_override(o) for o in overrides)
     only_list = [t.strip() for t in only.split(",") if t.strip()] if only is not None else None
-    items = [BatchItem(Path(configs[0]), pairs, configs[0], stem)] if stem else expand(configs, pairs)
+    items = expand(configs, pairs)
     if len(items) == 1 and items[0].label == configs[0]:
         _one(items[0], only_list, out_dir, as_json, quiet, allow_outside)
     else:

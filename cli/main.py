@@ -9,20 +9,6 @@ from texbake.cli.options import install_signal_handlers
 # Stop signals are handled from the first moment texbake's own code runs.
 install_signal_handlers()
 
-
-def _die_with_batch_parent() -> None:
-    """A batch's job (a child `texbake bake`) dies with the texbake that started it, even by SIGKILL."""
-    import os
-
-    parent = os.environ.pop("TEXBAKE_PARENT_PID", None)
-    if parent and parent.isdigit():
-        from texbake.process import die_with_parent
-
-        die_with_parent(int(parent))
-
-
-_die_with_batch_parent()
-
 from texbake._version import __version__  # noqa: E402
 from texbake.cli.bake import bake  # noqa: E402
 from texbake.cli.envmap import envmap  # noqa: E402

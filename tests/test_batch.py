@@ -190,3 +190,14 @@ def test_warmup_bakes_every_map_type_and_cache_state_is_read(tmp_path, monkeypat
     (tmp_path / "texbake").mkdir()
     (tmp_path / "texbake" / "raster._count-131.py311.nbi").write_bytes(b"")
     assert not cache_is_cold()
+
+
+def test_hostile_batch_file_is_a_one_line_error(tmp_path):
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("batch:\n  configs: " + "[" * 5000 + "]" * 5000 + "\n")
+    result = _run(deep)
+    assert result.exit_code == 2 and "not a readable batch file: nested too deeply" in result.output
+    odd = tmp_path / "odd.yaml"
+    odd.write_text("batch:\n  configs: [{a: 1}]\n")
+    result = _run(odd)
+    assert result.exit_code == 2 and "entries are paths or globs" in result.output

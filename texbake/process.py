@@ -16,7 +16,6 @@ import subprocess
 import threading
 
 _live: set[subprocess.Popen[bytes]] = set()
-_graceful: set[subprocess.Popen[bytes]] = set()  # batch jobs: stopped with SIGTERM
 _lock = threading.Lock()
 _stopping = threading.Event()
 _signal: list[int] = []  # the first stop signal received
@@ -58,33 +57,8 @@ def run_child(args: list[str], timeout: float) -> subprocess.CompletedProcess[by
     return subprocess.CompletedProcess(args, proc.returncode, out, err)
 
 
-def run_batch_child(args: list[str]) -> subprocess.CompletedProcess[bytes]:
-    """Run a batch's job (`python -m texbake bake ...`) to completion, registered so a stop reaches it.
-
-    Stopping sends it SIGTERM, not SIGKILL: it removes its temporary files and exits, and this call
-    returns its exit code (128 + 15). The child dies with texbake (TEXBAKE_PARENT_PID: `die_with_parent`).
-    """
-    if _stopping.is_set():
-        raise Stopped
-    env = {**os.environ, "TEXBAKE_PARENT_PID": str(os.getpid())}
-    proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    with _lock:
-        _graceful.add(proc)
-    try:
-        out, err = proc.communicate()
-    except BaseException:
-        proc.terminate()
-        proc.communicate()
-        raise
-    finally:
-        with _lock:
-            _graceful.discard(proc)
-    return subprocess.CompletedProcess(args, proc.returncode, out, err)
-
-
 def stop_children(signum: int | None = None) -> None:
-    """Kill every running child and refuse new ones (called as texbake stops, with the signal if any);
-    batch jobs are asked to stop (SIGTERM) so they leave no temporary file."""
+    """Kill every running child and refuse new ones (called as texbake stops, with the signal if any)."""
     if signum is not None and not _signal:
         _signal.append(signum)
     _stopping.set()
@@ -92,11 +66,6 @@ def stop_children(signum: int | None = None) -> None:
         for proc in list(_live):
             try:
                 proc.kill()
-            except OSError:
-                pass
-        for proc in list(_graceful):
-            try:
-                proc.terminate()
             except OSError:
                 pass
 

@@ -8,17 +8,17 @@ What a batch is:
   `meshes[0].name` set from it); `{stem}` in the template is the item's name or its mesh's file stem;
 - every job is loaded and planned before any is baked: a bad config, or two jobs that would write the
   same file, stops the batch with exit 2 and nothing written;
-- jobs run one after the other, or `--jobs N` at a time in child processes (`python -m texbake bake`,
-  each with its share of the cores); each job's files appear whole or not at all. Without
+- jobs run one after the other, or `--jobs N` at a time in N worker processes (each imports texbake
+  once and takes jobs from a queue, with its share of the cores); each job's files appear whole or not
+  at all. Without
   `--keep-going` the first failure lets the running jobs finish and starts no other.
 """
 
 from __future__ import annotations
 
 import glob as globbing
-import json
 import os
-import sys
+import re
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -83,13 +83,18 @@ class BatchSummary:
         return {"jobs": [vars(j) for j in self.jobs], **counts, "seconds": self.seconds}
 
 
+_BATCH_KEY = re.compile(rb"^batch[ \t]*:", re.MULTILINE)
+
+
 def _is_batch_file(path: Path) -> bool:
-    """True for a YAML file whose top-level mapping has `batch:` (read cheaply: the first key is enough)."""
+    """True for a YAML file with a top-level `batch:` key (found by a line scan, not a parse: the job
+    loader bounds and reports everything else about the file)."""
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return False  # the job loader reports what is wrong with it
-    return isinstance(data, dict) and "batch" in data
+        with path.open("rb") as f:
+            head = f.read(1 << 20)
+    except OSError:
+        return False
+    return _BATCH_KEY.search(head) is not None
 
 
 def _globbed(pattern: str, base: Path) -> list[Path]:
@@ -99,8 +104,22 @@ def _globbed(pattern: str, base: Path) -> list[Path]:
 
 def _from_batch_file(path: Path, overrides: tuple[tuple[str, Any], ...]) -> list[BatchItem]:
     """The jobs a batch file lists."""
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))["batch"]
+    from texbake.config.loader import MAX_CONFIG_BYTES
+
     where = f"{path}: batch"
+    try:
+        if path.stat().st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{path}: too large for a batch file (at most {MAX_CONFIG_BYTES >> 20} MiB)")
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))["batch"]
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, TypeError, KeyError) as exc:
+        detail = (
+            "nested too deeply"
+            if isinstance(exc, RecursionError)
+            else str(exc).splitlines()[0]
+            if str(exc)
+            else type(exc).__name__
+        )
+        raise ConfigError(f"{path}: not a readable batch file: {detail}") from None
     if isinstance(data, list):
         data = {"configs": data}
     if not isinstance(data, dict):
@@ -245,48 +264,67 @@ def run_batch(items: list[BatchItem], *, out_dir: Path | None = None, only: Iter
     return batch
 
 
+def _init_worker(parent: int, threads: int) -> None:
+    """A batch worker process: dies with the batch, stops cleanly on SIGTERM, uses its share of the cores."""
+    import signal
+
+    import numba
+
+    from texbake.process import Stopped, die_with_parent
+
+    die_with_parent(parent)
+
+    def stop(signum: int, frame: object) -> None:
+        raise Stopped  # unwinds the job: its temporary files are removed
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+
+
+def _work(item: BatchItem, out_dir: Path | None, only: list[str] | None, allow_outside: bool) -> JobResult:
+    """One job in a worker process, its failure a result (the batch goes on or stops as asked)."""
+    from texbake.pipeline.run import run_job
+
+    t0 = time.perf_counter()
+    try:
+        summary = run_job(load(item, only), out_dir, allow_outside=allow_outside)
+        return JobResult(item.label, "ok", 0, time.perf_counter() - t0, summary=summary.to_dict())
+    except TexbakeError as exc:
+        return JobResult(item.label, "failed", exc.exit_code, time.perf_counter() - t0, error=str(exc))
+
+
 def _run_children(loaded: list[tuple[int, BatchItem, LoadedJob]], out_dir: Path | None, only: list[str] | None,
                   allow_outside: bool, jobs: int, keep_going: bool, failed: threading.Event,
                   finish: Callable[[int, JobResult], None]) -> None:  # fmt: skip
-    """Run the jobs `jobs` at a time, each in a child `python -m texbake bake` with its share of the cores."""
-    from texbake.process import run_batch_child
+    """Run the jobs in `jobs` worker processes (spawned; each imports texbake once and takes jobs from a
+    queue, with cores / jobs threads). A stop terminates the workers (SIGTERM: each removes its job's
+    temporary files); they also die with this process."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    threads = max(1, _cores() // jobs)
-    queue = list(loaded)
-    lock = threading.Lock()
-
-    def worker() -> None:
-        while True:
-            with lock:
-                if not queue:
-                    return
-                index, item, _job = queue.pop(0)
+    workers = min(jobs, len(loaded))
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
+                               initargs=(os.getpid(), max(1, _cores() // workers)))  # fmt: skip
+    try:
+        pending = {pool.submit(_work, item, out_dir, only, allow_outside): (index, item) for index, item, _ in loaded}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                index, item = pending.pop(future)
+                if future.cancelled():
+                    finish(index, JobResult(item.label, "skipped", 0))
+                    continue
+                finish(index, future.result())
             if failed.is_set() and not keep_going:
-                finish(index, JobResult(item.label, "skipped", 0))
-                continue
-            args = [sys.executable, "-m", "texbake", "bake", str(item.config), "--json", "--threads", str(threads)]
-            args += [a for key, value in item.overrides for a in ("--set", f"{key}={json.dumps(value)}")]
-            args += ["--only", ",".join(only)] if only is not None else []
-            args += ["--out", str(out_dir)] if out_dir is not None else []
-            args += ["--allow-outside"] if allow_outside else []
-            args += ["--stem", item.stem] if item.stem is not None else []
-            t0 = time.perf_counter()
-            proc = run_batch_child(args)
-            seconds = time.perf_counter() - t0
-            out = proc.stdout.decode("utf-8", "replace")
-            try:
-                doc = json.loads(out) if out.strip() else {}
-            except json.JSONDecodeError:
-                doc = {}
-            if proc.returncode == 0:
-                finish(index, JobResult(item.label, "ok", 0, seconds, summary=doc))
-            else:
-                lines = proc.stderr.decode("utf-8", "replace").strip().splitlines()
-                error = doc.get("error") or (lines[-1].removeprefix("texbake: error: ") if lines else "failed")
-                finish(index, JobResult(item.label, "failed", proc.returncode, seconds, error=error))
-
-    pool = [threading.Thread(target=worker, daemon=True) for _ in range(min(jobs, len(loaded)))]
-    for t in pool:
-        t.start()
-    for t in pool:
-        t.join()
+                for future in list(pending):
+                    if future.cancel():
+                        index, item = pending.pop(future)
+                        finish(index, JobResult(item.label, "skipped", 0))
+    except BaseException:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
