@@ -95,7 +95,10 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
     """Many jobs: a line per job as it ends, a table at the end; exit 0 only when all succeeded."""
     from texbake.pipeline.batch import run_batch
 
+    ended: list[Any] = []
+
     def report(result: Any) -> None:
+        ended.append(result)
         if not (quiet or as_json):
             detail = f"  {result.error}" if result.error else ""
             click.echo(f"{result.status:7} {result.seconds:7.2f} s  {_short(result.label)}{detail}", err=True)
@@ -109,6 +112,17 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
         if as_json:
             click.echo(json.dumps({"jobs": [], "error": str(exc), "exit_code": exc.exit_code}, indent=2))
         raise
+    except KeyboardInterrupt as exc:  # a stop signal: the jobs that ended keep their files
+        import signal
+
+        from texbake.process import stopped_by
+
+        signum = stopped_by() or getattr(exc, "signum", None) or signal.SIGINT
+        done = sum(r.status == "ok" for r in ended)
+        click.echo(f"texbake: stopped by {signal.Signals(signum).name} ({done} of {len(items)} jobs reported done);"
+                   " every job's files are whole or absent: finished jobs keep theirs, stopped ones wrote nothing",
+                   err=True)  # fmt: skip
+        sys.exit(128 + signum)
     if as_json:
         click.echo(json.dumps(summary.to_dict(), indent=2))
     elif not quiet:
