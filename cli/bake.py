@@ -66,15 +66,20 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
     try:
         job = load(item, only)
         interactive = sys.stderr.isatty() and not (quiet or as_json)
-        if not (quiet or as_json) and cache_is_cold():
-            click.echo("texbake: compiling kernels, first run only (`texbake warmup` does it ahead of time)", err=True)
         out = Path(out_dir) if out_dir else None
         if interactive:
             from rich.console import Console
 
+            # On a terminal the status line says when the first run compiles (nothing is printed
+            # otherwise: a pipeline's log gets the one-line result).
+            note = (
+                " (compiling kernels, first run only; `texbake warmup` does it ahead of time)"
+                if cache_is_cold()
+                else ""
+            )
             console = Console(stderr=True)
-            with console.status("starting") as status:
-                summary = run_job(job, out, lambda mesh, stage: status.update(f"{mesh}: {stage}"),
+            with console.status("starting" + note) as status:
+                summary = run_job(job, out, lambda mesh, stage: status.update(f"{mesh}: {stage}{note}"),
                                   allow_outside=allow_outside)  # fmt: skip
         else:
             summary = run_job(job, out, allow_outside=allow_outside)
