@@ -16,9 +16,10 @@ def warmup(quiet: bool) -> None:
     Run it once where texbake is installed (a Dockerfile's RUN line): bakes in containers of that image
     then start warm. With a read-only install, set NUMBA_CACHE_DIR to a writable folder for both.
     """
+    from texbake.pipeline.warmup import cache_is_cold
     from texbake.pipeline.warmup import warmup as run
 
-    if not quiet:
+    if not quiet and cache_is_cold():
         click.echo("texbake: compiling kernels (first run only)...", err=True)
     report = run()
     if not quiet:
