@@ -527,7 +527,7 @@ def config_hash(job: Job) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _read_config(file: Path) -> str:
+def read_config(file: Path) -> str:
     """The text of a config file: a regular file of at most MAX_CONFIG_BYTES, UTF-8."""
     import stat
 
@@ -555,7 +555,13 @@ def _read_config(file: Path) -> str:
 
 def _parse(file: Path) -> tuple[Any, _Marks]:
     """Read and safe-load a YAML file, keeping node positions."""
-    text = _read_config(file)
+    return parse_text(read_config(file), file)
+
+
+def parse_text(text: str, file: Path) -> tuple[Any, _Marks]:
+    """Safe-load config text (named `file` in messages) within the config bounds, keeping node positions."""
+    if len(text.encode("utf-8")) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{file}: too large for a config (at most {MAX_CONFIG_BYTES >> 20} MiB)")
     try:
         loader = yaml.SafeLoader(text)
         try:

@@ -188,8 +188,10 @@ def load(item: BatchItem, only: Iterable[str] | None = None) -> LoadedJob:
     """Load one job; a template item with `{stem}` in its outputs gets the mesh's stem there."""
     if item.stem is None:
         return load_job(item.config, item.overrides, only)
-    text = item.config.read_text(encoding="utf-8").replace("{stem}", item.stem)
-    data = yaml.safe_load(text)
+    from texbake.config.loader import parse_text, read_config
+
+    # The template's text with the stem filled in, read within the config bounds.
+    data, _ = parse_text(read_config(item.config).replace("{stem}", item.stem), item.config)
     return load_job_data(data, item.config, item.config.resolve().parent, item.overrides, only)
 
 
@@ -197,12 +199,14 @@ def check_clashes(jobs: list[tuple[BatchItem, LoadedJob]], out_dir: Path | None,
     """Refuse, before work, two jobs of the batch that would write one file (ConfigError naming both)."""
     from texbake.pipeline.plan import check_outputs
 
-    owner: dict[Path, str] = {}
-    for item, job in jobs:
+    owner: dict[Path, tuple[int, str]] = {}
+    for index, (item, job) in enumerate(jobs):
         for out in check_outputs(job, out_dir, allow_outside):
-            other = owner.setdefault(out.path, item.label)
-            if other != item.label:
-                raise ConfigError(f"{item.label}: writes {out.path}, as {other} does (two jobs of the batch, one file)")
+            other = owner.setdefault(out.path, (index, item.label))
+            if other[0] != index:
+                raise ConfigError(
+                    f"{item.label}: writes {out.path}, as {other[1]} does (two jobs of the batch, one file)"
+                )
 
 
 def _cores() -> int:
