@@ -201,3 +201,8 @@ def test_hostile_batch_file_is_a_one_line_error(tmp_path):
     odd.write_text("batch:\n  configs: [{a: 1}]\n")
     result = _run(odd)
     assert result.exit_code == 2 and "entries are paths or globs" in result.output
+
+
+def test_a_config_listed_twice_is_refused(folder):
+    result = _run(folder / "a.yaml", folder / "a.yaml")
+    assert result.exit_code == 2 and "two jobs of the batch, one file" in result.output
