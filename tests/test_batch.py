@@ -206,3 +206,22 @@ def test_hostile_batch_file_is_a_one_line_error(tmp_path):
 def test_a_config_listed_twice_is_refused(folder):
     result = _run(folder / "a.yaml", folder / "a.yaml")
     assert result.exit_code == 2 and "two jobs of the batch, one file" in result.output
+
+
+def test_qa_report_flags_transfer_rays_that_miss(tmp_path):
+    trimesh.creation.box().export(tmp_path / "low.obj")
+    trimesh.creation.icosphere(subdivisions=2, radius=0.1).export(tmp_path / "high.obj")  # far inside the box
+    (tmp_path / "job.yaml").write_text(
+        "version: 1\nmeshes: [{path: low.obj, source: high.obj}]\nuv: {mode: unwrap}\n"
+        "bake:\n  resolution: 32\n  maps: [{type: normal, output: n.png}, {type: uv_mask, output: m.png}]\n"
+        "  mesh_output: null\n"
+    )
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "--json"])
+    assert result.exit_code == 0, result.output
+    qa = json.loads(result.stdout)["meshes"][0]["qa"]
+    assert qa[0]["type"] == "normal" and qa[0]["ray_miss"] > 0.9
+    assert qa[1] == {"map": 1, "type": "uv_mask"}
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml")])
+    assert "of the transfer rays met no high mesh" in result.output
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "--set", "bake.qa.ray_miss=1"])
+    assert "of the transfer rays met no high mesh" not in result.output

@@ -38,6 +38,8 @@ class MeshSummary:
     layout: dict[str, float] = field(default_factory=dict)
     """Layout quality (texbake.uv.metrics): stretch, distortion, density spread, folds."""
     outputs: list[OutputInfo] = field(default_factory=list)
+    qa: list[dict[str, Any]] = field(default_factory=list)
+    """Per map: `inside_geometry` and (transfer maps) `ray_miss` shares of the covered texels."""
     seconds: dict[str, float] = field(default_factory=dict)
 
 

@@ -155,8 +155,9 @@ class MapKind:
     Attributes
     ----------
     bake : callable
-        baker(surface, ctx, spec) -> {"output": (N, C), extra key: (N, C), "valid": (N,) bool}; `spec`
-        is the map's own config model (AOMap for `ao`, ...).
+        baker(surface, ctx, spec) -> {"output": (N, C), extra key: (N, C), "valid": (N,) bool, "miss": (N,)
+        bool}; `spec` is the map's own config model (AOMap for `ao`, ...). `valid` marks texels whose
+        values count (not inside geometry); `miss`, for transfer maps, texels whose ray met no high mesh.
     is_color : bool
         Color-managed (converted to the output color space) rather than data.
     needs_rays : bool
@@ -277,9 +278,10 @@ def _high(ctx: BakeContext, spec: Transfer):
 
 
 def _with_miss(out: Outputs, spec: Transfer, m) -> Outputs:
-    """Add the `ray_miss` mask when the spec asks for it."""
+    """Add the `ray_miss` mask when the spec asks for it, and `miss` (N,) bool for the QA report."""
     if spec.ray_miss:
         out["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
+    out["miss"] = ~m.hit
     return out
 
 

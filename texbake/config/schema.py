@@ -838,8 +838,18 @@ class PackSpec(StrictModel):
         return [getattr(self, k) for k in keys if getattr(self, k) is not None]
 
 
+class QALimits(StrictModel):
+    """Shares above which the QA report's figures become warnings."""
+
+    ray_miss: float = Field(default=0.05, ge=0, le=1)
+    """Transfer maps: share of texels whose ray met no high mesh (the closest point is used instead)."""
+
+
 class BakeSpec(StrictModel):
     """What is baked, at what size, and where it is written."""
+
+    qa: QALimits = QALimits()
+    """Limits of the QA report (each mesh's `qa` in `--json`)."""
 
     resolution: Resolution = (1024, 1024)
     """Map size in texels: `N` for N x N, or `[width, height]`."""

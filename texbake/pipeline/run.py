@@ -298,10 +298,8 @@ def _bake_mesh(
             baked = kind.bake(surface, ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
         valid = baked.pop("valid", None)
-        if valid is not None and not valid.all():
-            warnings.append(
-                f"{mesh.name}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours"
-            )
+        miss = baked.pop("miss", None)
+        result.qa.append(_qa(mesh.name, index, map_spec, valid, miss, spec.bake.qa, warnings))
         valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
         for key, values in baked.items():
             final = planned[(mesh_spec.label, index, key)]
@@ -336,6 +334,26 @@ def _bake_mesh(
         with timer.stage("mesh"):
             write_meshes(mesh_files, mesh, layout, material, outputs, result, spec.bake.second_uv_set)
     return result
+
+
+def _qa(mesh: str, index: int, map_spec: Any, valid: np.ndarray | None, miss: np.ndarray | None, limits: Any,
+        warnings: list[str]) -> dict[str, Any]:  # fmt: skip
+    """The QA entry of one map: shares of texels inside geometry and of transfer rays that met nothing;
+    above `bake.qa`'s limits they are warnings too."""
+    entry: dict[str, Any] = {"map": index, "type": map_spec.type}
+    if valid is not None:
+        entry["inside_geometry"] = float((~valid).mean()) if len(valid) else 0.0
+        if not valid.all():
+            warnings.append(f"{mesh}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from"
+                            " neighbours")  # fmt: skip
+    if miss is not None:
+        share = float(miss.mean()) if len(miss) else 0.0
+        entry["ray_miss"] = share
+        if share > limits.ray_miss:
+            warnings.append(f"{mesh}: bake.maps[{index}] ({map_spec.type}): {share:.1%} of the transfer rays met no"
+                            f" high mesh (closest points used instead; bake.qa.ray_miss is {limits.ray_miss:.0%});"
+                            " check front/back or the cage")  # fmt: skip
+    return entry
 
 
 def _nothing_covered(mesh: Any, job: LoadedJob, method: str, outside: int, size: tuple[int, int]) -> str:
