@@ -214,3 +214,16 @@ def test_preset_configs_validate(tmp_path, name):
     shutil.copy(ROOT / "configs" / name, tmp_path / name)
     trimesh.creation.box().export(tmp_path / "model.obj")
     assert load_job(tmp_path / name).spec.bake.maps
+
+
+def test_config_hash_counts_only_the_keys_the_config_sets(write_config, box_obj):
+    # A schema that gains keys with defaults keeps the hash (and so the maps' metadata bytes).
+    from texbake.config.loader import config_hash
+
+    job = load_job(write_config(VALID, "a.yaml"))
+    same = job.spec.model_copy(deep=True)
+    assert config_hash(same) == job.config_hash
+    explicit = load_job(
+        write_config(VALID.replace("version: 1", "version: 1\ncolor: {working_space: lin_rec709}"), "b.yaml")
+    )
+    assert explicit.config_hash != job.config_hash  # a key the config writes out counts, even at its default

@@ -522,8 +522,12 @@ def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 
 def config_hash(job: Job) -> str:
-    """SHA-256 of the job's canonical JSON (key order and comments do not matter)."""
-    text = json.dumps(job.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    """SHA-256 of the job's canonical JSON (key order and comments do not matter).
+
+    Only the keys the config sets count: a texbake whose schema gains keys (with defaults) gives the
+    same hash, so the maps' metadata, and their bytes, stay the same.
+    """
+    text = json.dumps(job.model_dump(mode="json", exclude_unset=True), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
