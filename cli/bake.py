@@ -34,9 +34,12 @@ from texbake.cli.options import (
 @click.option("--jobs", type=click.IntRange(min=1), default=1,
               help="Configs baked at a time, each in its own process with its share of the cores.")  # fmt: skip
 @click.option("--keep-going", is_flag=True, help="A failed job does not stop the others.")
+@click.option("--progress", "progress_mode", type=click.Choice(["auto", "json", "none"]), default="auto",
+              help="auto: a status line on a terminal; json: one JSON line per stage on stderr (pipeline UIs).")  # fmt: skip
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
-         allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool) -> None:  # fmt: skip
+         allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
+         progress_mode: str) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
 
     Exit codes: 0 when every job succeeded, 1 when one failed, 2 for a bad config or usage (before any
@@ -50,13 +53,13 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     only_list = [t.strip() for t in only.split(",") if t.strip()] if only is not None else None
     items = expand(configs, pairs)
     if len(items) == 1 and items[0].label == configs[0]:
-        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside)
+        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode)
     else:
         _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going)
 
 
 def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
-         allow_outside: bool) -> None:  # fmt: skip
+         allow_outside: bool, progress_mode: str = "auto") -> None:  # fmt: skip
     """One job, with the progress line on a terminal; `--json` prints a document also on failure."""
     from texbake.errors import TexbakeError
     from texbake.pipeline.batch import load
@@ -65,9 +68,11 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
 
     try:
         job = load(item, only)
-        interactive = sys.stderr.isatty() and not (quiet or as_json)
+        interactive = progress_mode == "auto" and sys.stderr.isatty() and not (quiet or as_json)
         out = Path(out_dir) if out_dir else None
-        if interactive:
+        if progress_mode == "json":
+            summary = run_job(job, out, _json_progress(item.label), allow_outside=allow_outside)
+        elif interactive:
             from rich.console import Console
 
             # On a terminal the status line says when the first run compiles (nothing is printed
@@ -93,6 +98,19 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
         for warning in summary.warnings:
             click.echo(f"texbake: warning: {warning}", err=True)
         _print_summary(summary.to_dict())
+
+
+def _json_progress(config: str) -> Any:
+    """progress(mesh, stage) printing one JSON line per stage on stderr: config, mesh, stage, seconds."""
+    import time
+
+    start = time.perf_counter()
+
+    def report(mesh: str, stage: str) -> None:
+        line = {"config": config, "mesh": mesh, "stage": stage, "seconds": round(time.perf_counter() - start, 3)}
+        click.echo(json.dumps(line), err=True)
+
+    return report
 
 
 def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,

@@ -225,3 +225,17 @@ def test_qa_report_flags_transfer_rays_that_miss(tmp_path):
     assert "of the transfer rays met no high mesh" in result.output
     result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "--set", "bake.qa.ray_miss=1"])
     assert "of the transfer rays met no high mesh" not in result.output
+
+
+def test_progress_json_lines(folder):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(folder / "a.yaml"), "--progress", "json", "-q"],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = [json.loads(line) for line in proc.stderr.splitlines()]
+    stages = [line["stage"] for line in lines]
+    assert stages[0] == "load" and {"uv", "rasterize", "albedo", "uv_mask", "write"} <= set(stages)
+    assert all(line["config"].endswith("a.yaml") for line in lines)
+    assert [line["seconds"] for line in lines] == sorted(line["seconds"] for line in lines)
