@@ -721,22 +721,15 @@ def load_job_data(data: dict, path: str | Path = "<dict>", base_dir: str | Path 
     `path` names it in messages and in `{config}`; relative inputs resolve against `base_dir` (default:
     the current folder). The config's bounds (depth, size, finite numbers) are checked on its YAML dump.
     """
-    import copy
-
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: a config must be a mapping of keys (version, meshes, bake, ...)")
     file = Path(base_dir or Path.cwd()) / Path(path).name
     try:
-        text = yaml.safe_dump(copy.deepcopy(data), sort_keys=False)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not representable as YAML: {exc}") from None
-    loader = yaml.SafeLoader(text)
-    try:
-        root = loader.get_single_node()
-        _check_tree(root, file)
-        parsed = loader.construct_document(root) if root is not None else None
-    finally:
-        loader.dispose()
+        text = yaml.safe_dump(data, sort_keys=False)
+    except (yaml.YAMLError, RecursionError) as exc:
+        raise ConfigError(f"{path}: not representable as YAML: {str(exc).splitlines()[0]}") from None
+    # Read back as a file is (a fresh copy, within the bounds); positions in the dump mean nothing to the caller.
+    parsed, _ = parse_text(text, file)
     return _load(parsed or {}, file, _Marks(None), overrides, only)
 
 

@@ -591,19 +591,15 @@ def _share_images(glb: bytes) -> bytes:
     texture_of = [
         first_texture.setdefault((image_of[t["source"]], t.get("sampler")), i) for i, t in enumerate(doc["textures"])
     ]
-    for material in doc.get("materials", []):
-        for slot in [*material.get("pbrMetallicRoughness", {}).values(), *material.values()]:
-            if isinstance(slot, dict) and "index" in slot:
-                slot["index"] = texture_of[slot["index"]]
+    for slot in _texture_slots(doc):
+        slot["index"] = texture_of[slot["index"]]
     # Keep what is still used, renumbered in order.
     kept_textures = sorted(set(texture_of))
     kept_images = sorted({image_of[doc["textures"][t]["source"]] for t in kept_textures})
     new_texture = {old: new for new, old in enumerate(kept_textures)}
     new_image = {old: new for new, old in enumerate(kept_images)}
-    for material in doc.get("materials", []):
-        for slot in [*material.get("pbrMetallicRoughness", {}).values(), *material.values()]:
-            if isinstance(slot, dict) and "index" in slot:
-                slot["index"] = new_texture[slot["index"]]
+    for slot in _texture_slots(doc):
+        slot["index"] = new_texture[slot["index"]]
     doc["textures"] = [{**doc["textures"][t], "source": new_image[image_of[doc["textures"][t]["source"]]]}
                        for t in kept_textures]  # fmt: skip
     images = [doc["images"][i] for i in kept_images]
@@ -747,27 +743,22 @@ def _rename_glb_attribute(glb: bytes, old: str, new: str, texture_set: int | Non
 
     `texture_set` points every material texture at that TEXCOORD set.
     """
-    import json
-    import struct
-
-    magic, version, _ = struct.unpack_from("<4sII", glb, 0)
-    json_len, json_type = struct.unpack_from("<I4s", glb, 12)
-    doc = json.loads(glb[20 : 20 + json_len])
+    doc, binary = _split_glb(glb)
     for m in doc.get("meshes", []):
         for prim in m.get("primitives", []):
             attrs = prim.get("attributes", {})
             if old in attrs:
                 attrs[new] = attrs.pop(old)
     if texture_set is not None:
-        for mat in doc.get("materials", []):
-            for slot in [*mat.get("pbrMetallicRoughness", {}).values(), *mat.values()]:
-                if isinstance(slot, dict) and "index" in slot:
-                    slot["texCoord"] = texture_set
-    text = json.dumps(doc, separators=(",", ":")).encode()
-    text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned; JSON pads with spaces
-    rest = glb[20 + json_len :]
-    header = struct.pack("<4sII", magic, version, 12 + 8 + len(text) + len(rest))
-    return header + struct.pack("<I4s", len(text), json_type) + text + rest
+        for slot in _texture_slots(doc):
+            slot["texCoord"] = texture_set
+    return _join_glb(doc, binary)
+
+
+def _texture_slots(doc: dict) -> list[dict]:
+    """Every material's texture references (`{"index": ..., "texCoord": ...}`), PBR block included."""
+    return [slot for mat in doc.get("materials", []) for slot in [*mat.get("pbrMetallicRoughness", {}).values(), *mat.values()]
+            if isinstance(slot, dict) and "index" in slot]  # fmt: skip
 
 
 def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:

@@ -15,9 +15,6 @@ from texbake.outputs.textures import TextureImage, TextureSettings, settings_pro
 # Float copies of level 0 a conversion holds at its peak (pixels, decoded, level chain, writer's buffer).
 _COPIES = 6
 
-# What a map written by texbake is, by its `texbake:map` attribute: its MIP rule.
-_RULES = {"normal": "normal", "world_normal": "normal", "id": "nearest", "albedo": "color", "lightmap": "color"}
-
 
 @dataclass(frozen=True)
 class ConvertRequest:
@@ -52,8 +49,10 @@ def _rule(request: ConvertRequest, channels: int, metadata: dict[str, Any]) -> s
     """The MIP rule of the source: asked for, else texbake's map type, else by channel count."""
     if request.kind:
         return request.kind
-    mapped = _RULES.get(str(metadata.get("texbake:map", "")))
-    return mapped or ("color" if channels >= 3 else "data")
+    from texbake.bake.maps import MAP_KINDS
+
+    kind = MAP_KINDS.get(str(metadata.get("texbake:map", "")))
+    return kind.rule() if kind else ("color" if channels >= 3 else "data")
 
 
 def load(request: ConvertRequest) -> TextureImage:
