@@ -34,6 +34,7 @@ from texbake.io.dds import dds_bytes
 from texbake.io.ktx2 import BASIS_CODECS, basis_ktx2_bytes, block_ktx2_bytes
 from texbake.outputs.mips import MIP_RULES, WRAPS, mip_chain, resample, toksvig_roughness
 from texbake.registry import registrar
+from texbake.threads import workers
 
 CODECS = (*BASIS_CODECS, *BLOCK_CODECS)
 """Every GPU codec by name."""
@@ -266,7 +267,7 @@ def _dds(path: Path, image: TextureImage, settings: TextureSettings) -> dict[str
     """DDS of BCn blocks."""
     codec = pick_codec("dds", image, settings)
     chain, srgb = _gpu_levels(image, settings, codec)
-    blocks = compress_levels(chain, codec, settings.quality)
+    blocks = compress_levels(chain, codec, settings.quality, workers())
     h, w = chain[0].shape[:2]
     _write_bytes(path, dds_bytes(blocks, w, h, codec, srgb))
     return {"codec": codec, "levels": str(len(chain)), "transfer": "sRGB" if srgb else "linear"}
@@ -280,9 +281,9 @@ def _ktx2(path: Path, image: TextureImage, settings: TextureSettings) -> dict[st
     h, w = chain[0].shape[:2]
     if codec in BASIS_CODECS:
         rgba = [_rgba8(level) for level in chain]
-        data = basis_ktx2_bytes(rgba, codec, srgb, settings.quality, settings.zstd)
+        data = basis_ktx2_bytes(rgba, codec, srgb, settings.quality, settings.zstd, workers())
     else:
-        data = block_ktx2_bytes(compress_levels(chain, codec, settings.quality), w, h, codec, srgb)
+        data = block_ktx2_bytes(compress_levels(chain, codec, settings.quality, workers()), w, h, codec, srgb)
     _write_bytes(path, data)
     return {"codec": codec, "levels": str(len(chain)), "transfer": "sRGB" if srgb else "linear"}
 
