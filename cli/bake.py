@@ -11,6 +11,8 @@ import click
 
 from texbake.cli.options import (
     allow_outside_option,
+    cache_options,
+    cache_root,
     handle_errors,
     json_option,
     out_option,
@@ -36,15 +38,29 @@ from texbake.cli.options import (
 @click.option("--keep-going", is_flag=True, help="A failed job does not stop the others.")
 @click.option("--progress", "progress_mode", type=click.Choice(["auto", "json", "none"]), default="auto",
               help="auto: a status line on a terminal; json: one JSON line per stage on stderr (pipeline UIs).")  # fmt: skip
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
+                   " \"texbake[dask]\"; workers must see the same files at the same paths).")  # fmt: skip
+@cache_options
+@click.option("--dry-run", is_flag=True, help="Bake nothing: say what would be baked and why (as `texbake plan`).")
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
          allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
-         progress_mode: str) -> None:  # fmt: skip
+         progress_mode: str, scheduler: str | None, cache_dir: str | None, no_cache: bool,
+         dry_run: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
+
+    Outputs whose inputs and settings have not changed come from the cache (--cache, TEXBAKE_CACHE):
+    a re-run with nothing changed writes nothing.
 
     Exit codes: 0 when every job succeeded, 1 when one failed, 2 for a bad config or usage (before any
     work; two jobs writing one file count as that too).
     """
+    if dry_run:
+        from texbake.cli.plan import show_plan
+
+        show_plan(configs, out_dir, overrides, only, cache_dir, as_json, allow_outside)
+        return
     from texbake.config.loader import parse_override
     from texbake.pipeline.batch import expand
 
@@ -52,16 +68,18 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     pairs = tuple(parse_override(o) for o in overrides)
     only_list = [t.strip() for t in only.split(",") if t.strip()] if only is not None else None
     items = expand(configs, pairs)
-    if len(items) == 1 and items[0].label == configs[0]:
-        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode)
+    cache = cache_root(cache_dir, no_cache)
+    if len(items) == 1 and items[0].label == configs[0] and scheduler is None:
+        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode, cache)
     else:
-        _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going)
+        _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going, cache, threads, scheduler)
 
 
 def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
-         allow_outside: bool, progress_mode: str = "auto") -> None:  # fmt: skip
+         allow_outside: bool, progress_mode: str, cache_dir: Path | None) -> None:  # fmt: skip
     """One job, with the progress line on a terminal; `--json` prints a document also on failure."""
     from texbake.errors import TexbakeError
+    from texbake.io.cache import Cache
     from texbake.pipeline.batch import load
     from texbake.pipeline.run import run_job
     from texbake.pipeline.warmup import cache_is_cold
@@ -70,24 +88,24 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
         job = load(item, only)
         interactive = progress_mode == "auto" and sys.stderr.isatty() and not (quiet or as_json)
         out = Path(out_dir) if out_dir else None
+        cache = Cache(cache_dir) if cache_dir is not None else None
         if progress_mode == "json":
-            summary = run_job(job, out, _json_progress(item.label), allow_outside=allow_outside)
+            with _JsonProgress(item.label) as reporter:
+                summary = run_job(job, out, reporter.stage, allow_outside=allow_outside, cache=cache)
         elif interactive:
-            from rich.console import Console
+            from texbake.cli.progress import StageBar
 
-            # On a terminal the status line says when the first run compiles (nothing is printed
-            # otherwise: a pipeline's log gets the one-line result).
+            # On a terminal the bar says when the first run compiles (nothing is printed otherwise: a
+            # pipeline's log gets the one-line result).
             note = (
                 " (compiling kernels, first run only; `texbake warmup` does it ahead of time)"
                 if cache_is_cold()
                 else ""
             )
-            console = Console(stderr=True)
-            with console.status("starting" + note) as status:
-                summary = run_job(job, out, lambda mesh, stage: status.update(f"{mesh}: {stage}{note}"),
-                                  allow_outside=allow_outside)  # fmt: skip
+            with StageBar(note) as bar:
+                summary = run_job(job, out, bar.stage, allow_outside=allow_outside, cache=cache)
         else:
-            summary = run_job(job, out, allow_outside=allow_outside)
+            summary = run_job(job, out, allow_outside=allow_outside, cache=cache)
     except TexbakeError as exc:
         if as_json:
             click.echo(json.dumps({"config": item.label, "error": str(exc), "exit_code": exc.exit_code}, indent=2))
@@ -100,21 +118,51 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
         _print_summary(summary.to_dict())
 
 
-def _json_progress(config: str) -> Any:
-    """progress(mesh, stage) printing one JSON line per stage on stderr: config, mesh, stage, seconds."""
-    import time
+class _JsonProgress:
+    """Progress as JSON lines on stderr: one per stage (config, mesh, stage, seconds since start) and,
+    at most twice a second, one with the stage's `done` and `total` chunks."""
 
-    start = time.perf_counter()
+    def __init__(self, config: str) -> None:
+        import time
 
-    def report(mesh: str, stage: str) -> None:
-        line = {"config": config, "mesh": mesh, "stage": stage, "seconds": round(time.perf_counter() - start, 3)}
+        self.config, self.start, self.last = config, time.perf_counter(), 0.0
+        self.mesh = self.name = ""
+        self._previous: Any = None
+
+    def __enter__(self) -> _JsonProgress:
+        from texbake.progress import set_sink
+
+        self._previous = set_sink(self.chunks)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        from texbake.progress import set_sink
+
+        set_sink(self._previous)
+
+    def _line(self, **extra: Any) -> None:
+        import time
+
+        line = {"config": self.config, "mesh": self.mesh, "stage": self.name,
+                "seconds": round(time.perf_counter() - self.start, 3), **extra}  # fmt: skip
         click.echo(json.dumps(line), err=True)
 
-    return report
+    def stage(self, mesh: str, stage: str) -> None:
+        self.mesh, self.name = mesh, stage
+        self._line()
+
+    def chunks(self, done: int, total: int) -> None:
+        import time
+
+        now = time.perf_counter()
+        if done == total or now - self.last >= 0.5:
+            self.last = now
+            self._line(done=done, total=total)
 
 
 def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
-           allow_outside: bool, jobs: int, keep_going: bool) -> None:  # fmt: skip
+           allow_outside: bool, jobs: int, keep_going: bool, cache: Path | None, threads: int | None,
+           scheduler: str | None = None) -> None:  # fmt: skip
     """Many jobs: a line per job as it ends, a table at the end; exit 0 only when all succeeded."""
     from texbake.pipeline.batch import run_batch
 
@@ -130,7 +178,8 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
 
     try:
         summary = run_batch(items, out_dir=Path(out_dir) if out_dir else None, only=only,
-                            allow_outside=allow_outside, jobs=jobs, keep_going=keep_going, report=report)  # fmt: skip
+                            allow_outside=allow_outside, jobs=jobs, keep_going=keep_going, report=report,
+                            cache=cache, threads=threads, scheduler=scheduler)  # fmt: skip
     except TexbakeError as exc:  # refused before any work: a bad config, two jobs on one file
         if as_json:
             click.echo(json.dumps({"jobs": [], "error": str(exc), "exit_code": exc.exit_code}, indent=2))
@@ -173,6 +222,9 @@ def _print_summary(s: dict[str, Any]) -> None:
         for r in rows:
             click.echo("  " + "  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip())
         click.echo("  seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in m["seconds"].items()))
+    if s.get("cache"):
+        c = s["cache"]
+        click.echo(f"cache: {c['baked']} baked, {c['restored']} put back, {c['current']} up to date ({c['path']})")
     click.echo(f"done in {s['seconds']:.2f} s")
 
 

@@ -28,6 +28,30 @@ out_option = click.option(
 allow_outside_option = click.option(
     "--allow-outside", is_flag=True, help="Let outputs lie outside the output folder (../ or absolute paths)."
 )
+
+
+def cache_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """--cache DIR and --no-cache (the cache folder: --cache, else TEXBAKE_CACHE, else the user cache folder)."""
+    command = click.option("--no-cache", is_flag=True, help="Bake everything; read and write no cache.")(command)
+    return click.option(
+        "--cache", "cache_dir", type=click.Path(file_okay=False, path_type=str), default=None, metavar="DIR",
+        help="Cache folder for incremental re-bakes (default: $TEXBAKE_CACHE, else the user cache folder).",
+    )(command)  # fmt: skip
+
+
+def cache_root(cache_dir: str | None, no_cache: bool = False) -> Any:
+    """The cache folder a command uses (a Path), or None with --no-cache."""
+    from pathlib import Path
+
+    if no_cache:
+        return None
+    if cache_dir is not None:
+        return Path(cache_dir)
+    from texbake.io.cache import default_root
+
+    return default_root()
+
+
 threads_option = click.option(
     "--threads", "-j", type=click.IntRange(min=1), default=None, help="Worker threads (default: all cores)."
 )

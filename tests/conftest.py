@@ -11,6 +11,12 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED_MESHES = ROOT.parent / "shared" / "meshes"
 
 
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory, monkeypatch):
+    """Every test bakes with a cache of its own (a second bake within a test hits it)."""
+    monkeypatch.setenv("TEXBAKE_CACHE", str(tmp_path_factory.mktemp("cache")))
+
+
 @pytest.fixture
 def write_config(tmp_path: Path):
     """write_config(yaml_text, name='job.yaml') -> Path, dedented, in a temp folder."""

@@ -239,3 +239,42 @@ def test_progress_json_lines(folder):
     assert stages[0] == "load" and {"uv", "rasterize", "albedo", "uv_mask", "write"} <= set(stages)
     assert all(line["config"].endswith("a.yaml") for line in lines)
     assert [line["seconds"] for line in lines] == sorted(line["seconds"] for line in lines)
+
+
+def test_a_dask_local_cluster_bakes_the_same_bytes(folder, tmp_path):
+    pytest.importorskip("distributed")
+    # AO too: ray-traced maps on workers with their own thread pools.
+    for name in "abc":
+        text = _JOB.format(name=name).replace(
+            "  mesh_output: null", '    - {type: ao, samples: 8, output: "out/{mesh}_ao.png"}\n  mesh_output: null'
+        )
+        (folder / f"{name}.yaml").write_text(text)
+    local = _run(folder, "--out", tmp_path / "local", "--no-cache", "--json")
+    assert local.exit_code == 0, local.output
+    dask = _run(folder, "--out", tmp_path / "dask", "--no-cache", "--json", "--scheduler", "local", "--jobs", "2")
+    assert dask.exit_code == 0, dask.output
+    doc = json.loads(dask.stdout)
+    assert doc["ok"] == 3 and [Path(j["label"]).name for j in doc["jobs"]] == ["a.yaml", "b.yaml", "c.yaml"]
+    files = sorted(p.name for p in (tmp_path / "local" / "out").iterdir())
+    assert len(files) == 9 and files == sorted(p.name for p in (tmp_path / "dask" / "out").iterdir())
+    for name in files:
+        assert (tmp_path / "local" / "out" / name).read_bytes() == (tmp_path / "dask" / "out" / name).read_bytes()
+
+
+def test_a_dask_job_failure_is_reported_and_stops_the_rest(folder):
+    pytest.importorskip("distributed")
+    (folder / "box.obj").write_text("not a mesh\n")
+    result = _run(folder, "--scheduler", "local", "--jobs", "2", "--json", "--no-cache")
+    assert result.exit_code == 1
+    doc = json.loads(result.stdout)
+    assert doc["failed"] >= 1 and all(j["status"] in ("failed", "skipped") for j in doc["jobs"])
+    assert "box.obj" in next(j["error"] for j in doc["jobs"] if j["status"] == "failed")
+
+
+def test_an_unreachable_scheduler_is_a_usage_error(folder):
+    pytest.importorskip("distributed")
+    import dask
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        result = _run(folder / "a.yaml", "--scheduler", "tcp://127.0.0.1:1", "--no-cache")
+    assert result.exit_code == 2 and "cannot reach the scheduler" in result.output

@@ -57,6 +57,8 @@ class JobSummary:
     impostors: list[dict[str, Any]] = field(default_factory=list)
     """Per impostor: its key, files, frame grid and bounds."""
     warnings: list[str] = field(default_factory=list)
+    cache: dict[str, Any] = field(default_factory=dict)
+    """With a cache: its folder, and how many units were `baked`, `restored` (put back) or `current`."""
     seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:

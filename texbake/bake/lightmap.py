@@ -28,6 +28,7 @@ import numpy as np
 from texbake.bake.surface import Surface
 from texbake.io.color import as_rgb
 from texbake.io.meshes import Mesh, to_object
+from texbake.progress import chunks
 from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record, orthonormal_frame
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.sampling import cosine_directions
@@ -235,63 +236,65 @@ def trace_irradiance(
     backface_share = np.zeros(n_tex)
     per_batch = max(1, PATHS_PER_BATCH // samples)
     far = np.float32(3e37)
-    for start in range(0, n_tex, per_batch):
-        stop = min(start + per_batch, n_tex)
-        keys = path_keys(seed, linear_index[start:stop], samples)
-        x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
-        n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
-        ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
-        total = np.zeros((len(keys), 3))
-        beta = np.ones((len(keys), 3))
-        backface = np.zeros(len(keys), bool)
-        alive = np.arange(len(keys))
-        for depth in range(bounces + 1):
-            if len(alive) == 0:
-                break
-            dim = depth * dims_per_bounce
-            k, xa, na = keys[alive], x[alive], n[alive]
-            origin = xa + scene.epsilon * ng[alive]
-            # Next-event estimation: every explicit light, one sample each.
-            for j, light in enumerate(direct):
-                u = uniform(k, dim + 4 + 2 * j, 2)
-                ls = light.sample(xa, na, u)
-                lit = ls.irradiance.max(axis=1) > 0
-                if not lit.any():
-                    continue
-                idx = np.flatnonzero(lit)
-                tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
-                blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
-                total[alive[idx]] += beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
-            # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
-            wi = _cosine(na, uniform(k, dim, 2))
-            hits = scene.intersect(origin, wi)
-            miss = ~hits.hit
-            for sky in skies:
-                if not sky.sampled_directly and miss.any():
-                    total[alive[miss]] += beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
-            hit_idx = np.flatnonzero(hits.hit)
-            if depth == 0:
-                front = (hits.geometric_normal[hit_idx] * wi[hit_idx]).sum(axis=1) < 0
-                backface[alive[hit_idx]] = ~front
-            if len(hit_idx) == 0:
-                break
-            face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
-            hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
-            args = (hits.mesh[hit_idx], face, bary, hp, hn)
-            if shading.emissive:
-                total[alive[hit_idx]] += beta[alive[hit_idx]] * np.pi * shading.emission(*args)
-            if depth == bounces:
-                break
-            # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
-            nxt = alive[hit_idx]
-            beta[nxt] *= shading.albedo(*args)
-            keep = np.ones(len(nxt), bool)
-            if depth + 1 >= russian_roulette:
-                q = np.clip(beta[nxt].max(axis=1), 0.0, 1.0)
-                keep = uniform(keys[nxt], dim + 2, 1)[:, 0] < q
-                beta[nxt[keep]] /= q[keep, None]
-            x[nxt], n[nxt], ng[nxt] = hp, hn, hng
-            alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]
-        irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
-        backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
+    with chunks(-(-n_tex // per_batch)) as count:
+        for start in range(0, n_tex, per_batch):
+            stop = min(start + per_batch, n_tex)
+            keys = path_keys(seed, linear_index[start:stop], samples)
+            x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
+            n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
+            ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
+            total = np.zeros((len(keys), 3))
+            beta = np.ones((len(keys), 3))
+            backface = np.zeros(len(keys), bool)
+            alive = np.arange(len(keys))
+            for depth in range(bounces + 1):
+                if len(alive) == 0:
+                    break
+                dim = depth * dims_per_bounce
+                k, xa, na = keys[alive], x[alive], n[alive]
+                origin = xa + scene.epsilon * ng[alive]
+                # Next-event estimation: every explicit light, one sample each.
+                for j, light in enumerate(direct):
+                    u = uniform(k, dim + 4 + 2 * j, 2)
+                    ls = light.sample(xa, na, u)
+                    lit = ls.irradiance.max(axis=1) > 0
+                    if not lit.any():
+                        continue
+                    idx = np.flatnonzero(lit)
+                    tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
+                    blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
+                    total[alive[idx]] += beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
+                # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
+                wi = _cosine(na, uniform(k, dim, 2))
+                hits = scene.intersect(origin, wi)
+                miss = ~hits.hit
+                for sky in skies:
+                    if not sky.sampled_directly and miss.any():
+                        total[alive[miss]] += beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
+                hit_idx = np.flatnonzero(hits.hit)
+                if depth == 0:
+                    front = (hits.geometric_normal[hit_idx] * wi[hit_idx]).sum(axis=1) < 0
+                    backface[alive[hit_idx]] = ~front
+                if len(hit_idx) == 0:
+                    break
+                face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
+                hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
+                args = (hits.mesh[hit_idx], face, bary, hp, hn)
+                if shading.emissive:
+                    total[alive[hit_idx]] += beta[alive[hit_idx]] * np.pi * shading.emission(*args)
+                if depth == bounces:
+                    break
+                # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
+                nxt = alive[hit_idx]
+                beta[nxt] *= shading.albedo(*args)
+                keep = np.ones(len(nxt), bool)
+                if depth + 1 >= russian_roulette:
+                    q = np.clip(beta[nxt].max(axis=1), 0.0, 1.0)
+                    keep = uniform(keys[nxt], dim + 2, 1)[:, 0] < q
+                    beta[nxt[keep]] /= q[keep, None]
+                x[nxt], n[nxt], ng[nxt] = hp, hn, hng
+                alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]
+            irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
+            backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
+            count.tick()
     return irradiance, backface_share

@@ -24,6 +24,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from texbake.config.base import StrictModel
+from texbake.config.compose import assemble, named_stream, where
 from texbake.config.schema import Job, MapSpec
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
@@ -117,10 +118,8 @@ class _Marks:
 
 
 def _where(file: Path, node: yaml.Node | None) -> str:
-    if node is None:
-        return f"{file}"
-    mark = node.start_mark
-    return f"{file}:{mark.line + 1}:{mark.column + 1}"
+    """`file:line:column` of a node, in the file it was written in (a base config's, for a merged key)."""
+    return f"{file}" if node is None else where(node, file)
 
 
 def format_path(path: Iterable[str | int]) -> str:
@@ -563,26 +562,36 @@ def _parse(file: Path) -> tuple[Any, _Marks]:
 
 
 def parse_text(text: str, file: Path) -> tuple[Any, _Marks]:
-    """Safe-load config text (named `file` in messages) within the config bounds, keeping node positions."""
-    if len(text.encode("utf-8")) > MAX_CONFIG_BYTES:
-        raise ConfigError(f"{file}: too large for a config (at most {MAX_CONFIG_BYTES >> 20} MiB)")
+    """Safe-load config text (named `file` in messages) within the config bounds, keeping node positions;
+    with the files its `extends:` / `include:` name merged in and its `vars:` substituted
+    (texbake.config.compose)."""
     try:
-        loader = yaml.SafeLoader(text)
-        try:
-            root = loader.get_single_node()
-            _check_tree(root, file)
-            data = loader.construct_document(root) if root is not None else None
-        finally:
-            loader.dispose()
+        root = assemble(_compose(text, file), file, _compose, read_config)
+        _check_tree(root, file)  # the merged tree, within the same bounds
+        data = yaml.SafeLoader("").construct_document(root) if root is not None else None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        where = f"{file}:{mark.line + 1}:{mark.column + 1}" if mark else str(file)
-        raise ConfigError(f"{where}: YAML syntax error: {exc.problem or exc}") from None
+        name = mark.name if mark and mark.name and not mark.name.startswith("<") else file
+        place = f"{name}:{mark.line + 1}:{mark.column + 1}" if mark else str(file)
+        raise ConfigError(f"{place}: YAML syntax error: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{file}: YAML error: {exc}") from None
     except RecursionError:
         raise ConfigError(f"{file}: nested more than {MAX_DEPTH} levels deep") from None
     return data, _Marks(root)
+
+
+def _compose(text: str, file: Path) -> yaml.Node | None:
+    """The node tree of one file's text, checked against the config bounds (size, depth, duplicate keys)."""
+    if len(text.encode("utf-8")) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{file}: too large for a config (at most {MAX_CONFIG_BYTES >> 20} MiB)")
+    loader = yaml.SafeLoader(named_stream(text, file))
+    try:
+        root = loader.get_single_node()
+    finally:
+        loader.dispose()
+    _check_tree(root, file)
+    return root
 
 
 def _validate(model: type[BaseModel], data: Any, file: Path, marks: _Marks) -> Any:

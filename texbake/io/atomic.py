@@ -52,6 +52,11 @@ class OutputSet:
             d.mkdir()
             self._made_dirs.append(d)
 
+    def temp_of(self, final: str | Path) -> Path | None:
+        """The temporary path `final` is being written to, if it was asked for."""
+        target = Path(final)
+        return next((tmp for tmp, f in self._pending if f == target), None)
+
     @property
     def finals(self) -> list[Path]:
         """Final paths, in the order they were asked for."""

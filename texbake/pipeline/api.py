@@ -53,7 +53,8 @@ def load_job(config: JobSource, *, base_dir: str | Path | None = None, overrides
 
 def bake_job(config: JobSource, out_dir: str | Path | None = None, progress: Progress | None = None, *,
              base_dir: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
-             only: Iterable[str] | None = None, allow_outside: bool = False) -> JobSummary:  # fmt: skip
+             only: Iterable[str] | None = None, allow_outside: bool = False,
+             cache: str | Path | None = None) -> JobSummary:  # fmt: skip
     """Bake a job (see `load_job` for `config`, `base_dir`, `overrides`, `only`) and return its summary.
 
     Parameters
@@ -62,6 +63,9 @@ def bake_job(config: JobSource, out_dir: str | Path | None = None, progress: Pro
         Folder output paths are relative to (default: the config's folder, or `base_dir`).
     progress : callable, optional
         `progress(mesh, stage)` as each stage starts.
+    cache : path, optional
+        Cache folder for incremental re-bakes (`texbake.io.cache.default_root()` is the CLI's); default
+        none: everything is baked.
 
     Raises
     ------
@@ -70,4 +74,8 @@ def bake_job(config: JobSource, out_dir: str | Path | None = None, progress: Pro
         file is left half-written.
     """
     job = load_job(config, base_dir=base_dir, overrides=overrides, only=only)
-    return run_job(job, Path(out_dir) if out_dir is not None else None, progress, allow_outside=allow_outside)
+    from texbake.io.cache import Cache
+
+    store = Cache(cache) if cache is not None else None
+    return run_job(job, Path(out_dir) if out_dir is not None else None, progress, allow_outside=allow_outside,
+                   cache=store)  # fmt: skip

@@ -215,8 +215,13 @@ def _cores() -> int:
 
 def run_batch(items: list[BatchItem], *, out_dir: Path | None = None, only: Iterable[str] | None = None,
               allow_outside: bool = False, jobs: int = 1, keep_going: bool = False,
-              report: Callable[[JobResult], None] | None = None) -> BatchSummary:  # fmt: skip
+              report: Callable[[JobResult], None] | None = None, cache: Path | None = None,
+              threads: int | None = None, scheduler: str | None = None) -> BatchSummary:  # fmt: skip
     """Load and plan every job, then bake them; `report(result)` as each one ends.
+
+    `cache` is the cache folder the jobs share (None: no cache); `threads` the threads of each worker
+    process with `jobs` > 1 (default: the cores shared out); `scheduler` a Dask scheduler's address, or
+    `local` for a LocalCluster of `jobs` workers (texbake.pipeline.distributed).
 
     Raises
     ------
@@ -249,20 +254,26 @@ def run_batch(items: list[BatchItem], *, out_dir: Path | None = None, only: Iter
         if report is not None:
             report(result)
 
-    if jobs <= 1 or len(loaded) <= 1:
+    args: RunArgs = (out_dir, only_list, allow_outside, cache)
+    if scheduler is not None:
+        from texbake.pipeline.distributed import run_on_dask
+
+        workers = jobs if jobs > 1 else _cores()
+        run_on_dask(loaded, args, scheduler, workers, threads, keep_going, failed, finish)
+    elif jobs <= 1 or len(loaded) <= 1:
         for index, item, job in loaded:
             if failed.is_set() and not keep_going:
                 finish(index, JobResult(item.label, "skipped", 0))
                 continue
             t0 = time.perf_counter()
             try:
-                summary = run_job(job, out_dir, allow_outside=allow_outside)
+                summary = run_job(job, out_dir, allow_outside=allow_outside, cache=_cache(cache))
                 finish(index, JobResult(item.label, "ok", 0, time.perf_counter() - t0, summary=summary.to_dict()))
             except TexbakeError as exc:
                 code = 2 if isinstance(exc, ConfigError) else 1
                 finish(index, JobResult(item.label, "failed", code, time.perf_counter() - t0, error=str(exc)))
     else:
-        _run_children(loaded, out_dir, only_list, allow_outside, jobs, keep_going, failed, finish)
+        _run_children(loaded, args, jobs, threads, keep_going, failed, finish)
     batch.jobs = [results[i] for i in sorted(results)]
     batch.seconds = time.perf_counter() - start
     return batch
@@ -286,33 +297,46 @@ def _init_worker(parent: int, threads: int) -> None:
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
 
 
-def _work(item: BatchItem, out_dir: Path | None, only: list[str] | None, allow_outside: bool) -> JobResult:
+def _cache(root: Path | None) -> Any:
+    """The Cache at `root`, or None."""
+    if root is None:
+        return None
+    from texbake.io.cache import Cache
+
+    return Cache(root)
+
+
+RunArgs = tuple[Path | None, list[str] | None, bool, Path | None]
+"""What every job of a batch is run with: (out_dir, only, allow_outside, cache folder)."""
+
+
+def _work(item: BatchItem, args: RunArgs) -> JobResult:
     """One job in a worker process, its failure a result (the batch goes on or stops as asked)."""
     from texbake.pipeline.run import run_job
 
+    out_dir, only, allow_outside, cache = args
     t0 = time.perf_counter()
     try:
-        summary = run_job(load(item, only), out_dir, allow_outside=allow_outside)
+        summary = run_job(load(item, only), out_dir, allow_outside=allow_outside, cache=_cache(cache))
         return JobResult(item.label, "ok", 0, time.perf_counter() - t0, summary=summary.to_dict())
     except TexbakeError as exc:
         return JobResult(item.label, "failed", exc.exit_code, time.perf_counter() - t0, error=str(exc))
 
 
-def _run_children(loaded: list[tuple[int, BatchItem, LoadedJob]], out_dir: Path | None, only: list[str] | None,
-                  allow_outside: bool, jobs: int, keep_going: bool, failed: threading.Event,
-                  finish: Callable[[int, JobResult], None]) -> None:  # fmt: skip
+def _run_children(loaded: list[tuple[int, BatchItem, LoadedJob]], args: RunArgs, jobs: int, threads: int | None,
+                  keep_going: bool, failed: threading.Event, finish: Callable[[int, JobResult], None]) -> None:  # fmt: skip
     """Run the jobs in `jobs` worker processes (spawned; each imports texbake once and takes jobs from a
-    queue, with cores / jobs threads). A stop terminates the workers (SIGTERM: each removes its job's
-    temporary files); they also die with this process."""
+    queue, with `threads` threads, default cores / jobs). A stop terminates the workers (SIGTERM: each
+    removes its job's temporary files); they also die with this process."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     workers = min(jobs, len(loaded))
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                               initargs=(os.getpid(), max(1, _cores() // workers)))  # fmt: skip
+                               initargs=(os.getpid(), threads or max(1, _cores() // workers)))  # fmt: skip
     try:
-        pending = {pool.submit(_work, item, out_dir, only, allow_outside): (index, item) for index, item, _ in loaded}
+        pending = {pool.submit(_work, item, args): (index, item) for index, item, _ in loaded}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:

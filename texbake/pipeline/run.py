@@ -6,11 +6,13 @@ result is a `JobSummary` the CLI renders (or prints as JSON).
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,7 +23,11 @@ from texbake.config.schema import MeshSpec, Transfer
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 from texbake.process import raise_if_stopped
-from texbake.summary import JobSummary, MeshSummary
+from texbake.summary import JobSummary, MeshSummary, OutputInfo
+
+if TYPE_CHECKING:
+    from texbake.io.cache import Cache
+    from texbake.pipeline.cache import CacheSession, Unit
 
 # Bytes of memory per texel of the target, peak, for the estimate made before work.
 BYTES_PER_TEXEL = 120
@@ -103,14 +109,26 @@ def check_budget(job: LoadedJob) -> None:
         )
 
 
-def _load(spec: MeshSpec, job: LoadedJob) -> Any:
+def _load(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Any:
+    """A mesh of the job, placed; a file's parse comes from the cache when it holds it."""
     from texbake.io.meshes import load_mesh, place, primitive_mesh
 
-    if spec.path is not None:
-        mesh = load_mesh(job.resolve(spec.path), spec.label)
-    else:
+    if spec.path is None:
         assert spec.primitive is not None
-        mesh = primitive_mesh(spec.primitive, spec.label)
+        return place(primitive_mesh(spec.primitive, spec.label),
+                     spec.transform.world_from_object() if spec.transform else None)  # fmt: skip
+    key = session.keys.parsed.get(spec.label) if session is not None else None
+    got = session.get_arrays("parsed", key) if session is not None and key else None
+    if got is not None:
+        from texbake.pipeline.cache import mesh_from_arrays
+
+        mesh = mesh_from_arrays(got[0])
+    else:
+        mesh = load_mesh(job.resolve(spec.path), spec.label)
+        if session is not None and key:
+            from texbake.pipeline.cache import mesh_to_arrays
+
+            session.put_arrays("parsed", key, mesh_to_arrays(mesh))
     return place(mesh, spec.transform.world_from_object() if spec.transform else None)
 
 
@@ -133,8 +151,53 @@ def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
     return map_spec.model_copy(update=update) if update else map_spec
 
 
+@dataclass
+class _MeshWork:
+    """What a mesh needs this run.
+
+    Attributes
+    ----------
+    bake : set of int
+        Indices into `bake.maps` baked (written when not cached; cached ones only feed packs and the mesh files).
+    units : list of Unit
+        Its cache units (empty without a cache).
+    prepare : bool
+        The mesh is loaded, laid out and rasterized (it has work, or its summary is not cached).
+    """
+
+    bake: set[int] = field(default_factory=set)
+    units: list[Unit] = field(default_factory=list)
+    prepare: bool = True
+    material: bool = True
+    """The mesh files are written (so the baked maps feed their material)."""
+
+
+def _plan_work(job: LoadedJob, session: CacheSession | None) -> tuple[dict[str, _MeshWork], bool]:
+    """Per mesh, what is baked; and whether the environment and impostor steps run."""
+    spec = job.spec
+    every = set(range(len(spec.bake.maps)))
+    if session is None:
+        return {m.label: _MeshWork(set(every)) for m in spec.meshes}, True
+    work: dict[str, _MeshWork] = {}
+    for mesh_spec in spec.meshes:
+        units = session.keys.of_mesh(mesh_spec.label)
+        missed = [u for u in units if session.hit(u) is None]
+        # Packs and mesh files are made from every map's values: one of them missing bakes all maps.
+        full = any(u.kind in ("pack", "mesh") for u in missed)
+        bake = set(every) if full else {u.index for u in missed if u.kind == "map" and u.index is not None}
+        summary = session.cache.get("summary", session.keys.meshes.get(mesh_spec.label, ""))
+        material = any(u.kind == "mesh" for u in missed)
+        work[mesh_spec.label] = _MeshWork(bake, units, prepare=bool(bake) or summary is None, material=material)
+    steps = [u for u in session.keys.units if u.kind == "steps"]
+    return work, any(session.hit(u) is None for u in steps)
+
+
 def run_job(
-    job: LoadedJob, out_dir: Path | None = None, progress: Progress | None = None, allow_outside: bool = False
+    job: LoadedJob,
+    out_dir: Path | None = None,
+    progress: Progress | None = None,
+    allow_outside: bool = False,
+    cache: Cache | None = None,
 ) -> JobSummary:
     """Bake every map of every mesh of `job`; all files appear together or not at all.
 
@@ -146,32 +209,44 @@ def run_job(
         `progress(mesh, stage)` as each stage starts.
     allow_outside : bool
         Let outputs lie outside the output folder (`../`, absolute paths).
+    cache : Cache, optional
+        Where outputs, layouts and parsed meshes are kept by content key (texbake.pipeline.cache): what
+        it holds is put back instead of baked, and a file already holding its bytes is not written.
 
     Raises
     ------
     TexbakeError
         ConfigError for problems of the config, JobError/InputError for the rest.
     """
+    from texbake.pipeline.cache import open_session
     from texbake.pipeline.plan import check_inputs, check_outputs
 
     start = time.perf_counter()
     check_budget(job)
-    planned = {(o.mesh, o.map_index, o.key): o.path for o in check_outputs(job, out_dir, allow_outside)}
-    check_inputs(job, meshes=False)  # meshes are checked as they load, before any baking
+    planned_list = check_outputs(job, out_dir, allow_outside)
+    session = open_session(job, planned_list, cache)
+    work, run_steps = _plan_work(job, session)
+    if run_steps or any(w.prepare for w in work.values()):
+        check_inputs(job, meshes=False)  # meshes are checked as they load, before any baking
     spec = job.spec
     width, height = spec.bake.resolution
     summary = JobSummary(
         config=str(job.path), config_hash=job.config_hash, version=__version__, resolution=(width, height)
     )
+    rays = any(MAP_KINDS[spec.bake.maps[i].type].needs_rays for w in work.values() for i in w.bake)
+    steps_need_meshes = run_steps and bool(spec.bake.probes or spec.bake.impostors)
     # Every mesh is loaded first: ray-traced maps see all of them in one scene.
     mesh_seconds: list[dict[str, float]] = [{} for _ in spec.meshes]
-    meshes = []
+    meshes: list[Any] = []
     for mesh_spec, seconds in zip(spec.meshes, mesh_seconds):
-        with _Timer(mesh_spec.label, seconds, progress).stage("load"):
-            meshes.append(_load(mesh_spec, job))
+        if rays or steps_need_meshes or work[mesh_spec.label].prepare:
+            with _Timer(mesh_spec.label, seconds, progress).stage("load"):
+                meshes.append(_load(mesh_spec, job, session))
+        else:
+            meshes.append(None)
     scene_seconds: dict[str, float] = {}
     scene = shading = None
-    if spec.bake.probes or any(MAP_KINDS[m.type].needs_rays for m in spec.bake.maps):
+    if rays or (run_steps and spec.bake.probes):
         from texbake.bake.lightmap import SceneShading, ShadedMesh
         from texbake.raytrace.scene import RayScene
 
@@ -180,33 +255,26 @@ def run_job(
             shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, spec.meshes)]
             shading = SceneShading(shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space,
                                    spec.color.config)  # fmt: skip
+    planned = {(o.mesh, o.map_index, o.key): o.path for o in planned_list}
     try:
         with OutputSet() as outputs:
+            run = _JobRun(job, planned, outputs, summary.warnings, progress, session)
             for mesh_spec, mesh, seconds in zip(spec.meshes, meshes, mesh_seconds):
                 if mesh_spec.shadow_only or not (spec.bake.maps or spec.bake.pack):
                     continue
                 seconds.update(scene_seconds)  # the shared scene is reported with the first mesh baked
                 scene_seconds = {}
-                summary.meshes.append(
-                    _bake_mesh(
-                        mesh_spec, mesh, scene, shading, job, planned, outputs, summary.warnings, progress, seconds
-                    )
-                )
-            if spec.bake.envmaps or spec.bake.probes:
-                from texbake.pipeline.environments import run_environments
-
-                if progress is not None:
-                    progress("scene", "environments")
-                summary.environments = run_environments(job, out_dir or job.base_dir, scene, shading, outputs)
-            if spec.bake.impostors:
-                from texbake.pipeline.impostors import run_impostors
-
-                if progress is not None:
-                    progress("scene", "impostors")
-                summary.impostors = run_impostors(job, out_dir or job.base_dir, meshes, outputs)
+                summary.meshes.append(run.mesh(mesh_spec, mesh, scene, shading, work[mesh_spec.label], seconds))
+            run.steps(summary, out_dir or job.base_dir, scene, shading, meshes, run_steps)
     finally:
         if scene is not None:
             scene.close()
+    if session is not None:
+        from texbake.pipeline.cache import write_run_record
+
+        session.committed()
+        write_run_record(session, job, out_dir or job.base_dir)
+        summary.cache = {"path": str(session.cache.root), **run.counts}
     summary.seconds = time.perf_counter() - start
     return summary
 
@@ -218,122 +286,300 @@ def _threads() -> int:
     return numba.get_num_threads()
 
 
-def _bake_mesh(
-    mesh_spec: MeshSpec,
-    mesh: Any,
-    scene: Any,
-    shading: Any,
-    job: LoadedJob,
-    planned: dict[tuple[str, int | None, str], Path],
-    outputs: OutputSet,
-    warnings: list[str],
-    progress: Progress | None,
-    seconds: dict[str, float],
-) -> MeshSummary:
-    from texbake.bake.ao import geometric_normals
-    from texbake.bake.maps import BakeContext
-    from texbake.bake.rasterize import rasterize
-    from texbake.outputs.encode import Coverage
-    from texbake.outputs.maps import finish_map, write_map
-    from texbake.outputs.meshes import Material, write_meshes
-    from texbake.uv import make_layout
-    from texbake.uv.metrics import layout_metrics
+class _JobRun:
+    """One job's baking into its OutputSet, with the cache's hits put back instead of baked."""
 
-    spec = job.spec
-    width, height = spec.bake.resolution
-    timer = _Timer(mesh_spec.label, seconds, progress)
+    def __init__(self, job: LoadedJob, planned: dict[tuple[str, int | None, str], Path], outputs: OutputSet,
+                 warnings: list[str], progress: Progress | None, session: CacheSession | None) -> None:  # fmt: skip
+        self.job, self.planned, self.outputs = job, planned, outputs
+        self.warnings, self.progress, self.session = warnings, progress, session
+        self.counts = {"baked": 0, "restored": 0, "current": 0}
+        """Cache units by what became of them: baked, put back from the cache, already in place."""
 
-    with timer.stage("uv"):
-        layout = make_layout(mesh, spec.uv, max(width, height), warn=warnings.append)
-    # Supersampling: bake at `factor` times the resolution per axis, average down (weighted by coverage).
-    factor = spec.bake.supersample
-    with timer.stage("rasterize"):
-        surface, stats = rasterize(mesh, layout, width * factor, height * factor)
-        coverage = Coverage.of(surface.mask, factor)
-    if not len(surface):
-        raise ConfigError(
-            _nothing_covered(mesh, job, layout.method, stats.outside_faces, (width * factor, height * factor))
-        )
-    if stats.overlap_texels:
-        warnings.append(
-            f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
-            f" ({len(stats.overlap_faces)} faces overlap in UV space)"
-        )
-    if stats.outside_faces:
-        warnings.append(
-            f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked"
-        )
-    # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
-    metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
-    result = MeshSummary(
-        name=mesh.name,
-        source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
-        faces=len(mesh.faces),
-        vertices=len(mesh.positions),
-        uv_method=layout.method,
-        charts=int(metrics["charts"]),
-        covered_texels=int(coverage.texels.sum()),
-        coverage=float(coverage.texels.mean()),
-        overlap_texels=stats.overlap_texels,
-        overlap_faces=len(stats.overlap_faces),
-        degenerate_uv_faces=stats.degenerate_faces,
-        outside_uv_faces=stats.outside_faces,
-        layout=metrics,
-        seconds=seconds,
-    )
+    # Cache units ---------------------------------------------------------------------------------
 
-    ctx = BakeContext(
-        mesh=mesh, job=spec, base_dir=job.base_dir, scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
-        shading=shading, albedo=mesh_spec.albedo,
-        layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
-    )  # fmt: skip
-    maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
-    _warn_unpaired(mesh, mesh_spec, maps, job, warnings)
-    metadata = {"Software": f"texbake {__version__}", "texbake:config_hash": job.config_hash, "texbake:mesh": mesh.name}
-    material = Material()
-    finished: dict[str, Any] = {}  # the first finished map of each type, for packs
-    for index, map_spec in enumerate(maps):
+    def _unit(self, units: list[Unit], kind: str, index: int | None) -> Unit | None:
+        return next((u for u in units if u.kind == kind and u.index == index), None)
+
+    def _replay(self, unit: Unit, result: MeshSummary | None) -> dict[Path, Path]:
+        """Put a cached unit's files back (where they differ) and its report into the summary."""
+        assert self.session is not None
+        entry = self.session.hits[unit.key]
+        self.counts["current" if self.session.current(unit) else "restored"] += 1
+        where = self.session.restore(unit, self.outputs)
+        if result is not None:
+            for position, info in entry.get("info", []):
+                result.outputs.append(OutputInfo(**{**info, "path": str(unit.outputs[position].path)}))
+            if "qa" in entry:
+                result.qa.append({**entry["qa"], "map": unit.index})
+        self.warnings.extend(entry.get("warnings", []))
+        return where
+
+    def _store(self, unit: Unit | None, result: MeshSummary | None, outputs_before: int, warnings_before: int,
+               **data: Any) -> None:  # fmt: skip
+        """Store a unit just made, with the outputs and warnings it added to the summary."""
+        self.counts["baked"] += 1
+        if self.session is None or unit is None:
+            return
+        positions = {str(o.path): i for i, o in enumerate(unit.outputs)}
+        info = []
+        for o in result.outputs[outputs_before:] if result is not None else []:
+            info.append([positions[o.path], {k: v for k, v in vars(o).items() if k != "path"}])
+        self.session.store(unit, self.outputs, {**data, "info": info, "warnings": self.warnings[warnings_before:]})
+
+    # Meshes --------------------------------------------------------------------------------------
+
+    def mesh(self, mesh_spec: MeshSpec, mesh: Any, scene: Any, shading: Any, work: _MeshWork,
+             seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+        """One mesh's maps, packs and mesh files: baked, or put back from the cache."""
+        if not work.prepare:
+            return self._cached_mesh(mesh_spec, work, seconds)
+        return self._bake_mesh(mesh_spec, mesh, scene, shading, work, seconds)
+
+    def _cached_mesh(self, mesh_spec: MeshSpec, work: _MeshWork, seconds: dict[str, float]) -> MeshSummary:
+        """A mesh whose every output is cached: its summary and files from the cache, nothing loaded."""
+        assert self.session is not None
+        if self.progress is not None:
+            self.progress(mesh_spec.label, "cached")
+        entry = self.session.cache.get("summary", self.session.keys.meshes[mesh_spec.label])
+        assert entry is not None  # _plan_work prepares a mesh whose summary is not cached
+        result = MeshSummary(**entry["summary"], seconds=seconds)
+        if mesh_spec.path is not None:  # the cache is shared by copies of a project: name this one's file
+            result.source = str(self.job.resolve(mesh_spec.path))
+        self.warnings.extend(entry["warnings"])
+        for unit in work.units:
+            self._replay(unit, result)
+        return result
+
+    def _bake_mesh(self, mesh_spec: MeshSpec, mesh: Any, scene: Any, shading: Any, work: _MeshWork,
+                   seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+        from texbake.bake.ao import geometric_normals
+        from texbake.bake.maps import BakeContext
+        from texbake.outputs.maps import write_map
+        from texbake.outputs.meshes import Material, write_meshes
+        from texbake.pipeline.cache import settings_hash
+
+        job, spec = self.job, self.job.spec
+        timer = _Timer(mesh_spec.label, seconds, self.progress)
+        warnings_before = len(self.warnings)
+        layout, surface, coverage, result = self._prepare(mesh_spec, mesh, timer, seconds)
+        if self.session is not None:
+            summary_data = {k: v for k, v in asdict(result).items() if k not in ("outputs", "qa", "seconds")}
+            self.session.cache.put("summary", self.session.keys.meshes[mesh_spec.label],
+                                   {"summary": summary_data, "warnings": self.warnings[warnings_before:]})  # fmt: skip
+        ctx = BakeContext(
+            mesh=mesh, job=spec, base_dir=job.base_dir, scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
+            shading=shading, albedo=mesh_spec.albedo,
+            layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
+        )  # fmt: skip
+        maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
+        _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
+        metadata = {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name}
+        material = Material() if work.material else None
+        finished: dict[str, Any] = {}  # the first finished map of each type, for packs
+        for index, map_spec in enumerate(maps):
+            unit = self._unit(work.units, "map", index)
+            cached = unit is not None and self.session is not None and self.session.hit(unit) is not None
+            where = self._replay(unit, result) if cached and unit is not None else {}
+            if index in work.bake:
+                outputs_before, warnings_before = len(result.outputs), len(self.warnings)
+                made_with = {**metadata, "texbake:settings_hash": settings_hash(job, mesh_spec, "map", map_spec)}
+                self._bake_map(index, map_spec, mesh_spec, surface, coverage, ctx, made_with, timer, result, material,
+                               finished, where)  # fmt: skip
+                if cached:
+                    del self.warnings[warnings_before:]  # the cached entry's warnings were replayed
+                else:
+                    self._store(unit, result, outputs_before, warnings_before, qa=result.qa[-1])
+        for index, pack in enumerate(spec.bake.pack):
+            from texbake.outputs.packs import finish_pack
+
+            unit = self._unit(work.units, "pack", index)
+            if unit is not None and self.session is not None and self.session.hit(unit) is not None:
+                where = self._replay(unit, result)
+                if material is None:
+                    continue
+            else:
+                where = {}
+            outputs_before, warnings_before = len(result.outputs), len(self.warnings)
+            final = self.planned[(mesh_spec.label, None, f"pack:{index}")]
+            made_with = {**metadata, "texbake:settings_hash": settings_hash(job, mesh_spec, "pack", pack)}
+            with timer.stage("pack"):
+                stored = finish_pack(pack, finished, surface, coverage, ctx, final, made_with)
+            if final in where:  # cached: made only for the mesh files' material
+                material.offer_pack(pack.preset, stored, where[final])  # type: ignore[union-attr]
+                continue
+            with timer.stage("write"):
+                written = write_map(stored, self.outputs)
+            result.outputs.append(stored.info)
+            if material is not None:
+                material.offer_pack(pack.preset, stored, written)
+            self._store(unit, result, outputs_before, warnings_before)
+
+        mesh_files = {
+            key[len("mesh:") :]: path
+            for (name, _, key), path in self.planned.items()
+            if name == mesh_spec.label and key.startswith("mesh:")
+        }
+        if mesh_files:
+            unit = self._unit(work.units, "mesh", None)
+            if unit is not None and self.session is not None and self.session.hit(unit) is not None:
+                self._replay(unit, result)
+                return result
+            assert material is not None  # _plan_work: the mesh files are written
+            if not spec.bake.glb_basisu:
+                material.maps.ktx2.clear()
+            outputs_before, warnings_before = len(result.outputs), len(self.warnings)
+            with timer.stage("mesh"):
+                write_meshes(mesh_files, mesh, layout, material, self.outputs, result, spec.bake.second_uv_set)
+            self._store(unit, result, outputs_before, warnings_before)
+        return result
+
+    def _prepare(self, mesh_spec: MeshSpec, mesh: Any, timer: _Timer,
+                 seconds: dict[str, float]) -> tuple[Any, Any, Any, MeshSummary]:  # fmt: skip
+        """Layout (from the cache when it holds it), Surface, coverage and the summary's mesh fields."""
+        from texbake.bake.rasterize import rasterize
+        from texbake.outputs.encode import Coverage
+        from texbake.uv.metrics import layout_metrics
+
+        spec = self.job.spec
+        width, height = spec.bake.resolution
+        with timer.stage("uv"):
+            layout = self._layout(mesh_spec, mesh)
+        # Supersampling: bake at `factor` times the resolution per axis, average down (weighted by coverage).
+        factor = spec.bake.supersample
+        with timer.stage("rasterize"):
+            surface, stats = rasterize(mesh, layout, width * factor, height * factor)
+            coverage = Coverage.of(surface.mask, factor)
+        if not len(surface):
+            raise ConfigError(
+                _nothing_covered(mesh, self.job, layout.method, stats.outside_faces, (width * factor, height * factor))
+            )
+        if stats.overlap_texels:
+            self.warnings.append(
+                f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
+                f" ({len(stats.overlap_faces)} faces overlap in UV space)"
+            )
+        if stats.outside_faces:
+            self.warnings.append(
+                f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked"
+            )
+        # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
+        metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
+        result = MeshSummary(
+            name=mesh.name,
+            source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
+            faces=len(mesh.faces),
+            vertices=len(mesh.positions),
+            uv_method=layout.method,
+            charts=int(metrics["charts"]),
+            covered_texels=int(coverage.texels.sum()),
+            coverage=float(coverage.texels.mean()),
+            overlap_texels=stats.overlap_texels,
+            overlap_faces=len(stats.overlap_faces),
+            degenerate_uv_faces=stats.degenerate_faces,
+            outside_uv_faces=stats.outside_faces,
+            layout=metrics,
+            seconds=seconds,
+        )
+        return layout, surface, coverage, result
+
+    def _layout(self, mesh_spec: MeshSpec, mesh: Any) -> Any:
+        """The mesh's UV layout: from the cache when it holds it (its warnings replayed), else made and stored."""
+        from texbake.uv import make_layout
+
+        spec = self.job.spec
+        resolution = max(spec.bake.resolution)
+        key = self.session.keys.layouts.get(mesh_spec.label) if self.session is not None else None
+        if self.session is not None and key:
+            got = self.session.get_arrays("layout", key)
+            if got is not None:
+                from texbake.pipeline.cache import layout_from_arrays
+
+                self.warnings.extend(got[1].get("warnings", []))
+                return layout_from_arrays(got[0])
+        made: list[str] = []
+        layout = make_layout(mesh, spec.uv, resolution, warn=made.append)
+        self.warnings.extend(made)
+        if self.session is not None and key:
+            from texbake.pipeline.cache import layout_to_arrays
+
+            self.session.put_arrays("layout", key, layout_to_arrays(layout), warnings=made)
+        return layout
+
+    def _bake_map(self, index: int, map_spec: Any, mesh_spec: MeshSpec, surface: Any, coverage: Any, ctx: Any,
+                  metadata: dict[str, str], timer: _Timer, result: MeshSummary, material: Any,
+                  finished: dict[str, Any], where: dict[Path, Path]) -> None:  # fmt: skip
+        """Bake one map; write its outputs unless the cache put them back (`where`: final -> bytes' path)."""
+        from texbake.outputs.maps import finish_map, write_map
+
         kind = MAP_KINDS[map_spec.type]
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
         valid = baked.pop("valid", None)
         miss = baked.pop("miss", None)
-        result.qa.append(_qa(mesh.name, index, map_spec, valid, miss, spec.bake.qa, warnings))
+        qa = _qa(ctx.mesh.name, index, map_spec, valid, miss, self.job.spec.bake.qa, self.warnings)
+        if not where:
+            result.qa.append(qa)
         valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
         for key, values in baked.items():
-            final = planned[(mesh_spec.label, index, key)]
+            final = self.planned[(mesh_spec.label, index, key)]
             with timer.stage(map_spec.type):
                 stored = finish_map(surface.to_image(values), valid_image, coverage, kind, map_spec, key, final, ctx,
                                     metadata)  # fmt: skip
-            with timer.stage("write"):
-                written = write_map(stored, outputs)
-            result.outputs.append(stored.info)
-            material.offer(kind, map_spec, key, stored, coverage, ctx, written)
+            if final in where:
+                written = where[final]
+            else:
+                with timer.stage("write"):
+                    written = write_map(stored, self.outputs)
+                result.outputs.append(stored.info)
+            if material is not None:
+                material.offer(kind, map_spec, key, stored, coverage, ctx, written)
             if key == "output":
                 finished.setdefault(map_spec.type, stored)
-    for index, pack in enumerate(spec.bake.pack):
-        from texbake.outputs.packs import finish_pack
 
-        with timer.stage("pack"):
-            stored = finish_pack(pack, finished, surface, coverage, ctx, planned[(mesh_spec.label, None, f"pack:{index}")],
-                                 metadata)  # fmt: skip
-        with timer.stage("write"):
-            written = write_map(stored, outputs)
-        result.outputs.append(stored.info)
-        material.offer_pack(pack.preset, stored, written)
+    # Environments and impostors ------------------------------------------------------------------
 
-    mesh_files = {
-        key[len("mesh:") :]: path
-        for (name, _, key), path in planned.items()
-        if name == mesh_spec.label and key.startswith("mesh:")
-    }
-    if mesh_files:
-        if not spec.bake.glb_basisu:
-            material.maps.ktx2.clear()
-        with timer.stage("mesh"):
-            write_meshes(mesh_files, mesh, layout, material, outputs, result, spec.bake.second_uv_set)
-    return result
+    def steps(self, summary: JobSummary, root: Path, scene: Any, shading: Any, meshes: list[Any],
+              run_steps: bool) -> None:  # fmt: skip
+        """The job's environment, probe and impostor steps: run, or put back from the cache."""
+        spec = self.job.spec
+        if not (spec.bake.envmaps or spec.bake.probes or spec.bake.impostors):
+            return
+        unit = None
+        if self.session is not None:
+            unit = next((u for u in self.session.keys.units if u.kind == "steps"), None)
+        if not run_steps and unit is not None:
+            entry = self.session.hits[unit.key]  # type: ignore[union-attr]
+            self._replay(unit, None)
+            # The reports name files by absolute path: those of the folder the entry was made in.
+            text = json.dumps([entry["environments"], entry["impostors"]]).replace(
+                json.dumps(entry["root"])[1:-1], json.dumps(str(root))[1:-1]
+            )
+            summary.environments, summary.impostors = json.loads(text)
+            return
+        warnings_before = len(self.warnings)
+        if spec.bake.envmaps or spec.bake.probes:
+            from texbake.pipeline.environments import run_environments
+
+            if self.progress is not None:
+                self.progress("scene", "environments")
+            summary.environments = run_environments(self.job, root, scene, shading, self.outputs)
+        if spec.bake.impostors:
+            from texbake.pipeline.impostors import run_impostors
+
+            if self.progress is not None:
+                self.progress("scene", "impostors")
+            summary.impostors = run_impostors(self.job, root, meshes, self.outputs)
+        self._store(
+            unit,
+            None,
+            0,
+            warnings_before,
+            environments=summary.environments,
+            impostors=summary.impostors,
+            root=str(root),
+        )
 
 
 def _qa(mesh: str, index: int, map_spec: Any, valid: np.ndarray | None, miss: np.ndarray | None, limits: Any,

@@ -21,6 +21,7 @@ from typing import TypeVar
 import numpy as np
 
 from texbake.io.meshes import Mesh
+from texbake.progress import chunks
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -101,9 +102,16 @@ class RayScene:
     def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
         """fn over items on the scene's threads (in order); fn may call the `*_batch` queries."""
         items = list(items)
-        if self._pool is None or len(items) == 1:
-            return [fn(x) for x in items]
-        return list(self._pool.map(fn, items))
+        with chunks(len(items)) as count:
+
+            def counted(x: T) -> R:
+                result = fn(x)
+                count.tick()
+                return result
+
+            if self._pool is None or len(items) == 1:
+                return [counted(x) for x in items]
+            return list(self._pool.map(counted, items))
 
     def _map(self, fn: Callable[[int, int], None], n: int) -> None:
         self.map(lambda ab: fn(*ab), [(s, min(s + RAYS_PER_TASK, n)) for s in range(0, n, RAYS_PER_TASK)])
