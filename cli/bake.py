@@ -41,13 +41,15 @@ from texbake.cli.options import (
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
                    " \"texbake[dask]\"; workers must see the same files at the same paths).")  # fmt: skip
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=str), default=None,
+              metavar="FILE", help="Write the QA report (per map and layout, with the warnings) as JSON to FILE.")  # fmt: skip
 @cache_options
 @click.option("--dry-run", is_flag=True, help="Bake nothing: say what would be baked and why (as `texbake plan`).")
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
          allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
-         progress_mode: str, scheduler: str | None, cache_dir: str | None, no_cache: bool,
-         dry_run: bool) -> None:  # fmt: skip
+         progress_mode: str, scheduler: str | None, report_path: str | None, cache_dir: str | None,
+         no_cache: bool, dry_run: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
 
     Outputs whose inputs and settings have not changed come from the cache (--cache, TEXBAKE_CACHE):
@@ -69,14 +71,35 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     only_list = [t.strip() for t in only.split(",") if t.strip()] if only is not None else None
     items = expand(configs, pairs)
     cache = cache_root(cache_dir, no_cache)
+    report = _report_file(report_path, items)
     if len(items) == 1 and items[0].label == configs[0] and scheduler is None:
-        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode, cache)
+        _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode, cache, report)
     else:
-        _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going, cache, threads, scheduler)
+        _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going, cache, threads, scheduler,
+               report)  # fmt: skip
+
+
+def _report_file(path: str | None, items: list[Any]) -> Path | None:
+    """The --report file, refused (exit 2) before any work if it cannot be written or is a config."""
+    if path is None:
+        return None
+    from texbake.pipeline.plan import check_command_output
+
+    return check_command_output("--report", path, [str(i.config) for i in items], (".json",))
+
+
+def _write_report(path: Path | None, qa: dict[str, Any]) -> None:
+    """The QA report as JSON, whole or not at all."""
+    if path is None:
+        return
+    from texbake.io.atomic import OutputSet
+
+    with OutputSet() as outputs:
+        outputs.path(path).write_text(json.dumps(qa, indent=2) + "\n")
 
 
 def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
-         allow_outside: bool, progress_mode: str, cache_dir: Path | None) -> None:  # fmt: skip
+         allow_outside: bool, progress_mode: str, cache_dir: Path | None, report: Path | None = None) -> None:  # fmt: skip
     """One job, with the progress line on a terminal; `--json` prints a document also on failure."""
     from texbake.errors import TexbakeError
     from texbake.io.cache import Cache
@@ -110,12 +133,14 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
         if as_json:
             click.echo(json.dumps({"config": item.label, "error": str(exc), "exit_code": exc.exit_code}, indent=2))
         raise
+    doc = summary.to_dict()
+    _write_report(report, doc["qa"])
     if as_json:
-        click.echo(json.dumps(summary.to_dict(), indent=2))
+        click.echo(json.dumps(doc, indent=2))
     elif not quiet:
         for warning in summary.warnings:
             click.echo(f"texbake: warning: {warning}", err=True)
-        _print_summary(summary.to_dict())
+        _print_summary(doc)
 
 
 class _JsonProgress:
@@ -162,7 +187,7 @@ class _JsonProgress:
 
 def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
            allow_outside: bool, jobs: int, keep_going: bool, cache: Path | None, threads: int | None,
-           scheduler: str | None = None) -> None:  # fmt: skip
+           scheduler: str | None = None, report_file: Path | None = None) -> None:  # fmt: skip
     """Many jobs: a line per job as it ends, a table at the end; exit 0 only when all succeeded."""
     from texbake.pipeline.batch import run_batch
 
@@ -195,15 +220,18 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
                    " every job's files are whole or absent: finished jobs keep theirs, stopped ones wrote nothing",
                    err=True)  # fmt: skip
         sys.exit(128 + signum)
+    doc = summary.to_dict()
+    _write_report(report_file, doc["qa"])
     if as_json:
-        click.echo(json.dumps(summary.to_dict(), indent=2))
+        click.echo(json.dumps(doc, indent=2))
     elif not quiet:
-        doc = summary.to_dict()
         click.echo(f"{len(summary.jobs)} jobs: {doc['ok']} ok, {doc['failed']} failed, {doc['skipped']} skipped,"
                    f" in {summary.seconds:.2f} s")  # fmt: skip
         for j in summary.jobs:
             files = sum(len(m["outputs"]) for m in (j.summary or {}).get("meshes", []))
-            click.echo(f"  {j.status:7} {j.seconds:7.2f} s  {files:3} files  {_short(j.label)}")
+            use = (j.summary or {}).get("cache") or {}
+            cached = f"  {use['baked']} baked, {use['restored'] + use['current']} cached" if use else ""
+            click.echo(f"  {j.status:7} {j.seconds:7.2f} s  {files:3} files{cached}  {_short(j.label)}")
     if summary.exit_code:
         sys.exit(summary.exit_code)
 

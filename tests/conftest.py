@@ -11,6 +11,14 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED_MESHES = ROOT.parent / "shared" / "meshes"
 
 
+def pytest_configure(config):
+    """Bakes outside a test's own cache (module fixtures) use a fresh one, never the user's."""
+    import os
+    import tempfile
+
+    os.environ["TEXBAKE_CACHE"] = tempfile.mkdtemp(prefix="texbake-test-cache-")
+
+
 @pytest.fixture(autouse=True)
 def _own_cache(tmp_path_factory, monkeypatch):
     """Every test bakes with a cache of its own (a second bake within a test hits it)."""

@@ -220,7 +220,7 @@ def test_qa_report_flags_transfer_rays_that_miss(tmp_path):
     assert result.exit_code == 0, result.output
     qa = json.loads(result.stdout)["meshes"][0]["qa"]
     assert qa[0]["type"] == "normal" and qa[0]["ray_miss"] > 0.9
-    assert qa[1] == {"map": 1, "type": "uv_mask"}
+    assert qa[1] == {"map": 1, "type": "uv_mask", "nan_texels": 0}
     result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml")])
     assert "of the transfer rays met no high mesh" in result.output
     result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "--set", "bake.qa.ray_miss=1"])

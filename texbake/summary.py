@@ -62,5 +62,25 @@ class JobSummary:
     seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready data."""
-        return asdict(self)
+        """Plain JSON-ready data, with the QA section (`qa_section`) under `qa`."""
+        data = asdict(self)
+        data["qa"] = qa_section(data)
+        return data
+
+
+# The layout figures the QA section repeats per mesh.
+_LAYOUT_QA = ("stretch_l2", "stretch_linf", "texel_density_spread", "utilization", "flipped_faces")
+
+
+def qa_section(job: dict[str, Any]) -> dict[str, Any]:
+    """A job's QA report from its summary data: per mesh the layout's overlap, stretch, texel-density spread
+    and use of the square, and per map the shares of texels inside geometry, of transfer rays that met
+    nothing and the count of values that were not finite; with the job's warnings."""
+    meshes = []
+    for m in job.get("meshes", []):
+        covered = max(1, m["covered_texels"])
+        layout = {k: m["layout"][k] for k in _LAYOUT_QA if k in m["layout"]}
+        meshes.append({"name": m["name"], "overlap_texels": m["overlap_texels"],
+                       "overlap_share": m["overlap_texels"] / covered, "overlap_faces": m["overlap_faces"],
+                       "outside_uv_faces": m["outside_uv_faces"], **layout, "maps": m["qa"]})  # fmt: skip
+    return {"config": job.get("config"), "meshes": meshes, "warnings": job.get("warnings", [])}

@@ -844,6 +844,18 @@ class QALimits(StrictModel):
     ray_miss: float = Field(default=0.05, ge=0, le=1)
     """Transfer maps: share of texels whose ray met no high mesh (the closest point is used instead)."""
 
+    overlap: float = Field(default=0.0, ge=0, le=1)
+    """Share of the covered texels that more than one triangle covers (0: any overlap is a warning)."""
+
+    stretch: float = Field(default=2.0, ge=1)
+    """The layout's area-weighted L2 stretch (Sander et al. 2001; 1 is none)."""
+
+    density_spread: float = Field(default=4.0, ge=1)
+    """The layout's texel-density spread: p95 / p5 of texels per unit length over the surface."""
+
+    nan: float = Field(default=0.0, ge=0, le=1)
+    """Share of a map's texels whose baked value was not a finite number (replaced by 0)."""
+
 
 class BakeSpec(StrictModel):
     """What is baked, at what size, and where it is written."""

@@ -76,6 +76,6 @@ def bake_job(config: JobSource, out_dir: str | Path | None = None, progress: Pro
     job = load_job(config, base_dir=base_dir, overrides=overrides, only=only)
     from texbake.io.cache import Cache
 
-    store = Cache(cache) if cache is not None else None
+    store = Cache(Path(cache).expanduser()) if cache is not None else None
     return run_job(job, Path(out_dir) if out_dir is not None else None, progress, allow_outside=allow_outside,
                    cache=store)  # fmt: skip

@@ -80,7 +80,8 @@ class BatchSummary:
 
     def to_dict(self) -> dict[str, Any]:
         counts = {s: sum(j.status == s for j in self.jobs) for s in ("ok", "failed", "skipped")}
-        return {"jobs": [vars(j) for j in self.jobs], **counts, "seconds": self.seconds}
+        qa = {"jobs": [j.summary["qa"] for j in self.jobs if j.summary and "qa" in j.summary]}
+        return {"jobs": [vars(j) for j in self.jobs], **counts, "seconds": self.seconds, "qa": qa}
 
 
 _BATCH_KEY = re.compile(rb"^batch[ \t]*:", re.MULTILINE)

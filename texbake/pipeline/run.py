@@ -454,7 +454,9 @@ class _JobRun:
             raise ConfigError(
                 _nothing_covered(mesh, self.job, layout.method, stats.outside_faces, (width * factor, height * factor))
             )
-        if stats.overlap_texels:
+        limits = spec.bake.qa
+        covered = max(1, int(coverage.texels.sum()) * factor * factor)
+        if stats.overlap_texels and stats.overlap_texels / covered > limits.overlap:
             self.warnings.append(
                 f"{mesh.name}: {stats.overlap_texels} texels covered by more than one triangle"
                 f" ({len(stats.overlap_faces)} faces overlap in UV space)"
@@ -465,6 +467,12 @@ class _JobRun:
             )
         # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
         metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
+        if metrics["stretch_l2"] > limits.stretch:
+            self.warnings.append(f"{mesh.name}: the UV layout stretches the surface (L2 stretch"
+                                 f" {metrics['stretch_l2']:.2f}; bake.qa.stretch is {limits.stretch:g})")  # fmt: skip
+        if metrics["texel_density_spread"] > limits.density_spread:
+            self.warnings.append(f"{mesh.name}: texel density varies {metrics['texel_density_spread']:.1f}x over the"
+                                 f" surface (p95 / p5; bake.qa.density_spread is {limits.density_spread:g})")  # fmt: skip
         result = MeshSummary(
             name=mesh.name,
             source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
@@ -522,6 +530,7 @@ class _JobRun:
         if not where:
             result.qa.append(qa)
         valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
+        baked = _finite(baked, qa, ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
         for key, values in baked.items():
             final = self.planned[(mesh_spec.label, index, key)]
             with timer.stage(map_spec.type):
@@ -600,6 +609,28 @@ def _qa(mesh: str, index: int, map_spec: Any, valid: np.ndarray | None, miss: np
                             f" high mesh (closest points used instead; bake.qa.ray_miss is {limits.ray_miss:.0%});"
                             " check front/back or the cage")  # fmt: skip
     return entry
+
+
+def _finite(baked: dict[str, np.ndarray], qa: dict[str, Any], mesh: str, index: int, kind: str, limit: float,
+            warnings: list[str]) -> dict[str, np.ndarray]:  # fmt: skip
+    """A baker's outputs with values that are not finite numbers replaced by 0; the count of texels that had
+    one goes into the QA entry (`nan_texels`), and above `bake.qa.nan` into a warning."""
+    bad_texels = 0
+    clean = {}
+    for key, values in baked.items():
+        finite = np.isfinite(values)
+        if finite.all():
+            clean[key] = values
+            continue
+        bad = ~finite.reshape(len(values), -1).all(axis=1)
+        bad_texels = max(bad_texels, int(bad.sum()))
+        clean[key] = np.where(finite, values, np.float32(0)).astype(values.dtype)
+    qa["nan_texels"] = bad_texels
+    texels = max(1, len(next(iter(baked.values())))) if baked else 1
+    if bad_texels and bad_texels / texels > limit:
+        warnings.append(f"{mesh}: bake.maps[{index}] ({kind}): {bad_texels} texels were not finite numbers"
+                        " (NaN or infinity, replaced by 0)")  # fmt: skip
+    return clean
 
 
 def _nothing_covered(mesh: Any, job: LoadedJob, method: str, outside: int, size: tuple[int, int]) -> str:
