@@ -37,7 +37,6 @@ from texbake.config.schema import (
 from texbake.io.color import as_rgb, distinct_colors
 from texbake.io.meshes import Mesh, to_object
 from texbake.registry import registrar
-from texbake.textures.graph import Samples, value
 from texbake.textures.nodes import record
 
 if TYPE_CHECKING:
@@ -102,6 +101,8 @@ def evaluate_surface(
     `shift` moves every sample by (dx, dy) texels (x right, y down) along the surface: UVs,
     positions and input UVs alike (finite differences of bump textures).
     """
+    from texbake.textures.graph import Samples, value  # numba's import waits for the first texture
+
     node = record(node)  # the texture engine reads records of the config's nodes
     # One texel step: u grows by 1/W to the right, v falls by 1/H downwards.
     step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])

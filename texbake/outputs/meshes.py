@@ -7,20 +7,21 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from texbake.bake.maps import MapKind
-from texbake.bake.padding import dilate
 from texbake.io.atomic import OutputSet
 from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.images import INTEGER_TYPES
 from texbake.io.meshes import GlbMaps
-from texbake.outputs.encode import Coverage
-from texbake.outputs.maps import StoredMap
 from texbake.registry import registrar
 from texbake.summary import MeshSummary, OutputInfo
+
+if TYPE_CHECKING:
+    from texbake.bake.maps import MapKind
+    from texbake.outputs.encode import Coverage
+    from texbake.outputs.maps import StoredMap
 
 
 @dataclass
@@ -118,6 +119,8 @@ def _gpu_file(path: Path | None) -> bool:
 
 def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, config: str | None) -> np.ndarray:
     """A (H, W, C) linear image as padded 8-bit sRGB RGB (RGBA with 4 channels, alpha as it is): what a GLB embeds."""
+    from texbake.bake.padding import dilate
+
     image = convert(linear if linear.shape[-1] == 4 else as_rgb(linear), working, SRGB, config)
     image[~covered] = 0.0
     image = dilate(image, covered, margin)

@@ -41,7 +41,6 @@ import numpy as np
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob, format_path
 from texbake.config.textures import Environment, Image, NodeBase, walk
-from texbake.envmap.files import source_files
 from texbake.io.cache import Cache
 from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files
 
@@ -182,6 +181,8 @@ class _Files:
                 elif isinstance(sub, Image):
                     found.update(self.of(sub.path))
                 elif isinstance(sub, Environment):
+                    from texbake.envmap.files import source_files  # compiled kernels: only when used
+
                     for name in source_files(sub.path, sub.projection):
                         found.update(self.of(name))
         return found

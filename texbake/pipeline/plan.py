@@ -20,9 +20,7 @@ from typing import TYPE_CHECKING
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob, Loc, format_path
 from texbake.config.textures import Environment, Image, NodeBase, walk
-from texbake.envmap.files import source_files
 from texbake.errors import ConfigError
-from texbake.outputs.meshes import MESH_FORMATS
 
 if TYPE_CHECKING:
     import numpy as np
@@ -90,19 +88,24 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
             first_dir = first_dir or path.parent
             planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, f"pack:{i}"))
         if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
+            from texbake.outputs.meshes import MESH_FORMATS  # the writers import numba: only when there are meshes
+
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
             for fmt in spec.bake.mesh_formats:
                 for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_base_color)):
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
                     planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
-    from texbake.pipeline.environments import planned as environment_outputs
+    # The environment and impostor modules import compiled kernels: only for jobs that have such steps.
+    if spec.bake.envmaps or spec.bake.probes:
+        from texbake.pipeline.environments import planned as environment_outputs
 
-    for path_text, loc in environment_outputs(job, root):
-        planned.append(PlannedOutput(_resolved(path_text), loc, "-", "envmap"))
-    from texbake.pipeline.impostors import planned as impostor_outputs
+        for path_text, loc in environment_outputs(job, root):
+            planned.append(PlannedOutput(_resolved(path_text), loc, "-", "envmap"))
+    if spec.bake.impostors:
+        from texbake.pipeline.impostors import planned as impostor_outputs
 
-    for path_text, loc in impostor_outputs(job, root):
-        planned.append(PlannedOutput(_resolved(path_text), loc, "-", "impostor"))
+        for path_text, loc in impostor_outputs(job, root):
+            planned.append(PlannedOutput(_resolved(path_text), loc, "-", "impostor"))
     return planned
 
 
@@ -126,6 +129,8 @@ def input_files(job: LoadedJob) -> list[tuple[Path, Loc, str]]:
                 if isinstance(item, Image):
                     add(item.path, (*loc, *sub, "path"), "image")
                 elif isinstance(item, Environment):
+                    from texbake.envmap.files import source_files  # compiled kernels: only when used
+
                     for name in source_files(item.path, item.projection):
                         add(name, (*loc, *sub, "path"), "envmap")
 
@@ -143,9 +148,10 @@ def input_files(job: LoadedJob) -> list[tuple[Path, Loc, str]]:
             add(getattr(m, key, None), ("bake", "maps", i, key), "mesh")
         add(getattr(m, "source_texture", None), ("bake", "maps", i, "source_texture"), "image")
     add(spec.color.config, ("color", "config"), "ocio")
-    from texbake.pipeline.environments import input_paths
+    if spec.bake.envmaps:
+        from texbake.pipeline.environments import input_paths
 
-    found.extend((_resolved(p), loc, "envmap") for p, loc in input_paths(job))
+        found.extend((_resolved(p), loc, "envmap") for p, loc in input_paths(job))
     return found
 
 

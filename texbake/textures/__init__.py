@@ -12,8 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from texbake.textures.graph import Samples, evaluate
 from texbake.textures.nodes import record
+
+
+def __getattr__(name: str) -> Any:
+    """`Samples` and `evaluate` from the graph module, imported when first asked for (it imports numba)."""
+    if name in ("Samples", "evaluate"):
+        from texbake.textures import graph
+
+        return getattr(graph, name)
+    raise AttributeError(f"module 'texbake.textures' has no attribute {name!r}")
 
 
 def parse_node(spec: Mapping[str, Any]) -> Any:
@@ -63,6 +71,8 @@ def evaluate_texture(
     -------
     (N, C) float64, scene-linear; C = 1 for scalar nodes, 3 for colors.
     """
+    from texbake.textures.graph import Samples, evaluate
+
     node = record(parse_node(spec))
     named = {k: record(parse_node(v)) for k, v in (textures or {}).items()}
     samples = Samples(uv=uv, position=position, normal=normal, duv=duv, dposition=dposition,
