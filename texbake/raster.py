@@ -131,41 +131,39 @@ def _scan_face(xy, tri, width, height, write, start, out_pixel, out_face, out_ba
 
 
 @numba.njit(cache=True, nogil=True)
-def _count_range(xy, faces, width, height, counts, start, stop):
-    """counts[f] = texels of face f, for faces start..stop-1."""
-    dummy_p = np.zeros((0, 2), dtype=np.int32)
-    dummy_f = np.zeros(0, dtype=np.int32)
-    dummy_b = np.zeros((0, 3), dtype=np.float32)
+def _scan_range(xy, faces, width, height, write, offsets, counts, out_pixel, out_face, out_bary, start, stop):
+    """Faces start..stop-1: counts[f] = texels of face f (write=False), or their texels written at
+    offsets[f] (write=True). One kernel for both passes: one compile serves them."""
     for f in range(start, stop):
-        counts[f] = _scan_face(xy, faces[f], width, height, False, 0, dummy_p, dummy_f, dummy_b, f)
-
-
-@numba.njit(cache=True, nogil=True)
-def _emit_range(xy, faces, width, height, offsets, out_pixel, out_face, out_bary, start, stop):
-    """Write the texels of faces start..stop-1 at their offsets."""
-    for f in range(start, stop):
-        _scan_face(xy, faces[f], width, height, True, offsets[f], out_pixel, out_face, out_bary, f)
+        n = _scan_face(xy, faces[f], width, height, write, offsets[f], out_pixel, out_face, out_bary, f)
+        if not write:
+            counts[f] = n
 
 
 def _count(xy: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
     """(F,) texels of each face."""
     counts = np.zeros(faces.shape[0], dtype=np.int64)
-    in_threads(_count_range, faces.shape[0], xy, faces, width, height, counts)
+    none = (np.zeros((0, 2), np.int32), np.zeros(0, np.int32), np.zeros((0, 3), np.float32))
+    in_threads(_scan_range, faces.shape[0], xy, faces, width, height, False, np.zeros_like(counts), counts, *none)
     return counts
 
 
 def _emit(xy: np.ndarray, faces: np.ndarray, width: int, height: int, offsets: np.ndarray, out_pixel: np.ndarray,
           out_face: np.ndarray, out_bary: np.ndarray) -> None:  # fmt: skip
     """Write every face's texels at its offset."""
-    in_threads(_emit_range, faces.shape[0], xy, faces, width, height, offsets, out_pixel, out_face, out_bary)
+    unused = np.zeros(0, np.int64)  # counts are not written in this pass
+    in_threads(_scan_range, faces.shape[0], xy, faces, width, height, True, offsets, unused, out_pixel, out_face,
+               out_bary)  # fmt: skip
 
 
 @numba.njit(cache=True)
-def _first_owner(pixel, face, rank, width, height):
-    """keep[k]: row k owns its texel (lowest face rank, then lowest face index); overlapped texels."""
-    owner = np.full(width * height, -1, dtype=np.int32)
+def _first_owner(pixel, face, rank, width, owner, overlapped, keep):
+    """keep[k]: row k owns its texel (lowest face rank, then lowest face index); overlapped texels.
+
+    `owner` (W*H,) int32 arrives filled with -1, `overlapped` (W*H,) and `keep` (N,) bool with False:
+    allocated by the caller, so that no array constructor is compiled here.
+    """
     n = pixel.shape[0]
-    overlapped = np.zeros(width * height, dtype=np.bool_)
     for k in range(n):
         idx = np.int64(pixel[k, 1]) * width + pixel[k, 0]
         o = owner[idx]
@@ -175,11 +173,9 @@ def _first_owner(pixel, face, rank, width, height):
             overlapped[idx] = True
             if rank[face[k]] < rank[face[o]]:
                 owner[idx] = k
-    keep = np.zeros(n, dtype=np.bool_)
     for k in range(n):
         idx = np.int64(pixel[k, 1]) * width + pixel[k, 0]
         keep[k] = owner[idx] == k
-    return keep, overlapped, owner
 
 
 def interpolate(values: np.ndarray, corners: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
@@ -284,7 +280,10 @@ def cover(
     pixel, face, bary = rasterize_texels(uv, faces, width, height)
     # One row per texel: the lowest-ranked (then lowest) face keeps it, overlaps are reported.
     rank = np.zeros(len(faces)) if face_rank is None else np.asarray(face_rank, dtype=np.float64)
-    keep, overlapped, owner = _first_owner(pixel, face, rank, width, height)
+    owner = np.full(width * height, -1, dtype=np.int32)
+    overlapped = np.zeros(width * height, dtype=np.bool_)
+    keep = np.zeros(len(pixel), dtype=np.bool_)
+    _first_owner(pixel, face, rank, width, owner, overlapped, keep)
     overlap_idx = np.flatnonzero(overlapped)
     overlap_faces = np.unique(np.concatenate([face[~keep], face[owner[overlap_idx]]]))
     if not keep.all():
