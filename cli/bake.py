@@ -61,7 +61,7 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     if dry_run:
         from texbake.cli.plan import show_plan
 
-        show_plan(configs, out_dir, overrides, only, cache_dir, as_json, allow_outside)
+        show_plan(configs, out_dir, overrides, only, cache_dir, as_json, allow_outside, no_cache)
         return
     from texbake.config.loader import parse_override
     from texbake.pipeline.batch import expand

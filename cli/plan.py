@@ -27,7 +27,7 @@ def plan(configs: tuple[str, ...], out_dir: str | None, as_json: bool, allow_out
     For each output: `bake` (with the inputs or settings that changed since the last bake into this
     folder), `restore` (cached; the file is missing or was changed) or `current`. Nothing is written.
     """
-    show_plan(configs, out_dir, overrides, only, None if no_cache else cache_dir, as_json, allow_outside, no_cache)
+    show_plan(configs, out_dir, overrides, only, cache_dir, as_json, allow_outside, no_cache)
 
 
 def show_plan(configs: tuple[str, ...], out_dir: str | None, overrides: tuple[str, ...], only: str | None,
