@@ -56,12 +56,14 @@ def texture() -> None:
 @click.option("--fps", type=click.FloatRange(min=1e-6), default=24.0, help="Frames per unit of texture time.")
 @click.option("--pixel-type", type=click.Choice(["uint8", "uint16", "half", "float"]), default=None)
 @click.option("--data", is_flag=True, help="Write values as they are (no sRGB encoding in integer files).")
+@click.option("--supersample", type=click.IntRange(1, 8), default=1,
+              help="N: each texel is the mean of N x N samples (patterns already filter their edges by the texel).")  # fmt: skip
 @json_option
 @quiet_option
 @threads_option
 @handle_errors
 def render(spec: str, output: str, size: str, frames: str | None, fps: float, pixel_type: str | None,
-           data: bool, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+           data: bool, supersample: int, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Render the texture in SPEC over the unit UV square.
 
     SPEC holds one texture node (a mapping with `type:`), or `textures:` with
@@ -94,16 +96,16 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
     written = []
     with OutputSet() as outputs:
         for frame, name in zip(frame_list, names):
-            written.append(_render_frame(tex, frame, fps, name, outputs.path(name), width, height, kind, data))
+            written.append(_render_frame(tex, frame, fps, name, outputs.path(name), width, height, kind, data,
+                                         supersample))  # fmt: skip
             if not quiet and not as_json:
                 click.echo(f"{name}: {width}x{height}x{written[-1]['channels']} {kind}")
     if as_json:
         click.echo(json.dumps(written, indent=2))
 
 
-def _render_frame(
-    tex: Any, frame: int | None, fps: float, name: str, tmp: Path, width: int, height: int, kind: str, data: bool
-) -> dict[str, Any]:
+def _render_frame(tex: Any, frame: int | None, fps: float, name: str, tmp: Path, width: int, height: int, kind: str,
+                  data: bool, supersample: int = 1) -> dict[str, Any]:  # fmt: skip
     """Render one frame of a texture file into `tmp` (the temporary path of `name`)."""
     from texbake._version import __version__
     from texbake.io.color import LINEAR, SRGB, convert
@@ -111,7 +113,8 @@ def _render_frame(
     from texbake.textures.render import render as render_texture
 
     time = 0.0 if frame is None else frame / fps
-    image = render_texture(tex.node, width, height, named=tex.named, base_dir=tex.base_dir, time=time)
+    image = render_texture(tex.node, width, height, named=tex.named, base_dir=tex.base_dir, time=time,
+                           supersample=supersample)  # fmt: skip
     colorspace = None
     if image.shape[2] >= 3 and not data:
         colorspace = SRGB if kind in INTEGER_TYPES else LINEAR

@@ -116,13 +116,15 @@ def test_supersampling_averages_subtexel_detail(tmp_path, write_config):
     )
     assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
     got, _ = read_image(tmp_path / "a.exr")
-    # Each texel is the mean of the checker at its 4 x 4 sub-texel centers.
+    # Each texel is the mean of the checker at its 4 x 4 sub-texel centers, each box-filtered over its
+    # sub-texel's footprint (1/16 of the square).
     from texbake.textures import evaluate_texture
 
     s = (np.arange(16) + 0.5) / 16
     uu, vv = np.meshgrid(s, 1 - s)
     fine = evaluate_texture({"type": "checker", "scale": [3, 3], "colors": [[0, 0, 0], [1, 1, 1]]},
-                            uv=np.column_stack([uu.ravel(), vv.ravel()]))[:, 0].reshape(16, 16)  # fmt: skip
+                            uv=np.column_stack([uu.ravel(), vv.ravel()]),
+                            duv=np.array([[1 / 16, 0, 0, -1 / 16]]))[:, 0].reshape(16, 16)  # fmt: skip
     np.testing.assert_allclose(got[..., 0], fine.reshape(4, 4, 4, 4).mean(axis=(1, 3)), atol=1e-6)
     assert ((got[..., 0] > 0) & (got[..., 0] < 1)).any()  # cell edges cross texels: some are mixtures
 

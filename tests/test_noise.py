@@ -152,6 +152,8 @@ def test_time_animates_noise():
     a = evaluate_texture({"type": "perlin", "transform": {"scale": 8}}, uv=uv)
     b = evaluate_texture({"type": "perlin", "transform": {"scale": 8}, "time": 0.3}, uv=uv)
     assert not np.allclose(a, b)
-    # Time is the third axis for 2D coordinates.
+    # Time moves the third axis of 2D coordinates, from the slice z = NOISE_SLICE off the lattice plane.
+    from texbake.textures.graph import NOISE_SLICE
+
     p = permutation(0)
-    np.testing.assert_allclose(b[:, 0], [perlin3(u * 8, v * 8, 0.3, p) for u, v in uv], atol=1e-12)
+    np.testing.assert_allclose(b[:, 0], [perlin3(u * 8, v * 8, NOISE_SLICE + 0.3, p) for u, v in uv], atol=1e-12)

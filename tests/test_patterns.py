@@ -98,4 +98,7 @@ def test_bark_furrows_run_along_v():
     along_u = np.abs(np.diff(p, axis=1)).mean()
     along_v = np.abs(np.diff(p, axis=0)).mean()
     assert along_u > 3 * along_v, (along_u, along_v)
-    assert abs(spectrum_peak(p.mean(axis=0)) - 10) <= 2  # about `frequency` furrows across u
+    # About `frequency` furrows across u: dark runs along each row (they wander, so the column mean is
+    # not periodic).
+    runs = (np.diff((p < 0.35).astype(int), axis=1) == 1).sum(axis=1)
+    assert abs(np.median(runs) - 10) <= 2

@@ -38,14 +38,16 @@ def test_checker3d_parity():
 
 
 def test_tiles_mortar():
-    spec = {"type": "tiles", "scale": [2, 2], "mortar": 0.1, "tile_color": WHITE, "mortar_color": BLACK}
+    spec = {"type": "tiles", "scale": [2, 2], "mortar": 0.1, "tile_color": WHITE, "mortar_color": BLACK,
+            "color_variation": 0}  # fmt: skip
     # Tile cells are 0.5 wide; mortar is 0.05 of a tile at each side (0.025 in UV).
     out = ev(spec, [[0.25, 0.25], [0.51, 0.25], [0.25, 0.49], [0.1, 0.1], [0.024, 0.3]])
     assert out[:, 0].tolist() == [1, 0, 0, 1, 0]
 
 
 def test_bricks_odd_rows_shift_by_half():
-    spec = {"type": "bricks", "scale": [2, 4], "mortar": 0.2, "brick_color": WHITE, "mortar_color": BLACK}
+    spec = {"type": "bricks", "scale": [2, 4], "mortar": 0.2, "brick_color": WHITE, "mortar_color": BLACK,
+            "color_variation": 0}  # fmt: skip
     # Row 0 (v in [0, .25)) has a joint at u = 0.5; row 1 is shifted by half a brick: joints at 0.25, 0.75.
     row0 = ev(spec, [[0.5, 0.125], [0.25, 0.125]])[:, 0]
     row1 = ev(spec, [[0.5, 0.375], [0.25, 0.375], [0.75, 0.375]])[:, 0]

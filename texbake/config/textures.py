@@ -17,8 +17,12 @@ from pydantic import Field
 
 from texbake.config.base import Direction, Seed, StrictModel
 from texbake.config.envmaps import EnvSourceSpec
+from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 
 Color = tuple[float, float, float]
+Coords = Literal["uv", "position", "normal", "triplanar", "planar", "cylindrical", "spherical", "projective", "box"]
+PROJECTED = ("planar", "cylindrical", "spherical", "projective", "box")
+"""Coordinates projected from the position (texbake.uv.projections, point by point)."""
 Vector = Union[float, tuple[float, float], tuple[float, float, float]]
 
 
@@ -38,9 +42,24 @@ class Transform(StrictModel):
 class NodeBase(StrictModel):
     """Keys every texture node has."""
 
-    coords: Literal["uv", "position", "normal", "triplanar"] = "uv"
-    """Coordinates the node reads: the bake's UVs, object-space position (solid textures), the normal, or
-    `triplanar`: three planar lookups (position's yz, zx, xy) blended by the normal's components."""
+    coords: Coords = "uv"
+    """Coordinates the node reads: the bake's UVs, object-space position (solid textures), the normal,
+    `triplanar`: three planar lookups (position's yz, zx, xy) blended by the normal's components, or UVs
+    projected from the position as the UV projections make them (`planar`, `cylindrical`, `spherical`,
+    `projective`: a decal or label projected onto the mesh in any bake layout; `box`: the plane the
+    normal faces most), with the parameters under the key of that name."""
+
+    planar: PlanarSpec | None = None
+    """With `coords: planar`: the projection's frame, scale and offset (default: the xy plane)."""
+
+    cylindrical: CylindricalSpec | None = None
+    """With `coords: cylindrical`: the cylinder's axis, origin, height and turns."""
+
+    spherical: SphericalSpec | None = None
+    """With `coords: spherical`: the sphere's center and up."""
+
+    projective: ProjectiveSpec | None = None
+    """With `coords: projective`: the projector's position, target, up and field of view (or extent)."""
 
     uv_set: Literal["bake", "input"] = "bake"
     """Which UVs `coords: uv` reads: the bake layout's, or the ones the mesh came with (texture transfer
@@ -51,6 +70,11 @@ class NodeBase(StrictModel):
 
     transform: Transform | None = None
     """Scale, rotate and offset the coordinates before the pattern is evaluated."""
+
+    tileable: bool = False
+    """The node, and every node it reads, repeats seamlessly over the unit UV square: cell counts and
+    frequencies are rounded to whole periods (even ones where a pattern repeats every two cells), noise
+    lattices wrap with an integer period. Needs `coords: uv` and no rotation; not for wood or simplex."""
 
 
 class NoiseParams(StrictModel):
@@ -85,7 +109,7 @@ class Checker3D(NodeBase):
     type: Literal["checker3d"]
     """Node type."""
 
-    coords: Literal["uv", "position", "normal", "triplanar"] = "position"
+    coords: Coords = "position"
     """Coordinates the node reads (default: object-space position)."""
 
     scale: Vector = 4.0
@@ -113,6 +137,15 @@ class Tiles(NodeBase):
     mortar_color: Value = (0.2, 0.2, 0.2)
     """Color (or texture) of the mortar."""
 
+    color_variation: float = Field(default=0.08, ge=0.0, le=1.0)
+    """Per tile, a random brightness in 1 +- this (the mortar keeps its own color)."""
+
+    element_offset: bool = False
+    """Each tile reads its texture at a random UV offset (a texture repeated per tile does not repeat)."""
+
+    seed: Seed = 0
+    """Seeds the per-tile random values."""
+
 
 class Bricks(NodeBase):
     """Running-bond bricks: odd rows shifted by half a brick."""
@@ -134,6 +167,15 @@ class Bricks(NodeBase):
 
     mortar_color: Value = (0.7, 0.68, 0.62)
     """Color (or texture) of the mortar."""
+
+    color_variation: float = Field(default=0.15, ge=0.0, le=1.0)
+    """Per brick, a random brightness in 1 +- this (the mortar keeps its own color)."""
+
+    element_offset: bool = False
+    """Each brick reads its texture at a random UV offset (a texture repeated per brick does not repeat)."""
+
+    seed: Seed = 0
+    """Seeds the per-brick random values."""
 
 
 class CircularTiles(NodeBase):
@@ -240,16 +282,17 @@ class Marble(NodeBase, NoiseParams):
     frequency: float = 3.0
     """Veins per unit along the first coordinate axis."""
 
-    turbulence: Turbulated = Turbulated(amplitude=0.8, octaves=6, scale=3.0)
+    turbulence: Turbulated = Turbulated(amplitude=1.4, octaves=7, scale=2.0)
     """Turbulence added to the phase (amplitude in vein periods)."""
 
     colors: list[Stop] = [
-        (0.0, (0.1, 0.1, 0.12)),
-        (0.15, (0.45, 0.45, 0.48)),
-        (0.4, (0.85, 0.84, 0.8)),
+        (0.0, (0.16, 0.16, 0.18)),
+        (0.04, (0.38, 0.38, 0.4)),
+        (0.14, (0.78, 0.77, 0.74)),
+        (0.45, (0.9, 0.89, 0.86)),
         (1.0, (0.95, 0.94, 0.91)),
     ]
-    """Ramp stops [position, color] over 0.5 + 0.5 sin(...): dark veins near 0."""
+    """Ramp stops [position, color] over 0.5 + 0.5 sin(...): narrow dark veins near 0 in light stone."""
 
 
 class Wood(NodeBase, NoiseParams):
@@ -264,8 +307,14 @@ class Wood(NodeBase, NoiseParams):
     center: tuple[float, float] = (0.5, -0.5)
     """Ring center in the (u, v) or (x, y) plane."""
 
-    turbulence: Turbulated = Turbulated(amplitude=0.08, octaves=4, scale=4.0)
-    """Turbulence added to the radius."""
+    turbulence: Turbulated = Turbulated(amplitude=0.06, octaves=4, scale=3.0)
+    """Smooth (signed) noise added to the radius: the rings' wobble."""
+
+    grain: float = Field(default=0.2, ge=0.0)
+    """Strength of the fine grain streaks along the rings."""
+
+    grain_scale: float = Field(default=60.0, gt=0.0)
+    """Grain streaks per unit across the rings (12 times fewer along them)."""
 
     light: Color = (0.7, 0.45, 0.25)
     """Early-wood color."""
@@ -315,19 +364,23 @@ class Clouds(NodeBase, NoiseParams):
 
 
 class Bark(NodeBase, NoiseParams):
-    """Furrowed bark: a turbulated saw-tooth across u, stretched along v."""
+    """Furrowed bark: plates split by a network of narrow furrows (the zero crossings of fBm) that run
+    along v, warped by turbulence."""
 
     type: Literal["bark"]
     """Node type."""
 
     frequency: float = 10.0
-    """Furrows across the unit square."""
+    """Plates across the unit square (along u)."""
 
-    turbulence: Turbulated = Turbulated(amplitude=0.6, octaves=5, scale=2.0)
-    """Turbulence added to the saw-tooth's phase."""
+    turbulence: Turbulated = Turbulated(amplitude=0.3, octaves=3, scale=2.0)
+    """Turbulence that bends the furrows sideways (amplitude in plate widths)."""
 
-    stretch: float = Field(default=6.0, gt=0.0)
-    """How much longer the furrows are than wide (turbulence compressed along u)."""
+    stretch: float = Field(default=8.0, gt=0.0)
+    """How much longer the plates are (along v) than wide."""
+
+    furrow_width: float = Field(default=0.1, gt=0.0, le=1.0)
+    """Width of the furrows, as a share of the noise's range around its zero crossings."""
 
     light: Color = (0.42, 0.33, 0.25)
     """Ridge color."""

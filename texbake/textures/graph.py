@@ -70,6 +70,8 @@ class Samples:
     ocio_config: str | None = None
     time: float = 0.0
     """Added to every noise node's `time` (animation frames)."""
+    tileable: bool = False
+    """Evaluate so that the result repeats over the unit UV square (a `tileable: true` node above)."""
     _cache: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def __len__(self) -> int:
@@ -121,6 +123,9 @@ def coordinates(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     deriv : (N, 2, D) or (1, 2, D) float64 or None
         Derivatives of the points along the two texel axes.
     """
+    if node.coords in T.PROJECTED:
+        projected, pd = _projected(node, s)
+        return _transformed(node, s, projected, pd)
     source = {"uv": (s.uv, s.duv), "position": (s.position, s.dposition), "normal": (s.normal, None)}
     if node.uv_set == "input":
         if s.uv_input is None:
@@ -134,16 +139,101 @@ def coordinates(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
             f"{type(node).__name__.lower()} texture reads '{node.coords}' coordinates, which are not available here"
         )
     points = np.asarray(points, dtype=np.float64)
-    dims = points.shape[1]
     # Footprints may be one row for all samples (a constant texel step).
-    deriv = None if d is None else np.asarray(d, dtype=np.float64).reshape(-1, 2, dims)
+    deriv = None if d is None else np.asarray(d, dtype=np.float64).reshape(-1, 2, points.shape[1])
+    return _transformed(node, s, points, deriv)
+
+
+def _transformed(node: Node, s: Samples, points: np.ndarray,
+                 deriv: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+    """Points and their (N|1, 2, D) derivatives through the node's transform."""
+    dims = points.shape[1]
     t = node.transform
+    if s.tileable:
+        _check_tileable(node, dims)
     if t is not None:
-        m = _rotation(t.rotate, dims) * _vec(t.scale, dims, 1.0)[None, :]  # R @ diag(scale)
+        scale = _tile_counts(t.scale, dims) if s.tileable else _vec(t.scale, dims, 1.0)
+        m = _rotation(t.rotate, dims) * scale[None, :]  # R @ diag(scale)
         points = _affine(points, m, _vec(t.offset, dims, 0.0))
         if deriv is not None:
             deriv = deriv @ m.T
     return points, deriv
+
+
+def _projected(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
+    """(N, 2) UVs a projection gives the samples' positions (texbake.uv.projections, point by point), and
+    their (N, 2, 2) derivatives along the two texel axes (finite differences over the position's
+    footprint; a step across a cylinder's or sphere's seam is taken the short way round)."""
+    from texbake.uv import projections as proj
+
+    if s.position is None or (node.coords == "box" and s.normal is None):
+        raise TexbakeError(f"{node.type} texture: coords: {node.coords} projects the positions, which are not"
+                           " available here")  # fmt: skip
+    p = np.asarray(s.position, dtype=np.float64)
+    defaults = {"planar": T.PlanarSpec, "cylindrical": T.CylindricalSpec, "spherical": T.SphericalSpec,
+                "projective": T.ProjectiveSpec}  # fmt: skip
+    c: Any = None if node.coords == "box" else (getattr(node, node.coords) or defaults[node.coords]())
+    period = None  # the u period of a projection that wraps around
+    project: Callable[[np.ndarray], np.ndarray]
+    if node.coords == "planar":
+        project = lambda q: proj.planar_uv(q, c.origin, c.rotate, c.axes, c.scale, c.offset)  # noqa: E731
+    elif node.coords == "cylindrical":
+        period = c.alpha
+        project = lambda q: proj.cylindrical_uv(q, c.axis, c.origin, c.height, c.alpha, c.offset)  # noqa: E731
+    elif node.coords == "spherical":
+        period = 1.0
+        project = lambda q: proj.spherical_uv(q, c.center, c.up)  # noqa: E731
+    elif node.coords == "projective":
+        fov = None if c.extent else c.fov
+        project = lambda q: proj.projective_uv(q, c.position, c.target, c.up, fov, c.extent, c.aspect)[0]  # noqa: E731
+    else:
+        normals = np.asarray(s.normal, dtype=np.float64)
+        project = lambda q: proj.box_uv(q, normals)  # noqa: E731
+    uv = project(p)
+    if s.dposition is None:
+        return uv, None
+    dp = np.asarray(s.dposition, dtype=np.float64).reshape(-1, 2, 3)
+    steps = []
+    for k in range(2):
+        step = project(p + dp[:, k]) - uv
+        if period is not None:
+            step[:, 0] -= period * np.round(step[:, 0] / period)
+        steps.append(step)
+    return uv, np.stack(steps, axis=1)
+
+
+# Tileable textures: every lattice and pattern repeats a whole number of times over the unit square ---
+
+
+def _check_tileable(node: Node, dims: int) -> None:
+    if node.coords != "uv" or dims != 2:
+        raise TexbakeError(f"a tileable {node.type} texture needs coords: uv (it repeats over the unit UV square)")
+    if node.transform is not None and np.any(np.asarray(node.transform.rotate, dtype=np.float64) != 0):
+        raise TexbakeError(f"a tileable {node.type} texture cannot be rotated (its period would not be whole)")
+
+
+def _tile_counts(scale: Any, dims: int) -> np.ndarray:
+    """A transform's scale rounded to whole repeats per axis (at least 1)."""
+    return np.maximum(1.0, np.round(_vec(scale, dims, 1.0)))
+
+
+def tile_period(node: Node, s: Samples) -> np.ndarray | None:
+    """With `s.tileable`: (2,) the period of the node's points along u and v (its transform's whole
+    scale); else None."""
+    if not s.tileable:
+        return None
+    return _tile_counts(node.transform.scale, 2) if node.transform is not None else np.ones(2)
+
+
+def periodic(multiplier: Any, period: np.ndarray | None, even: bool = False) -> tuple[np.ndarray, Any]:
+    """A pattern's cells-per-unit `multiplier` (scalar or per axis) fitted to `period`: (the (2,)
+    multiplier rounded so that whole cells (an even number with `even`) fit one period, their count as
+    the pattern's period). Without a period: the multiplier as it is, and None."""
+    mult = np.broadcast_to(np.asarray(multiplier, dtype=np.float64), (2,)).copy()
+    if period is None:
+        return mult, None
+    counts = np.maximum(2.0 if even else 1.0, np.round(mult * period / (2.0 if even else 1.0)) * (2.0 if even else 1.0))
+    return counts / period, counts
 
 
 def footprint(deriv: np.ndarray | None, n: int) -> np.ndarray | None:
@@ -182,18 +272,6 @@ def _match(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     raise TexbakeError(f"cannot combine a {ca}-channel and a {cb}-channel texture")
 
 
-def _select(mask: np.ndarray, choices: list[np.ndarray]) -> np.ndarray:
-    """Per-sample choice among (N|1, C) arrays by an (N,) integer mask."""
-    channels = max(c.shape[1] for c in choices)
-    out = np.zeros((len(mask), channels))
-    for k, c in enumerate(choices):
-        if c.shape[1] not in (1, channels):
-            c, _ = _match(c, out)
-        sel = mask == k
-        out[sel] = c[sel] if c.shape[0] > 1 else c[0]
-    return out
-
-
 def _lerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     a, b = _match(a, b)
     return a * (1 - t) + b * t
@@ -222,61 +300,160 @@ def node_evaluator(*types: type) -> Callable[[Evaluator], Evaluator]:
     return register
 
 
+# The z of 2D noise: off Perlin's lattice plane z = 0, where only four corners count and the noise streaks
+# along the axes (a slice through the middle of the lattice cells looks like the noise should).
+NOISE_SLICE = 0.3183
+
+
 def _noise_points(node: Node, points: np.ndarray, s: Samples) -> np.ndarray:
-    """Time as a third noise axis for 2D points, as a moving offset for 3D points."""
+    """2D points as 3D noise points on the slice z = NOISE_SLICE + time; 3D points moved by the time."""
     time = node.time + s.time
     if points.shape[1] == 2:
-        return points if time == 0 else np.column_stack([points, np.full(len(points), time)])
+        return np.column_stack([points, np.full(len(points), NOISE_SLICE + time)])
     return points + time
 
 
-def _turbulence(points: np.ndarray, fp: np.ndarray | None, t: Any, seed: int) -> np.ndarray:
-    return fractal(points * t.scale, None if fp is None else fp * t.scale, octaves=t.octaves, absolute=True, seed=seed)
+def _scaled(p: np.ndarray, mult: np.ndarray) -> np.ndarray:
+    """Noise points with x and y scaled per axis (z by their mean: the slice keeps its spacing)."""
+    out = p * mult.mean()
+    out[:, 0] = p[:, 0] * mult[0]
+    out[:, 1] = p[:, 1] * mult[1]
+    return out
+
+
+def _noise_at(p: np.ndarray, fp: np.ndarray | None, multiplier: Any, period: np.ndarray | None,
+              **kw: Any) -> np.ndarray:  # fmt: skip
+    """`fractal` of points p scaled by `multiplier` (fitted to whole periods when tileable)."""
+    mult, counts = periodic(multiplier, period)
+    scaled_fp = None if fp is None else fp * float(mult.max())
+    per = None if counts is None else (int(counts[0]), int(counts[1]))
+    return fractal(_scaled(p, mult), scaled_fp, period=per, **kw)
+
+
+def _turbulence(p: np.ndarray, fp: np.ndarray | None, t: Any, seed: int, period: np.ndarray | None = None,
+                absolute: bool = True) -> np.ndarray:  # fmt: skip
+    return _noise_at(p, fp, t.scale, period, octaves=t.octaves, absolute=absolute, seed=seed)
+
+
+def _widths(deriv: np.ndarray | None, scale: np.ndarray, dims: int) -> np.ndarray | None:
+    """(N|1, dims) footprint of a texel along each pattern axis, in cells: the texel square's extent,
+    |dp/dx| + |dp/dy|, times the cells per unit. None when the footprint is unknown."""
+    if deriv is None:
+        return None
+    return (np.abs(deriv[:, 0, :dims]) + np.abs(deriv[:, 1, :dims])) * np.asarray(scale, dtype=np.float64)[:dims]
+
+
+def _weighted(weights: list[np.ndarray], choices: list[np.ndarray]) -> np.ndarray:
+    """Sum of (N|1, C) choices times their (N,) weights (channel counts matched)."""
+    total: np.ndarray | None = None
+    for w, c in zip(weights, choices):
+        part = c * w[:, None]
+        if total is None:
+            total = part
+        else:
+            total, part = _match(total, part)
+            total = total + part
+    assert total is not None
+    return total
 
 
 @node_evaluator(T.Checker, T.Checker3D)
 def _checker(node, s):
-    points, _ = coordinates(node, s)
+    points, deriv = coordinates(node, s)
     planar = type(node) is record_type(T.Checker)  # checker3d scales per axis of its 3D points
-    scale = node.scale if planar else _vec(node.scale, points.shape[1], 1.0)
     # The planar checker reads the first two coordinates of 3D points (position, normal), as tiles do.
-    return _select(P.checker(points[:, :2] if planar else points, scale), [value(c, s) for c in node.colors])
+    pts = points[:, :2] if planar else points
+    scale = np.asarray(node.scale if planar else _vec(node.scale, points.shape[1], 1.0), dtype=np.float64)
+    if s.tileable:
+        scale, _ = periodic(scale[:2], tile_period(node, s), even=True)  # parity repeats every two cells
+    t = P.checker(pts, scale, _widths(deriv, scale, pts.shape[1]))
+    return _lerp(value(node.colors[0], s), value(node.colors[1], s), t[:, None])
+
+
+def _element_color(node: Node, color: Any, column: np.ndarray, row: np.ndarray, s: Samples) -> np.ndarray:
+    """A tile's or brick's color with its per-element variation: a random brightness (`color_variation`)
+    and, with `element_offset`, its texture read at a random UV offset per element."""
+    if node.element_offset and not isinstance(color, (int, float, tuple)):
+        shift = np.stack([P.element_hash(column, row, node.seed + 1), P.element_hash(column, row, node.seed + 2)], 1)
+        moved = dataclasses.replace(s, uv=None if s.uv is None else s.uv + shift, _cache={})
+        base = value(color, moved)
+    else:
+        base = value(color, s)
+    if not node.color_variation:
+        return base
+    jitter = 1.0 + node.color_variation * (2.0 * P.element_hash(column, row, node.seed) - 1.0)
+    rgb = base[:, :3] * jitter[:, None]
+    return np.concatenate([rgb, base[:, 3:]], axis=1) if base.shape[1] == 4 else rgb
+
+
+def _cell_scale(node: Node, s: Samples, even_rows: bool = False) -> np.ndarray:
+    """A tile pattern's cells per unit: as set, or fitted to whole periods when tileable (an even row
+    count with `even_rows`: running bond repeats every two rows)."""
+    scale = np.asarray(node.scale, dtype=np.float64)
+    if not s.tileable:
+        return scale
+    period = tile_period(node, s)
+    assert period is not None
+    cols, _ = periodic(scale[0], period)
+    rows, _ = periodic(scale[1], period, even=even_rows)
+    return np.array([cols[0], rows[1]])
+
+
+def _wrapped(cells: tuple[np.ndarray, np.ndarray], scale: np.ndarray, node: Node,
+             s: Samples) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Element (column, row) indices; when tileable, modulo the elements per period (the same element,
+    and so the same random values, on both sides of the seam)."""
+    if not s.tileable:
+        return cells
+    period = tile_period(node, s)
+    assert period is not None
+    counts = np.maximum(1, np.round(scale * period)).astype(np.int64)
+    return cells[0] % counts[0], cells[1] % counts[1]
 
 
 @node_evaluator(T.Tiles)
 def _tiles(node, s):
-    points, _ = coordinates(node, s)
-    return _select(
-        P.tiles(points, node.scale, node.mortar).astype(int), [value(node.tile_color, s), value(node.mortar_color, s)]
-    )
+    points, deriv = coordinates(node, s)
+    scale = _cell_scale(node, s)
+    mortar = P.tiles(points, scale, node.mortar, _widths(deriv, scale, 2))
+    column, row = _wrapped(P.tile_cells(points, scale), scale, node, s)
+    tile = _element_color(node, node.tile_color, column, row, s)
+    return _lerp(tile, value(node.mortar_color, s), mortar[:, None])
 
 
 @node_evaluator(T.Bricks)
 def _bricks(node, s):
-    points, _ = coordinates(node, s)
-    mask = P.bricks(points, node.scale, node.mortar, node.shift).astype(int)
-    return _select(mask, [value(node.brick_color, s), value(node.mortar_color, s)])
+    points, deriv = coordinates(node, s)
+    scale = _cell_scale(node, s, even_rows=node.shift != 0)
+    mortar = P.bricks(points, scale, node.mortar, node.shift, _widths(deriv, scale, 2))
+    column, row = _wrapped(P.brick_cells(points, scale, node.shift), scale, node, s)
+    brick = _element_color(node, node.brick_color, column, row, s)
+    return _lerp(brick, value(node.mortar_color, s), mortar[:, None])
 
 
 @node_evaluator(T.CircularTiles)
 def _circular(node, s):
-    points, _ = coordinates(node, s)
-    inside = P.circular_tiles(points, node.scale, node.radius)
-    return _select((~inside).astype(int), [value(node.tile_color, s), value(node.mortar_color, s)])
+    points, deriv = coordinates(node, s)
+    scale = _cell_scale(node, s)
+    inside = P.circular_tiles(points, scale, node.radius, _widths(deriv, scale, 2))
+    return _lerp(value(node.mortar_color, s), value(node.tile_color, s), inside[:, None])
 
 
 @node_evaluator(T.OctagonalTiles)
 def _octagonal(node, s):
-    points, _ = coordinates(node, s)
-    mask = P.octagonal_tiles(points, node.scale, node.corner, node.mortar)
-    return _select(mask, [value(node.tile_color, s), value(node.square_color, s), value(node.mortar_color, s)])
+    points, deriv = coordinates(node, s)
+    scale = _cell_scale(node, s)
+    cover = P.octagonal_tiles(points, scale, node.corner, node.mortar, _widths(deriv, scale, 2))
+    colors = [value(node.tile_color, s), value(node.square_color, s), value(node.mortar_color, s)]
+    return _weighted([cover[:, 0], cover[:, 1], cover[:, 2]], colors)
 
 
 @node_evaluator(T.Noise)
 def _noise(node, s):
-    points, deriv = coordinates(node, s)
+    points, _ = coordinates(node, s)
     basis = {"perlin": "perlin", "value_noise": "value", "simplex": "simplex"}[node.type]
-    return fractal(_noise_points(node, points, s), None, basis=basis, seed=node.seed)[:, None]
+    return _noise_at(_noise_points(node, points, s), None, 1.0, tile_period(node, s), basis=basis,
+                     seed=node.seed)[:, None]  # fmt: skip
 
 
 @node_evaluator(T.Fractal)
@@ -284,46 +461,58 @@ def _fractal(node, s):
     points, deriv = coordinates(node, s)
     fp = footprint(deriv, len(points)) if node.bandlimit else None
     gain = node.gain if node.gain is not None else 1.0 / node.persistence
-    out = fractal(
-        _noise_points(node, points, s), fp, basis=node.basis, octaves=node.octaves, lacunarity=node.lacunarity,
-        gain=gain, absolute=node.type == "turbulence", seed=node.seed,
+    out = _noise_at(
+        _noise_points(node, points, s), fp, 1.0, tile_period(node, s), basis=node.basis, octaves=node.octaves,
+        lacunarity=node.lacunarity, gain=gain, absolute=node.type == "turbulence", seed=node.seed,
     )  # fmt: skip
     return out[:, None]
 
 
 @node_evaluator(T.Marble)
 def _marble(node, s):
+    # Perlin's marble: a sine of x perturbed by turbulence, through a ramp whose dark stops are narrow,
+    # so that thin veins wander through light stone.
     points, deriv = coordinates(node, s)
-    p, fp = _noise_points(node, points, s), footprint(deriv, len(points))
-    phase = node.frequency * p[:, 0] + node.turbulence.amplitude * _turbulence(p, fp, node.turbulence, node.seed)
+    p, fp, period = _noise_points(node, points, s), footprint(deriv, len(points)), tile_period(node, s)
+    frequency, _ = periodic(node.frequency, period)
+    turbulence = _turbulence(p, fp, node.turbulence, node.seed, period)
+    phase = frequency[0] * p[:, 0] + node.turbulence.amplitude * turbulence
     return P.ramp(0.5 + 0.5 * np.sin(2 * np.pi * phase), *_stops(node.colors), "smooth")
 
 
 @node_evaluator(T.Wood)
 def _wood(node, s):
+    # Rings of the distance to the pith, its radius perturbed by smooth (signed) noise, with fine grain
+    # streaks along the rings.
+    if s.tileable:
+        raise TexbakeError("wood rings are not periodic: a wood texture cannot be tileable")
     points, deriv = coordinates(node, s)
     p, fp = _noise_points(node, points, s), footprint(deriv, len(points))
     radius = np.hypot(points[:, 0] - node.center[0], points[:, 1] - node.center[1])
-    k = node.rings * (radius + node.turbulence.amplitude * _turbulence(p, fp, node.turbulence, node.seed))
-    late = (k - np.floor(k)) ** 4  # early wood fades gradually into a sharp dark ring
-    return _lerp(np.array([node.light]), np.array([node.dark]), late[:, None])
+    wobble = _turbulence(p, fp, node.turbulence, node.seed, absolute=False)
+    k = node.rings * (radius + node.turbulence.amplitude * wobble)
+    # Early wood fades gradually into a sharp dark ring: frac(k)^4, box-filtered over the texel.
+    late = P.filtered_power_saw(k, 4.0, None if fp is None else node.rings * fp)
+    grain = _noise_at(p, fp, (node.grain_scale / 12.0, node.grain_scale), None, octaves=3, seed=node.seed + 7)
+    shade = np.clip(late + node.grain * grain, 0.0, 1.0)
+    return _lerp(np.array([node.light]), np.array([node.dark]), shade[:, None])
 
 
 @node_evaluator(T.Granite)
 def _granite(node, s):
     points, deriv = coordinates(node, s)
     p, fp = _noise_points(node, points, s), footprint(deriv, len(points))
-    n = fractal(p * node.frequency, None if fp is None else fp * node.frequency, octaves=6, seed=node.seed)
+    n = _noise_at(p, fp, node.frequency, tile_period(node, s), octaves=6, seed=node.seed)
     return P.ramp(np.clip(0.5 + 0.9 * n, 0, 1), *_stops(node.colors), "linear")
 
 
 @node_evaluator(T.Clouds)
 def _clouds(node, s):
     points, deriv = coordinates(node, s)
-    p, fp = _noise_points(node, points, s) * node.frequency, footprint(deriv, len(points))
-    fpf = None if fp is None else fp * node.frequency
-    density = 0.5 + 0.7 * fractal(p, fpf, octaves=6, seed=node.seed)
-    edge = 0.35 * fractal(p * 4.0, None if fpf is None else fpf * 4.0, octaves=4, absolute=True, seed=node.seed + 1)
+    p, fp, period = _noise_points(node, points, s), footprint(deriv, len(points)), tile_period(node, s)
+    frequency, _ = periodic(node.frequency, period)
+    density = 0.5 + 0.7 * _noise_at(p, fp, frequency, period, octaves=6, seed=node.seed)
+    edge = 0.35 * _noise_at(p, fp, frequency * 4.0, period, octaves=4, absolute=True, seed=node.seed + 1)
     threshold = 1.0 - node.coverage
     alpha = P.smoothstep(threshold - node.softness / 2, threshold + node.softness / 2, density + edge - 0.15)
     return _lerp(np.array([node.sky]), np.array([node.cloud]), alpha[:, None])
@@ -331,15 +520,21 @@ def _clouds(node, s):
 
 @node_evaluator(T.Bark)
 def _bark(node, s):
+    # Plates split by a network of narrow furrows: the zero crossings of two octaves of noise stretched
+    # along v (the trunk) and bent by turbulence; |noise| small is a furrow. The plates carry fine fibres
+    # along v and a broad shading.
     points, deriv = coordinates(node, s)
-    p, fp = _noise_points(node, points, s), footprint(deriv, len(points))
-    squash = np.ones(p.shape[1])
-    squash[1] = 1.0 / node.stretch  # furrows run along v
-    turb = _turbulence(p * squash, fp, node.turbulence, node.seed)
-    phase = node.frequency * p[:, 0] + node.turbulence.amplitude * node.frequency * turb / 4
-    saw = phase - np.floor(phase)
-    ridge = np.sqrt(saw)  # steep furrow wall, slow rise to the ridge
-    return _lerp(np.array([node.dark]), np.array([node.light]), ridge[:, None])
+    p, fp, period = _noise_points(node, points, s), footprint(deriv, len(points)), tile_period(node, s)
+    mult, _ = periodic((node.frequency, node.frequency / node.stretch), period)
+    warp = _turbulence(p, fp, node.turbulence, node.seed, period, absolute=False)
+    q = p.copy()
+    q[:, 0] = q[:, 0] + node.turbulence.amplitude * warp / node.frequency
+    ridge = np.abs(_noise_at(q, fp, mult, period, octaves=2, seed=node.seed + 3))
+    plate = P.smoothstep(0.0, node.furrow_width, ridge) ** 0.7  # 0 in a furrow's middle, 1 on the plates
+    fibres = _noise_at(q, fp, mult * np.array([6.0, 1.5]), period, octaves=3, seed=node.seed + 5)
+    face = np.clip(0.85 + 0.35 * fibres, 0.4, 1.2) * (0.75 + 0.25 * plate)
+    color = np.array([node.light]) * face[:, None]
+    return _lerp(np.array([node.dark]), color, plate[:, None])
 
 
 @node_evaluator(T.Ramp)
@@ -463,6 +658,8 @@ def _triplanar(node: Node, s: Samples) -> np.ndarray:
 
 def evaluate_node(node: Node, s: Samples) -> np.ndarray:
     """(N, C) float64 values of one node (constants broadcast to N rows)."""
+    if getattr(node, "tileable", False) and not s.tileable:
+        s = dataclasses.replace(s, tileable=True, _cache={})  # the node and everything below it repeat
     if node.coords == "triplanar":
         return _triplanar(node, s)
     out = EVALUATORS[type(node)](node, s)

@@ -5,7 +5,7 @@
   his reference code). Signed, about [-1, 1]. With seed 0 it equals his
   reference implementation; 2D points are evaluated at z = 0 (only the four
   z = 0 corners contribute there, so 2D is the 3D noise on that plane).
-- `value`: smoothly interpolated hashed lattice values in [-1, 1].
+- `value`: hashed lattice values smoothed by a cubic B-spline, about [-1, 1].
 - `simplex`: 2D/3D simplex noise (Gustavson's formulation, same permutation
   table and gradient set as `perlin`), about [-1, 1].
 
@@ -87,30 +87,40 @@ def _grad(h, x, y, z):
     return g[0] * x + g[1] * y + g[2] * z
 
 
+@numba.njit(cache=True, inline="always")
+def _wrap(i, period):
+    """Lattice index `i` in the table: modulo `period` first when the noise is periodic (period > 0)."""
+    if period > 0:
+        i = i % period
+    return i & 255
+
+
 @numba.njit(cache=True)
-def perlin3(x, y, z, p):
-    """Improved noise at one point; `p` is the doubled (512,) permutation table."""
+def perlin3(x, y, z, p, px=0, py=0):
+    """Improved noise at one point; `p` is the doubled (512,) permutation table. With `px`, `py` > 0 it
+    repeats every px along x and py along y (the lattice wraps: tileable noise); 0 gives Perlin's own."""
     fx, fy, fz = np.floor(x), np.floor(y), np.floor(z)
-    xi, yi, zi = int(fx) & 255, int(fy) & 255, int(fz) & 255
+    ix, iy, iz = int(fx), int(fy), int(fz)
+    x0, x1 = _wrap(ix, px), _wrap(ix + 1, px)
+    y0, y1 = _wrap(iy, py), _wrap(iy + 1, py)
+    z0, z1 = iz & 255, (iz + 1) & 255
     x, y, z = x - fx, y - fy, z - fz
     u, v, w = _fade(x), _fade(y), _fade(z)
-    a = p[xi] + yi
-    aa = p[a] + zi
-    ab = p[a + 1] + zi
-    b = p[xi + 1] + yi
-    ba = p[b] + zi
-    bb = p[b + 1] + zi
+    # Corner hashes p[p[p[x] + y] + z]: Perlin's chain, written per corner so the lattice may wrap.
+    a0, a1 = p[x0] + y0, p[x0] + y1
+    b0, b1 = p[x1] + y0, p[x1] + y1
+    aa, ab, ba, bb = p[a0], p[a1], p[b0], p[b1]
     return _lerp(
         w,
         _lerp(
             v,
-            _lerp(u, _grad(p[aa], x, y, z), _grad(p[ba], x - 1, y, z)),
-            _lerp(u, _grad(p[ab], x, y - 1, z), _grad(p[bb], x - 1, y - 1, z)),
+            _lerp(u, _grad(p[aa + z0], x, y, z), _grad(p[ba + z0], x - 1, y, z)),
+            _lerp(u, _grad(p[ab + z0], x, y - 1, z), _grad(p[bb + z0], x - 1, y - 1, z)),
         ),
         _lerp(
             v,
-            _lerp(u, _grad(p[aa + 1], x, y, z - 1), _grad(p[ba + 1], x - 1, y, z - 1)),
-            _lerp(u, _grad(p[ab + 1], x, y - 1, z - 1), _grad(p[bb + 1], x - 1, y - 1, z - 1)),
+            _lerp(u, _grad(p[aa + z1], x, y, z - 1), _grad(p[ba + z1], x - 1, y, z - 1)),
+            _lerp(u, _grad(p[ab + z1], x, y - 1, z - 1), _grad(p[bb + z1], x - 1, y - 1, z - 1)),
         ),
     )
 
@@ -140,32 +150,45 @@ def _lattice(p, i, j, k):
     return p[(p[(p[i & 255] + j) & 255] + k) & 255] * (2.0 / 255.0) - 1.0
 
 
+@numba.njit(cache=True, inline="always")
+def _bspline(t, w):
+    """Uniform cubic B-spline weights of the four lattice points around t in [0, 1), into w (4,)."""
+    s = 1.0 - t
+    w[0] = s * s * s / 6.0
+    w[1] = (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0
+    w[2] = (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0
+    w[3] = t * t * t / 6.0
+
+
+# Cubic B-spline value noise narrows the lattice values' spread: scaled to the spread of Perlin noise (std 0.26).
+_VALUE_GAIN = 1.35
+
+
 @numba.njit(cache=True)
-def value3(x, y, z, p):
-    """Value noise: hashed lattice values in [-1, 1], interpolated with Perlin's fade curve."""
+def value3(x, y, z, p, px=0, py=0):
+    """Value noise: hashed lattice values smoothed by a cubic B-spline over the 4 x 4 x 4 lattice points
+    around the point (C2, so no square plateaus at the lattice points, as a fade-curve interpolation
+    has), scaled to about [-1, 1]. With `px`, `py` > 0 it repeats every px along x and py along y."""
     fx, fy, fz = np.floor(x), np.floor(y), np.floor(z)
     i, j, k = int(fx), int(fy), int(fz)
-    u, v, w = _fade(x - fx), _fade(y - fy), _fade(z - fz)
-    return _lerp(
-        w,
-        _lerp(v, _lerp(u, _lattice(p, i, j, k), _lattice(p, i + 1, j, k)),
-              _lerp(u, _lattice(p, i, j + 1, k), _lattice(p, i + 1, j + 1, k))),
-        _lerp(v, _lerp(u, _lattice(p, i, j, k + 1), _lattice(p, i + 1, j, k + 1)),
-              _lerp(u, _lattice(p, i, j + 1, k + 1), _lattice(p, i + 1, j + 1, k + 1))),
-    )  # fmt: skip
+    wx, wy, wz = np.empty(4), np.empty(4), np.empty(4)
+    _bspline(x - fx, wx)
+    _bspline(y - fy, wy)
+    _bspline(z - fz, wz)
+    total = 0.0
+    for c in range(4):
+        kk = k - 1 + c
+        for b in range(4):
+            jj = _wrap(j - 1 + b, py)
+            for a in range(4):
+                total += wx[a] * wy[b] * wz[c] * _lattice(p, _wrap(i - 1 + a, px), jj, kk)
+    return _VALUE_GAIN * total
 
 
 @numba.njit(cache=True)
 def value2(x, y, p):
     """Value noise on the plane z = 0."""
-    fx, fy = np.floor(x), np.floor(y)
-    i, j = int(fx), int(fy)
-    u, v = _fade(x - fx), _fade(y - fy)
-    return _lerp(
-        v,
-        _lerp(u, _lattice(p, i, j, 0), _lattice(p, i + 1, j, 0)),
-        _lerp(u, _lattice(p, i, j + 1, 0), _lattice(p, i + 1, j + 1, 0)),
-    )
+    return value3(x, y, 0.0, p)
 
 
 # Simplex noise ----------------------------------------------------------------------
@@ -242,11 +265,11 @@ def simplex3(x, y, z, p):
 
 
 @numba.njit(cache=True, inline="always")
-def _noise(basis, dims, x, y, z, p):
+def _noise(basis, dims, x, y, z, p, px, py):
     if basis == 0:
-        return perlin2(x, y, p) if dims == 2 else perlin3(x, y, z, p)
+        return perlin2(x, y, p) if dims == 2 and px == 0 and py == 0 else perlin3(x, y, z, p, px, py)
     if basis == 1:
-        return value2(x, y, p) if dims == 2 else value3(x, y, z, p)
+        return value3(x, y, z, p, px, py)
     return simplex2(x, y, p) if dims == 2 else simplex3(x, y, z, p)
 
 
@@ -262,7 +285,7 @@ def band_weight(cycles_per_texel):
 
 
 @numba.njit(cache=True, parallel=True)
-def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, out):
+def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, px, py, out):
     n, dims = points.shape
     constant = footprint.shape[0] == 1
     for k in numba.prange(n):
@@ -277,7 +300,10 @@ def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, o
             wgt = band_weight(freq * fp)
             if wgt == 0.0:
                 break
-            v = _noise(basis, dims, x * freq, y * freq, z * freq, p)
+            # A periodic noise keeps whole periods at every octave (the lacunarity is an integer then).
+            qx = int(px * freq + 0.5) if px > 0 else 0
+            qy = int(py * freq + 0.5) if py > 0 else 0
+            v = _noise(basis, dims, x * freq, y * freq, z * freq, p, qx, qy)
             total += wgt * amp * (abs(v) if absolute else v)
             freq *= lacunarity
             amp *= gain
@@ -294,6 +320,7 @@ def fractal(
     gain: float = 0.5,
     absolute: bool = False,
     seed: int = 0,
+    period: tuple[int, int] | None = None,
 ) -> np.ndarray:
     """Sum of noise octaves at each point.
 
@@ -309,6 +336,9 @@ def fractal(
         1 gives the plain noise.
     absolute : bool
         Sum |noise| (turbulence) instead of noise (fBm).
+    period : (int, int), optional
+        Repeat every period[0] along x and period[1] along y (tileable; perlin and value only). The
+        lacunarity is rounded to an integer, so that every octave repeats too.
 
     Returns
     -------
@@ -320,8 +350,12 @@ def fractal(
     fp = np.zeros(1) if footprint is None else np.ascontiguousarray(np.atleast_1d(footprint), dtype=np.float64)
     if len(fp) not in (1, len(pts)):
         raise ValueError(f"footprint must have 1 or {len(pts)} values, got {len(fp)}")
+    px, py = (0, 0) if period is None else (max(1, int(round(period[0]))), max(1, int(round(period[1]))))
+    if period is not None:
+        if basis == "simplex":
+            raise ValueError("simplex noise has no periodic form: use perlin or value for tileable noise")
+        lacunarity = float(max(2, round(lacunarity)))
     out = np.empty(len(pts), dtype=np.float64)
-    _fractal(
-        pts, fp, BASES[basis], int(octaves), float(lacunarity), float(gain), bool(absolute), permutation(seed), out
-    )
+    _fractal(pts, fp, BASES[basis], int(octaves), float(lacunarity), float(gain), bool(absolute), permutation(seed),
+             px, py, out)  # fmt: skip
     return out

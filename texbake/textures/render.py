@@ -14,15 +14,18 @@ from texbake.textures.nodes import record
 ROWS_PER_CHUNK = 256
 
 
-def grid_samples(width: int, height: int, row0: int, row1: int, needs: set[str], **kw: Any) -> Samples:
-    """Samples at the texel centers of rows row0..row1-1 of a width x height image.
+def grid_samples(width: int, height: int, row0: int, row1: int, needs: set[str], *,
+                 sub: tuple[float, float] = (0.5, 0.5), supersample: int = 1, **kw: Any) -> Samples:  # fmt: skip
+    """Samples at one point of each texel of rows row0..row1-1 of a width x height image: at `sub`
+    (the texel's (x, y) fraction, 0.5 its center), with the footprint of 1/`supersample` of a texel.
 
     UV (0, 0) is the bottom-left; row 0 is the top (v near 1). Position is (u, v, 0)
     and the normal +z, so solid textures render their z = 0 slice. Only the
     coordinates in `needs` ('uv', 'position', 'normal') are built.
     """
-    u = (np.arange(width) + 0.5) / width
-    v = 1.0 - (np.arange(row0, row1) + 0.5) / height
+    u = (np.arange(width) + sub[0]) / width
+    v = 1.0 - (np.arange(row0, row1) + sub[1]) / height
+    k = float(supersample)
     uv = np.empty(((row1 - row0) * width, 2))
     uv[:, 0] = np.tile(u, row1 - row0)
     uv[:, 1] = np.repeat(v, width)
@@ -31,8 +34,8 @@ def grid_samples(width: int, height: int, row0: int, row1: int, needs: set[str],
         uv=uv,
         position=np.column_stack([uv, np.zeros(n)]) if "position" in needs else None,
         normal=np.tile([0.0, 0.0, 1.0], (n, 1)) if "normal" in needs else None,
-        duv=np.array([[1.0 / width, 0.0, 0.0, -1.0 / height]]),
-        dposition=np.array([[1.0 / width, 0.0, 0.0, 0.0, -1.0 / height, 0.0]]),
+        duv=np.array([[1.0 / (k * width), 0.0, 0.0, -1.0 / (k * height)]]),
+        dposition=np.array([[1.0 / (k * width), 0.0, 0.0, 0.0, -1.0 / (k * height), 0.0]]),
         **kw,
     )
 
@@ -58,17 +61,29 @@ def coordinates_read(node: Any, named: dict[str, Any]) -> set[str]:
 
 
 def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None = None,
-           base_dir: Path = Path("."), time: float = 0.0) -> np.ndarray:  # fmt: skip
+           base_dir: Path = Path("."), time: float = 0.0, supersample: int = 1) -> np.ndarray:  # fmt: skip
     """(H, W, C) float32 image of a texture node (a config node, `named` likewise) over the unit square,
-    row 0 at the top."""
+    row 0 at the top.
+
+    `supersample` k: each texel is the mean of k x k samples on a regular grid inside it, each with the
+    footprint of its sub-texel (patterns filter over that, so edges and lines are box-filtered twice over).
+    """
     named = dict(named or {})
     needs = coordinates_read(node, named)
     node, named = record(node), record(named)
+    k = max(1, int(supersample))
     rows = []
     for row0 in range(0, height, ROWS_PER_CHUNK):
         row1 = min(row0 + ROWS_PER_CHUNK, height)
-        samples = grid_samples(width, height, row0, row1, needs, base_dir=base_dir, named=named, time=time)
-        rows.append(evaluate(node, samples).astype(np.float32).reshape(row1 - row0, width, -1))
+        total = None
+        for a in range(k):
+            for b in range(k):
+                samples = grid_samples(width, height, row0, row1, needs, sub=((b + 0.5) / k, (a + 0.5) / k),
+                                       supersample=k, base_dir=base_dir, named=named, time=time)  # fmt: skip
+                part = evaluate(node, samples)
+                total = part if total is None else total + part
+        assert total is not None
+        rows.append((total / (k * k)).astype(np.float32).reshape(row1 - row0, width, -1))
     return np.concatenate(rows, axis=0)
 
 

@@ -58,11 +58,69 @@ def _per_corner(mesh: Mesh, uv_vertex: np.ndarray, method: str, face_valid=None,
                     face_valid=face_valid, face_rank=face_rank)  # fmt: skip
 
 
+# Point by point: the UVs each projection gives a point (texture nodes' `coords: planar` and the like) --
+
+
+def planar_uv(points: np.ndarray, origin=(0, 0, 0), rotate=None, axes=None, scale=(1.0, 1.0),
+              offset=(0.0, 0.0)) -> np.ndarray:  # fmt: skip
+    """(N, 2) planar UVs of (N, 3) points: the frame's first two coordinates, times `scale` plus `offset`."""
+    local = to_frame(points, origin, frame_matrix(rotate, axes))
+    return local[:, :2] * np.asarray(scale, np.float64) + np.asarray(offset, np.float64)
+
+
+def cylindrical_uv(points: np.ndarray, axis=(0, 0, 1), origin=(0, 0, 0), height=1.0, alpha=1.0,
+                   offset=(0.0, 0.0), reference=None) -> np.ndarray:  # fmt: skip
+    """(N, 2): u = alpha phi / 2 pi + offset_u (phi in [0, 2 pi)), v = z / height + offset_v."""
+    local = to_frame(points, origin, axis_frame(axis, reference))
+    phi = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * np.pi)
+    return np.column_stack([alpha * phi / (2 * np.pi) + offset[0], local[:, 2] / height + offset[1]])
+
+
+def spherical_uv(points: np.ndarray, center=(0, 0, 0), up=(0, 0, 1), reference=None) -> np.ndarray:
+    """(N, 2): u = phi / 2 pi, v = 1 - polar / pi (the north pole at v = 1)."""
+    local = to_frame(points, center, axis_frame(up, reference))
+    r = np.linalg.norm(local, axis=1)
+    polar = np.arccos(np.clip(local[:, 2] / np.maximum(r, 1e-300), -1.0, 1.0))
+    phi = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * np.pi)
+    return np.column_stack([phi / (2 * np.pi), 1.0 - polar / np.pi])
+
+
+def projective_uv(points: np.ndarray, position, target, up=(0, 1, 0), fov: float | None = 45.0,
+                  extent: float | None = None, aspect: float = 1.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(N, 2) slide-projector UVs (the image's NDC mapped to [0, 1]^2) and (N,) depth along the view."""
+    eye = np.asarray(position, np.float64)
+    forward = np.asarray(target, np.float64) - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, np.asarray(up, np.float64))
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    rel = np.asarray(points, np.float64) - eye
+    x, y, depth = rel @ right, rel @ true_up, rel @ forward
+    if extent is not None:  # orthographic: `extent` is the full height
+        half_h = extent / 2
+        sx, sy = x / (half_h * aspect), y / half_h
+    else:
+        assert fov is not None, "perspective needs a field of view"
+        t = np.tan(np.radians(fov) / 2)
+        d = np.where(depth > 1e-12, depth, 1e-12)
+        sx, sy = x / (d * t * aspect), y / (d * t)
+    return np.column_stack([0.5 + 0.5 * sx, 0.5 + 0.5 * sy]), depth
+
+
+def box_uv(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(N, 2): the position on the axis plane the normal faces most (yz, zx or xy), as box mapping does."""
+    p = np.asarray(points, np.float64)
+    axis = np.argmax(np.abs(np.asarray(normals, np.float64)), axis=1)
+    planes = np.array([[1, 2], [2, 0], [0, 1]])[axis]
+    return np.take_along_axis(p, planes, axis=1)
+
+
+# Whole meshes: layouts ----------------------------------------------------------------------------
+
+
 def planar(mesh: Mesh, origin=(0, 0, 0), rotate=None, axes=None, scale=(1.0, 1.0), offset=(0.0, 0.0)) -> UVLayout:
     """Project onto the frame's first two axes (the third is dropped)."""
-    local = to_frame(mesh.positions, origin, frame_matrix(rotate, axes))
-    uv = local[:, :2] * np.asarray(scale, np.float64) + np.asarray(offset, np.float64)
-    return _per_corner(mesh, uv, "planar")
+    return _per_corner(mesh, planar_uv(mesh.positions, origin, rotate, axes, scale, offset), "planar")
 
 
 def _split_seam(mesh: Mesh, u: np.ndarray, v: np.ndarray, pole: np.ndarray, method: str) -> UVLayout:
@@ -121,20 +179,7 @@ def projective(mesh: Mesh, position, target, up=(0, 1, 0), fov: float | None = 4
     eye = np.asarray(position, np.float64)
     forward = np.asarray(target, np.float64) - eye
     forward /= np.linalg.norm(forward)
-    right = np.cross(forward, np.asarray(up, np.float64))
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, forward)
-    rel = mesh.positions - eye
-    x, y, depth = rel @ right, rel @ true_up, rel @ forward
-    if extent is not None:  # orthographic: `extent` is the full height
-        half_h = extent / 2
-        sx, sy = x / (half_h * aspect), y / half_h
-    else:
-        assert fov is not None, "perspective needs a field of view"
-        t = np.tan(np.radians(fov) / 2)
-        d = np.where(depth > 1e-12, depth, 1e-12)
-        sx, sy = x / (d * t * aspect), y / (d * t)
-    uv = np.column_stack([0.5 + 0.5 * sx, 0.5 + 0.5 * sy])
+    uv, depth = projective_uv(mesh.positions, position, target, up, fov, extent, aspect)
     # Valid faces: in front of the projector, facing it, inside the frustum.
     tri = mesh.positions[mesh.faces]
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
