@@ -172,6 +172,16 @@ def test_texels_under_a_box_are_leaks():
     assert not valid[under].any() and valid[outside].all()
 
 
+def test_an_emitter_seen_from_behind_is_a_light_not_a_leak():
+    # A large emitting quad above the plane, its front facing up: the plane sees only its back faces.
+    # Emission is two-sided, so E = pi L (the quad nearly fills the hemisphere), and no texel is a leak.
+    big = plane(size=100.0, z=0.5)
+    _, e, valid = irradiance(plane(size=0.4), [], others=[(big, 0.0, (2.0, 2.0, 2.0))], res=8, samples=64,
+                             bounces=0)  # fmt: skip
+    assert valid.all()
+    assert e[:, 0].mean() == pytest.approx(np.pi * 2.0, rel=0.01)
+
+
 def test_same_lightmap_for_any_thread_count():
     sun = L.SunLight(type="sun", direction=(0.2, 0.1, -1.0), irradiance=1.0, angle=5.0)
     sky = L.SkyLight(type="sky", color=(0.3, 0.4, 0.6), up=(0.0, 0.0, 1.0))
@@ -287,3 +297,67 @@ def test_exposure_scales_by_powers_of_two(tmp_path, write_config):
     e1, _ = read_image(tmp_path / "e1.exr")
     assert e0.max() > 0
     np.testing.assert_allclose(e1, e0 * 2**1.5, rtol=1e-6)
+
+
+def test_variants_of_one_light_transport_share_one_trace(tmp_path, write_config, monkeypatch):
+    import texbake.bake.lightmap as lightmap
+    from texbake.pipeline.api import bake_job
+
+    calls = []
+    real = lightmap.bake_lightmap
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs["samples"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(lightmap, "bake_lightmap", counted)
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane, albedo: [0.5, 0.5, 0.5]}, {primitive: sphere, shadow_only: true}]
+        lights: [{type: sun, direction: [0.3, 0, -1], irradiance: 2}]
+        bake:
+          resolution: 16
+          mesh_output: null
+          maps:
+            - {type: lightmap, samples: 8, output: a.exr, pixel_type: float}
+            - {type: lightmap, samples: 8, exposure: 1, output: b.exr, pixel_type: float}
+            - {type: lightmap, samples: 8, output_quantity: radiosity, output: c.exr, pixel_type: float}
+            - {type: lightmap, samples: 16, output: d.exr, pixel_type: float}
+        """
+    )
+    bake_job(config)
+    assert calls == [8, 16]  # three entries of one transport, one of another
+    a, _ = read_image(tmp_path / "a.exr")
+    b, _ = read_image(tmp_path / "b.exr")
+    np.testing.assert_allclose(b, 2 * a, rtol=1e-6)
+
+
+def _disk(radius: float, z: float, segments: int = 96) -> Mesh:
+    """A flat disk (a triangle fan) at height z, facing +z."""
+    a = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    p = np.vstack([[0, 0, z], np.column_stack([radius * np.cos(a), radius * np.sin(a), np.full(segments, z)])])
+    faces = np.array([[0, 1 + i, 1 + (i + 1) % segments] for i in range(segments)])
+    return Mesh("disk", p, faces, np.tile([0, 0, 1.0], (len(p), 1)), None)
+
+
+def test_emissive_meshes_are_sampled_directly():
+    # A disk of radius R at height h above a point: E = pi L R^2 / (h^2 + R^2). Bounce rays alone find it
+    # with 8% of their samples; sampled directly (with MIS) 16 paths per texel give it within 2%.
+    radius, height, radiance = 0.3, 1.0, 5.0
+    receiver = plane(size=0.02)
+    _, e, valid = irradiance(receiver, [], others=[(_disk(radius, height), 0.0, (radiance,) * 3)], res=8,
+                             samples=16, bounces=0)  # fmt: skip
+    expect = np.pi * radiance * radius**2 / (height**2 + radius**2)
+    assert valid.all()
+    assert e[:, 0].mean() == pytest.approx(expect, rel=0.02)
+    assert e[:, 0].std() / expect < 0.08  # per texel, 16 paths
+
+
+def test_emitter_sampling_agrees_with_bounce_rays_in_a_closed_room():
+    # Furnace: inside a closed emissive box, E = pi L everywhere whatever the mix of strategies.
+    box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
+    inside = from_trimesh(box, "room")
+    _, e, _ = irradiance(plane(size=0.5), [], others=[(inside, 0.0, (1.0, 1.0, 1.0))], res=8, samples=32,
+                         bounces=0)  # fmt: skip
+    assert e[:, 0].mean() == pytest.approx(np.pi, rel=0.01)

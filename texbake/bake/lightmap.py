@@ -20,6 +20,7 @@ results do not depend on batching or threads.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -111,6 +112,12 @@ class SceneShading:
     def emissive(self) -> bool:
         return any(m.emission is not None for m in self.meshes)
 
+    def emitters(self) -> Emitters | None:
+        """The emissive faces as lights sampled directly (made once), or None when nothing emits."""
+        if not hasattr(self, "_emitters"):
+            self._emitters = _emitters(self) if self.emissive else None
+        return self._emitters
+
     def hit_frame(self, face: np.ndarray, bary: np.ndarray, wo: np.ndarray):
         """Position, shading normal and geometric normal at hits, both normals turned toward -wo."""
         tri = self.scene.faces[face]
@@ -142,6 +149,94 @@ def _uv_footprint(mesh: Mesh, face: np.ndarray, tri_uv: np.ndarray, dposition: n
         a, b = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
         out[:, 2 * k : 2 * k + 2] = a[:, None] * t1 + b[:, None] * t2
     return out
+
+
+@dataclass(frozen=True)
+class Emitters:
+    """Emissive faces, sampled in proportion to their power (area x emission at the face's center).
+
+    Attributes
+    ----------
+    face, mesh : (E,) int
+        Global face index (the scene's) and mesh index of each emitter.
+    corners : (E, 3, 3) float
+        World positions of its corners.
+    normal : (E, 3) float
+        Unit geometric normal.
+    cdf : (E,) float
+        Cumulative selection probability.
+    pdf_area : (F,) float
+        Per global face of the scene: selection probability / area (0 for faces not sampled).
+    """
+
+    face: np.ndarray
+    mesh: np.ndarray
+    corners: np.ndarray
+    normal: np.ndarray
+    cdf: np.ndarray
+    pdf_area: np.ndarray
+
+    def sample(self, x: np.ndarray, n: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
+        """One point on an emitter per shading point x (N, 3) with normal n, from u (N, 3) in [0, 1).
+
+        Returns
+        -------
+        index, bary (N, 2) Embree-style (u, v), point (N, 3), wi (N, 3) unit, dist (N,), pdf (N,) per
+        solid angle at x (0 where the point is behind x or the emitter is seen edge-on).
+        """
+        index = np.minimum(np.searchsorted(self.cdf, u[:, 0], side="right"), len(self.cdf) - 1)
+        r = np.sqrt(u[:, 1])
+        bary = np.column_stack([r * (1.0 - u[:, 2]), r * u[:, 2]])  # uniform on the triangle
+        c = self.corners[index]
+        point = (1.0 - bary.sum(axis=1))[:, None] * c[:, 0] + bary[:, :1] * c[:, 1] + bary[:, 1:] * c[:, 2]
+        d = point - x
+        dist = np.sqrt((d * d).sum(axis=1))
+        wi = d / np.maximum(dist, 1e-30)[:, None]
+        cos_y = np.abs((self.normal[index] * wi).sum(axis=1))
+        facing = ((n * wi).sum(axis=1) > 0) & (cos_y > 1e-8) & (dist > 0)
+        pdf = np.where(facing, self.pdf_area[self.face[index]] * dist * dist / np.maximum(cos_y, 1e-8), 0.0)
+        return index, bary, point, wi, dist, pdf
+
+    def pdf(self, face: np.ndarray, t: np.ndarray, cos_y: np.ndarray) -> np.ndarray:
+        """Solid-angle pdf at the ray's origin with which emitter sampling picks a hit on `face` at
+        distance t, seen at cosine cos_y (0 for faces it never picks)."""
+        return self.pdf_area[face] * t * t / np.maximum(np.abs(cos_y), 1e-8)
+
+
+def _emitters(shading: SceneShading) -> Emitters | None:
+    """The scene's emissive faces with their selection probabilities (None if none emits at its center)."""
+    scene = shading.scene
+    faces, meshes = [], []
+    for k, sm in enumerate(shading.meshes):
+        if sm.emission is not None:
+            count = len(sm.mesh.faces)
+            faces.append(scene.face_offsets[k] + np.arange(count))
+            meshes.append(np.full(count, k))
+    if not faces:
+        return None
+    face, mesh = np.concatenate(faces), np.concatenate(meshes)
+    corners = scene.positions[scene.faces[face]].astype(np.float64)
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    normal = cross / np.maximum(2.0 * area, 1e-30)[:, None]
+    center = corners.mean(axis=1)
+    radiance = shading.emission(mesh, face, np.full((len(face), 2), 1.0 / 3.0), center, normal)
+    power = area * radiance.max(axis=1)
+    keep = power > 0
+    if not keep.any():
+        return None
+    face, mesh, corners, normal, area, power = (
+        face[keep],
+        mesh[keep],
+        corners[keep],
+        normal[keep],
+        area[keep],
+        power[keep],
+    )
+    prob = power / power.sum()
+    pdf_area = np.zeros(int(scene.face_offsets[-1]))
+    pdf_area[face] = prob / area
+    return Emitters(face=face, mesh=mesh, corners=corners, normal=normal, cdf=np.cumsum(prob), pdf_area=pdf_area)
 
 
 @dataclass(frozen=True)
@@ -191,6 +286,56 @@ def bake_lightmap(
     return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold)
 
 
+class _Stratified:
+    """The first bounce's 2D samples of a batch of texels: a scrambled Sobol' pattern of `samples` points
+    per pair of dimensions, shifted per texel (Cranley-Patterson rotation) so that each texel's paths
+    cover the square evenly (unbiased per texel), as AO's rays do. Paths are texel-major."""
+
+    def __init__(self, samples: int, seed: int, texel_keys: np.ndarray) -> None:
+        self.samples, self.seed, self.texel_keys = samples, seed, texel_keys
+
+    def __call__(self, dim: int) -> np.ndarray:
+        pattern = _sobol(self.samples, (self.seed * 1000003 + dim) % 2**32)
+        shift = np.repeat(uniform(self.texel_keys, dim, 2), self.samples, axis=0)
+        return np.mod(np.tile(pattern, (len(self.texel_keys), 1)) + shift, 1.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _sobol(samples: int, seed: int) -> np.ndarray:
+    """A scrambled Sobol' pattern of `samples` 2D points (texbake.raytrace.sampling), made once."""
+    from texbake.raytrace.sampling import base_pattern
+
+    return base_pattern(samples, "sobol", seed)
+
+
+def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Veach's power heuristic a^2 / (a^2 + b^2) (1 where both are 0)."""
+    a2, b2 = a * a, b * b
+    return np.where(a2 + b2 > 0, a2 / np.maximum(a2 + b2, 1e-300), 1.0)
+
+
+def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, keys: np.ndarray, dim: int,
+                    x: np.ndarray, n: np.ndarray, origin: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(N, 3) irradiance estimate from one point on an emissive face per path vertex, MIS-weighted against
+    the cosine-sampled bounce ray (which finds the same emitters: its hits carry the other weight)."""
+    out = np.zeros((len(x), 3))
+    index, bary, point, wi, dist, pdf = emitters.sample(x, n, uniform(keys, dim, 3))
+    ok = np.flatnonzero(pdf > 0)
+    if not len(ok):
+        return out
+    tmax = (dist[ok] * (1 - 1e-4) - scene.epsilon).astype(np.float32)
+    visible = ~scene.occluded(origin[ok], wi[ok], tmax)
+    ok = ok[visible]
+    if not len(ok):
+        return out
+    e = index[ok]
+    radiance = shading.emission(emitters.mesh[e], emitters.face[e], bary[ok], point[ok], emitters.normal[e])
+    cos_x = (n[ok] * wi[ok]).sum(axis=1)
+    weight = _power_heuristic(pdf[ok], cos_x / np.pi)
+    out[ok] = radiance * (cos_x * weight / pdf[ok])[:, None]
+    return out
+
+
 def scene_lights(lights: list, base_dir: Path, working: str, ocio: str | None) -> tuple[list, list[Sky]]:
     """(lights sampled directly, skies) of config lights: lights with a sampler and HDR skies are sampled
     directly; every sky is what rays miss into."""
@@ -229,8 +374,10 @@ def trace_irradiance(
     irradiance : (N, 3) float32
     backface : (N,) float, in [0, 1]
     """
-    # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light.
-    dims_per_bounce = 4 + 2 * len(direct)
+    # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light, then 3 for an
+    # emissive face (next-event estimation of emitters, weighted against the bounce ray by MIS).
+    emitters = shading.emitters()
+    dims_per_bounce = 4 + 2 * len(direct) + (3 if emitters is not None else 0)
     n_tex = len(position)
     irradiance = np.zeros((n_tex, 3), np.float32)
     backface_share = np.zeros(n_tex)
@@ -240,6 +387,7 @@ def trace_irradiance(
         for start in range(0, n_tex, per_batch):
             stop = min(start + per_batch, n_tex)
             keys = path_keys(seed, linear_index[start:stop], samples)
+            first = _Stratified(samples, seed, path_keys(seed, linear_index[start:stop], 1))
             x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
             n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
             ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
@@ -255,7 +403,7 @@ def trace_irradiance(
                 origin = xa + scene.epsilon * ng[alive]
                 # Next-event estimation: every explicit light, one sample each.
                 for j, light in enumerate(direct):
-                    u = uniform(k, dim + 4 + 2 * j, 2)
+                    u = first(dim + 4 + 2 * j) if depth == 0 else uniform(k, dim + 4 + 2 * j, 2)
                     ls = light.sample(xa, na, u)
                     lit = ls.irradiance.max(axis=1) > 0
                     if not lit.any():
@@ -264,24 +412,39 @@ def trace_irradiance(
                     tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
                     blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
                     total[alive[idx]] += beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
+                if emitters is not None:
+                    total[alive] += beta[alive] * _emitter_sample(emitters, shading, scene, k, dim + 4 + 2 * len(direct),
+                                                                  xa, na, origin)  # fmt: skip
                 # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
-                wi = _cosine(na, uniform(k, dim, 2))
+                wi = _cosine(na, first(dim) if depth == 0 else uniform(k, dim, 2))
                 hits = scene.intersect(origin, wi)
                 miss = ~hits.hit
                 for sky in skies:
                     if not sky.sampled_directly and miss.any():
                         total[alive[miss]] += beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
                 hit_idx = np.flatnonzero(hits.hit)
-                if depth == 0:
-                    front = (hits.geometric_normal[hit_idx] * wi[hit_idx]).sum(axis=1) < 0
-                    backface[alive[hit_idx]] = ~front
                 if len(hit_idx) == 0:
                     break
                 face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
                 hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
                 args = (hits.mesh[hit_idx], face, bary, hp, hn)
-                if shading.emissive:
-                    total[alive[hit_idx]] += beta[alive[hit_idx]] * np.pi * shading.emission(*args)
+                emitted = shading.emission(*args) if shading.emissive else None
+                if depth == 0:
+                    # A first hit on a back face means the texel is inside geometry (a leak), unless that
+                    # face emits: an emitter seen from behind is a light, not a wall around the texel.
+                    front = (hits.geometric_normal[hit_idx] * wi[hit_idx]).sum(axis=1) < 0
+                    lit = np.zeros(len(hit_idx), bool) if emitted is None else emitted.max(axis=1) > 0
+                    backface[alive[hit_idx]] = ~front & ~lit
+                if emitted is not None:
+                    weight = np.ones(len(hit_idx))
+                    if emitters is not None:  # MIS: the share the bounce ray gets against emitter sampling
+                        cos_x = np.maximum((na[hit_idx] * wi[hit_idx]).sum(axis=1), 0.0)
+                        unit_ng = hits.geometric_normal[hit_idx] / np.maximum(
+                            np.linalg.norm(hits.geometric_normal[hit_idx], axis=1, keepdims=True), 1e-30
+                        )
+                        p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), (unit_ng * wi[hit_idx]).sum(1))
+                        weight = _power_heuristic(cos_x / np.pi, p_light)
+                    total[alive[hit_idx]] += beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
                 if depth == bounces:
                     break
                 # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.

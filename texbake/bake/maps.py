@@ -189,6 +189,8 @@ class MapKind:
     integer_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
     material_slot: Callable[[Any], str | None] = lambda spec: None
     mip_rule: str = ""
+    margin_mode: str = "extend"
+    """How `margin_mode: auto` fills its margin: `extend` or `adjacent_faces` (texbake.bake.padding)."""
 
     def rule(self) -> str:
         """The MIP rule of its main output."""
@@ -302,10 +304,12 @@ def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     integer_metadata=_normal_metadata("n*0.5+0.5"),
     material_slot=lambda spec: "normal" if spec.space == "tangent" else None,
     mip_rule="normal",
+    margin_mode="adjacent_faces",  # object and world space; tangent space stays extended (encode.margin_mode)
 )
 @map_type(
     "world_normal", is_color=False, extras=_TRANSFER_EXTRAS, integer_encoding=_unit_vectors,
     float_metadata=_normal_metadata("raw"), integer_metadata=_normal_metadata("n*0.5+0.5"), mip_rule="normal",
+    margin_mode="adjacent_faces",
 )  # fmt: skip
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     """Unit normal in object, world or tangent space: the surface's, bump-mapped, or a high mesh's; (N, 3)."""
@@ -452,6 +456,7 @@ def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
     background=1.0,
     extras={**_TRANSFER_EXTRAS, "bent_normal": "unit_vector"},
     material_slot=lambda spec: "occlusion",
+    margin_mode="adjacent_faces",
 )
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     """Ambient occlusion (N, 1), and the bent normal (N, 3) when asked for."""
@@ -484,7 +489,12 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
 
 # Light maps are linear HDR color: EXR keeps them linear, 8/16-bit previews are sRGB-encoded.
 @map_type(
-    "lightmap", is_color=True, needs_rays=True, extras={"preview": "color"}, material_slot=lambda spec: "lightmap"
+    "lightmap",
+    is_color=True,
+    needs_rays=True,
+    extras={"preview": "color"},
+    material_slot=lambda spec: "lightmap",
+    margin_mode="adjacent_faces",
 )
 def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
     """Irradiance, radiosity or a composite with a base texture; (N, 3) linear HDR, plus validity."""
@@ -492,12 +502,17 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     from texbake.bake.lightmap import bake_lightmap
 
     assert ctx.scene is not None and ctx.face_normals is not None
-    result = bake_lightmap(
-        surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
-        samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
-        leak_threshold=spec.leak_threshold, seed=spec.seed, base_dir=ctx.base_dir,
-        working=ctx.job.color.working_space, ocio=ctx.job.color.config,
-    )  # fmt: skip
+    # Entries that differ only in what they make of the light (quantity, composite, exposure, denoise,
+    # preview) share one trace: it is kept per mesh by the settings of the light transport.
+    transport = f"lightmap:{spec.samples}:{spec.bounces}:{spec.russian_roulette}:{spec.leak_threshold!r}:{spec.seed}"
+    if transport not in ctx.memo:
+        ctx.memo[transport] = bake_lightmap(
+            surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
+            samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
+            leak_threshold=spec.leak_threshold, seed=spec.seed, base_dir=ctx.base_dir,
+            working=ctx.job.color.working_space, ocio=ctx.job.color.config,
+        )  # fmt: skip
+    result = ctx.memo[transport]
     irradiance = result.irradiance
     if spec.denoise:
         from texbake.bake.denoise import denoise_lightmap

@@ -780,8 +780,24 @@ class BakeSpec(StrictModel):
     resolution: Resolution = (1024, 1024)
     """Map size in texels: `N` for N x N, or `[width, height]`."""
 
-    margin: int = Field(default=8, ge=0, le=MAX_MARGIN)
-    """Edge padding: texels filled outward from every chart with the nearest covered texel."""
+    margin: Annotated[int, Field(ge=0, le=MAX_MARGIN)] | Literal["auto"] = 8
+    """Edge padding: texels filled outward from every chart (see `margin_mode`). `auto`: enough that
+    charts do not bleed into each other down to MIP level `margin_mips` - 1, 2^(margin_mips - 1) texels,
+    plus the denoiser's window for denoised light maps."""
+
+    margin_mode: Literal["auto", "extend", "adjacent_faces"] = "auto"
+    """How the margin is filled. `extend`: the nearest chart texel, copied outward. `adjacent_faces`: the
+    surface continued across the UV seam (as Blender's baker does): each margin texel reads the baked map
+    where its point, carried past the chart's edge onto the neighbouring face in 3D, lies in that face's
+    chart, so both sides of a seam filter to the same values; mesh borders are extended. `auto`:
+    adjacent_faces for normal, AO and light maps, extend for the others."""
+
+    margin_mips: int = Field(default=5, ge=1, le=12)
+    """With `margin: auto`: the MIP levels (level 0 included) in which charts must not bleed."""
+
+    fill: Literal["background", "pull_push"] = "background"
+    """Texels beyond the margin: the map's background value, or `pull_push`: a smooth fill from the charts
+    (means of a pyramid of valid texels pushed back down), so that no MIP level averages in the background."""
 
     supersample: int = Field(default=1, ge=1, le=8)
     """Samples per texel along each axis (anti-aliasing): the bake runs at this many times the

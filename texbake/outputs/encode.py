@@ -7,13 +7,14 @@ the charts by `margin` texels.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from texbake.bake.maps import BakeContext, MapKind
-from texbake.bake.padding import dilate
+from texbake.bake.padding import dilate, pull_push
 from texbake.io.color import DATA, SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 
@@ -105,13 +106,50 @@ def resolve(image: np.ndarray, coverage: Coverage, valid: np.ndarray | None) -> 
     return total / np.maximum(wsum, 1e-30)[..., None], wsum > 0
 
 
-def finish(stored: np.ndarray, sources: np.ndarray, coverage: Coverage, background: float, margin: int) -> np.ndarray:
+# Texels a denoised light map's margin adds for the denoiser's window (OIDN reads about this far).
+DENOISE_WINDOW = 8
+
+Pad = Callable[[np.ndarray, np.ndarray, int], np.ndarray]
+"""pad(image, covered, margin) -> the image with its charts padded by `margin` texels."""
+
+
+def margin_texels(bake: Any, kind: MapKind | None = None, spec: Any = None) -> int:
+    """The margin in texels: `bake.margin`, or for `auto` 2^(margin_mips - 1) (a texel of MIP level
+    margin_mips - 1 spans that many), plus the denoiser's window for a denoised light map."""
+    if bake.margin != "auto":
+        return int(bake.margin)
+    margin = 2 ** (bake.margin_mips - 1)
+    if getattr(spec, "denoise", False):
+        margin += DENOISE_WINDOW
+    return margin
+
+
+def margin_mode(bake: Any, kind: MapKind, spec: Any, key: str) -> str:
+    """How an output's margin is filled: `bake.margin_mode`, or for `auto` its map type's choice.
+
+    Tangent-space normals stay `extend` under `auto`: across a UV seam the tangent frames differ, so
+    the other side's values would mean other directions.
+    """
+    if bake.margin_mode != "auto":
+        return str(bake.margin_mode)
+    if getattr(spec, "space", None) == "tangent" and key == "output":
+        return "extend"
+    return kind.margin_mode if key in ("output", "bent_normal") else "extend"
+
+
+def finish(stored: np.ndarray, sources: np.ndarray, coverage: Coverage, background: float, margin: int,
+           pad: Pad | None = None, fill: str = "background") -> np.ndarray:  # fmt: skip
     """The stored (H, W, C) image with the background outside the charts, texels inside geometry filled
-    from valid neighbours (`sources`), and the charts padded by `margin` texels."""
+    from valid neighbours (`sources`), the charts padded by `margin` texels (by `pad`, default the
+    nearest texel extended), and with `fill` "pull_push" every texel beyond the margin filled smoothly."""
     covered = coverage.texels
     height, width = covered.shape
     stored[~covered] = background
     if not np.array_equal(sources, covered):
         inside = covered & ~sources
         stored[inside] = dilate(stored, sources, width + height)[inside]
-    return dilate(stored, covered, margin)
+    padded = dilate(stored, covered, margin) if pad is None else pad(stored, covered, margin)
+    if fill == "pull_push" and not covered.all():
+        reach = dilate(covered[..., None].astype(np.float32), covered, margin)[..., 0] > 0.5
+        padded = pull_push(padded, reach)
+    return padded

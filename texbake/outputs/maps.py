@@ -14,10 +14,13 @@ from texbake.io.color import DATA
 from texbake.io.images import INTEGER_TYPES, write_image
 from texbake.outputs.encode import (
     Coverage,
+    Pad,
     decode_metadata,
     default_pixel_type,
     encode,
     finish,
+    margin_mode,
+    margin_texels,
     output_colorspace,
     resolve,
 )
@@ -58,6 +61,27 @@ class StoredMap:
     ocio_config: str | None = None
 
 
+def seam_pad(ctx: BakeContext, unit: str | None = None) -> Pad | None:
+    """The `adjacent_faces` margin of the context's mesh in its layout (texbake.bake.padding), or None
+    when the context has no texel-to-face image (a texture baked without a Surface). `unit`: the image
+    holds unit vectors, stored `raw` or as `n*0.5+0.5`."""
+    from texbake.bake.padding import adjacent_faces
+
+    faces_at = ctx.memo.get("faces_at")
+    layout = ctx.layout
+    if faces_at is None or layout is None:
+        return None
+    # Faces meet in 3D where their corners have the same positions (a file's vertices are split at its
+    # own UV seams: welded here by exact position).
+    if "welded" not in ctx.memo:
+        unique, inverse = np.unique(ctx.mesh.positions, axis=0, return_inverse=True)
+        ctx.memo["welded"] = (unique, inverse.reshape(-1))
+    positions, welded = ctx.memo["welded"]
+    corner_vertex = welded[layout.vertex_map[layout.faces]]
+    return lambda image, covered, margin: adjacent_faces(image, covered, margin, faces_at, layout.uv, layout.faces,
+                                                         corner_vertex, positions, unit)  # fmt: skip
+
+
 def finish_map(
     image: np.ndarray,
     valid: np.ndarray | None,
@@ -84,7 +108,12 @@ def finish_map(
     label = spec.type if key == "output" else key
     linear, sources = resolve(image, coverage, valid)
     stored = encode(linear, kind, spec, key, pixel_type, ctx)
-    stored = finish(stored, sources, coverage, kind.background if key == "output" else 0.0, ctx.job.bake.margin)
+    bake = ctx.job.bake
+    vectors = (kind.mip_rule == "normal") if key == "output" else kind.extras.get(key) == "unit_vector"
+    unit = ("n*0.5+0.5" if pixel_type in INTEGER_TYPES else "raw") if vectors else None
+    pad = seam_pad(ctx, unit) if margin_mode(bake, kind, spec, key) == "adjacent_faces" else None
+    stored = finish(stored, sources, coverage, kind.background if key == "output" else 0.0,
+                    margin_texels(bake, kind, spec), pad, bake.fill)  # fmt: skip
     colorspace = output_colorspace(kind, spec, key, pixel_type, ctx.job.color.working_space)
     height, width = coverage.texels.shape
     info = OutputInfo(str(final), label, width, height, stored.shape[2], pixel_type, colorspace)

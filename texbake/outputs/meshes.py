@@ -62,7 +62,9 @@ class Material:
         if slot in ("normal", "emissive") and readable:
             self.files.setdefault(slot, Path(stored.info.path))
         color = ctx.job.color
-        margin = ctx.job.bake.margin
+        from texbake.outputs.encode import margin_texels
+
+        margin = margin_texels(ctx.job.bake)
         if slot == "normal" and self.normal is None:
             self.normal = _normal8(stored.stored, stored.info.pixel_type, spec.normal_convention)
             self.tangents = ctx.tangent_frames()[0]

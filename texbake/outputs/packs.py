@@ -18,7 +18,7 @@ from texbake.bake.surface import Surface
 from texbake.config.schema import MapChannel, PackSpec, TextureChannel
 from texbake.errors import JobError
 from texbake.io.color import DATA
-from texbake.outputs.encode import Coverage, default_pixel_type, finish, resolve
+from texbake.outputs.encode import Coverage, default_pixel_type, finish, margin_texels, resolve
 from texbake.outputs.maps import StoredMap
 from texbake.outputs.textures import GPU_FORMATS, format_of, settings_of
 from texbake.summary import OutputInfo
@@ -57,7 +57,14 @@ def _channel(source: Any, maps: dict[str, StoredMap], surface: Surface, coverage
                 f"bake.pack: texture '{source.texture}' has {texels.shape[1]} channel(s), not channel {source.channel}"
             )
         image, _ = resolve(surface.to_image(texels[:, source.channel : source.channel + 1]), coverage, None)
-        value = finish(np.array(image, np.float32), coverage.texels, coverage, 0.0, ctx.job.bake.margin)[..., 0]
+        value = finish(
+            np.array(image, np.float32),
+            coverage.texels,
+            coverage,
+            0.0,
+            margin_texels(ctx.job.bake),
+            fill=ctx.job.bake.fill,
+        )[..., 0]
     return (1.0 - value) if source.invert else value
 
 

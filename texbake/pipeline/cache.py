@@ -49,7 +49,7 @@ _LIBRARIES = ("numpy", "numba", "scipy", "OpenImageIO", "opencolorio", "embreex"
               "ispc-texcomp", "alktx2", "pyoidn")  # fmt: skip
 
 # Bake settings every map of a mesh shares (the rest of `bake` is per unit).
-_SHARED_BAKE = ("resolution", "margin", "supersample", "qa")
+_SHARED_BAKE = ("resolution", "margin", "margin_mode", "margin_mips", "fill", "supersample", "qa")
 
 # Mesh keys that do not change its geometry or layout (what a layout's key leaves out).
 _NOT_GEOMETRY = {"albedo", "emission", "emission_strength", "source", "cage", "front", "back", "pair_by_name",

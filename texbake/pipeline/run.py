@@ -372,6 +372,10 @@ class _JobRun:
             shading=shading, albedo=mesh_spec.albedo,
             layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
         )  # fmt: skip
+        from texbake.bake.padding import face_image
+
+        width, height = spec.bake.resolution
+        ctx.memo["faces_at"] = face_image(surface.pixel, surface.face, width, height, spec.bake.supersample)
         maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
         _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
         metadata = {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name}
