@@ -35,20 +35,23 @@ def test_neighbours_across_each_edge():
     assert n[0].tolist() == [-1, 1, -1] and n[1].tolist() == [-1, -1, 0] and (n[2] == -1).all()
 
 
-def test_adjacent_faces_continue_the_surface_across_the_seam(tmp_path):
-    (tmp_path / "quad.obj").write_text(SPLIT_QUAD)
-    (tmp_path / "job.yaml").write_text(
+def _bake_quad(folder, bake: str) -> np.ndarray:
+    """The split quad's object-space position map with bake settings `bake` (YAML flow keys)."""
+    (folder / "quad.obj").write_text(SPLIT_QUAD)
+    (folder / "job.yaml").write_text(
         "version: 1\nmeshes: [{path: quad.obj}]\nuv: {mode: existing}\n"
-        "bake: {resolution: 128, margin: 6, margin_mode: MODE, mesh_output: null,\n"
+        f"bake: {{{bake}, mesh_output: null,\n"
         "       maps: [{type: position, space: object, output: p.exr, pixel_type: float}]}\n"
     )
+    result = CliRunner().invoke(cli, ["bake", str(folder / "job.yaml"), "-q", "--no-cache"])
+    assert result.exit_code == 0, result.output
+    return read_image(folder / "p.exr")[0]
+
+
+def test_adjacent_faces_continue_the_surface_across_the_seam(tmp_path):
     errors = {}
     for mode in ("extend", "adjacent_faces"):
-        text = (tmp_path / "job.yaml").read_text().replace("MODE", mode)
-        (tmp_path / f"{mode}.yaml").write_text(text)
-        result = CliRunner().invoke(cli, ["bake", str(tmp_path / f"{mode}.yaml"), "-q", "--no-cache"])
-        assert result.exit_code == 0, result.output
-        p, _ = read_image(tmp_path / "p.exr")
+        p = _bake_quad(tmp_path, f"resolution: 128, margin: 6, margin_mode: {mode}")
         # Margin texels just past A's diagonal edge (u - v = 0 in A's chart, v up to 0.45): the position
         # A's parametrization gives them, continued: x = (u - 0.05) / 0.4, y = (v - 0.05) / 0.4.
         h = w = 128
@@ -98,14 +101,6 @@ def test_auto_margin_and_mode():
 
 
 def test_pull_push_fill_reaches_every_texel(tmp_path):
-    (tmp_path / "quad.obj").write_text(SPLIT_QUAD)
-    (tmp_path / "job.yaml").write_text(
-        "version: 1\nmeshes: [{path: quad.obj}]\nuv: {mode: existing}\n"
-        "bake: {resolution: 64, margin: 2, fill: pull_push, mesh_output: null,\n"
-        "       maps: [{type: position, space: object, output: p.exr, pixel_type: float}]}\n"
-    )
-    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q", "--no-cache"])
-    assert result.exit_code == 0, result.output
-    p, _ = read_image(tmp_path / "p.exr")
+    p = _bake_quad(tmp_path, "resolution: 64, margin: 2, fill: pull_push")
     # The far corner of the square (no chart near) holds values inside the charts' range, not background.
     assert 0.0 <= p[0, 0, 0] <= 1.0 and 0.0 < p[0, 0, 1] <= 1.0 and p[0, 0, 1] > 0.2
