@@ -12,6 +12,7 @@ install_signal_handlers()
 from texbake._version import __version__  # noqa: E402
 from texbake.cli.bake import bake  # noqa: E402
 from texbake.cli.cache import cache  # noqa: E402
+from texbake.cli.displace import displace  # noqa: E402
 from texbake.cli.envmap import envmap  # noqa: E402
 from texbake.cli.info import info  # noqa: E402
 from texbake.cli.plan import plan  # noqa: E402
@@ -47,5 +48,5 @@ def cli(debug: bool) -> None:
         quiet_libraries()
 
 
-for _command in (bake, plan, cache, validate, info, schema, texture, unwrap, envmap, preview, warmup):
+for _command in (bake, plan, cache, validate, info, displace, schema, texture, unwrap, envmap, preview, warmup):
     cli.add_command(_command)
