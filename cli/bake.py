@@ -36,6 +36,8 @@ from texbake.cli.options import (
 @click.option("--jobs", type=click.IntRange(min=1), default=1,
               help="Configs baked at a time, each in its own process with its share of the cores.")  # fmt: skip
 @click.option("--keep-going", is_flag=True, help="A failed job does not stop the others.")
+@click.option("--frames", default=None, metavar="RANGE",
+              help="Bake each config once per frame (1-24, or 5): animated lights at that frame, {frame} in outputs.")  # fmt: skip
 @click.option("--progress", "progress_mode", type=click.Choice(["auto", "json", "none"]), default="auto",
               help="auto: a status line on a terminal; json: one JSON line per stage on stderr (pipeline UIs).")  # fmt: skip
 @click.option("--scheduler", default=None, metavar="ADDRESS",
@@ -48,7 +50,7 @@ from texbake.cli.options import (
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
          allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
-         progress_mode: str, scheduler: str | None, report_path: str | None, cache_dir: str | None,
+         frames: str | None, progress_mode: str, scheduler: str | None, report_path: str | None, cache_dir: str | None,
          no_cache: bool, dry_run: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
 
@@ -70,6 +72,8 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     pairs = tuple(parse_override(o) for o in overrides)
     only_list = [t.strip() for t in only.split(",") if t.strip()] if only is not None else None
     items = expand(configs, pairs)
+    if frames is not None:
+        items = _per_frame(items, frames)
     cache = cache_root(cache_dir, no_cache)
     report = _report_file(report_path, items)
     if len(items) == 1 and items[0].label == configs[0] and scheduler is None:
@@ -77,6 +81,17 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     else:
         _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going, cache, threads, scheduler,
                report)  # fmt: skip
+
+
+def _per_frame(items: list[Any], frames: str) -> list[Any]:
+    """Every item once per frame of `frames` (bake.frame set; labelled config@frame)."""
+    from dataclasses import replace
+
+    from texbake.cli.texture import _frames
+
+    numbers = [f for f in _frames(frames) if f is not None]
+    return [replace(item, overrides=(*item.overrides, ("bake.frame", f)), label=f"{item.label}@{f}")
+            for item in items for f in numbers]  # fmt: skip
 
 
 def _report_file(path: str | None, items: list[Any]) -> Path | None:

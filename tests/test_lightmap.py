@@ -361,3 +361,97 @@ def test_emitter_sampling_agrees_with_bounce_rays_in_a_closed_room():
     _, e, _ = irradiance(plane(size=0.5), [], others=[(inside, 0.0, (1.0, 1.0, 1.0))], res=8, samples=32,
                          bounces=0)  # fmt: skip
     assert e[:, 0].mean() == pytest.approx(np.pi, rel=0.01)
+
+
+def test_directional_lightmap_points_at_the_light():
+    # A sun alone: all light from one direction, directionality 1. A uniform sky alone: the cosine-weighted
+    # mean direction is the normal with length 2/3.
+    d = np.array([0.3, -0.2, -1.0])
+    sun = L.SunLight(type="sun", direction=tuple(d), irradiance=2.0)
+    sky = L.SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
+    for lights, toward, directionality in (([sun], -d / np.linalg.norm(d), 1.0), ([sky], np.array([0, 0, 1.0]), 2 / 3)):
+        layout = UVLayout(plane().uv, plane().faces, np.arange(4), "existing")
+        surface, _ = rasterize(plane(), layout, 8, 8)
+        with RayScene([plane()], threads=None) as scene:
+            shading = SceneShading([ShadedMesh(plane(), 0.8, None, 1.0)], scene, {}, Path("."), "lin_rec709", None)
+            r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(plane().positions,
+                              plane().faces)), lights, samples=256, bounces=0)  # fmt: skip
+        np.testing.assert_allclose(r.direction[:, :3], np.tile(toward, (len(r.direction), 1)), atol=0.02)
+        assert r.direction[:, 3].mean() == pytest.approx(directionality, rel=0.02)
+
+
+def test_directional_lightmap_through_the_cli(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane}]
+        lights: [{type: sun, direction: [0, 0.5, -1], irradiance: 2}]
+        bake:
+          resolution: 16
+          mesh_output: null
+          maps: [{type: lightmap, samples: 4, bounces: 0, output_quantity: directional, output: e.exr,
+                  direction: dir.png}]
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q", "--no-cache"])
+    assert result.exit_code == 0, result.output
+    d, info = read_image(tmp_path / "dir.png")
+    assert info.channels == 4
+    toward = -np.array([0, 0.5, -1]) / np.linalg.norm([0, 0.5, -1])
+    covered = d[..., 3] > 0.5
+    np.testing.assert_allclose(d[covered][:, :3] * 2 - 1, np.tile(toward, (covered.sum(), 1)), atol=0.02)
+    bad = write_config(str(config.read_text()).replace("direction: dir.png", "pixel_type: float"), "bad.yaml")
+    result = CliRunner().invoke(cli, ["bake", str(bad)])
+    assert result.exit_code == 2 and "needs `direction:`" in result.output
+
+
+def test_animated_lights_bake_a_numbered_sequence(tmp_path, write_config):
+    # A 2 x 2 plane whose UVs follow x and y: column i of the map is x = (i + 0.5) / 16 - 1.
+    (tmp_path / "plane.obj").write_text(
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
+    )
+    config = write_config(
+        """
+        version: 1
+        meshes: [{path: plane.obj}]
+        uv: {mode: existing}
+        lights:
+          - type: point
+            position: [-1, 0, 1]
+            intensity: 2
+            animate: [{frame: 1, position: [-0.8, 0, 1], intensity: 2}, {frame: 3, position: [0.8, 0, 1], intensity: 4}]
+        bake:
+          resolution: 32
+          mesh_output: null
+          maps: [{type: lightmap, samples: 1, bounces: 0, output: "e_{frame:02d}.exr", pixel_type: float}]
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "--frames", "1-3", "--no-cache", "--json"])
+    assert result.exit_code == 0, result.output
+    peaks = []
+    for frame in (1, 2, 3):
+        e, _ = read_image(tmp_path / f"e_{frame:02d}.exr")
+        row = e[16, :, 0]
+        peaks.append(int(np.argmax(row)))
+    # The light moves left to right (the plane spans [-1, 1]): at frame 2 it is above the middle, at
+    # position (0, 0, 1) with intensity 3 (halfway between its keys).
+    assert peaks[0] < peaks[1] < peaks[2] and abs(peaks[1] - 15.5) <= 1
+    e2, _ = read_image(tmp_path / "e_02.exr")
+    assert e2.max() == pytest.approx(3.0 / 1.0**2, rel=0.01)
+    # Frames that would write one file are refused before any work.
+    flat = write_config(config.read_text().replace("e_{frame:02d}.exr", "e.exr"), "flat.yaml")
+    result = CliRunner().invoke(cli, ["bake", str(flat), "--frames", "1-2", "--no-cache"])
+    assert result.exit_code == 2 and "two jobs of the batch, one file" in result.output
+
+
+def test_animate_keys_are_checked():
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="is not a value of a point light"):
+        L.PointLight(type="point", position=(0, 0, 1), animate=[{"frame": 1, "radiance": 2}])
+    with pytest.raises(ValidationError, match="needs a `frame` number"):
+        L.PointLight(type="point", position=(0, 0, 1), animate=[{"position": [0, 0, 2]}])
+    light = L.SunLight(type="sun", direction=(0, 0, -1), animate=[{"frame": 0, "direction": [0, 0, -1]},
+                                                                  {"frame": 10, "direction": [1, 0, 0]}])  # fmt: skip
+    mid = light.at(5).direction
+    assert np.linalg.norm(mid) == pytest.approx(1.0) and mid[0] == pytest.approx(mid[2] * -1)

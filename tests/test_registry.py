@@ -53,7 +53,9 @@ def test_every_light_has_a_sampler_and_an_engine_record_with_its_keys():
     models = {_tag(m): m for m in _union_models(Light)}
     assert set(models) == set(LIGHT_SAMPLERS) | {"sky"} == set(LIGHT_RECORDS)
     for name, model in models.items():
-        assert {f.name for f in dataclasses.fields(LIGHT_RECORDS[name])} == set(model.model_fields), name
+        # `animate` keys are evaluated when the job is loaded (at bake.frame): the engine never sees them.
+        keys = set(model.model_fields) - {"animate"}
+        assert {f.name for f in dataclasses.fields(LIGHT_RECORDS[name])} == keys, name
 
 
 def test_every_mesh_format_has_a_writer():

@@ -241,10 +241,12 @@ def _emitters(shading: SceneShading) -> Emitters | None:
 
 @dataclass(frozen=True)
 class LightmapResult:
-    """irradiance : (N, 3) float32; valid : (N,) bool (False: the texel sits inside geometry)."""
+    """irradiance : (N, 3) float32; valid : (N,) bool (False: the texel sits inside geometry);
+    direction : (N, 4) float32, the light's dominant world direction and its directionality."""
 
     irradiance: np.ndarray
     valid: np.ndarray
+    direction: np.ndarray
 
 
 def _cosine(n: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -279,11 +281,40 @@ def bake_lightmap(
     lights : list of config lights
     """
     direct, skies = scene_lights(lights, base_dir, working, ocio)
-    irradiance, backface = trace_irradiance(
+    irradiance, backface, direction = trace_irradiance(
         surface.position, surface.normal, offset_normals, surface.linear_index, scene, shading, direct, skies,
         samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed,
     )  # fmt: skip
-    return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold)
+    return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold, direction=direction)
+
+
+# Rec. 709 luminance weights: how much a contribution counts toward the dominant direction.
+_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+class _Directions:
+    """Per path of a batch: the luminance-weighted sum of the directions its light arrived from (at the
+    point itself: a light's direction, or the first ray's for light that came in along it)."""
+
+    def __init__(self, paths: int) -> None:
+        self.first = np.zeros((paths, 3))
+        """The first bounce ray's direction of each path."""
+        self.sum = np.zeros((paths, 3))
+        self.weight = np.zeros(paths)
+
+    def add(self, paths: np.ndarray, contribution: np.ndarray, toward: np.ndarray | None) -> None:
+        """Light `contribution` (M, 3) reached `paths` from `toward` (M, 3; None: along their first rays)."""
+        lum = contribution @ _LUMINANCE
+        self.sum[paths] += lum[:, None] * (self.first[paths] if toward is None else toward)
+        self.weight[paths] += lum
+
+    def per_point(self, samples: int) -> np.ndarray:
+        """(P, 4): per point (`samples` consecutive paths), the unit mean direction and its directionality."""
+        total = self.sum.reshape(-1, samples, 3).sum(axis=1)
+        weight = self.weight.reshape(-1, samples).sum(axis=1)
+        length = np.linalg.norm(total, axis=1)
+        unit = total / np.maximum(length, 1e-30)[:, None]
+        return np.column_stack([unit, np.where(weight > 0, length / np.maximum(weight, 1e-30), 0.0)])
 
 
 class _Stratified:
@@ -315,25 +346,26 @@ def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, keys: np.ndarray, dim: int,
-                    x: np.ndarray, n: np.ndarray, origin: np.ndarray) -> np.ndarray:  # fmt: skip
+                    x: np.ndarray, n: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(N, 3) irradiance estimate from one point on an emissive face per path vertex, MIS-weighted against
-    the cosine-sampled bounce ray (which finds the same emitters: its hits carry the other weight)."""
+    the cosine-sampled bounce ray (which finds the same emitters: its hits carry the other weight), and
+    (N, 3) the directions toward those points."""
     out = np.zeros((len(x), 3))
     index, bary, point, wi, dist, pdf = emitters.sample(x, n, uniform(keys, dim, 3))
     ok = np.flatnonzero(pdf > 0)
     if not len(ok):
-        return out
+        return out, wi
     tmax = (dist[ok] * (1 - 1e-4) - scene.epsilon).astype(np.float32)
     visible = ~scene.occluded(origin[ok], wi[ok], tmax)
     ok = ok[visible]
     if not len(ok):
-        return out
+        return out, wi
     e = index[ok]
     radiance = shading.emission(emitters.mesh[e], emitters.face[e], bary[ok], point[ok], emitters.normal[e])
     cos_x = (n[ok] * wi[ok]).sum(axis=1)
     weight = _power_heuristic(pdf[ok], cos_x / np.pi)
     out[ok] = radiance * (cos_x * weight / pdf[ok])[:, None]
-    return out
+    return out, wi
 
 
 def scene_lights(lights: list, base_dir: Path, working: str, ocio: str | None) -> tuple[list, list[Sky]]:
@@ -359,8 +391,9 @@ def trace_irradiance(
     bounces: int,
     russian_roulette: int,
     seed: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Irradiance at points by path tracing, and the share of first rays that hit back faces.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Irradiance at points by path tracing, the share of first rays that hit back faces, and the light's
+    dominant incoming direction.
 
     Parameters
     ----------
@@ -373,6 +406,9 @@ def trace_irradiance(
     -------
     irradiance : (N, 3) float32
     backface : (N,) float, in [0, 1]
+    direction : (N, 4) float32
+        The luminance-weighted mean of the directions light arrived from (the first ray's, for light
+        that bounced) normalized, and its length before normalizing over the luminance (directionality).
     """
     # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light, then 3 for an
     # emissive face (next-event estimation of emitters, weighted against the bounce ray by MIS).
@@ -381,6 +417,7 @@ def trace_irradiance(
     n_tex = len(position)
     irradiance = np.zeros((n_tex, 3), np.float32)
     backface_share = np.zeros(n_tex)
+    direction = np.zeros((n_tex, 4), np.float32)
     per_batch = max(1, PATHS_PER_BATCH // samples)
     far = np.float32(3e37)
     with chunks(-(-n_tex // per_batch)) as count:
@@ -395,6 +432,7 @@ def trace_irradiance(
             beta = np.ones((len(keys), 3))
             backface = np.zeros(len(keys), bool)
             alive = np.arange(len(keys))
+            flux = _Directions(len(keys))
             for depth in range(bounces + 1):
                 if len(alive) == 0:
                     break
@@ -411,17 +449,25 @@ def trace_irradiance(
                     idx = np.flatnonzero(lit)
                     tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
                     blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
-                    total[alive[idx]] += beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
+                    c = beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
+                    total[alive[idx]] += c
+                    flux.add(alive[idx], c, ls.wi[idx] if depth == 0 else None)
                 if emitters is not None:
-                    total[alive] += beta[alive] * _emitter_sample(emitters, shading, scene, k, dim + 4 + 2 * len(direct),
-                                                                  xa, na, origin)  # fmt: skip
+                    c, toward = _emitter_sample(emitters, shading, scene, k, dim + 4 + 2 * len(direct), xa, na, origin)
+                    c = beta[alive] * c
+                    total[alive] += c
+                    flux.add(alive, c, toward if depth == 0 else None)
                 # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
                 wi = _cosine(na, first(dim) if depth == 0 else uniform(k, dim, 2))
+                if depth == 0:
+                    flux.first[alive] = wi
                 hits = scene.intersect(origin, wi)
                 miss = ~hits.hit
                 for sky in skies:
                     if not sky.sampled_directly and miss.any():
-                        total[alive[miss]] += beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
+                        c = beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
+                        total[alive[miss]] += c
+                        flux.add(alive[miss], c, None)
                 hit_idx = np.flatnonzero(hits.hit)
                 if len(hit_idx) == 0:
                     break
@@ -444,7 +490,9 @@ def trace_irradiance(
                         )
                         p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), (unit_ng * wi[hit_idx]).sum(1))
                         weight = _power_heuristic(cos_x / np.pi, p_light)
-                    total[alive[hit_idx]] += beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
+                    c = beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
+                    total[alive[hit_idx]] += c
+                    flux.add(alive[hit_idx], c, None)
                 if depth == bounces:
                     break
                 # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
@@ -459,5 +507,6 @@ def trace_irradiance(
                 alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]
             irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
             backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
+            direction[start:stop] = flux.per_point(samples)
             count.tick()
-    return irradiance, backface_share
+    return irradiance, backface_share, direction

@@ -492,7 +492,7 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     "lightmap",
     is_color=True,
     needs_rays=True,
-    extras={"preview": "color"},
+    extras={"preview": "color", "direction": "data"},
     material_slot=lambda spec: "lightmap",
     margin_mode="adjacent_faces",
 )
@@ -504,7 +504,8 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     assert ctx.scene is not None and ctx.face_normals is not None
     # Entries that differ only in what they make of the light (quantity, composite, exposure, denoise,
     # preview) share one trace: it is kept per mesh by the settings of the light transport.
-    transport = f"lightmap:{spec.samples}:{spec.bounces}:{spec.russian_roulette}:{spec.leak_threshold!r}:{spec.seed}"
+    transport = (f"lightmap:{spec.target}:{spec.samples}:{spec.bounces}:{spec.russian_roulette}:"
+                 f"{spec.leak_threshold!r}:{spec.seed}")  # fmt: skip
     if transport not in ctx.memo:
         ctx.memo[transport] = bake_lightmap(
             surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
@@ -533,6 +534,13 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     out: Outputs = {"output": (values * scale).astype(np.float32), "valid": result.valid}
     if spec.preview:
         out["preview"] = (irradiance * albedo * scale).astype(np.float32)
+    if spec.direction:
+        # World direction and directionality; integer files hold the direction as n * 0.5 + 0.5.
+        integer = not spec.direction.lower().endswith(".exr")  # extra outputs take their format's default type
+        d = result.direction.astype(np.float32).copy()
+        if integer:
+            d[:, :3] = d[:, :3] * 0.5 + 0.5
+        out["direction"] = d
     return out
 
 

@@ -33,7 +33,7 @@ from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS, TEXTURE
 Loc = tuple[str | int, ...]
 
 # Placeholders allowed in output paths.
-OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config")
+OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config", "frame")
 
 
 @dataclass(frozen=True)
@@ -379,9 +379,14 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         for extra in getattr(m, "extra_outputs", ()):
             if getattr(m, extra, None):
                 paths.append((extra, getattr(m, extra)))
+        vertices = getattr(m, "target", "texture") == "vertices"
+        if vertices:
+            errors += _vertex_target_problems(m, i)
         for key, path in paths:
             loc = ("bake", "maps", i, key)
-            textures = TEXTURE_EXTENSIONS if key == "output" else OUTPUT_IMAGE_EXTENSIONS
+            textures: tuple[str, ...] = TEXTURE_EXTENSIONS if key == "output" else OUTPUT_IMAGE_EXTENSIONS
+            if vertices and key == "output":
+                textures = VERTEX_COLOR_EXTENSIONS
             problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1, textures)
             if problem is None and key == "output":
                 problem = _encoding_problem(m, path)
@@ -452,12 +457,27 @@ def template_problem(path: str) -> str | None:
             f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})"
         )
     try:
-        filled = path.format(mesh="mesh", type="albedo", width=1024, height=1024, config="job")
+        filled = path.format(mesh="mesh", type="albedo", width=1024, height=1024, config="job", frame=1)
     except (ValueError, KeyError, IndexError, AttributeError) as exc:
         return f"bad placeholder in '{path}': {exc}"
     if not filled.strip() or Path(filled).name in ("", ".", ".."):
         return f"'{path}' names no file"
     return None
+
+
+# Files a `target: vertices` map writes: the mesh with its vertex colors.
+VERTEX_COLOR_EXTENSIONS = (".ply", ".glb")
+
+
+def _vertex_target_problems(m: Any, i: int) -> list[tuple[Loc, str]]:
+    """Keys a `target: vertices` map cannot take (they are about images)."""
+    found: list[tuple[Loc, str]] = []
+    for key in (*getattr(m, "extra_outputs", ()), "encoding"):
+        if getattr(m, key, None):
+            found.append((("bake", "maps", i, key), f"{key} is for texture targets; target: vertices writes the mesh"))
+    if getattr(m, "denoise", False):
+        found.append((("bake", "maps", i, "denoise"), "denoise works on images; target: vertices has none"))
+    return found
 
 
 def _placeholders(path: str) -> list[str]:
@@ -757,6 +777,9 @@ def _load(data: dict, file: Path, marks: _Marks, overrides: Iterable[tuple[str, 
     if fitted != job.uv.padding:
         # The default padding shrinks to fit small maps (a padding the config sets is checked above).
         job = job.model_copy(update={"uv": job.uv.model_copy(update={"padding": fitted})})
+    if job.bake.frame is not None and any(getattr(light, "animate", None) for light in job.lights):
+        # Animated lights at the job's frame: the job then holds the values it bakes with.
+        job = job.model_copy(update={"lights": [light.at(job.bake.frame) for light in job.lights]})
     if job.color.config is not None:
         # The OCIO config is read relative to the config file, like every other input.
         job = job.model_copy(

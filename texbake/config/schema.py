@@ -451,6 +451,11 @@ class AOMap(MapOutput, Transfer):
     type: Literal["ao"]
     """Map type."""
 
+    target: Literal["texture", "vertices"] = "texture"
+    """`vertices`: bake into the mesh's vertex colors instead of a texture (each vertex the area-weighted
+    mean of samples over the faces around it, the same at every copy of a position), written with the
+    mesh to `output`: `.ply` (8-bit sRGB vertex colors) or `.glb` (COLOR_0, linear 8-bit)."""
+
     samples: int = Field(default=64, ge=1, le=65536)
     """Rays per texel."""
 
@@ -478,6 +483,11 @@ class LightmapMap(MapOutput):
     type: Literal["lightmap"]
     """Map type."""
 
+    target: Literal["texture", "vertices"] = "texture"
+    """`vertices`: bake into the mesh's vertex colors instead of a texture (each vertex the area-weighted
+    mean of samples over the faces around it, the same at every copy of a position), written with the
+    mesh to `output`: `.ply` (8-bit sRGB vertex colors) or `.glb` (COLOR_0, linear 8-bit)."""
+
     samples: int = Field(default=64, ge=1, le=65536)
     """Paths per texel."""
 
@@ -487,8 +497,9 @@ class LightmapMap(MapOutput):
     russian_roulette: int = Field(default=2, ge=1)
     """Bounce from which paths are randomly ended in proportion to their throughput."""
 
-    output_quantity: Literal["irradiance", "radiosity"] = "irradiance"
-    """irradiance E (W/m^2), or radiosity: the mesh's albedo times E."""
+    output_quantity: Literal["irradiance", "radiosity", "directional"] = "irradiance"
+    """irradiance E (W/m^2), radiosity: the mesh's albedo times E, or directional: E with the dominant
+    direction map (`direction`, which it requires)."""
 
     composite: str | None = None
     """Name of a base texture the light map is multiplied with (as engines do), instead of the raw quantity."""
@@ -499,7 +510,13 @@ class LightmapMap(MapOutput):
     preview: str | None = None
     """Also write a display preview here (radiosity times 2^exposure, sRGB-encoded in PNG); placeholders as in `output`."""
 
-    extra_outputs: ClassVar[tuple[str, ...]] = ("preview",)
+    direction: str | None = None
+    """Directional light map (as Unity's directional mode): also write the light's dominant incoming
+    direction here, RGBA: the world-space unit vector (xyz * 0.5 + 0.5 in integer files, raw in float
+    ones) and in A its directionality, |sum of E_i w_i| / sum of E_i (1: all light from one direction,
+    0: evenly from all sides), so normal maps still shade under baked light. Placeholders as in `output`."""
+
+    extra_outputs: ClassVar[tuple[str, ...]] = ("preview", "direction")
 
     def texture_names(self) -> dict[str, str]:
         return {"composite": self.composite} if self.composite is not None else {}
@@ -507,6 +524,12 @@ class LightmapMap(MapOutput):
     leak_threshold: float = Field(default=0.5, gt=0, le=1)
     """A texel whose first rays hit back faces more often than this sits inside geometry: it is invalid
     and filled from its valid neighbours."""
+
+    @model_validator(mode="after")
+    def _directional(self) -> LightmapMap:
+        if self.output_quantity == "directional" and not self.direction:
+            raise ValueError("output_quantity: directional needs `direction:`, the path of the direction map")
+        return self
 
     denoise: bool = False
     """Denoise with Intel Open Image Denoise (PyPI pyoidn) when installed, guided by albedo and normal."""
@@ -794,6 +817,10 @@ class BakeSpec(StrictModel):
 
     margin_mips: int = Field(default=5, ge=1, le=12)
     """With `margin: auto`: the MIP levels (level 0 included) in which charts must not bleed."""
+
+    frame: float | None = None
+    """The frame lights with `animate:` keys are evaluated at; `{frame}` in output paths (`texbake bake
+    --frames 1-24` bakes one job per frame: a numbered sequence of light maps)."""
 
     fill: Literal["background", "pull_push"] = "background"
     """Texels beyond the margin: the map's background value, or `pull_push`: a smooth fill from the charts

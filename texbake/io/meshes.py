@@ -777,3 +777,29 @@ def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
         tm = trimesh.Trimesh(vertices=positions, faces=layout.faces, vertex_normals=normals,
                              visual=trimesh.visual.TextureVisuals(uv=layout.uv), process=False)  # fmt: skip
         _write(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))
+
+
+def write_vertex_colors(path: str | Path, mesh: Mesh, colors: np.ndarray, working: str = "lin_rec709",
+                        ocio: str | None = None) -> None:  # fmt: skip
+    """The mesh (in the file's coordinates) with per-vertex colors, as PLY (8-bit sRGB) or GLB (COLOR_0:
+    glTF's linear colors, 8-bit).
+
+    Parameters
+    ----------
+    colors : (V, 1 or 3) float
+        Linear values in the working space (one channel: gray), clipped to [0, 1].
+    """
+    import trimesh
+
+    from texbake.io.color import SRGB, as_rgb, convert
+
+    rgb = np.clip(as_rgb(np.asarray(colors, dtype=np.float32)), 0.0, 1.0)
+    p = Path(path)
+    if p.suffix.lower() == ".ply":
+        rgb = np.clip(convert(rgb.astype(np.float32), working, SRGB, ocio), 0.0, 1.0)
+    rgba = np.column_stack([(rgb * 255.0 + 0.5).astype(np.uint8), np.full(len(rgb), 255, np.uint8)])
+    tm = trimesh.Trimesh(vertices=mesh.file_positions, faces=mesh.faces, vertex_normals=mesh.file_normals,
+                         vertex_colors=rgba, process=False)  # fmt: skip
+    data = tm.export(file_type="ply" if p.suffix.lower() == ".ply" else "glb")
+    assert isinstance(data, bytes)  # binary formats
+    _write(p, data)

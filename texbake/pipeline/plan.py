@@ -54,9 +54,11 @@ class PlannedOutput:
 
 
 def fill(template: str, job: LoadedJob, mesh: str, kind: str) -> str:
-    """A path template with `{mesh}`, `{type}`, `{width}`, `{height}`, `{config}` filled."""
+    """A path template with `{mesh}`, `{type}`, `{width}`, `{height}`, `{config}`, `{frame}` filled
+    (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it)."""
     width, height = job.spec.bake.resolution
-    return template.format(mesh=mesh, type=kind, width=width, height=height, config=job.path.stem)
+    frame = int(round(job.spec.bake.frame or 0))
+    return template.format(mesh=mesh, type=kind, width=width, height=height, config=job.path.stem, frame=frame)
 
 
 def _resolved(path: str | Path) -> Path:

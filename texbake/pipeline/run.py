@@ -525,6 +525,9 @@ class _JobRun:
         from texbake.outputs.maps import finish_map, write_map
 
         kind = MAP_KINDS[map_spec.type]
+        if getattr(map_spec, "target", "texture") == "vertices":
+            self._bake_vertices(index, map_spec, mesh_spec, ctx, timer, result, where)
+            return
         with timer.stage(map_spec.type):
             baked = kind.bake(surface, ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
@@ -550,6 +553,29 @@ class _JobRun:
                 material.offer(kind, map_spec, key, stored, coverage, ctx, written)
             if key == "output":
                 finished.setdefault(map_spec.type, stored)
+
+    def _bake_vertices(self, index: int, map_spec: Any, mesh_spec: MeshSpec, ctx: Any, timer: _Timer,
+                       result: MeshSummary, where: dict[Path, Path]) -> None:  # fmt: skip
+        """A `target: vertices` map: baked at samples over the faces, averaged into vertex colors, written
+        with the mesh (PLY or GLB) unless the cache put it back."""
+        from texbake.bake.vertices import to_vertices, vertex_surface
+        from texbake.io.meshes import write_vertex_colors
+
+        kind = MAP_KINDS[map_spec.type]
+        with timer.stage(map_spec.type):
+            width, height = self.job.spec.bake.resolution
+            baked = kind.bake(vertex_surface(ctx.mesh, ctx.layout, width, height), ctx, map_spec)
+            colors = to_vertices(baked["output"], ctx.mesh)
+        qa: dict[str, Any] = {"map": index, "type": map_spec.type, "target": "vertices"}
+        if not where:
+            result.qa.append(qa)
+        final = self.planned[(mesh_spec.label, index, "output")]
+        if final in where:
+            return
+        with timer.stage("write"):
+            write_vertex_colors(self.outputs.path(final), ctx.mesh, colors, self.job.spec.color.working_space,
+                                self.job.spec.color.config)  # fmt: skip
+        result.outputs.append(OutputInfo(str(final), map_spec.type, 0, 0, colors.shape[1], "uint8", None))
 
     # Environments and impostors ------------------------------------------------------------------
 
