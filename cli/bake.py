@@ -39,7 +39,7 @@ from texbake.cli.options import (
 @click.option("--frames", default=None, metavar="RANGE",
               help="Bake each config once per frame (1-24, or 5): animated lights at that frame, {frame} in outputs.")  # fmt: skip
 @click.option("--progress", "progress_mode", type=click.Choice(["auto", "json", "none"]), default="auto",
-              help="auto: a status line on a terminal; json: one JSON line per stage on stderr (pipeline UIs).")  # fmt: skip
+              help="auto: a progress bar on a terminal; json: JSON lines on stderr per stage and chunk (pipeline UIs).")  # fmt: skip
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
                    " \"texbake[dask]\"; workers must see the same files at the same paths).")  # fmt: skip
