@@ -375,7 +375,7 @@ def test_directional_lightmap_points_at_the_light():
         with RayScene([plane()], threads=None) as scene:
             shading = SceneShading([ShadedMesh(plane(), 0.8, None, 1.0)], scene, {}, Path("."), "lin_rec709", None)
             r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(plane().positions,
-                              plane().faces)), lights, samples=256, bounces=0)  # fmt: skip
+                              plane().faces)), lights, samples=256, bounces=0, directions=True)  # fmt: skip
         np.testing.assert_allclose(r.direction[:, :3], np.tile(toward, (len(r.direction), 1)), atol=0.02)
         assert r.direction[:, 3].mean() == pytest.approx(directionality, rel=0.02)
 

@@ -268,6 +268,7 @@ def bake_lightmap(
     russian_roulette: int = 2,
     leak_threshold: float = 0.5,
     seed: int = 0,
+    directions: bool = False,
     base_dir: Path = Path("."),
     working: str = "lin_rec709",
     ocio: str | None = None,
@@ -283,7 +284,7 @@ def bake_lightmap(
     direct, skies = scene_lights(lights, base_dir, working, ocio)
     irradiance, backface, direction = trace_irradiance(
         surface.position, surface.normal, offset_normals, surface.linear_index, scene, shading, direct, skies,
-        samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed,
+        samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed, directions=directions,
     )  # fmt: skip
     return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold, direction=direction)
 
@@ -296,14 +297,18 @@ class _Directions:
     """Per path of a batch: the luminance-weighted sum of the directions its light arrived from (at the
     point itself: a light's direction, or the first ray's for light that came in along it)."""
 
-    def __init__(self, paths: int) -> None:
-        self.first = np.zeros((paths, 3))
+    def __init__(self, paths: int, enabled: bool = True) -> None:
+        self.enabled = enabled
+        """Off: nothing is kept (no direction map asked for)."""
+        self.first = np.zeros((paths, 3)) if enabled else np.zeros((0, 3))
         """The first bounce ray's direction of each path."""
         self.sum = np.zeros((paths, 3))
         self.weight = np.zeros(paths)
 
     def add(self, paths: np.ndarray, contribution: np.ndarray, toward: np.ndarray | None) -> None:
         """Light `contribution` (M, 3) reached `paths` from `toward` (M, 3; None: along their first rays)."""
+        if not self.enabled:
+            return
         lum = contribution @ _LUMINANCE
         self.sum[paths] += lum[:, None] * (self.first[paths] if toward is None else toward)
         self.weight[paths] += lum
@@ -391,6 +396,7 @@ def trace_irradiance(
     bounces: int,
     russian_roulette: int,
     seed: int,
+    directions: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Irradiance at points by path tracing, the share of first rays that hit back faces, and the light's
     dominant incoming direction.
@@ -407,8 +413,9 @@ def trace_irradiance(
     irradiance : (N, 3) float32
     backface : (N,) float, in [0, 1]
     direction : (N, 4) float32
-        The luminance-weighted mean of the directions light arrived from (the first ray's, for light
-        that bounced) normalized, and its length before normalizing over the luminance (directionality).
+        With `directions`: the luminance-weighted mean of the directions light arrived from (the first
+        ray's, for light that bounced) normalized, and its length before normalizing over the luminance
+        (directionality); zeros without.
     """
     # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light, then 3 for an
     # emissive face (next-event estimation of emitters, weighted against the bounce ray by MIS).
@@ -432,7 +439,7 @@ def trace_irradiance(
             beta = np.ones((len(keys), 3))
             backface = np.zeros(len(keys), bool)
             alive = np.arange(len(keys))
-            flux = _Directions(len(keys))
+            flux = _Directions(len(keys), directions)
             for depth in range(bounces + 1):
                 if len(alive) == 0:
                     break
@@ -459,7 +466,7 @@ def trace_irradiance(
                     flux.add(alive, c, toward if depth == 0 else None)
                 # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
                 wi = _cosine(na, first(dim) if depth == 0 else uniform(k, dim, 2))
-                if depth == 0:
+                if depth == 0 and flux.enabled:
                     flux.first[alive] = wi
                 hits = scene.intersect(origin, wi)
                 miss = ~hits.hit

@@ -505,12 +505,12 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     # Entries that differ only in what they make of the light (quantity, composite, exposure, denoise,
     # preview) share one trace: it is kept per mesh by the settings of the light transport.
     transport = (f"lightmap:{spec.target}:{spec.samples}:{spec.bounces}:{spec.russian_roulette}:"
-                 f"{spec.leak_threshold!r}:{spec.seed}")  # fmt: skip
+                 f"{spec.leak_threshold!r}:{spec.seed}:{bool(spec.direction)}")  # fmt: skip
     if transport not in ctx.memo:
         ctx.memo[transport] = bake_lightmap(
             surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
             samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
-            leak_threshold=spec.leak_threshold, seed=spec.seed, base_dir=ctx.base_dir,
+            leak_threshold=spec.leak_threshold, seed=spec.seed, directions=bool(spec.direction), base_dir=ctx.base_dir,
             working=ctx.job.color.working_space, ocio=ctx.job.color.config,
         )  # fmt: skip
     result = ctx.memo[transport]

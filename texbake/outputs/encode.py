@@ -140,14 +140,15 @@ def margin_mode(bake: Any, kind: MapKind, spec: Any, key: str) -> str:
 def finish(stored: np.ndarray, sources: np.ndarray, coverage: Coverage, background: float, margin: int,
            pad: Pad | None = None, fill: str = "background") -> np.ndarray:  # fmt: skip
     """The stored (H, W, C) image with the background outside the charts, texels inside geometry filled
-    from valid neighbours (`sources`), the charts padded by `margin` texels (by `pad`, default the
-    nearest texel extended), and with `fill` "pull_push" every texel beyond the margin filled smoothly."""
+    smoothly from the valid ones (`sources`, pull-push), the charts padded by `margin` texels (by `pad`,
+    default the nearest texel extended), and with `fill` "pull_push" every texel beyond the margin
+    filled smoothly."""
     covered = coverage.texels
-    height, width = covered.shape
     stored[~covered] = background
     if not np.array_equal(sources, covered):
+        # Texels inside geometry take a smooth fill from the valid ones around them (pull-push: no streaks).
         inside = covered & ~sources
-        stored[inside] = dilate(stored, sources, width + height)[inside]
+        stored[inside] = pull_push(stored, sources)[inside]
     padded = dilate(stored, covered, margin) if pad is None else pad(stored, covered, margin)
     if fill == "pull_push" and not covered.all():
         reach = dilate(covered[..., None].astype(np.float32), covered, margin)[..., 0] > 0.5
