@@ -278,3 +278,22 @@ def test_an_unreachable_scheduler_is_a_usage_error(folder):
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         result = _run(folder / "a.yaml", "--scheduler", "tcp://127.0.0.1:1", "--no-cache")
     assert result.exit_code == 2 and "cannot reach the scheduler" in result.output
+
+
+def test_a_folder_another_worker_makes_meanwhile_is_writable(tmp_path, monkeypatch):
+    # Two batch workers plan outputs in one new folder at once: the second one's probe finds it made.
+    from texbake.io.atomic import OutputSet
+    from texbake.pipeline.plan import writable_problem
+
+    real_mkdir = Path.mkdir
+
+    def racing(self, *args, **kwargs):
+        real_mkdir(self, *args, **kwargs)  # the other worker got there first
+        raise FileExistsError(17, "File exists", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", racing)
+    assert writable_problem(tmp_path / "new" / "a.png") is None
+    with OutputSet() as outputs:
+        outputs.path(tmp_path / "other" / "b.png").write_bytes(b"x")
+    monkeypatch.setattr(Path, "mkdir", real_mkdir)
+    assert (tmp_path / "other" / "b.png").read_bytes() == b"x"

@@ -323,25 +323,28 @@ class _Directions:
 
 
 class _Stratified:
-    """The first bounce's 2D samples of a batch of texels: a scrambled Sobol' pattern of `samples` points
-    per pair of dimensions, shifted per texel (Cranley-Patterson rotation) so that each texel's paths
-    cover the square evenly (unbiased per texel), as AO's rays do. Paths are texel-major."""
+    """The random numbers of a batch's paths: a scrambled Sobol' point set of `samples` points in all of a
+    path's dimensions (every bounce's direction, roulette and light samples), shifted per texel
+    (Cranley-Patterson rotation), so that each texel's paths cover every dimension evenly; unbiased per
+    texel, as AO's rays are. Paths are texel-major: path p is sample p % samples of texel p // samples."""
 
-    def __init__(self, samples: int, seed: int, texel_keys: np.ndarray) -> None:
-        self.samples, self.seed, self.texel_keys = samples, seed, texel_keys
+    def __init__(self, samples: int, seed: int, texel_keys: np.ndarray, dims: int) -> None:
+        self.samples, self.texel_keys = samples, texel_keys
+        self.pattern = _sobol(samples, dims, seed % 2**32)
 
-    def __call__(self, dim: int) -> np.ndarray:
-        pattern = _sobol(self.samples, (self.seed * 1000003 + dim) % 2**32)
-        shift = np.repeat(uniform(self.texel_keys, dim, 2), self.samples, axis=0)
-        return np.mod(np.tile(pattern, (len(self.texel_keys), 1)) + shift, 1.0)
+    def __call__(self, dim: int, count: int, paths: np.ndarray) -> np.ndarray:
+        """(len(paths), count) numbers in [0, 1) of dimensions dim .. dim + count - 1 of `paths`."""
+        shift = uniform(self.texel_keys[paths // self.samples], dim, count)
+        return np.mod(self.pattern[paths % self.samples, dim : dim + count] + shift, 1.0)
 
 
-@functools.lru_cache(maxsize=64)
-def _sobol(samples: int, seed: int) -> np.ndarray:
-    """A scrambled Sobol' pattern of `samples` 2D points (texbake.raytrace.sampling), made once."""
-    from texbake.raytrace.sampling import base_pattern
+@functools.lru_cache(maxsize=16)
+def _sobol(samples: int, dims: int, seed: int) -> np.ndarray:
+    """(samples, dims) scrambled Sobol' points (scipy.stats.qmc), made once per size."""
+    from scipy.stats import qmc
 
-    return base_pattern(samples, "sobol", seed)
+    m = int(np.ceil(np.log2(max(samples, 1))))
+    return qmc.Sobol(d=dims, scramble=True, seed=seed).random_base2(m)[:samples]
 
 
 def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -350,13 +353,13 @@ def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(a2 + b2 > 0, a2 / np.maximum(a2 + b2, 1e-300), 1.0)
 
 
-def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, keys: np.ndarray, dim: int,
-                    x: np.ndarray, n: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, u: np.ndarray, x: np.ndarray,
+                    n: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(N, 3) irradiance estimate from one point on an emissive face per path vertex, MIS-weighted against
     the cosine-sampled bounce ray (which finds the same emitters: its hits carry the other weight), and
     (N, 3) the directions toward those points."""
     out = np.zeros((len(x), 3))
-    index, bary, point, wi, dist, pdf = emitters.sample(x, n, uniform(keys, dim, 3))
+    index, bary, point, wi, dist, pdf = emitters.sample(x, n, u)
     ok = np.flatnonzero(pdf > 0)
     if not len(ok):
         return out, wi
@@ -430,25 +433,26 @@ def trace_irradiance(
     with chunks(-(-n_tex // per_batch)) as count:
         for start in range(0, n_tex, per_batch):
             stop = min(start + per_batch, n_tex)
-            keys = path_keys(seed, linear_index[start:stop], samples)
-            first = _Stratified(samples, seed, path_keys(seed, linear_index[start:stop], 1))
+            paths = (stop - start) * samples
+            strata = _Stratified(samples, seed, path_keys(seed, linear_index[start:stop], 1),
+                                 dims_per_bounce * (bounces + 1))  # fmt: skip
             x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
             n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
             ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
-            total = np.zeros((len(keys), 3))
-            beta = np.ones((len(keys), 3))
-            backface = np.zeros(len(keys), bool)
-            alive = np.arange(len(keys))
-            flux = _Directions(len(keys), directions)
+            total = np.zeros((paths, 3))
+            beta = np.ones((paths, 3))
+            backface = np.zeros(paths, bool)
+            alive = np.arange(paths)
+            flux = _Directions(paths, directions)
             for depth in range(bounces + 1):
                 if len(alive) == 0:
                     break
                 dim = depth * dims_per_bounce
-                k, xa, na = keys[alive], x[alive], n[alive]
+                xa, na = x[alive], n[alive]
                 origin = xa + scene.epsilon * ng[alive]
                 # Next-event estimation: every explicit light, one sample each.
                 for j, light in enumerate(direct):
-                    u = first(dim + 4 + 2 * j) if depth == 0 else uniform(k, dim + 4 + 2 * j, 2)
+                    u = strata(dim + 4 + 2 * j, 2, alive)
                     ls = light.sample(xa, na, u)
                     lit = ls.irradiance.max(axis=1) > 0
                     if not lit.any():
@@ -460,12 +464,13 @@ def trace_irradiance(
                     total[alive[idx]] += c
                     flux.add(alive[idx], c, ls.wi[idx] if depth == 0 else None)
                 if emitters is not None:
-                    c, toward = _emitter_sample(emitters, shading, scene, k, dim + 4 + 2 * len(direct), xa, na, origin)
+                    u = strata(dim + 4 + 2 * len(direct), 3, alive)
+                    c, toward = _emitter_sample(emitters, shading, scene, u, xa, na, origin)
                     c = beta[alive] * c
                     total[alive] += c
                     flux.add(alive, c, toward if depth == 0 else None)
                 # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
-                wi = _cosine(na, first(dim) if depth == 0 else uniform(k, dim, 2))
+                wi = _cosine(na, strata(dim, 2, alive))
                 if depth == 0 and flux.enabled:
                     flux.first[alive] = wi
                 hits = scene.intersect(origin, wi)
@@ -508,7 +513,7 @@ def trace_irradiance(
                 keep = np.ones(len(nxt), bool)
                 if depth + 1 >= russian_roulette:
                     q = np.clip(beta[nxt].max(axis=1), 0.0, 1.0)
-                    keep = uniform(keys[nxt], dim + 2, 1)[:, 0] < q
+                    keep = strata(dim + 2, 1, nxt)[:, 0] < q
                     beta[nxt[keep]] /= q[keep, None]
                 x[nxt], n[nxt], ng[nxt] = hp, hn, hng
                 alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]

@@ -49,7 +49,10 @@ class OutputSet:
             missing.append(folder)
             folder = folder.parent
         for d in reversed(missing):
-            d.mkdir()
+            try:
+                d.mkdir()
+            except FileExistsError:
+                continue  # another process (a batch worker) made it meanwhile: not ours to remove
             self._made_dirs.append(d)
 
     def temp_of(self, final: str | Path) -> Path | None:

@@ -11,6 +11,7 @@ with a ConfigError (exit 2), naming the config key, when an output
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 from dataclasses import dataclass
@@ -241,8 +242,12 @@ def _folder_problem(folder: Path) -> str | None:
     probe = parent / (missing[0] if missing else f".texbake-probe-{os.getpid()}")
     try:
         if missing:
-            probe.mkdir()
-            probe.rmdir()
+            try:
+                probe.mkdir()
+            except FileExistsError:
+                return None  # another job (a batch worker) made it meanwhile: it can be written
+            with contextlib.suppress(OSError):  # another job may be writing in it already
+                probe.rmdir()
         else:
             probe.touch(exist_ok=False)
             probe.unlink()
