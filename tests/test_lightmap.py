@@ -455,3 +455,25 @@ def test_animate_keys_are_checked():
                                                                   {"frame": 10, "direction": [1, 0, 0]}])  # fmt: skip
     mid = light.at(5).direction
     assert np.linalg.norm(mid) == pytest.approx(1.0) and mid[0] == pytest.approx(mid[2] * -1)
+
+
+def test_denoise_without_the_denoiser_is_found_before_work(tmp_path, write_config, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pyoidn" else real(name, *a))
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane}]
+        lights: [{type: sun, direction: [0, 0, -1]}]
+        bake: {resolution: 8, mesh_output: null, maps: [{type: lightmap, denoise: true, output: e.exr}]}
+        """
+    )
+    for command in ("validate", "bake"):
+        result = CliRunner().invoke(
+            cli, [command, str(config), "--no-cache"] if command == "bake" else [command, str(config)]
+        )
+        assert result.exit_code == 2, result.output
+        assert "bake.maps[0].denoise: needs Intel Open Image Denoise" in result.output
+    assert not (tmp_path / "e.exr").exists()

@@ -28,7 +28,10 @@ bake:
   margin: 4
   maps:
     - type: lightmap
-      samples: 128
+      samples: 64
       bounces: 4
+      # Intel Open Image Denoise (pip install "texbake[denoise]"): 64 denoised paths per texel are
+      # closer to a 512-path reference than 128 raw ones (bench/bench_lightmap.py).
+      denoise: true
       output: out/{mesh}_irradiance.exr
       preview: out/{mesh}_preview.png

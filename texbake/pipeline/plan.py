@@ -268,6 +268,17 @@ def _check_envmap(job: LoadedJob, i: int) -> None:
         raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: {exc}") from None
 
 
+def _check_denoiser(job: LoadedJob) -> None:
+    """A map with `denoise: true` needs Intel Open Image Denoise installed (the `denoise` extra)."""
+    import importlib.util
+
+    for i, m in enumerate(job.spec.bake.maps):
+        if getattr(m, "denoise", False) and importlib.util.find_spec("pyoidn") is None:
+            loc = ("bake", "maps", i, "denoise")
+            raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: needs Intel Open Image Denoise, which is not"
+                              " installed: pip install \"texbake[denoise]\" (or set denoise: false)")  # fmt: skip
+
+
 def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     """Open what the job reads, as `bake` will: meshes (parsed), images (headers), the OCIO config and
     every color space named, and (with `meshes`) a mesh's own UVs where the layout is `existing`.
@@ -285,6 +296,7 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     from texbake.textures.image import select_channels
 
     spec = job.spec
+    _check_denoiser(job)
     files = input_files(job)
     for path, _, kind in files:
         if kind == "image":
