@@ -24,7 +24,8 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from texbake.config.base import StrictModel
-from texbake.config.compose import assemble, named_stream, where
+from texbake.config.compose import assemble, named_stream
+from texbake.config.compose import where as node_where
 from texbake.config.schema import Job, MapSpec
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
@@ -119,7 +120,7 @@ class _Marks:
 
 def _where(file: Path, node: yaml.Node | None) -> str:
     """`file:line:column` of a node, in the file it was written in (a base config's, for a merged key)."""
-    return f"{file}" if node is None else where(node, file)
+    return f"{file}" if node is None else node_where(node, file)
 
 
 def format_path(path: Iterable[str | int]) -> str:

@@ -24,6 +24,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -208,7 +209,7 @@ class Cache:
         freed = self.info()["bytes"]
         if self.base.exists():
             # Renamed away first: a process writing meanwhile makes a new, whole folder.
-            doomed = self.root / f".clearing-{os.getpid()}"
+            doomed = self.root / f".clearing-{os.getpid()}-{time.time_ns()}"
             os.replace(self.base, doomed)
             shutil.rmtree(doomed, ignore_errors=True)
         return int(freed)
