@@ -87,9 +87,9 @@ def _per_frame(items: list[Any], frames: str) -> list[Any]:
     """Every item once per frame of `frames` (bake.frame set; labelled config@frame)."""
     from dataclasses import replace
 
-    from texbake.cli.texture import _frames
+    from texbake.cli.options import parse_frames
 
-    numbers = [f for f in _frames(frames) if f is not None]
+    numbers = [f for f in parse_frames(frames) if f is not None]
     return [replace(item, overrides=(*item.overrides, ("bake.frame", f)), label=f"{item.label}@{f}")
             for item in items for f in numbers]  # fmt: skip
 

@@ -175,3 +175,18 @@ def _failure(exc: BaseException) -> tuple[str, int]:
         where = f"{exc.filename}: " if exc.filename else ""
         return f"texbake: error: {where}{one_line(str(exc.strerror or exc))}", 1
     return f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)", 1
+
+
+def parse_frames(text: str | None) -> list[int | None]:
+    """`--frames 1-24` (or `5`) as frame numbers; no option: [None]."""
+    import re
+
+    if text is None:
+        return [None]
+    m = re.fullmatch(r"(-?\d+)(?:-(-?\d+))?", text.strip())
+    if not m:
+        raise click.BadParameter(f"'{text}' is not a frame or a range like 1-24", param_hint="--frames")
+    first, last = int(m.group(1)), int(m.group(2) or m.group(1))
+    if last < first:
+        raise click.BadParameter(f"'{text}': the range ends before it starts", param_hint="--frames")
+    return list(range(first, last + 1))

@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, threads_option
+from texbake.cli.options import handle_errors, json_option, parse_frames, quiet_option, set_threads, threads_option
 
 # Choices of `texture convert`, kept equal to the library's tables by tests/test_textures_convert.py
 # (importing them here would load numpy and OIIO for `texbake --help`).
@@ -18,18 +18,6 @@ CODEC_CHOICES = ("etc1s", "uastc", "bc1", "bc3", "bc4", "bc5", "bc6h", "bc7")
 QUALITY_CHOICES = ("fast", "basic", "slow")
 FILTER_CHOICES = ("box", "triangle", "gaussian", "catmull-rom", "mitchell", "lanczos3", "blackman-harris")
 WRAP_CHOICES = ("clamp", "repeat", "mirror", "black")
-
-
-def _frames(text: str | None) -> list[int | None]:
-    if text is None:
-        return [None]
-    m = re.fullmatch(r"(-?\d+)(?:-(-?\d+))?", text.strip())
-    if not m:
-        raise click.BadParameter(f"'{text}' is not a frame or a range like 1-24", param_hint="--frames")
-    first, last = int(m.group(1)), int(m.group(2) or m.group(1))
-    if last < first:
-        raise click.BadParameter(f"'{text}': the range ends before it starts", param_hint="--frames")
-    return list(range(first, last + 1))
 
 
 def _size(text: str, option: str = "--size") -> tuple[int, int]:
@@ -78,7 +66,7 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
 
     set_threads(threads)
     width, height = _size(size)
-    frame_list = _frames(frames)
+    frame_list = parse_frames(frames)
     if len(frame_list) > 1 and "{frame" not in output:
         raise ConfigError(f"--output '{output}': a frame range needs {{frame}} in the name")
     tex = load_texture_file(spec)

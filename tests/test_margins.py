@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from click.testing import CliRunner
 
-from texbake.bake.padding import _neighbours, pull_push
+from texbake.bake.padding import neighbours_of, pull_push
 from texbake.cli.main import cli
 from texbake.io.images import read_image
 
@@ -30,7 +30,7 @@ f 1/4 3/5 4/6
 
 def test_neighbours_across_each_edge():
     corners = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
-    n = _neighbours(corners)
+    n = neighbours_of(corners)
     # Face 0's edge opposite corner 1 is (2, 0): shared with face 1, whose edge opposite corner 2 is (0, 2).
     assert n[0].tolist() == [-1, 1, -1] and n[1].tolist() == [-1, -1, 0] and (n[2] == -1).all()
 

@@ -340,11 +340,10 @@ class _Stratified:
 
 @functools.lru_cache(maxsize=16)
 def _sobol(samples: int, dims: int, seed: int) -> np.ndarray:
-    """(samples, dims) scrambled Sobol' points (scipy.stats.qmc), made once per size."""
-    from scipy.stats import qmc
+    """(samples, dims) scrambled Sobol' points (AO's base pattern in more dimensions), made once per size."""
+    from texbake.raytrace.sampling import base_pattern
 
-    m = int(np.ceil(np.log2(max(samples, 1))))
-    return qmc.Sobol(d=dims, scramble=True, seed=seed).random_base2(m)[:samples]
+    return base_pattern(samples, "sobol", seed, dims)
 
 
 def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:

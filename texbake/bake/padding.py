@@ -125,7 +125,7 @@ def face_image(pixel: np.ndarray, face: np.ndarray, width: int, height: int, fac
     return out
 
 
-def _neighbours(corner_vertex: np.ndarray) -> np.ndarray:
+def neighbours_of(corner_vertex: np.ndarray) -> np.ndarray:
     """(F, 3) the face across each face's edge k (the edge opposite corner k) in 3D, -1 at a border.
 
     `corner_vertex` (F, 3) holds mesh vertex ids: faces meet where they share both ends of an edge,
@@ -180,7 +180,7 @@ def _bilinear_covered(image: np.ndarray, covered: np.ndarray, uv: np.ndarray) ->
 
 def adjacent_faces(image: np.ndarray, covered: np.ndarray, margin: int, faces_at: np.ndarray, uv: np.ndarray,
                    corner_uv: np.ndarray, corner_vertex: np.ndarray, positions: np.ndarray,
-                   unit: str | None = None) -> np.ndarray:  # fmt: skip
+                   unit: str | None = None, neighbours: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """Pad charts by `margin` texels with the surface across their UV seams, as Blender's "adjacent faces"
     margin does: a margin texel's UV is continued past the edge of the nearest chart texel's face onto the
     face across that edge in 3D (unfolded into the same plane), and the baked image is sampled where that
@@ -201,6 +201,8 @@ def adjacent_faces(image: np.ndarray, covered: np.ndarray, margin: int, faces_at
     unit : {None, 'raw', 'n*0.5+0.5'}
         The image holds unit vectors (stored raw, or encoded n * 0.5 + 0.5): interpolated reads are
         renormalized.
+    neighbours : (F, 3) int, optional
+        `neighbours_of(corner_vertex)`, when the caller keeps it for several images of one mesh.
 
     Returns
     -------
@@ -227,7 +229,7 @@ def adjacent_faces(image: np.ndarray, covered: np.ndarray, margin: int, faces_at
     tri_uv = uv[corner_uv[f]]  # (M, 3, 2)
     lam = _barycentric(p_uv, tri_uv[:, 0], tri_uv[:, 1], tri_uv[:, 2])
     k = np.argmin(lam, axis=1)  # the edge the point is beyond: opposite its most negative corner
-    across = _neighbours(corner_vertex)[f, k]
+    across = (neighbours_of(corner_vertex) if neighbours is None else neighbours)[f, k]
     has = across >= 0
     my, mx, f, k, lam, across = my[has], mx[has], f[has], k[has], lam[has], across[has]
     # The point in 3D, in f's plane (extrapolated), and f's corners.

@@ -19,15 +19,15 @@ import numpy as np
 from texbake.raytrace.rng import hash64
 
 
-def base_pattern(samples: int, sampler: str = "sobol", seed: int = 0) -> np.ndarray:
-    """(samples, 2) points in [0, 1)^2 shared by all texels (before each texel's shift)."""
+def base_pattern(samples: int, sampler: str = "sobol", seed: int = 0, dims: int = 2) -> np.ndarray:
+    """(samples, dims) points in [0, 1)^dims shared by all texels (before each texel's shift)."""
     if sampler == "sobol":
         from scipy.stats import qmc
 
-        engine = qmc.Sobol(d=2, scramble=True, seed=seed)
+        engine = qmc.Sobol(d=dims, scramble=True, seed=seed)
         m = int(np.ceil(np.log2(max(samples, 1))))
         return engine.random_base2(m)[:samples]
-    return np.random.default_rng(seed).random((samples, 2))
+    return np.random.default_rng(seed).random((samples, dims))
 
 
 @numba.njit(cache=True, inline="always")
