@@ -477,3 +477,43 @@ def test_denoise_without_the_denoiser_is_found_before_work(tmp_path, write_confi
         assert result.exit_code == 2, result.output
         assert "bake.maps[0].denoise: needs Intel Open Image Denoise" in result.output
     assert not (tmp_path / "e.exr").exists()
+
+
+def test_a_shadow_edge_across_a_texel_is_averaged_over_its_area():
+    # 8 texels across [-1, 1]: column 3 spans x in [-0.25, 0]. A blocker's hard shadow ends at x = -0.1875,
+    # a quarter into it: paths spread over the texel see 3/4 of it lit; its center alone would say all.
+    edge = -0.1875
+    p = np.array([[-3.0, -3.0, 0.5], [edge, -3.0, 0.5], [edge, 3.0, 0.5], [-3.0, 3.0, 0.5]])
+    blocker = Mesh("blocker", p, np.array([[0, 1, 2], [0, 2, 3]]), np.tile([0, 0, 1.0], (4, 1)), None)
+    sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
+    receiver = plane()
+    surface, e, _ = irradiance(receiver, [sun], others=[(blocker, 0.0, None)], res=8, samples=64, bounces=0,
+                               mesh=receiver)  # fmt: skip
+    column = surface.pixel[:, 0]
+    # Texels away from the quad's diagonal (footprints crossing it are mirrored back into their triangle).
+    away = np.abs(surface.position[:, 0] - surface.position[:, 1]) > 0.2
+    assert (away & (column == 3)).sum() == 7
+    np.testing.assert_allclose(e[away & (column == 3), 0], 0.75, atol=1.5 / 64)  # 64 stratified paths: 48 +- 1
+    assert (e[away & (column < 3), 0] == 0).all() and (e[away & (column > 3), 0] == 1).all()
+    _, centers, _ = irradiance(receiver, [sun], others=[(blocker, 0.0, None)], res=8, samples=64, bounces=0)
+    assert (centers[column == 3, 0] == 1).all()
+
+
+def test_texel_footprints_start_at_the_center_and_stay_on_the_face():
+    from texbake.bake.lightmap import TexelFootprints, _mirror_into_triangle
+
+    # A hemisphere's worth of faces seen from above: UVs are x, y (the back half overlaps; harmless here).
+    tm = trimesh.creation.icosphere(subdivisions=1)
+    uv = np.column_stack([0.5 + 0.45 * tm.vertices[:, 0], 0.5 + 0.45 * tm.vertices[:, 1]])
+    mesh = Mesh("ball", np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64),
+                np.asarray(tm.vertex_normals, float), uv)  # fmt: skip
+    surface, _ = rasterize(mesh, UVLayout(uv, mesh.faces, np.arange(len(uv)), "existing"), 64, 64)
+    fp = TexelFootprints.of(surface, mesh)
+    texels = np.arange(len(surface))
+    x, n = fp.at(texels, np.full((len(texels), 2), 0.5))
+    np.testing.assert_allclose(x, surface.position, atol=1e-6)
+    np.testing.assert_allclose(n, surface.normal, atol=1e-6)
+    # Barycentrics pushed outside fold back inside the triangle.
+    b = _mirror_into_triangle(np.array([[-0.2, 0.3], [0.9, 0.4], [0.2, 0.2], [3.0, -2.0]]))
+    assert (b >= 0).all() and (b.sum(axis=1) <= 1 + 1e-12).all()
+    np.testing.assert_allclose(b[:3], [[0.2, 0.3], [0.6, 0.1], [0.2, 0.2]])

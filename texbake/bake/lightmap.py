@@ -29,10 +29,10 @@ import numpy as np
 from texbake.bake.surface import Surface
 from texbake.io.color import as_rgb
 from texbake.io.meshes import Mesh, to_object
-from texbake.progress import chunks
-from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record, orthonormal_frame
+from texbake.raytrace.hits import hit_frames, points_on_faces
+from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record
 from texbake.raytrace.rng import path_keys, uniform
-from texbake.raytrace.sampling import cosine_directions
+from texbake.raytrace.sampling import cosine_about, rotated_points
 from texbake.raytrace.scene import RayScene
 from texbake.textures.graph import Samples, value
 from texbake.textures.nodes import record
@@ -60,7 +60,12 @@ class SceneShading:
         self.meshes = [replace(m, albedo=record(m.albedo), emission=record(m.emission)) for m in meshes]
         self.scene = scene
         self.textures, self.base_dir, self.working, self.ocio = record(textures), base_dir, working, ocio
-        self.normals = np.concatenate([m.mesh.normals for m in meshes])
+        self.normals = np.ascontiguousarray(np.concatenate([m.mesh.normals for m in meshes]), np.float64)
+        # Per mesh: its albedo and emission as RGB when they are constants (looked up, not evaluated).
+        self._constant = {
+            "albedo": [_constant_rgb(m.albedo, 1.0) for m in self.meshes],
+            "emission": [_constant_rgb(m.emission, m.emission_strength) for m in self.meshes],
+        }
 
     def _samples(self, mesh: Mesh, local_face: np.ndarray, bary: np.ndarray, position: np.ndarray,
                  normal: np.ndarray, dposition: np.ndarray | None = None) -> Samples:  # fmt: skip
@@ -84,11 +89,17 @@ class SceneShading:
 
     def _material(self, which: str, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray,
                   position: np.ndarray, normal: np.ndarray, dposition: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        constant = self._constant[which]
+        if all(c is not None for c in constant):  # one gather for scenes of plain colors
+            return np.array(constant)[mesh_idx]
         out = np.zeros((len(face), 3))
         for k, sm in enumerate(self.meshes):
             sel = np.flatnonzero(mesh_idx == k)
             v = sm.albedo if which == "albedo" else sm.emission
             if len(sel) == 0 or v is None:
+                continue
+            if constant[k] is not None:
+                out[sel] = constant[k]
                 continue
             local = face[sel] - self.scene.face_offsets[k]
             s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel],
@@ -120,18 +131,18 @@ class SceneShading:
 
     def hit_frame(self, face: np.ndarray, bary: np.ndarray, wo: np.ndarray):
         """Position, shading normal and geometric normal at hits, both normals turned toward -wo."""
-        tri = self.scene.faces[face]
-        w0 = (1 - bary[:, 0] - bary[:, 1])[:, None]
-        p = self.scene.positions[tri].astype(np.float64)
-        position = w0 * p[:, 0] + bary[:, :1] * p[:, 1] + bary[:, 1:] * p[:, 2]
-        nrm = self.normals[tri]
-        n = w0 * nrm[:, 0] + bary[:, :1] * nrm[:, 1] + bary[:, 1:] * nrm[:, 2]
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-        ng = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        ng /= np.maximum(np.linalg.norm(ng, axis=1, keepdims=True), 1e-30)
-        ng = np.where(((ng * wo).sum(axis=1) > 0)[:, None], -ng, ng)
-        n = np.where(((n * ng).sum(axis=1) < 0)[:, None], -n, n)
-        return position, n, ng
+        return hit_frames(self.scene.positions, self.scene.faces, self.normals, face,
+                          np.ascontiguousarray(bary, np.float64), np.ascontiguousarray(wo, np.float64))  # fmt: skip
+
+
+def _constant_rgb(v: object, strength: float) -> np.ndarray | None:
+    """A material value that is a plain number or color, as (3,) RGB times `strength` (None otherwise;
+    no value: black)."""
+    if v is None:
+        return np.zeros(3)
+    if isinstance(v, (int, float)) or (isinstance(v, tuple) and all(isinstance(x, (int, float)) for x in v)):
+        return as_rgb(np.atleast_1d(np.asarray(v, np.float64))[None, :])[0] * strength
+    return None
 
 
 def _uv_footprint(mesh: Mesh, face: np.ndarray, tri_uv: np.ndarray, dposition: np.ndarray) -> np.ndarray:
@@ -240,6 +251,59 @@ def _emitters(shading: SceneShading) -> Emitters | None:
 
 
 @dataclass(frozen=True)
+class TexelFootprints:
+    """Where a texel's paths start: spread over the texel's footprint on its face, as Cycles' baker jitters
+    its samples, so a texel is the mean over its area (a shadow edge crossing it is averaged, not sampled
+    at the center). Points the footprint puts outside the face are mirrored back into it (Cycles does too).
+
+    Attributes
+    ----------
+    corners, corner_normals : (N, 3, 3) float
+        Per texel: its face's corner positions and vertex normals (world).
+    bary : (N, 2) float
+        Barycentrics (b1, b2) of the texel's center.
+    dbary : (N, 4) float
+        Their change per texel step (db1/dx, db2/dx, db1/dy, db2/dy).
+    """
+
+    corners: np.ndarray
+    corner_normals: np.ndarray
+    bary: np.ndarray
+    dbary: np.ndarray
+
+    @classmethod
+    def of(cls, surface: Surface, mesh: Mesh) -> TexelFootprints | None:
+        """The footprints of a rasterized Surface's texels (None when it was not rasterized)."""
+        faces = surface.faces
+        if faces is None or faces.corners is None or faces.dbary is None:
+            return None
+        corners = faces.corners[surface.face]
+        return cls(corners=mesh.positions[corners].astype(np.float64),
+                   corner_normals=mesh.normals[corners].astype(np.float64),
+                   bary=surface.bary[:, 1:].astype(np.float64), dbary=faces.dbary[surface.face])  # fmt: skip
+
+    def at(self, texel: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (M, 3) and unit normals (M, 3) at `offset` (M, 2) in [0, 1)^2 across texels `texel` (M,)."""
+        d = self.dbary[texel]
+        ox, oy = offset[:, :1] - 0.5, offset[:, 1:] - 0.5
+        b = _mirror_into_triangle(self.bary[texel] + ox * d[:, 0:2] + oy * d[:, 2:4])
+        return points_on_faces(self.corners, self.corner_normals, texel, b)
+
+
+def _mirror_into_triangle(b: np.ndarray) -> np.ndarray:
+    """(M, 2) barycentrics (b1, b2) folded back into the triangle b1, b2 >= 0, b1 + b2 <= 1 by mirroring at
+    its edges (twice, for footprints larger than the face), then clamped."""
+    b = b.copy()
+    for _ in range(2):
+        b = np.abs(b)
+        over = b.sum(axis=1) > 1.0
+        b[over] = 1.0 - b[over][:, ::-1]
+    b = np.clip(b, 0.0, 1.0)
+    total = b.sum(axis=1, keepdims=True)
+    return np.where(total > 1.0, b / np.maximum(total, 1e-30), b)
+
+
+@dataclass(frozen=True)
 class LightmapResult:
     """irradiance : (N, 3) float32; valid : (N,) bool (False: the texel sits inside geometry);
     direction : (N, 4) float32, the light's dominant world direction and its directionality."""
@@ -247,13 +311,6 @@ class LightmapResult:
     irradiance: np.ndarray
     valid: np.ndarray
     direction: np.ndarray
-
-
-def _cosine(n: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """(N, 3) cosine-weighted directions around unit normals n (N, 3) from points u (N, 2)."""
-    t, b = orthonormal_frame(n)
-    local = cosine_directions(np.ascontiguousarray(u, np.float64))
-    return local[:, :1] * t + local[:, 1:2] * b + local[:, 2:] * n
 
 
 def bake_lightmap(
@@ -272,6 +329,7 @@ def bake_lightmap(
     base_dir: Path = Path("."),
     working: str = "lin_rec709",
     ocio: str | None = None,
+    mesh: Mesh | None = None,
 ) -> LightmapResult:
     """Irradiance of every texel of `surface` from `lights` and emissive meshes.
 
@@ -280,11 +338,14 @@ def bake_lightmap(
     offset_normals : (N, 3) float
         Per texel, the geometric normal on the shading normal's side (ray offsets).
     lights : list of config lights
+    mesh : Mesh, optional
+        The mesh `surface` was rasterized from: paths then start all over their texel, not at its center.
     """
     direct, skies = scene_lights(lights, base_dir, working, ocio)
     irradiance, backface, direction = trace_irradiance(
         surface.position, surface.normal, offset_normals, surface.linear_index, scene, shading, direct, skies,
         samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed, directions=directions,
+        footprints=None if mesh is None else TexelFootprints.of(surface, mesh),
     )  # fmt: skip
     return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold, direction=direction)
 
@@ -329,13 +390,13 @@ class _Stratified:
     texel, as AO's rays are. Paths are texel-major: path p is sample p % samples of texel p // samples."""
 
     def __init__(self, samples: int, seed: int, texel_keys: np.ndarray, dims: int) -> None:
-        self.samples, self.texel_keys = samples, texel_keys
+        self.samples = samples
         self.pattern = _sobol(samples, dims, seed % 2**32)
+        self.shift = uniform(texel_keys, 0, dims)  # (texels, dims): each texel's rotation
 
     def __call__(self, dim: int, count: int, paths: np.ndarray) -> np.ndarray:
         """(len(paths), count) numbers in [0, 1) of dimensions dim .. dim + count - 1 of `paths`."""
-        shift = uniform(self.texel_keys[paths // self.samples], dim, count)
-        return np.mod(self.pattern[paths % self.samples, dim : dim + count] + shift, 1.0)
+        return rotated_points(self.pattern, self.shift, self.samples, paths, dim, count)
 
 
 @functools.lru_cache(maxsize=16)
@@ -344,6 +405,16 @@ def _sobol(samples: int, dims: int, seed: int) -> np.ndarray:
     from texbake.raytrace.sampling import base_pattern
 
     return base_pattern(samples, "sobol", seed, dims)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) row-wise dot products of (N, 3) arrays."""
+    return np.einsum("ij,ij->i", a, b)
+
+
+def _max3(a: np.ndarray) -> np.ndarray:
+    """(N,) largest of the three channels of (N, 3)."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
 
 
 def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -369,7 +440,7 @@ def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, 
         return out, wi
     e = index[ok]
     radiance = shading.emission(emitters.mesh[e], emitters.face[e], bary[ok], point[ok], emitters.normal[e])
-    cos_x = (n[ok] * wi[ok]).sum(axis=1)
+    cos_x = _dot(n[ok], wi[ok])
     weight = _power_heuristic(pdf[ok], cos_x / np.pi)
     out[ok] = radiance * (cos_x * weight / pdf[ok])[:, None]
     return out, wi
@@ -399,6 +470,7 @@ def trace_irradiance(
     russian_roulette: int,
     seed: int,
     directions: bool = False,
+    footprints: TexelFootprints | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Irradiance at points by path tracing, the share of first rays that hit back faces, and the light's
     dominant incoming direction.
@@ -409,6 +481,9 @@ def trace_irradiance(
         shading normal's side
     linear_index : (N,) int
         A distinct index per point: its paths' random numbers derive from (seed, index, sample).
+    footprints : TexelFootprints, optional
+        The points' texels: each path then starts at its own point of its texel (stratified over the
+        texel like every other dimension) instead of the texel's center.
 
     Returns
     -------
@@ -419,105 +494,132 @@ def trace_irradiance(
         ray's, for light that bounced) normalized, and its length before normalizing over the luminance
         (directionality); zeros without.
     """
-    # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light, then 3 for an
-    # emissive face (next-event estimation of emitters, weighted against the bounce ray by MIS).
-    emitters = shading.emitters()
-    dims_per_bounce = 4 + 2 * len(direct) + (3 if emitters is not None else 0)
     n_tex = len(position)
     irradiance = np.zeros((n_tex, 3), np.float32)
     backface_share = np.zeros(n_tex)
     direction = np.zeros((n_tex, 4), np.float32)
+    tracer = _PathTracer(scene, shading, direct, skies, samples=samples, bounces=bounces,
+                         russian_roulette=russian_roulette, directions=directions,
+                         jitter=footprints is not None)  # fmt: skip
+
+    def batch(span: tuple[int, int]) -> None:
+        start, stop = span
+        x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
+        n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
+        ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
+        strata = _Stratified(samples, seed, path_keys(seed, linear_index[start:stop], 1), tracer.dims)
+        if footprints is not None:
+            paths = np.arange(len(x))
+            x, n = footprints.at(start + paths // samples, strata(tracer.dims - 2, 2, paths))
+        total, backface, flux = tracer.trace(x, n, ng, strata)
+        irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
+        backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
+        direction[start:stop] = flux.per_point(samples)
+
+    # Batches run on the scene's threads (both cores busy); each writes its own rows.
     per_batch = max(1, PATHS_PER_BATCH // samples)
-    far = np.float32(3e37)
-    with chunks(-(-n_tex // per_batch)) as count:
-        for start in range(0, n_tex, per_batch):
-            stop = min(start + per_batch, n_tex)
-            paths = (stop - start) * samples
-            strata = _Stratified(samples, seed, path_keys(seed, linear_index[start:stop], 1),
-                                 dims_per_bounce * (bounces + 1))  # fmt: skip
-            x = np.repeat(position[start:stop].astype(np.float64), samples, axis=0)
-            n = np.repeat(normal[start:stop].astype(np.float64), samples, axis=0)
-            ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
-            total = np.zeros((paths, 3))
-            beta = np.ones((paths, 3))
-            backface = np.zeros(paths, bool)
-            alive = np.arange(paths)
-            flux = _Directions(paths, directions)
-            for depth in range(bounces + 1):
-                if len(alive) == 0:
-                    break
-                dim = depth * dims_per_bounce
-                xa, na = x[alive], n[alive]
-                origin = xa + scene.epsilon * ng[alive]
-                # Next-event estimation: every explicit light, one sample each.
-                for j, light in enumerate(direct):
-                    u = strata(dim + 4 + 2 * j, 2, alive)
-                    ls = light.sample(xa, na, u)
-                    lit = ls.irradiance.max(axis=1) > 0
-                    if not lit.any():
-                        continue
-                    idx = np.flatnonzero(lit)
-                    tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
-                    blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
-                    c = beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
-                    total[alive[idx]] += c
-                    flux.add(alive[idx], c, ls.wi[idx] if depth == 0 else None)
-                if emitters is not None:
-                    u = strata(dim + 4 + 2 * len(direct), 3, alive)
-                    c, toward = _emitter_sample(emitters, shading, scene, u, xa, na, origin)
-                    c = beta[alive] * c
-                    total[alive] += c
-                    flux.add(alive, c, toward if depth == 0 else None)
-                # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
-                wi = _cosine(na, strata(dim, 2, alive))
-                if depth == 0 and flux.enabled:
-                    flux.first[alive] = wi
-                hits = scene.intersect(origin, wi)
-                miss = ~hits.hit
-                for sky in skies:
-                    if not sky.sampled_directly and miss.any():
-                        c = beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
-                        total[alive[miss]] += c
-                        flux.add(alive[miss], c, None)
-                hit_idx = np.flatnonzero(hits.hit)
-                if len(hit_idx) == 0:
-                    break
-                face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
-                hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
-                args = (hits.mesh[hit_idx], face, bary, hp, hn)
-                emitted = shading.emission(*args) if shading.emissive else None
-                if depth == 0:
-                    # A first hit on a back face means the texel is inside geometry (a leak), unless that
-                    # face emits: an emitter seen from behind is a light, not a wall around the texel.
-                    front = (hits.geometric_normal[hit_idx] * wi[hit_idx]).sum(axis=1) < 0
-                    lit = np.zeros(len(hit_idx), bool) if emitted is None else emitted.max(axis=1) > 0
-                    backface[alive[hit_idx]] = ~front & ~lit
-                if emitted is not None:
-                    weight = np.ones(len(hit_idx))
-                    if emitters is not None:  # MIS: the share the bounce ray gets against emitter sampling
-                        cos_x = np.maximum((na[hit_idx] * wi[hit_idx]).sum(axis=1), 0.0)
-                        unit_ng = hits.geometric_normal[hit_idx] / np.maximum(
-                            np.linalg.norm(hits.geometric_normal[hit_idx], axis=1, keepdims=True), 1e-30
-                        )
-                        p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), (unit_ng * wi[hit_idx]).sum(1))
-                        weight = _power_heuristic(cos_x / np.pi, p_light)
-                    c = beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
-                    total[alive[hit_idx]] += c
-                    flux.add(alive[hit_idx], c, None)
-                if depth == bounces:
-                    break
-                # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
-                nxt = alive[hit_idx]
-                beta[nxt] *= shading.albedo(*args)
-                keep = np.ones(len(nxt), bool)
-                if depth + 1 >= russian_roulette:
-                    q = np.clip(beta[nxt].max(axis=1), 0.0, 1.0)
-                    keep = strata(dim + 2, 1, nxt)[:, 0] < q
-                    beta[nxt[keep]] /= q[keep, None]
-                x[nxt], n[nxt], ng[nxt] = hp, hn, hng
-                alive = nxt[keep & (beta[nxt].max(axis=1) > 0)]
-            irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
-            backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
-            direction[start:stop] = flux.per_point(samples)
-            count.tick()
+    scene.map(batch, [(a, min(a + per_batch, n_tex)) for a in range(0, n_tex, per_batch)])
     return irradiance, backface_share, direction
+
+
+class _PathTracer:
+    """The paths of a batch, bounce by bounce (wavefront): next-event estimation of every light and
+    emitter, a cosine-weighted bounce ray, Russian roulette."""
+
+    def __init__(self, scene: RayScene, shading: SceneShading, direct: list, skies: list[Sky], *, samples: int,
+                 bounces: int, russian_roulette: int, directions: bool, jitter: bool) -> None:  # fmt: skip
+        self.scene, self.shading, self.direct, self.skies = scene, shading, direct, skies
+        self.samples, self.bounces, self.russian_roulette = samples, bounces, russian_roulette
+        self.directions = directions
+        # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light, then 3 for an
+        # emissive face (next-event estimation of emitters, weighted against the bounce ray by MIS); the
+        # last 2, the start's place in its texel.
+        self.emitters = shading.emitters()
+        self.dims_per_bounce = 4 + 2 * len(direct) + (3 if self.emitters is not None else 0)
+        self.dims = self.dims_per_bounce * (bounces + 1) + (2 if jitter else 0)
+
+    def trace(self, x: np.ndarray, n: np.ndarray, ng: np.ndarray, strata: _Stratified):
+        """Paths from points x (P, 3) with shading normals n and offset normals ng: per path the irradiance
+        estimate (P, 3), whether its first ray hit a back face (P,), and its light's directions."""
+        scene, shading, emitters = self.scene, self.shading, self.emitters
+        far = np.float32(3e37)
+        paths = len(x)
+        total = np.zeros((paths, 3))
+        beta = np.ones((paths, 3))
+        backface = np.zeros(paths, bool)
+        alive = np.arange(paths)
+        flux = _Directions(paths, self.directions)
+        for depth in range(self.bounces + 1):
+            if len(alive) == 0:
+                break
+            dim = depth * self.dims_per_bounce
+            xa, na = x[alive], n[alive]
+            origin = xa + scene.epsilon * ng[alive]
+            # Next-event estimation: every explicit light, one sample each.
+            for j, light in enumerate(self.direct):
+                u = strata(dim + 4 + 2 * j, 2, alive)
+                ls = light.sample(xa, na, u)
+                lit = _max3(ls.irradiance) > 0
+                if not lit.any():
+                    continue
+                idx = np.flatnonzero(lit)
+                tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
+                blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
+                c = beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
+                total[alive[idx]] += c
+                flux.add(alive[idx], c, ls.wi[idx] if depth == 0 else None)
+            if emitters is not None:
+                u = strata(dim + 4 + 2 * len(self.direct), 3, alive)
+                c, toward = _emitter_sample(emitters, shading, scene, u, xa, na, origin)
+                c = beta[alive] * c
+                total[alive] += c
+                flux.add(alive, c, toward if depth == 0 else None)
+            # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
+            wi = cosine_about(na, strata(dim, 2, alive))
+            if depth == 0 and flux.enabled:
+                flux.first[alive] = wi
+            hits = scene.intersect(origin, wi)
+            miss = ~hits.hit
+            for sky in self.skies:
+                if not sky.sampled_directly and miss.any():
+                    c = beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
+                    total[alive[miss]] += c
+                    flux.add(alive[miss], c, None)
+            hit_idx = np.flatnonzero(hits.hit)
+            if len(hit_idx) == 0:
+                break
+            face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
+            hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
+            args = (hits.mesh[hit_idx], face, bary, hp, hn)
+            emitted = shading.emission(*args) if shading.emissive else None
+            if depth == 0:
+                # A first hit on a back face means the texel is inside geometry (a leak), unless that
+                # face emits: an emitter seen from behind is a light, not a wall around the texel.
+                front = _dot(hits.geometric_normal[hit_idx], wi[hit_idx]) < 0
+                lit = np.zeros(len(hit_idx), bool) if emitted is None else _max3(emitted) > 0
+                backface[alive[hit_idx]] = ~front & ~lit
+            if emitted is not None:
+                weight = np.ones(len(hit_idx))
+                if emitters is not None:  # MIS: the share the bounce ray gets against emitter sampling
+                    cos_x = np.maximum(_dot(na[hit_idx], wi[hit_idx]), 0.0)
+                    unit_ng = hits.geometric_normal[hit_idx] / np.maximum(
+                        np.linalg.norm(hits.geometric_normal[hit_idx], axis=1, keepdims=True), 1e-30
+                    )
+                    p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), (unit_ng * wi[hit_idx]).sum(1))
+                    weight = _power_heuristic(cos_x / np.pi, p_light)
+                c = beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
+                total[alive[hit_idx]] += c
+                flux.add(alive[hit_idx], c, None)
+            if depth == self.bounces:
+                break
+            # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
+            nxt = alive[hit_idx]
+            beta[nxt] *= shading.albedo(*args)
+            keep = np.ones(len(nxt), bool)
+            if depth + 1 >= self.russian_roulette:
+                q = np.clip(_max3(beta[nxt]), 0.0, 1.0)
+                keep = strata(dim + 2, 1, nxt)[:, 0] < q
+                beta[nxt[keep]] /= q[keep, None]
+            x[nxt], n[nxt], ng[nxt] = hp, hn, hng
+            alive = nxt[keep & (_max3(beta[nxt]) > 0)]
+        return total, backface, flux

@@ -511,7 +511,7 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
             surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
             samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
             leak_threshold=spec.leak_threshold, seed=spec.seed, directions=bool(spec.direction), base_dir=ctx.base_dir,
-            working=ctx.job.color.working_space, ocio=ctx.job.color.config,
+            working=ctx.job.color.working_space, ocio=ctx.job.color.config, mesh=ctx.mesh,
         )  # fmt: skip
     result = ctx.memo[transport]
     irradiance = result.irradiance

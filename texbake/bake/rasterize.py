@@ -9,6 +9,9 @@ from texbake.io.meshes import Mesh
 from texbake.raster import RasterStats, cover, face_derivatives, interpolate, normalize_rows
 from texbake.uv.layout import UVLayout
 
+# Barycentrics (b1, b2) of a face's three corners.
+_CORNER_BARY = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+
 
 def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Surface, RasterStats]:
     """Build the Surface of `mesh` in `layout` at `width` x `height` texels."""
@@ -24,6 +27,8 @@ def rasterize(mesh: Mesh, layout: UVLayout, width: int, height: int) -> tuple[Su
         dposition=face_position_derivatives(mesh, layout, width, height),
         input_uv=input_uv,
         input_duv=None if input_uv is None else layout_derivatives(input_uv, layout, width, height),
+        corners=corners,
+        dbary=layout_derivatives(np.broadcast_to(_CORNER_BARY, (len(corners), 3, 2)), layout, width, height),
     )
     surface = Surface(width, height, pixel, face, bary, position, normal, faces)
     return surface, stats

@@ -20,11 +20,18 @@ class FaceData:
         The mesh's own UVs at each face's corners (the layout's corner order), if it has any.
     input_duv : (F, 4) float or None
         Their change per texel step (du/dx, dv/dx, du/dy, dv/dy).
+    corners : (F, 3) int or None
+        The mesh vertex at each face's corners, in the order `bary` weighs them.
+    dbary : (F, 4) float or None
+        Change of the barycentrics of corners 1 and 2 per texel step (db1/dx, db2/dx, db1/dy, db2/dy):
+        where a texel's footprint lies on its face (light maps jitter their paths' starts over it).
     """
 
     dposition: np.ndarray
     input_uv: np.ndarray | None = None
     input_duv: np.ndarray | None = None
+    corners: np.ndarray | None = None
+    dbary: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

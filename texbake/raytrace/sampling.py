@@ -108,3 +108,30 @@ def cosine_directions(points):
     for k in range(points.shape[0]):
         out[k, 0], out[k, 1], out[k, 2] = cosine_direction(points[k, 0], points[k, 1])
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def cosine_about(normals, points):
+    """(N, 3) world directions, cosine-weighted about unit normals (N, 3), from points (N, 2) in [0, 1)^2
+    (the frame and mapping of `hemisphere_rays`)."""
+    out = np.empty((normals.shape[0], 3))
+    for k in range(normals.shape[0]):
+        tx, ty, tz, bx, by, bz = _frame(normals[k, 0], normals[k, 1], normals[k, 2])
+        x, y, z = cosine_direction(points[k, 0], points[k, 1])
+        out[k, 0] = x * tx + y * bx + z * normals[k, 0]
+        out[k, 1] = x * ty + y * by + z * normals[k, 1]
+        out[k, 2] = x * tz + y * bz + z * normals[k, 2]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def rotated_points(pattern, shift, samples, paths, dim, count):
+    """(len(paths), count) numbers in [0, 1): dimensions dim .. dim + count - 1 of the base `pattern`
+    (S, D) point `path % samples`, rotated by `shift` (T, D) of texel `path // samples`, modulo 1."""
+    out = np.empty((paths.shape[0], count))
+    for k in range(paths.shape[0]):
+        s, t = paths[k] % samples, paths[k] // samples
+        for c in range(count):
+            v = pattern[s, dim + c] + shift[t, dim + c]
+            out[k, c] = v - 1.0 if v >= 1.0 else v
+    return out

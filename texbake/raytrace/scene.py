@@ -3,7 +3,8 @@
 Every mesh of a job goes into one scene. Queries take large batches of rays
 and split them over a thread pool (embreex releases the GIL while it traces);
 each ray's result depends only on that ray, so results are identical for
-any thread count.
+any thread count. Work handed to `map` runs on the pool itself; queries it
+makes run on its own thread (a pool never waits on itself).
 
 Conventions: origins and directions are float32 (Embree's precision);
 `epsilon` (a fixed fraction of the scene's bounding-box diagonal) is the
@@ -13,6 +14,7 @@ offset callers put between a surface and a ray leaving it.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -84,6 +86,7 @@ class RayScene:
         TriangleMesh(self._scene, positions, faces)
         self.threads = threads or os.cpu_count() or 1
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._on_pool = threading.local()  # .active: this thread runs a task of `map`
         # Build the BVH now, not inside the first timed query.
         self._scene.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32), query="OCCLUDED")
 
@@ -100,16 +103,20 @@ class RayScene:
         self.close()
 
     def map(self, fn: Callable[[T], R], items: Iterable[T]) -> list[R]:
-        """fn over items on the scene's threads (in order); fn may call the `*_batch` queries."""
+        """fn over items on the scene's threads (in order); the queries fn makes run on its thread."""
         items = list(items)
         with chunks(len(items)) as count:
 
             def counted(x: T) -> R:
-                result = fn(x)
+                was, self._on_pool.active = getattr(self._on_pool, "active", False), True
+                try:
+                    result = fn(x)
+                finally:
+                    self._on_pool.active = was
                 count.tick()
                 return result
 
-            if self._pool is None or len(items) == 1:
+            if self._pool is None or len(items) == 1 or getattr(self._on_pool, "active", False):
                 return [counted(x) for x in items]
             return list(self._pool.map(counted, items))
 
