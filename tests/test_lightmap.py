@@ -517,3 +517,59 @@ def test_texel_footprints_start_at_the_center_and_stay_on_the_face():
     b = _mirror_into_triangle(np.array([[-0.2, 0.3], [0.9, 0.4], [0.2, 0.2], [3.0, -2.0]]))
     assert (b >= 0).all() and (b.sum(axis=1) <= 1 + 1e-12).all()
     np.testing.assert_allclose(b[:3], [[0.2, 0.3], [0.6, 0.1], [0.2, 0.2]])
+
+
+def test_sh_l1_terms_of_a_sun_and_of_a_uniform_sky():
+    # E(n) = E0 + E1 . n with E0 = pi Y00 L00, E1 = (2 pi / 3) Y1 L1. A sun of irradiance I from w: L00 = I Y00,
+    # L1 = I Y1 w, so E0 = I / 4 and E1 = I w / 2 exactly. A uniform sky of radiance L over the upper
+    # hemisphere: L00 = 2 pi L Y00 and L1 = pi L Y1 z, so E0 = pi L / 2 and E1 = (pi L / 2) z, and the
+    # irradiance E0 + E1 . n is exact for n = z (pi L), for a tangent (pi L / 2) and for -z (0).
+    d = np.array([0.3, -0.2, -1.0])
+    w = -d / np.linalg.norm(d)
+    sun = L.SunLight(type="sun", direction=tuple(d), irradiance=2.0)
+    sky = L.SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
+    layout = UVLayout(plane().uv, plane().faces, np.arange(4), "existing")
+    surface, _ = rasterize(plane(), layout, 8, 8)
+    cases = (([sun], 0.5, w, 2.0 * w[2], 1e-6), ([sky], np.pi / 4, np.array([0, 0, np.pi / 4]), np.pi / 2, 0.03))
+    for lights, e0, e1, e, atol in cases:
+        with RayScene([plane()], threads=None) as scene:
+            shading = SceneShading([ShadedMesh(plane(), 0.8, None, 1.0)], scene, {}, Path("."), "lin_rec709", None)
+            r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(plane().positions,
+                              plane().faces)), lights, samples=256, bounces=0, sh=True)  # fmt: skip
+        np.testing.assert_allclose(r.sh[:, 0].mean(axis=0), e0, atol=atol)
+        np.testing.assert_allclose(r.sh[:, 1:, 0].mean(axis=0), e1, atol=atol)
+        # The irradiance itself stays right under the first bounce's mixed density (L1 cannot hold the
+        # sun's delta: for it E0 + E1 . z is 1.44, not 1.88, as expected of SH at band 1).
+        np.testing.assert_allclose(r.irradiance[:, 0].mean(), e, rtol=0.02 if atol > 0.01 else 1e-5)
+    # Per texel, the sky's terms are stratified estimates: each within a few percent.
+    assert np.abs(r.sh[:, 0, 0] / (np.pi / 4) - 1).max() < 0.08
+
+
+def test_sh_l1_lightmap_through_the_cli(tmp_path, write_config):
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: plane}]
+        lights: [{type: sky, color: [1, 1, 1], up: [0, 0, 1]}]
+        bake:
+          resolution: 16
+          mesh_output: null
+          maps: [{type: lightmap, samples: 256, bounces: 0, output_quantity: sh_l1, output: e0.exr,
+                  sh_l1x: l1x.exr, sh_l1y: l1y.exr, sh_l1z: l1z.exr}]
+        """
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q", "--no-cache"])
+    assert result.exit_code == 0, result.output
+    e0 = read_image(tmp_path / "e0.exr")[0]
+    l1 = np.stack([read_image(tmp_path / f"l1{a}.exr")[0] for a in "xyz"], axis=-1)  # (H, W, 3 RGB, 3 axes)
+    # The plane faces +z: irradiance for its own normal is pi, for a normal tipped to the horizon pi / 2.
+    np.testing.assert_allclose((e0 + l1[..., 2]).mean(axis=(0, 1)), np.pi, rtol=0.02)
+    np.testing.assert_allclose((e0 + l1[..., 0]).mean(axis=(0, 1)), np.pi / 2, rtol=0.03)
+    text = config.read_text()
+    for change, message in (
+        (("sh_l1z: l1z.exr", "pixel_type: float"), "needs sh_l1z"),
+        (("l1z.exr", "l1z.png"), "write it as .exr"),
+    ):
+        bad = write_config(text.replace(*change), "bad.yaml")
+        result = CliRunner().invoke(cli, ["bake", str(bad)])
+        assert result.exit_code == 2 and message in result.output, result.output

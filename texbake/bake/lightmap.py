@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from texbake.bake.surface import Surface
 from texbake.io.color import as_rgb
 from texbake.io.meshes import Mesh, to_object
 from texbake.raytrace.hits import hit_frames, points_on_faces
-from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record
+from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record, orthonormal_frame
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.sampling import cosine_about, rotated_points
 from texbake.raytrace.scene import RayScene
@@ -306,11 +307,13 @@ def _mirror_into_triangle(b: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class LightmapResult:
     """irradiance : (N, 3) float32; valid : (N,) bool (False: the texel sits inside geometry);
-    direction : (N, 4) float32, the light's dominant world direction and its directionality."""
+    direction : (N, 4) float32, the light's dominant world direction and its directionality;
+    sh : (N, 4, 3) float32, the L1 spherical-harmonic irradiance terms (see `_Incoming.per_point`)."""
 
     irradiance: np.ndarray
     valid: np.ndarray
     direction: np.ndarray
+    sh: np.ndarray
 
 
 def bake_lightmap(
@@ -326,6 +329,7 @@ def bake_lightmap(
     leak_threshold: float = 0.5,
     seed: int = 0,
     directions: bool = False,
+    sh: bool = False,
     base_dir: Path = Path("."),
     working: str = "lin_rec709",
     ocio: str | None = None,
@@ -338,49 +342,79 @@ def bake_lightmap(
     offset_normals : (N, 3) float
         Per texel, the geometric normal on the shading normal's side (ray offsets).
     lights : list of config lights
+    directions, sh : bool
+        Also keep the light's dominant direction / its L1 spherical harmonics.
     mesh : Mesh, optional
         The mesh `surface` was rasterized from: paths then start all over their texel, not at its center.
     """
     direct, skies = scene_lights(lights, base_dir, working, ocio)
-    irradiance, backface, direction = trace_irradiance(
+    traced = trace_irradiance(
         surface.position, surface.normal, offset_normals, surface.linear_index, scene, shading, direct, skies,
         samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed, directions=directions,
-        footprints=None if mesh is None else TexelFootprints.of(surface, mesh),
+        sh=sh, footprints=None if mesh is None else TexelFootprints.of(surface, mesh),
     )  # fmt: skip
-    return LightmapResult(irradiance=irradiance, valid=backface <= leak_threshold, direction=direction)
+    return LightmapResult(irradiance=traced.irradiance, valid=traced.backface <= leak_threshold,
+                          direction=traced.direction, sh=traced.sh)  # fmt: skip
 
 
 # Rec. 709 luminance weights: how much a contribution counts toward the dominant direction.
 _LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
-class _Directions:
-    """Per path of a batch: the luminance-weighted sum of the directions its light arrived from (at the
-    point itself: a light's direction, or the first ray's for light that came in along it)."""
+class _Incoming:
+    """Per path of a batch, where its light came from (at the point itself: a light's direction, or the
+    first ray's for light that came in along it): the luminance-weighted sum of those directions (the
+    direction map) and the radiance's projection on the spherical harmonics of bands 0 and 1 (SH L1)."""
 
-    def __init__(self, paths: int, enabled: bool = True) -> None:
-        self.enabled = enabled
-        """Off: nothing is kept (no direction map asked for)."""
-        self.first = np.zeros((paths, 3)) if enabled else np.zeros((0, 3))
+    def __init__(self, paths: int, normal: np.ndarray, directions: bool, sh: bool) -> None:
+        self.directions, self.sh = directions, sh
+        self.enabled = directions or sh
+        """Off: nothing is kept (neither map asked for)."""
+        self.first = np.zeros((paths, 3)) if self.enabled else np.zeros((0, 3))
         """The first bounce ray's direction of each path."""
-        self.sum = np.zeros((paths, 3))
-        self.weight = np.zeros(paths)
+        self.normal = normal
+        self.sum = np.zeros((paths, 3)) if directions else np.zeros((0, 3))
+        self.weight = np.zeros(paths) if directions else np.zeros(0)
+        self.moments = np.zeros((paths, 4, 3)) if sh else np.zeros((0, 4, 3))
+        """Per path and RGB channel: sum of w and of w * (x, y, z) of the directions, w = L / pdf."""
 
     def add(self, paths: np.ndarray, contribution: np.ndarray, toward: np.ndarray | None) -> None:
         """Light `contribution` (M, 3) reached `paths` from `toward` (M, 3; None: along their first rays)."""
         if not self.enabled:
             return
-        lum = contribution @ _LUMINANCE
-        self.sum[paths] += lum[:, None] * (self.first[paths] if toward is None else toward)
-        self.weight[paths] += lum
+        w_dir = self.first[paths] if toward is None else toward
+        if self.directions:
+            lum = contribution @ _LUMINANCE
+            self.sum[paths] += lum[:, None] * w_dir
+            self.weight[paths] += lum
+        if self.sh:
+            # A contribution is an irradiance estimate L cos / pdf: over the cosine, the radiance's L / pdf.
+            w = contribution / np.maximum(_dot(self.normal[paths], w_dir), 1e-6)[:, None]
+            self.moments[paths, 0] += w
+            self.moments[paths, 1:] += w_dir[:, :, None] * w[:, None, :]
 
-    def per_point(self, samples: int) -> np.ndarray:
-        """(P, 4): per point (`samples` consecutive paths), the unit mean direction and its directionality."""
-        total = self.sum.reshape(-1, samples, 3).sum(axis=1)
-        weight = self.weight.reshape(-1, samples).sum(axis=1)
-        length = np.linalg.norm(total, axis=1)
-        unit = total / np.maximum(length, 1e-30)[:, None]
-        return np.column_stack([unit, np.where(weight > 0, length / np.maximum(weight, 1e-30), 0.0)])
+    def per_point(self, samples: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per point (`samples` consecutive paths):
+
+        - (P, 4) the unit mean direction and its directionality (zeros without `directions`);
+        - (P, 4, 3) the SH L1 irradiance terms E0 (RGB) and E1 along world x, y, z (RGB each), such that
+          the irradiance on a surface of any unit normal n there is E0 + E1 . n: E0 = pi Y00 L00 and
+          E1 = (2 pi / 3) Y1 (L11, L1-1, L10) (Ramamoorthi and Hanrahan 2001), which with Y00^2 = 1 / (4 pi)
+          and Y1^2 = 3 / (4 pi) are mean(w) / 4 and mean(w d) / 2 (zeros without `sh`).
+        """
+        points = len(self.first) // samples if self.enabled else 0
+        direction = np.zeros((points, 4))
+        if self.directions:
+            total = self.sum.reshape(-1, samples, 3).sum(axis=1)
+            weight = self.weight.reshape(-1, samples).sum(axis=1)
+            length = np.linalg.norm(total, axis=1)
+            unit = total / np.maximum(length, 1e-30)[:, None]
+            direction = np.column_stack([unit, np.where(weight > 0, length / np.maximum(weight, 1e-30), 0.0)])
+        sh = np.zeros((points, 4, 3))
+        if self.sh:
+            mean = self.moments.reshape(-1, samples, 4, 3).mean(axis=1)
+            sh = np.concatenate([mean[:, :1] / 4.0, mean[:, 1:] / 2.0], axis=1)
+        return direction, sh
 
 
 class _Stratified:
@@ -417,6 +451,21 @@ def _max3(a: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
 
 
+def _bounce_pdf(cos: np.ndarray, defensive: bool) -> np.ndarray:
+    """Solid-angle density of a bounce direction at cosine `cos`: cosine-weighted, or (defensive) an even
+    mix of cosine-weighted and uniform over the hemisphere."""
+    return 0.5 * cos / np.pi + 0.25 / np.pi if defensive else cos / np.pi
+
+
+def _uniform_about(n: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(N, 3) directions uniform over the hemispheres about unit normals n (N, 3), from u (N, 2)."""
+    t, b = orthonormal_frame(n)
+    z = u[:, :1]
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = 2.0 * np.pi * u[:, 1:]
+    return r * np.cos(phi) * t + r * np.sin(phi) * b + z * n
+
+
 def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Veach's power heuristic a^2 / (a^2 + b^2) (1 where both are 0)."""
     a2, b2 = a * a, b * b
@@ -424,7 +473,7 @@ def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, u: np.ndarray, x: np.ndarray,
-                    n: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                    n: np.ndarray, origin: np.ndarray, defensive: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(N, 3) irradiance estimate from one point on an emissive face per path vertex, MIS-weighted against
     the cosine-sampled bounce ray (which finds the same emitters: its hits carry the other weight), and
     (N, 3) the directions toward those points."""
@@ -441,7 +490,7 @@ def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, 
     e = index[ok]
     radiance = shading.emission(emitters.mesh[e], emitters.face[e], bary[ok], point[ok], emitters.normal[e])
     cos_x = _dot(n[ok], wi[ok])
-    weight = _power_heuristic(pdf[ok], cos_x / np.pi)
+    weight = _power_heuristic(pdf[ok], _bounce_pdf(cos_x, defensive))
     out[ok] = radiance * (cos_x * weight / pdf[ok])[:, None]
     return out, wi
 
@@ -470,10 +519,11 @@ def trace_irradiance(
     russian_roulette: int,
     seed: int,
     directions: bool = False,
+    sh: bool = False,
     footprints: TexelFootprints | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Irradiance at points by path tracing, the share of first rays that hit back faces, and the light's
-    dominant incoming direction.
+) -> Traced:
+    """Irradiance at points by path tracing, the share of first rays that hit back faces, and where the
+    light came from.
 
     Parameters
     ----------
@@ -484,22 +534,16 @@ def trace_irradiance(
     footprints : TexelFootprints, optional
         The points' texels: each path then starts at its own point of its texel (stratified over the
         texel like every other dimension) instead of the texel's center.
-
-    Returns
-    -------
-    irradiance : (N, 3) float32
-    backface : (N,) float, in [0, 1]
-    direction : (N, 4) float32
-        With `directions`: the luminance-weighted mean of the directions light arrived from (the first
-        ray's, for light that bounced) normalized, and its length before normalizing over the luminance
-        (directionality); zeros without.
+    directions, sh : bool
+        Keep the light's dominant direction / its SH L1 terms (zeros without).
     """
     n_tex = len(position)
     irradiance = np.zeros((n_tex, 3), np.float32)
     backface_share = np.zeros(n_tex)
     direction = np.zeros((n_tex, 4), np.float32)
+    sh_terms = np.zeros((n_tex, 4, 3), np.float32)
     tracer = _PathTracer(scene, shading, direct, skies, samples=samples, bounces=bounces,
-                         russian_roulette=russian_roulette, directions=directions,
+                         russian_roulette=russian_roulette, directions=directions, sh=sh,
                          jitter=footprints is not None)  # fmt: skip
 
     def batch(span: tuple[int, int]) -> None:
@@ -511,15 +555,37 @@ def trace_irradiance(
         if footprints is not None:
             paths = np.arange(len(x))
             x, n = footprints.at(start + paths // samples, strata(tracer.dims - 2, 2, paths))
-        total, backface, flux = tracer.trace(x, n, ng, strata)
+        total, backface, incoming = tracer.trace(x, n, ng, strata)
         irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
         backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
-        direction[start:stop] = flux.per_point(samples)
+        if incoming.enabled:
+            direction[start:stop], sh_terms[start:stop] = incoming.per_point(samples)
 
     # Batches run on the scene's threads (both cores busy); each writes its own rows.
     per_batch = max(1, PATHS_PER_BATCH // samples)
     scene.map(batch, [(a, min(a + per_batch, n_tex)) for a in range(0, n_tex, per_batch)])
-    return irradiance, backface_share, direction
+    return Traced(irradiance, backface_share, direction, sh_terms)
+
+
+class Traced(NamedTuple):
+    """What `trace_irradiance` finds per point.
+
+    Attributes
+    ----------
+    irradiance : (N, 3) float32
+    backface : (N,) float
+        Share of first rays that hit back faces, in [0, 1].
+    direction : (N, 4) float32
+        The luminance-weighted mean of the directions light arrived from (the first ray's, for light
+        that bounced) normalized, and its length before normalizing over the luminance (directionality).
+    sh : (N, 4, 3) float32
+        SH L1 irradiance terms E0 and E1 (x, y, z), RGB each: E(n) = E0 + E1 . n.
+    """
+
+    irradiance: np.ndarray
+    backface: np.ndarray
+    direction: np.ndarray
+    sh: np.ndarray
 
 
 class _PathTracer:
@@ -527,13 +593,13 @@ class _PathTracer:
     emitter, a cosine-weighted bounce ray, Russian roulette."""
 
     def __init__(self, scene: RayScene, shading: SceneShading, direct: list, skies: list[Sky], *, samples: int,
-                 bounces: int, russian_roulette: int, directions: bool, jitter: bool) -> None:  # fmt: skip
+                 bounces: int, russian_roulette: int, directions: bool, sh: bool, jitter: bool) -> None:  # fmt: skip
         self.scene, self.shading, self.direct, self.skies = scene, shading, direct, skies
         self.samples, self.bounces, self.russian_roulette = samples, bounces, russian_roulette
-        self.directions = directions
-        # Random dimensions per bounce: direction (2), roulette (1), spare (1), then 2 per light, then 3 for an
-        # emissive face (next-event estimation of emitters, weighted against the bounce ray by MIS); the
-        # last 2, the start's place in its texel.
+        self.directions, self.sh = directions, sh
+        # Random dimensions per bounce: direction (2), roulette (1), the first bounce's choice of density (1),
+        # then 2 per light, then 3 for an emissive face (next-event estimation of emitters, weighted against
+        # the bounce ray by MIS); the last 2, the start's place in its texel.
         self.emitters = shading.emitters()
         self.dims_per_bounce = 4 + 2 * len(direct) + (3 if self.emitters is not None else 0)
         self.dims = self.dims_per_bounce * (bounces + 1) + (2 if jitter else 0)
@@ -548,11 +614,14 @@ class _PathTracer:
         beta = np.ones((paths, 3))
         backface = np.zeros(paths, bool)
         alive = np.arange(paths)
-        flux = _Directions(paths, self.directions)
+        # SH terms are taken about the start's normal (n itself moves along with the paths).
+        flux = _Incoming(paths, n.copy() if self.sh else n, self.directions, self.sh)
         for depth in range(self.bounces + 1):
             if len(alive) == 0:
                 break
             dim = depth * self.dims_per_bounce
+            # SH needs L / pdf bounded: the first bounce draws from cosine and uniform densities evenly.
+            defensive = self.sh and depth == 0
             xa, na = x[alive], n[alive]
             origin = xa + scene.epsilon * ng[alive]
             # Next-event estimation: every explicit light, one sample each.
@@ -570,12 +639,19 @@ class _PathTracer:
                 flux.add(alive[idx], c, ls.wi[idx] if depth == 0 else None)
             if emitters is not None:
                 u = strata(dim + 4 + 2 * len(self.direct), 3, alive)
-                c, toward = _emitter_sample(emitters, shading, scene, u, xa, na, origin)
+                c, toward = _emitter_sample(emitters, shading, scene, u, xa, na, origin, defensive)
                 c = beta[alive] * c
                 total[alive] += c
                 flux.add(alive, c, toward if depth == 0 else None)
             # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
-            wi = cosine_about(na, strata(dim, 2, alive))
+            u = strata(dim, 2, alive)
+            wi = cosine_about(na, u)
+            if defensive:
+                uniform_dir = strata(dim + 3, 1, alive)[:, 0] < 0.5
+                wi[uniform_dir] = _uniform_about(na[uniform_dir], u[uniform_dir])
+                # Its estimate of E is L_in cos / pdf: beta carries cos / (pi pdf) beside the pi below.
+                cos = np.maximum(_dot(na, wi), 0.0)
+                beta[alive] *= (cos / (np.pi * _bounce_pdf(cos, True)))[:, None]
             if depth == 0 and flux.enabled:
                 flux.first[alive] = wi
             hits = scene.intersect(origin, wi)
@@ -606,7 +682,7 @@ class _PathTracer:
                         np.linalg.norm(hits.geometric_normal[hit_idx], axis=1, keepdims=True), 1e-30
                     )
                     p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), (unit_ng * wi[hit_idx]).sum(1))
-                    weight = _power_heuristic(cos_x / np.pi, p_light)
+                    weight = _power_heuristic(_bounce_pdf(cos_x, defensive), p_light)
                 c = beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
                 total[alive[hit_idx]] += c
                 flux.add(alive[hit_idx], c, None)

@@ -492,7 +492,7 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     "lightmap",
     is_color=True,
     needs_rays=True,
-    extras={"preview": "color", "direction": "data"},
+    extras={"preview": "color", "direction": "data", "sh_l1x": "data", "sh_l1y": "data", "sh_l1z": "data"},
     material_slot=lambda spec: "lightmap",
     margin_mode="adjacent_faces",
 )
@@ -505,19 +505,20 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     # Entries that differ only in what they make of the light (quantity, composite, exposure, denoise,
     # preview) share one trace: it is kept per mesh by the settings of the light transport.
     transport = (f"lightmap:{spec.target}:{spec.samples}:{spec.bounces}:{spec.russian_roulette}:"
-                 f"{spec.leak_threshold!r}:{spec.seed}:{bool(spec.direction)}")  # fmt: skip
+                 f"{spec.leak_threshold!r}:{spec.seed}:{bool(spec.direction)}:{spec.sh}")  # fmt: skip
     if transport not in ctx.memo:
         ctx.memo[transport] = bake_lightmap(
             surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
             samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
-            leak_threshold=spec.leak_threshold, seed=spec.seed, directions=bool(spec.direction), base_dir=ctx.base_dir,
+            leak_threshold=spec.leak_threshold, seed=spec.seed, directions=bool(spec.direction), sh=spec.sh,
+            base_dir=ctx.base_dir,
             working=ctx.job.color.working_space, ocio=ctx.job.color.config, mesh=ctx.mesh,
         )  # fmt: skip
     result = ctx.memo[transport]
     irradiance = result.irradiance
-    if spec.denoise:
-        from texbake.bake.denoise import denoise_lightmap
+    from texbake.bake.denoise import denoise_lightmap
 
+    if spec.denoise:
         irradiance = denoise_lightmap(irradiance, surface, result.valid)
     scale = 2.0**spec.exposure
     albedo = (
@@ -525,7 +526,11 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
         if (spec.preview or spec.output_quantity == "radiosity")
         else None
     )
-    if spec.composite is not None:
+    if spec.output_quantity == "sh_l1":
+        values = result.sh[:, 0]  # the band-0 term E0
+        if spec.denoise:
+            values = denoise_lightmap(values, surface, result.valid)
+    elif spec.composite is not None:
         values = irradiance * as_rgb(evaluate_surface(ctx.job.textures[spec.composite], surface, ctx))
     elif spec.output_quantity == "radiosity":
         values = irradiance * albedo
@@ -534,6 +539,9 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     out: Outputs = {"output": (values * scale).astype(np.float32), "valid": result.valid}
     if spec.preview:
         out["preview"] = (irradiance * albedo * scale).astype(np.float32)
+    for axis, key in enumerate(("sh_l1x", "sh_l1y", "sh_l1z")):
+        if getattr(spec, key):
+            out[key] = (result.sh[:, 1 + axis] * scale).astype(np.float32)
     if spec.direction:
         # World direction and directionality; integer files hold the direction as n * 0.5 + 0.5.
         integer = not spec.direction.lower().endswith(".exr")  # extra outputs take their format's default type

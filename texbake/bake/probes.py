@@ -54,9 +54,9 @@ def bake_probe(spec: ProbeSpec, scene: RayScene, shading: SceneShading, lights: 
             p, n, ng = shading.hit_frame(f, bary, wi[hit])
             args = (hits.mesh[hit], f, bary, p, n)
             # Each hit gets one light-map path of its own (its index: the ray's, past every probe ray).
-            e, _, _ = trace_irradiance(p, n, ng, texels * spec.samples + start * spec.samples + hit, scene, shading,
+            e = trace_irradiance(p, n, ng, texels * spec.samples + start * spec.samples + hit, scene, shading,
                                     direct, skies, samples=1, bounces=spec.bounces,
-                                    russian_roulette=spec.russian_roulette, seed=spec.seed)  # fmt: skip
+                                    russian_roulette=spec.russian_roulette, seed=spec.seed).irradiance  # fmt: skip
             values[hit] = shading.albedo(*args) / np.pi * e
             if shading.emissive:
                 values[hit] += shading.emission(*args)

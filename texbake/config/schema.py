@@ -497,9 +497,12 @@ class LightmapMap(MapOutput):
     russian_roulette: int = Field(default=2, ge=1)
     """Bounce from which paths are randomly ended in proportion to their throughput."""
 
-    output_quantity: Literal["irradiance", "radiosity", "directional"] = "irradiance"
-    """irradiance E (W/m^2), radiosity: the mesh's albedo times E, or directional: E with the dominant
-    direction map (`direction`, which it requires)."""
+    output_quantity: Literal["irradiance", "radiosity", "directional", "sh_l1"] = "irradiance"
+    """irradiance E (W/m^2), radiosity: the mesh's albedo times E, directional: E with the dominant
+    direction map (`direction`, which it requires), or sh_l1: L1 spherical harmonics, the band-0 term E0
+    in `output` and the band-1 terms in `sh_l1x`, `sh_l1y`, `sh_l1z` (which it requires), so that a
+    surface of any unit normal n (world space; a normal-mapped one) receives E0 + n.x L1x + n.y L1y +
+    n.z L1z (RGB each), as the SH light maps of Bakery and Godot store it."""
 
     composite: str | None = None
     """Name of a base texture the light map is multiplied with (as engines do), instead of the raw quantity."""
@@ -516,10 +519,27 @@ class LightmapMap(MapOutput):
     ones) and in A its directionality, |sum of E_i w_i| / sum of E_i (1: all light from one direction,
     0: evenly from all sides), so normal maps still shade under baked light. Placeholders as in `output`."""
 
-    extra_outputs: ClassVar[tuple[str, ...]] = ("preview", "direction")
+    sh_l1x: str | None = None
+    """SH L1 light map: also write its band-1 terms along world x here (RGB; EXR, as the values are signed
+    HDR). E0 = pi Y00 L00 and L1x = (2 pi / 3) Y1 L11 of the incoming radiance L (Ramamoorthi and
+    Hanrahan 2001), estimated from the paths' first directions; `denoise` leaves them as traced.
+    Placeholders as in `output`."""
+
+    sh_l1y: str | None = None
+    """SH L1 band-1 terms along world y (see `sh_l1x`)."""
+
+    sh_l1z: str | None = None
+    """SH L1 band-1 terms along world z (see `sh_l1x`)."""
+
+    extra_outputs: ClassVar[tuple[str, ...]] = ("preview", "direction", "sh_l1x", "sh_l1y", "sh_l1z")
 
     def texture_names(self) -> dict[str, str]:
         return {"composite": self.composite} if self.composite is not None else {}
+
+    @property
+    def sh(self) -> bool:
+        """Whether SH L1 terms are written."""
+        return bool(self.sh_l1x or self.sh_l1y or self.sh_l1z)
 
     leak_threshold: float = Field(default=0.5, gt=0, le=1)
     """A texel whose first rays hit back faces more often than this sits inside geometry: it is invalid
@@ -529,6 +549,15 @@ class LightmapMap(MapOutput):
     def _directional(self) -> LightmapMap:
         if self.output_quantity == "directional" and not self.direction:
             raise ValueError("output_quantity: directional needs `direction:`, the path of the direction map")
+        terms = {"sh_l1x": self.sh_l1x, "sh_l1y": self.sh_l1y, "sh_l1z": self.sh_l1z}
+        if self.output_quantity == "sh_l1" and not all(terms.values()):
+            lacking = ", ".join(k for k, v in terms.items() if not v)
+            raise ValueError(f"output_quantity: sh_l1 needs {lacking}, the paths of its band-1 terms")
+        for key, path in terms.items():
+            if path and not path.lower().endswith(".exr"):
+                raise ValueError(f"{key} holds signed HDR values: write it as .exr, not {path!r}")
+        if self.output_quantity == "sh_l1" and self.composite is not None:
+            raise ValueError("composite multiplies one irradiance; sh_l1 writes terms, not an irradiance")
         return self
 
     denoise: bool = False
