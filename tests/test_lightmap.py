@@ -573,3 +573,19 @@ def test_sh_l1_lightmap_through_the_cli(tmp_path, write_config):
         bad = write_config(text.replace(*change), "bad.yaml")
         result = CliRunner().invoke(cli, ["bake", str(bad)])
         assert result.exit_code == 2 and message in result.output, result.output
+
+
+def test_the_part_of_a_texel_under_a_box_does_not_darken_it():
+    # A box resting on the plane covers the inner eighth of the texels around its footprint: their starts
+    # behind its walls move back to the centers, so under a vertical sun every texel whose center is
+    # outside the box sees E = 1 (the mean over the part of it that can be seen), not 7/8.
+    box = trimesh.creation.box(extents=(0.5625, 0.5625, 0.5))
+    box.apply_translation([0.0, 0.0, 0.25])
+    sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
+    receiver = plane()
+    surface, e, valid = irradiance(receiver, [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=8,
+                                   samples=64, bounces=0, mesh=receiver)  # fmt: skip
+    outside = (np.abs(surface.position[:, :2]) > 0.29).any(axis=1)
+    ring = outside & (np.abs(surface.position[:, :2]) < 0.5).all(axis=1)
+    assert ring.sum() == 12
+    assert (e[outside, 0] == 1.0).all() and valid[outside].all()

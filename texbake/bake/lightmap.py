@@ -553,8 +553,9 @@ def trace_irradiance(
         ng = np.repeat(offset_normals[start:stop].astype(np.float64), samples, axis=0)
         strata = _Stratified(samples, seed, path_keys(seed, linear_index[start:stop], 1), tracer.dims)
         if footprints is not None:
-            paths = np.arange(len(x))
-            x, n = footprints.at(start + paths // samples, strata(tracer.dims - 2, 2, paths))
+            x, n = _spread_starts(
+                footprints, scene, x, n, ng, start, samples, strata(tracer.dims - 2, 2, np.arange(len(x)))
+            )
         total, backface, incoming = tracer.trace(x, n, ng, strata)
         irradiance[start:stop] = total.reshape(-1, samples, 3).mean(axis=1)
         backface_share[start:stop] = backface.reshape(-1, samples).mean(axis=1)
@@ -565,6 +566,25 @@ def trace_irradiance(
     per_batch = max(1, PATHS_PER_BATCH // samples)
     scene.map(batch, [(a, min(a + per_batch, n_tex)) for a in range(0, n_tex, per_batch)])
     return Traced(irradiance, backface_share, direction, sh_terms)
+
+
+def _spread_starts(footprints: TexelFootprints, scene: RayScene, center: np.ndarray, normal: np.ndarray,
+                   offset_normal: np.ndarray, first: int, samples: int, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Path starts (P, 3) and normals spread over their texels (texel-major, from texel `first` on) by
+    u (P, 2); a start that geometry separates from its texel's center (where a wall stands on the
+    surface, the part of the texel behind it: under a box resting on a floor) stays at the center, so
+    a texel is the mean over the part of it that can be seen."""
+    x, n = footprints.at(first + np.arange(len(center)) // samples, u)
+    # The segment from the center to the start, both lifted off the surface as rays leave it.
+    lift = scene.epsilon * offset_normal
+    d = (x + lift) - (center + lift)
+    length = np.sqrt(_dot(d, d))
+    moved = np.flatnonzero(length > 0)
+    hidden = scene.occluded(center[moved] + lift[moved], d[moved] / length[moved, None],
+                            (length[moved] * (1 + 1e-4)).astype(np.float32))  # fmt: skip
+    back = moved[hidden]
+    x[back], n[back] = center[back], normal[back]
+    return x, n
 
 
 class Traced(NamedTuple):
