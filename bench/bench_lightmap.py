@@ -1,14 +1,16 @@
 """Light maps (issue 16): time and noise of the Cornell example's light maps, beside Blender Cycles'.
 
-    python bench/bench_lightmap.py [--reference 4096] [--blender-python PATH | --blender PATH]
+    python bench/bench_lightmap.py [--reference 4096] [--blender-python PATH | --blender PATH] [--keep DIR]
 
 The Cornell example (7 meshes, 128^2 each, 4 bounces) is baked by texbake at several path counts, raw
 and denoised, and, when Blender is found, by Cycles (bench/cycles_lightmap.py) into the same UV layouts
 with the same light, albedos and bounces. Noise is the relative RMS of the irradiance over every
 covered texel against a high-path-count reference of the same renderer (`--reference` paths), averaged
 over the meshes; time is the light-map stage (texbake: tracing and denoising; Cycles: the bake
-operator), both on this machine's cores. The line "equal noise" compares the cheapest texbake setting
-whose noise is at most Cycles' at 128 samples with Cycles' time for those 128 samples.
+operator), both on this machine's cores. The last column takes out the reference's own noise (see
+`without_reference_noise`). The line "equal noise" compares the cheapest texbake setting whose noise
+is at most Cycles' at 128 samples with Cycles' time for those 128 samples. `--keep DIR` keeps the
+references (4096 paths take about 9 minutes each here) for later runs.
 
 Blender: `--blender-python` names a Python with the `bpy` module (`pip install bpy==4.5.0` into its own
 Python 3.11 environment), `--blender` a Blender binary; `TEXBAKE_BLENDER_PYTHON` / `TEXBAKE_BLENDER`

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -181,7 +182,17 @@ def test_basis_interpolates_corner_values():
     np.testing.assert_allclose(b, np.cross(n, t))
 
 
-@pytest.mark.skipif(shutil.which("blender") is None, reason="Blender is not installed (Debian: apt install blender)")
+def _blender() -> list[str] | None:
+    """How to run a Blender script: a Python with the bpy module (TEXBAKE_BLENDER_PYTHON; PyPI's bpy), or
+    the blender binary; None without either."""
+    python = os.environ.get("TEXBAKE_BLENDER_PYTHON")
+    if python:
+        return [python]
+    return ["blender", "-b", "--python"] if shutil.which("blender") else None
+
+
+@pytest.mark.skipif(_blender() is None, reason="Blender is not installed (apt install blender, or pip install bpy "
+                    "into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)")  # fmt: skip
 def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     # A texbake bake of spot with its own UVs; Blender imports the output OBJ and computes its tangents.
     config = write_config(
@@ -199,7 +210,7 @@ def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
     baked = tmp_path / "spot_baked.obj"
     script = Path(__file__).parent / "reference" / "blender_tangents.py"
-    subprocess.run(["blender", "-b", "--python", str(script), "--", str(baked), str(tmp_path / "b.bin")], check=True,
+    subprocess.run([*(_blender() or []), str(script), "--", str(baked), str(tmp_path / "b.bin")], check=True,
                    capture_output=True, timeout=300)  # fmt: skip
     mesh = load_mesh(baked)
     loops = 3 * len(mesh.faces)

@@ -1,6 +1,7 @@
 """Blender's own MikkTSpace tangents of an OBJ, for tests/test_tangents.py (Blender has no numpy).
 
 usage: blender -b --python blender_tangents.py -- MESH.obj OUT.bin
+   or: PYTHON_WITH_BPY blender_tangents.py -- MESH.obj OUT.bin
 OUT: float32 loop tangents (L, 3), bitangent signs (L,), loop normals (L, 3); int32 loop vertex
 indices (L,); float32 vertex positions (V, 3); float32 loop UVs (L, 2).
 """
