@@ -82,6 +82,7 @@ def main() -> int:
     cycles = scene.cycles
     cycles.device = "CPU"
     cycles.samples = spec["samples"]
+    cycles.use_adaptive_sampling = False  # every texel gets all its samples (on by default, it stops early)
     cycles.seed = spec["seed"]
     cycles.use_denoising = False
     cycles.max_bounces = cycles.diffuse_bounces = spec["bounces"]

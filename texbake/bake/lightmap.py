@@ -8,7 +8,8 @@ E(x) = integral of L_in(x, w) cos(theta) dw over the hemisphere. Each path:
   this way), a hit adds the surface's emission (emissive meshes likewise),
   and the path carries on with throughput times the hit's albedo, since the
   hit's outgoing radiance is L_e + (albedo / pi) * E(hit);
-- after `russian_roulette` bounces ends with probability 1 - max(throughput).
+- after `russian_roulette` bounces ends with probability 1 - sqrt(max(throughput)),
+  as Cycles ends its paths.
 
 Leaks: a texel whose first rays mostly hit back faces sits inside geometry
 (under a wall, inside a closed mesh); it is marked invalid and the padding
@@ -325,7 +326,7 @@ def bake_lightmap(
     *,
     samples: int = 64,
     bounces: int = 2,
-    russian_roulette: int = 2,
+    russian_roulette: int = 3,
     leak_threshold: float = 0.5,
     seed: int = 0,
     directions: bool = False,
@@ -631,91 +632,90 @@ class _PathTracer:
         far = np.float32(3e37)
         paths = len(x)
         total = np.zeros((paths, 3))
-        beta = np.ones((paths, 3))
         backface = np.zeros(paths, bool)
-        alive = np.arange(paths)
-        # SH terms are taken about the start's normal (n itself moves along with the paths).
-        flux = _Incoming(paths, n.copy() if self.sh else n, self.directions, self.sh)
+        flux = _Incoming(paths, n, self.directions, self.sh)
+        # The live paths' state, compacted every bounce: their indices, vertices and throughput.
+        ids = np.arange(paths)
+        beta = np.ones((paths, 3))
         for depth in range(self.bounces + 1):
-            if len(alive) == 0:
+            if len(ids) == 0:
                 break
             dim = depth * self.dims_per_bounce
             # SH needs L / pdf bounded: the first bounce draws from cosine and uniform densities evenly.
             defensive = self.sh and depth == 0
-            xa, na = x[alive], n[alive]
-            origin = xa + scene.epsilon * ng[alive]
+            origin = x + scene.epsilon * ng
             # Next-event estimation: every explicit light, one sample each.
             for j, light in enumerate(self.direct):
-                u = strata(dim + 4 + 2 * j, 2, alive)
-                ls = light.sample(xa, na, u)
-                lit = _max3(ls.irradiance) > 0
-                if not lit.any():
+                u = strata(dim + 4 + 2 * j, 2, ids)
+                ls = light.sample(x, n, u)
+                idx = np.flatnonzero(_max3(ls.irradiance) > 0)
+                if not len(idx):
                     continue
-                idx = np.flatnonzero(lit)
                 tmax = np.where(np.isfinite(ls.dist[idx]), ls.dist[idx] * (1 - 1e-4) - scene.epsilon, far)
-                blocked = scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))
-                c = beta[alive[idx]] * ls.irradiance[idx] * (~blocked)[:, None]
-                total[alive[idx]] += c
-                flux.add(alive[idx], c, ls.wi[idx] if depth == 0 else None)
+                seen = idx[~scene.occluded(origin[idx], ls.wi[idx], tmax.astype(np.float32))]
+                c = beta[seen] * ls.irradiance[seen]
+                total[ids[seen]] += c
+                flux.add(ids[seen], c, ls.wi[seen] if depth == 0 else None)
             if emitters is not None:
-                u = strata(dim + 4 + 2 * len(self.direct), 3, alive)
-                c, toward = _emitter_sample(emitters, shading, scene, u, xa, na, origin, defensive)
-                c = beta[alive] * c
-                total[alive] += c
-                flux.add(alive, c, toward if depth == 0 else None)
+                u = strata(dim + 4 + 2 * len(self.direct), 3, ids)
+                c, toward = _emitter_sample(emitters, shading, scene, u, x, n, origin, defensive)
+                c = beta * c
+                total[ids] += c
+                flux.add(ids, c, toward if depth == 0 else None)
             # Bounce: a cosine-weighted ray, whose estimate of E is pi * L_in.
-            u = strata(dim, 2, alive)
-            wi = cosine_about(na, u)
+            u = strata(dim, 2, ids)
+            wi = cosine_about(n, u)
             if defensive:
-                uniform_dir = strata(dim + 3, 1, alive)[:, 0] < 0.5
-                wi[uniform_dir] = _uniform_about(na[uniform_dir], u[uniform_dir])
+                uniform_dir = strata(dim + 3, 1, ids)[:, 0] < 0.5
+                wi[uniform_dir] = _uniform_about(n[uniform_dir], u[uniform_dir])
                 # Its estimate of E is L_in cos / pdf: beta carries cos / (pi pdf) beside the pi below.
-                cos = np.maximum(_dot(na, wi), 0.0)
-                beta[alive] *= (cos / (np.pi * _bounce_pdf(cos, True)))[:, None]
+                cos = np.maximum(_dot(n, wi), 0.0)
+                beta = beta * (cos / (np.pi * _bounce_pdf(cos, True)))[:, None]
             if depth == 0 and flux.enabled:
-                flux.first[alive] = wi
+                flux.first[ids] = wi
             hits = scene.intersect(origin, wi)
             miss = ~hits.hit
             for sky in self.skies:
                 if not sky.sampled_directly and miss.any():
-                    c = beta[alive[miss]] * np.pi * sky.radiance(wi[miss])
-                    total[alive[miss]] += c
-                    flux.add(alive[miss], c, None)
+                    c = beta[miss] * np.pi * sky.radiance(wi[miss])
+                    total[ids[miss]] += c
+                    flux.add(ids[miss], c, None)
             hit_idx = np.flatnonzero(hits.hit)
             if len(hit_idx) == 0:
                 break
             face, bary = hits.face[hit_idx], hits.bary[hit_idx].astype(np.float64)
-            hp, hn, hng = shading.hit_frame(face, bary, wi[hit_idx])
+            w_hit = wi[hit_idx]
+            hp, hn, hng = shading.hit_frame(face, bary, w_hit)
             args = (hits.mesh[hit_idx], face, bary, hp, hn)
             emitted = shading.emission(*args) if shading.emissive else None
             if depth == 0:
                 # A first hit on a back face means the texel is inside geometry (a leak), unless that
                 # face emits: an emitter seen from behind is a light, not a wall around the texel.
-                front = _dot(hits.geometric_normal[hit_idx], wi[hit_idx]) < 0
+                front = _dot(hits.geometric_normal[hit_idx], w_hit) < 0
                 lit = np.zeros(len(hit_idx), bool) if emitted is None else _max3(emitted) > 0
-                backface[alive[hit_idx]] = ~front & ~lit
+                backface[ids[hit_idx]] = ~front & ~lit
             if emitted is not None:
                 weight = np.ones(len(hit_idx))
                 if emitters is not None:  # MIS: the share the bounce ray gets against emitter sampling
-                    cos_x = np.maximum(_dot(na[hit_idx], wi[hit_idx]), 0.0)
+                    cos_x = np.maximum(_dot(n[hit_idx], w_hit), 0.0)
                     unit_ng = hits.geometric_normal[hit_idx] / np.maximum(
                         np.linalg.norm(hits.geometric_normal[hit_idx], axis=1, keepdims=True), 1e-30
                     )
-                    p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), (unit_ng * wi[hit_idx]).sum(1))
+                    p_light = emitters.pdf(face, hits.t[hit_idx].astype(np.float64), _dot(unit_ng, w_hit))
                     weight = _power_heuristic(_bounce_pdf(cos_x, defensive), p_light)
-                c = beta[alive[hit_idx]] * np.pi * emitted * weight[:, None]
-                total[alive[hit_idx]] += c
-                flux.add(alive[hit_idx], c, None)
+                c = beta[hit_idx] * np.pi * emitted * weight[:, None]
+                total[ids[hit_idx]] += c
+                flux.add(ids[hit_idx], c, None)
             if depth == self.bounces:
                 break
-            # Continue from the hits; throughput times albedo; Russian roulette from `russian_roulette` on.
-            nxt = alive[hit_idx]
-            beta[nxt] *= shading.albedo(*args)
-            keep = np.ones(len(nxt), bool)
+            # Continue from the hits: throughput times albedo; Russian roulette from `russian_roulette` on.
+            ids, beta = ids[hit_idx], beta[hit_idx] * shading.albedo(*args)
+            x, n, ng = hp, hn, hng
+            keep = _max3(beta) > 0
             if depth + 1 >= self.russian_roulette:
-                q = np.clip(_max3(beta[nxt]), 0.0, 1.0)
-                keep = strata(dim + 2, 1, nxt)[:, 0] < q
-                beta[nxt[keep]] /= q[keep, None]
-            x[nxt], n[nxt], ng[nxt] = hp, hn, hng
-            alive = nxt[keep & (_max3(beta[nxt]) > 0)]
+                q = np.sqrt(np.clip(_max3(beta), 0.0, 1.0))
+                keep &= strata(dim + 2, 1, ids)[:, 0] < q
+                beta = beta / np.where(keep, q, 1.0)[:, None]
+            if not keep.all():
+                ids, beta, x, n, ng = ids[keep], beta[keep], x[keep], n[keep], ng[keep]
         return total, backface, flux

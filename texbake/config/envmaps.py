@@ -127,8 +127,9 @@ class ProbeSpec(EnvOutputSpec):
     bounces: int = Field(default=2, ge=0, le=64)
     """Bounces after the first hit (0: the hits lit directly only)."""
 
-    russian_roulette: int = Field(default=2, ge=1)
-    """Bounce from which paths are randomly ended in proportion to their throughput."""
+    russian_roulette: int = Field(default=3, ge=1)
+    """Bounce from which paths are randomly ended, with probability 1 - sqrt(throughput) (Cycles' rule;
+    the survivors are weighted up)."""
 
     seed: Seed = 0
     """Seed of the paths' random numbers."""

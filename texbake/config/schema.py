@@ -489,13 +489,16 @@ class LightmapMap(MapOutput):
     mesh to `output`: `.ply` (8-bit sRGB vertex colors) or `.glb` (COLOR_0, linear 8-bit)."""
 
     samples: int = Field(default=64, ge=1, le=65536)
-    """Paths per texel."""
+    """Paths per texel. Their starts are spread over the texel (stratified, as Cycles' baker jitters its
+    samples), except where a wall standing on the surface hides part of it: the texel is the mean over
+    the part of it that can be seen."""
 
     bounces: int = Field(default=2, ge=0, le=64)
     """Indirect bounces between surfaces (0: direct light only)."""
 
-    russian_roulette: int = Field(default=2, ge=1)
-    """Bounce from which paths are randomly ended in proportion to their throughput."""
+    russian_roulette: int = Field(default=3, ge=1)
+    """Bounce from which paths are randomly ended, with probability 1 - sqrt(throughput) (Cycles' rule;
+    the survivors are weighted up)."""
 
     output_quantity: Literal["irradiance", "radiosity", "directional", "sh_l1"] = "irradiance"
     """irradiance E (W/m^2), radiosity: the mesh's albedo times E, directional: E with the dominant
