@@ -30,8 +30,9 @@ bake:
     - type: lightmap
       samples: 64
       bounces: 4
-      # Intel Open Image Denoise (pip install "texbake[denoise]"): 64 denoised paths per texel are
-      # closer to a 512-path reference than 128 raw ones (bench/bench_lightmap.py).
+      # Intel Open Image Denoise (pip install "texbake[denoise]"): 64 denoised paths per texel are 0.013
+      # from a 4096-path reference (relative RMS), 128 raw ones 0.051, Blender Cycles' 128 samples 0.055
+      # (bench/bench_lightmap.py).
       denoise: true
       output: out/{mesh}_irradiance.exr
       preview: out/{mesh}_preview.png
