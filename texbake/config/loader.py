@@ -345,6 +345,13 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             path = getattr(mesh, key)
             if path is not None and (missing := _missing(base_dir, path)):
                 errors.append((("meshes", i, key), missing))
+        if mesh.displace is not None:
+            height = mesh.displace.texture
+            if height not in job.textures:
+                errors.append((("meshes", i, "displace", "texture"),
+                               f"no texture named '{height}'{_suggest(height, job.textures)}"))  # fmt: skip
+            if mesh.shadow_only:
+                errors.append((("meshes", i, "displace"), "a shadow_only mesh gets no maps to displace into"))
 
     errors += _texture_errors(job, base_dir)
     for i, light in enumerate(job.lights):
@@ -367,7 +374,8 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         # A transfer map needs a source, its own or every baked mesh's.
         need = m.source_need()
         if need and getattr(m, "source", None) is None:
-            lacking = [mesh.label for mesh in job.meshes if not mesh.shadow_only and mesh.source is None]
+            lacking = [mesh.label for mesh in job.meshes
+                       if not mesh.shadow_only and mesh.source is None and mesh.displace is None]  # fmt: skip
             if lacking:
                 errors.append(
                     (("bake", "maps", i), f"{m.type} needs {need}, on the map or on mesh {', '.join(lacking)}")

@@ -92,6 +92,20 @@ class Placement(StrictModel):
         return m
 
 
+class DisplaceSpec(StrictModel):
+    """Displacement mapping: the mesh subdivided and moved along its normals by a height, P' = P + scale h N."""
+
+    texture: str
+    """Name of the height node under `textures:` (its first channel), read at the subdivided vertices'
+    UVs, positions and normals."""
+
+    scale: float
+    """Mesh units per unit of height."""
+
+    subdivide: int = Field(default=3, ge=0, le=8)
+    """Times each triangle is split into four before it moves."""
+
+
 class MeshSpec(StrictModel):
     """One mesh of the job: a file, or a built-in primitive."""
 
@@ -123,6 +137,11 @@ class MeshSpec(StrictModel):
     """High-poly mesh for every map of this mesh that can transfer (normal, height, ao, albedo without
     `texture`, curvature, cavity); a map's own `source` wins."""
 
+    displace: DisplaceSpec | None = None
+    """Displace this mesh by a height texture and use the result as its `source`: its normal, height, AO
+    (and other transfer) maps bake the displaced detail onto the mesh as it is. The displaced mesh is
+    made once per content (kept in the cache); `texbake displace` writes it to a file."""
+
     cage: str | None = None
     """Cage mesh for those maps (see the maps' `cage`)."""
 
@@ -141,6 +160,8 @@ class MeshSpec(StrictModel):
             raise ValueError("give exactly one of 'path' or 'primitive'")
         if self.name is not None and set(self.name) == {"."}:
             raise ValueError(f"name {self.name!r} is not a name (it would point at a folder in output paths)")
+        if self.displace is not None and self.source is not None:
+            raise ValueError("give 'displace' or 'source', not both: the displaced mesh is the source")
         return self
 
     @property

@@ -219,8 +219,13 @@ def settings_hash(job: LoadedJob, mesh_spec: Any, kind: str, spec: Any) -> str:
     """
     from texbake.pipeline.run import effective_map
 
-    own = effective_map(spec, mesh_spec) if kind == "map" else spec
-    return _hash(_shared_settings(job), _dump(mesh_spec), kind, _dump(own))
+    own = _dump(effective_map(spec, mesh_spec) if kind == "map" else spec)
+    mesh = _dump(mesh_spec)
+    if mesh_spec.displace is not None:  # its source is a file in the cache folder: hash what the config says
+        mesh.pop("source", None)
+        if own.get("source") == mesh_spec.source:
+            own["source"] = "displace"
+    return _hash(_shared_settings(job), mesh, kind, own)
 
 
 def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobKeys:
@@ -556,6 +561,9 @@ def plan_units(job: LoadedJob, planned: list[PlannedOutput], cache: Cache, root:
     OSError
         An input cannot be read.
     """
+    from texbake.pipeline.displaced import with_displaced_sources
+
+    job = with_displaced_sources(job, cache)  # their keys hash the displaced meshes, made here if new
     session = CacheSession(cache, job_keys(job, planned, cache))
     record = cache.get("run", run_record_key(job, root)) or {}
     previous = record.get("units", {})

@@ -218,6 +218,22 @@ def run_job(
     TexbakeError
         ConfigError for problems of the config, JobError/InputError for the rest.
     """
+    if any(m.displace is not None for m in job.spec.meshes):
+        import tempfile
+
+        from texbake.io import cache as store
+        from texbake.pipeline.displaced import with_displaced_sources
+
+        if cache is None:  # displaced meshes live as long as the job
+            with tempfile.TemporaryDirectory(prefix="texbake-displaced-") as tmp:
+                displaced = with_displaced_sources(job, store.Cache(tmp))
+                return _run_job(displaced, out_dir, progress, allow_outside, None)
+        job = with_displaced_sources(job, cache)
+    return _run_job(job, out_dir, progress, allow_outside, cache)
+
+
+def _run_job(job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool,
+             cache: Cache | None) -> JobSummary:  # fmt: skip
     from texbake.pipeline.cache import open_session
     from texbake.pipeline.plan import check_inputs, check_outputs
 

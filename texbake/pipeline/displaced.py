@@ -1,0 +1,82 @@
+"""Meshes with `displace:`: the displaced mesh is made once per content into the cache's folder and named
+as the mesh's `source`, so transfer maps, cache keys and input checks see an ordinary high-poly file.
+
+The file's name hashes everything its bytes depend on: texbake's code, the mesh file (or primitive), the
+`displace` settings, the job's textures and the images they read. It is written under a temporary name
+and renamed into place, so concurrent jobs never read half a file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from texbake.config.loader import LoadedJob
+from texbake.config.schema import MeshSpec
+from texbake.errors import ConfigError
+from texbake.io.cache import Cache
+
+# Faces a displaced mesh may have (the subdivision multiplies them by 4 per level).
+MAX_FACES = 50_000_000
+
+
+def with_displaced_sources(job: LoadedJob, cache: Cache) -> LoadedJob:
+    """`job` with every `displace:` mesh's `source` set to its displaced mesh (made if not kept yet)."""
+    if not any(m.displace is not None for m in job.spec.meshes):
+        return job
+    meshes = [m if m.displace is None else m.model_copy(update={"source": str(_made(job, i, m, cache))})
+              for i, m in enumerate(job.spec.meshes)]  # fmt: skip
+    return replace(job, spec=job.spec.model_copy(update={"meshes": meshes}))
+
+
+def _made(job: LoadedJob, index: int, mesh_spec: MeshSpec, cache: Cache) -> Path:
+    """The displaced mesh's file (OBJ with the mesh's UVs), in the file's own coordinates."""
+    from texbake.bake.displace import displace
+    from texbake.io.meshes import load_mesh, primitive_mesh, write_layout_mesh
+    from texbake.pipeline.cache import _Files, code_version
+    from texbake.uv.layout import UVLayout
+
+    spec = mesh_spec.displace
+    assert spec is not None
+    files = _Files(job, cache)
+    textures = {name: node.model_dump(mode="json") for name, node in job.spec.textures.items()}
+    inputs = {
+        "code": code_version(),
+        "mesh": sorted(files.of(mesh_spec.path).values()) if mesh_spec.path else mesh_spec.primitive,
+        "displace": spec.model_dump(mode="json"),
+        "textures": textures,
+        "images": sorted(files.images(None, set(job.spec.textures)).values()),
+    }
+    key = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+    path = cache.root / "displaced" / f"{key}.obj"
+    if path.is_file():
+        return path
+    if mesh_spec.path is not None:
+        mesh = load_mesh(job.resolve(mesh_spec.path), mesh_spec.label)
+    else:
+        assert mesh_spec.primitive is not None
+        mesh = primitive_mesh(mesh_spec.primitive, mesh_spec.label)
+    faces = len(mesh.faces) * 4**spec.subdivide
+    if faces > MAX_FACES:
+        raise ConfigError(f"{job.where(('meshes', index, 'displace', 'subdivide'))}: meshes[{index}].displace."
+                          f"subdivide: {spec.subdivide} makes {faces:,} faces, more than {MAX_FACES:,}")  # fmt: skip
+    moved = displace(mesh, job.spec.textures[spec.texture], spec.scale, spec.subdivide, dict(job.spec.textures),
+                     job.base_dir)  # fmt: skip
+    if not np.isfinite(moved.positions).all():
+        raise ConfigError(f"{job.where(('meshes', index, 'displace', 'texture'))}: meshes[{index}].displace: "
+                          f"the height '{spec.texture}' is not finite everywhere on {mesh_spec.label}")  # fmt: skip
+    uv = moved.uv if moved.uv is not None else np.zeros((len(moved.positions), 2))
+    layout = UVLayout(uv=uv, faces=moved.faces, vertex_map=np.arange(len(moved.positions)), method="existing")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{key}.{os.getpid()}.obj")
+    try:
+        write_layout_mesh(partial, moved, layout)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
+    return path
