@@ -1,6 +1,9 @@
 """Light maps: irradiance at every texel, path-traced (wavefront, in batches of paths).
 
 E(x) = integral of L_in(x, w) cos(theta) dw over the hemisphere. Each path:
+- starts at its own point of the texel (stratified over its footprint on the
+  face, as Cycles' baker jitters), unless a wall hides that point from the
+  texel's center;
 - adds next-event estimates of the explicit lights (point, spot, sun, rect,
   disk, HDR sky) through shadow rays;
 - continues along a cosine-weighted direction, whose estimate of E is
@@ -16,7 +19,8 @@ Leaks: a texel whose first rays mostly hit back faces sits inside geometry
 fills it from valid neighbours, as Bakery and Unity do.
 
 Random numbers are counter-based per (seed, texel, sample, dimension), so
-results do not depend on batching or threads.
+results do not depend on batching or threads; batches run on the scene's
+threads.
 """
 
 from __future__ import annotations
