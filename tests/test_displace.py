@@ -84,6 +84,14 @@ def test_displace_on_a_mesh_is_its_source(tmp_path):
         result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q", "--cache", str(cache)])
         assert result.exit_code == 0, result.output
     assert len(list((cache / "displaced").glob("*.obj"))) == 1
+    # A copy of the project elsewhere finds the same entries (the displaced mesh is named within the cache).
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for name in ("plane.obj", "job.yaml"):
+        (copy / name).write_bytes((tmp_path / name).read_bytes())
+    result = CliRunner().invoke(cli, ["bake", str(copy / "job.yaml"), "--json", "--cache", str(cache)])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["cache"]["baked"] == 0, result.stdout
     (tmp_path / "bump.yaml").write_text(BUMP)
     assert CliRunner().invoke(cli, ["bake", str(tmp_path / "bump.yaml"), "-q", "--no-cache"]).exit_code == 0
     transfer, _ = read_image(tmp_path / "transfer.exr")

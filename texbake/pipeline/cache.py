@@ -243,9 +243,12 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
     code = code_version()
     base = _resolved(job.base_dir)
 
+    store = _resolved(cache.root)
+
     def portable(reads: dict[str, str]) -> list[tuple[str, str]]:
-        # Keys name files relative to the config: a copy of the project elsewhere (a CI checkout) hits.
-        return sorted((_relative(Path(p), base), h) for p, h in reads.items())
+        # Keys name files relative to the config: a copy of the project elsewhere (a CI checkout) hits;
+        # files the cache made (displaced meshes) are named within it.
+        return sorted((_in_store(Path(p), store) or _relative(Path(p), base), h) for p, h in reads.items())
 
     names = set(spec.textures)
     shared = {"code": code, **_shared_settings(job)}
@@ -334,6 +337,11 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         key = _hash(code, "steps", spec_data, portable(reads), [_relative(o.path, job.base_dir) for o in steps])
         keys.units.append(Unit("steps", "-", None, key, steps, reads, {"config": spec_data}))
     return keys
+
+
+def _in_store(path: Path, store: Path) -> str | None:
+    """`cache:<path within the cache>` for a file the cache holds, else None."""
+    return f"cache:{path.relative_to(store).as_posix()}" if path.is_relative_to(store) else None
 
 
 def _relative(path: Path, root: Path) -> str:
