@@ -499,6 +499,7 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
 def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
     """Irradiance, radiosity or a composite with a base texture; (N, 3) linear HDR, plus validity."""
     from texbake.bake.ao import offset_normals
+    from texbake.bake.denoise import denoise_lightmap
     from texbake.bake.lightmap import bake_lightmap
 
     assert ctx.scene is not None and ctx.face_normals is not None
@@ -516,8 +517,6 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
         )  # fmt: skip
     result = ctx.memo[transport]
     irradiance = result.irradiance
-    from texbake.bake.denoise import denoise_lightmap
-
     if spec.denoise:
         irradiance = denoise_lightmap(irradiance, surface, result.valid)
     scale = 2.0**spec.exposure
