@@ -142,7 +142,7 @@ class JobKeys:
         return [u for u in self.units if u.mesh == label]
 
 
-class _Files:
+class FileHashes:
     """Content hashes of the job's files, by resolved path (through the cache's stat memo)."""
 
     def __init__(self, job: LoadedJob, cache: Cache) -> None:
@@ -239,7 +239,7 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
     from texbake.pipeline.run import effective_map
 
     spec = job.spec
-    files = _Files(job, cache)
+    files = FileHashes(job, cache)
     code = code_version()
     base = _resolved(job.base_dir)
 

@@ -38,12 +38,12 @@ def _made(job: LoadedJob, index: int, mesh_spec: MeshSpec, cache: Cache) -> Path
     """The displaced mesh's file (OBJ with the mesh's UVs), in the file's own coordinates."""
     from texbake.bake.displace import displace
     from texbake.io.meshes import load_mesh, primitive_mesh, write_layout_mesh
-    from texbake.pipeline.cache import _Files, code_version
+    from texbake.pipeline.cache import FileHashes, code_version
     from texbake.uv.layout import UVLayout
 
     spec = mesh_spec.displace
     assert spec is not None
-    files = _Files(job, cache)
+    files = FileHashes(job, cache)
     textures = {name: node.model_dump(mode="json") for name, node in job.spec.textures.items()}
     inputs = {
         "code": code_version(),
