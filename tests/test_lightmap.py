@@ -182,7 +182,7 @@ def test_an_emitter_seen_from_behind_is_a_light_not_a_leak():
     assert e[:, 0].mean() == pytest.approx(np.pi * 2.0, rel=0.01)
 
 
-def test_same_lightmap_for_any_thread_count():
+def test_same_lightmap_for_any_thread_count(monkeypatch):
     sun = L.SunLight(type="sun", direction=(0.2, 0.1, -1.0), irradiance=1.0, angle=5.0)
     sky = L.SkyLight(type="sky", color=(0.3, 0.4, 0.6), up=(0.0, 0.0, 1.0))
     ball = trimesh.creation.icosphere(subdivisions=2, radius=0.3)
@@ -190,6 +190,12 @@ def test_same_lightmap_for_any_thread_count():
     args = dict(others=[(from_trimesh(ball, "ball"), 0.7, None)], res=16, samples=8, bounces=2)
     _, a, _ = irradiance(plane(), [sun, sky], threads=1, **args)
     _, b, _ = irradiance(plane(), [sun, sky], threads=2, **args)
+    assert np.array_equal(a, b)
+    # Starts spread over the texels too, in batches of 32 texels on the scene's threads.
+    monkeypatch.setattr("texbake.bake.lightmap.PATHS_PER_BATCH", 256)
+    receiver = plane()
+    _, a, _ = irradiance(receiver, [sun, sky], threads=1, mesh=receiver, **args)
+    _, b, _ = irradiance(receiver, [sun, sky], threads=2, mesh=receiver, **args)
     assert np.array_equal(a, b)
 
 
