@@ -1,6 +1,6 @@
 """Light maps (issue 16): time and noise of the Cornell example's light maps, beside Blender Cycles'.
 
-    python bench/bench_lightmap.py [--reference 4096] [--blender-python PATH | --blender PATH] [--keep DIR]
+    python bench/bench_lightmap.py [--reference N (4096)] [--blender-python PATH | --blender PATH] [--keep DIR]
 
 The Cornell example (7 meshes, 128^2 each, 4 bounces) is baked by texbake at several path counts, raw
 and denoised, and, when Blender is found, by Cycles (bench/cycles_lightmap.py) into the same UV layouts
@@ -135,7 +135,7 @@ def without_reference_noise(rms: np.ndarray, rms_128: np.ndarray, reference: int
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--reference", type=int, default=1024, help="paths per texel of the references")
+    parser.add_argument("--reference", type=int, default=4096, help="paths per texel of the references")
     parser.add_argument("--blender-python")
     parser.add_argument("--blender")
     parser.add_argument(
