@@ -29,12 +29,12 @@ def displace(mesh: str, output: str, texture_file: str, scale: float, subdivide:
     import numpy as np
 
     from texbake.bake.displace import displace as run
+    from texbake.bake.displace import too_many_faces, write_displaced
     from texbake.config.loader import load_texture_file
     from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
-    from texbake.io.meshes import load_mesh, write_layout_mesh
+    from texbake.io.meshes import load_mesh
     from texbake.pipeline.plan import check_command_output
-    from texbake.uv.layout import UVLayout
 
     if not np.isfinite(scale):
         raise ConfigError(f"--scale {scale}: must be a finite number")
@@ -42,14 +42,11 @@ def displace(mesh: str, output: str, texture_file: str, scale: float, subdivide:
     out = check_command_output("--output", output, [mesh, texture_file, *map(str, tex.image_paths())],
                                (".obj", ".glb", ".ply"))  # fmt: skip
     source = load_mesh(mesh)
-    faces = len(source.faces) * 4**subdivide
-    if faces > 50_000_000:
-        raise ConfigError(f"--subdivide {subdivide}: {faces:,} faces is more than 50,000,000")
+    if problem := too_many_faces(source, subdivide):
+        raise ConfigError(f"--subdivide {subdivide}: {problem}")
     moved = run(source, tex.node, scale, subdivide, tex.named, tex.base_dir)
-    uv = moved.uv if moved.uv is not None else np.zeros((len(moved.positions), 2))
-    layout = UVLayout(uv=uv, faces=moved.faces, vertex_map=np.arange(len(moved.positions)), method="existing")
     with OutputSet() as outputs:
-        write_layout_mesh(outputs.path(out), moved, layout)
+        write_displaced(outputs.path(out), moved)
     report = {"mesh": mesh, "output": output, "faces": len(moved.faces), "vertices": len(moved.positions)}
     if as_json:
         click.echo(json.dumps(report, indent=2))

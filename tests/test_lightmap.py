@@ -34,6 +34,12 @@ def from_trimesh(tm: trimesh.Trimesh, name: str) -> Mesh:
 
 def irradiance(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=None, **kw):
     """Bake the receiver (UVs = its own) with `others` in the scene; (surface, irradiance, valid)."""
+    surface, r = lightmap(receiver, lights, others, res, albedo, emission, **kw)
+    return surface, r.irradiance, r.valid
+
+
+def lightmap(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=None, **kw):
+    """Bake the receiver (UVs = its own) with `others` in the scene; (surface, LightmapResult)."""
     layout = UVLayout(receiver.uv, receiver.faces, np.arange(len(receiver.uv)), "existing")
     surface, _ = rasterize(receiver, layout, res, res)
     meshes = [receiver, *[m for m, _, _ in others]]
@@ -43,7 +49,7 @@ def irradiance(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=No
         shading = SceneShading(shaded, scene, {}, base_dir, "lin_rec709", None)
         r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(receiver.positions, receiver.faces)),
                           lights, base_dir=base_dir, **kw)  # fmt: skip
-    return surface, r.irradiance, r.valid
+    return surface, r
 
 
 @pytest.mark.parametrize("theta", [0.0, 30.0, 60.0, 85.0])
@@ -376,12 +382,7 @@ def test_directional_lightmap_points_at_the_light():
     sun = L.SunLight(type="sun", direction=tuple(d), irradiance=2.0)
     sky = L.SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
     for lights, toward, directionality in (([sun], -d / np.linalg.norm(d), 1.0), ([sky], np.array([0, 0, 1.0]), 2 / 3)):
-        layout = UVLayout(plane().uv, plane().faces, np.arange(4), "existing")
-        surface, _ = rasterize(plane(), layout, 8, 8)
-        with RayScene([plane()], threads=None) as scene:
-            shading = SceneShading([ShadedMesh(plane(), 0.8, None, 1.0)], scene, {}, Path("."), "lin_rec709", None)
-            r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(plane().positions,
-                              plane().faces)), lights, samples=256, bounces=0, directions=True)  # fmt: skip
+        _, r = lightmap(plane(), lights, samples=256, bounces=0, directions=True)
         np.testing.assert_allclose(r.direction[:, :3], np.tile(toward, (len(r.direction), 1)), atol=0.02)
         assert r.direction[:, 3].mean() == pytest.approx(directionality, rel=0.02)
 
@@ -534,14 +535,9 @@ def test_sh_l1_terms_of_a_sun_and_of_a_uniform_sky():
     w = -d / np.linalg.norm(d)
     sun = L.SunLight(type="sun", direction=tuple(d), irradiance=2.0)
     sky = L.SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
-    layout = UVLayout(plane().uv, plane().faces, np.arange(4), "existing")
-    surface, _ = rasterize(plane(), layout, 8, 8)
     cases = (([sun], 0.5, w, 2.0 * w[2], 1e-6), ([sky], np.pi / 4, np.array([0, 0, np.pi / 4]), np.pi / 2, 0.03))
     for lights, e0, e1, e, atol in cases:
-        with RayScene([plane()], threads=None) as scene:
-            shading = SceneShading([ShadedMesh(plane(), 0.8, None, 1.0)], scene, {}, Path("."), "lin_rec709", None)
-            r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(plane().positions,
-                              plane().faces)), lights, samples=256, bounces=0, sh=True)  # fmt: skip
+        _, r = lightmap(plane(), lights, samples=256, bounces=0, sh=True)
         np.testing.assert_allclose(r.sh[:, 0].mean(axis=0), e0, atol=atol)
         np.testing.assert_allclose(r.sh[:, 1:, 0].mean(axis=0), e1, atol=atol)
         # The irradiance itself stays right under the first bounce's mixed density (L1 cannot hold the

@@ -16,6 +16,27 @@ import numpy as np
 
 from texbake.io.meshes import Mesh
 
+# Faces a displaced mesh may have (each subdivision level multiplies them by 4).
+MAX_FACES = 50_000_000
+
+
+def too_many_faces(mesh: Mesh, levels: int) -> str | None:
+    """Why `levels` subdivisions of `mesh` are refused (more than MAX_FACES faces), or None."""
+    faces = len(mesh.faces) * 4**levels
+    return f"{faces:,} faces is more than {MAX_FACES:,}" if faces > MAX_FACES else None
+
+
+def write_displaced(path: str | Path, mesh: Mesh) -> None:
+    """Write a displaced mesh with its UVs (zeros where the mesh had none), as OBJ, GLB or PLY."""
+    from dataclasses import replace
+
+    from texbake.io.meshes import write_layout_mesh
+    from texbake.uv.layout import existing_layout
+
+    if mesh.uv is None:
+        mesh = replace(mesh, uv=np.zeros((len(mesh.positions), 2)))
+    write_layout_mesh(path, mesh, existing_layout(mesh))
+
 
 def subdivide(mesh: Mesh, levels: int) -> Mesh:
     """Each triangle split into 4 (edge midpoints), `levels` times; UVs and normals interpolated."""

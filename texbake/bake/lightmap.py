@@ -580,12 +580,11 @@ def _spread_starts(footprints: TexelFootprints, scene: RayScene, center: np.ndar
     surface, the part of the texel behind it: under a box resting on a floor) stays at the center, so
     a texel is the mean over the part of it that can be seen."""
     x, n = footprints.at(first + np.arange(len(center)) // samples, u)
-    # The segment from the center to the start, both lifted off the surface as rays leave it.
-    lift = scene.epsilon * offset_normal
-    d = (x + lift) - (center + lift)
+    # The segment from the center to the start, lifted off the surface as rays leave it.
+    d = x - center
     length = np.sqrt(_dot(d, d))
     moved = np.flatnonzero(length > 0)
-    hidden = scene.occluded(center[moved] + lift[moved], d[moved] / length[moved, None],
+    hidden = scene.occluded(center[moved] + scene.epsilon * offset_normal[moved], d[moved] / length[moved, None],
                             (length[moved] * (1 + 1e-4)).astype(np.float32))  # fmt: skip
     back = moved[hidden]
     x[back], n[back] = center[back], normal[back]

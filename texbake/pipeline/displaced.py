@@ -21,9 +21,6 @@ from texbake.config.schema import MeshSpec
 from texbake.errors import ConfigError
 from texbake.io.cache import Cache
 
-# Faces a displaced mesh may have (the subdivision multiplies them by 4 per level).
-MAX_FACES = 50_000_000
-
 
 def with_displaced_sources(job: LoadedJob, cache: Cache) -> LoadedJob:
     """`job` with every `displace:` mesh's `source` set to its displaced mesh (made if not kept yet)."""
@@ -36,10 +33,9 @@ def with_displaced_sources(job: LoadedJob, cache: Cache) -> LoadedJob:
 
 def _made(job: LoadedJob, index: int, mesh_spec: MeshSpec, cache: Cache) -> Path:
     """The displaced mesh's file (OBJ with the mesh's UVs), in the file's own coordinates."""
-    from texbake.bake.displace import displace
-    from texbake.io.meshes import load_mesh, primitive_mesh, write_layout_mesh
+    from texbake.bake.displace import displace, too_many_faces, write_displaced
+    from texbake.io.meshes import load_mesh, primitive_mesh
     from texbake.pipeline.cache import FileHashes, code_version
-    from texbake.uv.layout import UVLayout
 
     spec = mesh_spec.displace
     assert spec is not None
@@ -61,21 +57,18 @@ def _made(job: LoadedJob, index: int, mesh_spec: MeshSpec, cache: Cache) -> Path
     else:
         assert mesh_spec.primitive is not None
         mesh = primitive_mesh(mesh_spec.primitive, mesh_spec.label)
-    faces = len(mesh.faces) * 4**spec.subdivide
-    if faces > MAX_FACES:
+    if problem := too_many_faces(mesh, spec.subdivide):
         raise ConfigError(f"{job.where(('meshes', index, 'displace', 'subdivide'))}: meshes[{index}].displace."
-                          f"subdivide: {spec.subdivide} makes {faces:,} faces, more than {MAX_FACES:,}")  # fmt: skip
+                          f"subdivide: {spec.subdivide} makes {problem}")  # fmt: skip
     moved = displace(mesh, job.spec.textures[spec.texture], spec.scale, spec.subdivide, dict(job.spec.textures),
                      job.base_dir)  # fmt: skip
     if not np.isfinite(moved.positions).all():
         raise ConfigError(f"{job.where(('meshes', index, 'displace', 'texture'))}: meshes[{index}].displace: "
                           f"the height '{spec.texture}' is not finite everywhere on {mesh_spec.label}")  # fmt: skip
-    uv = moved.uv if moved.uv is not None else np.zeros((len(moved.positions), 2))
-    layout = UVLayout(uv=uv, faces=moved.faces, vertex_map=np.arange(len(moved.positions)), method="existing")
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{key}.{os.getpid()}.obj")
     try:
-        write_layout_mesh(partial, moved, layout)
+        write_displaced(partial, moved)
         os.replace(partial, path)
     finally:
         partial.unlink(missing_ok=True)
