@@ -177,7 +177,9 @@ def test_ao_map_through_the_cli(tmp_path, write_config):
     assert info.channels == 1
     assert png_chunks(tmp_path / "torus_ao.png").isdisjoint({"sRGB", "gAMA", "iCCP"})  # data: no color tags
     assert ao.min() < 0.5 and ao.max() == 1.0  # background and open texels are white
-    bent, _ = read_image(tmp_path / "torus_bent.exr")
-    lengths = np.linalg.norm(bent.reshape(-1, 3), axis=1)
-    assert np.allclose(lengths[lengths > 0], 1, atol=1e-2)
+    bent, bent_info = read_image(tmp_path / "torus_bent.exr")
+    assert bent_info.metadata["texbake:normal_encoding"] == "n*0.5+0.5"  # float files too, as Blender bakes
+    stored = bent.reshape(-1, 3)
+    lengths = np.linalg.norm(stored[stored.any(axis=1)] * 2 - 1, axis=1)  # background texels hold 0
+    assert len(lengths) > 100 and np.allclose(lengths, 1, atol=1e-2)
     assert not (tmp_path / "plane_ao.png").exists()  # shadow-only meshes get no maps

@@ -168,9 +168,8 @@ class MapKind:
     extras : dict
         Extra outputs it may write (a config key naming a path) and how each is stored (ExtraKind).
     integer_encoding : callable, optional
-        encode(values, spec, ctx) -> values stored in 8/16-bit files, for data maps that are not in [0, 1].
-    float_metadata, integer_metadata : callable, optional
-        metadata(spec, mesh) -> file attributes telling how to decode the stored values.
+        encode(values, spec, ctx) -> (values in [0, 1], decode attributes): how a signed map (its
+        domain, texbake.domains) is remapped for a file that holds no negative values.
     material_slot : callable
         slot(spec) -> "base_color", "normal", "occlusion", "emissive", "lightmap" or None: where an output
         mesh's material uses the map.
@@ -184,9 +183,7 @@ class MapKind:
     needs_rays: bool = False
     background: float = 0.0
     extras: dict[str, ExtraKind] = field(default_factory=dict)
-    integer_encoding: Callable[[np.ndarray, Any, BakeContext], np.ndarray] | None = None
-    float_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
-    integer_metadata: Callable[[Any, Mesh], dict[str, str]] | None = None
+    integer_encoding: Callable[[np.ndarray, Any, BakeContext], tuple[np.ndarray, dict[str, str]]] | None = None
     material_slot: Callable[[Any], str | None] = lambda spec: None
     mip_rule: str = ""
     margin_mode: str = "extend"
@@ -203,14 +200,6 @@ MAP_KINDS: dict[str, MapKind] = {}
 
 map_type = registrar(MAP_KINDS, lambda baker, **options: MapKind(bake=baker, **options))
 """@map_type(name, **options): register the decorated baker as map type `name` (options: MapKind's other fields)."""
-
-
-def _unit_vectors(values: np.ndarray, spec: Any, ctx: BakeContext) -> np.ndarray:
-    return values * 0.5 + 0.5
-
-
-def _normal_metadata(encoding: str) -> Callable[[Any, Mesh], dict[str, str]]:
-    return lambda spec, mesh: {"texbake:normal_encoding": encoding}
 
 
 # Transfer maps may also write where their rays missed.
@@ -247,10 +236,7 @@ def _albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
     return _with_miss({"output": transfer_albedo(high, m, ctx.job.color.working_space, ctx.job.color.config)}, spec, m)
 
 
-@map_type(
-    "position", is_color=False, integer_encoding=lambda v, spec, ctx: _encode_position(v, spec, ctx),
-    integer_metadata=lambda spec, mesh: _position_metadata(spec, mesh),
-)  # fmt: skip
+@map_type("position", is_color=False, integer_encoding=lambda v, spec, ctx: _encode_position(v, spec, ctx))
 def bake_position(surface: Surface, ctx: BakeContext, spec: PositionMap) -> Outputs:
     """Position, object or world space; (N, 3)."""
     if spec.space == "world":
@@ -288,7 +274,12 @@ def _with_miss(out: Outputs, spec: Transfer, m) -> Outputs:
     return out
 
 
-@map_type("height", is_color=False, extras=_TRANSFER_EXTRAS)
+@map_type(
+    "height",
+    is_color=False,
+    extras=_TRANSFER_EXTRAS,
+    integer_encoding=lambda v, spec, ctx: _encode_height(v, spec, ctx),
+)
 def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     """(N, 1): signed distance from the low surface to the high one (+ outside), mesh units."""
     m = _transfer(surface, ctx, spec)
@@ -299,18 +290,11 @@ def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     "normal",
     is_color=False,
     extras=_TRANSFER_EXTRAS,
-    integer_encoding=_unit_vectors,
-    float_metadata=_normal_metadata("raw"),
-    integer_metadata=_normal_metadata("n*0.5+0.5"),
     material_slot=lambda spec: "normal" if spec.space == "tangent" else None,
     mip_rule="normal",
     margin_mode="adjacent_faces",  # object and world space; tangent space stays extended (encode.margin_mode)
 )
-@map_type(
-    "world_normal", is_color=False, extras=_TRANSFER_EXTRAS, integer_encoding=_unit_vectors,
-    float_metadata=_normal_metadata("raw"), integer_metadata=_normal_metadata("n*0.5+0.5"), mip_rule="normal",
-    margin_mode="adjacent_faces",
-)  # fmt: skip
+@map_type("world_normal", is_color=False, extras=_TRANSFER_EXTRAS, mip_rule="normal", margin_mode="adjacent_faces")
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     """Unit normal in object, world or tangent space: the surface's, bump-mapped, or a high mesh's; (N, 3)."""
     n = surface.normal.astype(np.float64)
@@ -551,22 +535,34 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     return out
 
 
-def _encode_curvature(values: np.ndarray, spec: CurvatureMap, ctx: BakeContext) -> np.ndarray:
-    """0.5 + 0.5 * clamp(curvature * scale): 0.5 is flat."""
+def _scale_offset(scale: np.ndarray, offset: np.ndarray) -> dict[str, str]:
+    """Decode attributes of a remapped map: value = stored * scale + offset, per channel."""
+    return {
+        "texbake:scale": " ".join(f"{x:.9g}" for x in np.atleast_1d(scale)),
+        "texbake:offset": " ".join(f"{x:.9g}" for x in np.atleast_1d(offset)),
+    }
+
+
+def _encode_curvature(values: np.ndarray, spec: CurvatureMap, ctx: BakeContext) -> tuple[np.ndarray, dict[str, str]]:
+    """0.5 + 0.5 * clamp(curvature * scale): 0.5 is flat (curvature beyond 1/scale is clipped)."""
     scale = spec.scale or float(np.linalg.norm(np.ptp(ctx.mesh.positions, axis=0))) / 20
-    return (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)
+    stored = (0.5 + 0.5 * np.clip(values * scale, -1.0, 1.0)).astype(np.float32)
+    return stored, _scale_offset(np.array([2.0 / scale]), np.array([-1.0 / scale]))
 
 
-def _encode_position(values: np.ndarray, spec: PositionMap, ctx: BakeContext) -> np.ndarray:
-    """Positions normalized to the mesh's bounding box (recorded as `texbake:bounds`)."""
+def _encode_height(values: np.ndarray, spec: HeightMap, ctx: BakeContext) -> tuple[np.ndarray, dict[str, str]]:
+    """0.5 + 0.5 * height / range: 0.5 at the low surface; range is the spec's, else the largest |height|."""
+    reach = spec.range or float(np.abs(values).max(initial=0.0)) or 1.0
+    stored = (0.5 + 0.5 * np.clip(values / reach, -1.0, 1.0)).astype(np.float32)
+    return stored, _scale_offset(np.array([2.0 * reach]), np.array([-reach]))
+
+
+def _encode_position(values: np.ndarray, spec: PositionMap, ctx: BakeContext) -> tuple[np.ndarray, dict[str, str]]:
+    """Positions normalized to the mesh's bounding box (also recorded as `texbake:bounds`)."""
     lo, hi = position_bounds(ctx.mesh, spec)
     extent = np.where(hi > lo, hi - lo, 1.0)
-    return ((values - lo) / extent).astype(np.float32)
-
-
-def _position_metadata(spec: PositionMap, mesh: Mesh) -> dict[str, str]:
-    lo, hi = position_bounds(mesh, spec)
-    return {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
+    bounds = {"texbake:bounds": " ".join(f"{x:.9g}" for x in (*lo, *hi))}
+    return ((values - lo) / extent).astype(np.float32), {**bounds, **_scale_offset(extent, lo)}
 
 
 def _object_normals(mesh: Mesh, normals: np.ndarray) -> np.ndarray:

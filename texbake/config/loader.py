@@ -398,7 +398,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 textures = VERTEX_COLOR_EXTENSIONS
             problem = _output_problem(path, m.pixel_type if key == "output" else None, baked_meshes > 1, textures)
             if problem is None and key == "output":
-                problem = _encoding_problem(m, path)
+                problem = _encoding_problem(m, path) or storage_problem(m, path, job.target)
             if problem:
                 errors.append((loc, problem))
             elif path in outputs:
@@ -520,6 +520,35 @@ def _encoding_problem(m: Any, path: str) -> str | None:
     if codec not in codecs:
         takes = f"'{ext}' files take {', '.join(codecs)}" if codecs else f"'{ext}' files take no codec"
         return f"encoding.codec '{codec}' cannot be written to {Path(path).name}: {takes}"
+    return None
+
+
+def storage_problem(m: Any, path: str, target: str) -> str | None:
+    """What a map's main output would lose in the file `path` names (texbake.domains.plan), or None."""
+    from texbake.domains import GPU_EXTENSIONS, StorageProblem, default_codec, default_pixel_type, file_storage, plan
+    from texbake.targets import float_vectors
+
+    ext = Path(path).suffix.lower()
+    domain = m.domain()
+    if ext in GPU_EXTENSIONS and m.pixel_type is not None:
+        return (
+            f"pixel_type {m.pixel_type} does not apply to {ext} files: their codec sets what is stored"
+            " (remove pixel_type, or write .exr or .tx)"
+        )
+    codec = m.encoding.codec if m.encoding is not None else None
+    if ext in GPU_EXTENSIONS:
+        codec = codec or default_codec(ext, domain, m.channels())
+    storage = file_storage(path, m.pixel_type or default_pixel_type(path, domain), codec)
+    try:
+        plan(
+            domain,
+            storage,
+            m.channels(),
+            float_vectors=float_vectors(m, types.SimpleNamespace(target=target)),
+            self_describing=m.self_describing(),
+        )
+    except StorageProblem as exc:
+        return f"a {m.type} map ({domain.value} values) cannot be stored in {Path(path).name}: {exc}"
     return None
 
 

@@ -24,6 +24,7 @@ from texbake.config.impostors import ImpostorSpec
 from texbake.config.lights import Light
 from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 from texbake.config.textures import TextureNode, Value
+from texbake.domains import Domain
 from texbake.rotation import euler_xyz
 
 # Hard limits that stop a typo from asking for 100 GB before any work starts.
@@ -339,6 +340,19 @@ class MapOutput(StrictModel):
         """The color space the map's file is written in, if the config names one."""
         return None
 
+    def domain(self) -> Domain:
+        """The value domain of the main output (texbake.domains): how any file stores it."""
+        return Domain.UNIT
+
+    def channels(self) -> int:
+        """Channels of the main output."""
+        return 1
+
+    def self_describing(self) -> bool:
+        """Signed maps: their integer remap is fixed by the config (or not needed to read the map), so a
+        file that keeps no scale/offset attributes still decodes."""
+        return True
+
 
 class Transfer(StrictModel):
     """Keys of maps whose values can come from a high-poly mesh (default: the mesh's `source`, `cage`, ...).
@@ -416,6 +430,12 @@ class AlbedoMap(MapOutput, Transfer):
     def declared_colorspace(self) -> str | None:
         return self.colorspace
 
+    def domain(self) -> Domain:
+        return Domain.COLOR
+
+    def channels(self) -> int:
+        return 3 if self.opacity is None else 4
+
     @model_validator(mode="after")
     def _one_source(self) -> AlbedoMap:
         if self.texture is not None and self.source is not None:
@@ -431,6 +451,15 @@ class PositionMap(MapOutput):
 
     space: Literal["object", "world"] = "object"
     """`object`: the file's coordinates; `world`: after the mesh's `transform`."""
+
+    def domain(self) -> Domain:
+        return Domain.SIGNED
+
+    def channels(self) -> int:
+        return 3
+
+    def self_describing(self) -> bool:
+        return False  # the mesh's bounds decode it: `texbake:scale` / `texbake:offset`
 
 
 class NormalMap(MapOutput, Transfer):
@@ -455,12 +484,35 @@ class NormalMap(MapOutput, Transfer):
     normal_convention: Literal["opengl", "directx"] = "opengl"
     """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y)."""
 
+    float_encoding: Literal["unorm", "raw"] | None = None
+    """How float files (EXR, half/float TX) store the normal: `unorm` n * 0.5 + 0.5 as Blender, Substance
+    and Marmoset write it, or `raw` n; default: the engine target's (texbake.targets). Integer and GPU
+    files always hold n * 0.5 + 0.5."""
+
+    def domain(self) -> Domain:
+        return Domain.TANGENT_VECTOR if self.space == "tangent" else Domain.VECTOR
+
+    def channels(self) -> int:
+        return 3
+
 
 class HeightMap(MapOutput, Transfer):
     """Height (a data map): signed distance from the low surface to a high-poly mesh along the normal."""
 
     type: Literal["height"]
     """Map type."""
+
+    range: float | None = Field(default=None, gt=0)
+    """Heights from -range to +range (mesh units) map to 0..1 in integer and GPU files, 0.5 at the low
+    surface (Substance's max frontal/rear distance); default: the map's own largest |height|, recorded
+    in the file's `texbake:scale` / `texbake:offset` (so .dds/.ktx2 need `range`). Float files hold
+    heights as they are."""
+
+    def domain(self) -> Domain:
+        return Domain.SIGNED
+
+    def self_describing(self) -> bool:
+        return self.range is not None
 
     def source_need(self) -> str | None:
         return "a 'source' mesh"
@@ -557,6 +609,12 @@ class LightmapMap(MapOutput):
 
     extra_outputs: ClassVar[tuple[str, ...]] = ("preview", "direction", "sh_l1x", "sh_l1y", "sh_l1z")
 
+    def domain(self) -> Domain:
+        return Domain.HDR
+
+    def channels(self) -> int:
+        return 3
+
     def texture_names(self) -> dict[str, str]:
         return {"composite": self.composite} if self.composite is not None else {}
 
@@ -607,6 +665,12 @@ class IDMap(MapOutput):
     by: Literal["mesh", "chart", "material", "part"] = "mesh"
     """What gets its own color: each mesh of the job, UV chart, material (OBJ `usemtl`, glTF material),
     or part (OBJ object or group, glTF node)."""
+
+    def domain(self) -> Domain:
+        return Domain.ID
+
+    def channels(self) -> int:
+        return 3
 
 
 class WireframeMap(MapOutput):
@@ -668,6 +732,9 @@ class CurvatureMap(MapOutput, Transfer):
 
     scale: float | None = Field(default=None, gt=0)
     """Length that maps curvature 1/scale to white in integer files; default: 1/20 of the mesh's diagonal."""
+
+    def domain(self) -> Domain:
+        return Domain.SIGNED
 
 
 class WorldNormalMap(NormalMap):
@@ -953,3 +1020,7 @@ class Job(StrictModel):
 
     color: ColorSpec = ColorSpec()
     """Color management."""
+
+    target: Literal["gltf", "filament", "unity", "unreal", "godot"] = "gltf"
+    """Engine the outputs are for: sets every convention that differs between consumers (float normal
+    encoding, ...); the table with each value's source is docs/targets.md."""

@@ -30,7 +30,9 @@ _DF_SAMPLES = {
     "bc6h": [(0, 0, 128)],
     "bc7": [(0, 0, 128)],
 }
-_DF_PRIMARIES_BT709, _DF_TRANSFER_LINEAR, _DF_TRANSFER_SRGB = 1, 1, 2
+_DF_PRIMARIES_UNSPECIFIED, _DF_PRIMARIES_BT709, _DF_TRANSFER_LINEAR, _DF_TRANSFER_SRGB = 0, 1, 1, 2
+# Byte of the DFD's colorPrimaries: after dfdTotalSize (4) and the basic block's first two words (8), past colorModel.
+_DFD_PRIMARIES_BYTE = 4 + 8 + 1
 _DF_FLOAT = 0x80  # sample qualifier in the channel byte
 _ONE_F32 = 0x3F800000
 
@@ -77,7 +79,14 @@ def read_header(data: bytes) -> Ktx2Header:
     return Ktx2Header(vk, w, h, levels, faces, scheme, word2 & 0xFF, (word2 >> 16) & 0xFF, tuple(e[1] for e in index))
 
 
-def _dfd(codec: str, srgb: bool) -> bytes:
+def primaries(color: bool) -> int:
+    """The DFD colorPrimaries of a texture: BT.709 for color, unspecified for non-color data (normals,
+    masks), as KHR_texture_basisu requires ("Color space information in the DFD MUST match the expected
+    usage") and KTX-Software's `ktx validate --gltf-basisu` checks."""
+    return _DF_PRIMARIES_BT709 if color else _DF_PRIMARIES_UNSPECIFIED
+
+
+def _dfd(codec: str, srgb: bool, color: bool) -> bytes:
     """The data format descriptor of a BCn format: one basic block with its samples."""
     spec = BLOCK_CODECS[codec]
     samples = _DF_SAMPLES[codec]
@@ -87,7 +96,7 @@ def _dfd(codec: str, srgb: bool) -> bytes:
         0,  # vendor 0 (Khronos), descriptor type 0 (basic)
         2,  # version 1.3
         24 + 16 * len(samples),
-        _DF_MODEL[codec], _DF_PRIMARIES_BT709, transfer, 0,  # flags: straight alpha
+        _DF_MODEL[codec], primaries(color or srgb), transfer, 0,  # flags: straight alpha
         3, 3, 0, 0,  # texel block 4x4x1x1, each stored minus one
         spec.block_bytes, 0, 0, 0, 0, 0, 0, 0,
     )  # fmt: skip
@@ -98,15 +107,18 @@ def _dfd(codec: str, srgb: bool) -> bytes:
     return struct.pack("<I", 4 + len(block)) + block
 
 
-def block_ktx2_bytes(levels: list[bytes], width: int, height: int, codec: str, srgb: bool) -> bytes:
+def block_ktx2_bytes(
+    levels: list[bytes], width: int, height: int, codec: str, srgb: bool, color: bool | None = None
+) -> bytes:
     """A KTX2 file of BCn `levels` (finest first), without supercompression.
 
-    `srgb` picks the _SRGB VkFormat (BC1, BC3 and BC7 have one) and the sRGB transfer function.
+    `srgb` picks the _SRGB VkFormat (BC1, BC3 and BC7 have one) and the sRGB transfer function; `color`
+    (default: `srgb`) says the texels are color (BT.709 primaries) rather than data (unspecified).
     """
     spec = BLOCK_CODECS[codec]
     srgb = srgb and spec.vk_srgb != 0
     vk = spec.vk_srgb if srgb else spec.vk
-    dfd = _dfd(codec, srgb)
+    dfd = _dfd(codec, srgb, srgb if color is None else color)
     n = len(levels)
     dfd_offset = 80 + 24 * n
     # Levels are stored smallest first, each aligned to lcm(block bytes, 4) (= the block size).
@@ -154,7 +166,7 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
     alpha = bool(any((level[..., 3] < 255).any() for level in levels))
     basis_quality, effort = _BASIS_EFFORT[codec][quality]
     try:
-        return bytes(
+        data = bytes(
             alktx2.encode_raw_mips_to_ktx2(
                 raw, alpha, codec=codec, quality=basis_quality, effort=effort, srgb=srgb,  # type: ignore[arg-type]  # codec: one of BASIS_CODECS
                 linear=not srgb, threads=threads, check_for_alpha=False, force_alpha=alpha,
@@ -163,3 +175,12 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
         )  # fmt: skip
     except RuntimeError as exc:
         raise JobError(f"Basis Universal ({codec}) encoding failed: {exc}") from None
+    return _with_primaries(data, primaries(srgb))
+
+
+def _with_primaries(data: bytes, value: int) -> bytes:
+    """A KTX2 file with its DFD's colorPrimaries set (basisu writes BT.709 for linear data too)."""
+    dfd_offset = struct.unpack_from("<I", data, 48)[0]
+    out = bytearray(data)
+    out[dfd_offset + _DFD_PRIMARIES_BYTE] = value
+    return bytes(out)

@@ -15,6 +15,7 @@ import numpy as np
 
 from texbake.bake.maps import BakeContext, MapKind
 from texbake.bake.padding import dilate, pull_push
+from texbake.domains import UNORM, Domain, Encoding
 from texbake.io.color import DATA, SRGB, convert
 from texbake.io.images import INTEGER_TYPES
 
@@ -43,9 +44,11 @@ class Coverage:
         return Coverage(mask, np.asarray(mask.reshape(h, factor, w, factor).any(axis=(1, 3))), factor)
 
 
-def default_pixel_type(output: str) -> str:
-    """uint8 for PNG/TIFF, half for EXR."""
-    return "half" if output.lower().endswith(".exr") else "uint8"
+def output_domain(kind: MapKind, spec: Any, key: str) -> Domain:
+    """The value domain of output `key`: the map's own for its main output, else its extra's kind."""
+    if key == "output":
+        return spec.domain()
+    return {"unit_vector": Domain.VECTOR, "color": Domain.COLOR}.get(kind.extras.get(key, "data"), Domain.UNIT)
 
 
 def is_color(kind: MapKind, key: str) -> bool:
@@ -63,32 +66,26 @@ def output_colorspace(kind: MapKind, spec: Any, key: str, pixel_type: str, worki
     return SRGB if pixel_type in INTEGER_TYPES else working
 
 
-def encode(values: np.ndarray, kind: MapKind, spec: Any, key: str, pixel_type: str, ctx: BakeContext) -> np.ndarray:
-    """Values (..., C) as they are stored in the file.
+def encode(
+    values: np.ndarray, kind: MapKind, spec: Any, key: str, pixel_type: str, encoding: Encoding, ctx: BakeContext
+) -> tuple[np.ndarray, dict[str, str]]:
+    """Values (..., C) as they are stored in the file, and the attributes that say how to decode them.
 
     Color is converted from the working space to the output color space (OCIO). Data is never
-    color-converted; in integer files unit vectors are n * 0.5 + 0.5 and a map type may define its
-    own encoding (positions normalized to the mesh's bounds, curvature around 0.5).
+    color-converted; the storage plan (texbake.domains) says the rest: unit vectors n * 0.5 + 0.5
+    or raw, signed data remapped into [0, 1] by the map type's own rule (positions to the mesh's
+    bounds, heights to their range, curvature around 0.5).
     """
     working = ctx.job.color.working_space
     if is_color(kind, key):
-        return convert(values, working, output_colorspace(kind, spec, key, pixel_type, working), ctx.job.color.config)
-    if pixel_type not in INTEGER_TYPES:
-        return values
-    if key != "output":
-        return values * 0.5 + 0.5 if kind.extras.get(key) == "unit_vector" else values
-    return kind.integer_encoding(values, spec, ctx) if kind.integer_encoding else values
-
-
-def decode_metadata(kind: MapKind, spec: Any, key: str, mesh: Any, pixel_type: str) -> dict[str, str]:
-    """File attributes that tell how to decode the stored values (normal encoding, position bounds)."""
-    integer = pixel_type in INTEGER_TYPES
-    if key != "output":
-        if kind.extras.get(key) == "unit_vector":
-            return {"texbake:normal_encoding": "n*0.5+0.5" if integer else "raw"}
-        return {}
-    describe = kind.integer_metadata if integer else kind.float_metadata
-    return describe(spec, mesh) if describe else {}
+        colorspace = output_colorspace(kind, spec, key, pixel_type, working)
+        return convert(values, working, colorspace, ctx.job.color.config), {}
+    if encoding.vectors:
+        stored = values * 0.5 + 0.5 if encoding.vectors == UNORM else values
+        return stored, {"texbake:normal_encoding": encoding.vectors}
+    if encoding.remap and key == "output" and kind.integer_encoding is not None:
+        return kind.integer_encoding(values, spec, ctx)
+    return values, {}
 
 
 def resolve(image: np.ndarray, coverage: Coverage, valid: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:

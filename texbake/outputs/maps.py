@@ -9,23 +9,35 @@ from typing import Any
 import numpy as np
 
 from texbake.bake.maps import BakeContext, MapKind
+from texbake.domains import (
+    GPU_EXTENSIONS,
+    UNORM,
+    Domain,
+    Encoding,
+    StorageProblem,
+    default_codec,
+    default_pixel_type,
+    file_storage,
+    plan,
+)
+from texbake.errors import JobError
 from texbake.io.atomic import OutputSet
 from texbake.io.color import DATA
-from texbake.io.images import INTEGER_TYPES, write_image
+from texbake.io.images import write_image
 from texbake.outputs.encode import (
     Coverage,
     Pad,
-    decode_metadata,
-    default_pixel_type,
     encode,
     finish,
     margin_mode,
     margin_texels,
     output_colorspace,
+    output_domain,
     resolve,
 )
 from texbake.outputs.textures import GPU_FORMATS, TextureImage, TextureSettings, format_of, settings_of, write_texture
 from texbake.summary import OutputInfo
+from texbake.targets import float_vectors
 
 
 @dataclass(frozen=True)
@@ -49,6 +61,10 @@ class StoredMap:
     rule : str
         How its MIP levels are filtered (texbake.outputs.mips).
     ocio_config : str or None
+    domain : Domain
+        The value domain of what it holds (texbake.domains).
+    normal_encoded : bool
+        Unit vectors are stored as n * 0.5 + 0.5.
     """
 
     info: OutputInfo
@@ -59,6 +75,8 @@ class StoredMap:
     texture: TextureSettings | None = None
     rule: str = "data"
     ocio_config: str | None = None
+    domain: Domain = Domain.UNIT
+    normal_encoded: bool = False
 
 
 def seam_pad(ctx: BakeContext, unit: str | None = None) -> Pad | None:
@@ -106,14 +124,15 @@ def finish_map(
         Texels whose values count (texels inside geometry do not).
     """
     template = spec.output if key == "output" else getattr(spec, key)
+    domain = output_domain(kind, spec, key)
     # `pixel_type` is the main output's; extra outputs take their format's default.
-    pixel_type = (spec.pixel_type if key == "output" else None) or default_pixel_type(template)
+    pixel_type = (spec.pixel_type if key == "output" else None) or default_pixel_type(template, domain)
     label = spec.type if key == "output" else key
     linear, sources = resolve(image, coverage, valid)
-    stored = encode(linear, kind, spec, key, pixel_type, ctx)
+    storing = storage_plan(spec, key, final, domain, pixel_type, linear.shape[-1], ctx)
+    stored, decode = encode(linear, kind, spec, key, pixel_type, storing, ctx)
     bake = ctx.job.bake
-    vectors = (kind.mip_rule == "normal") if key == "output" else kind.extras.get(key) == "unit_vector"
-    unit = ("n*0.5+0.5" if pixel_type in INTEGER_TYPES else "raw") if vectors else None
+    unit = storing.vectors or None
     pad = seam_pad(ctx, unit) if margin_mode(bake, kind, spec, key) == "adjacent_faces" else None
     stored = finish(stored, sources, coverage, kind.background if key == "output" else 0.0,
                     margin_texels(bake, kind, spec), pad, bake.fill)  # fmt: skip
@@ -121,7 +140,9 @@ def finish_map(
     height, width = coverage.texels.shape
     info = OutputInfo(str(final), label, width, height, stored.shape[2], pixel_type, colorspace)
     compression = spec.compression if final.suffix.lower() == ".exr" else None
-    attributes = {**metadata, "texbake:map": label, **decode_metadata(kind, spec, key, ctx.mesh, pixel_type)}
+    attributes = {**metadata, "texbake:map": label, **decode}
+    if key == "output":
+        attributes["texbake:domain"] = domain.value
     encoding = spec.encoding if key == "output" else None
     texture = settings_of(encoding) if encoding or format_of(final) in GPU_FORMATS else None
     if (
@@ -132,16 +153,56 @@ def finish_map(
     ):
         texture = replace(texture, alpha_cutoff=spec.alpha_cutoff)  # a cut-out's levels keep its coverage
     rule = kind.rule() if key == "output" else ("normal" if kind.extras.get(key) == "unit_vector" else "data")
-    return StoredMap(info, linear, stored, compression, attributes, texture, rule, ctx.job.color.config)
+    return StoredMap(
+        info,
+        linear,
+        stored,
+        compression,
+        attributes,
+        texture,
+        rule,
+        ctx.job.color.config,
+        domain,
+        storing.vectors == UNORM,
+    )
+
+
+def storage_plan(
+    spec: Any, key: str, final: Path, domain: Domain, pixel_type: str, channels: int, ctx: BakeContext
+) -> Encoding:
+    """How output `key` of a map goes into its file (texbake.domains.plan); a JobError where it would lose
+    data (validate refuses these before any work)."""
+    codec = None
+    if final.suffix.lower() in GPU_EXTENSIONS:
+        asked = spec.encoding.codec if key == "output" and spec.encoding is not None else None
+        codec = asked or default_codec(final.suffix.lower(), domain, channels)
+    storage = file_storage(final, pixel_type, codec)
+    try:
+        return plan(
+            domain,
+            storage,
+            channels,
+            float_vectors=float_vectors(spec, ctx.job),
+            self_describing=key != "output" or spec.self_describing(),
+        )
+    except StorageProblem as exc:
+        raise JobError(f"{final.name}: {spec.type if key == 'output' else key} map: {exc}") from None
 
 
 def write_map(stored: StoredMap, outputs: OutputSet) -> Path:
     """Write a finished map into the job's output set; returns the temporary file it went to."""
     path = outputs.path(stored.info.path)
     if stored.texture is not None:
-        normal_encoded = stored.info.pixel_type in INTEGER_TYPES
-        image = TextureImage(stored.stored, stored.info.colorspace or DATA, stored.rule, normal_encoded,
-                             stored.metadata, stored.ocio_config)  # fmt: skip
+        image = TextureImage(
+            stored.stored,
+            stored.info.colorspace or DATA,
+            stored.rule,
+            stored.normal_encoded,
+            stored.metadata,
+            stored.ocio_config,
+            domain=stored.domain,
+            pixel_type=stored.info.pixel_type,
+        )
         write_texture(path, image, stored.texture)
         return path
     write_image(

@@ -16,9 +16,10 @@ import numpy as np
 from texbake.bake.maps import BakeContext, evaluate_surface
 from texbake.bake.surface import Surface
 from texbake.config.schema import MapChannel, PackSpec, TextureChannel
+from texbake.domains import default_pixel_type
 from texbake.errors import JobError
 from texbake.io.color import DATA
-from texbake.outputs.encode import Coverage, default_pixel_type, finish, margin_texels, resolve
+from texbake.outputs.encode import Coverage, finish, margin_texels, resolve
 from texbake.outputs.maps import StoredMap
 from texbake.outputs.textures import GPU_FORMATS, format_of, settings_of
 from texbake.summary import OutputInfo

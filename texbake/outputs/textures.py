@@ -27,10 +27,12 @@ from typing import Any
 
 import numpy as np
 
+from texbake.domains import CODEC_STORAGE, Domain, StorageProblem, default_codec, plan
 from texbake.errors import JobError
 from texbake.io.blocks import BLOCK_CODECS, QUALITY, compress_levels
 from texbake.io.color import DATA, LINEAR, SRGB, convert, is_scene_linear
 from texbake.io.dds import dds_bytes
+from texbake.io.images import INTEGER_TYPES
 from texbake.io.ktx2 import BASIS_CODECS, basis_ktx2_bytes, block_ktx2_bytes
 from texbake.outputs.mips import MIP_RULES, WRAPS, mip_chain, resample, toksvig_roughness
 from texbake.registry import registrar
@@ -106,6 +108,10 @@ class TextureImage:
     ocio_config : str or None
     levels : tuple of (h, w, C) float
         Precomputed MIP levels, finest first (level 0 = `pixels`), stored as they are instead of filtered.
+    domain : Domain or None
+        The value domain (texbake.domains); default: from `rule` (normal: tangent-space vectors).
+    pixel_type : str or None
+        Pixel type of TX / TIFF / EXR files; default: by the data (uint8, half for HDR).
     """
 
     pixels: np.ndarray
@@ -115,6 +121,17 @@ class TextureImage:
     metadata: dict[str, str] = field(default_factory=dict)
     ocio_config: str | None = None
     levels: tuple[np.ndarray, ...] = ()
+    domain: Domain | None = None
+    pixel_type: str | None = None
+
+    def value_domain(self) -> Domain:
+        """Its value domain: the one given, else the rule's (scene-linear color is HDR)."""
+        if self.domain is not None:
+            return self.domain
+        if self.rule == "color":
+            hdr = self.colorspace != DATA and is_scene_linear(self.colorspace, self.ocio_config)
+            return Domain.HDR if hdr else Domain.COLOR
+        return {"normal": Domain.TANGENT_VECTOR, "nearest": Domain.ID}.get(self.rule, Domain.UNIT)
 
 
 @dataclass(frozen=True)
@@ -157,17 +174,15 @@ def format_of(path: str | Path) -> str:
 
 
 def pick_codec(fmt: str, image: TextureImage, settings: TextureSettings) -> str:
-    """The codec a DDS/KTX2 file gets: the one asked for, else by the data (see TextureSettings.codec)."""
-    if settings.codec:
-        return settings.codec
+    """The codec a DDS/KTX2 file gets: the one asked for, else by its value domain (texbake.domains), and
+    a JobError where the codec would lose the values (object-space normals in BC5, IDs in BCn, ...)."""
     channels = image.pixels.shape[2]
-    if image.rule == "color" and is_scene_linear(image.colorspace, image.ocio_config):
-        return "bc6h"
-    if fmt == "ktx2":
-        return "uastc"
-    if image.rule == "normal" or channels == 2:
-        return "bc5"
-    return "bc4" if channels == 1 else "bc7"
+    codec = settings.codec or default_codec(f".{fmt}", image.value_domain(), channels)
+    try:
+        plan(image.value_domain(), CODEC_STORAGE[codec], channels)
+    except StorageProblem as exc:
+        raise JobError(f"codec '{codec}': {exc}") from None
+    return codec
 
 
 def settings_problem(path: str | Path, channels: int, rule: str, settings: TextureSettings) -> str | None:
@@ -208,11 +223,11 @@ def _decoded(image: TextureImage) -> np.ndarray:
     return pixels
 
 
-def _encoded(level: np.ndarray, image: TextureImage, colorspace: str) -> np.ndarray:
-    """A filtered level as the file stores it: color in `colorspace`, normals re-encoded if they were."""
+def _encoded(level: np.ndarray, image: TextureImage, colorspace: str, unorm: bool) -> np.ndarray:
+    """A filtered level as the file stores it: color in `colorspace`, normals as n * 0.5 + 0.5 if `unorm`."""
     if image.rule == "color" and image.colorspace != DATA:
         return level if colorspace == LINEAR else convert(level, LINEAR, colorspace, image.ocio_config)
-    if image.rule == "normal" and image.normal_encoded:
+    if image.rule == "normal" and unorm:
         out = level.copy()
         out[..., :3] = out[..., :3] * 0.5 + 0.5
         return out
@@ -220,9 +235,13 @@ def _encoded(level: np.ndarray, image: TextureImage, colorspace: str) -> np.ndar
 
 
 def levels(
-    image: TextureImage, settings: TextureSettings, colorspace: str
+    image: TextureImage, settings: TextureSettings, colorspace: str, unorm: bool | None = None
 ) -> tuple[list[np.ndarray], list[np.ndarray] | None]:
-    """Every level as stored in `colorspace` (color) or as data, finest first, and the normals' lengths."""
+    """Every level as stored in `colorspace` (color) or as data, finest first, and the normals' lengths.
+
+    Normals are stored as n * 0.5 + 0.5 when `unorm` (files of unsigned values always), raw when not;
+    None keeps the input's own encoding.
+    """
     if image.levels:
         return list(image.levels if settings.mips else image.levels[:1]), None
     top = _decoded(image)
@@ -232,7 +251,8 @@ def levels(
         top, image.rule, filtername=settings.filtername, wrap=settings.wrap,
         count=None if settings.mips else 1, alpha_cutoff=settings.alpha_cutoff,
     )  # fmt: skip
-    return [_encoded(level, image, colorspace) for level in chain], lengths
+    keep = image.normal_encoded if unorm is None else unorm
+    return [_encoded(level, image, colorspace, keep) for level in chain], lengths
 
 
 def toksvig_levels(image: TextureImage, settings: TextureSettings, roughness: float | np.ndarray) -> list[np.ndarray]:
@@ -256,7 +276,7 @@ def _gpu_levels(image: TextureImage, settings: TextureSettings, codec: str) -> t
     hdr = BLOCK_CODECS[codec].hdr if codec in BLOCK_CODECS else False
     srgb = image.rule == "color" and image.colorspace != DATA and not hdr
     colorspace = SRGB if srgb else LINEAR
-    chain, _ = levels(image, settings, colorspace)
+    chain, _ = levels(image, settings, colorspace, unorm=True)  # GPU blocks hold [0, 1]
     if codec == "bc5" and image.rule == "normal":
         chain = [level[..., :2] for level in chain]  # X and Y; shaders rebuild Z
     return chain, srgb
@@ -283,7 +303,8 @@ def _ktx2(path: Path, image: TextureImage, settings: TextureSettings) -> dict[st
         rgba = [_rgba8(level) for level in chain]
         data = basis_ktx2_bytes(rgba, codec, srgb, settings.quality, settings.zstd, workers())
     else:
-        data = block_ktx2_bytes(compress_levels(chain, codec, settings.quality, workers()), w, h, codec, srgb)
+        blocks = compress_levels(chain, codec, settings.quality, workers())
+        data = block_ktx2_bytes(blocks, w, h, codec, srgb, color=image.value_domain() in (Domain.COLOR, Domain.HDR))
     _write_bytes(path, data)
     return {"codec": codec, "levels": str(len(chain)), "transfer": "sRGB" if srgb else "linear"}
 
@@ -327,9 +348,10 @@ def _plain(path: Path, image: TextureImage, settings: TextureSettings) -> dict[s
 
     integer = path.suffix.lower() in (".png", ".jpg", ".jpeg", ".tga", ".bmp", ".webp", ".tif", ".tiff")
     colorspace = _stored_space(image, settings, integer)
-    chain, _ = levels(image, replace(settings, mips=False), colorspace)
+    pixel_type = image.pixel_type if image.pixel_type and not integer else ("uint8" if integer else "half")
+    chain, _ = levels(image, replace(settings, mips=False), colorspace, unorm=True if integer else None)
     tag = colorspace if image.rule == "color" else DATA
-    write_image(path, chain[0], pixel_type="uint8" if integer else "half", colorspace=tag, metadata=image.metadata)
+    write_image(path, chain[0], pixel_type=pixel_type, colorspace=tag, metadata=image.metadata)
     return {"codec": "", "levels": "1", "transfer": tag}
 
 
@@ -344,23 +366,28 @@ def _offline(path: Path, image: TextureImage, settings: TextureSettings) -> dict
     """TX / EXR / TIFF textures. maketx filters what the file stores, so it makes the levels of data and
     of scene-linear color; display-encoded color (8-bit sRGB), normals and IDs get texbake's chain."""
     hdr = image.rule == "color" and is_scene_linear(image.colorspace, image.ocio_config)
-    integer = path.suffix.lower() != ".exr" and not hdr and settings.colorspace is None
+    exr = path.suffix.lower() == ".exr"
+    if image.pixel_type is not None and not (exr and image.pixel_type in INTEGER_TYPES):
+        pixel_type = image.pixel_type  # as the map asks (EXR holds no integer texels)
+    else:
+        pixel_type = "uint8" if not exr and not hdr and settings.colorspace is None else "half"
+    integer = pixel_type in INTEGER_TYPES
     colorspace = _stored_space(image, settings, integer)
-    pixel_type = "uint8" if integer else "half"
+    unorm = True if integer else None  # integer files hold n * 0.5 + 0.5; float ones keep the input's
     tag = colorspace if image.rule == "color" else DATA
     started = time.time()
     display = image.rule == "color" and colorspace != DATA and not is_scene_linear(colorspace, image.ocio_config)
     if image.rule in ("normal", "nearest") or display or image.levels:
         from texbake.io.images import write_mipmapped
 
-        chain, _ = levels(image, settings, colorspace)
+        chain, _ = levels(image, settings, colorspace, unorm)
         meta = {**image.metadata, "wrapmodes": _wrapmodes(settings.wrap), "oiio:ColorSpace": tag}
         write_mipmapped(path, chain, pixel_type=pixel_type, metadata=meta, tile=settings.tile, sha1=True)
         count = len(chain)
     else:
         from texbake.io.images import make_texture
 
-        chain, _ = levels(image, replace(settings, mips=False), colorspace)
+        chain, _ = levels(image, replace(settings, mips=False), colorspace, unorm)
         options: dict[str, str | int] = {
             "maketx:filtername": settings.filtername,
             "maketx:constant_color_detect": int(settings.constant_color_detect),

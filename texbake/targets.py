@@ -1,0 +1,149 @@
+"""Engine targets: every convention that differs between the consumers of texbake's files, in one table.
+
+A job's `target:` (and `--target` on the commands that write such files) picks a column; the default
+is glTF, as Khronos' viewers and tools read it. Each value names the consumer's source it was read
+from (`docs/targets.md` is generated from this table), so a row can be checked against the engine.
+
+Imports nothing heavy: the config schema reads the target names.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+TARGETS = ("gltf", "filament", "unity", "unreal", "godot")
+"""Engine target names; the first is the default."""
+
+
+@dataclass(frozen=True)
+class Convention:
+    """One convention: its value per target and where each value was read.
+
+    Attributes
+    ----------
+    name : str
+        As the docs name it.
+    meaning : str
+        What the values mean.
+    values : dict
+        target -> value.
+    sources : dict
+        target -> the consumer's file and function (or spec section) the value was read from.
+    """
+
+    name: str
+    meaning: str
+    values: dict[str, str]
+    sources: dict[str, str]
+
+
+def _all(value: str) -> dict[str, str]:
+    return dict.fromkeys(TARGETS, value)
+
+
+CONVENTIONS: dict[str, Convention] = {
+    c.name: c
+    for c in (
+        Convention(
+            "normal_y",
+            "Tangent-space normal maps' green channel: `opengl` (+Y, bitangent up) or `directx` (-Y).",
+            {**_all("opengl"), "unreal": "directx"},
+            {
+                "gltf": "glTF 2.0 spec, 3.9.3 (normalTexture: green maps to +Y, bitangent = cross(normal, tangent.xyz) * w)",
+                "filament": "Filament materials docs, `normal` property (OpenGL tangent space, +Y up)",
+                "unity": "Unity manual, Normal map import (OpenGL +Y; `Flip Green Channel` for DirectX maps)",
+                "unreal": "UE docs, Normal Map texture settings (DirectX -Y; `Flip Green Channel` for OpenGL maps)",
+                "godot": "Godot docs, StandardMaterial3D normal map (OpenGL +Y)",
+            },
+        ),
+        Convention(
+            "float_normals",
+            "How float files (EXR, half TX) store unit vectors: `n*0.5+0.5` or `raw` n. Integer and GPU files "
+            "always hold n * 0.5 + 0.5.",
+            _all("n*0.5+0.5"),
+            dict.fromkeys(
+                TARGETS,
+                "Blender source/blender/render/intern/bake.cc `normal_compress` (0.5 n + 0.5 in float images "
+                "too), as Substance and Marmoset bake float normal maps",
+            ),
+        ),
+        Convention(
+            "roughness_lod",
+            "Which MIP level of a prefiltered GGX chain of L levels a perceptual roughness r reads: "
+            "`linear` r (L - 1), `quadratic` r (2 - r) (L - 1), `unity` r (1.7 - 0.7 r) (L - 1).",
+            {**_all("linear"), "filament": "quadratic", "unity": "unity"},
+            {
+                "gltf": "KhronosGroup/glTF-Sample-Viewer source/Renderer/shaders/ibl.glsl `getIBLRadianceGGX`: "
+                "lod = roughness * (u_MipCount - 1)",
+                "filament": "google/filament shaders/src/light_indirect.fs `perceptualRoughnessToLod`: "
+                "iblRoughnessOneLevel * r * (2 - r)",
+                "unity": "Unity-Technologies/Graphics com.unity.render-pipelines.core ShaderLibrary/"
+                "ImageBasedLighting.hlsl `PerceptualRoughnessToMipmapLevel`: r (1.7 - 0.7 r) * maxMipLevel",
+                "unreal": "UE ReflectionEnvironmentShared.ush `ComputeReflectionCaptureMipFromRoughness` is "
+                "logarithmic; texbake writes the linear chain (read it with the glTF mapping)",
+                "godot": "godotengine/godot servers/rendering/renderer_rd/shaders/forward_clustered/"
+                "scene_forward_clustered.glsl: textureLod(reflection_atlas, ..., roughness * MAX_ROUGHNESS_LOD)",
+            },
+        ),
+        Convention(
+            "brdf_lut_rows",
+            "Split-sum BRDF LUT orientation: `roughness_down` (image row 0, the top, is roughness 0; "
+            "x is N.V) or `roughness_up`.",
+            _all("roughness_down"),
+            dict.fromkeys(
+                TARGETS,
+                "KhronosGroup/glTF-Sample-Viewer assets/images/lut_ggx.png read by ibl.glsl "
+                "texture(u_GGXLUT, vec2(NdotV, roughness)) with no Y flip (row 0 at t = 0); "
+                "KhronosGroup/glTF-IBL-Sampler writes the same",
+            ),
+        ),
+        Convention(
+            "irradiance",
+            "What an irradiance (Lambertian) map stores: `E/pi` (the outgoing radiance of a white "
+            "Lambertian surface, cosine-weighted mean of L) or `E`.",
+            _all("E/pi"),
+            {
+                "gltf": "KhronosGroup/glTF-Sample-Viewer ibl.glsl `getDiffuseLight` (diffuse = irradiance * "
+                "baseColor, no 1/pi); glTF-IBL-Sampler's Lambertian filter",
+                **dict.fromkeys(
+                    ("filament", "unity", "unreal", "godot"),
+                    "not yet read from this engine's source: E/pi as glTF (its shaders multiply the ambient "
+                    "term by the diffuse color alone)",
+                ),
+            },
+        ),
+    )
+}
+"""Every convention by name."""
+
+
+def value(convention: str, target: str) -> str:
+    """The value of `convention` for `target`."""
+    return CONVENTIONS[convention].values[target]
+
+
+def float_vectors(spec: Any, job: Any) -> str:
+    """How float files store a map's unit vectors: the map's `float_encoding`, else the job's target's."""
+    own = getattr(spec, "float_encoding", None)
+    if own is not None:
+        return "n*0.5+0.5" if own == "unorm" else "raw"
+    return value("float_normals", getattr(job, "target", TARGETS[0]))
+
+
+def table_markdown() -> str:
+    """docs/targets.md: one table per convention, its value and source per target."""
+    lines = [
+        "# Engine targets",
+        "",
+        "<!-- Generated from texbake/targets.py by `python -m texbake.config.docs`; do not edit. -->",
+        "",
+        "A job's `target:` picks the column (default `gltf`). Each value names the consumer source it was",
+        "read from.",
+        "",
+    ]
+    for c in CONVENTIONS.values():
+        lines += [f"## `{c.name}`", "", c.meaning, "", "| target | value | read from |", "|---|---|---|"]
+        lines += [f"| {t} | `{c.values[t]}` | {c.sources[t]} |" for t in TARGETS]
+        lines.append("")
+    return "\n".join(lines)
