@@ -289,6 +289,6 @@ def test_ktx2_color_space_matches_its_use(tmp_path, codec):
     for name in ("n", "c"):
         data = (tmp_path / f"{name}.ktx2").read_bytes()
         dfd = struct.unpack_from("<I", data, 48)[0]  # KTX 2.0 spec 3.1: dfdByteOffset
-        model, primaries, transfer = data[dfd + 12], data[dfd + 13], data[dfd + 14]  # basic block, word 2
+        primaries, transfer = data[dfd + 13], data[dfd + 14]  # basic block, word 2: model, primaries, transfer
         facts[name] = (primaries, transfer)
     assert facts == {"n": (0, 1), "c": (1, 2)}, facts

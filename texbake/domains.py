@@ -20,11 +20,11 @@ Imports nothing heavy: the config loader uses it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 
 
-class Domain(str, Enum):
+class Domain(StrEnum):
     """The value domain of a map's main output."""
 
     COLOR = "color"
