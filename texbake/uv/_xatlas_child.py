@@ -12,6 +12,7 @@ pack   : uv (V, 2), faces (F, 3) -> the given charts packed by xatlas
 """
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -67,3 +68,8 @@ if __name__ == "__main__":
 
     die_with_parent(int(sys.argv[4]))
     main(*sys.argv[1:4])
+    # Leave without destructors: xatlas's task scheduler can deadlock joining its worker threads in
+    # xatlas::Destroy (seen under load, after OUT.npz was written), which would hang the bake.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
