@@ -20,6 +20,7 @@ from texbake.cli.options import (
     set_threads,
     threads_option,
 )
+from texbake.targets import TARGETS
 
 
 @click.command()
@@ -31,6 +32,8 @@ from texbake.cli.options import (
 @allow_outside_option
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a config value (bake.resolution=4096, meshes[0].path=crate_v2.obj); repeatable.")  # fmt: skip
+@click.option("--target", type=click.Choice(TARGETS), default=None,
+              help="Engine the outputs are for (the config's `target:`; docs/targets.md).")  # fmt: skip
 @click.option("--only", default=None, metavar="TYPES",
               help="Bake only these map types and steps (ao,normal; pack, envmaps, probes, impostors, mesh).")  # fmt: skip
 @click.option("--jobs", type=click.IntRange(min=1), default=1,
@@ -49,7 +52,7 @@ from texbake.cli.options import (
 @click.option("--dry-run", is_flag=True, help="Bake nothing: say what would be baked and why (as `texbake plan`).")
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
-         allow_outside: bool, overrides: tuple[str, ...], only: str | None, jobs: int, keep_going: bool,
+         allow_outside: bool, overrides: tuple[str, ...], target: str | None, only: str | None, jobs: int, keep_going: bool,
          frames: str | None, progress_mode: str, scheduler: str | None, report_path: str | None, cache_dir: str | None,
          no_cache: bool, dry_run: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
@@ -60,6 +63,8 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     Exit codes: 0 when every job succeeded, 1 when one failed, 2 for a bad config or usage (before any
     work; two jobs writing one file count as that too).
     """
+    if target is not None:
+        overrides = (*overrides, f"target={target}")
     if dry_run:
         from texbake.cli.plan import show_plan
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, threads_option
+from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, target_option, threads_option
 
 # The library's registries, spelled out so the CLI loads without numpy (tests/test_registry.py keeps them equal).
 PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
@@ -85,7 +85,12 @@ def envmap() -> None:
     default=None,
     help="Face height in texels (lat-long: half the width); default keeps the input's.",
 )
-@click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Output cube layout (default: faces).")
+@click.option(
+    "--layout",
+    type=click.Choice(LAYOUT_NAMES),
+    default=None,
+    help="Output cube layout (default: six files with {face} in the name, else hcross).",
+)
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Output cube convention.")
 @click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None, help="Limit every channel to this.")
 @click.option(
@@ -103,6 +108,7 @@ def envmap() -> None:
 )
 @click.option("--samples", type=click.IntRange(1, 65536), default=1024, help="GGX samples per texel.")
 @click.option("--irradiance-method", type=click.Choice(["sh9", "exact"]), default="sh9")
+@target_option
 @json_option
 @quiet_option
 @threads_option
@@ -110,8 +116,9 @@ def envmap() -> None:
 def convert(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
             colorspace: str | None, output: str, to: str, size: int | None, layout: str | None, convention: str,
             clamp: float | None, sun_threshold: float | None, filters: tuple[str, ...], samples: int,
-            irradiance_method: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+            irradiance_method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Convert SOURCE to another projection, size or layout (and filter it)."""
+    from texbake import targets
     from texbake.envmap.tasks import EnvOutput
     from texbake.errors import ConfigError
 
@@ -122,7 +129,8 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
     face = size or _default_size(env, to)
     spec = EnvOutput(output, to, face, layout if to == "cube" else None, convention, filters,
                      ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp,
-                     sun_threshold=sun_threshold)  # fmt: skip
+                     sun_threshold=sun_threshold, roughness_mapping=targets.value("roughness_lod", target),
+                     irradiance_units=targets.value("irradiance", target))  # fmt: skip
     _run(source, env, spec, as_json, quiet)
 
 
@@ -148,32 +156,35 @@ def _default_size(env: Any, to: str) -> int:
     default="sh9",
     help="sh9: from the nine coefficients; exact: brute-force cosine convolution.",
 )
+@target_option
 @json_option
 @quiet_option
 @threads_option
 @handle_errors
 def irradiance(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
                colorspace: str | None, output: str, to: str, size: int, layout: str | None, convention: str,
-               method: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+               method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Diffuse irradiance of SOURCE: SH9 coefficients (JSON) and/or an irradiance map."""
+    from texbake import targets
     from texbake.envmap import filters
     from texbake.envmap.files import write_envmap
     from texbake.envmap.projections import frame
+    from texbake.envmap.tasks import sh9_document
     from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
     check_command_output("--output", output, [source], (*ENV_EXTENSIONS, ".json"))
-    coefficients = filters.sh9(env)
-    report: dict[str, Any] = {"sh9_radiance": coefficients.tolist(),
-                              "sh9_irradiance": (coefficients * filters.COSINE_LOBE[:, None]).tolist(), "files": []}  # fmt: skip
+    units = targets.value("irradiance", target)
+    doc = sh9_document(env, units)
+    report: dict[str, Any] = {**doc, "files": []}
     with OutputSet() as outputs:
         if output.lower().endswith(".json"):
-            outputs.path(output).write_text(json.dumps(report, indent=1) + "\n")
+            outputs.path(output).write_text(json.dumps(doc, indent=1) + "\n")
             report["files"].append(output)
         else:
-            irr = filters.irradiance_map(env, to, size, method, frame("y", 0.0, convention))
+            irr = filters.irradiance_map(env, to, size, method, frame("y", 0.0, convention), units)
             report["files"] += write_envmap(irr, output, outputs, layout if to == "cube" else None)
     if as_json:
         click.echo(json.dumps(report, indent=2))
@@ -193,9 +204,10 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
 @click.option("--samples", type=click.IntRange(1, 65536), default=1024, help="Importance samples per texel.")
 @click.option(
     "--roughness-mapping",
-    type=click.Choice(["linear", "quadratic"]),
-    default="linear",
-    help="Roughness of mip m of L: m / (L - 1), or its square.",
+    type=click.Choice(["linear", "quadratic", "filament", "unity"]),
+    default=None,
+    help="GGX mip m of L to roughness r, t = m / (L - 1): linear r = t, quadratic r = t^2, filament "
+    "t = r (2 - r), unity t = r (1.7 - 0.7 r); default: --target's.",
 )
 @click.option(
     "--layout",
@@ -205,17 +217,19 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
 )
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
 @click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None)
+@target_option
 @json_option
 @quiet_option
 @threads_option
 @handle_errors
 def prefilter(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-              colorspace: str | None, output: str, size: int, samples: int, roughness_mapping: str,
-              layout: str | None, convention: str, clamp: float | None, as_json: bool, quiet: bool,
+              colorspace: str | None, output: str, size: int, samples: int, roughness_mapping: str | None,
+              layout: str | None, convention: str, clamp: float | None, target: str, as_json: bool, quiet: bool,
               threads: int | None) -> None:  # fmt: skip
     """GGX-prefiltered cube mips of SOURCE for split-sum image-based lighting (Karis 2013)."""
     import numpy as np
 
+    from texbake import targets
     from texbake.envmap import filters
     from texbake.envmap.files import output_paths
     from texbake.envmap.image import EnvMap
@@ -227,10 +241,11 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
 
     set_threads(threads)
     check_ggx_size(size)
+    roughness_mapping = roughness_mapping or targets.value("roughness_lod", target)
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
     if clamp is not None:
         env = filters.clamp(env, clamp)
-    target = frame("y", 0.0, convention)
+    world = frame("y", 0.0, convention)
     per_level = "{level}" in output
     levels = int(size).bit_length()
     if per_level:
@@ -249,7 +264,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
             )
     for name in names:
         check_command_output("--output", name, [source], ENV_EXTENSIONS)
-    chain = filters.ggx_chain(env.convert("cube", size, target), size, samples, roughness_mapping)
+    chain = filters.ggx_chain(env.convert("cube", size, world), size, samples, roughness_mapping)
     roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
     with OutputSet() as outputs:
         files = write_ggx_chain(chain, output, outputs, layout, convention, roughness_mapping)
@@ -265,17 +280,20 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
 @click.option("-o", "--output", required=True, help="LUT image (.exr float, .png/.tif 16-bit).")
 @click.option("--size", type=click.IntRange(2, 1024), default=128)
 @click.option("--samples", type=click.IntRange(1, 65536), default=1024)
+@target_option
 @quiet_option
 @handle_errors
-def brdf_lut(output: str, size: int, samples: int, quiet: bool) -> None:
-    """The split-sum BRDF integration LUT: R scale and G bias of F0 by n.v (across) and roughness (up)."""
+def brdf_lut(output: str, size: int, samples: int, target: str, quiet: bool) -> None:
+    """The split-sum BRDF integration LUT: R scale and G bias of F0 by n.v (across) and roughness (down from
+    0 at the top row, as glTF-Sample-Viewer's lut_ggx.png; --target sets it)."""
+    from texbake import targets
     from texbake.envmap.tasks import write_lut
     from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
 
     check_command_output("--output", output, [], (".exr", ".png", ".tif", ".tiff"))
     with OutputSet() as outputs:
-        write_lut(output, size, samples, outputs)
+        write_lut(output, size, samples, outputs, targets.value("brdf_lut_rows", target))
     if not quiet:
         click.echo(output)
 

@@ -14,9 +14,17 @@ import click
 
 from texbake.process import Stopped as _Stopped
 from texbake.process import stopped_by
+from texbake.targets import TARGETS
 
 json_option = click.option("--json", "as_json", is_flag=True, help="Print a machine-readable JSON summary on stdout.")
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
+target_option = click.option(
+    "--target",
+    type=click.Choice(TARGETS),
+    default=TARGETS[0],
+    show_default=True,
+    help="Engine the files are for: sets the conventions that differ between consumers (docs/targets.md).",
+)
 out_option = click.option(
     "--out",
     "-o",

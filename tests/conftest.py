@@ -55,6 +55,18 @@ def shared_mesh(name: str) -> Path:
     return path
 
 
+def read_normals(path: Path):
+    """A normal map's unit vectors (H, W, 3) and file info, decoded by the file's own
+    `texbake:normal_encoding` (n*0.5+0.5 or raw); background texels (stored 0) stay 0."""
+    from texbake.io.images import read_image
+
+    stored, info = read_image(path)
+    if info.metadata.get("texbake:normal_encoding", "raw") == "raw":
+        return stored, info
+    covered = stored[..., :3].any(axis=-1, keepdims=True)
+    return (stored * 2 - 1) * covered, info
+
+
 def job_config(write_config, maps: str, meshes: str, res: int = 16) -> Path:
     """A one-line-maps job with existing UVs, no margin and no output mesh, written by `write_config`."""
     return write_config(

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
+from conftest import read_normals
 
 from texbake.cli.main import cli
 from texbake.io.color import convert
@@ -65,8 +66,9 @@ def test_quickstart_checker_is_srgb_encoded_and_padded(quickstart):
 
 def test_quickstart_normals_and_positions(quickstart):
     out, _ = quickstart
-    normal, info = read_image(out / "out" / "crate_normal.exr")
+    normal, info = read_normals(out / "out" / "crate_normal.exr")
     assert info.pixel_type == "half" and info.colorspace in ("Raw", "data")  # a data map
+    assert info.metadata["texbake:normal_encoding"] == "n*0.5+0.5"  # float files too, as Blender bakes them
     n = normal.reshape(-1, 3)
     n = n[np.abs(n).sum(axis=1) > 0]
     # A flat-shaded box: every texel holds one of the six axis directions.

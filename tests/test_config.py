@@ -192,6 +192,15 @@ def test_config_reference_is_up_to_date():
     assert committed == markdown(), "regenerate: python -m texbake.config.docs > docs/config.md"
 
 
+def test_targets_table_is_up_to_date_and_names_a_source_for_every_value():
+    from texbake.targets import CONVENTIONS, TARGETS, table_markdown
+
+    for c in CONVENTIONS.values():
+        assert set(c.values) == set(TARGETS) == set(c.sources) and all(c.sources.values()), c.name
+    committed = (ROOT / "docs" / "targets.md").read_text()
+    assert committed == table_markdown(), "regenerate: python -m texbake.config.docs targets > docs/targets.md"
+
+
 def test_schema_is_json_and_rejects_unknown_keys():
     schema = json.loads(json.dumps(json_schema()))
     assert schema["additionalProperties"] is False

@@ -249,7 +249,8 @@ def test_ggx_filter_of_a_bright_sun_has_no_fireflies():
 
 
 def test_brdf_lut_is_the_fresnel_split_at_zero_roughness_and_matches_quadrature():
-    lut = F.brdf_lut(16, 512)
+    lut = F.brdf_lut(16, 512, rows="roughness_up")
+    assert np.array_equal(F.brdf_lut(16, 512), lut[::-1])  # glTF's orientation: row 0 is roughness 0
     nv = (np.arange(16) + 0.5) / 16
     smooth_row = lut[-1]  # roughness 1/32: nearly a mirror
     np.testing.assert_allclose(smooth_row.sum(axis=1), 1.0, atol=0.02)
@@ -348,11 +349,44 @@ def test_cli_prefilter_per_level_files_and_lut(tmp_path):
     assert r.exit_code == 0 and read_image(tmp_path / "lut.exr")[0].shape == (8, 8, 3)
 
 
+def test_first_commands_work_with_their_defaults(tmp_path):
+    """`envmap convert sky.exr -o c.exr` and `envmap irradiance sky.exr -o irr.exr` need no layout option: one
+    file without {face} is a horizontal cross. Under the glTF target a constant sky of radiance L gives a
+    Lambertian map of L (E / pi, as glTF-Sample-Viewer reads it), and the JSON names its units."""
+    write_image(tmp_path / "sky.exr", np.full((16, 32, 3), 2.0, np.float32), pixel_type="float")
+    runner = CliRunner()
+    r = runner.invoke(
+        cli, ["envmap", "convert", str(tmp_path / "sky.exr"), "--size", "8", "-o", str(tmp_path / "c.exr")]
+    )
+    assert r.exit_code == 0, r.output
+    assert read_image(tmp_path / "c.exr")[0].shape == (24, 32, 3)  # hcross: 4 x 3 faces of 8
+    r = runner.invoke(
+        cli, ["envmap", "irradiance", str(tmp_path / "sky.exr"), "--size", "4", "-o", str(tmp_path / "i.exr")]
+    )
+    assert r.exit_code == 0, r.output
+    np.testing.assert_allclose(read_image(tmp_path / "i.exr")[0][4:8], 2.0, rtol=2e-3)  # the cross's middle row
+    r = runner.invoke(cli, ["envmap", "irradiance", str(tmp_path / "sky.exr"), "--target", "gltf", "--json",
+                            "-o", str(tmp_path / "sh.json")])  # fmt: skip
+    doc = json.loads((tmp_path / "sh.json").read_text())
+    assert r.exit_code == 0 and doc["irradiance_units"] == "E/pi" and set(doc) >= {"basis", "frame", "radiance"}
+    # Band 0: E/pi = Y00 * (pi L00) / pi, and Y00 L00 = L for a constant sky.
+    assert doc["irradiance"][0][0] * 0.2820948 == pytest.approx(2.0, rel=1e-3)
+
+
+def test_ggx_chain_roughness_follows_the_target():
+    """Filament reads roughness r at lod (L - 1) r (2 - r), Unity at (L - 1) r (1.7 - 0.7 r): each level's
+    roughness, put through the engine's own formula, lands on that level."""
+    for mapping, lod in (("filament", lambda r: r * (2 - r)), ("unity", lambda r: r * (1.7 - 0.7 * r)),
+                         ("linear", lambda r: r)):  # fmt: skip
+        for level in range(8):
+            assert lod(F.roughness_of(level, 8, mapping)) * 7 == pytest.approx(level, abs=1e-9), (mapping, level)
+
+
 @pytest.mark.parametrize(
     "args, code, words",
     [(["convert", "{sq}", "--to", "cube", "--layout", "hcross", "-o", "{o}"], 2, ["square", "name its projection"]),
      (["convert", "{missing}", "-o", "{o}"], 1, ["missing.exr", "no such"]),
-     (["convert", "{sky}", "--to", "cube", "-o", "{o}"], 2, ["{face}"]),
+     (["convert", "{sky}", "--to", "cube", "--layout", "faces", "-o", "{o}"], 2, ["{face}"]),
      (["convert", "{sky}", "--to", "latlong", "-o", "{sky}"], 2, ["overwrite an input"]),
      (["convert", "{sky}", "--to", "latlong", "--layout", "hcross", "-o", "{o}"], 2, ["--layout"]),
      (["prefilter", "{sky}", "-o", "{png}"], 2, ["MIP"]),
@@ -472,7 +506,7 @@ def test_kernels_pad_latlong_across_the_poles():
 @pytest.mark.parametrize(
     "step, code, words",
     [("{input: sky.exr, size: 0, layout: hcross, output: c.exr}", 2, ["bake.envmaps[0].size"]),
-     ("{input: sky.exr, output: c.exr}", 2, ["{face}"]),
+     ("{input: sky.exr, output: c.exr, layout: faces}", 2, ["{face}"]),
      ("{input: sky.exr, projection: latlong, output: sky.exr}", 2, ["overwrite an input"]),
      ("{input: sky.exr, projection: latlong, layout: strip, output: l.exr}", 2, ["lays out cube faces"]),
      ("{input: broken.exr, projection: latlong, output: l.exr}", 1, ["broken.exr"]),

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import gltf_validator, validate_gltf
+from conftest import gltf_validator, read_normals, validate_gltf
 
 from texbake.io.images import read_image
 
@@ -89,7 +89,7 @@ def test_quickstart(tmp_path):
     shrink(folder / "quickstart.yaml")
     images = maps_of(bake(folder / "quickstart.yaml"))
     assert set(images) == {"crate_albedo.png", "crate_wood.png", "crate_normal.exr", "crate_position.exr"}
-    normal = images["crate_normal.exr"][0]
+    normal = read_normals(folder / "out" / "crate_normal.exr")[0]
     covered = np.linalg.norm(normal, axis=2) > 0.5
     assert covered.mean() > 0.3
     # A box: every covered texel's normal is an axis (the crate keeps its hard edges).

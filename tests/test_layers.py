@@ -14,6 +14,7 @@ CLI = ROOT / "cli"  # installed as texbake.cli
 # Lower numbers sit lower: a module may import its own layer and those below it.
 RANK = {
     "errors": 0, "_version": 0, "rotation": 0, "process": 0, "summary": 0, "registry": 0, "threads": 0, "progress": 0,
+    "domains": 0, "targets": 0,
     "io": 1,
     "config": 2, "raster": 2,
     "uv": 3, "textures": 3, "envmap": 3,

@@ -137,9 +137,9 @@ def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
     ramp = ((np.arange(64) + 0.5) / 64 * a).astype(np.float32)
     write_image(tmp_path / "h.exr", np.tile(ramp, (64, 1))[..., None], pixel_type="float")
     bake(tmp_path, write_config,
-         "[{type: normal, space: tangent, output: flat.exr, pixel_type: float},"
-         " {type: normal, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
-         " {type: normal, space: tangent, normal_convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
+         "[{type: normal, float_encoding: raw, space: tangent, output: flat.exr, pixel_type: float},"
+         " {type: normal, float_encoding: raw, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
+         " {type: normal, float_encoding: raw, space: tangent, normal_convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
          res=32)  # fmt: skip
     flat, _ = read_image(tmp_path / "flat.exr")
     np.testing.assert_allclose(flat[4:-4, 4:-4].reshape(-1, 3), np.tile([0, 0, 1.0], (576, 1)), atol=1e-6)
@@ -176,7 +176,7 @@ def transfer_job(tmp_path, write_config, low, high, maps):
 def test_transfer_from_itself_is_flat(tmp_path, write_config):
     ball = trimesh.creation.icosphere(subdivisions=2)
     transfer_job(tmp_path, write_config, ball, ball,
-                 "[{type: normal, space: tangent, source: high.obj, output: n.exr, pixel_type: float},"
+                 "[{type: normal, float_encoding: raw, space: tangent, source: high.obj, output: n.exr, pixel_type: float},"
                  " {type: height, source: high.obj, output: h.exr, pixel_type: float}]")  # fmt: skip
     n, _ = read_image(tmp_path / "n.exr")
     h, _ = read_image(tmp_path / "h.exr")
@@ -206,7 +206,7 @@ def test_height_to_a_finer_sphere_is_analytic(tmp_path, write_config):
 
 def test_ray_misses_are_masked(tmp_path, write_config):
     transfer_job(tmp_path, write_config, trimesh.creation.icosphere(subdivisions=2), trimesh.creation.icosphere(radius=0.5),
-                 "[{type: normal, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]")  # fmt: skip
+                 "[{type: normal, float_encoding: raw, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]")  # fmt: skip
     miss, _ = read_image(tmp_path / "miss.exr")
     n, _ = read_image(tmp_path / "n.exr")
     covered = np.abs(n).sum(axis=2) > 0
@@ -336,9 +336,9 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
           margin: 8
           maps:
             - {{type: position, output: p.exr, pixel_type: float}}
-            - {{type: normal, output: n.exr, pixel_type: float}}
-            - {{type: normal, space: tangent, source: high.obj, output: tn.exr, pixel_type: float}}
-            - {{type: normal, space: tangent, output: bump.exr, pixel_type: float,
+            - {{type: normal, float_encoding: raw, output: n.exr, pixel_type: float}}
+            - {{type: normal, float_encoding: raw, space: tangent, source: high.obj, output: tn.exr, pixel_type: float}}
+            - {{type: normal, float_encoding: raw, space: tangent, output: bump.exr, pixel_type: float,
                bump: {{type: perlin, coords: position, transform: {{scale: 8}}}}, strength: 0.02}}
             - {{type: height, source: high.obj, output: h.exr, pixel_type: float}}
           mesh_output: null

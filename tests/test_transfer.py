@@ -85,7 +85,7 @@ def test_misses_fall_back_to_the_closest_surface(tmp_path, write_config):
           maps:
             - {type: height, source: high.obj, front: 0.05, output: h.exr, pixel_type: float, ray_miss: miss.exr}
             - {type: position, output: p.exr, pixel_type: float}
-            - {type: normal, source: high.obj, front: 0.05, output: n.exr, pixel_type: float}
+            - {type: normal, float_encoding: raw, source: high.obj, front: 0.05, output: n.exr, pixel_type: float}
           mesh_output: null
         """
     )
@@ -230,7 +230,7 @@ def test_transfer_config_errors(tmp_path, write_config, maps, message):
 
 def test_placed_meshes_bake_world_and_object_spaces(tmp_path, write_config):
     (tmp_path / "low.obj").write_text(plane_obj(0.0))
-    maps = ("[{type: normal, output: '{mesh}_n.exr', pixel_type: float}, {type: world_normal, output: '{mesh}_wn.exr', pixel_type: float},"
+    maps = ("[{type: normal, float_encoding: raw, output: '{mesh}_n.exr', pixel_type: float}, {type: world_normal, float_encoding: raw, output: '{mesh}_wn.exr', pixel_type: float},"
             " {type: position, output: '{mesh}_p.exr', pixel_type: float},"
             " {type: position, space: world, output: '{mesh}_wp.exr', pixel_type: float},"
             " {type: albedo, texture: solid, output: '{mesh}_t.exr', pixel_type: float}]")  # fmt: skip
@@ -387,8 +387,8 @@ def test_tangent_space_transfer_decodes_to_the_object_space_transfer(tmp_path, w
           resolution: 128
           margin: 0
           maps:
-            - {type: normal, output: object.exr, pixel_type: float}
-            - {type: normal, space: tangent, output: tangent.exr, pixel_type: float}
+            - {type: normal, float_encoding: raw, output: object.exr, pixel_type: float}
+            - {type: normal, float_encoding: raw, space: tangent, output: tangent.exr, pixel_type: float}
           mesh_formats: [obj]
         """
     )

@@ -70,9 +70,10 @@ CONVENTIONS: dict[str, Convention] = {
         ),
         Convention(
             "roughness_lod",
-            "Which MIP level of a prefiltered GGX chain of L levels a perceptual roughness r reads: "
-            "`linear` r (L - 1), `quadratic` r (2 - r) (L - 1), `unity` r (1.7 - 0.7 r) (L - 1).",
-            {**_all("linear"), "filament": "quadratic", "unity": "unity"},
+            "Which MIP level of a prefiltered GGX chain of L levels a perceptual roughness r reads (the "
+            "`roughness_mapping` texbake prefilters with): `linear` r (L - 1), `filament` r (2 - r) (L - 1), "
+            "`unity` r (1.7 - 0.7 r) (L - 1).",
+            {**_all("linear"), "filament": "filament", "unity": "unity"},
             {
                 "gltf": "KhronosGroup/glTF-Sample-Viewer source/Renderer/shaders/ibl.glsl `getIBLRadianceGGX`: "
                 "lod = roughness * (u_MipCount - 1)",
@@ -133,10 +134,10 @@ def float_vectors(spec: Any, job: Any) -> str:
 
 def table_markdown() -> str:
     """docs/targets.md: one table per convention, its value and source per target."""
-    lines = [
+    lines: list[str] = [
         "# Engine targets",
         "",
-        "<!-- Generated from texbake/targets.py by `python -m texbake.config.docs`; do not edit. -->",
+        "<!-- Generated from texbake/targets.py by `python -m texbake.config.docs targets`; do not edit. -->",
         "",
         "A job's `target:` picks the column (default `gltf`). Each value names the consumer source it was",
         "read from.",
@@ -146,4 +147,4 @@ def table_markdown() -> str:
         lines += [f"## `{c.name}`", "", c.meaning, "", "| target | value | read from |", "|---|---|---|"]
         lines += [f"| {t} | `{c.values[t]}` | {c.sources[t]} |" for t in TARGETS]
         lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines).rstrip() + "\n"

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from texbake import targets
 from texbake.bake.surface import Surface
 from texbake.config.schema import (
     AlbedoMap,
@@ -316,7 +317,7 @@ def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
     frames, corner_normals = ctx.tangent_frames()
     basis = tangent_basis(frames, corner_normals, surface.face, surface.bary)
     local = to_tangent_space(n, *basis)
-    if spec.normal_convention == "directx":
+    if (spec.normal_convention or targets.value("normal_y", ctx.job.target)) == "directx":
         local[:, 1] *= -1
     return {"output": local.astype(np.float32), **extra}
 

@@ -78,4 +78,11 @@ def markdown() -> str:
 
 
 if __name__ == "__main__":
-    print(markdown(), end="")
+    import sys
+
+    if sys.argv[1:] == ["targets"]:
+        from texbake.targets import table_markdown
+
+        print(table_markdown(), end="")
+    else:
+        print(markdown(), end="")

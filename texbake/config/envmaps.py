@@ -61,7 +61,7 @@ class EnvOutputSpec(StrictModel):
     """Face height in texels (a lat-long's is half its width)."""
 
     layout: LayoutName | None = None
-    """Cube layout of the output (default: six files, `{face}`)."""
+    """Cube layout of the output (default: six files with `{face}` in the name, else a horizontal cross)."""
 
     convention: ConventionName = "opengl"
     """Cube convention of the output."""
@@ -79,8 +79,9 @@ class EnvOutputSpec(StrictModel):
     ggx_samples: int = Field(default=1024, ge=1, le=65536)
     """Importance samples per texel of every GGX level."""
 
-    roughness_mapping: Literal["linear", "quadratic"] = "linear"
-    """Roughness of GGX mip m of L: m / (L - 1), or its square."""
+    roughness_mapping: Literal["linear", "quadratic", "filament", "unity"] | None = None
+    """How GGX mip m of L maps to roughness r, t = m / (L - 1): linear r = t, quadratic r = t^2, filament
+    t = r (2 - r), unity t = r (1.7 - 0.7 r); default: the job's target's (docs/targets.md)."""
 
     ggx_output: str | None = None
     """One file set per GGX level, `{level}` in the name (and `{face}`), instead of one MIP-mapped EXR."""
@@ -95,7 +96,7 @@ class EnvOutputSpec(StrictModel):
     def _layout_is_for_cubes(self) -> EnvOutputSpec:
         if self.layout is not None and self.projection != "cube":
             raise ValueError(f"layout '{self.layout}' lays out cube faces, the projection is {self.projection}")
-        if self.layout in (None, "faces") and self.projection == "cube" and "{face}" not in self.output:
+        if self.layout == "faces" and "{face}" not in self.output:
             raise ValueError(f"output '{self.output}': six cube faces need {{face}} in the name, or a one-image layout")
         return self
 

@@ -481,8 +481,9 @@ class NormalMap(MapOutput, Transfer):
     strength: float = 1.0
     """Multiplies the height's slopes."""
 
-    normal_convention: Literal["opengl", "directx"] = "opengl"
-    """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y)."""
+    normal_convention: Literal["opengl", "directx"] | None = None
+    """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y); default: the job's target's
+    (DirectX for unreal, OpenGL for the others; docs/targets.md)."""
 
     float_encoding: Literal["unorm", "raw"] | None = None
     """How float files (EXR, half/float TX) store the normal: `unorm` n * 0.5 + 0.5 as Blender, Substance

@@ -210,9 +210,22 @@ def encoded(pixels: np.ndarray, suffix: str, ocio: str | None = None) -> tuple[n
     return np.clip(convert(np.maximum(pixels, 0.0), LINEAR, SRGB, ocio), 0.0, 1.0), pixel_type, SRGB
 
 
+ONE_IMAGE_LAYOUT = "hcross"
+"""The layout of a cube written to one file whose name has no `{face}` and that names no layout."""
+
+
+def cube_layout(path: str, layout: str | None) -> str:
+    """The layout a cube written to `path` gets: the one named, else six files with `{face}` in the
+    name, else ONE_IMAGE_LAYOUT in one image (so `-o sky.exr` works without options)."""
+    if layout is not None:
+        return layout
+    return "faces" if "{face}" in path else ONE_IMAGE_LAYOUT
+
+
 def output_paths(env: EnvMap, path: str, layout: str | None) -> list[str]:
     """Final file names `write_envmap` makes of `path`."""
-    if env.projection == "cube" and (layout or "faces") == "faces":
+    layout = cube_layout(path, layout) if env.projection == "cube" else layout
+    if env.projection == "cube" and layout == "faces":
         if "{face}" not in path:
             raise ConfigError(f"{path}: six cube faces need {{face}} in the output name (or a layout: "
                               f"{', '.join(CUBE_LAYOUTS)})")  # fmt: skip
@@ -225,8 +238,8 @@ def output_paths(env: EnvMap, path: str, layout: str | None) -> list[str]:
 def images_of(env: EnvMap, path: str, layout: str | None) -> list[tuple[str, np.ndarray]]:
     """(final name, (H, W, C) image) of every file the map is stored as."""
     finals = output_paths(env, path, layout)
-    if env.projection == "cube" and layout not in (None, "faces"):
-        return [(finals[0], pack_cube(env.faces, layout))]
+    if env.projection == "cube" and (cube := cube_layout(path, layout)) != "faces":
+        return [(finals[0], pack_cube(env.faces, cube))]
     if len(finals) == len(env.faces):
         return list(zip(finals, env.faces))
     return [(finals[0], np.concatenate(list(env.faces), axis=1))]

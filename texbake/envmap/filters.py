@@ -44,9 +44,12 @@ def sh9_irradiance(coefficients: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return sh9_basis(normals) @ (coefficients * COSINE_LOBE[:, None])
 
 
-def irradiance_map(env: EnvMap, projection: str, size: int, method: str = "sh9",
-                   frame: np.ndarray | None = None) -> EnvMap:  # fmt: skip
-    """Irradiance by normal direction, as a map.
+def irradiance_map(
+    env: EnvMap, projection: str, size: int, method: str = "sh9", frame: np.ndarray | None = None, units: str = "E"
+) -> EnvMap:
+    """Irradiance by normal direction, as a map: E, or with `units` "E/pi" the radiance a white Lambertian
+    surface reflects (the cosine-weighted mean of L), as glTF-Sample-Viewer and most engines read a
+    Lambertian cube (texbake.targets, `irradiance`).
 
     method : `sh9` (the nine coefficients, smooth, as engines evaluate them) or `exact` (brute-force
         cosine convolution of the map, first reduced to 64 x 32 texels of lat-long: irradiance varies
@@ -54,13 +57,15 @@ def irradiance_map(env: EnvMap, projection: str, size: int, method: str = "sh9",
     frame : (3, 3) the output's world-to-canonical matrix (default: the input's)
     """
     frame = env.frame if frame is None else frame
+    scale = 1.0 / np.pi if units == "E/pi" else 1.0
     if method == "sh9":
-        c = sh9(env)
+        c = sh9(env) * scale
         return from_function(projection, size, lambda d: sh9_irradiance(c, d), frame)
     small = env.convert("latlong", 32, np.eye(3))
     dirs, _ = small.directions(0)
     omega = small.solid_angles()[0].ravel()
-    src_dirs, radiance = dirs.reshape(-1, 3), small.faces[0].reshape(-1, small.channels).astype(np.float64)
+    src_dirs = dirs.reshape(-1, 3)
+    radiance = small.faces[0].reshape(-1, small.channels).astype(np.float64) * scale
 
     def convolve(normals: np.ndarray) -> np.ndarray:
         return k.convolve_cosine(np.ascontiguousarray(normals), src_dirs, radiance, omega)
@@ -121,10 +126,25 @@ def ggx_samples(roughness: float, count: int, source_size: int) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([l[keep], l[keep, 2], lod]))
 
 
+ROUGHNESS_MAPPINGS = ("linear", "quadratic", "filament", "unity")
+"""How a GGX chain's levels map to perceptual roughness r, with t = level / (levels - 1) (the lod a
+shader reads, over the last level): `linear` r = t (glTF-Sample-Viewer, Godot); `quadratic` r = t^2;
+`filament` t = r (2 - r) (Filament's perceptualRoughnessToLod); `unity` t = r (1.7 - 0.7 r) (Unity's
+PerceptualRoughnessToMipmapLevel). texbake.targets names the sources."""
+
+
 def roughness_of(level: int, levels: int, mapping: str = "linear") -> float:
-    """Perceptual roughness of mip `level` of `levels`: linear level / (levels - 1), or its square."""
-    r = level / max(levels - 1, 1)
-    return r if mapping == "linear" else r * r
+    """Perceptual roughness of mip `level` of `levels` under `mapping` (ROUGHNESS_MAPPINGS)."""
+    t = level / max(levels - 1, 1)
+    if mapping == "linear":
+        return t
+    if mapping == "quadratic":
+        return t * t
+    if mapping == "filament":
+        return 1.0 - float(np.sqrt(max(1.0 - t, 0.0)))  # inverse of t = r (2 - r)
+    if mapping == "unity":
+        return (1.7 - float(np.sqrt(max(2.89 - 2.8 * t, 0.0)))) / 1.4  # inverse of t = r (1.7 - 0.7 r)
+    raise ValueError(f"unknown roughness mapping '{mapping}' (choose from {', '.join(ROUGHNESS_MAPPINGS)})")
 
 
 def ggx_chain(env: EnvMap, size: int, samples: int = 1024, mapping: str = "linear",
@@ -169,11 +189,12 @@ def ggx_reference(env: EnvMap, roughness: float, normals: np.ndarray) -> np.ndar
     return np.array(out)
 
 
-def brdf_lut(size: int = 128, samples: int = 1024) -> np.ndarray:
+def brdf_lut(size: int = 128, samples: int = 1024, rows: str = "roughness_down") -> np.ndarray:
     """(size, size, 2) split-sum scale and bias of F0 (Karis 2013), height-correlated Smith visibility.
 
-    Column i: n.v = (i + 0.5) / size; row j (top first): roughness = 1 - (j + 0.5) / size, so the
-    image reads as the usual LUT with roughness up (glTF-Sample-Viewer's orientation flipped).
+    Column i: n.v = (i + 0.5) / size. Row j (top first): roughness (j + 0.5) / size with `rows`
+    "roughness_down", as glTF-Sample-Viewer's lut_ggx.png (its shader reads vec2(NdotV, roughness) with
+    row 0 at t = 0); 1 - (j + 0.5) / size with "roughness_up".
     """
     u = hammersley(samples)
     phi = 2 * np.pi * u[:, 1]
@@ -181,7 +202,8 @@ def brdf_lut(size: int = 128, samples: int = 1024) -> np.ndarray:
     v_x = np.sqrt(1 - c * c)
     out = np.zeros((size, size, 2))
     for j in range(size):
-        a2 = (1.0 - (j + 0.5) / size) ** 4  # alpha^2 = roughness^4
+        rough = (j + 0.5) / size if rows == "roughness_down" else 1.0 - (j + 0.5) / size
+        a2 = rough**4  # alpha^2 = roughness^4
         cos_h = np.sqrt((1 - u[:, 0]) / (1 + (a2 - 1) * u[:, 0]))
         hx = np.sqrt(1 - cos_h**2) * np.cos(phi)
         vh = v_x * hx + c * cos_h

@@ -22,7 +22,7 @@ from texbake.envmap.image import EnvMap
 from texbake.envmap.projections import PROJECTIONS, frame, get
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
-from texbake.io.color import LINEAR
+from texbake.io.color import DATA, LINEAR
 from texbake.io.images import write_image, write_mipmapped
 from texbake.process import raise_if_stopped
 
@@ -43,6 +43,8 @@ class EnvOutput:
     layout : cube layout in one image (files.CUBE_LAYOUTS) or `faces`
     convention : cube convention (projections.CONVENTIONS)
     filters : any of `irradiance`, `ggx`, `sh9`
+    roughness_mapping : GGX level to roughness (filters.ROUGHNESS_MAPPINGS)
+    irradiance_units : `E/pi` or `E` (texbake.targets, `irradiance`)
     """
 
     output: str
@@ -55,6 +57,7 @@ class EnvOutput:
     irradiance_method: str = "sh9"
     ggx_samples: int = 1024
     roughness_mapping: str = "linear"
+    irradiance_units: str = "E/pi"
     ggx_output: str | None = None
     clamp: float | None = None
     sun_threshold: float | None = None
@@ -143,23 +146,32 @@ def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None =
     for name in spec.filters:
         raise_if_stopped()
         if name == "sh9":
-            coefficients = filters.sh9(env)
-            report["sh9"] = coefficients.tolist()
+            doc = sh9_document(env, spec.irradiance_units)
+            report["sh9"] = doc["radiance"]
             path = _beside(_one_file(spec.output), "_sh9", ".json")
-            doc = {
-                "basis": "real spherical harmonics l <= 2 (Ramamoorthi & Hanrahan 2001 order: 00, 1-1, 10, 11, 2-2, 2-1, 20, 21, 22)",
-                "frame": "texbake world: right-handed, +Y up",
-                "radiance": coefficients.tolist(),
-                "irradiance": (coefficients * filters.COSINE_LOBE[:, None]).tolist(),
-            }  # fmt: skip
             outputs.path(path).write_text(json.dumps(doc, indent=1) + "\n")
             report["files"].append(path)
         elif name == "irradiance":
-            irr = filters.irradiance_map(env, spec.projection, spec.irradiance_size, spec.irradiance_method, target)
+            irr = filters.irradiance_map(
+                env, spec.projection, spec.irradiance_size, spec.irradiance_method, target, spec.irradiance_units
+            )
             report["files"] += write_envmap(irr, _beside(spec.output, "_irradiance"), outputs, spec.layout, ocio)
         else:
             report["files"] += _write_ggx(env, spec, target, outputs, ocio)
     return report
+
+
+def sh9_document(env: EnvMap, irradiance_units: str = "E/pi") -> dict[str, Any]:
+    """The SH9 JSON every command writes: basis, frame, units, radiance and irradiance coefficients (9, C)."""
+    coefficients = filters.sh9(env)
+    scale = 1.0 / np.pi if irradiance_units == "E/pi" else 1.0
+    return {
+        "basis": "real spherical harmonics l <= 2, Ramamoorthi & Hanrahan 2001 order: 00, 1-1, 10, 11, 2-2, 2-1, 20, 21, 22",
+        "frame": "texbake world: right-handed, +Y up",
+        "irradiance_units": irradiance_units,
+        "radiance": coefficients.tolist(),
+        "irradiance": (coefficients * filters.COSINE_LOBE[:, None] * scale).tolist(),
+    }
 
 
 def _write_ggx(env: EnvMap, spec: EnvOutput, target: np.ndarray, outputs: OutputSet, ocio: str | None) -> list[str]:
@@ -193,13 +205,15 @@ def write_ggx_chain(chain: list[EnvMap], path: str, outputs: OutputSet, layout: 
     return [path]
 
 
-def write_lut(path: str, size: int, samples: int, outputs: OutputSet) -> str:
-    """The split-sum BRDF LUT (R scale, G bias, B 0) as data: EXR float, 16-bit PNG/TIFF."""
-    lut = filters.brdf_lut(size, samples)
+def write_lut(path: str, size: int, samples: int, outputs: OutputSet, rows: str = "roughness_down") -> str:
+    """The split-sum BRDF LUT (R scale, G bias, B 0) as data (no sRGB tags): EXR float, 16-bit PNG/TIFF;
+    `rows` as filters.brdf_lut (the target's `brdf_lut_rows`)."""
+    lut = filters.brdf_lut(size, samples, rows)
     rgb = np.concatenate([lut, np.zeros_like(lut[..., :1])], axis=2)
     suffix = Path(path).suffix.lower()
     pixel_type = "float" if suffix in (".exr", ".hdr") else "uint16" if suffix in (".png", ".tif", ".tiff") else "uint8"
-    write_image(outputs.path(path), rgb, pixel_type=pixel_type)
+    meta = {"texbake:map": "brdf_lut", "texbake:rows": rows}
+    write_image(outputs.path(path), rgb, pixel_type=pixel_type, colorspace=DATA, metadata=meta)
     return path
 
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from texbake import targets
 from texbake.io.atomic import OutputSet
 from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.images import INTEGER_TYPES
@@ -66,7 +67,8 @@ class Material:
 
         margin = margin_texels(ctx.job.bake)
         if slot == "normal" and self.normal is None:
-            self.normal = _normal8(stored.stored, stored.info.pixel_type, spec.normal_convention)
+            convention = spec.normal_convention or targets.value("normal_y", ctx.job.target)
+            self.normal = _normal8(stored.stored, stored.normal_encoded, convention)
             self.tangents = ctx.tangent_frames()[0]
             self._ktx2("normalTexture", written)
         elif slot == "base_color" and self.base_color is not None:
@@ -129,9 +131,9 @@ def _srgb8(linear: np.ndarray, covered: np.ndarray, margin: int, working: str, c
     return _uint8(image)
 
 
-def _normal8(image: np.ndarray, pixel_type: str, convention: str) -> np.ndarray:
+def _normal8(image: np.ndarray, normal_encoded: bool, convention: str) -> np.ndarray:
     """A stored tangent-space normal map (H, W, 3) as glTF embeds it: 8-bit n * 0.5 + 0.5, green up."""
-    encoded = image if pixel_type in INTEGER_TYPES else image * 0.5 + 0.5
+    encoded = image if normal_encoded else image * 0.5 + 0.5
     if convention == "directx":
         encoded = encoded.copy()
         encoded[..., 1] = 1.0 - encoded[..., 1]

@@ -7,6 +7,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from texbake import targets
 from texbake.config.envmaps import EnvOutputSpec
 from texbake.config.loader import LoadedJob, Loc
 from texbake.envmap.files import source_files
@@ -18,9 +19,12 @@ from texbake.process import raise_if_stopped
 _FIELDS = {f.name for f in dataclasses.fields(EnvOutput)}
 
 
-def env_output(spec: EnvOutputSpec, root: Path) -> EnvOutput:
-    """The envmap engine's record of a config output (paths made absolute under `root`)."""
+def env_output(spec: EnvOutputSpec, root: Path, target: str = "gltf") -> EnvOutput:
+    """The envmap engine's record of a config output (paths made absolute under `root`; conventions the
+    config leaves open from the engine `target`, texbake.targets)."""
     values = {k: v for k, v in spec.model_dump().items() if k in _FIELDS}
+    values["roughness_mapping"] = spec.roughness_mapping or targets.value("roughness_lod", target)
+    values["irradiance_units"] = targets.value("irradiance", target)
     values["filters"] = tuple(values["filters"])
     values["output"] = str(root / spec.output)
     if spec.ggx_output is not None:
@@ -41,7 +45,7 @@ def planned(job: LoadedJob, root: Path) -> list[tuple[str, Loc]]:
     out = []
     for loc, spec in steps(job):
         try:
-            files = planned_files(env_output(spec, root))
+            files = planned_files(env_output(spec, root, job.spec.target))
         except ConfigError as exc:
             raise ConfigError(f"{job.where((*loc, 'output'))}: {exc}") from None
         out += [(f, (*loc, "output")) for f in files]
@@ -67,7 +71,10 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
         env = load(str(job.base_dir / src.path), src.projection, None if src.layout == "faces" else src.layout, src.up,
                    src.rotation, src.convention, src.colorspace, spec.color.config)  # fmt: skip
         reports.append(
-            {"step": f"bake.envmaps[{i}]", **process(env, env_output(step, root), outputs, spec.color.config)}
+            {
+                "step": f"bake.envmaps[{i}]",
+                **process(env, env_output(step, root, spec.target), outputs, spec.color.config),
+            }
         )
     if spec.bake.probes:
         from texbake.bake.probes import bake_probe
@@ -77,6 +84,9 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
             env = bake_probe(probe, scene, shading, list(spec.lights), job.base_dir, spec.color.working_space,
                              spec.color.config)  # fmt: skip
             reports.append(
-                {"step": f"bake.probes[{i}]", **process(env, env_output(probe, root), outputs, spec.color.config)}
+                {
+                    "step": f"bake.probes[{i}]",
+                    **process(env, env_output(probe, root, spec.target), outputs, spec.color.config),
+                }
             )
     return reports
