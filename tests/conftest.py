@@ -67,6 +67,21 @@ def read_normals(path: Path):
     return (stored * 2 - 1) * covered, info
 
 
+def ktx_validate(path: Path, gltf_basisu: bool = False) -> str | None:
+    """KTX-Software's `ktx validate` (with `-g`: KHR_texture_basisu's rules) on a file: None when it is
+    valid, else the report. Skips the test where no `ktx` is installed (`$TEXBAKE_KTX` or on PATH; build
+    it from KhronosGroup/KTX-Software with -DKTX_FEATURE_TOOLS=ON)."""
+    import os
+    import shutil
+    import subprocess
+
+    ktx = os.environ.get("TEXBAKE_KTX") or shutil.which("ktx")
+    if ktx is None:
+        pytest.skip("needs KTX-Software's ktx (TEXBAKE_KTX or PATH)")
+    run = subprocess.run([ktx, "validate", *(["-g"] if gltf_basisu else []), str(path)], capture_output=True, text=True)
+    return None if run.returncode == 0 else run.stdout + run.stderr
+
+
 def job_config(write_config, maps: str, meshes: str, res: int = 16) -> Path:
     """A one-line-maps job with existing UVs, no margin and no output mesh, written by `write_config`."""
     return write_config(

@@ -176,3 +176,27 @@ def test_obj_mtl_names_the_maps_it_has_statements_for(tmp_path):
     assert {"map_Kd a.png", "map_d a.png", "norm n.png", "map_Ke glow.png", "Ke 1 1 1"} <= set(lines)
     loaded = trimesh.load(tmp_path / "box_baked.obj", force="mesh")
     assert loaded.visual.material.image is not None
+
+
+def test_glb_basisu_takes_a_slots_ktx2_after_its_png_and_embeds_an_orm_once(tmp_path):
+    maps = (
+        "    - {type: normal, space: tangent, bump: wood, strength: 0.1, output: n.png}\n"
+        "    - {type: normal, space: tangent, bump: wood, strength: 0.1, output: n.ktx2}\n"
+        "    - {type: ao, samples: 4, output: ao.png}"
+    )
+    pack = "    - {preset: gltf_orm, roughness: 0.5, metallic: 0.0, output: orm.ktx2}"
+    result = _bake(tmp_path, _JOB.format(maps=maps, pack=pack) + "  glb_basisu: true\n")
+    assert result.exit_code == 0, result.output
+    glb = tmp_path / "box_baked.glb"
+    doc = _glb_json(glb)
+    material = doc["materials"][0]
+    normal = doc["textures"][material["normalTexture"]["index"]]
+    assert doc["images"][normal["extensions"]["KHR_texture_basisu"]["source"]]["mimeType"] == "image/ktx2"
+    ktx2 = [i for i, image in enumerate(doc["images"]) if image["mimeType"] == "image/ktx2"]
+    assert len(ktx2) == 2  # the normal map's and the ORM's, once for both of the ORM's slots
+    slots = (material["pbrMetallicRoughness"]["metallicRoughnessTexture"], material["occlusionTexture"])
+    sources = {doc["textures"][s["index"]]["extensions"]["KHR_texture_basisu"]["source"] for s in slots}
+    assert len(sources) == 1
+    from conftest import validate_gltf
+
+    assert validate_gltf([glb])[0]["errors"] == 0

@@ -21,6 +21,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 from click.testing import CliRunner
+from conftest import ktx_validate
 
 from texbake.cli.main import cli
 from texbake.domains import CODEC_STORAGE, UNORM, Domain, StorageProblem, default_codec, file_storage, plan
@@ -292,3 +293,24 @@ def test_ktx2_color_space_matches_its_use(tmp_path, codec):
         primaries, transfer = data[dfd + 13], data[dfd + 14]  # basic block, word 2: model, primaries, transfer
         facts[name] = (primaries, transfer)
     assert facts == {"n": (0, 1), "c": (1, 2)}, facts
+
+
+def test_every_ktx2_passes_ktx_validate(tmp_path):
+    """KTX-Software's validator on every KTX2 codec of a normal map and a color map; Basis files also
+    under KHR_texture_basisu's rules (-g: non-color data has unspecified primaries)."""
+    maps = [
+        f"    - {{type: {kind}, output: {kind}_{codec}.ktx2, encoding: {{codec: {codec}}}}}"
+        for kind in ("normal", "albedo")
+        for codec in ("uastc", "etc1s", "bc5" if kind == "normal" else "bc7", "bc6h")
+    ]
+    maps = [m.replace("type: albedo,", "type: albedo, texture: marble,") for m in maps]
+    maps = [m.replace("type: normal,", "type: normal, space: tangent,") for m in maps]
+    text = "version: 1\nmeshes: [{primitive: box}]\ntextures:\n  marble: {type: marble}\nbake:\n"
+    (tmp_path / "job.yaml").write_text(text + "  resolution: 32\n  mesh_output: null\n  maps:\n" + "\n".join(maps))
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q", "--no-cache"])
+    assert result.exit_code == 0, result.output
+    reports = {}
+    for path in sorted(tmp_path.glob("*.ktx2")):
+        basis = path.stem.endswith(("uastc", "etc1s"))
+        reports[path.name] = ktx_validate(path, gltf_basisu=basis)
+    assert len(reports) == 8 and reports == dict.fromkeys(reports), reports

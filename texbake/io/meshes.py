@@ -689,13 +689,19 @@ def _add_lightmap_and_ktx2(glb: bytes, maps: GlbMaps, texture_set: int) -> bytes
     doc, binary = _split_glb(glb)
     material = doc["materials"][0]
 
+    added: dict[bytes, int] = {}
+
     def add_image(data: bytes, mime: str) -> int:
+        """The index of an image holding `data`: one image per distinct file (an ORM is embedded once)."""
         nonlocal binary
+        if data in added:
+            return added[data]
         binary += b"\x00" * (-len(binary) % 4)
         doc["bufferViews"].append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data)})
         binary += data
         doc.setdefault("images", []).append({"bufferView": len(doc["bufferViews"]) - 1, "mimeType": mime})
-        return len(doc["images"]) - 1
+        added[data] = len(doc["images"]) - 1
+        return added[data]
 
     for slot, data in maps.ktx2.items():
         holder = (

@@ -52,6 +52,8 @@ class Material:
     alpha: tuple[str, float] | None = None
     maps: GlbMaps = field(default_factory=GlbMaps)
     files: dict[str, Path] = field(default_factory=dict)
+    sources: dict[str, str] = field(default_factory=dict)
+    """Per slot, the settings of the map that fills it (_content_key)."""
 
     def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any,
               written: Path | None = None) -> None:  # fmt: skip
@@ -65,12 +67,18 @@ class Material:
         color = ctx.job.color
         from texbake.outputs.encode import margin_texels
 
+        if slot in _GLTF_SLOTS:
+            # The slot's first Basis KTX2 of the same map as its 8-bit image (which may come from a PNG listed
+            # before it): the same settings but for the file written.
+            same = self.sources.setdefault(slot, _content_key(spec))
+            if same == _content_key(spec):
+                self._ktx2(_GLTF_SLOTS[slot], written)
+
         margin = margin_texels(ctx.job.bake)
         if slot == "normal" and self.normal is None:
             convention = spec.normal_convention or targets.value("normal_y", ctx.job.target)
             self.normal = _normal8(stored.stored, stored.normal_encoded, convention)
             self.tangents = ctx.tangent_frames()[0]
-            self._ktx2("normalTexture", written)
         elif slot == "base_color" and self.base_color is not None:
             # OBJ viewers read PNG, JPEG, TGA and TIFF: the MTL names such a file where there is one.
             if _gpu_file(self.base_color_path) and not _gpu_file(Path(stored.info.path)):
@@ -80,14 +88,11 @@ class Material:
             self.base_color = _srgb8(stored.linear, coverage.texels, margin, color.working_space, color.config)
             if getattr(spec, "opacity", None):
                 self.alpha = (spec.alpha_mode, spec.alpha_cutoff)
-            self._ktx2("baseColorTexture", written)
         elif slot == "emissive" and self.maps.emissive is None:
             rgb = as_rgb(stored.linear)
             self.maps.emissive = _srgb8(rgb, coverage.texels, margin, color.working_space, color.config)
-            self._ktx2("emissiveTexture", written)
         elif slot == "occlusion" and self.maps.occlusion is None:
             self.maps.occlusion = _uint8(as_rgb(stored.stored))  # AO as stored: filled, padded, in R
-            self._ktx2("occlusionTexture", written)
         elif slot == "lightmap" and self.maps.lightmap is None:
             exposure = float(getattr(spec, "exposure", 0.0))
             lit = as_rgb(stored.linear) * np.float32(2.0**exposure)
@@ -106,14 +111,32 @@ class Material:
         self._ktx2("occlusionTexture", written)
 
     def _ktx2(self, slot: str, written: Path | None) -> None:
-        """Keep a slot's KTX2 file for KHR_texture_basisu when it is Basis Universal (the extension's format)."""
-        if written is None or written.suffix.lower() != ".ktx2":
+        """Keep a slot's KTX2 file for KHR_texture_basisu when it is Basis Universal (the extension's format)
+        and the slot has none yet."""
+        if written is None or written.suffix.lower() != ".ktx2" or slot in self.maps.ktx2:
             return
         from texbake.io.ktx2 import read_header
 
         data = written.read_bytes()
         if read_header(data).vk_format == 0:
             self.maps.ktx2[slot] = data
+
+
+def _content_key(spec: Any) -> str:
+    """A map's settings but for how its file is written: two entries with one key hold the same values."""
+    import json
+
+    keep = {k: v for k, v in spec.model_dump().items() if k not in ("output", "encoding", "pixel_type", "compression")}
+    return json.dumps(keep, sort_keys=True, default=str)
+
+
+# texbake's material slots -> glTF's texture slots.
+_GLTF_SLOTS = {
+    "normal": "normalTexture",
+    "base_color": "baseColorTexture",
+    "emissive": "emissiveTexture",
+    "occlusion": "occlusionTexture",
+}
 
 
 def _gpu_file(path: Path | None) -> bool:
