@@ -66,3 +66,31 @@ def test_vertex_color_glb_is_valid_gltf(tmp_path, write_config):
     assert CliRunner().invoke(cli, ["bake", str(config), "-q", "--no-cache"]).exit_code == 0
     (report,) = validate_gltf([tmp_path / "ao.glb"])
     assert report["errors"] == 0, report["messages"]
+
+
+def test_vertex_color_glb_has_unit_normals_at_degenerate_faces(tmp_path, write_config):
+    """Vertices only a zero-area face uses get a unit normal (glTF-Validator: NORMAL must be unit length)."""
+    from conftest import validate_gltf
+
+    box = trimesh.creation.box()
+    sliver = np.array([[2.0, 0, 0], [2.5, 0, 0], [3.0, 0, 0]])  # collinear: zero area, its own vertices
+    faces = np.vstack([box.faces, [[8, 9, 10]]])
+    trimesh.Trimesh(np.vstack([box.vertices, sliver]), faces, process=False).export(tmp_path / "m.obj")
+    config = write_config(
+        "version: 1\nmeshes: [{path: m.obj}]\n"
+        "bake: {mesh_output: null, maps: [{type: ao, target: vertices, samples: 4, output: ao.glb}]}\n"
+    )
+    result = CliRunner().invoke(cli, ["bake", str(config), "-q", "--no-cache"])
+    assert result.exit_code == 0, result.output
+    (report,) = validate_gltf([tmp_path / "ao.glb"])
+    assert report["errors"] == 0, report["messages"]
+    import pygltflib  # an independent reader of the NORMAL accessor
+
+    gltf = pygltflib.GLTF2().load(str(tmp_path / "ao.glb"))
+    accessor = gltf.accessors[gltf.meshes[0].primitives[0].attributes.NORMAL]
+    view = gltf.bufferViews[accessor.bufferView]
+    blob = gltf.binary_blob()
+    start = view.byteOffset + (accessor.byteOffset or 0)
+    normals = np.frombuffer(blob[start : start + accessor.count * 12], np.float32).reshape(-1, 3)
+    assert len(normals) == 11
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-4)

@@ -804,7 +804,9 @@ def write_vertex_colors(path: str | Path, mesh: Mesh, colors: np.ndarray, workin
     if p.suffix.lower() == ".ply":
         rgb = np.clip(convert(rgb.astype(np.float32), working, SRGB, ocio), 0.0, 1.0)
     rgba = np.column_stack([(rgb * 255.0 + 0.5).astype(np.uint8), np.full(len(rgb), 255, np.uint8)])
-    tm = trimesh.Trimesh(vertices=mesh.file_positions, faces=mesh.faces, vertex_normals=mesh.file_normals,
+    # Vertices only zero-area faces use have no normal of their own: glTF's NORMAL must be unit length.
+    normals = _unit_vectors(mesh.file_normals, np.array([0.0, 0.0, 1.0]))
+    tm = trimesh.Trimesh(vertices=mesh.file_positions, faces=mesh.faces, vertex_normals=normals,
                          vertex_colors=rgba, process=False)  # fmt: skip
     data = tm.export(file_type="ply" if p.suffix.lower() == ".ply" else "glb")
     assert isinstance(data, bytes)  # binary formats
