@@ -173,7 +173,7 @@ def test_obj_mtl_names_the_maps_it_has_statements_for(tmp_path):
     assert result.exit_code == 0, result.output
     lines = (tmp_path / "box_baked.mtl").read_text().splitlines()
     # The KTX2 comes first, but OBJ viewers read PNG: the MTL names the PNG.
-    assert {"map_Kd a.png", "map_d a.png", "norm n.png", "map_Ke glow.png", "Ke 1 1 1"} <= set(lines)
+    assert {"map_Kd a.png", "map_d a.png", "map_Bump -bm 1 n.png", "map_Ke glow.png", "Ke 1 1 1"} <= set(lines)
     loaded = trimesh.load(tmp_path / "box_baked.obj", force="mesh")
     assert loaded.visual.material.image is not None
 
@@ -200,3 +200,20 @@ def test_glb_basisu_takes_a_slots_ktx2_after_its_png_and_embeds_an_orm_once(tmp_
     from conftest import validate_gltf
 
     assert validate_gltf([glb])[0]["errors"] == 0
+
+
+@pytest.mark.parametrize("statement, line", [(None, "map_Bump -bm 1 n.png"), ("norm", "norm n.png")])
+def test_obj_mtl_names_a_normal_map_without_a_base_color(tmp_path, statement, line):
+    """A job with a normal map but no albedo still gets an MTL, naming the map as Blender's importer reads
+    it (map_Bump) or, with `obj_normal_map: norm`, as three.js's MTLLoader does."""
+    option = f"  obj_normal_map: {statement}\n" if statement else ""
+    text = (
+        "version: 1\nmeshes: [{path: box.obj}]\nuv: {mode: unwrap}\nbake:\n  resolution: 32\n"
+        "  maps:\n    - {type: normal, space: tangent, output: n.png}\n  mesh_formats: [obj]\n" + option
+    )
+    result = _bake(tmp_path, text)
+    assert result.exit_code == 0, result.output
+    obj = (tmp_path / "box_baked.obj").read_text()
+    assert "mtllib box_baked.mtl" in obj and "usemtl baked" in obj
+    mtl = (tmp_path / "box_baked.mtl").read_text().splitlines()
+    assert line in mtl and not any(s.startswith("map_Kd") for s in mtl)

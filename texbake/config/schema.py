@@ -970,7 +970,13 @@ class BakeSpec(StrictModel):
     """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""
 
     mesh_formats: list[Literal["obj", "glb"]] = ["obj", "glb"]
-    """Formats of the output mesh: OBJ + MTL referencing the albedo map, GLB with it embedded."""
+    """Formats of the output mesh: OBJ + MTL referencing the albedo, normal and emission maps, GLB with them
+    embedded."""
+
+    obj_normal_map: Literal["map_Bump", "norm"] = "map_Bump"
+    """The MTL statement naming the tangent-space normal map: `map_Bump -bm 1` (what Blender's, Maya's and
+    3ds Max's importers read as a normal map, and Blender's exporter writes) or `norm` (the PBR extension
+    three.js's MTLLoader reads; it takes map_Bump as a height bump)."""
 
     glb_basisu: bool = False
     """Also embed the maps written as Basis Universal KTX2 (etc1s, uastc) in the GLB, through

@@ -447,27 +447,30 @@ def write_obj(
         Name the OBJ's `mtllib` refers to, and where the MTL is written
         (default: the OBJ's stem + .mtl, beside it).
     mtl_maps : dict, optional
-        More MTL statements and their image paths relative to the OBJ (`norm`, `map_Ke`, `map_d`).
+        More MTL statements and their image paths relative to the OBJ (`map_Bump -bm 1`, `map_Ke`, ...).
+        An MTL is written when there is a `texture` or any of these.
     """
     p = Path(path)
     mtl_name = mtl_name or f"{p.stem}.mtl"
     out = io.StringIO()
     out.write("# written by texbake\n")
-    if texture is not None:
+    has_mtl = texture is not None or bool(mtl_maps)
+    if has_mtl:
         out.write(f"mtllib {mtl_name}\n")
     np.savetxt(out, positions, fmt="v %.9g %.9g %.9g")
     np.savetxt(out, uv, fmt="vt %.9g %.9g")
     # Full float precision: engines compute MikkTSpace from these very normals.
     np.savetxt(out, normals, fmt="vn %.9g %.9g %.9g")
-    if texture is not None:
+    if has_mtl:
         out.write("usemtl baked\n")
     # Smooth shading: importers (Blender) then keep the stated normals shared across faces, as texbake baked.
     out.write("s 1\n")
     idx = np.asarray(faces, dtype=np.int64) + 1
     triple = np.repeat(idx, 3, axis=1)
     np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
-    if texture is not None:
-        mtl = f"# written by texbake\nnewmtl baked\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture}\n"
+    if has_mtl:
+        mtl = "# written by texbake\nnewmtl baked\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\n"
+        mtl += f"map_Kd {texture}\n" if texture is not None else ""
         if mtl_maps and "map_Ke" in mtl_maps:
             mtl += "Ke 1 1 1\n"  # the emission map's factor
         mtl += "".join(f"{key} {value}\n" for key, value in (mtl_maps or {}).items())

@@ -14,7 +14,7 @@ import numpy as np
 from texbake import targets
 from texbake.io.atomic import OutputSet
 from texbake.io.color import SRGB, as_rgb, convert
-from texbake.io.images import INTEGER_TYPES
+from texbake.io.formats import obj_material_file
 from texbake.io.meshes import GlbMaps
 from texbake.registry import registrar
 from texbake.summary import MeshSummary, OutputInfo
@@ -54,6 +54,8 @@ class Material:
     files: dict[str, Path] = field(default_factory=dict)
     sources: dict[str, str] = field(default_factory=dict)
     """Per slot, the settings of the map that fills it (_content_key)."""
+    obj_normal_map: str = "map_Bump"
+    """The MTL statement of the normal map (`bake.obj_normal_map`)."""
 
     def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any,
               written: Path | None = None) -> None:  # fmt: skip
@@ -61,8 +63,7 @@ class Material:
         went to, whose KTX2 bytes a GLB embeds)."""
         slot = kind.material_slot(spec) if key == "output" else None
         # For the OBJ's MTL: files a viewer reads; normals encoded n * 0.5 + 0.5 (integer files).
-        readable = not _gpu_file(Path(stored.info.path)) and stored.info.pixel_type in INTEGER_TYPES
-        if slot in ("normal", "emissive") and readable:
+        if slot in ("normal", "emissive") and obj_material_file(slot, stored.info.path, stored.info.pixel_type):
             self.files.setdefault(slot, Path(stored.info.path))
         color = ctx.job.color
         from texbake.outputs.encode import margin_texels
@@ -195,8 +196,9 @@ class MeshFormat:
 
     write: Callable[[Path, dict[str, Path], MeshGeometry, Material, OutputSet, bool], None]
     """write(final, files, geometry, material, outputs, second_uv_set)."""
-    companions: Callable[[bool], tuple[str, ...]] = lambda has_base_color: ()
-    """companions(has_base_color) -> suffixes of the other files it writes (OBJ: its MTL)."""
+    companions: Callable[[bool], tuple[str, ...]] = lambda has_material: ()
+    """companions(has_material) -> suffixes of the other files it writes (OBJ: its MTL, when a map fills a
+    material slot in a file OBJ viewers read: `obj_material_file`)."""
 
 
 MESH_FORMATS: dict[str, MeshFormat] = {}
@@ -207,7 +209,7 @@ mesh_format = registrar(MESH_FORMATS, MeshFormat)
 """@mesh_format(name, **options): register the decorated writer as output mesh format `name`."""
 
 
-@mesh_format("obj", companions=lambda has_base_color: ("mtl",) if has_base_color else ())
+@mesh_format("obj", companions=lambda has_material: ("mtl",) if has_material else ())
 def _obj(final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet,
          second_uv_set: bool) -> None:  # fmt: skip
     """OBJ + MTL referencing the base-color map (OBJ holds one UV set: the bake's)."""
@@ -216,14 +218,16 @@ def _obj(final: Path, files: dict[str, Path], g: MeshGeometry, material: Materia
     albedo = material.base_color_path
     texture = os.path.relpath(albedo, final.parent) if albedo else None
     mtl = files.get("mtl", final.with_suffix(".mtl"))
-    # MTL's statements for the other maps: `norm` (tangent-space normals, the PBR extension three.js and
-    # Blender read), `map_Ke` (emission), `map_d` (the base color's alpha, a cut-out).
-    extra = {"norm": material.files.get("normal"), "map_Ke": material.files.get("emissive"),
+    # MTL's statements for the other maps: the tangent-space normals (`map_Bump -bm 1` or `norm`, as
+    # `bake.obj_normal_map` says), `map_Ke` (emission), `map_d` (the base color's alpha, a cut-out).
+    normal = "map_Bump -bm 1" if material.obj_normal_map == "map_Bump" else "norm"
+    extra = {normal: material.files.get("normal"), "map_Ke": material.files.get("emissive"),
              "map_d": albedo if material.alpha else None}  # fmt: skip
     mtl_maps = {k: os.path.relpath(v, final.parent) for k, v in extra.items() if v is not None}
+    has_mtl = texture is not None or bool(mtl_maps)
     write_obj(
         outputs.path(final), g.positions, g.faces, g.uv, g.normals, texture,
-        mtl_name=mtl.name, mtl_path=outputs.path(mtl) if texture else None, mtl_maps=mtl_maps,
+        mtl_name=mtl.name, mtl_path=outputs.path(mtl) if has_mtl else None, mtl_maps=mtl_maps,
     )  # fmt: skip
 
 

@@ -22,6 +22,7 @@ from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob, Loc, format_path
 from texbake.config.textures import Environment, Image, NodeBase, walk
 from texbake.errors import ConfigError
+from texbake.io.formats import obj_material_file
 
 if TYPE_CHECKING:
     import numpy as np
@@ -76,7 +77,7 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
             continue
         mesh = mesh_spec.label
         first_dir: Path | None = None
-        has_base_color = False
+        has_material = False
         for i, m in enumerate(spec.bake.maps):
             for key in ("output", *getattr(m, "extra_outputs", ())):
                 template = getattr(m, key, None)
@@ -85,7 +86,8 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
                 path = _resolved(root / fill(template, job, mesh, m.type))
                 first_dir = first_dir or path.parent
                 planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, key, i))
-            has_base_color = has_base_color or MAP_KINDS[m.type].material_slot(m) == "base_color"
+            slot = MAP_KINDS[m.type].material_slot(m)
+            has_material = has_material or obj_material_file(slot, m.output, m.pixel_type)
         for i, pack in enumerate(spec.bake.pack):
             path = _resolved(root / fill(pack.output, job, mesh, "pack"))
             first_dir = first_dir or path.parent
@@ -95,7 +97,7 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
 
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
             for fmt in spec.bake.mesh_formats:
-                for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_base_color)):
+                for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_material)):
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
                     planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
     # The environment and impostor modules import compiled kernels: only for jobs that have such steps.

@@ -395,7 +395,7 @@ class _JobRun:
         maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
         _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
         metadata = {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name}
-        material = Material() if work.material else None
+        material = Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None
         finished: dict[str, Any] = {}  # the first finished map of each type, for packs
         for index, map_spec in enumerate(maps):
             unit = self._unit(work.units, "map", index)
