@@ -196,6 +196,24 @@ def test_tx_opens_in_the_texture_system_with_its_mips(tmp_path):
     np.testing.assert_allclose(fine, levels[0][0, 0], atol=0.02)  # bicubic at a texel centre
 
 
+@pytest.mark.parametrize("rule, colorspace", [("color", "lin_rec709"), ("normal", "Raw")])
+def test_tx_records_what_maketx_records(tmp_path, rule, colorspace):
+    """oiio:SHA-1 (duplicates load once), oiio:AverageColor and a Software naming OpenImageIO first (the
+    ImageCache ignores the hints otherwise), from both writers: make_texture (scene-linear color) and
+    texbake's own levels (normals)."""
+    picture = _picture(64)
+    path = tmp_path / "t.tx"
+    write_texture(path, TextureImage(picture, colorspace, rule, normal_encoded=True), TextureSettings())
+    inp = oiio.ImageInput.open(str(path))
+    spec = inp.spec()
+    top = inp.read_image("float")
+    inp.close()
+    assert spec.getattribute("Software").startswith("OpenImageIO")
+    average = np.array(spec.getattribute("oiio:AverageColor").split(","), float)
+    np.testing.assert_allclose(average, top.reshape(-1, 3).mean(axis=0), atol=2e-3)
+    assert len(spec.getattribute("oiio:SHA-1")) == 40
+
+
 def test_outputs_are_deterministic(tmp_path):
     image = TextureImage(_picture(128), "srgb_texture", "color")
     for ext in ("tx", "exr", "dds", "ktx2"):

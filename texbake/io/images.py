@@ -183,12 +183,36 @@ def write_image(
     _verify_written(p, height)
 
 
+def texture_hints(top: np.ndarray, software: str | None = None) -> dict[str, str]:
+    """What maketx records of a texture's level 0 (H, W, C), which OIIO's ImageCache and TextureSystem read:
+    `oiio:SHA-1` (duplicate textures are loaded once), `oiio:AverageColor`, `oiio:ConstantColor` (one color),
+    and a `Software` naming OpenImageIO first, without which the ImageCache ignores the other three
+    (imagecache.cpp: `from_maketx`)."""
+    oiio = _oiio()
+    data = np.ascontiguousarray(top, dtype=np.float32)
+    flat = data.reshape(-1, data.shape[-1])
+    mean = flat.astype(np.float64).mean(axis=0)
+    hints = {
+        "oiio:SHA-1": oiio.ImageBufAlgo.computePixelHashSHA1(oiio.ImageBuf(data)),
+        "oiio:AverageColor": ",".join(f"{v:.9g}" for v in mean),
+    }
+    if (flat == flat[0]).all():
+        hints["oiio:ConstantColor"] = ",".join(f"{v:.9g}" for v in flat[0])
+    # TIFF keeps them as maketx writes them: `key=value` words of the ImageDescription.
+    return {
+        **hints,
+        "ImageDescription": " ".join(f"{k}={v}" for k, v in hints.items()),
+        "Software": f"OpenImageIO {oiio.__version__}" + (f" ({software})" if software else ""),
+    }
+
+
 def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: str = "half",
                     metadata: dict[str, str] | None = None, tile: int = 64, sha1: bool = False) -> None:  # fmt: skip
     """Write a tiled, MIP-mapped file (OpenEXR, or TIFF/.tx) with the given levels, finest first, each half the last.
 
     sha1 : bool
-        Store level 0's pixel hash in ImageDescription, as maketx does (OIIO's TextureSystem reads it).
+        Record what maketx records (texture_hints): level 0's `oiio:SHA-1`, `oiio:AverageColor` and, for
+        one color, `oiio:ConstantColor`.
     levels : list of (H, W, C) float arrays, row 0 at the top. OpenEXR's chain halves each side
         (rounding down, at least 1) until both are 1; levels missing at its end are box averages of
         the last given.
@@ -209,8 +233,7 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         raise JobError(f"{p}: '{p.suffix}' files cannot hold MIP levels (write .exr, or name levels with {{level}})")
     attributes = dict(metadata or {})
     if sha1:
-        top = np.ascontiguousarray(levels[0], dtype=np.float32)
-        attributes["ImageDescription"] = "oiio:SHA-1=" + oiio.ImageBufAlgo.computePixelHashSHA1(oiio.ImageBuf(top))
+        attributes.update(texture_hints(levels[0], attributes.get("Software")))
     for i, level in enumerate(levels):
         data = np.ascontiguousarray(level, dtype=np.float32)
         height, width, channels = data.shape
@@ -271,9 +294,9 @@ def make_texture(path: str | Path, pixels: np.ndarray, *, pixel_type: str, tile:
     config = oiio.ImageSpec(width, height, channels, _OIIO_TYPES[pixel_type])
     config.tile_width = config.tile_height = tile
     config.attribute("DateTime", "")
-    # maketx's own SHA-1 of the pixels, where OIIO's TextureSystem looks for it (duplicate detection).
-    config.attribute("ImageDescription", "oiio:SHA-1=" + oiio.ImageBufAlgo.computePixelHashSHA1(src))
-    for key, value in {**(options or {}), **(metadata or {})}.items():
+    attributes = {**(options or {}), **(metadata or {})}
+    attributes.update(texture_hints(data, str(attributes.get("Software", "")) or None))
+    for key, value in attributes.items():
         config.attribute(key, value)
     if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, src, str(p), config):
         raise JobError(f"{p}: cannot make texture: {oiio.geterror()}")
