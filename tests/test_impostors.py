@@ -31,7 +31,15 @@ def test_frame_directions_follow_the_octahedral_mapping():
     dirs, grid = frame_directions("octahedral", n)
     assert grid == (n, n) and dirs.shape == (n * n, 3)
     np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), 1.0, atol=1e-12)
+    # Frames on the grid's vertices (Amplify Impostors, UE's ImpostorBaker): the first looks from -Y (the
+    # square's corner), the middle of an odd grid from +Y.
     for k, d in enumerate(dirs):
+        j, i = divmod(k, n)
+        np.testing.assert_allclose(d, octahedral_direction(i / (n - 1), j / (n - 1)), atol=1e-12)
+    np.testing.assert_allclose(dirs[0], [0, -1, 0], atol=1e-12)
+    np.testing.assert_allclose(frame_directions("octahedral", 5)[0][12], [0, 1, 0], atol=1e-12)
+    centers, _ = frame_directions("octahedral", n, placement="centers")
+    for k, d in enumerate(centers):
         j, i = divmod(k, n)
         _, s, t = K.from_direction(K.OCTAHEDRAL, *d)
         assert (s, t) == pytest.approx(((i + 0.5) / n, (j + 0.5) / n), abs=1e-9)
@@ -41,7 +49,7 @@ def test_frame_directions_follow_the_octahedral_mapping():
     np.testing.assert_allclose(octahedral_direction(0.0, 0.0), [0, -1, 0], atol=1e-12)
     # Hemi-octahedral: the upper hemisphere only, +Y in the middle, the square's corners on the horizon.
     hemi, _ = frame_directions("hemi_octahedral", n)
-    assert (hemi[:, 1] >= 0).all()
+    assert (hemi[:, 1] >= 0).all() and np.isclose(hemi[:, 1], 0).sum() == 4 * (n - 1)  # the horizon: the edge
     np.testing.assert_allclose(hemi_octahedral_direction(0.5, 0.5), [0, 1, 0], atol=1e-12)
     np.testing.assert_allclose(hemi_octahedral_direction(1.0, 0.5), np.array([1, 0, 1]) / 2**0.5, atol=1e-12)
     sides, grid = frame_directions("billboard", 0)
@@ -87,7 +95,7 @@ def test_reconstruction_between_frames_is_closer_than_the_nearest_frame():
             direct = render_view(scene, None, frame_camera(d, atlas.center, atlas.radius), f, f, 2, albedo=False,
                                  normals=bunny.normals)  # fmt: skip
             blended = reconstruct(atlas, "albedo", d)[..., 3]
-            i, j = min(int(s * n), n - 1), min(int(t * n), n - 1)
+            i, j = round(s * (n - 1)), round(t * (n - 1))  # frames on the grid's vertices
             nearest = atlas.maps["albedo"][j * f : (j + 1) * f, i * f : (i + 1) * f, 3]
             rms = np.sqrt(((blended - direct.alpha) ** 2).mean())
             assert rms < np.sqrt(((nearest - direct.alpha) ** 2).mean())

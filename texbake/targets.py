@@ -88,6 +88,18 @@ CONVENTIONS: dict[str, Convention] = {
             },
         ),
         Convention(
+            "impostor_frames",
+            "Where an octahedral impostor's N x N frames sit on its octahedral square: `vertices` (frame (i, j) "
+            "at s = i / (N - 1), t = j / (N - 1): the square's corners and, for hemi-octahedral atlases, the "
+            "horizon are frames) or `centers` (s = (i + 1/2) / N).",
+            _all("vertices"),
+            dict.fromkeys(
+                TARGETS,
+                "Amplify Impostors AmplifyImpostor.cs (octahedron frames: OctahedronToVector((x / (hframes - 1)) "
+                "* 2 - 1, (y / (vframes - 1)) * 2 - 1)), as UE's ImpostorBaker grids its frames",
+            ),
+        ),
+        Convention(
             "brdf_lut_rows",
             "Split-sum BRDF LUT orientation: `roughness_down` (image row 0, the top, is roughness 0; "
             "x is N.V) or `roughness_up`.",

@@ -1,8 +1,9 @@
 """Impostors and billboards: orthographic views of meshes from many directions, packed into atlases.
 
 Frames: an octahedral impostor has N x N frames, frame (i, j) (column i, row j from the top) looking
-at the mesh from the octahedral map's direction at s = (i + 1/2) / N, t = (j + 1/2) / N (Cigolle et
-al. 2014 with the pole on +Y, texbake.envmap's `octahedral` projection); a hemi-octahedral one covers
+at the mesh from the octahedral map's direction at s = i / (N - 1), t = j / (N - 1) (placement
+`vertices`, as Amplify Impostors and UE's ImpostorBaker place them; `centers`: s = (i + 1/2) / N)
+(Cigolle et al. 2014 with the pole on +Y, texbake.envmap's `octahedral` projection); a hemi-octahedral one covers
 the upper hemisphere with the square rotated 45 degrees (x = (a + b) / 2, z = (a - b) / 2 for
 a = 2s - 1, b = 2t - 1, y = 1 - |x| - |z|). A billboard has 8 side views around +Y (every 45 degrees,
 frame k from direction (sin 45k, 0, cos 45k)) and a top view, or one or two views.
@@ -36,11 +37,17 @@ def hemi_octahedral_direction(s: float, t: float) -> np.ndarray:
     """Unit direction of point (s, t) of the hemi-octahedral square (upper hemisphere)."""
     a, b = 2 * s - 1, 2 * t - 1
     x, z = (a + b) / 2, (a - b) / 2
-    d = np.array([x, 1 - abs(x) - abs(z), z])
+    d = np.array([x, max(1 - abs(x) - abs(z), 0.0), z])  # the square's edge is the horizon, y = 0 exactly
     return d / np.linalg.norm(d)
 
 
-def frame_directions(layout: str, frames: int, billboard_views: str = "sides") -> tuple[np.ndarray, tuple[int, int]]:
+def frame_coordinate(i: int, frames: int, placement: str = "vertices") -> float:
+    """The octahedral square's coordinate of frame column (or row) i of `frames`."""
+    return i / (frames - 1) if placement == "vertices" else (i + 0.5) / frames
+
+
+def frame_directions(layout: str, frames: int, billboard_views: str = "sides",
+                     placement: str = "vertices") -> tuple[np.ndarray, tuple[int, int]]:  # fmt: skip
     """(K, 3) unit directions toward the camera of every frame, row-major, and the atlas grid (cols, rows)."""
     if layout == "billboard":
         if billboard_views == "single":
@@ -50,7 +57,8 @@ def frame_directions(layout: str, frames: int, billboard_views: str = "sides") -
         sides = [[np.sin(np.pi / 4 * k), 0.0, np.cos(np.pi / 4 * k)] for k in range(8)]
         return np.array([*sides, [0.0, 1.0, 0.0]]), (3, 3)
     fn = octahedral_direction if layout == "octahedral" else hemi_octahedral_direction
-    dirs = [fn((i + 0.5) / frames, (j + 0.5) / frames) for j in range(frames) for i in range(frames)]
+    st = [frame_coordinate(i, frames, placement) for i in range(frames)]
+    dirs = [fn(st[i], st[j]) for j in range(frames) for i in range(frames)]
     return np.array(dirs), (frames, frames)
 
 
@@ -72,20 +80,38 @@ class ImpostorAtlas:
     radius: float
     maps: dict[str, np.ndarray] = field(default_factory=dict)
     bases: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    placement: str = "vertices"
+    normal_alpha: str = "coverage"
+    """What the normal atlas's alpha holds: `depth` (when depth is baked too) or `coverage`."""
+
+    def _st(self, k: int, layout: str) -> dict:
+        """A frame's point (s, t) on the octahedral square (t from the top row), for octahedral layouts."""
+        if layout == "billboard":
+            return {}
+        n = self.grid[0]
+        return {"st": [frame_coordinate(k % n, n, self.placement), frame_coordinate(k // n, n, self.placement)]}
 
     def metadata(self, layout: str) -> dict:
         """JSON-ready description: frame directions and bases, bounds, depth scale, conventions."""
+        if self.normal_alpha == "depth" and "normal" in self.maps:
+            where_depth = "alpha of the normal atlas: distance from the bounding sphere's near plane / depth_scale"
+        elif "depth" in self.maps:
+            where_depth = "the depth atlas: distance from the bounding sphere's near plane / depth_scale"
+        else:
+            where_depth = "not baked"
         return {
             "layout": layout,
             "grid": list(self.grid),
+            "frame_placement": self.placement if layout != "billboard" else "",
             "frame_size": self.frame_size,
             "center": [float(x) for x in self.center],
             "radius": float(self.radius),
             "depth_scale": 2 * float(self.radius),
-            "depth": "alpha of the normal atlas (or the depth atlas): distance from the bounding sphere's near plane / depth_scale",
+            "depth": where_depth,
             "normal": "n * 0.5 + 0.5",
+            "normal_alpha": self.normal_alpha,
             "frames": [
-                {"index": k, "column": k % self.grid[0], "row": k // self.grid[0],
+                {"index": k, "column": k % self.grid[0], "row": k // self.grid[0], **self._st(k, layout),
                  "direction": [float(x) for x in d], "right": [float(x) for x in b[0]], "up": [float(x) for x in b[1]]}
                 for k, (d, b) in enumerate(zip(self.directions, self.bases))
             ],
@@ -94,7 +120,7 @@ class ImpostorAtlas:
 
 def bake_impostor(scene, shading, meshes: list, *, layout: str, frames: int, frame_size: int, supersample: int,
                   maps: list[str], normal_space: str = "world", billboard_views: str = "sides",
-                  ao_samples: int = 32, seed: int = 0) -> ImpostorAtlas:  # fmt: skip
+                  ao_samples: int = 32, seed: int = 0, placement: str = "vertices") -> ImpostorAtlas:  # fmt: skip
     """Render every frame and pack the atlases.
 
     Parameters
@@ -107,14 +133,15 @@ def bake_impostor(scene, shading, meshes: list, *, layout: str, frames: int, fra
     lo, hi = points.min(axis=0), points.max(axis=0)
     center = (lo + hi) / 2
     radius = float(np.linalg.norm(points - center, axis=1).max()) * 1.001
-    directions, (cols, rows) = frame_directions(layout, frames, billboard_views)
+    directions, (cols, rows) = frame_directions(layout, frames, billboard_views, placement)
     f = frame_size
     # With both listed, depth rides in the normal atlas's alpha: one atlas fewer.
     atlases = [m for m in maps if not (m == "depth" and "normal" in maps)]
     out = {
         name: np.zeros((rows * f, cols * f, 4 if name in ("albedo", "normal") else 1), np.float32) for name in atlases
     }
-    atlas = ImpostorAtlas((cols, rows), f, directions, center, radius, out)
+    atlas = ImpostorAtlas((cols, rows), f, directions, center, radius, out, placement=placement,
+                          normal_alpha="depth" if "depth" in maps else "coverage")  # fmt: skip
     normals = np.ascontiguousarray(shading.normals if shading is not None else _vertex_normals(scene), np.float32)
     for k, d in enumerate(directions):
         cam = frame_camera(d, center, radius)
@@ -193,7 +220,8 @@ def reconstruct(atlas: ImpostorAtlas, name: str, direction: np.ndarray) -> np.nd
     n = atlas.grid[0]
     d = np.asarray(direction, np.float64) / np.linalg.norm(direction)
     _, s, t = K.from_direction(K.OCTAHEDRAL, d[0], d[1], d[2])
-    x, y = s * n - 0.5, t * n - 0.5
+    # The frames' grid coordinates of the direction's point (texbake.bake.impostors.frame_coordinate).
+    x, y = (s * (n - 1), t * (n - 1)) if atlas.placement == "vertices" else (s * n - 0.5, t * n - 0.5)
     i0, j0 = int(np.floor(x)), int(np.floor(y))
     fx, fy = x - i0, y - j0
     # The grid cell's two triangles: (0,0) (1,0) (0,1) below the diagonal, (1,1) (0,1) (1,0) above it.

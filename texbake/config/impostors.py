@@ -25,6 +25,11 @@ class ImpostorSpec(StrictModel):
     frames: int = Field(default=12, ge=2, le=64)
     """Frames per side of the octahedral grid (N x N frames in all)."""
 
+    frame_placement: Literal["vertices", "centers"] | None = None
+    """Where frames sit on the octahedral square: on its grid's vertices, s = i / (N - 1) (Amplify
+    Impostors, UE's ImpostorBaker: the corners and the hemi atlas's horizon are frames), or at cell centers,
+    s = (i + 1/2) / N; default: the job's target's (docs/targets.md)."""
+
     billboard_views: Literal["sides", "single", "crossed"] = "sides"
     """Billboard frames: 8 side views around +Y and one from the top (a 3 x 3 atlas), one front view,
     or two crossed views (front and side)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from texbake import targets
 from texbake.config.impostors import ImpostorSpec
 from texbake.config.loader import LoadedJob, Loc
 from texbake.errors import ConfigError
@@ -71,7 +72,8 @@ def run_impostors(job: LoadedJob, root: Path, meshes: list[Any], outputs: Output
             atlas = bake_impostor(scene, shading, [m for m, _ in chosen], layout=imp.layout, frames=imp.frames,
                                   frame_size=imp.frame_size, supersample=imp.supersample, maps=list(imp.maps),
                                   normal_space=imp.normal_space, billboard_views=imp.billboard_views,
-                                  ao_samples=imp.ao_samples, seed=imp.seed)  # fmt: skip
+                                  ao_samples=imp.ao_samples, seed=imp.seed,
+                                  placement=imp.frame_placement or targets.value("impostor_frames", spec.target))  # fmt: skip
         raise_if_stopped()
         paths = files(job, i, root)
         for name in atlases(imp):
