@@ -15,8 +15,8 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 @click.option(
     "-o", "--output", required=True, help="Contact sheet PNG; with several configs, {config} names each one's."
 )
-@click.option("--views", default=None, help="Comma-separated: front, back, side, left, top, three_quarter "
-              "(default front,side,top,three_quarter).")  # fmt: skip
+@click.option("--views", default=None, help="Comma-separated: front, back, side, left, top, three_quarter, "
+              "front_left, back_right, above (default three_quarter,front_left,back_right,above).")  # fmt: skip
 @click.option("--turntable", type=click.IntRange(1, 64), default=None, help="N views around +Y instead of --views.")
 @click.option("--size", type=click.IntRange(32, 4096), default=512, help="Pixels per side of each render.")
 @click.option(
@@ -32,9 +32,10 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 @handle_errors
 def preview(configs: tuple[str, ...], output: str, views: str | None, turntable: int | None, size: int,
             out_dir: str | None, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
-    """Render every baked mesh of each CONFIG under a fixed light rig: plain and with its baked maps (albedo
-    or light map, tangent-space normal map, AO), beside its high-poly source when it has one; one sheet
-    per config. Bake first."""
+    """Render every baked mesh of each CONFIG under a fixed light rig: plain, with each baked map alone
+    (every albedo, the light map, the normal map in its own space, AO) and with all of them, beside its
+    high-poly source when it has one; impostors from their atlases beside the mesh. One sheet per config;
+    each panel's label names what it shows. Bake first."""
     from pathlib import Path
 
     from texbake._version import __version__

@@ -224,3 +224,58 @@ def test_views_filter_textures_by_the_pixel_footprint(tmp_path):
         view = render_view(scene, shading, Camera(position=(0, 0, 3), target=(0, 0, 0), extent=1.0), 16, 16)
     assert view.alpha.min() == 1.0
     assert np.abs(view.albedo - 0.5).max() < 0.05
+
+
+BG = 0.4620  # the preview's background, 0.18 linear, in sRGB
+
+
+def test_preview_applies_each_map_in_its_own_space_and_shows_impostors(tmp_path, write_config):
+    """An object-space normal map of a flat-shaded box shades it as its plain render does (decoded as object
+    space, not as tangent space); every albedo gets its panel; an impostor-only job previews its impostor
+    beside the mesh, and the two agree where both cover."""
+    from texbake.config.loader import load_job
+    from texbake.pipeline.preview import preview
+
+    config = write_config(
+        """
+        version: 1
+        meshes: [{primitive: box, name: crate}]
+        uv: {mode: unwrap, padding: 2}
+        textures: {chk: {type: checker, scale: [4, 4]}, gray: {type: mix, a: 0.5, b: 0.5}}
+        bake:
+          resolution: 128
+          maps:
+            - {type: albedo, texture: chk, output: 'out/{mesh}_chk.png'}
+            - {type: albedo, texture: gray, output: 'out/{mesh}_gray.png'}
+            - {type: normal, space: object, output: 'out/{mesh}_n.exr'}
+        """
+    )
+    assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
+    result = preview(load_job(config), views=["three_quarter"], size=64)
+    sheet = result.sheet
+    # One row: plain, two albedos, the normal map, all maps.
+    cell = 64 + 8
+    panels = [sheet[8 : 8 + 64, 8 + k * cell : 8 + k * cell + 64] for k in range(5)]
+    assert sheet.shape[1] == 8 + 5 * cell
+    plain, chk, gray, normal, _ = panels
+    # Object space, as the box's own normals (but at the edges, where lookups blend two faces' texels).
+    assert (np.abs(normal - plain).max(axis=2) < 2 / 255).mean() > 0.95
+    assert np.abs(chk - gray).max() > 0.2  # each albedo shows its own texture
+
+    impostor = write_config(
+        """
+        version: 1
+        meshes: [{primitive: sphere, name: ball}]
+        bake:
+          impostors:
+            - {layout: hemi_octahedral, frames: 6, frame_size: 48, maps: [albedo, normal], output: 'out/{mesh}_{map}.png'}
+        """,
+        "imp.yaml",
+    )
+    assert CliRunner().invoke(cli, ["bake", str(impostor), "-q"]).exit_code == 0
+    result = preview(load_job(impostor), views=["three_quarter"], size=48)
+    mesh_panel = result.sheet[8 : 8 + 48, 8 : 8 + 48]
+    impostor_panel = result.sheet[8 : 8 + 48, 8 + 56 : 8 + 56 + 48]
+    both = (np.abs(mesh_panel - BG).max(axis=2) > 0.05) & (np.abs(impostor_panel - BG).max(axis=2) > 0.05)
+    assert both.mean() > 0.3
+    assert np.abs(mesh_panel[both] - impostor_panel[both]).mean() < 0.08

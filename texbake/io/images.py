@@ -379,6 +379,23 @@ def resample_to(pixels: np.ndarray, width: int, height: int, interpolate: bool =
     return np.asarray(dst.get_pixels("float"), dtype=np.float32).reshape(height, width, channels)
 
 
+def fit_text(text: str, width: int, size: int = 16) -> str:
+    """`text` shortened with an ellipsis until OIIO draws it within `width` pixels at `size`."""
+    oiio = _oiio()
+
+    def fits(t: str) -> bool:
+        roi = oiio.ImageBufAlgo.text_size(t, size, "")
+        return not roi.defined or roi.width <= width
+
+    if fits(text):
+        return text
+    lo, hi = 0, len(text)  # the longest prefix that fits with "..." after it
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if fits(text[:mid] + "...") else (lo, mid - 1)
+    return text[:lo] + "..."
+
+
 def draw_text(
     pixels: np.ndarray, labels: list[tuple[int, int, str]], size: int = 16, color=(1.0, 1.0, 1.0)
 ) -> np.ndarray:

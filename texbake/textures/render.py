@@ -87,8 +87,10 @@ def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None =
     return np.concatenate(rows, axis=0)
 
 
-def contact_sheet(tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_height: int = 24) -> np.ndarray:
-    """Tiles in a grid, each with its label underneath.
+def contact_sheet(tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_height: int = 24,
+                  label_lines: int = 1) -> np.ndarray:  # fmt: skip
+    """Tiles in a grid, each with its label underneath: up to `label_lines` lines (split at newlines), each
+    shortened to the tile's width so labels never run into their neighbours.
 
     Parameters
     ----------
@@ -99,11 +101,13 @@ def contact_sheet(tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_h
     -------
     (H, W, 3) float32, row 0 at the top.
     """
-    from texbake.io.images import draw_text
+    from texbake.io.images import draw_text, fit_text
 
     size = tiles[0][1].shape[0]
     gap = 8
     rows = -(-len(tiles) // columns)
+    line_height = label_height - 4
+    label_height = label_height + line_height * (label_lines - 1)
     cell_w, cell_h = size + gap, size + label_height + gap
     sheet = np.full((rows * cell_h + gap, min(columns, len(tiles)) * cell_w + gap, 3), 0.12, np.float32)
     labels = []
@@ -111,5 +115,8 @@ def contact_sheet(tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_h
         r, c = divmod(k, columns)
         y, x = gap + r * cell_h, gap + c * cell_w
         sheet[y : y + size, x : x + size] = image[..., :3]
-        labels.append((x + 2, y + size + label_height - 7, label))
+        lines = label.split("\n")[:label_lines] if label else []
+        for n, line in enumerate(lines):
+            baseline = y + size + label_height - 7 - line_height * (len(lines) - 1 - n)
+            labels.append((x + 2, baseline, fit_text(line, size - 4)))
     return draw_text(sheet, labels, 16)
