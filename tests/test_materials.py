@@ -217,3 +217,32 @@ def test_obj_mtl_names_a_normal_map_without_a_base_color(tmp_path, statement, li
     assert "mtllib box_baked.mtl" in obj and "usemtl baked" in obj
     mtl = (tmp_path / "box_baked.mtl").read_text().splitlines()
     assert line in mtl and not any(s.startswith("map_Kd") for s in mtl)
+
+
+def test_emission_above_one_keeps_its_hue_with_khr_materials_emissive_strength(tmp_path):
+    """An emissive albedo of (4, 2, 1) goes into the GLB as the texture (1, 0.5, 0.25) times
+    KHR_materials_emissive_strength 4, not clipped per channel to white; the glTF-Validator accepts it."""
+    from conftest import validate_gltf
+    from PIL import Image
+
+    text = _JOB.replace(
+        "  half: {{type: mix", "  hot: {{type: mix, a: [4.0, 2.0, 1.0], b: [4.0, 2.0, 1.0]}}\n  half: {{type: mix"
+    )
+    maps = "    - {type: albedo, texture: hot, material: emissive, output: glow.exr}"
+    result = _bake(tmp_path, text.format(maps=maps, pack="    []"))
+    assert result.exit_code == 0, result.output
+    glb = tmp_path / "box_baked.glb"
+    doc = _glb_json(glb)
+    material = doc["materials"][0]
+    assert material["extensions"]["KHR_materials_emissive_strength"]["emissiveStrength"] == pytest.approx(4.0)
+    assert "KHR_materials_emissive_strength" in doc["extensionsUsed"]
+    image = doc["images"][doc["textures"][material["emissiveTexture"]["index"]]["source"]]
+    view = doc["bufferViews"][image["bufferView"]]
+    data = glb.read_bytes()
+    start = 20 + struct.unpack_from("<I", data, 12)[0] + 8 + view.get("byteOffset", 0)
+    import io
+
+    png = np.asarray(Image.open(io.BytesIO(data[start : start + view["byteLength"]])).convert("RGB"), float) / 255
+    srgb = np.array([1.0, 0.5, 0.25]) ** (1 / 2.4) * 1.055 - 0.055  # the linear values, sRGB-encoded
+    np.testing.assert_allclose(np.median(png.reshape(-1, 3), axis=0), srgb, atol=2 / 255)
+    assert validate_gltf([glb])[0]["errors"] == 0

@@ -573,7 +573,7 @@ def write_glb(
         data = _rename_glb_attribute(data, "_TANGENT", "TANGENT")
     if len(made) < len(maps.textures()):
         data = _share_images(data)
-    if maps.lightmap is not None or maps.ktx2:
+    if maps.lightmap is not None or maps.ktx2 or maps.emissive_strength > 1.0:
         data = _add_lightmap_and_ktx2(data, maps, texture_set=1 if uv1 is not None else 0)
     _write(path, data)
 
@@ -635,7 +635,10 @@ class GlbMaps:
     metallic_roughness : (H, W, 3) uint8, optional
         Roughness in G, metallic in B (glTF's metallicRoughnessTexture; an ORM pack, R = occlusion).
     emissive : (H, W, 3) uint8, optional
-        sRGB emission (emissiveTexture, emissiveFactor 1).
+        sRGB emission over `emissive_strength` (emissiveTexture, emissiveFactor 1).
+    emissive_strength : float
+        What the texture is multiplied by (KHR_materials_emissive_strength when above 1): emission above
+        1 keeps its hue instead of clipping per channel.
     blend : bool
         The base color's alpha is transparency (alphaMode BLEND).
     lightmap : (H, W, 3) uint8, optional
@@ -649,6 +652,7 @@ class GlbMaps:
     occlusion: np.ndarray | None = None
     metallic_roughness: np.ndarray | None = None
     emissive: np.ndarray | None = None
+    emissive_strength: float = 1.0
     blend: bool = False
     lightmap: np.ndarray | None = None
     lightmap_exposure: float = 0.0
@@ -686,7 +690,8 @@ def _join_glb(doc: dict, binary: bytes) -> bytes:
 
 
 def _add_lightmap_and_ktx2(glb: bytes, maps: GlbMaps, texture_set: int) -> bytes:
-    """Add the light map (a texture named in the material's extras) and the KTX2 sources of textures."""
+    """Add the light map (a texture named in the material's extras), the KTX2 sources of textures and the
+    emission's strength."""
     from PIL import Image
 
     doc, binary = _split_glb(glb)
@@ -717,6 +722,10 @@ def _add_lightmap_and_ktx2(glb: bytes, maps: GlbMaps, texture_set: int) -> bytes
             texture["extensions"] = {"KHR_texture_basisu": {"source": add_image(data, "image/ktx2")}}
     if maps.ktx2:
         doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), "KHR_texture_basisu"})
+    if maps.emissive_strength > 1.0:
+        extensions = material.setdefault("extensions", {})
+        extensions["KHR_materials_emissive_strength"] = {"emissiveStrength": float(maps.emissive_strength)}
+        doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), "KHR_materials_emissive_strength"})
     if maps.lightmap is not None:
         png = io.BytesIO()
         Image.fromarray(maps.lightmap, mode="RGB").save(png, format="PNG")
