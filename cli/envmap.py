@@ -13,7 +13,7 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
 LAYOUT_NAMES = ("faces", "hcross", "vcross", "strip", "vstrip", "envcube")
 CONVENTION_NAMES = ("opengl", "gltf", "directx", "unity", "unreal")
-ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff")
+ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".ktx2")
 
 
 def _input_options(fn: Any) -> Any:
@@ -258,9 +258,9 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
         ]
     else:
         names = [output]
-        if not output.lower().endswith(".exr"):
+        if not output.lower().endswith((".exr", ".ktx2")):
             raise ConfigError(
-                f"--output '{output}': a MIP-mapped chain is an .exr; name levels with {{level}} otherwise"
+                f"--output '{output}': a MIP-mapped chain is an .exr or a .ktx2 cube; name levels with {{level}} otherwise"
             )
     for name in names:
         check_command_output("--output", name, [source], ENV_EXTENSIONS)

@@ -542,3 +542,50 @@ def test_two_probes_on_one_file_are_refused(tmp_path, write_config):
     )
     r = CliRunner().invoke(cli, ["validate", str(config)])
     assert r.exit_code == 2 and "bake.probes[1].output" in r.output and "the same file" in r.output
+
+
+def _ktx2_cube_levels(path) -> list[np.ndarray]:
+    """Every level (6, h, w, 4) of an RGBA16F KTX2 cube, read from its level index (KTX 2.0 spec 3.9)."""
+    import struct
+
+    data = path.read_bytes()
+    vk, _, w, h, _, _, faces, levels = struct.unpack_from("<8I", data, 12)
+    assert (vk, faces) == (97, 6)  # VK_FORMAT_R16G16B16A16_SFLOAT, a cube
+    out = []
+    for i in range(levels):
+        offset, length, _ = struct.unpack_from("<3Q", data, 80 + 24 * i)
+        side = max(w >> i, 1)
+        out.append(np.frombuffer(data[offset : offset + length], np.float16).reshape(6, side, side, 4))
+    return out
+
+
+def test_ktx2_cubes_follow_the_opengl_face_table(tmp_path):
+    """A GGX chain and a Lambertian cube as KTX2 cubes (what glTF-Sample-Viewer loads): six faces +X..-Z,
+    the chain as mips; faces oriented by OpenGL's cube-map table (4.6 spec, table 8.19): on +X, row 0
+    looks up (+Y), column 0 toward +Z; on +Y, row 0 toward -Z. KTX-Software validates them where it is."""
+    from conftest import ktx_validate
+
+    env = from_function("latlong", 32, lambda d: np.maximum(d, 0.0) + 0.01, np.eye(3))
+    write_image(tmp_path / "sky.exr", env.faces[0], pixel_type="float")
+    runner = CliRunner()
+    sky = str(tmp_path / "sky.exr")
+    r = runner.invoke(
+        cli, ["envmap", "prefilter", sky, "--size", "16", "--samples", "16", "-o", str(tmp_path / "g.ktx2")]
+    )
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(cli, ["envmap", "convert", sky, "--size", "16", "-o", str(tmp_path / "c.ktx2"),
+                            "--filter", "irradiance"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    chain = _ktx2_cube_levels(tmp_path / "g.ktx2")
+    assert [lv.shape[1] for lv in chain] == [16, 8, 4, 2, 1]
+    cube = _ktx2_cube_levels(tmp_path / "c.ktx2")[0].astype(np.float32)
+    px, py = cube[0], cube[2]
+    assert px[0, :, 1].mean() > px[-1, :, 1].mean() + 0.3  # +X: top row toward +Y
+    assert px[:, 0, 2].mean() > px[:, -1, 2].mean() + 0.3  # +X: first column toward +Z
+    assert py[-1, :, 2].mean() > py[0, :, 2].mean() + 0.3  # +Y: bottom row toward +Z (top toward -Z)
+    assert px[8, 8, 0] > 0.9 and py[8, 8, 1] > 0.9  # face centres look along their axes
+    assert (tmp_path / "c_irradiance.ktx2").is_file()
+    for name in ("g.ktx2", "c.ktx2", "c_irradiance.ktx2"):
+        assert ktx_validate(tmp_path / name) is None
+    r = runner.invoke(cli, ["envmap", "convert", sky, "--convention", "directx", "-o", str(tmp_path / "d.ktx2")])
+    assert r.exit_code == 2 and "OpenGL" in r.output

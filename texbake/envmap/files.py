@@ -199,6 +199,19 @@ def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | 
     return EnvMap(plan.projection, image[None].copy(), frame, border=plan.border)
 
 
+def write_ktx2_cube(chain: list[EnvMap], path: str, outputs: OutputSet) -> list[str]:
+    """A KTX2 cube map of `chain`'s levels (finest first; cube maps in OpenGL's convention, as KTX2 and
+    Vulkan define cube faces), through the OutputSet; returns the final name."""
+    from texbake.io.ktx2 import cube_ktx2_bytes
+
+    for env in chain:
+        if env.projection != "cube":
+            raise ConfigError(f"{path}: a KTX2 environment map is a cube map; the projection is {env.projection}")
+    levels = [np.asarray(env.cell_centered().faces, np.float32) for env in chain]
+    outputs.path(path).write_bytes(cube_ktx2_bytes(levels))
+    return [path]
+
+
 def encoded(pixels: np.ndarray, suffix: str, ocio: str | None = None) -> tuple[np.ndarray, str, str]:
     """(pixels, pixel type, color space) to store: float files linear (half), 8/16-bit files sRGB-encoded."""
     suffix = suffix.lower()
@@ -224,6 +237,10 @@ def cube_layout(path: str, layout: str | None) -> str:
 
 def output_paths(env: EnvMap, path: str, layout: str | None) -> list[str]:
     """Final file names `write_envmap` makes of `path`."""
+    if path.lower().endswith(".ktx2"):
+        if env.projection != "cube":
+            raise ConfigError(f"{path}: a KTX2 environment map is a cube map; the projection is {env.projection}")
+        return [path]  # one KTX2 cube holds all six faces
     layout = cube_layout(path, layout) if env.projection == "cube" else layout
     if env.projection == "cube" and layout == "faces":
         if "{face}" not in path:
@@ -247,7 +264,10 @@ def images_of(env: EnvMap, path: str, layout: str | None) -> list[tuple[str, np.
 
 def write_envmap(env: EnvMap, path: str, outputs: OutputSet, layout: str | None = None, ocio: str | None = None,
                  metadata: dict[str, str] | None = None) -> list[str]:  # fmt: skip
-    """Write the map (through the OutputSet: whole or not at all); returns the final names."""
+    """Write the map (through the OutputSet: whole or not at all); returns the final names. A `.ktx2` name
+    is a KTX2 cube map (half-float RGBA, OpenGL's face table)."""
+    if path.lower().endswith(".ktx2"):
+        return write_ktx2_cube([env], path, outputs)
     written = []
     images = images_of(env, path, layout)
     for final, image in images:

@@ -2,7 +2,8 @@
 
 File names: the converted map goes to `output` (`{face}` for a cube's six faces or a dual paraboloid's
 two); filters add to its stem: `_irradiance` (a cosine-convolved map, same projection and layout),
-`_sh9.json` (the coefficients), `_ggx` (the GGX chain: one MIP-mapped EXR, cube faces in a strip unless
+`_sh9.json` (the coefficients), `_ggx` (the GGX chain: one KTX2 cube beside a .ktx2 output, the chain as
+its mips; else one MIP-mapped EXR, cube faces in a strip unless
 a one-image layout is given; or, with `{level}` in `ggx_output`, one file set per level).
 """
 
@@ -17,7 +18,15 @@ from typing import Any
 import numpy as np
 
 from texbake.envmap import filters
-from texbake.envmap.files import EnvSource, encoded, images_of, output_paths, read_envmap, write_envmap
+from texbake.envmap.files import (
+    EnvSource,
+    encoded,
+    images_of,
+    output_paths,
+    read_envmap,
+    write_envmap,
+    write_ktx2_cube,
+)
 from texbake.envmap.image import EnvMap
 from texbake.envmap.projections import PROJECTIONS, frame, get
 from texbake.errors import ConfigError
@@ -28,7 +37,7 @@ from texbake.process import raise_if_stopped
 
 FILTERS = ("irradiance", "ggx", "sh9")
 # Files an environment map is written as (the SH9 coefficients are JSON).
-EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff")
+EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".ktx2")
 
 
 @dataclass(frozen=True)
@@ -91,7 +100,10 @@ def _probe(spec: EnvOutput) -> EnvMap:
 def _ggx_files(spec: EnvOutput) -> list[list[str]]:
     """Per level, its files (all levels in one file: one list)."""
     if spec.ggx_output is None:
-        return [[_beside(_one_file(spec.output), "_ggx", ".exr")]]
+        one = ".ktx2" if spec.output.lower().endswith(".ktx2") else ".exr"  # beside a KTX2 cube, a KTX2 chain
+        return [[_beside(_one_file(spec.output), "_ggx", one)]]
+    if spec.ggx_output.lower().endswith(".ktx2") and "{level}" not in spec.ggx_output:
+        return [[spec.ggx_output]]  # one KTX2 cube, the chain as its mips
     if "{level}" not in spec.ggx_output:
         raise ConfigError(f"ggx_output '{spec.ggx_output}': name the levels with {{level}}")
     levels = int(np.log2(spec.size)) + 1
@@ -108,6 +120,12 @@ def planned_files(spec: EnvOutput) -> list[str]:
             raise ConfigError(f"'{name}': unsupported format '{Path(name).suffix}' (valid: {', '.join(EXTENSIONS)})")
     if spec.layout is not None and spec.projection != "cube":
         raise ConfigError(f"layout '{spec.layout}' is for cube maps, not {spec.projection}")
+    ktx2 = [n for n in (spec.output, spec.ggx_output) if n is not None and n.lower().endswith(".ktx2")]
+    if ktx2 and spec.convention != "opengl":
+        raise ConfigError(f"'{ktx2[0]}': KTX2 cube maps follow OpenGL's and Vulkan's face table; convention "
+                          f"'{spec.convention}' is for other files (use opengl)")  # fmt: skip
+    if ktx2 and spec.projection != "cube":
+        raise ConfigError(f"'{ktx2[0]}': a KTX2 environment map is a cube map; the projection is {spec.projection}")
     files = list(output_paths(probe, spec.output, spec.layout))
     for name in spec.filters:
         if name not in FILTERS:
@@ -195,12 +213,19 @@ def write_ggx_chain(chain: list[EnvMap], path: str, outputs: OutputSet, layout: 
             for i, c in enumerate(chain)
             for f in write_envmap(c, path.replace("{level}", str(i)), outputs, layout, ocio)
         ]
+    if Path(path).suffix.lower() == ".ktx2":
+        return write_ktx2_cube(chain, path, outputs)  # the chain as the cube's mips, as glTF-Sample-Viewer loads it
     if Path(path).suffix.lower() != ".exr":
-        raise ConfigError(f"'{path}': a MIP-mapped chain is an .exr; name levels with {{level}} otherwise")
+        raise ConfigError(
+            f"'{path}': a MIP-mapped chain is an .exr or a .ktx2 cube; name levels with {{level}} otherwise"
+        )
     one = (layout if layout not in (None, "faces") else "strip") if chain[0].projection == "cube" else None
     levels = [encoded(images_of(c, path, one)[0][1], ".exr")[0] for c in chain]
+    # OpenEXR's chain runs down to 1 x 1 of the whole strip, past the chain's last level (whose faces are
+    # 1 x 1): those extra levels mix faces; `texbake:chain_levels` says how many levels are the chain's.
     meta = {"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness), "texbake:projection": chain[0].projection,
-            "texbake:layout": one or "", "texbake:convention": convention}  # fmt: skip
+            "texbake:layout": one or "", "texbake:convention": convention,
+            "texbake:chain_levels": str(len(chain))}  # fmt: skip
     write_mipmapped(outputs.path(path), levels, metadata=meta)
     return [path]
 

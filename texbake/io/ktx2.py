@@ -184,3 +184,56 @@ def _with_primaries(data: bytes, value: int) -> bytes:
     out = bytearray(data)
     out[dfd_offset + _DFD_PRIMARIES_BYTE] = value
     return bytes(out)
+
+
+# VK_FORMAT_R16G16B16A16_SFLOAT: the uncompressed HDR format glTF-IBL-Sampler writes its cubes in.
+_VK_RGBA16F = 97
+
+
+def _dfd_rgba16f() -> bytes:
+    """The data format descriptor of R16G16B16A16_SFLOAT (as KTX-Software's `ktx create` writes it)."""
+    block = struct.pack(
+        "<IHHBBBB4B8B",
+        0,  # vendor 0 (Khronos), descriptor type 0 (basic)
+        2,  # version 1.3
+        24 + 16 * 4,
+        1, _DF_PRIMARIES_BT709, _DF_TRANSFER_LINEAR, 0,  # RGBSDA, straight alpha
+        0, 0, 0, 0,  # texel block 1x1x1x1, each stored minus one
+        8, 0, 0, 0, 0, 0, 0, 0,
+    )  # fmt: skip
+    signed_float = 0xC0  # KHR_DF_SAMPLE_DATATYPE_SIGNED | KHR_DF_SAMPLE_DATATYPE_FLOAT
+    for channel, offset in ((0, 0), (1, 16), (2, 32), (15, 48)):
+        block += struct.pack("<HBB4BII", offset, 15, channel | signed_float, 0, 0, 0, 0, 0xBF800000, _ONE_F32)
+    return struct.pack("<I", 4 + len(block)) + block
+
+
+def cube_ktx2_bytes(levels: list[np.ndarray]) -> bytes:
+    """A KTX2 cube map of half-float RGBA `levels` (finest first), each (6, h, w, C) linear values.
+
+    Faces in KTX2's (and OpenGL's and Vulkan's) order +X, -X, +Y, -Y, +Z, -Z, rows top first; three
+    channels get an opaque alpha. What glTF-Sample-Viewer loads for its specular (a GGX chain as the
+    mips) and Lambertian cubes, as glTF-IBL-Sampler writes them.
+    """
+    n = len(levels)
+    width, height = levels[0].shape[2], levels[0].shape[1]
+    data = []
+    for level in levels:
+        rgba = np.ones(level.shape[:3] + (4,), np.float16)
+        rgba[..., : min(level.shape[3], 3)] = np.clip(level[..., :3], -65504, 65504)
+        data.append(np.ascontiguousarray(rgba).tobytes())
+    dfd = _dfd_rgba16f()
+    dfd_offset = 80 + 24 * n
+    position = dfd_offset + len(dfd)
+    offsets = [0] * n
+    body = b""
+    for i in reversed(range(n)):  # smallest level first, each aligned to 8 bytes (the texel's size)
+        pad = -position % 8
+        body += b"\x00" * pad
+        position += pad
+        offsets[i] = position
+        body += data[i]
+        position += len(data[i])
+    header = IDENTIFIER + struct.pack("<9I", _VK_RGBA16F, 2, width, height, 0, 0, 6, n, 0)
+    header += struct.pack("<4I2Q", dfd_offset, len(dfd), 0, 0, 0, 0)
+    index = b"".join(struct.pack("<3Q", offsets[i], len(data[i]), len(data[i])) for i in range(n))
+    return header + index + dfd + body
