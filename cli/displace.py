@@ -6,7 +6,7 @@ import json
 
 import click
 
-from texbake.cli.options import handle_errors, json_option, quiet_option
+from texbake.cli.options import FINITE, handle_errors, json_option, quiet_option
 
 
 @click.command()
@@ -14,7 +14,7 @@ from texbake.cli.options import handle_errors, json_option, quiet_option
 @click.option("-o", "--output", required=True, help="Output mesh (.obj, .glb, .ply).")
 @click.option("--texture", "texture_file", required=True, type=click.Path(exists=True, dir_okay=False, path_type=str),
               help="The height: a texture file (one node with `type:`, or `textures:` and `render:`).")  # fmt: skip
-@click.option("--scale", type=float, required=True, help="Mesh units per unit of height: P' = P + scale h N.")
+@click.option("--scale", type=FINITE, required=True, help="Mesh units per unit of height: P' = P + scale h N.")
 @click.option("--subdivide", type=click.IntRange(0, 8), default=3, show_default=True,
               help="Times each triangle is split into four before it moves.")  # fmt: skip
 @json_option

@@ -7,7 +7,16 @@ from typing import Any
 
 import click
 
-from texbake.cli.options import handle_errors, json_option, quiet_option, set_threads, target_option, threads_option
+from texbake.cli.options import (
+    FINITE,
+    FiniteFloat,
+    handle_errors,
+    json_option,
+    quiet_option,
+    set_threads,
+    target_option,
+    threads_option,
+)
 
 # The library's registries, spelled out so the CLI loads without numpy (tests/test_registry.py keeps them equal).
 PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
@@ -25,7 +34,7 @@ def _input_options(fn: Any) -> Any:
         click.option("--in-convention", type=click.Choice(CONVENTION_NAMES), default="opengl",
                      help="Input cube convention."),
         click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
-        click.option("--rotate", type=float, default=0.0, help="Turn the input about its pole, degrees."),
+        click.option("--rotate", type=FINITE, default=0.0, help="Turn the input about its pole, degrees."),
         click.option("--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."),
     )):  # fmt: skip
         fn = option(fn)
@@ -92,10 +101,10 @@ def envmap() -> None:
     help="Output cube layout (default: six files with {face} in the name, else hcross).",
 )
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Output cube convention.")
-@click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None, help="Limit every channel to this.")
+@click.option("--clamp", type=FiniteFloat(min=0, min_open=True), default=None, help="Limit every channel to this.")
 @click.option(
     "--sun-threshold",
-    type=click.FloatRange(min=0, min_open=True),
+    type=FiniteFloat(min=0, min_open=True),
     default=None,
     help="Take texels brighter than this (luminance) out as a sun; its direction and irradiance are reported.",
 )
@@ -216,7 +225,7 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
     help="Cube layout (one MIP-mapped file: default strip; per level: default faces).",
 )
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
-@click.option("--clamp", type=click.FloatRange(min=0, min_open=True), default=None)
+@click.option("--clamp", type=FiniteFloat(min=0, min_open=True), default=None)
 @target_option
 @json_option
 @quiet_option

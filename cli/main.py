@@ -24,6 +24,16 @@ from texbake.cli.validate import validate  # noqa: E402
 from texbake.cli.warmup import warmup  # noqa: E402
 
 
+def _show_usage_error(self: click.UsageError, file: object = None) -> None:
+    """Usage errors on one line, as every other error: `texbake: error: COMMAND: message (see --help)`."""
+    command = self.ctx.command_path if self.ctx is not None else "texbake"
+    click.echo(f"texbake: error: {command}: {self.format_message()} (see {command} --help)", err=True)
+
+
+# Click prints three lines (usage, a hint, the error); a pipeline log wants the one that matters.
+click.UsageError.show = _show_usage_error  # type: ignore[method-assign]
+
+
 class _Group(click.Group):
     """The command group; `--debug` is accepted anywhere before `--` (after the subcommand too)."""
 

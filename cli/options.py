@@ -16,6 +16,25 @@ from texbake.process import Stopped as _Stopped
 from texbake.process import stopped_by
 from texbake.targets import TARGETS
 
+
+class FiniteFloat(click.FloatRange):
+    """A float option that must be finite (no nan or inf), within an optional range: the config's rule for
+    numbers, so a command line cannot ask for what a config cannot."""
+
+    name = "finite float"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        import math
+
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
+FINITE = FiniteFloat()
+"""Any finite float."""
+
 json_option = click.option("--json", "as_json", is_flag=True, help="Print a machine-readable JSON summary on stdout.")
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 target_option = click.option(
@@ -185,8 +204,12 @@ def _failure(exc: BaseException) -> tuple[str, int]:
     return f"texbake: internal error: {type(exc).__name__}: {one_line(str(exc))} (run with --debug for a traceback)", 1
 
 
+MAX_FRAMES = 100_000
+"""Frames one `--frames` range may hold (a sequence of more is several runs, not a typo)."""
+
+
 def parse_frames(text: str | None) -> list[int | None]:
-    """`--frames 1-24` (or `5`) as frame numbers; no option: [None]."""
+    """`--frames 1-24` (or `5`) as frame numbers, at most MAX_FRAMES; no option: [None]."""
     import re
 
     if text is None:
@@ -197,4 +220,7 @@ def parse_frames(text: str | None) -> list[int | None]:
     first, last = int(m.group(1)), int(m.group(2) or m.group(1))
     if last < first:
         raise click.BadParameter(f"'{text}': the range ends before it starts", param_hint="--frames")
+    if last - first + 1 > MAX_FRAMES:
+        raise click.BadParameter(f"'{text}' is {last - first + 1:,} frames; one run takes at most {MAX_FRAMES:,}",
+                                 param_hint="--frames")  # fmt: skip
     return list(range(first, last + 1))

@@ -9,7 +9,15 @@ from typing import Any
 
 import click
 
-from texbake.cli.options import handle_errors, json_option, parse_frames, quiet_option, set_threads, threads_option
+from texbake.cli.options import (
+    FiniteFloat,
+    handle_errors,
+    json_option,
+    parse_frames,
+    quiet_option,
+    set_threads,
+    threads_option,
+)
 
 # Choices of `texture convert`, kept equal to the library's tables by tests/test_textures_convert.py
 # (importing them here would load numpy and OIIO for `texbake --help`).
@@ -41,7 +49,7 @@ def texture() -> None:
 @click.option("-o", "--output", required=True, help="Output image (.exr, .png, .tif); {frame} for sequences.")
 @click.option("--size", default="1024", help="N or WxH texels (default 1024).")
 @click.option("--frames", default=None, help="Frame or range (1-24): renders with time = frame / fps.")
-@click.option("--fps", type=click.FloatRange(min=1e-6), default=24.0, help="Frames per unit of texture time.")
+@click.option("--fps", type=FiniteFloat(min=1e-6), default=24.0, help="Frames per unit of texture time.")
 @click.option("--pixel-type", type=click.Choice(["uint8", "uint16", "half", "float"]), default=None)
 @click.option("--data", is_flag=True, help="Write values as they are (no sRGB encoding in integer files).")
 @click.option("--supersample", type=click.IntRange(1, 8), default=1,
@@ -165,13 +173,13 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
 @click.option("--tile", type=click.IntRange(8, 1024), default=64, help="Tile size of TX/EXR/TIFF textures.")
 @click.option("--resize", default=None, help="N or WxH: resize first, by the data's rule (IDs point-sampled).")
 @click.option("--no-mips", is_flag=True, help="Level 0 only.")
-@click.option("--alpha-cutoff", type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True), default=None,
+@click.option("--alpha-cutoff", type=FiniteFloat(0.0, 1.0, min_open=True, max_open=True), default=None,
               help="Keep the alpha-test coverage at this cutoff in every level (cut-outs, foliage).")  # fmt: skip
 @click.option("--colorspace", default=None, help="The source's color space (default: its tag, else sRGB / linear).")
 @click.option("--colorconvert", default=None, help="Color space of a TX/EXR/TIFF color texture (default linear).")
 @click.option("--zstd", type=click.IntRange(0, 22), default=18, help="Zstandard level of UASTC KTX2 (0: none).")
 @click.option("--toksvig", default=None, help="Also write the roughness the normals' spread adds per level here.")
-@click.option("--roughness", type=click.FloatRange(0.0, 1.0), default=0.0, help="Base roughness for --toksvig.")
+@click.option("--roughness", type=FiniteFloat(0.0, 1.0), default=0.0, help="Base roughness for --toksvig.")
 @click.option("--constant-color-detect", is_flag=True, help="maketx: a constant image becomes a tiny texture.")
 @click.option("--monochrome-detect", is_flag=True, help="maketx: an image with R = G = B becomes one channel.")
 @click.option("--fixnan", is_flag=True, help="maketx: NaN and Inf texels replaced by their neighbours' mean.")

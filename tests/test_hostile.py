@@ -153,9 +153,25 @@ _BOMB = "version: 1\na: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi")
 )
 
+# Variables that repeat each other twice per level: 2^40 characters if expanded.
+_VARS_BOMB = (
+    "version: 1\nmeshes: [{primitive: box}]\nvars:\n"
+    + "".join(f"  v{i}: '${{v{i + 1}}}${{v{i + 1}}}'\n" for i in range(40))
+    + "  v40: ab\nbake: {maps: [{type: ao, output: '${v0}.png'}]}\n"
+)
+
 CASES: list[tuple[str, Callable[[Path], None], tuple[str, ...], int, tuple[str, ...]]] = [
     # Hangs: refused at once.
     ("alias bomb", _yaml(_BOMB), ("bake", "job.yaml"), 2, ("expands to more than",)),
+    ("vars bomb", _yaml(_VARS_BOMB), ("bake", "job.yaml"), 2, ("${v", "expands to more than 1,048,576 characters")),
+    ("complex YAML key", _yaml("version: 1\n? [a, b]\n: 1\n"), ("validate", "job.yaml"), 2, ("a key must be a name",)),
+    (
+        "ten million frames",
+        lambda p: None,
+        ("bake", "job.yaml", "--frames", "1-10000000"),
+        2,
+        ("--frames", "at most 100,000"),
+    ),
     (
         "deep nesting",
         _yaml("version: 1\nx: " + "[" * 3000 + "]" * 3000 + "\n"),
@@ -646,3 +662,54 @@ def test_an_image_the_meshs_material_names_is_an_input(job):
     before = snapshot(job)
     assert_one_line(texbake(job, "bake", "job.yaml"), 2, "bake.maps[1].output", "skin.png: would overwrite an input")
     assert snapshot(job) == before
+
+
+# -- Numbers from the command line are checked like config numbers ------------------------------------
+
+
+def _commands(group, prefix=()):
+    """(name, click command) of every command, subcommands included."""
+    import click
+
+    for name, command in group.commands.items():
+        if isinstance(command, click.Group):
+            yield from _commands(command, (*prefix, name))
+        else:
+            yield " ".join((*prefix, name)), command
+
+
+def test_every_float_option_of_every_command_must_be_finite():
+    """No command takes a float option that lets nan or inf through (the config's rule for numbers)."""
+    import click
+
+    from texbake.cli.main import cli
+    from texbake.cli.options import FiniteFloat
+
+    floats = [
+        (name, p.name)
+        for name, command in _commands(cli)
+        for p in command.params
+        if isinstance(p.type, click.types.FloatParamType) and not isinstance(p.type, FiniteFloat)
+    ]
+    assert floats == []
+    assert any(isinstance(p.type, FiniteFloat) for _, c in _commands(cli) for p in c.params)
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_command_line_numbers_are_refused(tmp_path, value):
+    from click.testing import CliRunner
+
+    from texbake.cli.main import cli
+    from texbake.io.images import write_image
+
+    write_image(tmp_path / "sky.exr", np.ones((8, 16, 3), np.float32), pixel_type="float")
+    before = (tmp_path / "sky.exr").read_bytes()
+    for args in (["envmap", "convert", "sky.exr", "--rotate", value, "-o", "c.exr"],
+                 ["envmap", "convert", "sky.exr", "--clamp", value, "-o", "c.exr"],
+                 ["texture", "convert", "sky.exr", "--roughness", value, "-o", "t.png"]):  # fmt: skip
+        result = CliRunner().invoke(cli, [args[0], args[1], str(tmp_path / args[2]), *args[3:-1],
+                                          str(tmp_path / args[-1])])  # fmt: skip
+        assert result.exit_code == 2, (args, result.output)
+        assert "finite" in result.output or "range" in result.output, result.output
+        assert not (tmp_path / args[-1]).exists()
+    assert (tmp_path / "sky.exr").read_bytes() == before

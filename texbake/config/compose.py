@@ -29,6 +29,10 @@ from texbake.errors import ConfigError
 
 MAX_BASES = 32  # files one config may be built from
 _VAR = re.compile(r"\$\$\{|\$\{([^}]*)\}")
+
+MAX_EXPANDED = 1 << 20
+"""Characters a string may hold after `${name}` expansion (variables that repeat each other grow
+exponentially, as YAML aliases do: bounded the same way, at once)."""
 _STR = "tag:yaml.org,2002:str"
 _MAP = "tag:yaml.org,2002:map"
 
@@ -170,6 +174,10 @@ def _substitute(node: yaml.Node, table: dict[str, yaml.Node], file: Path, using:
             raise ConfigError(f"{where(node, file)}: ${{{m.group(1)}}} is a list or mapping: it can only stand"
                               " alone in a value, not inside a string")  # fmt: skip
         pieces.append(value.value)
+        if sum(map(len, pieces)) > MAX_EXPANDED:
+            name = using[-1] if using else m.group(1).strip()
+            raise ConfigError(f"{where(node, file)}: ${{{name}}}: expands to more than {MAX_EXPANDED:,} characters"
+                              " (variables repeating each other)")  # fmt: skip
     pieces.append(text[last:])
     return yaml.ScalarNode(_STR, "".join(pieces), start_mark=node.start_mark, end_mark=node.end_mark, style=node.style)
 

@@ -184,6 +184,11 @@ def _check_duplicate_keys(node: yaml.Node, file: Path, seen_nodes: set[int]) -> 
     if isinstance(node, yaml.MappingNode):
         seen: set[str] = set()
         for k, _ in node.value:
+            if not isinstance(k, yaml.ScalarNode):
+                # A complex key (`? [a, b]`): every key of a texbake config is a name.
+                raise ConfigError(
+                    f"{_where(file, k)}: a key must be a name, not a {'list' if isinstance(k, yaml.SequenceNode) else 'mapping'}"
+                )
             if k.tag != "tag:yaml.org,2002:merge" and k.value in seen:
                 raise ConfigError(f"{_where(file, k)}: duplicate key '{k.value}'")
             seen.add(k.value)
