@@ -151,7 +151,10 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
             summary = run_job(job, out, allow_outside=allow_outside, cache=cache)
     except TexbakeError as exc:
         if as_json:
-            click.echo(json.dumps({"config": item.label, "error": str(exc), "exit_code": exc.exit_code}, indent=2))
+            errors = getattr(exc, "problems", [str(exc)])
+            click.echo(json.dumps({"config": item.label, "error": str(exc), "errors": errors,
+                                   "exit_code": exc.exit_code}, indent=2))  # fmt: skip
+            exc.json_reported = True  # type: ignore[attr-defined]
         raise
     doc = summary.to_dict()
     _write_report(report, doc["qa"])
@@ -227,7 +230,10 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
                             cache=cache, threads=threads, scheduler=scheduler)  # fmt: skip
     except TexbakeError as exc:  # refused before any work: a bad config, two jobs on one file
         if as_json:
-            click.echo(json.dumps({"jobs": [], "error": str(exc), "exit_code": exc.exit_code}, indent=2))
+            errors = getattr(exc, "problems", [str(exc)])
+            click.echo(json.dumps({"jobs": [], "error": str(exc), "errors": errors, "exit_code": exc.exit_code},
+                                  indent=2))  # fmt: skip
+            exc.json_reported = True  # type: ignore[attr-defined]
         raise
     except KeyboardInterrupt as exc:  # a stop signal: the jobs that ended keep their files
         import signal

@@ -26,8 +26,15 @@ from texbake.cli.warmup import warmup  # noqa: E402
 
 def _show_usage_error(self: click.UsageError, file: object = None) -> None:
     """Usage errors on one line, as every other error: `texbake: error: COMMAND: message (see --help)`."""
+    import sys
+
     command = self.ctx.command_path if self.ctx is not None else "texbake"
-    click.echo(f"texbake: error: {command}: {self.format_message()} (see {command} --help)", err=True)
+    line = f"{command}: {self.format_message()} (see {command} --help)"
+    if "--json" in sys.argv[1:]:  # the options are not parsed yet: `--json` still gets its document
+        import json
+
+        click.echo(json.dumps({"error": line, "errors": [line], "exit_code": self.exit_code}, indent=2))
+    click.echo(f"texbake: error: {line}", err=True)
 
 
 # Click prints three lines (usage, a hint, the error); a pipeline log wants the one that matters.

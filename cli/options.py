@@ -173,10 +173,22 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             message, code = _failure(exc)
             if debug:
                 traceback.print_exc()
+            if kwargs.get("as_json") and not getattr(exc, "json_reported", False):
+                # `--json` prints one document also on failure (a command that printed its own says so).
+                click.echo(json_failure(exc, message, code))
             click.echo(message, err=True)
             sys.exit(code)
 
     return wrapper
+
+
+def json_failure(exc: BaseException, message: str, code: int) -> str:
+    """The JSON document `--json` prints for a failure: the error, every problem of a config, the exit code."""
+    import json
+
+    lines = [line.removeprefix("texbake: error: ") for line in message.splitlines()]
+    problems = getattr(exc, "problems", None) or lines
+    return json.dumps({"error": lines[0], "errors": list(problems), "exit_code": code}, indent=2)
 
 
 def _failure(exc: BaseException) -> tuple[str, int]:
@@ -187,13 +199,19 @@ def _failure(exc: BaseException) -> tuple[str, int]:
     """
     import signal
 
-    from texbake.errors import TexbakeError
+    from texbake.errors import ConfigError, TexbakeError
 
     signum = stopped_by()
     if signum is None and isinstance(exc, (KeyboardInterrupt, _Stopped)):
         signum = getattr(exc, "signum", None) or signal.SIGINT
     if signum is not None:
         return f"texbake: stopped by {signal.Signals(signum).name}; no output was written", 128 + signum
+    if isinstance(exc, ConfigError) and len(exc.problems) > 1:
+        # Every problem of a config on its own line, so one CI run shows them all.
+        lines = [f"texbake: error: {one_line(p)}" for p in exc.problems]
+        if exc.total > len(exc.problems):
+            lines.append(f"texbake: error: ... and {exc.total - len(exc.problems)} more")
+        return "\n".join(lines), exc.exit_code
     if isinstance(exc, TexbakeError):
         return f"texbake: error: {one_line(str(exc))}", exc.exit_code
     if isinstance(exc, MemoryError):

@@ -713,3 +713,45 @@ def test_non_finite_command_line_numbers_are_refused(tmp_path, value):
         assert "finite" in result.output or "range" in result.output, result.output
         assert not (tmp_path / args[-1]).exists()
     assert (tmp_path / "sky.exr").read_bytes() == before
+
+
+# -- Every error at once; every --json a document ----------------------------------------------------
+
+_MANY = (
+    "version: 1\nmeshes: [{primitive: box, nme: x}]\nbake:\n  resolution: 7000000\n"
+    "  maps: [{type: aoo, output: a.png}, {type: ao, samples: 0, output: b.png}]\n"
+)
+
+
+def test_every_config_error_is_listed_with_its_place(tmp_path):
+    (tmp_path / "job.yaml").write_text(_MANY)
+    proc = texbake(tmp_path, "validate", "job.yaml")
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 2 and len(lines) == 4 and "Traceback" not in proc.stderr, proc.stderr
+    expected = ["job.yaml:2:27: meshes[0].nme", "job.yaml:5:17: bake.maps[0].type", "job.yaml:4:15: bake.resolution",
+                "job.yaml:5:58: bake.maps[1].samples"]  # fmt: skip
+    for line, place in zip(lines, expected):
+        assert line.startswith("texbake: error: ") and place in line, (place, line)
+
+
+def test_semantic_errors_are_listed_too_and_bounded(tmp_path):
+    maps = "".join(f"    - {{type: albedo, texture: nope{i}, output: a{i}.png}}\n" for i in range(30))
+    (tmp_path / "job.yaml").write_text(f"version: 1\nmeshes: [{{primitive: box}}]\nbake:\n  maps:\n{maps}")
+    proc = texbake(tmp_path, "validate", "job.yaml")
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 2 and len(lines) == 21, proc.stderr
+    assert all("no texture named 'nope" in line for line in lines[:20]) and lines[-1].endswith("... and 10 more")
+
+
+@pytest.mark.parametrize("command", [["validate", "job.yaml"], ["plan", "job.yaml"], ["bake", "job.yaml"],
+                                     ["validate", "job.yaml", "--nope"]])  # fmt: skip
+def test_every_json_prints_one_document_also_on_failure(tmp_path, command):
+    import json
+
+    (tmp_path / "job.yaml").write_text(_MANY)
+    proc = texbake(tmp_path, *command, "--json")
+    doc = json.loads(proc.stdout)
+    assert proc.returncode == doc["exit_code"] == 2, proc.stdout
+    assert doc["errors"] and doc["errors"][0] in doc["error"]
+    if "--nope" not in command:
+        assert len(doc["errors"]) == 4

@@ -658,34 +658,38 @@ def _compose(text: str, file: Path) -> yaml.Node | None:
 
 
 def _validate(model: type[BaseModel], data: Any, file: Path, marks: _Marks) -> Any:
-    """model.model_validate(data), its first error worded at file:line:column."""
+    """model.model_validate(data); every error (MAX_REPORTED at most) worded at file:line:column."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:
         # A misspelled key also makes its real name "missing": report the typo first.
         priority = {"extra_forbidden": 0, "union_tag_invalid": 1, "literal_error": 1}
         errs = sorted(exc.errors(include_url=False), key=lambda e: priority.get(e["type"], 2))
-        err = errs[0]
-        loc = tuple(err["loc"])
-        if err["type"] == "union_tag_invalid":
-            loc += ("type",)  # the subject is the `type:` value
-        if err["type"] == "missing" and isinstance(loc[-1], int):
-            node, shown = marks.node_at(loc[:-1])  # the short list itself
-        elif err["type"] in ("extra_forbidden", "missing"):
-            # The key itself is the subject: point at it (or at its parent mapping).
-            node = marks.key_node(loc)
-            shown = marks.node_at(loc[:-1])[1] + [loc[-1]]
-        else:
-            node, shown = marks.node_at(loc)
-        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
-        raise ConfigError(f"{_where(file, node)}: {format_path(shown)}: {_describe(err, model)}{more}") from None
+        lines = list(dict.fromkeys(_worded(err, model, file, marks) for err in errs))
+        raise ConfigError(lines[0], lines, len(lines)) from None
+
+
+def _worded(err: Any, model: type[BaseModel], file: Path, marks: _Marks) -> str:
+    """One pydantic error as `file:line:column: key: message`."""
+    loc = tuple(err["loc"])
+    if err["type"] == "union_tag_invalid":
+        loc += ("type",)  # the subject is the `type:` value
+    if err["type"] == "missing" and isinstance(loc[-1], int):
+        node, shown = marks.node_at(loc[:-1])  # the short list itself
+    elif err["type"] in ("extra_forbidden", "missing"):
+        # The key itself is the subject: point at it (or at its parent mapping).
+        node = marks.key_node(loc)
+        shown = marks.node_at(loc[:-1])[1] + [loc[-1]]
+    else:
+        node, shown = marks.node_at(loc)
+    return f"{_where(file, node)}: {format_path(shown)}: {_describe(err, model)}"
 
 
 def _raise_first(file: Path, marks: _Marks, problems: list[tuple[Loc, str]]) -> None:
+    """A ConfigError holding every problem (the first MAX_REPORTED), each at its file:line:column."""
     if problems:
-        loc, msg = problems[0]
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise ConfigError(f"{_where(file, marks.node_at(loc)[0])}: {format_path(loc)}: {msg}{more}")
+        lines = [f"{_where(file, marks.node_at(loc)[0])}: {format_path(loc)}: {msg}" for loc, msg in problems]
+        raise ConfigError(lines[0], lines, len(lines))
 
 
 _KEY = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
