@@ -32,6 +32,8 @@ from texbake.targets import TARGETS
 @allow_outside_option
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a config value (bake.resolution=4096, meshes[0].path=crate_v2.obj); repeatable.")  # fmt: skip
+@click.option("--fixnan", is_flag=True, help="Repair NaN and Inf texels of input images from their neighbours "
+              "(the config's `nonfinite: repair`; refused otherwise).")  # fmt: skip
 @click.option("--target", type=click.Choice(TARGETS), default=None,
               help="Engine the outputs are for (the config's `target:`; docs/targets.md).")  # fmt: skip
 @click.option("--only", default=None, metavar="TYPES",
@@ -52,7 +54,8 @@ from texbake.targets import TARGETS
 @click.option("--dry-run", is_flag=True, help="Bake nothing: say what would be baked and why (as `texbake plan`).")
 @handle_errors
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
-         allow_outside: bool, overrides: tuple[str, ...], target: str | None, only: str | None, jobs: int, keep_going: bool,
+         allow_outside: bool, overrides: tuple[str, ...], fixnan: bool, target: str | None, only: str | None,
+         jobs: int, keep_going: bool,
          frames: str | None, progress_mode: str, scheduler: str | None, report_path: str | None, cache_dir: str | None,
          no_cache: bool, dry_run: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
@@ -65,6 +68,8 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     """
     if target is not None:
         overrides = (*overrides, f"target={target}")
+    if fixnan:
+        overrides = (*overrides, "nonfinite=repair")
     if dry_run:
         from texbake.cli.plan import show_plan
 

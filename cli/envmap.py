@@ -36,21 +36,33 @@ def _input_options(fn: Any) -> Any:
         click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
         click.option("--rotate", type=FINITE, default=0.0, help="Turn the input about its pole, degrees."),
         click.option("--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."),
+        click.option("--fixnan", is_flag=True, help="Repair NaN and Inf texels of the input from their neighbours "
+                     "(refused otherwise)."),
     )):  # fmt: skip
         fn = option(fn)
     return fn
 
 
 def _load(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-          colorspace: str | None) -> Any:  # fmt: skip
+          colorspace: str | None, fixnan: bool = False) -> Any:  # fmt: skip
+    """The input map; an input that does not open, or holds NaN or Inf (without --fixnan), is refused
+    before any work (exit 2, as `validate` refuses a config's inputs)."""
     from texbake.envmap.tasks import load
+    from texbake.errors import ConfigError, InputError
     from texbake.io.color import colorspace_problem
+    from texbake.io.nonfinite import policy
 
     if colorspace and (problem := colorspace_problem(colorspace)):
-        from texbake.errors import ConfigError
-
         raise ConfigError(f"--colorspace: {problem}")
-    return load(source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention, colorspace)
+    try:
+        with policy("repair" if fixnan else "refuse") as repairs:
+            env = load(source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention,
+                       colorspace)  # fmt: skip
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
+    for path, what in repairs:
+        click.echo(f"texbake: warning: {path}: {what}", err=True)
+    return env
 
 
 def _run(source: str, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
@@ -123,7 +135,7 @@ def envmap() -> None:
 @threads_option
 @handle_errors
 def convert(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-            colorspace: str | None, output: str, to: str, size: int | None, layout: str | None, convention: str,
+            colorspace: str | None, fixnan: bool, output: str, to: str, size: int | None, layout: str | None, convention: str,
             clamp: float | None, sun_threshold: float | None, filters: tuple[str, ...], samples: int,
             irradiance_method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Convert SOURCE to another projection, size or layout (and filter it)."""
@@ -134,7 +146,7 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
     set_threads(threads)
     if layout not in (None, "faces") and to != "cube":
         raise ConfigError(f"--layout {layout}: lays out cube faces; --to is {to}")
-    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
+    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
     face = size or _default_size(env, to)
     spec = EnvOutput(output, to, face, layout if to == "cube" else None, convention, filters,
                      ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp,
@@ -171,7 +183,7 @@ def _default_size(env: Any, to: str) -> int:
 @threads_option
 @handle_errors
 def irradiance(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-               colorspace: str | None, output: str, to: str, size: int, layout: str | None, convention: str,
+               colorspace: str | None, fixnan: bool, output: str, to: str, size: int, layout: str | None, convention: str,
                method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Diffuse irradiance of SOURCE: SH9 coefficients (JSON) and/or an irradiance map."""
     from texbake import targets
@@ -183,7 +195,7 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
     from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
-    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
+    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
     check_command_output("--output", output, [source], (*ENV_EXTENSIONS, ".json"))
     units = targets.value("irradiance", target)
     doc = sh9_document(env, units)
@@ -232,7 +244,7 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
 @threads_option
 @handle_errors
 def prefilter(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-              colorspace: str | None, output: str, size: int, samples: int, roughness_mapping: str | None,
+              colorspace: str | None, fixnan: bool, output: str, size: int, samples: int, roughness_mapping: str | None,
               layout: str | None, convention: str, clamp: float | None, target: str, as_json: bool, quiet: bool,
               threads: int | None) -> None:  # fmt: skip
     """GGX-prefiltered cube mips of SOURCE for split-sum image-based lighting (Karis 2013)."""
@@ -251,7 +263,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     set_threads(threads)
     check_ggx_size(size)
     roughness_mapping = roughness_mapping or targets.value("roughness_lod", target)
-    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace)
+    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
     if clamp is not None:
         env = filters.clamp(env, clamp)
     world = frame("y", 0.0, convention)
@@ -311,8 +323,10 @@ def brdf_lut(output: str, size: int, samples: int, target: str, quiet: bool) -> 
 @_input_options
 @handle_errors
 def info(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-         colorspace: str | None) -> None:  # fmt: skip
+         colorspace: str | None, fixnan: bool) -> None:  # fmt: skip
     """What SOURCE holds: its projection (as detected), size, mean radiance, brightest value (JSON)."""
     from texbake.envmap.tasks import describe
 
-    click.echo(json.dumps(describe(_load(source, from_, in_layout, in_convention, up, rotate, colorspace)), indent=2))
+    click.echo(
+        json.dumps(describe(_load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)), indent=2)
+    )

@@ -755,3 +755,73 @@ def test_every_json_prints_one_document_also_on_failure(tmp_path, command):
     assert doc["errors"] and doc["errors"][0] in doc["error"]
     if "--nope" not in command:
         assert len(doc["errors"]) == 4
+
+
+# -- Non-finite and negative input texels --------------------------------------------------------------
+
+
+def _nan_exr(path: Path, shape=(16, 32, 3)) -> None:
+    from texbake.io.images import write_image
+    from texbake.io.nonfinite import policy
+
+    pixels = np.full(shape, 0.5, np.float32)
+    pixels[3, 5] = np.nan
+    pixels[9, 2, 1] = np.inf
+    with policy("keep"):  # a file as a broken renderer writes it
+        write_image(path, pixels, pixel_type="float")
+
+
+_NAN_INPUTS = {
+    "texture image": "textures: {t: {type: image, path: nan.exr}}\nbake: {resolution: 16, mesh_output: null, maps: [{type: albedo, texture: t, output: a.png}]}\n",
+    "sky light": "lights: [{type: sky, image: nan.exr}]\nbake: {resolution: 16, mesh_output: null, maps: [{type: lightmap, samples: 2, bounces: 0, output: l.exr}]}\n",
+    "envmap step": "bake: {resolution: 16, mesh_output: null, maps: [], envmaps: [{input: nan.exr, output: c.exr, size: 4}]}\n",
+}
+
+
+@pytest.mark.parametrize("where", list(_NAN_INPUTS))
+def test_non_finite_inputs_are_refused_by_validate_and_repaired_on_request(tmp_path, where):
+    import json
+
+    _nan_exr(tmp_path / "nan.exr")
+    before = (tmp_path / "nan.exr").read_bytes()
+    (tmp_path / "job.yaml").write_text("version: 1\nmeshes: [{primitive: box}]\n" + _NAN_INPUTS[where])
+    for command in ("validate", "bake"):
+        proc = texbake(tmp_path, command, "job.yaml")
+        assert_one_line(proc, 2, "nan.exr", "2 non-finite texel(s)", "x=5, y=3", "nonfinite: repair")
+        assert_whole_or_nothing(tmp_path, set())
+    proc = texbake(tmp_path, "bake", "job.yaml", "--fixnan", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert any("2 non-finite texel(s) repaired" in w for w in summary["warnings"]), summary["warnings"]
+    from texbake.io.images import read_image
+
+    written = [p for p in tmp_path.rglob("*") if p.suffix in (".png", ".exr") and p.name != "nan.exr"]
+    assert written and all(np.isfinite(read_image(p)[0]).all() for p in written)
+    assert (tmp_path / "nan.exr").read_bytes() == before
+
+
+def test_negative_radiance_is_clamped_with_a_warning(tmp_path):
+    from texbake.io.images import read_image, write_image
+
+    sky = np.full((16, 32, 3), 1.0, np.float32)
+    sky[:4] = -3.0  # a band of negative "radiance"
+    write_image(tmp_path / "neg.exr", sky, pixel_type="float")
+    proc = texbake(tmp_path, "envmap", "irradiance", "neg.exr", "--size", "4", "-o", "irr.exr")
+    assert proc.returncode == 0 and "negative radiance value(s) clamped to 0" in proc.stderr, proc.stderr
+    assert read_image(tmp_path / "irr.exr")[0].min() >= 0
+
+
+def test_no_writer_stores_non_finite_texels(tmp_path):
+    from texbake.errors import JobError
+    from texbake.io.images import write_image
+    from texbake.outputs.textures import TextureImage, TextureSettings, write_texture
+
+    bad = np.zeros((8, 8, 3), np.float32)
+    bad[1, 2] = np.nan
+    for path in ("a.exr", "a.png"):
+        with pytest.raises(JobError, match="would store 1 non-finite texel"):
+            write_image(tmp_path / path, bad, pixel_type="half")
+    for path in ("a.tx", "a.dds", "a.ktx2"):
+        with pytest.raises(JobError, match="x=2, y=1"):
+            write_texture(tmp_path / path, TextureImage(bad, "lin_rec709", "color"), TextureSettings())
+    assert not list(tmp_path.iterdir())

@@ -1028,6 +1028,11 @@ class Job(StrictModel):
     color: ColorSpec = ColorSpec()
     """Color management."""
 
+    nonfinite: Literal["refuse", "repair", "keep"] = "refuse"
+    """Input images holding NaN or Inf texels: `refuse` them (naming how many and where), `repair` each
+    from the mean of its finite 3 x 3 neighbours (maketx's --fixnan box3; reported as a warning), or
+    `keep` them as they are (outputs may then hold them too). `--fixnan` on the command line is `repair`."""
+
     target: Literal["gltf", "filament", "unity", "unreal", "godot"] = "gltf"
     """Engine the outputs are for: sets every convention that differs between consumers (float normal
     encoding, ...); the table with each value's source is docs/targets.md."""

@@ -21,6 +21,7 @@ import numpy as np
 from texbake.envmap.image import EnvMap
 from texbake.envmap.projections import PROJECTIONS, get
 from texbake.errors import ConfigError, InputError
+from texbake.io import nonfinite
 from texbake.io.atomic import OutputSet
 from texbake.io.color import LINEAR, SRGB, convert
 from texbake.io.images import read_image, write_image
@@ -68,6 +69,11 @@ def _read(path: Path, colorspace: str | None, ocio: str | None, working: str = L
     (alpha dropped)."""
     pixels, info = read_image(path)
     pixels = np.ascontiguousarray(pixels[..., :1] if pixels.shape[2] <= 2 else pixels[..., :3])
+    negative = int((pixels < 0).sum())
+    if negative:
+        # Radiance is never negative (a file's negatives are noise or a bad conversion): 0, with a warning.
+        pixels = np.maximum(pixels, 0.0)
+        nonfinite.note(path, f"{negative} negative radiance value(s) clamped to 0")
     src = colorspace or info.colorspace or (LINEAR if info.is_float else SRGB)
     return convert(pixels, src, working, ocio) if src != working else pixels
 
@@ -208,6 +214,10 @@ def write_ktx2_cube(chain: list[EnvMap], path: str, outputs: OutputSet) -> list[
         if env.projection != "cube":
             raise ConfigError(f"{path}: a KTX2 environment map is a cube map; the projection is {env.projection}")
     levels = [np.asarray(env.cell_centered().faces, np.float32) for env in chain]
+    from texbake.io.images import refuse_nonfinite
+
+    for level in levels:
+        refuse_nonfinite(path, level.reshape(-1, level.shape[2], level.shape[3]))
     outputs.path(path).write_bytes(cube_ktx2_bytes(levels))
     return [path]
 

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from texbake.errors import InputError, JobError
+from texbake.io import nonfinite
 
 # Pixel type names in the config -> OIIO type names.
 _OIIO_TYPES = {"uint8": "uint8", "uint16": "uint16", "half": "half", "float": "float"}
@@ -119,7 +120,19 @@ def read_image(path: str | Path, straight_alpha: bool = False) -> tuple[np.ndarr
     finally:
         inp.close()
     pixels = np.asarray(pixels, dtype=np.float32).reshape(info.height, info.width, info.channels)
+    if info.is_float:  # NaN and Inf: refused, repaired or kept (texbake.io.nonfinite)
+        pixels = nonfinite.checked(pixels, p)
     return pixels, info
+
+
+def refuse_nonfinite(path: str | Path, pixels: np.ndarray) -> None:
+    """A JobError when `pixels` hold NaN or Inf texbake would write (unless the run keeps them)."""
+    if nonfinite.current() == "keep":
+        return
+    found = nonfinite.first_nonfinite(np.asarray(pixels))
+    if found is not None:
+        count, (x, y) = found
+        raise JobError(f"{path}: would store {count} non-finite texel(s) (NaN or Inf), the first at x={x}, y={y}")
 
 
 def channel_names(channels: int) -> tuple[str, ...]:
@@ -156,6 +169,7 @@ def write_image(
     data = np.ascontiguousarray(pixels, dtype=np.float32)
     if data.ndim == 2:
         data = data[..., None]
+    refuse_nonfinite(p, data)
     height, width, channels = data.shape
     spec = oiio.ImageSpec(width, height, channels, _OIIO_TYPES[pixel_type])
     spec.channelnames = channel_names(channels)
@@ -218,6 +232,8 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         the last given.
     """
     levels = list(levels)
+    for level in levels:
+        refuse_nonfinite(path, level)
     while max(levels[-1].shape[:2]) > 1:
         last = levels[-1]
         fy, fx = (2 if last.shape[0] > 1 else 1), (2 if last.shape[1] > 1 else 1)
@@ -285,6 +301,7 @@ def make_texture(path: str | Path, pixels: np.ndarray, *, pixel_type: str, tile:
     oiio = _oiio()
     p = Path(path)
     data = np.ascontiguousarray(pixels, dtype=np.float32)
+    refuse_nonfinite(p, data)
     height, width, channels = data.shape
     src = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, "float"))
     src.set_pixels(oiio.ROI(0, width, 0, height), data)

@@ -440,6 +440,9 @@ def _write_bytes(path: Path, data: bytes) -> None:
 
 def write_texture(path: Path, image: TextureImage, settings: TextureSettings) -> dict[str, str]:
     """Write `image` to `path` in the format its extension names; returns the summary's facts."""
+    from texbake.io.images import refuse_nonfinite
+
+    refuse_nonfinite(path, image.pixels)  # no format gets NaN or Inf (GPU encoders make garbage of them)
     return TEXTURE_FORMATS[format_of(path)].write(path, image, settings)
 
 

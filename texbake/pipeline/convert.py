@@ -58,6 +58,7 @@ def _rule(request: ConvertRequest, channels: int, metadata: dict[str, Any]) -> s
 def load(request: ConvertRequest) -> TextureImage:
     """The source image and how to filter it; every problem a ConfigError naming the file or option."""
     from texbake.io.images import read_image, read_info
+    from texbake.io.nonfinite import policy
     from texbake.pipeline.run import available_memory
 
     # An input that does not open, or would not fit, is refused before any work (exit 2, as `validate`).
@@ -67,7 +68,9 @@ def load(request: ConvertRequest) -> TextureImage:
         if need > available_memory():
             raise ConfigError(f"{request.source}: {header.width}x{header.height}x{header.channels} needs about "
                               f"{need / 2**30:.1f} GiB to convert, this process may use {available_memory() / 2**30:.1f} GiB")  # fmt: skip
-        pixels, info = read_image(request.source, straight_alpha=True)
+        # NaN and Inf are refused, or with --fixnan repaired from their neighbours before any level is made.
+        with policy("repair" if request.settings.fixnan else "refuse"):
+            pixels, info = read_image(request.source, straight_alpha=True)
     except InputError as exc:
         raise ConfigError(str(exc)) from None
     rule = _rule(request, info.channels, info.metadata)

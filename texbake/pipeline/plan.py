@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob, Loc, format_path
 from texbake.config.textures import Environment, Image, NodeBase, walk
-from texbake.errors import ConfigError
+from texbake.errors import ConfigError, InputError
 from texbake.io.formats import obj_material_file
 
 if TYPE_CHECKING:
@@ -281,6 +281,20 @@ def _check_denoiser(job: LoadedJob) -> None:
                               " installed: pip install \"texbake[denoise]\" (or set denoise: false)")  # fmt: skip
 
 
+def _check_image(job: LoadedJob, path: Path, loc: Loc) -> None:
+    """An input image opens, as bake will open it: its header, and a float file's texels under the job's
+    `nonfinite` policy (integer files hold no NaN). Every problem is a ConfigError at its key (exit 2)."""
+    from texbake.io.images import read_image, read_info
+    from texbake.io.nonfinite import policy
+
+    try:
+        if read_info(path).is_float:
+            with policy(job.spec.nonfinite):
+                read_image(path)
+    except InputError as exc:
+        raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: {exc}") from None
+
+
 def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     """Open what the job reads, as `bake` will: meshes (parsed), images (headers), the OCIO config and
     every color space named, and (with `meshes`) a mesh's own UVs where the layout is `existing`.
@@ -300,9 +314,9 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     spec = job.spec
     _check_denoiser(job)
     files = input_files(job)
-    for path, _, kind in files:
-        if kind == "image":
-            read_info(path)
+    for path, loc, kind in files:
+        if kind in ("image", "envmap"):
+            _check_image(job, path, loc)
     for node in spec.textures.values():
         for _, item in walk(node):
             if isinstance(item, Image) and item.channels:

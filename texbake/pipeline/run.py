@@ -234,6 +234,17 @@ def run_job(
 
 def _run_job(job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool,
              cache: Cache | None) -> JobSummary:  # fmt: skip
+    """The job under its policy for non-finite input texels (texbake.io.nonfinite), repairs reported."""
+    from texbake.io.nonfinite import policy
+
+    with policy(job.spec.nonfinite) as repairs:
+        summary = _run_job_checked(job, out_dir, progress, allow_outside, cache)
+    summary.warnings.extend(f"{path}: {what}" for path, what in repairs)
+    return summary
+
+
+def _run_job_checked(job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool,
+                     cache: Cache | None) -> JobSummary:  # fmt: skip
     from texbake.pipeline.cache import open_session
     from texbake.pipeline.plan import check_inputs, check_outputs
 
