@@ -65,15 +65,20 @@ def _load(source: str, from_: str | None, in_layout: str | None, in_convention: 
     return env
 
 
-def _run(source: str, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
+def _reads(source: str) -> list[str]:
+    """Every file an environment source names ({face} expanded as a cube's and as a dual paraboloid's)."""
     from texbake.envmap.files import source_files
+
+    return source_files(source) + source_files(source, "dualparaboloid")
+
+
+def _run(source: str, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
     from texbake.envmap.tasks import planned_files, process
     from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
 
-    reads = source_files(source) + source_files(source, "dualparaboloid")
     for path in planned_files(spec):
-        check_command_output("--output", path, reads, (*ENV_EXTENSIONS, ".json"))
+        check_command_output("--output", path, _reads(source), (*ENV_EXTENSIONS, ".json"))
     with OutputSet() as outputs:
         report = process(env, spec, outputs)
     if as_json:
@@ -196,7 +201,7 @@ def irradiance(source: str, from_: str | None, in_layout: str | None, in_convent
 
     set_threads(threads)
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
-    check_command_output("--output", output, [source], (*ENV_EXTENSIONS, ".json"))
+    check_command_output("--output", output, _reads(source), (*ENV_EXTENSIONS, ".json"))
     units = targets.value("irradiance", target)
     doc = sh9_document(env, units)
     report: dict[str, Any] = {**doc, "files": []}
@@ -284,7 +289,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
                 f"--output '{output}': a MIP-mapped chain is an .exr or a .ktx2 cube; name levels with {{level}} otherwise"
             )
     for name in names:
-        check_command_output("--output", name, [source], ENV_EXTENSIONS)
+        check_command_output("--output", name, _reads(source), ENV_EXTENSIONS)
     chain = filters.ggx_chain(env.convert("cube", size, world), size, samples, roughness_mapping)
     roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
     with OutputSet() as outputs:

@@ -44,7 +44,7 @@ def preview(configs: tuple[str, ...], output: str, views: str | None, turntable:
     from texbake.io.atomic import OutputSet
     from texbake.io.color import SRGB
     from texbake.io.images import write_image
-    from texbake.pipeline.plan import check_command_output
+    from texbake.pipeline.plan import check_command_output, input_files, planned_outputs
     from texbake.pipeline.preview import preview as make_preview
 
     set_threads(threads)
@@ -54,7 +54,10 @@ def preview(configs: tuple[str, ...], output: str, views: str | None, turntable:
     names = [output.replace("{config}", Path(c).stem) for c in configs]
     if len(set(names)) != len(names):
         raise ConfigError(f"--output '{output}': two configs share a name: {{config}} must tell them apart")
-    targets = [check_command_output("--output", n, list(configs), (".png",)) for n in names]
+    # Never over a file a job reads (its config, meshes, textures) nor one it baked (a map the sheet shows).
+    reads = [*configs, *(str(p) for job in jobs for p, _, _ in input_files(job))]
+    reads += [str(o.path) for job in jobs for o in planned_outputs(job, Path(out_dir) if out_dir else None)]
+    targets = [check_command_output("--output", n, reads, (".png",)) for n in names]
     reports: list[dict[str, Any]] = []
     with OutputSet() as outputs:
         for job, name, target in zip(jobs, names, targets):

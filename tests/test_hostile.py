@@ -825,3 +825,42 @@ def test_no_writer_stores_non_finite_texels(tmp_path):
         with pytest.raises(JobError, match="x=2, y=1"):
             write_texture(tmp_path / path, TextureImage(bad, "lin_rec709", "color"), TextureSettings())
     assert not list(tmp_path.iterdir())
+
+
+def test_validate_finds_every_unreadable_input_with_exit_2(tmp_path):
+    """A missing environment-map input, a sky image that is not an image and a bad $OCIO are config
+    problems found by validate (exit 2, one line naming the key or variable), as a missing mesh is."""
+    (tmp_path / "sky.exr").write_text("not an image")
+    cases = {
+        "bake: {maps: [], envmaps: [{input: missing.exr, output: c.exr, size: 4}]}\n": (
+            "bake.envmaps[0].input",
+            "missing.exr",
+        ),
+        "lights: [{type: sky, image: sky.exr}]\nbake: {maps: [{type: lightmap, samples: 2, output: l.exr}]}\n": (
+            "lights[0].image",
+            "sky.exr",
+        ),
+    }
+    for body, needles in cases.items():
+        (tmp_path / "job.yaml").write_text("version: 1\nmeshes: [{primitive: box}]\n" + body)
+        for command in ("validate", "bake"):
+            assert_one_line(texbake(tmp_path, command, "job.yaml"), 2, *needles)
+    (tmp_path / "job.yaml").write_text(
+        "version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [{type: ao, output: a.png}]}\n"
+    )
+    env = {**os.environ, "OCIO": str(tmp_path / "nope.ocio")}
+    proc = subprocess.run([sys.executable, "-m", "texbake", "validate", "job.yaml"], cwd=tmp_path, capture_output=True,
+                          text=True, env=env)  # fmt: skip
+    assert_one_line(proc, 2, "$OCIO=", "nope.ocio", "cannot load OCIO config")
+
+
+def test_preview_never_overwrites_what_the_job_reads_or_baked(tmp_path):
+    import shutil
+
+    for name in ("quickstart.yaml", "crate.obj", "wood.png"):
+        shutil.copy(Path(__file__).resolve().parents[1] / "examples" / "quickstart" / name, tmp_path / name)
+    assert texbake(tmp_path, "bake", "quickstart.yaml", "-q").returncode == 0
+    before = snapshot(tmp_path)
+    for target in ("wood.png", "out/crate_albedo.png"):
+        assert_one_line(texbake(tmp_path, "preview", "quickstart.yaml", "-o", target), 2, target, "would overwrite")
+    assert snapshot(tmp_path) == before

@@ -41,9 +41,10 @@ def _config(source: str) -> Any:
             config = ocio.Config.CreateFromBuiltinConfig("default")
         else:
             config = ocio.Config.CreateFromFile(source)
-    except (ocio.Exception, UnicodeDecodeError, OSError) as exc:
+    except (ocio.Exception, ocio.ExceptionMissingFile, UnicodeDecodeError, OSError) as exc:
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError(f"{source}: cannot load OCIO config: {detail}") from None
+        named = f"$OCIO={source}" if source == os.environ.get("OCIO") else source  # the variable, when it named it
+        raise ConfigError(f"{named}: cannot load OCIO config: {detail}") from None
     _add_rec709(config)
     return config
 
