@@ -136,7 +136,8 @@ def test_a_damaged_cache_is_never_used(project):
     assert summary["cache"]["baked"] == 3
     assert {n: (project / "out" / n).read_bytes() for n in FILES} == original
     # Rebuilt: the next run finds them whole.
-    assert bake(project / "job.yaml")["cache"]["current"] == 3
+    again = bake(project / "job.yaml")
+    assert again["cache"]["current"] == 3, (again["cache"], again["warnings"])
 
 
 def test_a_copy_of_the_project_elsewhere_hits_the_cache(project, tmp_path):
@@ -210,3 +211,24 @@ def test_cache_info_and_clear(project, tmp_path):
     assert cleared.exit_code == 0 and "cleared" in cleared.output
     assert json.loads(CliRunner().invoke(cli, ["cache", "info", "--cache", str(cache), "--json"]).stdout)["blobs"] == 0
     assert bake(project / "job.yaml", "--cache", str(cache))["cache"]["baked"] == 3
+
+
+def test_cached_files_swapped_for_other_valid_files_are_baked_again_in_the_same_run(project):
+    """Blobs replaced by other valid PNGs (a bad sync, files copied into the cache folder): the next bake
+    finds the swap (a blob's bytes no longer hash to its name), bakes those units in the same run with a
+    warning, and writes what a fresh bake writes."""
+    root = Path(os.environ["TEXBAKE_CACHE"]) / "v1"
+    bake(project / "job.yaml")
+    original = {n: (project / "out" / n).read_bytes() for n in FILES}
+    blobs = sorted(b for b in (root / "blobs").rglob("*") if b.is_file())
+    assert len(blobs) >= 3
+    first = blobs[0].read_bytes()
+    for a, b in zip(blobs, blobs[1:]):
+        a.write_bytes(b.read_bytes())  # every blob holds another's (valid) bytes
+    blobs[-1].write_bytes(first)
+    shutil.rmtree(project / "out")
+    summary = bake(project / "job.yaml")
+    assert summary["cache"]["baked"] == 3, summary["cache"]
+    assert sum("was damaged and is baked again" in w for w in summary["warnings"]) >= 3, summary["warnings"]
+    assert {n: (project / "out" / n).read_bytes() for n in FILES} == original
+    assert bake(project / "job.yaml")["cache"]["current"] == 3

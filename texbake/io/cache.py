@@ -124,8 +124,10 @@ class Cache:
         """Store `data` as a blob; its SHA-256."""
         value = digest(data)
         target = self._blob_path(value)
-        if not target.exists():
+        if self.blob_state(value) != "ok":  # absent, or damaged (then removed): written anew
             self._write(target, data)
+            with contextlib.suppress(OSError):
+                self.remember_hash(target, value)  # checked as written: no re-read on the next run
         return value
 
     def get_bytes(self, value: str) -> bytes | None:
@@ -142,8 +144,26 @@ class Cache:
         return data
 
     def has_blob(self, value: str) -> bool:
-        """True if a blob named `value` exists (its bytes are verified when read)."""
-        return self._blob_path(value).is_file()
+        """True if a blob named `value` exists and holds its bytes (see blob_state)."""
+        return self.blob_state(value) == "ok"
+
+    def blob_state(self, value: str) -> str:
+        """`ok`, `missing`, or `corrupt` (removed): whether the blob named `value` holds bytes of that SHA-256.
+
+        Its hash comes from the stat memo while the blob file is untouched since it was checked (a copy,
+        a sync or a damaged disk changes its ctime at least), so a cached re-run reads no blob.
+        """
+        target = self._blob_path(value)
+        if not target.is_file():
+            return "missing"
+        try:
+            if self.file_hash(target) == value:
+                return "ok"
+        except OSError:
+            return "missing"
+        with contextlib.suppress(OSError):
+            target.unlink()
+        return "corrupt"
 
     def put_arrays(self, arrays: dict[str, np.ndarray]) -> str:
         """Store named arrays as one `.npz` blob; its SHA-256."""

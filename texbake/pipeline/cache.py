@@ -418,6 +418,7 @@ class CacheSession:
     def __init__(self, cache: Cache, keys: JobKeys) -> None:
         self.cache, self.keys = cache, keys
         self.hits: dict[str, dict[str, Any]] = {}  # unit key -> its entry
+        self.healed: list[Unit] = []  # units whose cached files were damaged: baked again in this run
         for unit in keys.units:
             entry = self._lookup(unit)
             if entry is not None:
@@ -431,9 +432,12 @@ class CacheSession:
         blobs = entry.get("files")
         if not isinstance(blobs, list) or len(blobs) != len(unit.outputs):
             return None
-        if not all(isinstance(b, str) and self.cache.has_blob(b) for b in blobs):
+        if not all(isinstance(b, str) for b in blobs):
             return None
-        return entry
+        states = [self.cache.blob_state(b) for b in blobs]
+        if "corrupt" in states:
+            self.healed.append(unit)  # a verified miss: the unit is baked in this run, not failed
+        return entry if all(s == "ok" for s in states) else None
 
     def hit(self, unit: Unit) -> dict[str, Any] | None:
         """The entry of a cached unit, or None."""

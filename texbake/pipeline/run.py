@@ -260,6 +260,9 @@ def _run_job_checked(job: LoadedJob, out_dir: Path | None, progress: Progress | 
     summary = JobSummary(
         config=str(job.path), config_hash=job.config_hash, version=__version__, resolution=(width, height)
     )
+    for unit in session.healed if session is not None else []:
+        summary.warnings.append(f"{unit.outputs[0].path if unit.outputs else unit.kind}: its cache entry in "
+                                f"{session.cache.root} was damaged and is baked again")  # type: ignore[union-attr]  # fmt: skip
     rays = any(MAP_KINDS[spec.bake.maps[i].type].needs_rays for w in work.values() for i in w.bake)
     steps_need_meshes = run_steps and bool(spec.bake.probes or spec.bake.impostors)
     # Every mesh is loaded first: ray-traced maps see all of them in one scene.
