@@ -385,7 +385,7 @@ def test_ggx_chain_roughness_follows_the_target():
 @pytest.mark.parametrize(
     "args, code, words",
     [(["convert", "{sq}", "--to", "cube", "--layout", "hcross", "-o", "{o}"], 2, ["square", "name its projection"]),
-     (["convert", "{missing}", "-o", "{o}"], 1, ["missing.exr", "no such"]),
+     (["convert", "{missing}", "-o", "{o}"], 2, ["missing.exr", "no such"]),
      (["convert", "{sky}", "--to", "cube", "--layout", "faces", "-o", "{o}"], 2, ["{face}"]),
      (["convert", "{sky}", "--to", "latlong", "-o", "{sky}"], 2, ["overwrite an input"]),
      (["convert", "{sky}", "--to", "latlong", "--layout", "hcross", "-o", "{o}"], 2, ["--layout"]),
