@@ -509,7 +509,7 @@ def test_kernels_pad_latlong_across_the_poles():
      ("{input: sky.exr, output: c.exr, layout: faces}", 2, ["{face}"]),
      ("{input: sky.exr, projection: latlong, output: sky.exr}", 2, ["overwrite an input"]),
      ("{input: sky.exr, projection: latlong, layout: strip, output: l.exr}", 2, ["lays out cube faces"]),
-     ("{input: broken.exr, projection: latlong, output: l.exr}", 1, ["broken.exr"]),
+     ("{input: broken.exr, projection: latlong, output: l.exr}", 2, ["broken.exr"]),
      ("{input: {path: sky.exr, projection: cube}, projection: latlong, output: l.exr}", 2, ["cube", "sky.exr"]),
      ("{input: sky.exr, size: 48, layout: strip, output: c.exr, filters: [ggx]}", 2, ["power-of-two"]),
      ("{input: sky.exr, layout: strip, output: c.jpg}", 2, ["unsupported format"])],
