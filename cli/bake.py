@@ -10,6 +10,7 @@ from typing import Any
 import click
 
 from texbake.cli.options import (
+    FiniteFloat,
     allow_outside_option,
     cache_options,
     cache_root,
@@ -48,6 +49,8 @@ from texbake.targets import TARGETS
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
                    " \"texbake[dask]\"; workers must see the same files at the same paths).")  # fmt: skip
+@click.option("--scheduler-timeout", type=FiniteFloat(min=0.1, max=3600), default=5.0, show_default=True,
+              help="Seconds to reach the --scheduler before the batch is refused (exit 2).")  # fmt: skip
 @click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=str), default=None,
               metavar="FILE", help="Write the QA report (per map and layout, with the warnings) as JSON to FILE.")  # fmt: skip
 @cache_options
@@ -56,7 +59,8 @@ from texbake.targets import TARGETS
 def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
          allow_outside: bool, overrides: tuple[str, ...], fixnan: bool, target: str | None, only: str | None,
          jobs: int, keep_going: bool,
-         frames: str | None, progress_mode: str, scheduler: str | None, report_path: str | None, cache_dir: str | None,
+         frames: str | None, progress_mode: str, scheduler: str | None, scheduler_timeout: float,
+         report_path: str | None, cache_dir: str | None,
          no_cache: bool, dry_run: bool) -> None:  # fmt: skip
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
 
@@ -90,7 +94,7 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
         _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode, cache, report)
     else:
         _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going, cache, threads, scheduler,
-               report)  # fmt: skip
+               report, scheduler_timeout)  # fmt: skip
 
 
 def _per_frame(items: list[Any], frames: str) -> list[Any]:
@@ -215,7 +219,8 @@ class _JsonProgress:
 
 def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
            allow_outside: bool, jobs: int, keep_going: bool, cache: Path | None, threads: int | None,
-           scheduler: str | None = None, report_file: Path | None = None) -> None:  # fmt: skip
+           scheduler: str | None = None, report_file: Path | None = None,
+           scheduler_timeout: float = 5.0) -> None:  # fmt: skip
     """Many jobs: a line per job as it ends, a table at the end; exit 0 only when all succeeded."""
     from texbake.pipeline.batch import run_batch
 
@@ -232,7 +237,8 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
     try:
         summary = run_batch(items, out_dir=Path(out_dir) if out_dir else None, only=only,
                             allow_outside=allow_outside, jobs=jobs, keep_going=keep_going, report=report,
-                            cache=cache, threads=threads, scheduler=scheduler)  # fmt: skip
+                            cache=cache, threads=threads, scheduler=scheduler,
+                            scheduler_timeout=scheduler_timeout)  # fmt: skip
     except TexbakeError as exc:  # refused before any work: a bad config, two jobs on one file
         if as_json:
             errors = getattr(exc, "problems", [str(exc)])

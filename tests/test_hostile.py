@@ -864,3 +864,12 @@ def test_preview_never_overwrites_what_the_job_reads_or_baked(tmp_path):
     for target in ("wood.png", "out/crate_albedo.png"):
         assert_one_line(texbake(tmp_path, "preview", "quickstart.yaml", "-o", target), 2, target, "would overwrite")
     assert snapshot(tmp_path) == before
+
+
+def test_an_unreachable_scheduler_is_refused_within_its_timeout(job):
+    pytest.importorskip("distributed")
+    started = time.monotonic()
+    proc = texbake(job, "bake", "job.yaml", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1")
+    assert_one_line(proc, 2, "--scheduler tcp://127.0.0.1:9", "within 1 s")
+    assert time.monotonic() - started < 20
+    assert_whole_or_nothing(job, set())

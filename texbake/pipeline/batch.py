@@ -217,7 +217,8 @@ def _cores() -> int:
 def run_batch(items: list[BatchItem], *, out_dir: Path | None = None, only: Iterable[str] | None = None,
               allow_outside: bool = False, jobs: int = 1, keep_going: bool = False,
               report: Callable[[JobResult], None] | None = None, cache: Path | None = None,
-              threads: int | None = None, scheduler: str | None = None) -> BatchSummary:  # fmt: skip
+              threads: int | None = None, scheduler: str | None = None,
+              scheduler_timeout: float = 5.0) -> BatchSummary:  # fmt: skip
     """Load and plan every job, then bake them; `report(result)` as each one ends.
 
     `cache` is the cache folder the jobs share (None: no cache); `threads` the threads of each worker
@@ -260,7 +261,7 @@ def run_batch(items: list[BatchItem], *, out_dir: Path | None = None, only: Iter
         from texbake.pipeline.distributed import run_on_dask
 
         workers = jobs if jobs > 1 else _cores()
-        run_on_dask(loaded, args, scheduler, workers, threads, keep_going, failed, finish)
+        run_on_dask(loaded, args, scheduler, workers, threads, keep_going, failed, finish, scheduler_timeout)
     elif jobs <= 1 or len(loaded) <= 1:
         for index, item, job in loaded:
             if failed.is_set() and not keep_going:

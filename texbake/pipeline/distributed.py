@@ -18,9 +18,12 @@ from typing import Any
 
 from texbake.errors import ConfigError
 
+SCHEDULER_TIMEOUT = 5.0
+"""Seconds to reach a scheduler before the batch is refused (Dask's own default waits 30 s)."""
 
-def _client(scheduler: str, workers: int, threads: int) -> tuple[Any, Any]:
-    """(client, cluster or None) for `scheduler`: `local` or a scheduler address."""
+
+def _client(scheduler: str, workers: int, threads: int, timeout: float = SCHEDULER_TIMEOUT) -> tuple[Any, Any]:
+    """(client, cluster or None) for `scheduler`: `local` or a scheduler address, reached within `timeout` s."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -32,10 +35,10 @@ def _client(scheduler: str, workers: int, threads: int) -> tuple[Any, Any]:
                                silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(threads)})  # fmt: skip
         return Client(cluster), cluster
     try:
-        # How long to try: Dask's own setting, distributed.comm.timeouts.connect (30 s by default).
-        return Client(scheduler), None
+        return Client(scheduler, timeout=timeout), None
     except (OSError, TimeoutError, ValueError) as exc:
-        raise ConfigError(f"--scheduler {scheduler}: cannot reach the scheduler: {exc}") from None
+        raise ConfigError(f"--scheduler {scheduler}: cannot reach the scheduler within {timeout:g} s "
+                          f"(--scheduler-timeout): {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None  # fmt: skip
 
 
 def _task(item: Any, args: Any, threads: int | None) -> Any:
@@ -50,13 +53,14 @@ def _task(item: Any, args: Any, threads: int | None) -> Any:
 
 
 def run_on_dask(loaded: list[tuple[int, Any, Any]], args: Any, scheduler: str, workers: int, threads: int | None,
-                keep_going: bool, failed: threading.Event, finish: Callable[[int, Any], None]) -> None:  # fmt: skip
+                keep_going: bool, failed: threading.Event, finish: Callable[[int, Any], None],
+                timeout: float = SCHEDULER_TIMEOUT) -> None:  # fmt: skip
     """Run the loaded jobs as Dask tasks, `finish(index, result)` as each ends; without `keep_going`
     the first failure cancels the tasks not yet started."""
     from texbake.pipeline.batch import JobResult, _cores
 
     per_job = threads or max(1, _cores() // max(1, workers))
-    client, cluster = _client(scheduler, workers, per_job)
+    client, cluster = _client(scheduler, workers, per_job, timeout)
     try:
         from distributed import as_completed
 
