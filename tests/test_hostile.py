@@ -873,3 +873,33 @@ def test_an_unreachable_scheduler_is_refused_within_its_timeout(job):
     assert_one_line(proc, 2, "--scheduler tcp://127.0.0.1:9", "within 1 s")
     assert time.monotonic() - started < 20
     assert_whole_or_nothing(job, set())
+
+
+def test_leftovers_of_a_killed_bake_are_removed_by_the_next_run(tmp_path):
+    """SIGKILL runs no cleanup: a killed bake's temporary files stay. The next run that writes into that
+    folder removes texbake's own leftovers whose process is gone, and nothing else."""
+    (tmp_path / "job.yaml").write_text(SLOW)
+    proc = _start(tmp_path, "bake", "job.yaml")
+    time.sleep(4.0)
+    proc.kill()
+    proc.wait(timeout=60)
+    out = tmp_path / "out"
+    out.mkdir(exist_ok=True)
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    fakes = [out / f".x_ao.texbake-{gone.pid}.abcd1234.tmp.png", out / f".x_ao.png.texbake-{gone.pid}.bak"]
+    for fake in fakes:
+        fake.write_bytes(b"left behind")
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        live = out / f".x_ao.texbake-{sleeper.pid}.efgh5678.tmp.png"  # a live process's: not touched
+        mine = out / ".notes.txt"  # not texbake's naming: not touched
+        live.write_bytes(b"in use")
+        mine.write_bytes(b"mine")
+        result = texbake(tmp_path, "bake", "job.yaml", "--set", "bake.maps[0].samples=1", timeout=300)
+        assert result.returncode == 0, result.stderr
+        left = {p.name for p in out.iterdir() if p.name.startswith(".")}
+        assert left == {live.name, mine.name}, left
+    finally:
+        sleeper.kill()
+        sleeper.wait()

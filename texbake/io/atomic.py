@@ -10,11 +10,28 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from pathlib import Path
 
 from texbake.errors import JobError, TexbakeError
 from texbake.process import raise_if_stopped
+
+# A temporary or backup file of an OutputSet: `.NAME.texbake-PID.RANDOM.tmpEXT` or `.NAME.texbake-PID.bak`.
+_LEFTOVER = re.compile(r"\..+\.texbake-(\d+)\.(?:[^.]+\.tmp(?:\.[^.]*)?|bak)")
+
+
+def _alive(pid: int) -> bool:
+    """True if process `pid` exists (then its files are not leftovers, even if it is not texbake)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # exists, owned by someone else
+    return True
 
 
 class OutputSet:
@@ -30,18 +47,35 @@ class OutputSet:
     def __init__(self) -> None:
         self._pending: list[tuple[Path, Path]] = []
         self._made_dirs: list[Path] = []
+        self._swept: set[Path] = set()
 
     def path(self, final: str | Path) -> Path:
-        """A temporary path beside `final` (same extension) to write it to."""
+        """A temporary path beside `final` (same extension) to write it to: `.STEM.texbake-PID.RANDOM.tmpEXT`,
+        so a later run can tell its own kind's leftovers from a live process's."""
         target = Path(final)
         try:
             self._make_parents(target.parent)
-            fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+            self._sweep(target.parent)
+            fd, name = tempfile.mkstemp(prefix=f".{target.stem}.texbake-{os.getpid()}.", suffix=f".tmp{target.suffix}",
+                                        dir=target.parent)  # fmt: skip
         except OSError as exc:
             raise JobError(f"{target}: cannot write here: {exc.strerror or exc}") from None
         os.close(fd)
         self._pending.append((Path(name), target))
         return Path(name)
+
+    def _sweep(self, folder: Path) -> None:
+        """Remove what a killed texbake left in `folder` (SIGKILL runs no cleanup): temporary and backup
+        files of texbake's own naming whose process is gone. Once per folder and set."""
+        if folder in self._swept:
+            return
+        self._swept.add(folder)
+        with contextlib.suppress(OSError):
+            for entry in os.scandir(folder):
+                match = _LEFTOVER.fullmatch(entry.name)
+                if match and entry.is_file(follow_symlinks=False) and not _alive(int(match.group(1))):
+                    with contextlib.suppress(OSError):
+                        os.unlink(entry.path)
 
     def _make_parents(self, folder: Path) -> None:
         missing = []
@@ -93,7 +127,7 @@ class OutputSet:
                 os.chmod(tmp, mode)
                 backup = None
                 if final.exists():
-                    backup = final.with_name(f".{final.name}.{os.getpid()}.bak")
+                    backup = final.with_name(f".{final.name}.texbake-{os.getpid()}.bak")
                     os.replace(final, backup)
                 placed.append((final, backup))
                 os.replace(tmp, final)
