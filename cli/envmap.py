@@ -145,8 +145,9 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
             irradiance_method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
     """Convert SOURCE to another projection, size or layout (and filter it)."""
     from texbake import targets
-    from texbake.envmap.tasks import EnvOutput
+    from texbake.envmap.tasks import EnvOutput, check_memory
     from texbake.errors import ConfigError
+    from texbake.pipeline.run import available_memory
 
     set_threads(threads)
     if layout not in (None, "faces") and to != "cube":
@@ -157,6 +158,7 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
                      ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp,
                      sun_threshold=sun_threshold, roughness_mapping=targets.value("roughness_lod", target),
                      irradiance_units=targets.value("irradiance", target))  # fmt: skip
+    check_memory(spec, "--size", available_memory())  # before any work, naming the option
     _run(source, env, spec, as_json, quiet)
 
 
@@ -260,13 +262,15 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     from texbake.envmap.files import output_paths
     from texbake.envmap.image import EnvMap
     from texbake.envmap.projections import frame
-    from texbake.envmap.tasks import check_ggx_size, write_ggx_chain
+    from texbake.envmap.tasks import EnvOutput, check_ggx_size, check_memory, write_ggx_chain
     from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
+    from texbake.pipeline.run import available_memory
 
     set_threads(threads)
     check_ggx_size(size)
+    check_memory(EnvOutput(output, "cube", size, filters=("ggx",)), "--size", available_memory())
     roughness_mapping = roughness_mapping or targets.value("roughness_lod", target)
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
     if clamp is not None:

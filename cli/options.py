@@ -215,7 +215,7 @@ def _failure(exc: BaseException) -> tuple[str, int]:
     if isinstance(exc, TexbakeError):
         return f"texbake: error: {one_line(str(exc))}", exc.exit_code
     if isinstance(exc, MemoryError):
-        return "texbake: error: out of memory (lower bake.resolution, supersample or samples)", 1
+        return "texbake: error: out of memory (lower the sizes, supersampling or sample counts)", 1
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
         return f"texbake: error: {where}{one_line(str(exc.strerror or exc))}", 1

@@ -903,3 +903,22 @@ def test_leftovers_of_a_killed_bake_are_removed_by_the_next_run(tmp_path):
     finally:
         sleeper.kill()
         sleeper.wait()
+
+
+def test_every_command_estimates_its_memory_before_work_naming_its_own_option(tmp_path):
+    from texbake.io.images import write_image
+
+    write_image(tmp_path / "sky.exr", np.ones((8, 16, 3), np.float32), pixel_type="float")
+    started = time.monotonic()
+    proc = texbake(tmp_path, "envmap", "convert", "sky.exr", "--size", "16384", "-o", "c.exr")
+    assert_one_line(proc, 2, "--size 16384", "GiB", "may use")
+    assert "bake.resolution" not in proc.stderr and time.monotonic() - started < 30
+    (tmp_path / "job.yaml").write_text("version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [], envmaps: "
+                                       "[{input: sky.exr, output: c.exr, size: 8192, filters: [ggx]}]}\n")  # fmt: skip
+    limit = 8 * 2**30  # an 8 GiB container
+
+    def small() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    assert_one_line(texbake(tmp_path, "validate", "job.yaml", limits=small), 2, "bake.envmaps[0].size 8192", "GiB")
+    assert_whole_or_nothing(tmp_path, set())

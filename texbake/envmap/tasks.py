@@ -28,7 +28,7 @@ from texbake.envmap.files import (
     write_ktx2_cube,
 )
 from texbake.envmap.image import EnvMap
-from texbake.envmap.projections import PROJECTIONS, frame, get
+from texbake.envmap.projections import PROJECTIONS, face_shape, frame, get
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 from texbake.io.color import DATA, LINEAR
@@ -138,6 +138,32 @@ def planned_files(spec: EnvOutput) -> list[str]:
             check_ggx_size(spec.size)
             files += [f for level in _ggx_files(spec) for f in level]
     return list(dict.fromkeys(files))
+
+
+# Float copies of an output map a conversion holds at its peak (the map, its bordered copy, the encoded
+# copy, the writer's buffer), 3 channels of 4 bytes: measured 3.7 (peak RSS of `envmap convert` at face
+# sizes 1024 and 2048: 0.61 and 1.40 GB).
+_COPIES, _TEXEL_BYTES = 4, 12
+
+
+def memory_needed(spec: EnvOutput) -> int:
+    """Bytes a conversion of `spec` needs at its peak (its map, and the GGX chain and irradiance map)."""
+    faces, h, w = face_shape(get(spec.projection), spec.size)
+    texels = faces * h * w
+    if "ggx" in spec.filters:
+        texels += 6 * spec.size * spec.size * 4 // 3  # the chain: a cube and its mips
+    if "irradiance" in spec.filters:
+        texels += faces * spec.irradiance_size * spec.irradiance_size * (w // h)
+    return texels * _TEXEL_BYTES * _COPIES
+
+
+def check_memory(spec: EnvOutput, option: str, available: int) -> None:
+    """Refuse, before any work, a conversion whose estimate exceeds `available` bytes, naming `option`."""
+    need = memory_needed(spec)
+    if need > available:
+        faces, h, w = face_shape(get(spec.projection), spec.size)
+        raise ConfigError(f"{option} {spec.size}: a {w}x{h} {spec.projection} map ({faces} face(s)) needs about "
+                          f"{need / 2**30:.1f} GiB, this process may use {available / 2**30:.1f} GiB")  # fmt: skip
 
 
 def check_ggx_size(size: int) -> None:

@@ -107,6 +107,13 @@ def check_budget(job: LoadedJob) -> None:
             f" (supersample {job.spec.bake.supersample}) needs about {estimate / 2**30:.1f} GiB,"
             f" this process may use {available / 2**30:.1f} GiB"
         )
+    if job.spec.bake.envmaps or job.spec.bake.probes:
+        from texbake.envmap.tasks import check_memory
+        from texbake.pipeline.environments import env_output, steps
+
+        for loc, step in steps(job):
+            check_memory(env_output(step, job.base_dir, job.spec.target), f"{job.where((*loc, 'size'))}: "
+                         f"{'.'.join(map(str, loc[:2]))}[{loc[2]}].size", available)  # fmt: skip
 
 
 def _load(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Any:
