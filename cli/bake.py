@@ -150,7 +150,7 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
             # On a terminal the bar says when the first run compiles (nothing is printed otherwise: a
             # pipeline's log gets the one-line result).
             note = (
-                " (compiling kernels, first run only; `texbake warmup` does it ahead of time)"
+                "texbake: compiling kernels on this first run (`texbake warmup` does it ahead)"
                 if cache_is_cold()
                 else ""
             )

@@ -64,3 +64,25 @@ def test_progress_json_has_chunk_lines(tmp_path):
     counted = [line for line in lines if "done" in line]
     assert counted and all(line["stage"] == "ao" for line in counted)
     assert counted[-1]["done"] == counted[-1]["total"]
+
+
+def test_the_status_line_fits_an_80_column_terminal_and_the_compile_note_has_its_own_line(capsys):
+    """The first run's compile note is printed once, on its own line; the stage's name is shortened so
+    the bar and the times stay on the line."""
+    import io
+
+    from rich.console import Console
+
+    from texbake.cli.progress import StageBar
+
+    out = io.StringIO()
+    note = "texbake: compiling kernels on this first run (`texbake warmup` does it ahead)"
+    bar = StageBar(note, Console(file=out, width=80, force_terminal=True))
+    with bar:
+        bar.stage("a_mesh_with_a_rather_long_name_from_a_vendor_pack_lod0", "rasterize")
+        bar.chunks(3, 10)
+        bar.bar.refresh()
+    lines = [line for line in out.getvalue().replace("\r", "\n").splitlines() if line.strip()]
+    assert lines[0].startswith("texbake: compiling kernels") and len(lines[0]) <= 80
+    description = bar.bar.tasks[-1].description
+    assert description.endswith("…") and len(description) <= 80 - 54
