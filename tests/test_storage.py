@@ -314,3 +314,22 @@ def test_every_ktx2_passes_ktx_validate(tmp_path):
         basis = path.stem.endswith(("uastc", "etc1s"))
         reports[path.name] = ktx_validate(path, gltf_basisu=basis)
     assert len(reports) == 8 and reports == dict.fromkeys(reports), reports
+
+
+def test_basis_universal_is_an_extra_and_its_absence_is_said_before_work(tmp_path, monkeypatch):
+    """Without the `basisu` extra (alktx2: wheels for Linux x86_64 and Windows only) a Basis KTX2 output
+    is refused by validate naming the extra and the BCn alternative; BCn KTX2 still works."""
+    import texbake.io.ktx2
+
+    monkeypatch.setattr(texbake.io.ktx2, "basis_available", lambda: False)
+    (tmp_path / "job.yaml").write_text(
+        "version: 1\nmeshes: [{primitive: box}]\nbake:\n  resolution: 16\n  mesh_output: null\n  maps:\n"
+        "    - {type: ao, samples: 2, output: a.ktx2}\n"
+    )
+    result = CliRunner().invoke(cli, ["validate", str(tmp_path / "job.yaml")])
+    assert result.exit_code == 2 and 'pip install "texbake[basisu]"' in result.output and "bc7" in result.output
+    (tmp_path / "job.yaml").write_text(
+        (tmp_path / "job.yaml").read_text().replace("a.ktx2}", "a.ktx2, encoding: {codec: bc4}}")
+    )
+    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q", "--no-cache"])
+    assert result.exit_code == 0, result.output

@@ -516,11 +516,20 @@ def _output_problem(path: str, pixel_type: str | None, several_meshes: bool,
 
 
 def _encoding_problem(m: Any, path: str) -> str | None:
-    """What keeps a map's main output from taking its `encoding:` codec (the file format's codecs)."""
+    """What keeps a map's main output from taking its `encoding:` codec (the file format's codecs, an
+    encoder that is not installed)."""
+    from texbake.domains import Domain, default_codec
+    from texbake.io.ktx2 import BASIS_CODECS, BASIS_EXTRA, basis_available
+
     codec = m.encoding.codec if m.encoding is not None else None
+    ext = Path(path).suffix.lower()
+    if ext == ".ktx2":
+        domain = m.domain() if hasattr(m, "domain") else Domain.UNIT
+        chosen = codec or default_codec(ext, domain, m.channels() if hasattr(m, "channels") else 3)
+        if chosen in BASIS_CODECS and not basis_available():
+            return f"{BASIS_EXTRA}, or choose a BCn codec (encoding: {{codec: bc7}})"
     if codec is None:
         return None
-    ext = Path(path).suffix.lower()
     codecs = TEXTURE_CODECS.get(ext, ())
     if codec not in codecs:
         takes = f"'{ext}' files take {', '.join(codecs)}" if codecs else f"'{ext}' files take no codec"

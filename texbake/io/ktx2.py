@@ -147,6 +147,16 @@ _BASIS_EFFORT = {
 }
 
 
+BASIS_EXTRA = 'Basis Universal (etc1s, uastc) needs the basisu extra: pip install "texbake[basisu]"'
+
+
+def basis_available() -> bool:
+    """True when Basis Universal's encoder (PyPI alktx2, the `basisu` extra) is installed."""
+    import importlib.util
+
+    return importlib.util.find_spec("alktx2") is not None
+
+
 def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: str = "basic",
                      zstd: int | None = 9, threads: int = 2) -> bytes:  # fmt: skip
     """A KTX2 file of Basis Universal `levels` (finest first; (H, W, 4) uint8 stored values).
@@ -160,7 +170,10 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
     zstd : int or None
         Zstandard level for UASTC (None: none).
     """
-    import alktx2
+    try:
+        import alktx2
+    except ImportError:
+        raise JobError(f"{BASIS_EXTRA} (or use a BCn codec: bc7, bc5, ...)") from None
 
     raw = [(np.ascontiguousarray(level, np.uint8).tobytes(), level.shape[1], level.shape[0]) for level in levels]
     alpha = bool(any((level[..., 3] < 255).any() for level in levels))

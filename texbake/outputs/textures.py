@@ -187,8 +187,12 @@ def pick_codec(fmt: str, image: TextureImage, settings: TextureSettings) -> str:
 
 def settings_problem(path: str | Path, channels: int, rule: str, settings: TextureSettings) -> str | None:
     """What is wrong with writing a texture of `channels` channels to `path` with `settings`, or None."""
+    from texbake.io.ktx2 import BASIS_EXTRA, basis_available
+
     fmt = format_of(path)
     codecs = TEXTURE_FORMATS[fmt].codecs if fmt in TEXTURE_FORMATS else ()
+    if settings.codec in BASIS_CODECS and not basis_available():
+        return f"{BASIS_EXTRA}, or choose a BCn codec (--codec bc7)"
     if settings.codec and settings.codec not in codecs:
         allowed = f"'{fmt}' files take {', '.join(codecs)}" if codecs else f"'{Path(path).suffix}' files take no codec"
         return f"codec '{settings.codec}' cannot be written to {Path(path).name}: {allowed}"
