@@ -1,4 +1,4 @@
-"""AO of stanford-bunny-uv.obj (69k faces, its UVs), 1024^2, 64 samples per texel (issue 5).
+"""AO of stanford-bunny-uv.obj (69k faces, its UVs), 1024^2, 64 samples per texel.
 
 Targets on the 2-core machine: the whole `texbake bake` process <= 6.5 s
 (Blender 4.5's Cycles CPU baker: 25 s for the bake, 26 s as a process), and

@@ -1,4 +1,4 @@
-"""Peak memory of an 8192^2 AO bake at 64 samples of stanford-bunny-uv.obj (issue 5: < 4 GB).
+"""Peak memory of an 8192^2 AO bake at 64 samples of stanford-bunny-uv.obj (target: < 4 GB).
 
 Runs `texbake bake` as a child process and reads its peak resident set size.
 About 2.5 billion rays: several minutes on 2 cores. `--samples N` runs a

@@ -1,4 +1,4 @@
-"""Batches and cold starts (issue 11 figures, on the 2-core machine), whole processes.
+"""Batches and cold starts (figures on the 2-core machine), whole processes.
 
 - Cold start: a fresh numba cache (NUMBA_CACHE_DIR set to an empty folder, as in a new container)
   against the warm second run, for the Quickstart (target: within 3x of warm) and for the bunny-uv AO

@@ -1,4 +1,4 @@
-"""Environment maps (issue 12 targets, on the 2-core machine).
+"""Environment maps (targets on the 2-core machine).
 
 - 4096 x 2048 lat-long -> 6 x 1024^2 cube: <= 1 s; the reverse: <= 1 s. OIIO's ImageBufAlgo.resample of
   the same lat-long to 4096 x 2048 (a plain 2D bilinear pass over as many texels) is timed in the same run.

@@ -1,4 +1,4 @@
-"""Impostors and preview renders (issue 13 targets, on the 2-core machine).
+"""Impostors and preview renders (targets on the 2-core machine).
 
 - A 12 x 12 octahedral impostor of the 69k-face Stanford bunny, 256^2 per frame (a 3072^2 atlas), albedo and
   normal + depth, 2x2 supersampling: <= 5 s.

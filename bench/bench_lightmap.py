@@ -1,4 +1,4 @@
-"""Light maps (issue 16): time and noise of the Cornell example's light maps, beside Blender Cycles'.
+"""Light maps: time and noise of the Cornell example's light maps, beside Blender Cycles'.
 
     python bench/bench_lightmap.py [--reference N (4096)] [--blender-python PATH | --blender PATH] [--keep DIR]
 

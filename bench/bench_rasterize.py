@@ -1,6 +1,6 @@
 """Rasterize stanford-bunny-uv.obj (69k faces, its own UVs) into a 4096^2 Surface.
 
-Target (issue 2): the rasterization itself under 1 s on the 2-core machine.
+Target: the rasterization itself under 1 s on the 2-core machine.
 Prints the kernel alone (texel coverage + barycentrics) and the whole Surface
 (plus overlap resolution and position/normal interpolation), best of 5 runs
 after one warm-up that compiles or loads the cached kernels.

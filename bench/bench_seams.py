@@ -1,4 +1,4 @@
-"""Seams (issue 16): how far apart the two sides of every UV seam read, at MIP levels 0-4 of a baked map,
+"""Seams: how far apart the two sides of every UV seam read, at MIP levels 0-4 of a baked map,
 with the margin extended from the nearest texel (`extend`) and continued across the seam
 (`adjacent_faces`).
 

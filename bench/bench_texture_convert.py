@@ -1,4 +1,4 @@
-"""Engine-ready textures (issue 14 targets, on the 2-core machine), measured against peers in the same run.
+"""Engine-ready textures (targets on the 2-core machine), measured against peers in the same run.
 
 - A 4096^2 8-bit PNG to a tiled, MIP-mapped half EXR: `texbake texture convert` within 1.2x of
   `oiiotool --otex` on the same file with the same filter (lanczos3), both whole processes. texbake's

@@ -1,4 +1,4 @@
-"""Texture evaluation at 4096^2 (issue 3 targets, on the 2-core machine).
+"""Texture evaluation at 4096^2 (targets on the 2-core machine).
 
 - fBm of Perlin noise, 8 octaves, over a 4096^2 grid: <= 1.5 s (a plain numba
   loop over pixels, parallel over rows, takes about 2.5 s).

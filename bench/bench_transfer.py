@@ -1,5 +1,5 @@
 """Normal + AO transfer from stanford-bunny.obj (69k faces) onto a 5000-face decimated copy, 2048^2,
-16 AO samples (issue 6): seconds, peak memory, and AO rays per second against raw embreex on the same rays.
+16 AO samples: seconds, peak memory, and AO rays per second against raw embreex on the same rays.
 
 Needs the decimation of the `examples` extra (fast-simplification) and ../shared/meshes.
 """

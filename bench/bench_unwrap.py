@@ -1,4 +1,4 @@
-"""Unwrap time, utilization and stretch for every mesh in ../shared/meshes (issue 4).
+"""Unwrap time, utilization and stretch for every mesh in ../shared/meshes.
 
 texbake's unwrap (meshes of 20k faces or more are charted in parallel pieces
 and packed once) against xatlas with default chart options in one process,
