@@ -26,9 +26,13 @@ def test_values_that_are_not_numbers_are_replaced_counted_and_warned(tmp_path):
     )
     image = np.full((8, 8, 3), 0.5, np.float32)
     image[:4] = np.nan  # the top half of the texture is NaN
-    write_image(tmp_path / "bad.exr", image, pixel_type="float")
+    from texbake.io.nonfinite import policy
+
+    with policy("keep"):
+        write_image(tmp_path / "bad.exr", image, pixel_type="float")
+    # Kept as they are (`nonfinite: keep`), the NaNs reach the map: the QA replaces and counts them.
     (tmp_path / "job.yaml").write_text(
-        "version: 1\nmeshes: [{path: plane.obj}]\nuv: {mode: existing}\n"
+        "version: 1\nnonfinite: keep\nmeshes: [{path: plane.obj}]\nuv: {mode: existing}\n"
         "textures: {bad: {type: image, path: bad.exr, colorspace: lin_rec709, filter: nearest}}\n"
         "bake: {resolution: 32, margin: 0, mesh_output: null,"
         " maps: [{type: albedo, texture: bad, output: out.exr}]}\n"
