@@ -21,7 +21,7 @@ from texbake.cli.options import (
 # The library's registries, spelled out so the CLI loads without numpy (tests/test_registry.py keeps them equal).
 PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
 LAYOUT_NAMES = ("faces", "hcross", "vcross", "strip", "vstrip", "envcube")
-CONVENTION_NAMES = ("opengl", "gltf", "directx", "unity", "unreal")
+CONVENTION_NAMES = ("opengl", "gltf", "threejs", "directx", "unity", "unreal")
 ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".ktx2")
 
 

@@ -80,7 +80,8 @@ def test_where_each_projection_puts_the_axes(name):
 
 @pytest.mark.parametrize(
     "convention, world, face",
-    [("opengl", (1, 0, 0), 0), ("opengl", (0, 0, 1), 4), ("gltf", (1, 0, 0), 1), ("gltf", (0, 0, 1), 4),
+    [("opengl", (1, 0, 0), 0), ("opengl", (0, 0, 1), 4), ("gltf", (1, 0, 0), 0), ("gltf", (0, 0, 1), 4),
+     ("threejs", (1, 0, 0), 1), ("threejs", (0, 0, 1), 4),
      ("directx", (0, 0, 1), 5), ("unity", (0, 0, -1), 4), ("unreal", (0, 0, 1), 0), ("unreal", (0, 1, 0), 4),
      ("unreal", (1, 0, 0), 3)],
 )  # fmt: skip

@@ -14,7 +14,7 @@ ProjectionName = Literal[
     "latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area"
 ]
 LayoutName = Literal["faces", "hcross", "vcross", "strip", "vstrip", "envcube"]
-ConventionName = Literal["opengl", "gltf", "directx", "unity", "unreal"]
+ConventionName = Literal["opengl", "gltf", "threejs", "directx", "unity", "unreal"]
 FilterName = Literal["irradiance", "ggx", "sh9"]
 
 # Probe sizes and sample counts a typo cannot push into hours.

@@ -108,9 +108,12 @@ def face_shape(proj: Projection, size: int) -> tuple[int, int, int]:
 CONVENTIONS: dict[str, np.ndarray] = {
     # OpenGL, Vulkan and KTX2: the world's directions as they are.
     "opengl": np.eye(3),
-    # Right-handed viewers of glTF scenes (three.js's flipped cube maps): x mirrored, so a face reads
-    # unmirrored from inside a right-handed world.
-    "gltf": np.diag([-1.0, 1.0, 1.0]),
+    # glTF's IBL: glTF-Sample-Viewer samples its cubes with world directions, and glTF-IBL-Sampler
+    # (lib/shaders/filter.frag `uvToXYZ`) writes OpenGL's face table unmirrored: the same as `opengl`.
+    "gltf": np.eye(3),
+    # three.js's CubeTexture (flipEnvMap = -1 for cube textures): x mirrored, so a face reads unmirrored
+    # from inside a right-handed world.
+    "threejs": np.diag([-1.0, 1.0, 1.0]),
     # Left-handed +Y-up APIs and engines (Direct3D, Unity): z flips between the handednesses.
     "directx": np.diag([1.0, 1.0, -1.0]),
     "unity": np.diag([1.0, 1.0, -1.0]),
