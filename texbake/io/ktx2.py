@@ -119,20 +119,27 @@ def block_ktx2_bytes(
     srgb = srgb and spec.vk_srgb != 0
     vk = spec.vk_srgb if srgb else spec.vk
     dfd = _dfd(codec, srgb, srgb if color is None else color)
+    # Levels aligned to lcm(block bytes, 4) (= the block size).
+    return _container(vk, 1, width, height, 1, dfd, levels, spec.block_bytes)
+
+
+def _container(vk: int, type_size: int, width: int, height: int, faces: int, dfd: bytes, levels: list[bytes],
+               align: int) -> bytes:  # fmt: skip
+    """A KTX2 file without supercompression: header, level index, DFD, then the levels (finest first in
+    `levels`, faces of a level together), stored smallest first, each aligned to `align` bytes."""
     n = len(levels)
     dfd_offset = 80 + 24 * n
-    # Levels are stored smallest first, each aligned to lcm(block bytes, 4) (= the block size).
     position = dfd_offset + len(dfd)
     offsets: list[int] = [0] * n
     body = b""
     for i in reversed(range(n)):
-        pad = -position % spec.block_bytes
+        pad = -position % align
         body += b"\x00" * pad
         position += pad
         offsets[i] = position
         body += levels[i]
         position += len(levels[i])
-    header = IDENTIFIER + struct.pack("<9I", vk, 1, width, height, 0, 0, 1, n, 0)
+    header = IDENTIFIER + struct.pack("<9I", vk, type_size, width, height, 0, 0, faces, n, 0)
     header += struct.pack("<4I2Q", dfd_offset, len(dfd), 0, 0, 0, 0)
     index = b"".join(struct.pack("<3Q", offsets[i], len(levels[i]), len(levels[i])) for i in range(n))
     return header + index + dfd + body
@@ -227,26 +234,10 @@ def cube_ktx2_bytes(levels: list[np.ndarray]) -> bytes:
     channels get an opaque alpha. What glTF-Sample-Viewer loads for its specular (a GGX chain as the
     mips) and Lambertian cubes, as glTF-IBL-Sampler writes them.
     """
-    n = len(levels)
     width, height = levels[0].shape[2], levels[0].shape[1]
     data = []
     for level in levels:
         rgba = np.ones(level.shape[:3] + (4,), np.float16)
         rgba[..., : min(level.shape[3], 3)] = np.clip(level[..., :3], -65504, 65504)
         data.append(np.ascontiguousarray(rgba).tobytes())
-    dfd = _dfd_rgba16f()
-    dfd_offset = 80 + 24 * n
-    position = dfd_offset + len(dfd)
-    offsets = [0] * n
-    body = b""
-    for i in reversed(range(n)):  # smallest level first, each aligned to 8 bytes (the texel's size)
-        pad = -position % 8
-        body += b"\x00" * pad
-        position += pad
-        offsets[i] = position
-        body += data[i]
-        position += len(data[i])
-    header = IDENTIFIER + struct.pack("<9I", _VK_RGBA16F, 2, width, height, 0, 0, 6, n, 0)
-    header += struct.pack("<4I2Q", dfd_offset, len(dfd), 0, 0, 0, 0)
-    index = b"".join(struct.pack("<3Q", offsets[i], len(data[i]), len(data[i])) for i in range(n))
-    return header + index + dfd + body
+    return _container(_VK_RGBA16F, 2, width, height, 6, _dfd_rgba16f(), data, 8)  # aligned to the 8-byte texel
