@@ -136,12 +136,12 @@ def value(convention: str, target: str) -> str:
     return CONVENTIONS[convention].values[target]
 
 
-def float_vectors(spec: Any, job: Any) -> str:
-    """How float files store a map's unit vectors: the map's `float_encoding`, else the job's target's."""
+def float_vectors(spec: Any, target: str) -> str:
+    """How float files store a map's unit vectors: the map's `float_encoding`, else the target's."""
     own = getattr(spec, "float_encoding", None)
     if own is not None:
         return "n*0.5+0.5" if own == "unorm" else "raw"
-    return value("float_normals", getattr(job, "target", TARGETS[0]))
+    return value("float_normals", target)
 
 
 def table_markdown() -> str:

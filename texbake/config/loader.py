@@ -558,7 +558,7 @@ def storage_problem(m: Any, path: str, target: str) -> str | None:
             domain,
             storage,
             m.channels(),
-            float_vectors=float_vectors(m, types.SimpleNamespace(target=target)),
+            float_vectors=float_vectors(m, target),
             self_describing=m.self_describing(),
         )
     except StorageProblem as exc:

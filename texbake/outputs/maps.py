@@ -182,7 +182,7 @@ def storage_plan(
             domain,
             storage,
             channels,
-            float_vectors=float_vectors(spec, ctx.job),
+            float_vectors=float_vectors(spec, ctx.job.target),
             self_describing=key != "output" or spec.self_describing(),
         )
     except StorageProblem as exc:
