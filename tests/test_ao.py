@@ -50,6 +50,7 @@ def surface_of(mesh: Mesh, res: int):
     return rasterize(mesh, layout, res, res)[0]
 
 
+@pytest.mark.slow
 def test_unoccluded_plane_has_ao_exactly_one():
     plane = ground()
     surface = surface_of(plane, 32)
@@ -106,6 +107,7 @@ def test_falloff_and_max_distance_reduce_occlusion():
     assert short == 1.0  # the disc is 0.5 away: out of reach
 
 
+@pytest.mark.slow
 def test_same_result_for_any_thread_count():
     mesh = primitive_mesh("torus")
     from texbake.uv import unwrap
@@ -156,6 +158,7 @@ def test_world_rays_follow_the_normal_and_leave_the_surface():
     np.testing.assert_allclose(origins.reshape(200, samples, 3)[:, 0], position + 1e-3 * normal, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_ao_map_through_the_cli(tmp_path, write_config):
     config = write_config(
         """

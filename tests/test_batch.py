@@ -16,6 +16,8 @@ from texbake.cli.main import cli
 from texbake.errors import ConfigError, JobError
 from texbake.io.images import read_image
 
+pytestmark = pytest.mark.integration
+
 _JOB = """
 version: 1
 meshes: [{{path: box.obj, name: {name}}}]
@@ -43,6 +45,7 @@ def _run(*args: str):
     return CliRunner().invoke(cli, ["bake", *map(str, args)])
 
 
+@pytest.mark.slow
 def test_several_configs_and_a_folder(folder):
     result = _run(folder / "a.yaml", folder / "b.yaml", "--json")
     assert result.exit_code == 0, result.output
@@ -62,6 +65,7 @@ def test_several_configs_and_a_folder(folder):
     assert not (folder / "out" / "c_albedo.png").exists()
 
 
+@pytest.mark.slow
 def test_parallel_jobs_give_the_bytes_of_a_sequential_run(folder, tmp_path_factory):
     sequential = tmp_path_factory.mktemp("seq")
     parallel = tmp_path_factory.mktemp("par")
@@ -75,6 +79,7 @@ def test_parallel_jobs_give_the_bytes_of_a_sequential_run(folder, tmp_path_facto
         assert (sequential / "out" / name).read_bytes() == (parallel / "out" / name).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_a_bad_config_stops_the_batch_before_any_work(folder):
     (folder / "b.yaml").write_text(_JOB.format(name="b").replace("box.obj", "nope.obj"))
     result = _run(folder, "--json")
@@ -105,6 +110,7 @@ def test_two_jobs_writing_one_file_are_refused(folder):
     assert not (folder / "out").exists()
 
 
+@pytest.mark.slow
 def test_a_failing_job_without_keep_going_skips_the_rest(folder, monkeypatch):
     import texbake.pipeline.run as run
 
@@ -123,6 +129,7 @@ def test_a_failing_job_without_keep_going_skips_the_rest(folder, monkeypatch):
     assert [j["status"] for j in json.loads(result.stdout)["jobs"]] == ["failed", "ok", "ok"]
 
 
+@pytest.mark.slow
 def test_batch_file_with_a_template(folder):
     meshes = folder / "assets"
     meshes.mkdir()
@@ -159,6 +166,7 @@ def test_set_and_only_errors(folder, args, message):
     assert result.exit_code == 2 and message in result.output, result.output
 
 
+@pytest.mark.slow
 def test_python_api_file_and_dict_go_through_the_same_checks(folder):
     summary = texbake.bake_job(folder / "a.yaml", overrides={"bake.resolution": 16})
     assert summary.resolution == (16, 16)
@@ -177,6 +185,7 @@ def test_python_api_file_and_dict_go_through_the_same_checks(folder):
         texbake.load_job(data, base_dir=folder)
 
 
+@pytest.mark.slow
 def test_warmup_bakes_every_map_type_and_cache_state_is_read(tmp_path, monkeypatch):
     from texbake.bake.maps import MAP_KINDS
     from texbake.pipeline.warmup import _MAPS, cache_is_cold
@@ -192,6 +201,7 @@ def test_warmup_bakes_every_map_type_and_cache_state_is_read(tmp_path, monkeypat
     assert not cache_is_cold()
 
 
+@pytest.mark.slow
 def test_hostile_batch_file_is_a_one_line_error(tmp_path):
     deep = tmp_path / "deep.yaml"
     deep.write_text("batch:\n  configs: " + "[" * 5000 + "]" * 5000 + "\n")
@@ -208,6 +218,7 @@ def test_a_config_listed_twice_is_refused(folder):
     assert result.exit_code == 2 and "two jobs of the batch, one file" in result.output
 
 
+@pytest.mark.slow
 def test_qa_report_flags_transfer_rays_that_miss(tmp_path):
     trimesh.creation.box().export(tmp_path / "low.obj")
     trimesh.creation.icosphere(subdivisions=2, radius=0.1).export(tmp_path / "high.obj")  # far inside the box
@@ -227,6 +238,7 @@ def test_qa_report_flags_transfer_rays_that_miss(tmp_path):
     assert "of the transfer rays met no high mesh" not in result.output
 
 
+@pytest.mark.slow
 def test_progress_json_lines(folder):
     import subprocess
     import sys
@@ -241,6 +253,7 @@ def test_progress_json_lines(folder):
     assert [line["seconds"] for line in lines] == sorted(line["seconds"] for line in lines)
 
 
+@pytest.mark.slow
 def test_a_dask_local_cluster_bakes_the_same_bytes(folder, tmp_path):
     pytest.importorskip("distributed")
     # AO too: ray-traced maps on workers with their own thread pools.
@@ -261,6 +274,7 @@ def test_a_dask_local_cluster_bakes_the_same_bytes(folder, tmp_path):
         assert (tmp_path / "local" / "out" / name).read_bytes() == (tmp_path / "dask" / "out" / name).read_bytes()
 
 
+@pytest.mark.slow
 def test_a_dask_job_failure_is_reported_and_stops_the_rest(folder):
     pytest.importorskip("distributed")
     (folder / "box.obj").write_text("not a mesh\n")
@@ -271,6 +285,7 @@ def test_a_dask_job_failure_is_reported_and_stops_the_rest(folder):
     assert "box.obj" in next(j["error"] for j in doc["jobs"] if j["status"] == "failed")
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_a_usage_error(folder):
     pytest.importorskip("distributed")
     import dask

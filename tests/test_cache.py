@@ -76,6 +76,7 @@ def test_a_rerun_with_nothing_changed_writes_nothing(project):
     assert second["meshes"][0]["coverage"] == first["meshes"][0]["coverage"]
 
 
+@pytest.mark.slow
 def test_a_changed_texture_rebakes_only_the_map_that_reads_it(project, tmp_path):
     bake(project / "job.yaml")
     before = stamps(project / "out")
@@ -121,6 +122,7 @@ def test_missing_or_edited_outputs_are_put_back_byte_for_byte(project):
     assert {n: (project / "out" / n).read_bytes() for n in FILES} == original
 
 
+@pytest.mark.slow
 def test_a_damaged_cache_is_never_used(project):
     root = Path(os.environ["TEXBAKE_CACHE"]) / "v1"
     bake(project / "job.yaml")
@@ -151,6 +153,7 @@ def test_a_copy_of_the_project_elsewhere_hits_the_cache(project, tmp_path):
     assert all(o["path"].startswith(str(copy)) for o in summary["meshes"][0]["outputs"])
 
 
+@pytest.mark.slow
 def test_a_file_names_the_settings_it_was_made_with(project):
     # Another map's settings change neither the grid map's settings hash nor its bytes.
     bake(project / "job.yaml", "--no-cache")
@@ -163,6 +166,7 @@ def test_a_file_names_the_settings_it_was_made_with(project):
     assert changed.metadata["texbake:settings_hash"] != info.metadata["texbake:settings_hash"]
 
 
+@pytest.mark.slow
 def test_two_processes_share_one_cache(project, tmp_path):
     other = tmp_path / "other"
     shutil.copytree(project, other)
@@ -195,12 +199,14 @@ def test_plan_says_what_changed_and_writes_nothing(project):
     assert stamps(project / "out") == before
 
 
+@pytest.mark.slow
 def test_no_cache_bakes_everything(project):
     bake(project / "job.yaml")
     summary = bake(project / "job.yaml", "--no-cache")
     assert "cache" not in summary or not summary["cache"]
 
 
+@pytest.mark.slow
 def test_cache_info_and_clear(project, tmp_path):
     cache = tmp_path / "c"
     bake(project / "job.yaml", "--cache", str(cache))
@@ -213,6 +219,7 @@ def test_cache_info_and_clear(project, tmp_path):
     assert bake(project / "job.yaml", "--cache", str(cache))["cache"]["baked"] == 3
 
 
+@pytest.mark.slow
 def test_cached_files_swapped_for_other_valid_files_are_baked_again_in_the_same_run(project):
     """Blobs replaced by other valid PNGs (a bad sync, files copied into the cache folder): the next bake
     finds the swap (a blob's bytes no longer hash to its name), bakes those units in the same run with a

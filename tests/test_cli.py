@@ -37,6 +37,7 @@ def quickstart(tmp_path_factory):
     return out, json.loads(result.stdout)
 
 
+@pytest.mark.slow
 def test_quickstart_summary(quickstart):
     out, summary = quickstart
     (mesh,) = summary["meshes"]
@@ -50,6 +51,7 @@ def test_quickstart_summary(quickstart):
     assert set(mesh["seconds"]) >= {"load", "uv", "rasterize", "albedo", "normal", "write", "mesh"}
 
 
+@pytest.mark.slow
 def test_quickstart_checker_is_srgb_encoded_and_padded(quickstart):
     out, summary = quickstart
     albedo, info = read_image(out / "out" / "crate_albedo.png")
@@ -102,6 +104,7 @@ def test_quickstart_mesh_outputs(quickstart):
     assert glb.visual.material.baseColorTexture.size == (1024, 1024)
 
 
+@pytest.mark.slow
 def test_bake_is_deterministic(tmp_path, quickstart):
     out, _ = quickstart
     args = ["bake", str(QUICKSTART / "quickstart.yaml"), "--out", str(tmp_path), "-q", "--no-cache"]
@@ -153,6 +156,7 @@ def test_debug_shows_a_traceback():
     assert proc.returncode != 0 and "Traceback" in proc.stderr
 
 
+@pytest.mark.slow
 def test_failed_job_exit_1_and_writes_nothing(tmp_path, write_config):
     trimesh.creation.box().export(tmp_path / "good.obj")
     (tmp_path / "broken.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\n")
@@ -239,6 +243,7 @@ def test_version():
     assert proc.returncode == 0 and __version__ in proc.stdout
 
 
+@pytest.mark.slow
 def test_several_meshes_in_one_job(tmp_path, write_config):
     config = write_config(
         """
@@ -291,6 +296,7 @@ def test_second_uv_set_keeps_the_input_uvs(tmp_path, write_config):
     np.testing.assert_allclose(mesh.visual.uv.max(axis=0), [0.5, 0.5], atol=1e-6)  # the input set is TEXCOORD_0
 
 
+@pytest.mark.slow
 def test_unwritable_output_is_refused_before_work(tmp_path, write_config):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
@@ -309,6 +315,7 @@ def test_unwritable_output_is_refused_before_work(tmp_path, write_config):
         assert f"bake.maps[0].output: {blocker}/n.png: {blocker} is a file, not a folder" in proc.stderr
 
 
+@pytest.mark.slow
 def test_bad_option_values_are_usage_errors(tmp_path):
     spec = tmp_path / "c.yaml"
     spec.write_text("type: checker\n")

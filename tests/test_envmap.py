@@ -560,6 +560,7 @@ def _ktx2_cube_levels(path) -> list[np.ndarray]:
     return out
 
 
+@pytest.mark.external
 def test_ktx2_cubes_follow_the_opengl_face_table(tmp_path):
     """A GGX chain and a Lambertian cube as KTX2 cubes (what glTF-Sample-Viewer loads): six faces +X..-Z,
     the chain as mips; faces oriented by OpenGL's cube-map table (4.6 spec, table 8.19): on +X, row 0

@@ -19,6 +19,8 @@ from conftest import gltf_validator, read_normals, validate_gltf
 
 from texbake.io.images import read_image
 
+pytestmark = pytest.mark.integration
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -84,6 +86,7 @@ def maps_of(summary: dict) -> dict[str, tuple[np.ndarray, str]]:
     return found
 
 
+@pytest.mark.slow
 def test_quickstart(tmp_path):
     folder = copy_example("quickstart", tmp_path)
     shrink(folder / "quickstart.yaml")
@@ -96,6 +99,7 @@ def test_quickstart(tmp_path):
     assert (np.abs(normal[covered]).max(axis=1) > 0.99).mean() > 0.95
 
 
+@pytest.mark.slow
 def test_cornell(tmp_path):
     folder = copy_example("cornell", tmp_path)
     shrink(folder / "cornell.yaml")
@@ -109,6 +113,7 @@ def test_cornell(tmp_path):
     assert red_wall.max() > 0
 
 
+@pytest.mark.slow
 def test_envmap(tmp_path):
     """The sky is made by its script, converted to a cross with its filters, and a probe of the ball scene."""
     import OpenImageIO as oiio
@@ -133,6 +138,7 @@ def test_envmap(tmp_path):
     inp.close()
 
 
+@pytest.mark.slow
 def test_impostor(tmp_path):
     """The bunny's octahedral and hemi-octahedral impostors and its billboard: atlases, JSON and GLB."""
     import trimesh
@@ -160,6 +166,7 @@ def test_impostor(tmp_path):
     assert len(list(glb.geometry.values())[0].faces) == 18
 
 
+@pytest.mark.slow
 def test_multipart(tmp_path):
     folder = copy_example("multipart", tmp_path)
     subprocess.run([sys.executable, str(folder / "make_parts.py")], check=True, capture_output=True, timeout=300)
@@ -174,6 +181,7 @@ def test_multipart(tmp_path):
     assert images["chest_low_ray_miss.png"][0][covered].mean() < 0.05
 
 
+@pytest.mark.slow
 def test_highpoly(tmp_path):
     pytest.importorskip("fast_simplification")
     high = SHARED / "stanford-bunny.obj"
@@ -204,6 +212,7 @@ def test_highpoly(tmp_path):
     assert sheet.shape[1] > 3 * 128 and sheet.shape[2] == 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ao.yaml", "lightmap.yaml"])
 def test_starting_point_configs_bake(tmp_path, name):
     """configs/ presets, copied beside a mesh with UVs (`model.obj`) as their README says, bake small."""
@@ -229,6 +238,7 @@ def test_starting_point_configs_bake(tmp_path, name):
             assert 0.3 < pixels[pixels > 0].mean() <= 1.0  # an open box: mostly unoccluded
 
 
+@pytest.mark.slow
 def test_engine(tmp_path):
     """Engine-ready textures: KTX2 / DDS / TX maps and packs, and a GLB with the complete material."""
     import OpenImageIO as oiio

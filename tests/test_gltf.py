@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 from click.testing import CliRunner
 from conftest import ROOT, shared_mesh, validate_gltf
@@ -54,6 +55,8 @@ def _check_references(glb: Path) -> None:
     assert len(loaded.faces) > 0 and np.isfinite(loaded.vertices).all()
 
 
+@pytest.mark.slow
+@pytest.mark.external
 def test_quickstart_and_shared_mesh_glbs_pass_the_validator(tmp_path):
     quick = tmp_path / "quick"
     result = CliRunner().invoke(
@@ -78,6 +81,7 @@ def test_quickstart_and_shared_mesh_glbs_pass_the_validator(tmp_path):
     ]
 
 
+@pytest.mark.external
 def test_impostor_billboard_glb_passes_the_validator(tmp_path):
     config = tmp_path / "job.yaml"
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "ball.obj")

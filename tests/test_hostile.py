@@ -456,6 +456,7 @@ def _write_exr(path: Path, channels: int) -> None:
     out.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, change, args, code, needles", CASES, ids=[c[0] for c in CASES])
 def test_hostile_config(job, name, change, args, code, needles):
     change(job)
@@ -469,6 +470,7 @@ def test_hostile_config(job, name, change, args, code, needles):
     assert_whole_or_nothing(job, existing=existing)
 
 
+@pytest.mark.slow
 def test_mesh_output_equal_to_the_input_mesh(job):
     _edit('"out/{mesh}_albedo.png"', '"{mesh}_albedo.png"')(job)
     _edit("bake:\n", "bake:\n  mesh_output: grid\n  mesh_formats: [obj]\n")(job)
@@ -478,6 +480,7 @@ def test_mesh_output_equal_to_the_input_mesh(job):
     assert snapshot(job) == before
 
 
+@pytest.mark.slow
 def test_base_job_writes_the_whole_set(job):
     """The corpus' reference: BASE bakes, and validate lists what bake then writes."""
     listed = texbake(job, "validate", "job.yaml", "--json")
@@ -490,6 +493,7 @@ def test_base_job_writes_the_whole_set(job):
     assert {Path(p).name for p in json.loads(listed.stdout)["outputs"]} == BASE_OUTPUTS
 
 
+@pytest.mark.slow
 def test_five_channel_exr_uses_rgba(job):
     _edit("photo: {type: image, path: photo.png}", "photo: {type: image, path: five.exr}")(job)
     _write_exr(job / "five.exr", 5)
@@ -498,6 +502,7 @@ def test_five_channel_exr_uses_rgba(job):
     assert_whole_or_nothing(job, BASE_OUTPUTS)
 
 
+@pytest.mark.slow
 def test_latin1_obj_is_read(job):
     (job / "grid.obj").write_bytes(_grid_obj(header=b"# caf\xe9 cr\xe8me\n"))
     proc = texbake(job, "bake", "job.yaml", "--quiet")
@@ -508,6 +513,7 @@ def test_latin1_obj_is_read(job):
 # Command outputs -------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_unwrap_and_render_refuse_to_overwrite_their_inputs(job):
     (job / "t.yaml").write_text("type: image\npath: photo.png\n")
     (job / "link.png").symlink_to(job / "photo.png")
@@ -523,6 +529,7 @@ def test_unwrap_and_render_refuse_to_overwrite_their_inputs(job):
     assert snapshot(job) == before
 
 
+@pytest.mark.slow
 def test_unwrap_with_a_bad_preview_writes_nothing(job):
     proc = texbake(job, "unwrap", "grid.obj", "-o", "out/g.glb", "--method", "box", "--preview", "out/p.jpgx")
     assert_one_line(proc, 2, "--preview 'out/p.jpgx'", "unsupported format")
@@ -544,6 +551,7 @@ def test_an_output_that_becomes_a_directory_mid_run_leaves_nothing(job, monkeypa
     assert_whole_or_nothing(job, existing={"b.png"})
 
 
+@pytest.mark.slow
 def test_a_write_that_fails_mid_job_leaves_nothing(job):
     """A file-size limit (like a full disk) fails a later write: one line, exit 1, no file left."""
     limit = 100_000
@@ -615,6 +623,7 @@ def _start(cwd: Path, *args: str) -> subprocess.Popen[str]:
                             stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
 @pytest.mark.parametrize("after", [0.5, 4.0])
 def test_signal_during_a_bake(tmp_path, sig, after):
@@ -636,6 +645,7 @@ def _unwrap_job(tmp_path: Path) -> None:
     trimesh.creation.icosphere(subdivisions=5).export(tmp_path / "ico.obj")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL], ids=lambda s: s.name)
 def test_signal_during_an_unwrap_leaves_no_child(tmp_path, sig):
     _unwrap_job(tmp_path)
@@ -659,6 +669,7 @@ def test_signal_during_an_unwrap_leaves_no_child(tmp_path, sig):
     assert_whole_or_nothing(tmp_path)
 
 
+@pytest.mark.slow
 def test_an_image_the_meshs_material_names_is_an_input(job):
     """An OBJ's MTL and the images it names are read with the mesh: no output may overwrite them."""
     (job / "grid.obj").write_bytes(_grid_obj(header=b"mtllib grid.mtl\n"))
@@ -729,6 +740,7 @@ _MANY = (
 )
 
 
+@pytest.mark.slow
 def test_every_config_error_is_listed_with_its_place(tmp_path):
     (tmp_path / "job.yaml").write_text(_MANY)
     proc = texbake(tmp_path, "validate", "job.yaml")
@@ -740,6 +752,7 @@ def test_every_config_error_is_listed_with_its_place(tmp_path):
         assert line.startswith("texbake: error: ") and place in line, (place, line)
 
 
+@pytest.mark.slow
 def test_semantic_errors_are_listed_too_and_bounded(tmp_path):
     maps = "".join(f"    - {{type: albedo, texture: nope{i}, output: a{i}.png}}\n" for i in range(30))
     (tmp_path / "job.yaml").write_text(f"version: 1\nmeshes: [{{primitive: box}}]\nbake:\n  maps:\n{maps}")
@@ -784,6 +797,7 @@ _NAN_INPUTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", list(_NAN_INPUTS))
 def test_non_finite_inputs_are_refused_by_validate_and_repaired_on_request(tmp_path, where):
     import json
@@ -806,6 +820,7 @@ def test_non_finite_inputs_are_refused_by_validate_and_repaired_on_request(tmp_p
     assert (tmp_path / "nan.exr").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_negative_radiance_is_clamped_with_a_warning(tmp_path):
     from texbake.io.images import read_image, write_image
 
@@ -833,6 +848,7 @@ def test_no_writer_stores_non_finite_texels(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_validate_finds_every_unreadable_input_with_exit_2(tmp_path):
     """A missing environment-map input, a sky image that is not an image and a bad $OCIO are config
     problems found by validate (exit 2, one line naming the key or variable), as a missing mesh is."""
@@ -860,6 +876,7 @@ def test_validate_finds_every_unreadable_input_with_exit_2(tmp_path):
     assert_one_line(proc, 2, "$OCIO=", "nope.ocio", "cannot load OCIO config")
 
 
+@pytest.mark.slow
 def test_preview_never_overwrites_what_the_job_reads_or_baked(tmp_path):
     import shutil
 
@@ -872,6 +889,7 @@ def test_preview_never_overwrites_what_the_job_reads_or_baked(tmp_path):
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_refused_within_its_timeout(job):
     pytest.importorskip("distributed")
     started = time.monotonic()
@@ -881,6 +899,7 @@ def test_an_unreachable_scheduler_is_refused_within_its_timeout(job):
     assert_whole_or_nothing(job, set())
 
 
+@pytest.mark.slow
 def test_leftovers_of_a_killed_bake_are_removed_by_the_next_run(tmp_path):
     """SIGKILL runs no cleanup: a killed bake's temporary files stay. The next run that writes into that
     folder removes texbake's own leftovers whose process is gone, and nothing else."""
@@ -911,6 +930,7 @@ def test_leftovers_of_a_killed_bake_are_removed_by_the_next_run(tmp_path):
         sleeper.wait()
 
 
+@pytest.mark.slow
 def test_every_command_estimates_its_memory_before_work_naming_its_own_option(tmp_path):
     from texbake.io.images import write_image
 

@@ -82,6 +82,7 @@ def test_sphere_impostor_has_its_analytic_normals_and_depth():
         assert alpha.mean() == pytest.approx(np.pi * 0.25 / (2 * r) ** 2, rel=0.03)
 
 
+@pytest.mark.slow
 def test_reconstruction_between_frames_is_closer_than_the_nearest_frame():
     """The blend of the 3 frames around a direction (as an impostor shader does it, without parallax)
     against a direct render of that view: its coverage RMS beats the nearest frame's."""
@@ -160,6 +161,7 @@ def test_bad_impostors_are_refused_before_work(tmp_path, write_config, impostor,
         assert w in line, line
 
 
+@pytest.mark.slow
 def test_preview_renders_a_baked_job_and_refuses_an_unbaked_one(tmp_path, write_config):
     config = write_config(
         """
@@ -229,6 +231,7 @@ def test_views_filter_textures_by_the_pixel_footprint(tmp_path):
 BG = 0.4620  # the preview's background, 0.18 linear, in sRGB
 
 
+@pytest.mark.slow
 def test_preview_applies_each_map_in_its_own_space_and_shows_impostors(tmp_path, write_config):
     """An object-space normal map of a flat-shaded box shades it as its plain render does (decoded as object
     space, not as tangent space); every albedo gets its panel; an impostor-only job previews its impostor

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "texbake"
 CLI = ROOT / "cli"  # installed as texbake.cli
@@ -59,6 +61,7 @@ def test_no_layer_imports_a_higher_one():
     assert seen == KNOWN, f"no longer imported, remove from KNOWN: {KNOWN - seen}"
 
 
+@pytest.mark.slow
 def test_only_the_cli_imports_click():
     for layer, path in _sources():
         rel = path.relative_to(ROOT)
@@ -71,6 +74,7 @@ def test_only_the_cli_imports_click():
             assert not any(n == "click" or n.startswith("click.") for n in names), f"{rel} imports click"
 
 
+@pytest.mark.slow
 def test_the_library_works_without_click():
     """Load a job and evaluate a texture with click made unimportable."""
     code = (

@@ -232,6 +232,7 @@ def test_lightmap_through_the_cli(tmp_path, write_config):
     assert info.pixel_type == "uint8" and preview.max() == 1.0
 
 
+@pytest.mark.slow
 def test_denoising_brings_a_noisy_bake_toward_the_converged_one():
     pytest.importorskip("pyoidn")
     from texbake.bake.denoise import denoise_lightmap

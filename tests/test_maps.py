@@ -72,6 +72,7 @@ def test_thickness_of_a_slab(tmp_path, write_config):
     assert values.mean() == pytest.approx(0.75, abs=0.02)
 
 
+@pytest.mark.slow
 def test_curvature_of_a_sphere_is_one_over_r(tmp_path, write_config):
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.25)
     sphere.export(tmp_path / "ball.obj")
@@ -173,6 +174,7 @@ def transfer_job(tmp_path, write_config, low, high, maps):
     assert result.exit_code == 0, result.output
 
 
+@pytest.mark.slow
 def test_transfer_from_itself_is_flat(tmp_path, write_config):
     ball = trimesh.creation.icosphere(subdivisions=2)
     transfer_job(tmp_path, write_config, ball, ball,
@@ -185,6 +187,7 @@ def test_transfer_from_itself_is_flat(tmp_path, write_config):
     assert np.abs(h[covered]).max() < 1e-4
 
 
+@pytest.mark.slow
 def test_height_to_a_finer_sphere_is_analytic(tmp_path, write_config):
     from texbake.bake.rasterize import rasterize
     from texbake.io.meshes import load_mesh
@@ -204,6 +207,7 @@ def test_height_to_a_finer_sphere_is_analytic(tmp_path, write_config):
     assert miss.max() == 0.0
 
 
+@pytest.mark.slow
 def test_ray_misses_are_masked(tmp_path, write_config):
     transfer_job(tmp_path, write_config, trimesh.creation.icosphere(subdivisions=2), trimesh.creation.icosphere(radius=0.5),
                  "[{type: normal, float_encoding: raw, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]")  # fmt: skip
@@ -311,6 +315,7 @@ def seam_points(mesh, t=(0.2, 0.4, 0.6, 0.8)):
     return [tuple(x[inside] for x in side) for side in out]
 
 
+@pytest.mark.slow
 def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
     """The same surface point seen from the two charts of a seam reads the same value (within filtering)."""
     from conftest import shared_mesh

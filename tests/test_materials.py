@@ -125,6 +125,7 @@ bake:
     assert doc["images"][doc["textures"][extra["index"]]["source"]]["mimeType"] == "image/png"
 
 
+@pytest.mark.slow
 def test_glb_basisu_embeds_the_ktx2_beside_the_png(tmp_path):
     maps = "    - {type: albedo, texture: wood, output: a.ktx2}\n    - {type: albedo, texture: wood, output: a.dds}"
     result = _bake(tmp_path, _JOB.format(maps=maps, pack="    []") + "  glb_basisu: true\n")
@@ -163,6 +164,7 @@ def test_validate_refuses_bad_packs(tmp_path, pack, message):
     assert message in result.output
 
 
+@pytest.mark.slow
 def test_obj_mtl_names_the_maps_it_has_statements_for(tmp_path):
     maps = ("    - {type: albedo, texture: wood, opacity: holes, output: a.ktx2}\n"
             "    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
@@ -178,6 +180,8 @@ def test_obj_mtl_names_the_maps_it_has_statements_for(tmp_path):
     assert loaded.visual.material.image is not None
 
 
+@pytest.mark.slow
+@pytest.mark.external
 def test_glb_basisu_takes_a_slots_ktx2_after_its_png_and_embeds_an_orm_once(tmp_path):
     maps = (
         "    - {type: normal, space: tangent, bump: wood, strength: 0.1, output: n.png}\n"
@@ -219,6 +223,8 @@ def test_obj_mtl_names_a_normal_map_without_a_base_color(tmp_path, statement, li
     assert line in mtl and not any(s.startswith("map_Kd") for s in mtl)
 
 
+@pytest.mark.slow
+@pytest.mark.external
 def test_emission_above_one_keeps_its_hue_with_khr_materials_emissive_strength(tmp_path):
     """An emissive albedo of (4, 2, 1) goes into the GLB as the texture (1, 0.5, 0.25) times
     KHR_materials_emissive_strength 4, not clipped per channel to white; the glTF-Validator accepts it."""

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import trimesh
 
 from texbake import progress
@@ -51,6 +52,7 @@ def test_ray_maps_count_their_batches(tmp_path):
     assert sorted(d for d, _ in seen) == list(range(total + 1))
 
 
+@pytest.mark.slow
 def test_progress_json_has_chunk_lines(tmp_path):
     trimesh.creation.box().export(tmp_path / "box.obj")
     (tmp_path / "job.yaml").write_text(

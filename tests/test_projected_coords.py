@@ -62,6 +62,7 @@ def test_a_footprint_across_the_cylinder_seam_is_short():
     assert abs(deriv[0, 0, 0]) < 1e-3 and deriv[0, 1, 1] == pytest.approx(0.01)
 
 
+@pytest.mark.slow
 def test_a_decal_is_projected_onto_a_mesh_in_its_own_layout(tmp_path):
     # A box unwrapped with xatlas; a red-left / blue-right decal projected from +z onto its front.
     trimesh.creation.box().export(tmp_path / "box.obj")

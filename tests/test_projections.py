@@ -109,6 +109,7 @@ def test_folds_are_flipped_faces():
     assert folded.flipped_faces == 1 and folded.overlapping_faces == 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, ext", [("xatlas", "obj"), ("box", "glb"), ("spherical", "ply")])
 def test_unwrap_cli(tmp_path, method, ext):
     src = tmp_path / "torus.obj"

@@ -6,6 +6,7 @@ import json
 import shutil
 
 import numpy as np
+import pytest
 import trimesh
 from click.testing import CliRunner
 from conftest import shared_mesh
@@ -64,6 +65,7 @@ def test_layout_stretch_and_density_spread_are_reported_and_limited(tmp_path):
     assert not any("texel density" in w or "stretch" in w for w in relaxed["warnings"])
 
 
+@pytest.mark.slow
 def test_report_file_for_a_job_and_a_batch(tmp_path):
     trimesh.creation.box().export(tmp_path / "box.obj")
     for name in "ab":

@@ -122,6 +122,7 @@ def test_overlaps_are_reported_and_kept_once():
     assert set(surface.face.tolist()) == {0, 1}  # the lower face index keeps the texel
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_random_triangulation_matches_exact_reference(seed):
     from scipy.spatial import Delaunay

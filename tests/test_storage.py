@@ -187,6 +187,7 @@ def _decoded(
     return stored[..., :n]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("domain", list(MAPS), ids=lambda d: d.value)
 def test_every_container_round_trips_or_is_refused(tmp_path, domain):
     accepted = [c for c in CONTAINERS if _problem(domain, *c) is None]
@@ -266,6 +267,8 @@ def test_validate_names_pixel_type_on_gpu_files(tmp_path):
     assert result.exit_code == 2 and "pixel_type half does not apply to .dds" in result.output, result.output
 
 
+@pytest.mark.slow
+@pytest.mark.external
 @pytest.mark.skipif(NODE is None, reason="needs Node.js and `npm ci --prefix tools`")
 def test_ktx2_facts_read_by_ktx_parse(tmp_path):
     config = _config(tmp_path, Domain.TANGENT_VECTOR, [(".ktx2", None, "bc5")])
@@ -276,6 +279,7 @@ def test_ktx2_facts_read_by_ktx_parse(tmp_path):
     assert facts["vkFormat"] == 141 and facts["transfer"] == 1  # BC5_UNORM, linear
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("codec", ["uastc", "etc1s", "bc7"])
 def test_ktx2_color_space_matches_its_use(tmp_path, codec):
     """KHR_texture_basisu: color data BT.709 + sRGB, non-color data unspecified primaries + linear."""
@@ -295,6 +299,8 @@ def test_ktx2_color_space_matches_its_use(tmp_path, codec):
     assert facts == {"n": (0, 1), "c": (1, 2)}, facts
 
 
+@pytest.mark.slow
+@pytest.mark.external
 def test_every_ktx2_passes_ktx_validate(tmp_path):
     """KTX-Software's validator on every KTX2 codec of a normal map and a color map; Basis files also
     under KHR_texture_basisu's rules (-g: non-color data has unspecified primaries)."""
@@ -316,6 +322,7 @@ def test_every_ktx2_passes_ktx_validate(tmp_path):
     assert len(reports) == 8 and reports == dict.fromkeys(reports), reports
 
 
+@pytest.mark.slow
 def test_basis_universal_is_an_extra_and_its_absence_is_said_before_work(tmp_path, monkeypatch):
     """Without the `basisu` extra (alktx2: wheels for Linux x86_64 and Windows only) a Basis KTX2 output
     is refused by validate naming the extra and the BCn alternative; BCn KTX2 still works."""

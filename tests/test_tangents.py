@@ -135,6 +135,7 @@ def test_matches_the_reference_on_spot(mikktspace):
     assert_matches_reference(mikktspace, *layout_corners(mesh, existing_layout(mesh)))
 
 
+@pytest.mark.slow
 def test_matches_the_reference_on_the_uv_bunny(mikktspace):
     mesh = load_mesh(shared_mesh("stanford-bunny-uv.obj"))
     assert_matches_reference(mikktspace, *layout_corners(mesh, existing_layout(mesh)))
@@ -191,6 +192,7 @@ def _blender() -> list[str] | None:
     return ["blender", "-b", "--python"] if shutil.which("blender") else None
 
 
+@pytest.mark.external
 @pytest.mark.skipif(_blender() is None, reason="Blender is not installed (apt install blender, or pip install bpy "
                     "into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)")  # fmt: skip
 def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
@@ -240,6 +242,7 @@ def glb_attribute(path: Path, name: str) -> np.ndarray:
     return np.frombuffer(binary, np.float32, accessor["count"] * width, start).reshape(-1, width)
 
 
+@pytest.mark.slow
 def test_glb_carries_the_normal_map_and_its_tangents(tmp_path, write_config, mikktspace):
     config = write_config(
         """

@@ -323,6 +323,7 @@ def test_triplanar_blends_three_planar_lookups():
     np.testing.assert_allclose(out, [1.0, 0.0, (0.6 * 1 + 0.8 * 1) / 1.4])
 
 
+@pytest.mark.slow
 def test_texture_transfer_to_a_new_layout_looks_the_same(tmp_path, write_config):
     from conftest import shared_mesh
 

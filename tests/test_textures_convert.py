@@ -151,6 +151,7 @@ def test_srgb_formats_follow_the_color_space(tmp_path):
     assert (header.vk_format, header.transfer, header.levels) == (146, 2, 7)
 
 
+@pytest.mark.external
 @needs_node
 @pytest.mark.parametrize("codec, min_psnr", [("uastc", 48), ("etc1s", 35)])
 def test_basis_ktx2_decodes_with_the_reference_transcoder(tmp_path, codec, min_psnr):
@@ -169,6 +170,7 @@ def test_basis_ktx2_decodes_with_the_reference_transcoder(tmp_path, codec, min_p
     assert psnr > min_psnr, psnr
 
 
+@pytest.mark.external
 @needs_node
 def test_bcn_ktx2_container_reads_with_ktx_parse(tmp_path):
     path = tmp_path / "n.ktx2"

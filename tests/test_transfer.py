@@ -69,6 +69,7 @@ def test_closest_points_are_exact():
     assert (got.face == len(f) - 1).any()  # the big triangle wins somewhere
 
 
+@pytest.mark.slow
 def test_misses_fall_back_to_the_closest_surface(tmp_path, write_config):
     # The high sphere (r = 0.5) lies beyond every ray's reach: each texel takes the closest high point,
     # whose signed distance along the low normal is about -(|p| - 0.5), and whose normal is radial.
@@ -173,6 +174,7 @@ def test_unpaired_low_parts_are_named_in_a_warning(tmp_path, write_config):
     assert "parts C_low have no *_high partner in high.obj" in result.output
 
 
+@pytest.mark.slow
 def test_a_mesh_source_serves_all_its_maps(tmp_path, write_config):
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "low.obj")
     trimesh.creation.icosphere(subdivisions=4, radius=0.97).export(tmp_path / "high.obj")
@@ -366,6 +368,7 @@ def test_curvature_from_a_source_is_the_high_mesh_curvature(tmp_path, write_conf
     np.testing.assert_allclose(np.median(high[covered]), 1 / 0.8, rtol=0.02)
 
 
+@pytest.mark.slow
 def test_tangent_space_transfer_decodes_to_the_object_space_transfer(tmp_path, write_config):
     # Round trip: the tangent-space map, decoded with MikkTSpace frames of the output mesh (as an
     # engine does), gives the object-space map of the same bake.

@@ -59,6 +59,7 @@ def test_box_charts_are_front_facing_and_apart():
     assert (area > 0).all()
 
 
+@pytest.mark.slow
 def test_xatlas_crash_falls_back_to_a_valid_layout(tmp_path, monkeypatch):
     # xatlas 0.0.11 segfaults on this mesh in-process; texbake must survive it.
     import importlib
@@ -76,6 +77,7 @@ def test_xatlas_crash_falls_back_to_a_valid_layout(tmp_path, monkeypatch):
     assert stats.covered > 0.4 * 512 * 512
 
 
+@pytest.mark.slow
 def test_large_meshes_unwrap_in_parallel_pieces(tmp_path):
     from texbake.uv.unwrap import PARALLEL
 
@@ -108,6 +110,7 @@ def test_a_preset_keeps_its_values_under_explicit_keys():
     assert options["pack"] == {"bilinear": True, "block_align": True}
 
 
+@pytest.mark.slow
 def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
     import json
 
@@ -131,6 +134,7 @@ def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
             assert uv[:, 1].min() > -1e-9 and uv[:, 1].max() < 1 + 1e-9 and uv[:, 0].max() < 2
 
 
+@pytest.mark.slow
 def test_chart_and_pack_options_reach_xatlas():
     """A chart-area limit makes more, smaller charts; a texel density sets the layout's scale."""
     from texbake.config.schema import UVSpec

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 from click.testing import CliRunner
 
@@ -13,6 +14,7 @@ def _sphere(tmp_path):
     trimesh.creation.icosphere(subdivisions=3, radius=1.0).export(tmp_path / "ball.obj")
 
 
+@pytest.mark.slow
 def test_a_sun_lit_sphere_gets_cosine_vertex_colors(tmp_path, write_config):
     _sphere(tmp_path)
     d = np.array([0.0, -0.6, -0.8])
@@ -55,6 +57,8 @@ def test_vertex_targets_refuse_image_options(tmp_path, write_config):
         assert result.exit_code == 2 and message in result.output, result.output
 
 
+@pytest.mark.slow
+@pytest.mark.external
 def test_vertex_color_glb_is_valid_gltf(tmp_path, write_config):
     from conftest import validate_gltf
 
@@ -68,6 +72,8 @@ def test_vertex_color_glb_is_valid_gltf(tmp_path, write_config):
     assert report["errors"] == 0, report["messages"]
 
 
+@pytest.mark.slow
+@pytest.mark.external
 def test_vertex_color_glb_has_unit_normals_at_degenerate_faces(tmp_path, write_config):
     """Vertices only a zero-area face uses get a unit normal (glTF-Validator: NORMAL must be unit length)."""
     from conftest import validate_gltf
