@@ -33,10 +33,18 @@ from texbake.targets import TARGETS
 @allow_outside_option
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a config value (bake.resolution=4096, meshes[0].path=crate_v2.obj); repeatable.")  # fmt: skip
-@click.option("--fixnan", is_flag=True, help="Repair NaN and Inf texels of input images from their neighbours "
-              "(the config's `nonfinite: repair`; refused otherwise).")  # fmt: skip
-@click.option("--target", type=click.Choice(TARGETS), default=None,
-              help="Engine the outputs are for (the config's `target:`; docs/targets.md).")  # fmt: skip
+@click.option(
+    "--fixnan",
+    is_flag=True,
+    help="Repair NaN and Inf texels of input images from their neighbours "
+    "(the config's `nonfinite: repair`; refused otherwise).",
+)
+@click.option(
+    "--target",
+    type=click.Choice(TARGETS),
+    default=None,
+    help="Engine the outputs are for (the config's `target:`; docs/targets.md).",
+)
 @click.option("--only", default=None, metavar="TYPES",
               help="Bake only these map types and steps (ao,normal; pack, envmaps, probes, impostors, mesh).")  # fmt: skip
 @click.option("--jobs", type=click.IntRange(min=1), default=1,
@@ -49,8 +57,13 @@ from texbake.targets import TARGETS
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
                    " \"texbake[dask]\"; workers must see the same files at the same paths).")  # fmt: skip
-@click.option("--scheduler-timeout", type=FiniteFloat(min=0.1, max=3600), default=5.0, show_default=True,
-              help="Seconds to reach the --scheduler before the batch is refused (exit 2).")  # fmt: skip
+@click.option(
+    "--scheduler-timeout",
+    type=FiniteFloat(min=0.1, max=3600),
+    default=5.0,
+    show_default=True,
+    help="Seconds to reach the --scheduler before the batch is refused (exit 2).",
+)
 @click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=str), default=None,
               metavar="FILE", help="Write the QA report (per map and layout, with the warnings) as JSON to FILE.")  # fmt: skip
 @cache_options
@@ -93,8 +106,21 @@ def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bo
     if len(items) == 1 and items[0].label == configs[0] and scheduler is None:
         _one(items[0], only_list, out_dir, as_json, quiet, allow_outside, progress_mode, cache, report)
     else:
-        _batch(items, only_list, out_dir, as_json, quiet, allow_outside, jobs, keep_going, cache, threads, scheduler,
-               report, scheduler_timeout)  # fmt: skip
+        _batch(
+            items,
+            only_list,
+            out_dir,
+            as_json,
+            quiet,
+            allow_outside,
+            jobs,
+            keep_going,
+            cache,
+            threads,
+            scheduler,
+            report,
+            scheduler_timeout,
+        )
 
 
 def _per_frame(items: list[Any], frames: str) -> list[Any]:
@@ -161,8 +187,11 @@ def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, 
     except TexbakeError as exc:
         if as_json:
             errors = getattr(exc, "problems", [str(exc)])
-            click.echo(json.dumps({"config": item.label, "error": str(exc), "errors": errors,
-                                   "exit_code": exc.exit_code}, indent=2))  # fmt: skip
+            click.echo(
+                json.dumps(
+                    {"config": item.label, "error": str(exc), "errors": errors, "exit_code": exc.exit_code}, indent=2
+                )
+            )
             exc.json_reported = True  # type: ignore[attr-defined]
         raise
     doc = summary.to_dict()
@@ -217,10 +246,21 @@ class _JsonProgress:
             self._line(done=done, total=total)
 
 
-def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
-           allow_outside: bool, jobs: int, keep_going: bool, cache: Path | None, threads: int | None,
-           scheduler: str | None = None, report_file: Path | None = None,
-           scheduler_timeout: float = 5.0) -> None:  # fmt: skip
+def _batch(
+    items: list[Any],
+    only: list[str] | None,
+    out_dir: str | None,
+    as_json: bool,
+    quiet: bool,
+    allow_outside: bool,
+    jobs: int,
+    keep_going: bool,
+    cache: Path | None,
+    threads: int | None,
+    scheduler: str | None = None,
+    report_file: Path | None = None,
+    scheduler_timeout: float = 5.0,
+) -> None:
     """Many jobs: a line per job as it ends, a table at the end; exit 0 only when all succeeded."""
     from texbake.pipeline.batch import run_batch
 
@@ -235,15 +275,25 @@ def _batch(items: list[Any], only: list[str] | None, out_dir: str | None, as_jso
     from texbake.errors import TexbakeError
 
     try:
-        summary = run_batch(items, out_dir=Path(out_dir) if out_dir else None, only=only,
-                            allow_outside=allow_outside, jobs=jobs, keep_going=keep_going, report=report,
-                            cache=cache, threads=threads, scheduler=scheduler,
-                            scheduler_timeout=scheduler_timeout)  # fmt: skip
+        summary = run_batch(
+            items,
+            out_dir=Path(out_dir) if out_dir else None,
+            only=only,
+            allow_outside=allow_outside,
+            jobs=jobs,
+            keep_going=keep_going,
+            report=report,
+            cache=cache,
+            threads=threads,
+            scheduler=scheduler,
+            scheduler_timeout=scheduler_timeout,
+        )
     except TexbakeError as exc:  # refused before any work: a bad config, two jobs on one file
         if as_json:
             errors = getattr(exc, "problems", [str(exc)])
-            click.echo(json.dumps({"jobs": [], "error": str(exc), "errors": errors, "exit_code": exc.exit_code},
-                                  indent=2))  # fmt: skip
+            click.echo(
+                json.dumps({"jobs": [], "error": str(exc), "errors": errors, "exit_code": exc.exit_code}, indent=2)
+            )
             exc.json_reported = True  # type: ignore[attr-defined]
         raise
     except KeyboardInterrupt as exc:  # a stop signal: the jobs that ended keep their files

@@ -43,8 +43,16 @@ def _input_options(fn: Any) -> Any:
     return fn
 
 
-def _load(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-          colorspace: str | None, fixnan: bool = False) -> Any:  # fmt: skip
+def _load(
+    source: str,
+    from_: str | None,
+    in_layout: str | None,
+    in_convention: str,
+    up: str,
+    rotate: float,
+    colorspace: str | None,
+    fixnan: bool = False,
+) -> Any:
     """The input map; an input that does not open, or holds NaN or Inf (without --fixnan), is refused
     before any work (exit 2, as `validate` refuses a config's inputs)."""
     from texbake.envmap.tasks import load
@@ -56,8 +64,9 @@ def _load(source: str, from_: str | None, in_layout: str | None, in_convention: 
         raise ConfigError(f"--colorspace: {problem}")
     try:
         with policy("repair" if fixnan else "refuse") as repairs:
-            env = load(source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention,
-                       colorspace)  # fmt: skip
+            env = load(
+                source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention, colorspace
+            )
     except InputError as exc:
         raise ConfigError(str(exc)) from None
     for path, what in repairs:
@@ -139,10 +148,30 @@ def envmap() -> None:
 @quiet_option
 @threads_option
 @handle_errors
-def convert(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-            colorspace: str | None, fixnan: bool, output: str, to: str, size: int | None, layout: str | None, convention: str,
-            clamp: float | None, sun_threshold: float | None, filters: tuple[str, ...], samples: int,
-            irradiance_method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+def convert(
+    source: str,
+    from_: str | None,
+    in_layout: str | None,
+    in_convention: str,
+    up: str,
+    rotate: float,
+    colorspace: str | None,
+    fixnan: bool,
+    output: str,
+    to: str,
+    size: int | None,
+    layout: str | None,
+    convention: str,
+    clamp: float | None,
+    sun_threshold: float | None,
+    filters: tuple[str, ...],
+    samples: int,
+    irradiance_method: str,
+    target: str,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+) -> None:
     """Convert SOURCE to another projection, size or layout (and filter it)."""
     from texbake import targets
     from texbake.envmap.tasks import EnvOutput, check_memory
@@ -154,10 +183,20 @@ def convert(source: str, from_: str | None, in_layout: str | None, in_convention
         raise ConfigError(f"--layout {layout}: lays out cube faces; --to is {to}")
     env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
     face = size or _default_size(env, to)
-    spec = EnvOutput(output, to, face, layout if to == "cube" else None, convention, filters,
-                     ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp,
-                     sun_threshold=sun_threshold, roughness_mapping=targets.value("roughness_lod", target),
-                     irradiance_units=targets.value("irradiance", target))  # fmt: skip
+    spec = EnvOutput(
+        output,
+        to,
+        face,
+        layout if to == "cube" else None,
+        convention,
+        filters,
+        ggx_samples=samples,
+        irradiance_method=irradiance_method,
+        clamp=clamp,
+        sun_threshold=sun_threshold,
+        roughness_mapping=targets.value("roughness_lod", target),
+        irradiance_units=targets.value("irradiance", target),
+    )
     check_memory(spec, "--size", available_memory())  # before any work, naming the option
     _run(source, env, spec, as_json, quiet)
 
@@ -189,9 +228,26 @@ def _default_size(env: Any, to: str) -> int:
 @quiet_option
 @threads_option
 @handle_errors
-def irradiance(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-               colorspace: str | None, fixnan: bool, output: str, to: str, size: int, layout: str | None, convention: str,
-               method: str, target: str, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+def irradiance(
+    source: str,
+    from_: str | None,
+    in_layout: str | None,
+    in_convention: str,
+    up: str,
+    rotate: float,
+    colorspace: str | None,
+    fixnan: bool,
+    output: str,
+    to: str,
+    size: int,
+    layout: str | None,
+    convention: str,
+    method: str,
+    target: str,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+) -> None:
     """Diffuse irradiance of SOURCE: SH9 coefficients (JSON) and/or an irradiance map."""
     from texbake import targets
     from texbake.envmap import filters
@@ -331,8 +387,16 @@ def brdf_lut(output: str, size: int, samples: int, target: str, quiet: bool) -> 
 @envmap.command()
 @_input_options
 @handle_errors
-def info(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-         colorspace: str | None, fixnan: bool) -> None:  # fmt: skip
+def info(
+    source: str,
+    from_: str | None,
+    in_layout: str | None,
+    in_convention: str,
+    up: str,
+    rotate: float,
+    colorspace: str | None,
+    fixnan: bool,
+) -> None:
     """What SOURCE holds: its projection (as detected), size, mean radiance, brightest value (JSON)."""
     from texbake.envmap.tasks import describe
 

@@ -239,6 +239,7 @@ def parse_frames(text: str | None) -> list[int | None]:
     if last < first:
         raise click.BadParameter(f"'{text}': the range ends before it starts", param_hint="--frames")
     if last - first + 1 > MAX_FRAMES:
-        raise click.BadParameter(f"'{text}' is {last - first + 1:,} frames; one run takes at most {MAX_FRAMES:,}",
-                                 param_hint="--frames")  # fmt: skip
+        raise click.BadParameter(
+            f"'{text}' is {last - first + 1:,} frames; one run takes at most {MAX_FRAMES:,}", param_hint="--frames"
+        )
     return list(range(first, last + 1))

@@ -15,8 +15,12 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 @click.option(
     "-o", "--output", required=True, help="Contact sheet PNG; with several configs, {config} names each one's."
 )
-@click.option("--views", default=None, help="Comma-separated: front, back, side, left, top, three_quarter, "
-              "front_left, back_right, above (default three_quarter,front_left,back_right,above).")  # fmt: skip
+@click.option(
+    "--views",
+    default=None,
+    help="Comma-separated: front, back, side, left, top, three_quarter, "
+    "front_left, back_right, above (default three_quarter,front_left,back_right,above).",
+)
 @click.option("--turntable", type=click.IntRange(1, 64), default=None, help="N views around +Y instead of --views.")
 @click.option("--size", type=click.IntRange(32, 4096), default=512, help="Pixels per side of each render.")
 @click.option(

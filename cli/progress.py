@@ -34,9 +34,16 @@ class StageBar:
     def __init__(self, note: str = "", console: Console | None = None) -> None:
         self.note = note
         self.console = console or Console(stderr=True)
-        self.bar = Progress(TextColumn("{task.description}"), BarColumn(bar_width=_BAR), TaskProgressColumn(),
-                            TextColumn("eta"), TimeRemainingColumn(), TimeElapsedColumn(),
-                            console=self.console, transient=True)  # fmt: skip
+        self.bar = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(bar_width=_BAR),
+            TaskProgressColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
+            TimeElapsedColumn(),
+            console=self.console,
+            transient=True,
+        )
         self.task: TaskID | None = None
         self._previous: Any = None
 

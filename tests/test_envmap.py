@@ -366,8 +366,19 @@ def test_first_commands_work_with_their_defaults(tmp_path):
     )
     assert r.exit_code == 0, r.output
     np.testing.assert_allclose(read_image(tmp_path / "i.exr")[0][4:8], 2.0, rtol=2e-3)  # the cross's middle row
-    r = runner.invoke(cli, ["envmap", "irradiance", str(tmp_path / "sky.exr"), "--target", "gltf", "--json",
-                            "-o", str(tmp_path / "sh.json")])  # fmt: skip
+    r = runner.invoke(
+        cli,
+        [
+            "envmap",
+            "irradiance",
+            str(tmp_path / "sky.exr"),
+            "--target",
+            "gltf",
+            "--json",
+            "-o",
+            str(tmp_path / "sh.json"),
+        ],
+    )
     doc = json.loads((tmp_path / "sh.json").read_text())
     assert r.exit_code == 0 and doc["irradiance_units"] == "E/pi" and set(doc) >= {"basis", "frame", "radiance"}
     # Band 0: E/pi = Y00 * (pi L00) / pi, and Y00 L00 = L for a constant sky.
@@ -377,8 +388,11 @@ def test_first_commands_work_with_their_defaults(tmp_path):
 def test_ggx_chain_roughness_follows_the_target():
     """Filament reads roughness r at lod (L - 1) r (2 - r), Unity at (L - 1) r (1.7 - 0.7 r): each level's
     roughness, put through the engine's own formula, lands on that level."""
-    for mapping, lod in (("filament", lambda r: r * (2 - r)), ("unity", lambda r: r * (1.7 - 0.7 * r)),
-                         ("linear", lambda r: r)):  # fmt: skip
+    for mapping, lod in (
+        ("filament", lambda r: r * (2 - r)),
+        ("unity", lambda r: r * (1.7 - 0.7 * r)),
+        ("linear", lambda r: r),
+    ):
         for level in range(8):
             assert lod(F.roughness_of(level, 8, mapping)) * 7 == pytest.approx(level, abs=1e-9), (mapping, level)
 
@@ -575,8 +589,9 @@ def test_ktx2_cubes_follow_the_opengl_face_table(tmp_path):
         cli, ["envmap", "prefilter", sky, "--size", "16", "--samples", "16", "-o", str(tmp_path / "g.ktx2")]
     )
     assert r.exit_code == 0, r.output
-    r = runner.invoke(cli, ["envmap", "convert", sky, "--size", "16", "-o", str(tmp_path / "c.ktx2"),
-                            "--filter", "irradiance"])  # fmt: skip
+    r = runner.invoke(
+        cli, ["envmap", "convert", sky, "--size", "16", "-o", str(tmp_path / "c.ktx2"), "--filter", "irradiance"]
+    )
     assert r.exit_code == 0, r.output
     chain = _ktx2_cube_levels(tmp_path / "g.ktx2")
     assert [lv.shape[1] for lv in chain] == [16, 8, 4, 2, 1]

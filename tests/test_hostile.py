@@ -721,11 +721,14 @@ def test_non_finite_command_line_numbers_are_refused(tmp_path, value):
 
     write_image(tmp_path / "sky.exr", np.ones((8, 16, 3), np.float32), pixel_type="float")
     before = (tmp_path / "sky.exr").read_bytes()
-    for args in (["envmap", "convert", "sky.exr", "--rotate", value, "-o", "c.exr"],
-                 ["envmap", "convert", "sky.exr", "--clamp", value, "-o", "c.exr"],
-                 ["texture", "convert", "sky.exr", "--roughness", value, "-o", "t.png"]):  # fmt: skip
-        result = CliRunner().invoke(cli, [args[0], args[1], str(tmp_path / args[2]), *args[3:-1],
-                                          str(tmp_path / args[-1])])  # fmt: skip
+    for args in (
+        ["envmap", "convert", "sky.exr", "--rotate", value, "-o", "c.exr"],
+        ["envmap", "convert", "sky.exr", "--clamp", value, "-o", "c.exr"],
+        ["texture", "convert", "sky.exr", "--roughness", value, "-o", "t.png"],
+    ):
+        result = CliRunner().invoke(
+            cli, [args[0], args[1], str(tmp_path / args[2]), *args[3:-1], str(tmp_path / args[-1])]
+        )
         assert result.exit_code == 2, (args, result.output)
         assert "finite" in result.output or "range" in result.output, result.output
         assert not (tmp_path / args[-1]).exists()
@@ -746,8 +749,12 @@ def test_every_config_error_is_listed_with_its_place(tmp_path):
     proc = texbake(tmp_path, "validate", "job.yaml")
     lines = proc.stderr.splitlines()
     assert proc.returncode == 2 and len(lines) == 4 and "Traceback" not in proc.stderr, proc.stderr
-    expected = ["job.yaml:2:27: meshes[0].nme", "job.yaml:5:17: bake.maps[0].type", "job.yaml:4:15: bake.resolution",
-                "job.yaml:5:58: bake.maps[1].samples"]  # fmt: skip
+    expected = [
+        "job.yaml:2:27: meshes[0].nme",
+        "job.yaml:5:17: bake.maps[0].type",
+        "job.yaml:4:15: bake.resolution",
+        "job.yaml:5:58: bake.maps[1].samples",
+    ]
     for line, place in zip(lines, expected):
         assert line.startswith("texbake: error: ") and place in line, (place, line)
 
@@ -762,8 +769,10 @@ def test_semantic_errors_are_listed_too_and_bounded(tmp_path):
     assert all("no texture named 'nope" in line for line in lines[:20]) and lines[-1].endswith("... and 10 more")
 
 
-@pytest.mark.parametrize("command", [["validate", "job.yaml"], ["plan", "job.yaml"], ["bake", "job.yaml"],
-                                     ["validate", "job.yaml", "--nope"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "command",
+    [["validate", "job.yaml"], ["plan", "job.yaml"], ["bake", "job.yaml"], ["validate", "job.yaml", "--nope"]],
+)
 def test_every_json_prints_one_document_also_on_failure(tmp_path, command):
     import json
 
@@ -871,8 +880,9 @@ def test_validate_finds_every_unreadable_input_with_exit_2(tmp_path):
         "version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [{type: ao, output: a.png}]}\n"
     )
     env = {**os.environ, "OCIO": str(tmp_path / "nope.ocio")}
-    proc = subprocess.run([sys.executable, "-m", "texbake", "validate", "job.yaml"], cwd=tmp_path, capture_output=True,
-                          text=True, env=env)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "texbake", "validate", "job.yaml"], cwd=tmp_path, capture_output=True, text=True, env=env
+    )
     assert_one_line(proc, 2, "$OCIO=", "nope.ocio", "cannot load OCIO config")
 
 
@@ -939,8 +949,10 @@ def test_every_command_estimates_its_memory_before_work_naming_its_own_option(tm
     proc = texbake(tmp_path, "envmap", "convert", "sky.exr", "--size", "16384", "-o", "c.exr")
     assert_one_line(proc, 2, "--size 16384", "GiB", "may use")
     assert "bake.resolution" not in proc.stderr and time.monotonic() - started < 30
-    (tmp_path / "job.yaml").write_text("version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [], envmaps: "
-                                       "[{input: sky.exr, output: c.exr, size: 8192, filters: [ggx]}]}\n")  # fmt: skip
+    (tmp_path / "job.yaml").write_text(
+        "version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [], envmaps: "
+        "[{input: sky.exr, output: c.exr, size: 8192, filters: [ggx]}]}\n"
+    )
     limit = 8 * 2**30  # an 8 GiB container
 
     def small() -> None:

@@ -209,8 +209,13 @@ def test_height_to_a_finer_sphere_is_analytic(tmp_path, write_config):
 
 @pytest.mark.slow
 def test_ray_misses_are_masked(tmp_path, write_config):
-    transfer_job(tmp_path, write_config, trimesh.creation.icosphere(subdivisions=2), trimesh.creation.icosphere(radius=0.5),
-                 "[{type: normal, float_encoding: raw, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]")  # fmt: skip
+    transfer_job(
+        tmp_path,
+        write_config,
+        trimesh.creation.icosphere(subdivisions=2),
+        trimesh.creation.icosphere(radius=0.5),
+        "[{type: normal, float_encoding: raw, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]",
+    )
     miss, _ = read_image(tmp_path / "miss.exr")
     n, _ = read_image(tmp_path / "n.exr")
     covered = np.abs(n).sum(axis=2) > 0

@@ -46,8 +46,9 @@ def frame_coordinate(i: int, frames: int, placement: str = "vertices") -> float:
     return i / (frames - 1) if placement == "vertices" else (i + 0.5) / frames
 
 
-def frame_directions(layout: str, frames: int, billboard_views: str = "sides",
-                     placement: str = "vertices") -> tuple[np.ndarray, tuple[int, int]]:  # fmt: skip
+def frame_directions(
+    layout: str, frames: int, billboard_views: str = "sides", placement: str = "vertices"
+) -> tuple[np.ndarray, tuple[int, int]]:
     """(K, 3) unit directions toward the camera of every frame, row-major, and the atlas grid (cols, rows)."""
     if layout == "billboard":
         if billboard_views == "single":
@@ -118,9 +119,22 @@ class ImpostorAtlas:
         }  # fmt: skip
 
 
-def bake_impostor(scene, shading, meshes: list, *, layout: str, frames: int, frame_size: int, supersample: int,
-                  maps: list[str], normal_space: str = "world", billboard_views: str = "sides",
-                  ao_samples: int = 32, seed: int = 0, placement: str = "vertices") -> ImpostorAtlas:  # fmt: skip
+def bake_impostor(
+    scene,
+    shading,
+    meshes: list,
+    *,
+    layout: str,
+    frames: int,
+    frame_size: int,
+    supersample: int,
+    maps: list[str],
+    normal_space: str = "world",
+    billboard_views: str = "sides",
+    ao_samples: int = 32,
+    seed: int = 0,
+    placement: str = "vertices",
+) -> ImpostorAtlas:
     """Render every frame and pack the atlases.
 
     Parameters
@@ -140,8 +154,16 @@ def bake_impostor(scene, shading, meshes: list, *, layout: str, frames: int, fra
     out = {
         name: np.zeros((rows * f, cols * f, 4 if name in ("albedo", "normal") else 1), np.float32) for name in atlases
     }
-    atlas = ImpostorAtlas((cols, rows), f, directions, center, radius, out, placement=placement,
-                          normal_alpha="depth" if "depth" in maps else "coverage")  # fmt: skip
+    atlas = ImpostorAtlas(
+        (cols, rows),
+        f,
+        directions,
+        center,
+        radius,
+        out,
+        placement=placement,
+        normal_alpha="depth" if "depth" in maps else "coverage",
+    )
     normals = np.ascontiguousarray(shading.normals if shading is not None else _vertex_normals(scene), np.float32)
     for k, d in enumerate(directions):
         cam = frame_camera(d, center, radius)

@@ -176,8 +176,10 @@ def _substitute(node: yaml.Node, table: dict[str, yaml.Node], file: Path, using:
         pieces.append(value.value)
         if sum(map(len, pieces)) > MAX_EXPANDED:
             name = using[-1] if using else m.group(1).strip()
-            raise ConfigError(f"{where(node, file)}: ${{{name}}}: expands to more than {MAX_EXPANDED:,} characters"
-                              " (variables repeating each other)")  # fmt: skip
+            raise ConfigError(
+                f"{where(node, file)}: ${{{name}}}: expands to more than {MAX_EXPANDED:,} characters"
+                " (variables repeating each other)"
+            )
     pieces.append(text[last:])
     return yaml.ScalarNode(_STR, "".join(pieces), start_mark=node.start_mark, end_mark=node.end_mark, style=node.style)
 

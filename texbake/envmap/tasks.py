@@ -122,8 +122,10 @@ def planned_files(spec: EnvOutput) -> list[str]:
         raise ConfigError(f"layout '{spec.layout}' is for cube maps, not {spec.projection}")
     ktx2 = [n for n in (spec.output, spec.ggx_output) if n is not None and n.lower().endswith(".ktx2")]
     if ktx2 and spec.convention != "opengl":
-        raise ConfigError(f"'{ktx2[0]}': KTX2 cube maps follow OpenGL's and Vulkan's face table; convention "
-                          f"'{spec.convention}' is for other files (use opengl)")  # fmt: skip
+        raise ConfigError(
+            f"'{ktx2[0]}': KTX2 cube maps follow OpenGL's and Vulkan's face table; convention "
+            f"'{spec.convention}' is for other files (use opengl)"
+        )
     if ktx2 and spec.projection != "cube":
         raise ConfigError(f"'{ktx2[0]}': a KTX2 environment map is a cube map; the projection is {spec.projection}")
     files = list(output_paths(probe, spec.output, spec.layout))
@@ -162,8 +164,10 @@ def check_memory(spec: EnvOutput, option: str, available: int) -> None:
     need = memory_needed(spec)
     if need > available:
         faces, h, w = face_shape(get(spec.projection), spec.size)
-        raise ConfigError(f"{option} {spec.size}: a {w}x{h} {spec.projection} map ({faces} face(s)) needs about "
-                          f"{need / 2**30:.1f} GiB, this process may use {available / 2**30:.1f} GiB")  # fmt: skip
+        raise ConfigError(
+            f"{option} {spec.size}: a {w}x{h} {spec.projection} map ({faces} face(s)) needs about "
+            f"{need / 2**30:.1f} GiB, this process may use {available / 2**30:.1f} GiB"
+        )
 
 
 def check_ggx_size(size: int) -> None:
@@ -249,9 +253,13 @@ def write_ggx_chain(chain: list[EnvMap], path: str, outputs: OutputSet, layout: 
     levels = [encoded(images_of(c, path, one)[0][1], ".exr")[0] for c in chain]
     # OpenEXR's chain runs down to 1 x 1 of the whole strip, past the chain's last level (whose faces are
     # 1 x 1): those extra levels mix faces; `texbake:chain_levels` says how many levels are the chain's.
-    meta = {"texbake:roughness": ",".join(f"{r:.6g}" for r in roughness), "texbake:projection": chain[0].projection,
-            "texbake:layout": one or "", "texbake:convention": convention,
-            "texbake:chain_levels": str(len(chain))}  # fmt: skip
+    meta = {
+        "texbake:roughness": ",".join(f"{r:.6g}" for r in roughness),
+        "texbake:projection": chain[0].projection,
+        "texbake:layout": one or "",
+        "texbake:convention": convention,
+        "texbake:chain_levels": str(len(chain)),
+    }
     write_mipmapped(outputs.path(path), levels, metadata=meta)
     return [path]
 

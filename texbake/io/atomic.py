@@ -56,8 +56,9 @@ class OutputSet:
         try:
             self._make_parents(target.parent)
             self._sweep(target.parent)
-            fd, name = tempfile.mkstemp(prefix=f".{target.stem}.texbake-{os.getpid()}.", suffix=f".tmp{target.suffix}",
-                                        dir=target.parent)  # fmt: skip
+            fd, name = tempfile.mkstemp(
+                prefix=f".{target.stem}.texbake-{os.getpid()}.", suffix=f".tmp{target.suffix}", dir=target.parent
+            )
         except OSError as exc:
             raise JobError(f"{target}: cannot write here: {exc.strerror or exc}") from None
         os.close(fd)

@@ -96,10 +96,23 @@ def _dfd(codec: str, srgb: bool, color: bool) -> bytes:
         0,  # vendor 0 (Khronos), descriptor type 0 (basic)
         2,  # version 1.3
         24 + 16 * len(samples),
-        _DF_MODEL[codec], primaries(color or srgb), transfer, 0,  # flags: straight alpha
-        3, 3, 0, 0,  # texel block 4x4x1x1, each stored minus one
-        spec.block_bytes, 0, 0, 0, 0, 0, 0, 0,
-    )  # fmt: skip
+        _DF_MODEL[codec],
+        primaries(color or srgb),
+        transfer,
+        0,  # flags: straight alpha
+        3,
+        3,
+        0,
+        0,  # texel block 4x4x1x1, each stored minus one
+        spec.block_bytes,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
     for channel, offset, bits in samples:
         qualifiers = _DF_FLOAT if spec.hdr else 0
         upper = _ONE_F32 if spec.hdr else 0xFFFFFFFF
@@ -123,8 +136,9 @@ def block_ktx2_bytes(
     return _container(vk, 1, width, height, 1, dfd, levels, spec.block_bytes)
 
 
-def _container(vk: int, type_size: int, width: int, height: int, faces: int, dfd: bytes, levels: list[bytes],
-               align: int) -> bytes:  # fmt: skip
+def _container(
+    vk: int, type_size: int, width: int, height: int, faces: int, dfd: bytes, levels: list[bytes], align: int
+) -> bytes:
     """A KTX2 file without supercompression: header, level index, DFD, then the levels (finest first in
     `levels`, faces of a level together), stored smallest first, each aligned to `align` bytes."""
     n = len(levels)
@@ -217,10 +231,23 @@ def _dfd_rgba16f() -> bytes:
         0,  # vendor 0 (Khronos), descriptor type 0 (basic)
         2,  # version 1.3
         24 + 16 * 4,
-        1, _DF_PRIMARIES_BT709, _DF_TRANSFER_LINEAR, 0,  # RGBSDA, straight alpha
-        0, 0, 0, 0,  # texel block 1x1x1x1, each stored minus one
-        8, 0, 0, 0, 0, 0, 0, 0,
-    )  # fmt: skip
+        1,
+        _DF_PRIMARIES_BT709,
+        _DF_TRANSFER_LINEAR,
+        0,  # RGBSDA, straight alpha
+        0,
+        0,
+        0,
+        0,  # texel block 1x1x1x1, each stored minus one
+        8,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
     signed_float = 0xC0  # KHR_DF_SAMPLE_DATATYPE_SIGNED | KHR_DF_SAMPLE_DATATYPE_FLOAT
     for channel, offset in ((0, 0), (1, 16), (2, 32), (15, 48)):
         block += struct.pack("<HBB4BII", offset, 15, channel | signed_float, 0, 0, 0, 0, 0xBF800000, _ONE_F32)

@@ -93,8 +93,9 @@ class Material:
             rgb = as_rgb(stored.linear)
             # Emission above 1 goes into KHR_materials_emissive_strength: the texture keeps its hue.
             strength = max(1.0, float(rgb[coverage.texels].max(initial=0.0)))
-            self.maps.emissive = _srgb8(rgb / np.float32(strength), coverage.texels, margin, color.working_space,
-                                        color.config)  # fmt: skip
+            self.maps.emissive = _srgb8(
+                rgb / np.float32(strength), coverage.texels, margin, color.working_space, color.config
+            )
             self.maps.emissive_strength = strength
         elif slot == "occlusion" and self.maps.occlusion is None:
             self.maps.occlusion = _uint8(as_rgb(stored.stored))  # AO as stored: filled, padded, in R

@@ -214,11 +214,20 @@ def _cores() -> int:
     return max(1, len(os.sched_getaffinity(0)))
 
 
-def run_batch(items: list[BatchItem], *, out_dir: Path | None = None, only: Iterable[str] | None = None,
-              allow_outside: bool = False, jobs: int = 1, keep_going: bool = False,
-              report: Callable[[JobResult], None] | None = None, cache: Path | None = None,
-              threads: int | None = None, scheduler: str | None = None,
-              scheduler_timeout: float = 5.0) -> BatchSummary:  # fmt: skip
+def run_batch(
+    items: list[BatchItem],
+    *,
+    out_dir: Path | None = None,
+    only: Iterable[str] | None = None,
+    allow_outside: bool = False,
+    jobs: int = 1,
+    keep_going: bool = False,
+    report: Callable[[JobResult], None] | None = None,
+    cache: Path | None = None,
+    threads: int | None = None,
+    scheduler: str | None = None,
+    scheduler_timeout: float = 5.0,
+) -> BatchSummary:
     """Load and plan every job, then bake them; `report(result)` as each one ends.
 
     `cache` is the cache folder the jobs share (None: no cache); `threads` the threads of each worker

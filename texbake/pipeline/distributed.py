@@ -37,8 +37,10 @@ def _client(scheduler: str, workers: int, threads: int, timeout: float = SCHEDUL
     try:
         return Client(scheduler, timeout=timeout), None
     except (OSError, TimeoutError, ValueError) as exc:
-        raise ConfigError(f"--scheduler {scheduler}: cannot reach the scheduler within {timeout:g} s "
-                          f"(--scheduler-timeout): {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None  # fmt: skip
+        raise ConfigError(
+            f"--scheduler {scheduler}: cannot reach the scheduler within {timeout:g} s "
+            f"(--scheduler-timeout): {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
 
 
 def _task(item: Any, args: Any, threads: int | None) -> Any:
@@ -52,9 +54,17 @@ def _task(item: Any, args: Any, threads: int | None) -> Any:
     return _work(item, args)
 
 
-def run_on_dask(loaded: list[tuple[int, Any, Any]], args: Any, scheduler: str, workers: int, threads: int | None,
-                keep_going: bool, failed: threading.Event, finish: Callable[[int, Any], None],
-                timeout: float = SCHEDULER_TIMEOUT) -> None:  # fmt: skip
+def run_on_dask(
+    loaded: list[tuple[int, Any, Any]],
+    args: Any,
+    scheduler: str,
+    workers: int,
+    threads: int | None,
+    keep_going: bool,
+    failed: threading.Event,
+    finish: Callable[[int, Any], None],
+    timeout: float = SCHEDULER_TIMEOUT,
+) -> None:
     """Run the loaded jobs as Dask tasks, `finish(index, result)` as each ends; without `keep_going`
     the first failure cancels the tasks not yet started."""
     from texbake.pipeline.batch import JobResult, _cores

@@ -69,11 +69,21 @@ def run_impostors(job: LoadedJob, root: Path, meshes: list[Any], outputs: Output
             shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in chosen]
             shading = SceneShading(shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space,
                                    spec.color.config)  # fmt: skip
-            atlas = bake_impostor(scene, shading, [m for m, _ in chosen], layout=imp.layout, frames=imp.frames,
-                                  frame_size=imp.frame_size, supersample=imp.supersample, maps=list(imp.maps),
-                                  normal_space=imp.normal_space, billboard_views=imp.billboard_views,
-                                  ao_samples=imp.ao_samples, seed=imp.seed,
-                                  placement=imp.frame_placement or targets.value("impostor_frames", spec.target))  # fmt: skip
+            atlas = bake_impostor(
+                scene,
+                shading,
+                [m for m, _ in chosen],
+                layout=imp.layout,
+                frames=imp.frames,
+                frame_size=imp.frame_size,
+                supersample=imp.supersample,
+                maps=list(imp.maps),
+                normal_space=imp.normal_space,
+                billboard_views=imp.billboard_views,
+                ao_samples=imp.ao_samples,
+                seed=imp.seed,
+                placement=imp.frame_placement or targets.value("impostor_frames", spec.target),
+            )
         raise_if_stopped()
         paths = files(job, i, root)
         for name in atlases(imp):

@@ -21,9 +21,17 @@ from texbake.config.loader import LoadedJob
 from texbake.errors import ConfigError, InputError
 
 # View name -> direction toward the camera.
-VIEWS = {"front": (0.0, 0.0, 1.0), "back": (0.0, 0.0, -1.0), "side": (1.0, 0.0, 0.0), "left": (-1.0, 0.0, 0.0),
-         "top": (0.0, 1.0, 0.0), "three_quarter": (0.6, 0.45, 0.66), "front_left": (-0.5, 0.3, 0.8),
-         "back_right": (0.55, 0.35, -0.75), "above": (0.25, 0.9, 0.35)}  # fmt: skip
+VIEWS = {
+    "front": (0.0, 0.0, 1.0),
+    "back": (0.0, 0.0, -1.0),
+    "side": (1.0, 0.0, 0.0),
+    "left": (-1.0, 0.0, 0.0),
+    "top": (0.0, 1.0, 0.0),
+    "three_quarter": (0.6, 0.45, 0.66),
+    "front_left": (-0.5, 0.3, 0.8),
+    "back_right": (0.55, 0.35, -0.75),
+    "above": (0.25, 0.9, 0.35),
+}
 DEFAULT_VIEWS = ["three_quarter", "front_left", "back_right", "above"]
 """Views that see several sides of a box each, so no two panels of a simple mesh look alike."""
 BACKGROUND = 0.18
@@ -229,13 +237,19 @@ def preview(job: LoadedJob, out_dir: Path | None = None, views: list[str] | None
     # Rows keep their own panels: a short row is padded with empty panels, so columns mean the same thing.
     empty = np.full((size, size, 3), 0.12 / 1.0, np.float32)
     tiles = [t for r in rows for t in r + [("", empty)] * (columns - len(r))]
-    display = [(name, np.clip(convert(img.astype(np.float32), LINEAR, SRGB), 0, 1) if name else img)
-               for name, img in tiles]  # fmt: skip
+    display = [
+        (name, np.clip(convert(img.astype(np.float32), LINEAR, SRGB), 0, 1) if name else img) for name, img in tiles
+    ]
     return Preview(contact_sheet(display, columns, label_lines=3), figures)
 
 
-def _mesh_rows(baked: BakedMesh, directions: list[tuple[str, np.ndarray]], size: int,
-               rows: list[list[tuple[str, np.ndarray]]], figures: list[dict[str, Any]]) -> None:  # fmt: skip
+def _mesh_rows(
+    baked: BakedMesh,
+    directions: list[tuple[str, np.ndarray]],
+    size: int,
+    rows: list[list[tuple[str, np.ndarray]]],
+    figures: list[dict[str, Any]],
+) -> None:
     """One row per view of a baked mesh: [source,] plain, each map alone, all maps."""
     from texbake.bake.impostors import frame_camera
     from texbake.bake.tangents import object_tangents
@@ -263,16 +277,24 @@ def _mesh_rows(baked: BakedMesh, directions: list[tuple[str, np.ndarray]], size:
             cam = frame_camera(d, center, radius)
             row = []
             if source is not None:
-                row.append((f"{baked.name}, {label}\nhigh-poly source",
-                            render_mesh(source_scene, source, cam, size, color, {}, None)))  # fmt: skip
+                row.append(
+                    (
+                        f"{baked.name}, {label}\nhigh-poly source",
+                        render_mesh(source_scene, source, cam, size, color, {}, None),
+                    )
+                )
             plain = render_mesh(scene, mesh, cam, size, color, {}, None)
             row.append((f"{baked.name}, {label}\nplain: no maps", plain))
             for m, image in decoded:
                 alone = render_mesh(scene, mesh, cam, size, color, {m.kind: image}, tangents, baked.exposure)
                 row.append((f"{baked.name}, {label}\n{m.label}", alone))
             if len(decoded) > 1:
-                row.append((f"{baked.name}, {label}\nall maps",
-                            render_mesh(scene, mesh, cam, size, color, combined, tangents, baked.exposure)))  # fmt: skip
+                row.append(
+                    (
+                        f"{baked.name}, {label}\nall maps",
+                        render_mesh(scene, mesh, cam, size, color, combined, tangents, baked.exposure),
+                    )
+                )
             if source is not None:
                 # Judged on shape alone: the source has no AO or albedo map, so neither does this render.
                 mapped = render_mesh(scene, mesh, cam, size, color, normal_only, tangents)
@@ -280,8 +302,9 @@ def _mesh_rows(baked: BakedMesh, directions: list[tuple[str, np.ndarray]], size:
             rows.append(row)
 
 
-def _impostor_rows(job: LoadedJob, i: int, out_dir: Path | None, directions: list[tuple[str, np.ndarray]],
-                   size: int) -> list[list[tuple[str, np.ndarray]]]:  # fmt: skip
+def _impostor_rows(
+    job: LoadedJob, i: int, out_dir: Path | None, directions: list[tuple[str, np.ndarray]], size: int
+) -> list[list[tuple[str, np.ndarray]]]:
     """One row per view of impostor `i`: the meshes it stands for, and the impostor from its atlases (the
     three frames around the view blended for octahedral atlases, the nearest frame otherwise), both under
     the rig."""
@@ -300,9 +323,14 @@ def _impostor_rows(job: LoadedJob, i: int, out_dir: Path | None, directions: lis
         if not path.is_file():
             raise InputError(f"{path}: not there: bake the job first (texbake bake {job.path})")
     meta = json.loads(paths["metadata"].read_text())
-    atlas = ImpostorAtlas(tuple(meta["grid"]), meta["frame_size"],
-                          np.array([f["direction"] for f in meta["frames"]]), np.array(meta["center"]),
-                          meta["radius"], placement=meta.get("frame_placement") or "vertices")  # fmt: skip
+    atlas = ImpostorAtlas(
+        tuple(meta["grid"]),
+        meta["frame_size"],
+        np.array([f["direction"] for f in meta["frames"]]),
+        np.array(meta["center"]),
+        meta["radius"],
+        placement=meta.get("frame_placement") or "vertices",
+    )
     for name in ("albedo", "normal"):
         if name in paths:
             atlas.maps[name] = _atlas(paths[name], name)
@@ -311,15 +339,20 @@ def _impostor_rows(job: LoadedJob, i: int, out_dir: Path | None, directions: lis
     rows = []
     with RayScene(meshes) as scene:
         shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, chosen)]
-        shading = SceneShading(shaded, scene, dict(job.spec.textures), job.base_dir, job.spec.color.working_space,
-                               job.spec.color.config)  # fmt: skip
+        shading = SceneShading(
+            shaded, scene, dict(job.spec.textures), job.base_dir, job.spec.color.working_space, job.spec.color.config
+        )
         for label, d in directions:
             cam = frame_camera(d, atlas.center, atlas.radius)
             direct = _render_scene(scene, shading, cam, size)
             made = _impostor_view(atlas, spec.layout, d, cam, size)
             name = Path(paths.get("albedo", paths.get("normal", paths["metadata"]))).name
-            rows.append([(f"impostor {i}, {label}\nthe mesh", direct),
-                         (f"impostor {i}, {label}\n{name}\n{spec.layout} impostor", made)])  # fmt: skip
+            rows.append(
+                [
+                    (f"impostor {i}, {label}\nthe mesh", direct),
+                    (f"impostor {i}, {label}\n{name}\n{spec.layout} impostor", made),
+                ]
+            )
     return rows
 
 

@@ -112,8 +112,11 @@ def check_budget(job: LoadedJob) -> None:
         from texbake.pipeline.environments import env_output, steps
 
         for loc, step in steps(job):
-            check_memory(env_output(step, job.base_dir, job.spec.target), f"{job.where((*loc, 'size'))}: "
-                         f"{'.'.join(map(str, loc[:2]))}[{loc[2]}].size", available)  # fmt: skip
+            check_memory(
+                env_output(step, job.base_dir, job.spec.target),
+                f"{job.where((*loc, 'size'))}: {'.'.join(map(str, loc[:2]))}[{loc[2]}].size",
+                available,
+            )
 
 
 def _load(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Any:
@@ -250,8 +253,9 @@ def _run_job(job: LoadedJob, out_dir: Path | None, progress: Progress | None, al
     return summary
 
 
-def _run_job_checked(job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool,
-                     cache: Cache | None) -> JobSummary:  # fmt: skip
+def _run_job_checked(
+    job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool, cache: Cache | None
+) -> JobSummary:
     from texbake.pipeline.cache import open_session
     from texbake.pipeline.plan import check_inputs, check_outputs
 
@@ -267,9 +271,10 @@ def _run_job_checked(job: LoadedJob, out_dir: Path | None, progress: Progress | 
     summary = JobSummary(
         config=str(job.path), config_hash=job.config_hash, version=__version__, resolution=(width, height)
     )
-    for unit in session.healed if session is not None else []:
-        summary.warnings.append(f"{unit.outputs[0].path if unit.outputs else unit.kind}: its cache entry in "
-                                f"{session.cache.root} was damaged and is baked again")  # type: ignore[union-attr]  # fmt: skip
+    if session is not None:
+        for unit in session.healed:  # verified misses: baked in this run
+            where = unit.outputs[0].path if unit.outputs else unit.kind
+            summary.warnings.append(f"{where}: its cache entry in {session.cache.root} was damaged and is baked again")
     rays = any(MAP_KINDS[spec.bake.maps[i].type].needs_rays for w in work.values() for i in w.bake)
     steps_need_meshes = run_steps and bool(spec.bake.probes or spec.bake.impostors)
     # Every mesh is loaded first: ray-traced maps see all of them in one scene.

@@ -87,8 +87,9 @@ def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None =
     return np.concatenate(rows, axis=0)
 
 
-def contact_sheet(tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_height: int = 24,
-                  label_lines: int = 1) -> np.ndarray:  # fmt: skip
+def contact_sheet(
+    tiles: list[tuple[str, np.ndarray]], columns: int = 6, label_height: int = 24, label_lines: int = 1
+) -> np.ndarray:
     """Tiles in a grid, each with its label underneath: up to `label_lines` lines (split at newlines), each
     shortened to the tile's width so labels never run into their neighbours.
 
