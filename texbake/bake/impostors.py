@@ -83,6 +83,8 @@ class ImpostorAtlas:
     bases: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     placement: str = "vertices"
     normal_alpha: str = "coverage"
+    normal_space: str = "world"
+    """Normals in `world` space or in each frame's `view` space (x right, y up, z toward the camera)."""
     """What the normal atlas's alpha holds: `depth` (when depth is baked too) or `coverage`."""
 
     def _st(self, k: int, layout: str) -> dict:
@@ -111,6 +113,7 @@ class ImpostorAtlas:
             "depth": where_depth,
             "normal": "n * 0.5 + 0.5",
             "normal_alpha": self.normal_alpha,
+            "normal_space": self.normal_space,
             "frames": [
                 {"index": k, "column": k % self.grid[0], "row": k // self.grid[0], **self._st(k, layout),
                  "direction": [float(x) for x in d], "right": [float(x) for x in b[0]], "up": [float(x) for x in b[1]]}
@@ -163,6 +166,7 @@ def bake_impostor(
         out,
         placement=placement,
         normal_alpha="depth" if "depth" in maps else "coverage",
+        normal_space=normal_space,
     )
     normals = np.ascontiguousarray(shading.normals if shading is not None else _vertex_normals(scene), np.float32)
     for k, d in enumerate(directions):

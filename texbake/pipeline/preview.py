@@ -330,6 +330,7 @@ def _impostor_rows(
         np.array(meta["center"]),
         meta["radius"],
         placement=meta.get("frame_placement") or "vertices",
+        normal_space=meta.get("normal_space", "world"),
     )
     for name in ("albedo", "normal"):
         if name in paths:
@@ -398,6 +399,8 @@ def _impostor_view(atlas: Any, layout: str, d: np.ndarray, cam: Any, size: int) 
     right, up, forward = cam.basis()
     if normal is not None:
         n = lookup(normal)[:, :3].astype(np.float64)
+        if atlas.normal_space == "view":  # x right, y up, z toward the camera: back to world directions
+            n = n[:, :1] * right + n[:, 1:2] * up - n[:, 2:3] * forward
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
         shade = _rig(n, right, up, forward)
     else:
