@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import json
+from dataclasses import dataclass
 from typing import Any
 
 import click
@@ -25,7 +27,57 @@ CONVENTION_NAMES = ("opengl", "gltf", "threejs", "directx", "unity", "unreal")
 ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".ktx2")
 
 
+@dataclass(frozen=True)
+class EnvInput:
+    """The environment map a command reads, as its input options name it."""
+
+    source: str
+    from_: str | None
+    in_layout: str | None
+    in_convention: str
+    up: str
+    rotate: float
+    colorspace: str | None
+    fixnan: bool
+
+    def load(self) -> Any:
+        """The map; a file that does not open, or holds NaN or Inf (without --fixnan), is refused before
+        any work (exit 2, as `validate` refuses a config's inputs)."""
+        from texbake.envmap.tasks import load
+        from texbake.errors import ConfigError, InputError
+        from texbake.io.color import colorspace_problem
+        from texbake.io.nonfinite import policy
+
+        if self.colorspace and (problem := colorspace_problem(self.colorspace)):
+            raise ConfigError(f"--colorspace: {problem}")
+        layout = None if self.in_layout == "faces" else self.in_layout
+        try:
+            with policy("repair" if self.fixnan else "refuse") as repairs:
+                env = load(self.source, self.from_, layout, self.up, self.rotate, self.in_convention, self.colorspace)
+        except InputError as exc:
+            raise ConfigError(str(exc)) from None
+        for path, what in repairs:
+            click.echo(f"texbake: warning: {path}: {what}", err=True)
+        return env
+
+    def files(self) -> list[str]:
+        """Every file the source names ({face} expanded as a cube's and as a dual paraboloid's)."""
+        from texbake.envmap.files import source_files
+
+        return source_files(self.source) + source_files(self.source, "dualparaboloid")
+
+
+_INPUT_OPTIONS = ("source", "from_", "in_layout", "in_convention", "up", "rotate", "colorspace", "fixnan")
+
+
 def _input_options(fn: Any) -> Any:
+    """The options every envmap command reads its input with, given to `fn` as one EnvInput (`inp`)."""
+
+    @functools.wraps(fn)
+    def wrapper(**kwargs: Any) -> Any:
+        inp = EnvInput(**{k: kwargs.pop(k) for k in _INPUT_OPTIONS})
+        return fn(inp=inp, **kwargs)
+
     for option in reversed((
         click.argument("source", type=str),
         click.option("--from", "from_", type=click.Choice(PROJECTION_NAMES), default=None,
@@ -39,55 +91,17 @@ def _input_options(fn: Any) -> Any:
         click.option("--fixnan", is_flag=True, help="Repair NaN and Inf texels of the input from their neighbours "
                      "(refused otherwise)."),
     )):  # fmt: skip
-        fn = option(fn)
-    return fn
+        wrapper = option(wrapper)
+    return wrapper
 
 
-def _load(
-    source: str,
-    from_: str | None,
-    in_layout: str | None,
-    in_convention: str,
-    up: str,
-    rotate: float,
-    colorspace: str | None,
-    fixnan: bool = False,
-) -> Any:
-    """The input map; an input that does not open, or holds NaN or Inf (without --fixnan), is refused
-    before any work (exit 2, as `validate` refuses a config's inputs)."""
-    from texbake.envmap.tasks import load
-    from texbake.errors import ConfigError, InputError
-    from texbake.io.color import colorspace_problem
-    from texbake.io.nonfinite import policy
-
-    if colorspace and (problem := colorspace_problem(colorspace)):
-        raise ConfigError(f"--colorspace: {problem}")
-    try:
-        with policy("repair" if fixnan else "refuse") as repairs:
-            env = load(
-                source, from_, None if in_layout == "faces" else in_layout, up, rotate, in_convention, colorspace
-            )
-    except InputError as exc:
-        raise ConfigError(str(exc)) from None
-    for path, what in repairs:
-        click.echo(f"texbake: warning: {path}: {what}", err=True)
-    return env
-
-
-def _reads(source: str) -> list[str]:
-    """Every file an environment source names ({face} expanded as a cube's and as a dual paraboloid's)."""
-    from texbake.envmap.files import source_files
-
-    return source_files(source) + source_files(source, "dualparaboloid")
-
-
-def _run(source: str, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
+def _run(inp: EnvInput, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
     from texbake.envmap.tasks import planned_files, process
     from texbake.io.atomic import OutputSet
     from texbake.pipeline.plan import check_command_output
 
     for path in planned_files(spec):
-        check_command_output("--output", path, _reads(source), (*ENV_EXTENSIONS, ".json"))
+        check_command_output("--output", path, inp.files(), (*ENV_EXTENSIONS, ".json"))
     with OutputSet() as outputs:
         report = process(env, spec, outputs)
     if as_json:
@@ -149,14 +163,7 @@ def envmap() -> None:
 @threads_option
 @handle_errors
 def convert(
-    source: str,
-    from_: str | None,
-    in_layout: str | None,
-    in_convention: str,
-    up: str,
-    rotate: float,
-    colorspace: str | None,
-    fixnan: bool,
+    inp: EnvInput,
     output: str,
     to: str,
     size: int | None,
@@ -181,7 +188,7 @@ def convert(
     set_threads(threads)
     if layout not in (None, "faces") and to != "cube":
         raise ConfigError(f"--layout {layout}: lays out cube faces; --to is {to}")
-    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
+    env = inp.load()
     face = size or _default_size(env, to)
     spec = EnvOutput(
         output,
@@ -198,7 +205,7 @@ def convert(
         irradiance_units=targets.value("irradiance", target),
     )
     check_memory(spec, "--size", available_memory())  # before any work, naming the option
-    _run(source, env, spec, as_json, quiet)
+    _run(inp, env, spec, as_json, quiet)
 
 
 def _default_size(env: Any, to: str) -> int:
@@ -229,14 +236,7 @@ def _default_size(env: Any, to: str) -> int:
 @threads_option
 @handle_errors
 def irradiance(
-    source: str,
-    from_: str | None,
-    in_layout: str | None,
-    in_convention: str,
-    up: str,
-    rotate: float,
-    colorspace: str | None,
-    fixnan: bool,
+    inp: EnvInput,
     output: str,
     to: str,
     size: int,
@@ -258,8 +258,8 @@ def irradiance(
     from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
-    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
-    check_command_output("--output", output, _reads(source), (*ENV_EXTENSIONS, ".json"))
+    env = inp.load()
+    check_command_output("--output", output, inp.files(), (*ENV_EXTENSIONS, ".json"))
     units = targets.value("irradiance", target)
     doc = sh9_document(env, units)
     report: dict[str, Any] = {**doc, "files": []}
@@ -306,10 +306,20 @@ def irradiance(
 @quiet_option
 @threads_option
 @handle_errors
-def prefilter(source: str, from_: str | None, in_layout: str | None, in_convention: str, up: str, rotate: float,
-              colorspace: str | None, fixnan: bool, output: str, size: int, samples: int, roughness_mapping: str | None,
-              layout: str | None, convention: str, clamp: float | None, target: str, as_json: bool, quiet: bool,
-              threads: int | None) -> None:  # fmt: skip
+def prefilter(
+    inp: EnvInput,
+    output: str,
+    size: int,
+    samples: int,
+    roughness_mapping: str | None,
+    layout: str | None,
+    convention: str,
+    clamp: float | None,
+    target: str,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+) -> None:
     """GGX-prefiltered cube mips of SOURCE for split-sum image-based lighting (Karis 2013)."""
     import numpy as np
 
@@ -328,7 +338,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
     check_ggx_size(size)
     check_memory(EnvOutput(output, "cube", size, filters=("ggx",)), "--size", available_memory())
     roughness_mapping = roughness_mapping or targets.value("roughness_lod", target)
-    env = _load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)
+    env = inp.load()
     if clamp is not None:
         env = filters.clamp(env, clamp)
     world = frame("y", 0.0, convention)
@@ -349,7 +359,7 @@ def prefilter(source: str, from_: str | None, in_layout: str | None, in_conventi
                 f"--output '{output}': a MIP-mapped chain is an .exr or a .ktx2 cube; name levels with {{level}} otherwise"
             )
     for name in names:
-        check_command_output("--output", name, _reads(source), ENV_EXTENSIONS)
+        check_command_output("--output", name, inp.files(), ENV_EXTENSIONS)
     chain = filters.ggx_chain(env.convert("cube", size, world), size, samples, roughness_mapping)
     roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
     with OutputSet() as outputs:
@@ -388,18 +398,9 @@ def brdf_lut(output: str, size: int, samples: int, target: str, quiet: bool) -> 
 @_input_options
 @handle_errors
 def info(
-    source: str,
-    from_: str | None,
-    in_layout: str | None,
-    in_convention: str,
-    up: str,
-    rotate: float,
-    colorspace: str | None,
-    fixnan: bool,
+    inp: EnvInput,
 ) -> None:
     """What SOURCE holds: its projection (as detected), size, mean radiance, brightest value (JSON)."""
     from texbake.envmap.tasks import describe
 
-    click.echo(
-        json.dumps(describe(_load(source, from_, in_layout, in_convention, up, rotate, colorspace, fixnan)), indent=2)
-    )
+    click.echo(json.dumps(describe(inp.load()), indent=2))
