@@ -130,7 +130,7 @@ def envmap() -> None:
 @click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube", help="Output projection.")
 @click.option(
     "--size",
-    type=click.IntRange(1, 16384),
+    type=click.IntRange(1, 8192),
     default=None,
     help="Face height in texels (lat-long: half the width); default keeps the input's.",
 )
@@ -221,7 +221,7 @@ def _default_size(env: Any, to: str) -> int:
 @_input_options
 @click.option("-o", "--output", required=True, help="Irradiance map, or a .json for the SH9 coefficients only.")
 @click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube")
-@click.option("--size", type=click.IntRange(1, 4096), default=32)
+@click.option("--size", type=click.IntRange(1, 1024), default=32)
 @click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None)
 @click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
 @click.option(

@@ -945,18 +945,40 @@ def test_every_command_estimates_its_memory_before_work_naming_its_own_option(tm
     from texbake.io.images import write_image
 
     write_image(tmp_path / "sky.exr", np.ones((8, 16, 3), np.float32), pixel_type="float")
-    started = time.monotonic()
-    proc = texbake(tmp_path, "envmap", "convert", "sky.exr", "--size", "16384", "-o", "c.exr")
-    assert_one_line(proc, 2, "--size 16384", "GiB", "may use")
-    assert "bake.resolution" not in proc.stderr and time.monotonic() - started < 30
-    (tmp_path / "job.yaml").write_text(
-        "version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [], envmaps: "
-        "[{input: sky.exr, output: c.exr, size: 8192, filters: [ggx]}]}\n"
-    )
     limit = 8 * 2**30  # an 8 GiB container
 
     def small() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
+    started = time.monotonic()
+    proc = texbake(tmp_path, "envmap", "convert", "sky.exr", "--size", "8192", "-o", "c.exr", limits=small)
+    assert_one_line(proc, 2, "--size 8192", "GiB", "may use 8.0 GiB")
+    assert "bake.resolution" not in proc.stderr and time.monotonic() - started < 30
+    (tmp_path / "job.yaml").write_text(
+        "version: 1\nmeshes: [{primitive: box}]\nbake: {maps: [], envmaps: "
+        "[{input: sky.exr, output: c.exr, size: 8192, filters: [ggx]}]}\n"
+    )
+
     assert_one_line(texbake(tmp_path, "validate", "job.yaml", limits=small), 2, "bake.envmaps[0].size 8192", "GiB")
     assert_whole_or_nothing(tmp_path, set())
+
+
+def test_envmap_command_ranges_are_the_configs():
+    """A command's option takes what the config's key takes (texbake.config.envmaps), no more."""
+    import click
+
+    from texbake.cli.envmap import envmap
+    from texbake.config.envmaps import EnvOutputSpec
+
+    def bounds(field: str) -> tuple[int, int]:
+        meta = EnvOutputSpec.model_fields[field].metadata
+        return next(m.ge for m in meta if hasattr(m, "ge")), next(m.le for m in meta if hasattr(m, "le"))
+
+    def option(command: str, name: str) -> click.IntRange:
+        return next(p.type for p in envmap.commands[command].params if p.name == name)
+
+    for command, name, field in (("convert", "size", "size"), ("prefilter", "size", "size"),
+                                 ("irradiance", "size", "irradiance_size"), ("convert", "samples", "ggx_samples"),
+                                 ("prefilter", "samples", "ggx_samples")):  # fmt: skip
+        t = option(command, name)
+        assert (t.min, t.max) == bounds(field), (command, name)
