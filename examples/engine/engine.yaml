@@ -1,5 +1,6 @@
 # Engine-ready textures: one bake writes what engines and renderers load as they are.
 #   texbake bake examples/engine/engine.yaml
+# (its Basis KTX2 files need the basisu extra: pip install ".[basisu]")
 # - glTF / web engines: KTX2 (Basis UASTC + Zstandard, MIP-mapped) and a GLB whose material has base
 #   color, normal, occlusion and metallic-roughness (one ORM image: R occlusion, G roughness, B metallic);
 # - Unreal / Unity: DDS with BC7 color (sRGB), BC5 normals and an ORM / a Unity mask map;
