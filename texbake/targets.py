@@ -81,8 +81,8 @@ CONVENTIONS: dict[str, Convention] = {
                 "iblRoughnessOneLevel * r * (2 - r)",
                 "unity": "Unity-Technologies/Graphics com.unity.render-pipelines.core ShaderLibrary/"
                 "ImageBasedLighting.hlsl `PerceptualRoughnessToMipmapLevel`: r (1.7 - 0.7 r) * maxMipLevel",
-                "unreal": "UE ReflectionEnvironmentShared.ush `ComputeReflectionCaptureMipFromRoughness` is "
-                "logarithmic; texbake writes the linear chain (read it with the glTF mapping)",
+                "unreal": "not yet read from this engine's source (UE's ComputeReflectionCaptureMipFromRoughness "
+                "maps roughness logarithmically): texbake writes the linear chain",
                 "godot": "godotengine/godot servers/rendering/renderer_rd/shaders/forward_clustered/"
                 "scene_forward_clustered.glsl: textureLod(reflection_atlas, ..., roughness * MAX_ROUGHNESS_LOD)",
             },
