@@ -157,13 +157,12 @@ class Encoding:
         Unit vectors: `n*0.5+0.5` or `raw`; "" for other domains.
     remap : bool
         Signed data is remapped into [0, 1] (value = stored * scale + offset).
-    clips : bool
-        Values above 1 are clipped (HDR color in an unsigned storage).
+
+    HDR color in an unsigned storage needs no encoding: it is clipped at 1 (after `exposure`).
     """
 
     vectors: str = ""
     remap: bool = False
-    clips: bool = False
 
 
 UNORM = "n*0.5+0.5"
@@ -216,4 +215,4 @@ def plan(
         return Encoding(remap=True)
     if domain is Domain.ID and not storage.lossless:
         raise StorageProblem(f"{storage.name} is lossy: ID colors must stay exact (write .png or .exr)")
-    return Encoding(clips=domain is Domain.HDR and not storage.hdr)
+    return Encoding()

@@ -313,7 +313,7 @@ def _impostor_rows(
     from texbake.bake.impostors import ImpostorAtlas, frame_camera
     from texbake.bake.lightmap import SceneShading, ShadedMesh
     from texbake.pipeline.impostors import files
-    from texbake.pipeline.run import _load
+    from texbake.pipeline.run import load_placed
     from texbake.raytrace.scene import RayScene
 
     spec = job.spec.bake.impostors[i]
@@ -336,7 +336,7 @@ def _impostor_rows(
         if name in paths:
             atlas.maps[name] = _atlas(paths[name], name)
     chosen = [ms for ms in job.spec.meshes if spec.mesh is None or ms.label == spec.mesh]
-    meshes = [_load(ms, job) for ms in chosen]
+    meshes = [load_placed(ms, job) for ms in chosen]
     rows = []
     with RayScene(meshes) as scene:
         shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, chosen)]

@@ -119,7 +119,7 @@ def check_budget(job: LoadedJob) -> None:
             )
 
 
-def _load(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Any:
+def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Any:
     """A mesh of the job, placed; a file's parse comes from the cache when it holds it."""
     from texbake.io.meshes import load_mesh, place, primitive_mesh
 
@@ -283,7 +283,7 @@ def _run_job_checked(
     for mesh_spec, seconds in zip(spec.meshes, mesh_seconds):
         if rays or steps_need_meshes or work[mesh_spec.label].prepare:
             with _Timer(mesh_spec.label, seconds, progress).stage("load"):
-                meshes.append(_load(mesh_spec, job, session))
+                meshes.append(load_placed(mesh_spec, job, session))
         else:
             meshes.append(None)
     scene_seconds: dict[str, float] = {}
