@@ -44,7 +44,7 @@ def _cornell_probe() -> float | None:
     from texbake.bake.probes import bake_probe
     from texbake.config.envmaps import ProbeSpec
     from texbake.config.loader import load_job
-    from texbake.pipeline.run import _load
+    from texbake.pipeline.run import load_placed
     from texbake.raytrace.scene import RayScene
 
     folder = ROOT / "examples" / "cornell"
@@ -52,7 +52,7 @@ def _cornell_probe() -> float | None:
     if not config.is_file():
         return None
     job = load_job(config)
-    meshes = [_load(m, job) for m in job.spec.meshes]
+    meshes = [load_placed(m, job) for m in job.spec.meshes]
     scene = RayScene(meshes, threads=numba.get_num_threads())
     shaded = [ShadedMesh(m, s.albedo, s.emission, s.emission_strength) for m, s in zip(meshes, job.spec.meshes)]
     shading = SceneShading(shaded, scene, dict(job.spec.textures), job.base_dir, "lin_rec709", None)
