@@ -24,6 +24,7 @@ from texbake.cli.options import (
 PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
 LAYOUT_NAMES = ("faces", "hcross", "vcross", "strip", "vstrip", "envcube")
 CONVENTION_NAMES = ("opengl", "gltf", "threejs", "directx", "unity", "unreal")
+LATLONG_NAMES = ("khronos", "oiio")
 ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".ktx2")
 
 
@@ -37,6 +38,7 @@ class EnvInput:
     in_convention: str
     up: str
     rotate: float
+    in_latlong: str
     colorspace: str | None
     fixnan: bool
 
@@ -53,7 +55,8 @@ class EnvInput:
         layout = None if self.in_layout == "faces" else self.in_layout
         try:
             with policy("repair" if self.fixnan else "refuse") as repairs:
-                env = load(self.source, self.from_, layout, self.up, self.rotate, self.in_convention, self.colorspace)
+                env = load(self.source, self.from_, layout, self.up, self.rotate, self.in_convention, self.colorspace,
+                           latlong=self.in_latlong)  # fmt: skip
         except InputError as exc:
             raise ConfigError(str(exc)) from None
         for path, what in repairs:
@@ -67,7 +70,10 @@ class EnvInput:
         return source_files(self.source) + source_files(self.source, "dualparaboloid")
 
 
-_INPUT_OPTIONS = ("source", "from_", "in_layout", "in_convention", "up", "rotate", "colorspace", "fixnan")
+_INPUT_OPTIONS = ("source", "from_", "in_layout", "in_convention", "up", "rotate", "in_latlong", "colorspace", "fixnan")
+LATLONG_HELP = (
+    "Lat-long orientation: khronos (+X at the center: glTF, three.js, Blender) or oiio (+Z: OIIO, RenderMan)."
+)
 
 
 def _input_options(fn: Any) -> Any:
@@ -87,6 +93,7 @@ def _input_options(fn: Any) -> Any:
                      help="Input cube convention."),
         click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
         click.option("--rotate", type=FINITE, default=0.0, help="Turn the input about its pole, degrees."),
+        click.option("--in-latlong", type=click.Choice(LATLONG_NAMES), default="khronos", help="Input " + LATLONG_HELP),
         click.option("--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."),
         click.option("--fixnan", is_flag=True, help="Repair NaN and Inf texels of the input from their neighbours "
                      "(refused otherwise)."),
@@ -140,7 +147,18 @@ def envmap() -> None:
     default=None,
     help="Output cube layout (default: six files with {face} in the name, else hcross).",
 )
-@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Output cube convention.")
+@click.option(
+    "--convention",
+    type=click.Choice(CONVENTION_NAMES),
+    default=None,
+    help="Output cube convention (default: --target's).",
+)
+@click.option(
+    "--latlong",
+    type=click.Choice(LATLONG_NAMES),
+    default=None,
+    help="Output " + LATLONG_HELP[:-1] + "; default: --target's.",
+)
 @click.option("--clamp", type=FiniteFloat(min=0, min_open=True), default=None, help="Limit every channel to this.")
 @click.option(
     "--sun-threshold",
@@ -168,7 +186,8 @@ def convert(
     to: str,
     size: int | None,
     layout: str | None,
-    convention: str,
+    convention: str | None,
+    latlong: str | None,
     clamp: float | None,
     sun_threshold: float | None,
     filters: tuple[str, ...],
@@ -183,6 +202,7 @@ def convert(
     from texbake import targets
     from texbake.envmap.tasks import EnvOutput, check_memory
     from texbake.errors import ConfigError
+    from texbake.pipeline.environments import cube_convention
     from texbake.pipeline.run import available_memory
 
     set_threads(threads)
@@ -195,7 +215,7 @@ def convert(
         to,
         face,
         layout if to == "cube" else None,
-        convention,
+        convention or cube_convention(output, target=target),
         filters,
         ggx_samples=samples,
         irradiance_method=irradiance_method,
@@ -203,6 +223,7 @@ def convert(
         sun_threshold=sun_threshold,
         roughness_mapping=targets.value("roughness_lod", target),
         irradiance_units=targets.value("irradiance", target),
+        latlong=latlong or targets.value("latlong", target),
     )
     check_memory(spec, "--size", available_memory())  # before any work, naming the option
     _run(inp, env, spec, as_json, quiet)
@@ -223,7 +244,13 @@ def _default_size(env: Any, to: str) -> int:
 @click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube")
 @click.option("--size", type=click.IntRange(1, 1024), default=32)
 @click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None)
-@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
+@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default=None, help="Default: --target's.")
+@click.option(
+    "--latlong",
+    type=click.Choice(LATLONG_NAMES),
+    default=None,
+    help="Output " + LATLONG_HELP[:-1] + "; default: --target's.",
+)
 @click.option(
     "--method",
     type=click.Choice(["sh9", "exact"]),
@@ -241,7 +268,8 @@ def irradiance(
     to: str,
     size: int,
     layout: str | None,
-    convention: str,
+    convention: str | None,
+    latlong: str | None,
     method: str,
     target: str,
     as_json: bool,
@@ -255,6 +283,7 @@ def irradiance(
     from texbake.envmap.projections import frame
     from texbake.envmap.tasks import sh9_document
     from texbake.io.atomic import OutputSet
+    from texbake.pipeline.environments import cube_convention
     from texbake.pipeline.plan import check_command_output
 
     set_threads(threads)
@@ -268,7 +297,9 @@ def irradiance(
             outputs.path(output).write_text(json.dumps(doc, indent=1) + "\n")
             report["files"].append(output)
         else:
-            irr = filters.irradiance_map(env, to, size, method, frame("y", 0.0, convention), units)
+            world = frame("y", 0.0, convention or cube_convention(output, target=target), to,
+                          latlong or targets.value("latlong", target))  # fmt: skip
+            irr = filters.irradiance_map(env, to, size, method, world, units)
             report["files"] += write_envmap(irr, output, outputs, layout if to == "cube" else None)
     if as_json:
         click.echo(json.dumps(report, indent=2))
@@ -299,7 +330,7 @@ def irradiance(
     default=None,
     help="Cube layout (one MIP-mapped file: default strip; per level: default faces).",
 )
-@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default="opengl")
+@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default=None, help="Default: --target's.")
 @click.option("--clamp", type=FiniteFloat(min=0, min_open=True), default=None)
 @target_option
 @json_option
@@ -313,7 +344,7 @@ def prefilter(
     samples: int,
     roughness_mapping: str | None,
     layout: str | None,
-    convention: str,
+    convention: str | None,
     clamp: float | None,
     target: str,
     as_json: bool,
@@ -331,6 +362,7 @@ def prefilter(
     from texbake.envmap.tasks import EnvOutput, check_ggx_size, check_memory, write_ggx_chain
     from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
+    from texbake.pipeline.environments import cube_convention
     from texbake.pipeline.plan import check_command_output
     from texbake.pipeline.run import available_memory
 
@@ -341,6 +373,7 @@ def prefilter(
     env = inp.load()
     if clamp is not None:
         env = filters.clamp(env, clamp)
+    convention = convention or cube_convention(output, target=target)
     world = frame("y", 0.0, convention)
     per_level = "{level}" in output
     levels = int(size).bit_length()

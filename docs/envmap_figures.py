@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from texbake.envmap.files import pack_cube
-from texbake.envmap.image import EnvMap
+from texbake.envmap.image import EnvMap, file_frame
 from texbake.envmap.projections import PROJECTIONS
 from texbake.io.atomic import OutputSet
 from texbake.io.images import draw_text, write_image
@@ -51,7 +51,7 @@ def main() -> None:
     cross = pack_cube(cube.faces, "hcross")
     panels = []
     for name in PROJECTIONS:
-        env = cube.convert(name, 128)
+        env = cube.convert(name, 128, file_frame(name))  # as a file of it holds them
         img = pack_cube(env.faces, "hcross") if name == "cube" else np.concatenate(list(env.faces), axis=1)
         img = np.pad(img, ((26, 6), (6, 6), (0, 0)))
         panels.append(draw_text(img, [(6, 18, name)], size=16))

@@ -133,3 +133,64 @@ def validate_gltf(paths: list[Path]) -> list[dict]:
         pytest.skip("needs Node.js and `npm ci --prefix tools` (the Khronos glTF-Validator)")
     run = subprocess.run([*command, *map(str, paths)], capture_output=True, text=True, check=True, timeout=300)
     return [json.loads(line) for line in run.stdout.splitlines()]
+
+
+def render_in_browser(folder: Path, query: str, timeout: float = 240.0):
+    """(H, W, 3) uint8 three.js render of tools/three_render.html in headless Chromium (WebGL through
+    SwiftShader), files named by `query` relative to `folder`; skips without Chromium or tools/."""
+    import base64
+    import http.server
+    import io
+    import re
+    import shutil
+    import subprocess
+    import threading
+    from functools import partial
+
+    import numpy as np
+    from PIL import Image
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    three = TOOLS / "node_modules" / "three"
+    if chromium is None or not three.is_dir():
+        pytest.skip("needs Debian's chromium and `npm ci --prefix tools` (three.js)")
+    if not (folder / "three").exists():
+        (folder / "three").symlink_to(three, target_is_directory=True)
+    shutil.copy(TOOLS / "three_render.html", folder / "three_render.html")
+
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args: object) -> None:
+            pass
+
+    handler = partial(Quiet, directory=str(folder))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{server.server_port}/three_render.html?{query}"
+        run = subprocess.run(
+            [chromium, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+             "--disable-gpu-sandbox", f"--user-data-dir={folder / '.chromium'}", "--virtual-time-budget=120000",
+             "--dump-dom", url],
+            capture_output=True, text=True, timeout=timeout,
+        )  # fmt: skip
+    finally:
+        server.shutdown()
+    found = re.search(r"data:image/png;base64,([A-Za-z0-9+/=]+)", run.stdout)
+    if found is None:
+        error = re.search(r"ERROR[^<]*", run.stdout)
+        raise AssertionError(
+            f"three.js did not render: {error.group(0) if error else run.stdout[-400:] + run.stderr[-400:]}"
+        )
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(found.group(1)))).convert("RGB"))
+
+
+def blender_command() -> list[str] | None:
+    """How to run a Blender script: a Python with the bpy module (TEXBAKE_BLENDER_PYTHON; PyPI's bpy), or
+    the blender binary; None without either."""
+    import os
+    import shutil
+
+    python = os.environ.get("TEXBAKE_BLENDER_PYTHON")
+    if python:
+        return [python]
+    return ["blender", "-b", "--python"] if shutil.which("blender") else None

@@ -13,7 +13,7 @@ from texbake.cli.main import cli
 from texbake.envmap import _kernels as K
 from texbake.envmap import filters as F
 from texbake.envmap.files import pack_cube, unpack_cube
-from texbake.envmap.image import EnvMap, constant, from_function
+from texbake.envmap.image import EnvMap, constant, file_frame, from_function
 from texbake.envmap.projections import PROJECTIONS, frame, to_image, to_world
 from texbake.io.images import read_image, write_image
 
@@ -127,7 +127,8 @@ def test_cross_layouts_are_continuous_across_every_edge_they_show(layout):
 
 
 def test_latlong_lookup_equals_oiio_environment(tmp_path):
-    """A maketx lat-long read by texbake and by OIIO's TextureSystem.environment() (bilinear, no MIP)."""
+    """A maketx lat-long read by texbake in OIIO's orientation and by OIIO's TextureSystem.environment()
+    (bilinear, no MIP)."""
     import OpenImageIO as oiio
 
     img = RNG.random((32, 64, 3)).astype(np.float32)
@@ -135,7 +136,7 @@ def test_latlong_lookup_equals_oiio_environment(tmp_path):
     assert oiio.ImageBufAlgo.make_texture(oiio.MakeTxEnvLatl, oiio.ImageBuf(img), path, oiio.ImageSpec())
     from texbake.envmap.tasks import load
 
-    env = load(path)
+    env = load(path, latlong="oiio")
     assert env.border  # maketx samples the border: texbake reads it as OIIO does
     ts = oiio.TextureSystem()
     opt = oiio.TextureOpt()
@@ -146,10 +147,58 @@ def test_latlong_lookup_equals_oiio_environment(tmp_path):
     assert np.abs(env.lookup(d) - theirs).max() < 1e-4
 
 
+@pytest.mark.parametrize("latlong", ["khronos", "oiio"])
+def test_latlong_orientations_read_and_write_as_their_consumers_do(tmp_path, latlong):
+    """Each texel of a lat-long file is read at the direction its consumer's formula gives (khronos:
+    glTF-IBL-Sampler's `dirToUV`, three.js's `equirectUv`; oiio: TextureSystem.environment), and a map
+    written in that orientation puts each direction at that texel."""
+    from texbake.envmap.files import write_envmap
+    from texbake.envmap.tasks import load
+    from texbake.io.atomic import OutputSet
+
+    h, w = 16, 32
+    uu, tt = np.meshgrid((np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h)
+    # Smooth in every channel (a cube round trip keeps it), none symmetric under a quarter turn.
+    img = (
+        0.5
+        + 0.4 * np.stack([np.cos(2 * np.pi * uu), np.sin(2 * np.pi * uu) * np.sin(np.pi * tt), np.cos(np.pi * tt)], -1)
+    ).astype(np.float32)
+    path = tmp_path / "env.exr"
+    write_image(path, img, pixel_type="float")
+    env = load(str(path), latlong=latlong)
+    # Texel centers' directions by the consumer's own formula (u across, row 0 at the zenith).
+    u = (np.arange(w) + 0.5) / w
+    theta = (np.arange(h) + 0.5) / h * np.pi
+    phi = (u - 0.5) * 2 * np.pi  # khronos: u = 0.5 + atan2(z, x) / 2 pi; oiio: u = 0.5 - atan2(x, z) / 2 pi
+    if latlong == "khronos":
+        x, z = np.cos(phi), np.sin(phi)
+    else:
+        x, z = -np.sin(phi), np.cos(phi)
+    d = np.stack(
+        np.broadcast_arrays(np.sin(theta)[:, None] * x, np.cos(theta)[:, None], np.sin(theta)[:, None] * z), -1
+    )
+    assert np.abs(env.lookup(d.reshape(-1, 3)) - img.reshape(-1, 3)).max() < 1e-5
+    if latlong == "khronos":  # the image center looks along +X, u = 0.75 along +Z
+        assert np.allclose(d[h // 2, w // 2], [1, 0, 0], atol=0.2) and np.allclose(
+            d[h // 2, 3 * w // 4], [0, 0, 1], atol=0.2
+        )
+    # Written back in the same orientation from a cube: the same texels.
+    cube = env.convert("cube", 64)
+    with OutputSet() as outputs:
+        out = tmp_path / "back.exr"
+        spec = frame("y", 0.0, "opengl", "latlong", latlong)
+        write_envmap(cube.convert("latlong", h, spec), str(out), outputs)
+    assert np.abs(read_image(out)[0] - img).mean() < 0.01
+    other = frame("y", 0.0, "opengl", "latlong", "oiio" if latlong == "khronos" else "khronos")
+    with OutputSet() as outputs:
+        write_envmap(cube.convert("latlong", h, other), str(tmp_path / "o.exr"), outputs)
+    assert np.abs(read_image(tmp_path / "o.exr")[0] - img).mean() > 0.15  # the other orientation: a quarter turn
+
+
 @pytest.mark.parametrize("name", list(PROJECTIONS))
 def test_every_projection_round_trips_through_latlong(name):
     src = from_function("latlong", 128, smooth)
-    back = src.convert(name, 96).convert("latlong", 128)
+    back = src.convert(name, 96, file_frame(name)).convert("latlong", 128)
     d, _ = back.directions(0)
     err = np.abs(back.faces[0] - smooth(d.reshape(-1, 3)).reshape(d.shape))
     # The mirror ball squeezes the whole back hemisphere's rim into its edge: judged away from -Z.
@@ -581,7 +630,7 @@ def test_ktx2_cubes_follow_the_opengl_face_table(tmp_path):
     looks up (+Y), column 0 toward +Z; on +Y, row 0 toward -Z. KTX-Software validates them where it is."""
     from conftest import ktx_validate
 
-    env = from_function("latlong", 32, lambda d: np.maximum(d, 0.0) + 0.01, np.eye(3))
+    env = from_function("latlong", 32, lambda d: np.maximum(d, 0.0) + 0.01)
     write_image(tmp_path / "sky.exr", env.faces[0], pixel_type="float")
     runner = CliRunner()
     sky = str(tmp_path / "sky.exr")

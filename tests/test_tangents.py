@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -10,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import shared_mesh
+from conftest import blender_command, shared_mesh
 
 from texbake.bake.tangents import (
     corner_tangents,
@@ -183,17 +182,8 @@ def test_basis_interpolates_corner_values():
     np.testing.assert_allclose(b, np.cross(n, t))
 
 
-def _blender() -> list[str] | None:
-    """How to run a Blender script: a Python with the bpy module (TEXBAKE_BLENDER_PYTHON; PyPI's bpy), or
-    the blender binary; None without either."""
-    python = os.environ.get("TEXBAKE_BLENDER_PYTHON")
-    if python:
-        return [python]
-    return ["blender", "-b", "--python"] if shutil.which("blender") else None
-
-
 @pytest.mark.external
-@pytest.mark.skipif(_blender() is None, reason="Blender is not installed (apt install blender, or pip install bpy "
+@pytest.mark.skipif(blender_command() is None, reason="Blender is not installed (apt install blender, or pip install bpy "
                     "into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)")  # fmt: skip
 def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     # A texbake bake of spot with its own UVs; Blender imports the output OBJ and computes its tangents.
@@ -212,7 +202,7 @@ def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
     baked = tmp_path / "spot_baked.obj"
     script = Path(__file__).parent / "reference" / "blender_tangents.py"
-    subprocess.run([*(_blender() or []), str(script), "--", str(baked), str(tmp_path / "b.bin")], check=True,
+    subprocess.run([*(blender_command() or []), str(script), "--", str(baked), str(tmp_path / "b.bin")], check=True,
                    capture_output=True, timeout=300)  # fmt: skip
     mesh = load_mesh(baked)
     loops = 3 * len(mesh.faces)

@@ -112,6 +112,41 @@ CONVENTIONS: dict[str, Convention] = {
             ),
         ),
         Convention(
+            "latlong",
+            "Which direction a lat-long (equirectangular) file's center looks along, read and written: `khronos` "
+            "(+X at u = 0.5, +Z at u = 0.75, +Y at the top row) or `oiio` (+Z at the center, OIIO's and "
+            "RenderMan's). Inputs default to `khronos` too (`latlong:` of an input, `--in-latlong`).",
+            _all("khronos"),
+            {
+                "gltf": "KhronosGroup/glTF-IBL-Sampler lib/shaders/filter.frag `dirToUV`: u = 0.5 + atan(dir.z, "
+                "dir.x) / 2 pi, v = 1 - acos(dir.y) / pi; three.js src/renderers/shaders/ShaderChunk/common.glsl.js "
+                "`equirectUv` (the same u)",
+                "filament": "not yet verified: google/filament libs/ibl/src/CubemapUtils.cpp "
+                "`equirectangularToCubemap` reads u = 0.5 + atan2(x, z) / 2 pi in Filament's own cube frame, "
+                "which this table does not map yet; texbake writes glTF's",
+                "unity": "Unity built-in shaders DefaultResourcesExtra/Skybox-Panoramic.shader `ToRadialCoords`: u = 0.5 - atan2(z, x) "
+                "/ 2 pi in Unity's left-handed frame (z flipped from glTF's): the same image as glTF's",
+                "unreal": "not yet read from this engine's source: texbake writes glTF's",
+                "godot": "not yet read from this engine's source: texbake writes glTF's",
+            },
+        ),
+        Convention(
+            "cube_faces",
+            "The cube convention (face table and handedness, docs/envmaps.md) of cube files other than KTX2 "
+            "(KTX2 cubes always hold OpenGL's and Vulkan's table, as the KTX2 spec defines).",
+            {**_all("opengl"), "unity": "unity", "unreal": "unreal"},
+            {
+                "gltf": "KhronosGroup/glTF-IBL-Sampler lib/shaders/filter.frag `uvToXYZ` (OpenGL's face table, "
+                "unmirrored); glTF-Sample-Viewer samples its cubes with world directions",
+                "filament": "not yet read from this engine's source: OpenGL's table, as its KTX cubes",
+                "unity": "Unity's left-handed +Y-up frame: z flips between the handednesses (texbake "
+                "envmap/projections.py CONVENTIONS['unity'])",
+                "unreal": "Unreal's left-handed +Z-up frame, X forward (CONVENTIONS['unreal'])",
+                "godot": "not yet read from this engine's source: OpenGL's table (Godot imports cubes through "
+                "Vulkan/GL)",
+            },
+        ),
+        Convention(
             "irradiance",
             "What an irradiance (Lambertian) map stores: `E/pi` (the outgoing radiance of a white "
             "Lambertian surface, cosine-weighted mean of L) or `E`.",

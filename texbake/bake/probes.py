@@ -23,11 +23,14 @@ from texbake.raytrace.scene import RayScene
 
 
 def bake_probe(spec: ProbeSpec, scene: RayScene, shading: SceneShading, lights: list, base_dir: Path = Path("."),
-               working: str = "lin_rec709", ocio: str | None = None) -> EnvMap:  # fmt: skip
-    """The probe's radiance map, in its projection and convention (F, H, W, 3)."""
+               working: str = "lin_rec709", ocio: str | None = None,
+               world_to_map: np.ndarray | None = None) -> EnvMap:  # fmt: skip
+    """The probe's radiance map (F, H, W, 3) in its projection, in the frame `world_to_map` (3, 3) (default:
+    OpenGL's cube convention, a lat-long in the khronos orientation)."""
     proj = PROJECTIONS[spec.projection]
     nf, h, w = face_shape(proj, spec.size)
-    world_to_map = frame("y", 0.0, spec.convention)
+    if world_to_map is None:
+        world_to_map = frame("y", 0.0, "opengl", spec.projection)
     direct, skies = scene_lights(lights, base_dir, working, ocio)
     at = np.asarray(spec.at, np.float64)
     texels = nf * h * w

@@ -15,6 +15,7 @@ ProjectionName = Literal[
 ]
 LayoutName = Literal["faces", "hcross", "vcross", "strip", "vstrip", "envcube"]
 ConventionName = Literal["opengl", "gltf", "threejs", "directx", "unity", "unreal"]
+LatlongName = Literal["khronos", "oiio"]
 FilterName = Literal["irradiance", "ggx", "sh9"]
 
 # Probe sizes and sample counts a typo cannot push into hours.
@@ -43,6 +44,10 @@ class EnvSourceSpec(StrictModel):
     rotation: float = 0.0
     """Turns the map about its pole, degrees."""
 
+    latlong: LatlongName = "khronos"
+    """A lat-long file's orientation: `khronos` (+X at the center, as glTF's IBL tools, three.js and
+    Blender read it) or `oiio` (+Z at the center, OIIO's and RenderMan's; docs/targets.md)."""
+
     colorspace: str | None = None
     """Color space of the file (default: linear for float files, sRGB for 8/16-bit ones)."""
 
@@ -63,8 +68,11 @@ class EnvOutputSpec(StrictModel):
     layout: LayoutName | None = None
     """Cube layout of the output (default: six files with `{face}` in the name, else a horizontal cross)."""
 
-    convention: ConventionName = "opengl"
-    """Cube convention of the output."""
+    convention: ConventionName | None = None
+    """Cube convention of the output (default: the job's target's; KTX2 cubes always OpenGL's)."""
+
+    latlong: LatlongName | None = None
+    """Orientation of a lat-long output: `khronos` or `oiio` (default: the job's target's; docs/targets.md)."""
 
     filters: list[FilterName] = []
     """Filtered maps written beside it: `irradiance` (cosine-convolved map), `ggx` (prefiltered mip chain for

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from texbake.envmap.image import EnvMap
-from texbake.envmap.projections import PROJECTIONS, get
+from texbake.envmap.projections import PROJECTIONS, get, oriented
 from texbake.errors import ConfigError, InputError
 from texbake.io import nonfinite
 from texbake.io.atomic import OutputSet
@@ -49,6 +49,8 @@ class EnvSource:
     projection: str | None = None
     layout: str | None = None
     colorspace: str | None = None
+    latlong: str = "khronos"
+    """A lat-long file's orientation (texbake.envmap.projections.LATLONG_ORIENTATIONS)."""
 
 
 def _face_paths(path: str, names: tuple[str, ...]) -> list[Path]:
@@ -189,9 +191,10 @@ def check_source(source: EnvSource) -> None:
 
 def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | None = None,
                 working: str = LINEAR) -> EnvMap:  # fmt: skip
-    """An environment file as an EnvMap (in the working space), its projection and layout given or detected."""
-    frame = np.eye(3) if frame is None else frame
+    """An environment file as an EnvMap (in the working space), its projection and layout given or detected;
+    `frame` takes world directions to the file's frame (a lat-long's is then turned to its orientation)."""
     plan = _plan(source)
+    frame = oriented(np.eye(3) if frame is None else frame, plan.projection, source.latlong)
     images = [_read(p, source.colorspace, ocio, working) for p in plan.files]
     if len(images) > 1:
         return EnvMap(plan.projection, np.stack(images), frame)

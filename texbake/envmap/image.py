@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from texbake.envmap import _kernels as k
-from texbake.envmap.projections import PROJECTIONS, Projection, face_shape
+from texbake.envmap.projections import PROJECTIONS, Projection, face_shape, oriented
 
 # Grid side of the stratified lookups an output texel averages at most; beyond it the source is
 # halved first (2x2 boxes), so shrinking a map many times stays one pass per level.
@@ -116,16 +116,25 @@ def _halve(faces: np.ndarray) -> np.ndarray:
     return cut.reshape(f, h2, 2, w2, 2, c).mean(axis=(2, 4), dtype=np.float64).astype(np.float32)
 
 
+def file_frame(projection: str) -> np.ndarray:
+    """(3, 3) the frame a file of `projection` has by default: OpenGL's cube table, a lat-long's center on +X
+    (projections.LATLONG_ORIENTATIONS['khronos'])."""
+    return oriented(np.eye(3), projection)
+
+
 def constant(projection: str, size: int, value: np.ndarray | list[float], frame: np.ndarray | None = None) -> EnvMap:
-    """A map holding one value everywhere."""
+    """A map holding one value everywhere (in `frame`, default file_frame)."""
     nf, h, w = face_shape(PROJECTIONS[projection], size)
     v = np.asarray(value, np.float32)
-    return EnvMap(projection, np.broadcast_to(v, (nf, h, w, len(v))).copy(), np.eye(3) if frame is None else frame)
+    return EnvMap(
+        projection, np.broadcast_to(v, (nf, h, w, len(v))).copy(), file_frame(projection) if frame is None else frame
+    )
 
 
 def from_function(projection: str, size: int, fn, frame: np.ndarray | None = None) -> EnvMap:
-    """A map whose texels hold fn(world directions (N, 3)) -> (N, C) at their centers (0 off the map)."""
-    frame = np.eye(3) if frame is None else frame
+    """A map whose texels hold fn(world directions (N, 3)) -> (N, C) at their centers (0 off the map), in
+    `frame` (default file_frame: its faces are what a file of it holds)."""
+    frame = file_frame(projection) if frame is None else frame
     proj = PROJECTIONS[projection]
     nf, h, w = face_shape(proj, size)
     faces = []

@@ -4,7 +4,8 @@ Every projection maps a unit direction of the map's canonical frame (right-hande
 lat-long) to image coordinates (face, s, t), s left to right and t top to bottom, and back:
 
 - latlong: s = 0.5 - atan2(x, z) / 2 pi, t = acos(y) / pi: the center looks along +Z, s = 0.25 along
-  +X, row 0 is the zenith (equal to OIIO's `environment()` lookups).
+  +X, row 0 is the zenith (equal to OIIO's `environment()` lookups). Files are read and written in the
+  orientation LATLONG_ORIENTATIONS names (default `khronos`: +X at the center, a quarter turn from this frame).
 - cube: six square faces +X -X +Y -Y +Z -Z with OpenGL's face table (as KTX2 and Vulkan): on +X,
   s -> -z and t -> -y; -X: s -> +z, t -> -y; +Y: s -> +x, t -> +z; -Y: s -> +x, t -> -z;
   +Z: s -> +x, t -> -y; -Z: s -> -x, t -> -y.
@@ -138,8 +139,26 @@ def pole_frame(up: tuple[float, float, float] | np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1 + c)
 
 
-def frame(up: str | tuple[float, float, float] = "y", rotation: float = 0.0, convention: str = "opengl") -> np.ndarray:
-    """(3, 3) matrix taking world directions to the map's canonical frame.
+# Lat-long orientations: the matrix taking a file's lat-long frame to the canonical one above.
+LATLONG_ORIENTATIONS: dict[str, np.ndarray] = {
+    # glTF-IBL-Sampler lib/shaders/filter.frag `dirToUV` (u = 0.5 + atan2(z, x) / 2 pi), three.js
+    # common.glsl.js `equirectUv` and Blender's world: +X at the center, +Z at u = 0.75.
+    "khronos": np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
+    # OIIO's TextureSystem::environment (RenderMan's convention): +Z at the center.
+    "oiio": np.eye(3),
+}
+
+
+def oriented(frame_: np.ndarray, projection: str, latlong: str = "khronos") -> np.ndarray:
+    """(3, 3) `frame_` of a file in `projection`: a lat-long's turned to the `latlong` orientation."""
+    if latlong not in LATLONG_ORIENTATIONS:
+        raise ConfigError(f"unknown lat-long orientation '{latlong}' (choose from {', '.join(LATLONG_ORIENTATIONS)})")
+    return LATLONG_ORIENTATIONS[latlong] @ frame_ if projection == "latlong" else frame_
+
+
+def frame(up: str | tuple[float, float, float] = "y", rotation: float = 0.0, convention: str = "opengl",
+          projection: str = "cube", latlong: str = "khronos") -> np.ndarray:  # fmt: skip
+    """(3, 3) matrix taking world directions to the canonical frame of a file in `projection`.
 
     Parameters
     ----------
@@ -147,6 +166,7 @@ def frame(up: str | tuple[float, float, float] = "y", rotation: float = 0.0, con
     rotation : degrees the map is turned about its pole: a direction d reads the unturned map at d
         turned by +rotation about `up` (right-hand rule).
     convention : cube-map convention (CONVENTIONS).
+    projection, latlong : a lat-long file's orientation (LATLONG_ORIENTATIONS); other projections ignore it.
     """
     if isinstance(up, str) and up not in UP_AXES:
         raise ConfigError(f"unknown up axis '{up}' (choose from {', '.join(UP_AXES)})")
@@ -154,7 +174,8 @@ def frame(up: str | tuple[float, float, float] = "y", rotation: float = 0.0, con
         raise ConfigError(f"unknown convention '{convention}' (choose from {', '.join(CONVENTIONS)})")
     a = np.radians(rotation)
     turn = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
-    return CONVENTIONS[convention] @ turn @ pole_frame(UP_AXES[up] if isinstance(up, str) else up)
+    world = CONVENTIONS[convention] @ turn @ pole_frame(UP_AXES[up] if isinstance(up, str) else up)
+    return oriented(world, projection, latlong)
 
 
 def to_image(proj: Projection, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -28,7 +28,7 @@ from texbake.envmap.files import (
     write_ktx2_cube,
 )
 from texbake.envmap.image import EnvMap
-from texbake.envmap.projections import PROJECTIONS, face_shape, frame, get
+from texbake.envmap.projections import CONVENTIONS, PROJECTIONS, face_shape, frame, get
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 from texbake.io.color import DATA, LINEAR
@@ -70,16 +70,17 @@ class EnvOutput:
     ggx_output: str | None = None
     clamp: float | None = None
     sun_threshold: float | None = None
+    latlong: str = "khronos"
 
 
 def load(path: str, projection: str | None = None, layout: str | None = None,
          up: str | tuple[float, float, float] = "y",
          rotation: float = 0.0, convention: str = "opengl", colorspace: str | None = None,
-         ocio: str | None = None, working: str = LINEAR) -> EnvMap:  # fmt: skip
+         ocio: str | None = None, working: str = LINEAR, latlong: str = "khronos") -> EnvMap:  # fmt: skip
     """An environment file placed in texbake's world (its pole on `up`: `y`, `z` or a direction; turned
-    `rotation` degrees about it), in the working space."""
+    `rotation` degrees about it; a lat-long in the `latlong` orientation), in the working space."""
     frame_ = frame(up, rotation, convention)
-    return read_envmap(EnvSource(path, projection, layout, colorspace), frame_, ocio, working)
+    return read_envmap(EnvSource(path, projection, layout, colorspace, latlong), frame_, ocio, working)
 
 
 def _beside(path: str, suffix: str, ext: str | None = None) -> str:
@@ -121,7 +122,7 @@ def planned_files(spec: EnvOutput) -> list[str]:
     if spec.layout is not None and spec.projection != "cube":
         raise ConfigError(f"layout '{spec.layout}' is for cube maps, not {spec.projection}")
     ktx2 = [n for n in (spec.output, spec.ggx_output) if n is not None and n.lower().endswith(".ktx2")]
-    if ktx2 and spec.convention != "opengl":
+    if ktx2 and not np.array_equal(CONVENTIONS[spec.convention], np.eye(3)):
         raise ConfigError(
             f"'{ktx2[0]}': KTX2 cube maps follow OpenGL's and Vulkan's face table; convention "
             f"'{spec.convention}' is for other files (use opengl)"
@@ -187,7 +188,7 @@ def process(env: EnvMap, spec: EnvOutput, outputs: OutputSet, ocio: str | None =
         report["sun"] = None if sun is None else sun.__dict__
     if spec.clamp is not None:
         env = filters.clamp(env, spec.clamp)
-    target = frame("y", 0.0, spec.convention)
+    target = frame("y", 0.0, spec.convention, spec.projection, spec.latlong)
     report["files"] += write_envmap(
         env.convert(spec.projection, spec.size, target), spec.output, outputs, spec.layout, ocio
     )

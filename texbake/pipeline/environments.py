@@ -11,6 +11,7 @@ from texbake import targets
 from texbake.config.envmaps import EnvOutputSpec
 from texbake.config.loader import LoadedJob, Loc
 from texbake.envmap.files import source_files
+from texbake.envmap.projections import frame
 from texbake.envmap.tasks import EnvOutput, load, planned_files, process
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
@@ -25,11 +26,21 @@ def env_output(spec: EnvOutputSpec, root: Path, target: str = "gltf") -> EnvOutp
     values = {k: v for k, v in spec.model_dump().items() if k in _FIELDS}
     values["roughness_mapping"] = spec.roughness_mapping or targets.value("roughness_lod", target)
     values["irradiance_units"] = targets.value("irradiance", target)
+    values["convention"] = spec.convention or cube_convention(spec.output, spec.ggx_output, target=target)
+    values["latlong"] = spec.latlong or targets.value("latlong", target)
     values["filters"] = tuple(values["filters"])
     values["output"] = str(root / spec.output)
     if spec.ggx_output is not None:
         values["ggx_output"] = str(root / spec.ggx_output)
     return EnvOutput(**values)
+
+
+def cube_convention(*outputs: str | None, target: str = "gltf") -> str:
+    """The cube convention of outputs the config leaves open: OpenGL's where one is a KTX2 cube (the KTX2
+    spec's face table), else the target's."""
+    if any(o is not None and o.lower().endswith(".ktx2") for o in outputs):
+        return "opengl"
+    return targets.value("cube_faces", target)
 
 
 def steps(job: LoadedJob) -> list[tuple[Loc, EnvOutputSpec]]:
@@ -69,7 +80,7 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
         raise_if_stopped()
         src = step.input
         env = load(str(job.base_dir / src.path), src.projection, None if src.layout == "faces" else src.layout, src.up,
-                   src.rotation, src.convention, src.colorspace, spec.color.config)  # fmt: skip
+                   src.rotation, src.convention, src.colorspace, spec.color.config, latlong=src.latlong)  # fmt: skip
         reports.append(
             {
                 "step": f"bake.envmaps[{i}]",
@@ -81,12 +92,8 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
 
         for i, probe in enumerate(spec.bake.probes):
             raise_if_stopped()
+            out = env_output(probe, root, spec.target)
             env = bake_probe(probe, scene, shading, list(spec.lights), job.base_dir, spec.color.working_space,
-                             spec.color.config)  # fmt: skip
-            reports.append(
-                {
-                    "step": f"bake.probes[{i}]",
-                    **process(env, env_output(probe, root, spec.target), outputs, spec.color.config),
-                }
-            )
+                             spec.color.config, frame("y", 0.0, out.convention, out.projection, out.latlong))  # fmt: skip
+            reports.append({"step": f"bake.probes[{i}]", **process(env, out, outputs, spec.color.config)})
     return reports

@@ -122,6 +122,7 @@ class SkyLight:
     projection: str | None = None
     layout: str | None = None
     colorspace: str | None = None
+    latlong: str = "khronos"
     type: str = "sky"
 
 
@@ -251,7 +252,7 @@ class Sky:
     """A sky light: radiance by direction, and importance sampling for HDR images.
 
     An image is any environment projection (texbake.envmap), placed with its pole on `up` and turned
-    `rotation` degrees about it; lat-long images follow OIIO's convention. Importance sampling runs
+    `rotation` degrees about it; lat-long images in the `latlong` orientation. Importance sampling runs
     on a lat-long of the image (the image itself when it is one) by luminance x sin(theta).
     """
 
@@ -265,7 +266,7 @@ class Sky:
 
             layout = None if spec.layout == "faces" else spec.layout
             env = load(str(base_dir / spec.image), spec.projection, layout, tuple(self.up), spec.rotation, "opengl",
-                       spec.colorspace, ocio, working)  # fmt: skip
+                       spec.colorspace, ocio, working, spec.latlong)  # fmt: skip
             self.env = env
             latlong = (
                 env.cell_centered() if env.projection == "latlong" else env.convert("latlong", max(2 * env.size, 32))

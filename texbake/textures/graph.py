@@ -610,18 +610,18 @@ def _environment(node, s):
     path = s.base_dir / node.path
     mtime = path.stat().st_mtime_ns if path.is_file() else 0
     env = _environment_map(str(path), mtime, node.projection, node.layout, node.convention, node.up,
-                           node.rotation, node.colorspace, s.working_space, s.ocio_config)  # fmt: skip
+                           node.rotation, node.colorspace, s.working_space, s.ocio_config, node.latlong)  # fmt: skip
     return env.lookup(d).astype(np.float64) * node.strength
 
 
 @functools.lru_cache(maxsize=8)
 def _environment_map(path: str, mtime_ns: int, projection: str | None, layout: str | None, convention: str, up: str, rotation: float,
-                     colorspace: str | None, working: str, ocio: str | None):  # fmt: skip
+                     colorspace: str | None, working: str, ocio: str | None, latlong: str = "khronos"):  # fmt: skip
     """An environment file, read once per process (in the working space)."""
     from texbake.envmap.tasks import load
 
     return load(path, projection, None if layout == "faces" else layout, up, rotation, convention, colorspace, ocio,
-                working)  # fmt: skip
+                working, latlong)  # fmt: skip
 
 
 def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
