@@ -57,10 +57,13 @@ def shared_mesh(name: str) -> Path:
 
 def read_normals(path: Path):
     """A normal map's unit vectors (H, W, 3) and file info, decoded by the file's own
-    `texbake:normal_encoding` (n*0.5+0.5 or raw); background texels (stored 0) stay 0."""
+    `texbake:normal_encoding` (n*0.5+0.5 or raw); background texels (stored 0) stay 0. A coverage alpha
+    (`texbake:alpha`) is left out."""
     from texbake.io.images import read_image
 
     stored, info = read_image(path)
+    if info.metadata.get("texbake:alpha") == "coverage":
+        stored = stored[..., :3]
     if info.metadata.get("texbake:normal_encoding", "raw") == "raw":
         return stored, info
     covered = stored[..., :3].any(axis=-1, keepdims=True)

@@ -71,6 +71,13 @@ def test_quickstart_normals_and_positions(quickstart):
     normal, info = read_normals(out / "out" / "crate_normal.exr")
     assert info.pixel_type == "half" and info.colorspace in ("Raw", "data")  # a data map
     assert info.metadata["texbake:normal_encoding"] == "n*0.5+0.5"  # float files too, as Blender bakes them
+    # A fourth channel holds the charts' coverage: 1 on the faces, 0 in the margin the normals are padded into.
+    alpha = read_image(out / "out" / "crate_normal.exr")[0][..., 3]
+    assert info.channels == 4 and info.metadata["texbake:alpha"] == "coverage" and set(np.unique(alpha)) == {0.0, 1.0}
+    inside = alpha == 1
+    assert np.allclose(np.linalg.norm(normal[inside], axis=1), 1, atol=2e-3)
+    margin = ~inside & (np.abs(normal).sum(axis=2) > 0)
+    assert margin.mean() > 0.01  # padded texels carry normals but no coverage
     n = normal.reshape(-1, 3)
     n = n[np.abs(n).sum(axis=1) > 0]
     # A flat-shaded box: every texel holds one of the six axis directions.

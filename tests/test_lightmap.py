@@ -592,3 +592,25 @@ def test_the_part_of_a_texel_under_a_box_does_not_darken_it():
     ring = outside & (np.abs(surface.position[:, :2]) < 0.5).all(axis=1)
     assert ring.sum() == 12
     assert (e[outside, 0] == 1.0).all() and valid[outside].all()
+
+
+def test_every_lightmap_setting_outside_presentation_keys_its_own_trace():
+    """A setting of the light transport that the trace key left out would reuse another entry's trace:
+    changing any field not in PRESENTATION changes the key; changing a presentation field does not."""
+    from texbake.config.schema import LightmapMap
+
+    base = LightmapMap(type="lightmap", output="a.exr")
+    changed = {
+        "target": "vertices", "samples": 9, "bounces": 1, "russian_roulette": 5, "leak_threshold": 0.25,
+        "seed": 7, "output_quantity": "radiosity", "composite": "wood", "exposure": 1.0, "preview": "p.png",
+        "direction": "d.exr", "sh_l1x": "x.exr", "sh_l1y": "y.exr", "sh_l1z": "z.exr", "denoise": True,
+        "output": "b.exr", "pixel_type": "float", "compression": "piz", "encoding": {"codec": "bc6h"},
+    }  # fmt: skip
+    fields = set(LightmapMap.model_fields) - {"type"}
+    assert fields <= set(changed), f"give the new settings a changed value here: {sorted(fields - set(changed))}"
+    for name in sorted(fields):
+        other = LightmapMap.model_validate({"type": "lightmap", "output": "a.exr", name: changed[name]})
+        same = other.transport_key() == base.transport_key()
+        # Writing direction or SH terms records more of each path: those change the trace too.
+        trace = name not in LightmapMap.PRESENTATION or name in ("direction", "sh_l1x", "sh_l1y", "sh_l1z")
+        assert same != trace, name

@@ -142,15 +142,15 @@ def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
          " {type: normal, float_encoding: raw, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
          " {type: normal, float_encoding: raw, space: tangent, normal_convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
          res=32)  # fmt: skip
-    flat, _ = read_image(tmp_path / "flat.exr")
+    flat = read_image(tmp_path / "flat.exr")[0][..., :3]  # RGB; A is the coverage
     np.testing.assert_allclose(flat[4:-4, 4:-4].reshape(-1, 3), np.tile([0, 0, 1.0], (576, 1)), atol=1e-6)
-    b, _ = read_image(tmp_path / "b.exr")
+    b = read_image(tmp_path / "b.exr")[0][..., :3]  # RGB; A is the coverage
     # The plane z = a u tilts its normal against u: (-a, 0, 1) / sqrt(1 + a^2), in the tangent frame too.
     expect = np.array([-a, 0, 1]) / np.sqrt(1 + a * a)
     np.testing.assert_allclose(b[4:-4, 4:-4].reshape(-1, 3), np.tile(expect, (576, 1)), atol=1e-4)
     # Rotated 90 degrees and shifted, the image is read at (1 - v, u): h = a (1 - v) falls with v, so the
     # normal leans toward +v: (0, a, 1) in OpenGL, green flipped to (0, -a, 1) in DirectX.
-    dx, _ = read_image(tmp_path / "dx.exr")
+    dx = read_image(tmp_path / "dx.exr")[0][..., :3]  # RGB; A is the coverage
     np.testing.assert_allclose(
         dx[4:-4, 4:-4].reshape(-1, 3), np.tile([0, -a, 1] / np.sqrt(1 + a * a), (576, 1)), atol=1e-4
     )
@@ -180,7 +180,7 @@ def test_transfer_from_itself_is_flat(tmp_path, write_config):
     transfer_job(tmp_path, write_config, ball, ball,
                  "[{type: normal, float_encoding: raw, space: tangent, source: high.obj, output: n.exr, pixel_type: float},"
                  " {type: height, source: high.obj, output: h.exr, pixel_type: float}]")  # fmt: skip
-    n, _ = read_image(tmp_path / "n.exr")
+    n = read_image(tmp_path / "n.exr")[0][..., :3]
     h, _ = read_image(tmp_path / "h.exr")
     covered = np.abs(n).sum(axis=2) > 0
     np.testing.assert_allclose(n[covered], np.tile([0, 0, 1.0], (covered.sum(), 1)), atol=1e-4)
@@ -217,7 +217,7 @@ def test_ray_misses_are_masked(tmp_path, write_config):
         "[{type: normal, float_encoding: raw, source: high.obj, front: 0.05, output: n.exr, pixel_type: float, ray_miss: miss.exr}]",
     )
     miss, _ = read_image(tmp_path / "miss.exr")
-    n, _ = read_image(tmp_path / "n.exr")
+    n = read_image(tmp_path / "n.exr")[0][..., :3]
     covered = np.abs(n).sum(axis=2) > 0
     assert (miss[covered] == 1.0).all()  # the high sphere lies 0.5 inside: beyond front + back
 
@@ -365,7 +365,7 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
 
     def read(name, side):
         img = {"type": "image", "path": str(tmp_path / name), "mipmap": "none", "wrap": "clamp"}
-        values = evaluate_texture(img, uv=side[2]).astype(np.float64)
+        values = evaluate_texture(img, uv=side[2]).astype(np.float64)[:, :3]  # normals' A is coverage
         if name in ("tn.exr", "bump.exr"):
             values = from_tangent_space(values, *tangent_basis(frames, normals, side[0], side[1].astype(np.float32)))
         return values

@@ -91,7 +91,7 @@ def test_misses_fall_back_to_the_closest_surface(tmp_path, write_config):
         """
     )
     bake_ok(config)
-    h, p, n = (read_image(tmp_path / f)[0] for f in ("h.exr", "p.exr", "n.exr"))
+    h, p, n = (read_image(tmp_path / f)[0][..., :3] for f in ("h.exr", "p.exr", "n.exr"))
     miss = read_image(tmp_path / "miss.exr")[0][..., 0]
     covered = np.abs(p).sum(axis=2) > 0
     assert (miss[covered] == 1).all()
@@ -248,7 +248,7 @@ def test_placed_meshes_bake_world_and_object_spaces(tmp_path, write_config):
         """
     )
     bake_ok(config)
-    n, wn, p, wp = (read_image(tmp_path / f"placed_{f}.exr")[0] for f in ("n", "wn", "p", "wp"))
+    n, wn, p, wp = (read_image(tmp_path / f"placed_{f}.exr")[0][..., :3] for f in ("n", "wn", "p", "wp"))
     np.testing.assert_allclose(n, np.broadcast_to([0, 0, 1.0], n.shape), atol=1e-6)
     # Rotated 90 degrees about X: +z turns to -y; scaled 2 and lifted 2.
     np.testing.assert_allclose(wn, np.broadcast_to([0, -1.0, 0], wn.shape), atol=1e-6)
@@ -399,7 +399,7 @@ def test_tangent_space_transfer_decodes_to_the_object_space_transfer(tmp_path, w
     baked = load_mesh(tmp_path / "low_baked.obj")
     layout = existing_layout(baked)
     surface, _ = rasterize(baked, layout, 128, 128)
-    tangent, obj = read_image(tmp_path / "tangent.exr")[0], read_image(tmp_path / "object.exr")[0]
+    tangent, obj = (read_image(tmp_path / f)[0][..., :3] for f in ("tangent.exr", "object.exr"))
     at = surface.pixel[:, 1], surface.pixel[:, 0]
     basis = tangent_basis(*object_tangents(baked, layout), surface.face, surface.bary)
     decoded = from_tangent_space(tangent[at].astype(np.float64), *basis)

@@ -154,10 +154,13 @@ CONVENTIONS: dict[str, Convention] = {
             {
                 "gltf": "KhronosGroup/glTF-Sample-Viewer ibl.glsl `getDiffuseLight` (diffuse = irradiance * "
                 "baseColor, no 1/pi); glTF-IBL-Sampler's Lambertian filter",
+                "filament": "google/filament shaders/src/light_indirect.fs `evaluateIBL`: Fd = diffuseColor * "
+                'diffuseIrradiance(n) * ... ("Fd_Lambert() is baked in the SH below")',
+                "unity": "Unity built-in shaders CGIncludes/UnityStandardBRDF.cginc `BRDF1_Unity_PBS`: diffColor * "
+                "(gi.diffuse + ...), no 1/pi on the ambient term",
                 **dict.fromkeys(
-                    ("filament", "unity", "unreal", "godot"),
-                    "not yet read from this engine's source: E/pi as glTF (its shaders multiply the ambient "
-                    "term by the diffuse color alone)",
+                    ("unreal", "godot"),
+                    "not yet read from this engine's source: E/pi as glTF",
                 ),
             },
         ),

@@ -488,10 +488,9 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     from texbake.bake.lightmap import bake_lightmap
 
     assert ctx.scene is not None and ctx.face_normals is not None
-    # Entries that differ only in what they make of the light (quantity, composite, exposure, denoise,
-    # preview) share one trace: it is kept per mesh by the settings of the light transport.
-    transport = (f"lightmap:{spec.target}:{spec.samples}:{spec.bounces}:{spec.russian_roulette}:"
-                 f"{spec.leak_threshold!r}:{spec.seed}:{bool(spec.direction)}:{spec.sh}")  # fmt: skip
+    # Entries that differ only in what they make of the light share one trace, kept per mesh under the
+    # settings of the light transport (LightmapMap.transport_key).
+    transport = "lightmap:" + spec.transport_key()
     if transport not in ctx.memo:
         ctx.memo[transport] = bake_lightmap(
             surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading

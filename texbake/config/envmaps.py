@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 from pydantic import BeforeValidator, Field, model_validator
 
 from texbake.config.base import Seed, StrictModel
+from texbake.config.inputs import EnvPath
 
 # The names of texbake.envmap's registries (tests/test_registry.py keeps them equal).
 ProjectionName = Literal[
@@ -25,7 +26,7 @@ MAX_ENV_SIZE = 8192
 class EnvSourceSpec(StrictModel):
     """An environment map file and how it sits in the world (a bare path is shorthand for `{path: ...}`)."""
 
-    path: str
+    path: EnvPath
     """The file (`{face}` for six cube faces, px nx py ny pz nz, or a dual paraboloid's front and back)."""
 
     projection: ProjectionName | None = None

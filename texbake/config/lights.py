@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 
 from texbake.config.base import Direction, StrictModel
 from texbake.config.envmaps import LayoutName, ProjectionName
+from texbake.config.inputs import EnvPath
 
 Color = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
@@ -193,7 +194,7 @@ class SkyLight(Animated):
     ground: Color | None = None
     """Radiance below the horizon (default: the horizon's, or the constant color)."""
 
-    image: str | None = None
+    image: EnvPath | None = None
     """HDR environment image (EXR/HDR) in any projection, importance-sampled; overrides the colors."""
 
     projection: ProjectionName | None = None

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ValidationError
 from texbake.config.base import StrictModel
 from texbake.config.compose import assemble, named_stream
 from texbake.config.compose import where as node_where
+from texbake.config.inputs import files_of, inputs
 from texbake.config.schema import Job, MapSpec
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
@@ -292,9 +293,7 @@ def _texture_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         graph[key] = set()
         for loc, item in walk(tex):
             where = ("textures", key, *loc)
-            if isinstance(item, Image) and (missing := _missing(base_dir, item.path)):
-                errors.append((where + ("path",), missing))
-            elif isinstance(item, str):
+            if isinstance(item, str):
                 if item in job.textures:
                     graph[key].add(item)
                 else:
@@ -308,12 +307,21 @@ def _texture_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 where = ("meshes", i, key, *loc)
                 if isinstance(item, str) and item not in job.textures:
                     errors.append((where, f"no texture named '{item}'{_suggest(item, job.textures)}"))
-                elif isinstance(item, Image) and (missing := _missing(base_dir, item.path)):
-                    errors.append((where + ("path",), missing))
     cycle = _find_cycle(graph)
     if cycle:
         errors.append((("textures", cycle[0]), "texture graph has a cycle: " + " -> ".join(cycle)))
 
+    return errors
+
+
+def _input_errors(node: object, base_dir: Path, loc: Loc = ()) -> list[tuple[Loc, str]]:
+    """The files `node` names (its fields declare which: texbake.config.inputs) that cannot be read."""
+    errors: list[tuple[Loc, str]] = []
+    for item in inputs(node, loc):
+        for path in files_of(item, base_dir):
+            named = str(path.relative_to(base_dir)) if path.is_relative_to(base_dir) else str(path)
+            if missing := _missing(base_dir, named):
+                errors.append((item.loc, missing))
     return errors
 
 
@@ -331,12 +339,11 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     """References, files and output paths: what pydantic cannot know."""
     errors: list[tuple[Loc, str]] = []
 
-    # Mesh files exist, names are unique.
+    errors += _input_errors(job, base_dir)
+    # Mesh formats are known, names are unique.
     names: dict[str, int] = {}
     for i, mesh in enumerate(job.meshes):
-        if mesh.path is not None and (missing := _missing(base_dir, mesh.path)):
-            errors.append((("meshes", i, "path"), missing))
-        elif mesh.path is not None and Path(mesh.path).suffix.lower() not in MESH_EXTENSIONS:
+        if mesh.path is not None and Path(mesh.path).suffix.lower() not in MESH_EXTENSIONS:
             errors.append(
                 (
                     ("meshes", i, "path"),
@@ -346,10 +353,6 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         if mesh.label in names:
             errors.append((("meshes", i, "name"), f"mesh name '{mesh.label}' is used twice"))
         names[mesh.label] = i
-        for key in ("source", "cage"):
-            path = getattr(mesh, key)
-            if path is not None and (missing := _missing(base_dir, path)):
-                errors.append((("meshes", i, key), missing))
         if mesh.displace is not None:
             height = mesh.displace.texture
             if height not in job.textures:
@@ -359,10 +362,6 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                 errors.append((("meshes", i, "displace"), "a shadow_only mesh gets no maps to displace into"))
 
     errors += _texture_errors(job, base_dir)
-    for i, light in enumerate(job.lights):
-        image = getattr(light, "image", None)
-        if image is not None and (missing := _missing(base_dir, image)):
-            errors.append((("lights", i, "image"), missing))
 
     # Maps: texture references, output paths, no two maps on one file.
     baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
@@ -386,10 +385,6 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
                     (("bake", "maps", i), f"{m.type} needs {need}, on the map or on mesh {', '.join(lacking)}")
                 )
         paths = [("output", m.output)]
-        for key in ("source", "source_texture", "cage"):
-            path = getattr(m, key, None)
-            if path is not None and (missing := _missing(base_dir, path)):
-                errors.append((("bake", "maps", i, key), missing))
         for extra in getattr(m, "extra_outputs", ()):
             if getattr(m, extra, None):
                 paths.append((extra, getattr(m, extra)))
@@ -438,8 +433,6 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
     problem = padding_problem(job.uv.padding, min(job.bake.resolution)) if packs else None
     if problem:
         errors.append((("uv", "padding"), problem))
-    if job.color.config is not None and (missing := _missing(base_dir, job.color.config)):
-        errors.append((("color", "config"), missing))
     return errors
 
 
@@ -878,5 +871,5 @@ def load_texture_file(path: str | Path) -> LoadedTexture:
             file, marks, [(("render",), f"no texture named '{spec.render}'{_suggest(spec.render, spec.textures)}")]
         )
     shell = Job.model_construct(textures=spec.textures, meshes=[], bake=None)
-    _raise_first(file, marks, _texture_errors(shell, base_dir))
+    _raise_first(file, marks, _input_errors(spec.textures, base_dir, ("textures",)) + _texture_errors(shell, base_dir))
     return LoadedTexture(node=spec.textures[spec.render], named=dict(spec.textures), path=file, base_dir=base_dir)

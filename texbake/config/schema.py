@@ -13,6 +13,7 @@ Conventions stated once:
 
 from __future__ import annotations
 
+import json
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
@@ -21,6 +22,7 @@ from pydantic import BeforeValidator, Field, model_validator
 from texbake.config.base import Seed, StrictModel
 from texbake.config.envmaps import EnvmapStep, ProbeSpec
 from texbake.config.impostors import ImpostorSpec
+from texbake.config.inputs import ImagePath, MeshPath, OcioPath
 from texbake.config.lights import Light
 from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 from texbake.config.textures import TextureNode, Value
@@ -113,7 +115,7 @@ class MeshSpec(StrictModel):
     name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
     """Name used for `{mesh}` in output paths; default: the file stem or the primitive's name."""
 
-    path: str | None = None
+    path: MeshPath | None = None
     """Mesh file (OBJ, PLY, STL, OFF, glTF, GLB), relative to the config file."""
 
     primitive: Literal["box", "sphere", "torus", "plane", "cylinder"] | None = None
@@ -134,7 +136,7 @@ class MeshSpec(StrictModel):
     emission_strength: float = Field(default=1.0, ge=0)
     """Multiplies `emission`."""
 
-    source: str | None = None
+    source: MeshPath | None = None
     """High-poly mesh for every map of this mesh that can transfer (normal, height, ao, albedo without
     `texture`, curvature, cavity); a map's own `source` wins."""
 
@@ -143,7 +145,7 @@ class MeshSpec(StrictModel):
     (and other transfer) maps bake the displaced detail onto the mesh as it is. The displaced mesh is
     made once per content (kept in the cache); `texbake displace` writes it to a file."""
 
-    cage: str | None = None
+    cage: MeshPath | None = None
     """Cage mesh for those maps (see the maps' `cage`)."""
 
     front: float | None = Field(default=None, gt=0)
@@ -362,10 +364,10 @@ class Transfer(StrictModel):
     used instead and the texel is marked in `ray_miss`.
     """
 
-    source: str | None = None
+    source: MeshPath | None = None
     """High-poly mesh the values come from, relative to the config; default: the mesh's `source`."""
 
-    cage: str | None = None
+    cage: MeshPath | None = None
     """Cage mesh: the low mesh with vertices pushed outward (same vertex and face count). Rays start on
     it and run toward the low surface, then `back` beyond; `front` is not used."""
 
@@ -396,7 +398,7 @@ class AlbedoMap(MapOutput, Transfer):
     texture: str | None = None
     """Name of a node under `textures:`; without it the base color is transferred from `source`."""
 
-    source_texture: str | None = None
+    source_texture: ImagePath | None = None
     """Transfer: the high mesh's base-color image (sampled at its own UVs), when its file does not name one.
     Without it: the texture its material names, else its vertex colors."""
 
@@ -489,6 +491,11 @@ class NormalMap(MapOutput, Transfer):
     """How float files (EXR, half/float TX) store the normal: `unorm` n * 0.5 + 0.5 as Blender, Substance
     and Marmoset write it, or `raw` n; default: the engine target's (texbake.targets). Integer and GPU
     files always hold n * 0.5 + 0.5."""
+
+    coverage_alpha: bool = True
+    """Float EXR files get a fourth channel, A: the share of each texel the mesh's charts cover (1 inside,
+    fractions on chart edges, 0 in the margin and background; straight, the normal is not multiplied by
+    it), the mask a compositor or another tool's dilation reads. `false` writes RGB only."""
 
     def domain(self) -> Domain:
         return Domain.TANGENT_VECTOR if self.space == "tangent" else Domain.VECTOR
@@ -648,6 +655,18 @@ class LightmapMap(MapOutput):
 
     seed: Seed = 0
     """Seed of the paths' random numbers."""
+
+    # What is made of the traced light and where it goes: entries differing in these alone share one
+    # trace of the mesh. Every other setting, a new one too, is part of the trace's key.
+    PRESENTATION: ClassVar[frozenset[str]] = frozenset(
+        {"type", "output", "encoding", "pixel_type", "compression", "output_quantity", "composite", "exposure",
+         "preview", "denoise", "direction", "sh_l1x", "sh_l1y", "sh_l1z"}
+    )  # fmt: skip
+
+    def transport_key(self) -> str:
+        """The settings the light transport depends on (a JSON string): the trace is shared under it."""
+        settings = self.model_dump(mode="json", exclude=set(self.PRESENTATION))
+        return json.dumps({**settings, "directions": bool(self.direction), "sh": self.sh}, sort_keys=True)
 
 
 class UVMaskMap(MapOutput):
@@ -997,7 +1016,7 @@ class BakeSpec(StrictModel):
 class ColorSpec(StrictModel):
     """Color management (OpenColorIO)."""
 
-    config: str | None = None
+    config: OcioPath | None = None
     """OCIO config file; default: `$OCIO` if set, else OCIO's built-in config."""
 
     working_space: str = "lin_rec709"

@@ -17,6 +17,7 @@ from pydantic import Field
 
 from texbake.config.base import Direction, Seed, StrictModel
 from texbake.config.envmaps import EnvSourceSpec
+from texbake.config.inputs import ImagePath
 from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 
 Color = tuple[float, float, float]
@@ -499,7 +500,7 @@ class Image(NodeBase):
     type: Literal["image"]
     """Node type."""
 
-    path: str
+    path: ImagePath
     """Image file (any format OpenImageIO reads), relative to the config file."""
 
     colorspace: str | None = None

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from texbake.config.inputs import FACE_NAMES, PARABOLOID_NAMES, source_files
 from texbake.envmap.image import EnvMap
 from texbake.envmap.projections import PROJECTIONS, get, oriented
 from texbake.errors import ConfigError, InputError
@@ -25,9 +26,6 @@ from texbake.io import nonfinite
 from texbake.io.atomic import OutputSet
 from texbake.io.color import LINEAR, SRGB, convert
 from texbake.io.images import read_image, write_image
-
-FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
-PARABOLOID_NAMES = ("front", "back")
 
 # Cube layouts in one image: (columns, rows) and, per face, (column, row, quarter turns).
 CUBE_LAYOUTS: dict[str, tuple[tuple[int, int], tuple[tuple[int, int, int], ...]]] = {
@@ -55,15 +53,6 @@ class EnvSource:
 
 def _face_paths(path: str, names: tuple[str, ...]) -> list[Path]:
     return [Path(path.replace("{face}", n)) for n in names]
-
-
-def source_files(path: str, projection: str | None = None) -> list[str]:
-    """The files an environment source names: `{face}` expanded (px .. nz, or front back for a dual
-    paraboloid), else the path itself."""
-    if "{face}" not in path:
-        return [path]
-    names = PARABOLOID_NAMES if projection == "dualparaboloid" else FACE_NAMES
-    return [str(p) for p in _face_paths(path, names)]
 
 
 def _read(path: Path, colorspace: str | None, ocio: str | None, working: str = LINEAR) -> np.ndarray:

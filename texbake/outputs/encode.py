@@ -38,6 +38,12 @@ class Coverage:
     texels: np.ndarray
     factor: int
 
+    def share(self) -> np.ndarray:
+        """(H, W) float32 the share of each output texel's samples that are covered."""
+        h, w = self.texels.shape
+        f = self.factor
+        return self.samples.reshape(h, f, w, f).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+
     @staticmethod
     def of(mask: np.ndarray, factor: int) -> Coverage:
         h, w = mask.shape[0] // factor, mask.shape[1] // factor

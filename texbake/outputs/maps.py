@@ -136,11 +136,20 @@ def finish_map(
     pad = seam_pad(ctx, unit) if margin_mode(bake, kind, spec, key) == "adjacent_faces" else None
     stored = finish(stored, sources, coverage, kind.background if key == "output" else 0.0,
                     margin_texels(bake, kind, spec), pad, bake.fill)  # fmt: skip
+    if key == "output" and getattr(spec, "coverage_alpha", False) and final.suffix.lower() == ".exr":
+        stored = np.concatenate([stored, coverage.share()[..., None].astype(stored.dtype)], axis=2)
     colorspace = output_colorspace(kind, spec, key, pixel_type, ctx.job.color.working_space)
     height, width = coverage.texels.shape
     info = OutputInfo(str(final), label, width, height, stored.shape[2], pixel_type, colorspace)
     compression = spec.compression if final.suffix.lower() == ".exr" else None
     attributes = {**metadata, "texbake:map": label, **decode}
+    if (
+        stored.shape[2] == 4
+        and key == "output"
+        and getattr(spec, "coverage_alpha", False)
+        and final.suffix.lower() == ".exr"
+    ):
+        attributes["texbake:alpha"] = "coverage"
     if key == "output":
         attributes["texbake:domain"] = domain.value
     encoding = spec.encoding if key == "output" else None

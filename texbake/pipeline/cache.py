@@ -13,9 +13,10 @@ A unit's key is the SHA-256 of everything that determines its bytes:
   (numpy, numba, OpenImageIO, OpenColorIO, Embree, xatlas, trimesh, the texture encoders);
 - the settings every map of a mesh shares: `uv`, `color`, `textures`, `bake.resolution`,
   `bake.margin`, `bake.supersample`, `bake.qa`, the mesh's own entry and its index;
-- the bytes of the files the unit reads: the mesh (and an OBJ's MTL and its images), the map's
-  source, cage and source texture, and the images of the textures the map names. A ray-traced map
-  also reads every mesh of the scene, their albedo and emission, and the lights;
+- the bytes of the files the unit reads: the mesh (and an OBJ's MTL and its images) and every file
+  the map's fields declare (texbake.config.inputs: its source, cage, source texture) with those of
+  the textures it names. A ray-traced map also reads every mesh of the scene with what their fields
+  name (albedo and emission images), and the lights' files (a cube's six faces);
 - the unit's own spec: the map (with the mesh's transfer defaults filled in), the pack and the keys
   of the maps it reads, the mesh output settings and the keys of every map and pack of the mesh;
   for `steps`, the whole config and every file the job reads.
@@ -39,8 +40,8 @@ from typing import Any
 import numpy as np
 
 from texbake.bake.maps import MAP_KINDS
+from texbake.config.inputs import files_of, reached
 from texbake.config.loader import LoadedJob, format_path
-from texbake.config.textures import Environment, Image, NodeBase, walk
 from texbake.io.cache import Cache
 from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files
 
@@ -160,47 +161,14 @@ class FileHashes:
                     found[str(ref)] = self.cache.file_hash(ref)
         return found
 
-    def images(self, node: object, names: set[str] | None = None) -> dict[str, str]:
-        """{path: hash} of the images and environment maps a texture node reads, following names."""
+    def read_by(self, node: object) -> dict[str, str]:
+        """{path: hash} of every file `node` reads: its declared inputs and those of the textures it names
+        (texbake.config.inputs), a mesh with its OBJ's MTL and images, a cube with its six faces."""
         found: dict[str, str] = {}
-        seen: set[str] = set()
-        todo: list[object] = [node, *(names or ())]
-        textures = self.job.spec.textures
-        while todo:
-            item = todo.pop()
-            if isinstance(item, str):
-                if item in seen or item not in textures:
-                    continue
-                seen.add(item)
-                item = textures[item]
-            if not isinstance(item, NodeBase):
-                continue
-            for _, sub in walk(item):
-                if isinstance(sub, str):
-                    todo.append(sub)
-                elif isinstance(sub, Image):
-                    found.update(self.of(sub.path))
-                elif isinstance(sub, Environment):
-                    from texbake.envmap.files import source_files  # compiled kernels: only when used
-
-                    for name in source_files(sub.path, sub.projection):
-                        found.update(self.of(name))
+        for item in reached(node, self.job.spec.textures):
+            for path in files_of(item, self.job.base_dir):
+                found.update(self.of(str(path)))
         return found
-
-
-def _named_textures(data: Any, names: set[str]) -> set[str]:
-    """Texture names a dumped spec mentions (any string value equal to a key of `textures`)."""
-    found: set[str] = set()
-    stack = [data]
-    while stack:
-        item = stack.pop()
-        if isinstance(item, str) and item in names:
-            found.add(item)
-        elif isinstance(item, dict):
-            stack.extend(item.values())
-        elif isinstance(item, list):
-            stack.extend(item)
-    return found
 
 
 def _shared_settings(job: LoadedJob) -> dict[str, Any]:
@@ -250,7 +218,6 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         # files the cache made (displaced meshes) are named within it.
         return sorted((_in_store(Path(p), store) or _relative(Path(p), base), h) for p, h in reads.items())
 
-    names = set(spec.textures)
     shared = {"code": code, **_shared_settings(job)}
     if spec.color.config:
         shared["ocio"] = portable(files.of(spec.color.config))
@@ -258,11 +225,9 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
     scene: dict[str, Any] = {"meshes": [], "lights": [_dump(light) for light in spec.lights], "files": {}}
     for mesh_spec in spec.meshes:
         scene["meshes"].append(_dump(mesh_spec))
-        scene["files"].update(files.of(mesh_spec.path))
-        for key in ("albedo", "emission"):
-            scene["files"].update(files.images(getattr(mesh_spec, key)))
+        scene["files"].update(files.read_by(mesh_spec))
     for light in spec.lights:
-        scene["files"].update(files.of(getattr(light, "image", None)))
+        scene["files"].update(files.read_by(light))
     keys = JobKeys()
     by_mesh: dict[str, list[PlannedOutput]] = {}
     for out in planned:
@@ -287,11 +252,7 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         for i, m in enumerate(spec.bake.maps):
             effective = effective_map(m, mesh_spec)
             data = _dump(effective)
-            reads = dict(mesh_files)
-            for k in ("source", "cage"):
-                reads.update(files.of(getattr(effective, k, None)))
-            reads.update(files.of(getattr(effective, "source_texture", None)))
-            reads.update(files.images(None, _named_textures(data, names)))
+            reads = {**mesh_files, **files.read_by(effective)}
             unit_spec: dict[str, Any] = {"map": data}
             if MAP_KINDS[m.type].needs_rays:
                 reads.update(scene["files"])
@@ -303,7 +264,7 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         pack_keys: list[str] = []
         for i, pack in enumerate(spec.bake.pack):
             data = _dump(pack)
-            reads = files.images(None, _named_textures(data, names))
+            reads = files.read_by(pack)
             key = _hash(common, "pack", data, map_keys, portable(reads))
             pack_keys.append(key)
             mine = [o for o in outs if o.key == f"pack:{i}"]

@@ -46,7 +46,7 @@ def _made(job: LoadedJob, index: int, mesh_spec: MeshSpec, cache: Cache) -> Path
         "mesh": sorted(files.of(mesh_spec.path).values()) if mesh_spec.path else mesh_spec.primitive,
         "displace": spec.model_dump(mode="json"),
         "textures": textures,
-        "images": sorted(files.images(None, set(job.spec.textures)).values()),
+        "images": sorted(files.read_by(job.spec.textures).values()),
     }
     key = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
     path = cache.root / "displaced" / f"{key}.obj"

@@ -10,7 +10,6 @@ from typing import Any
 from texbake import targets
 from texbake.config.envmaps import EnvOutputSpec
 from texbake.config.loader import LoadedJob, Loc
-from texbake.envmap.files import source_files
 from texbake.envmap.projections import frame
 from texbake.envmap.tasks import EnvOutput, load, planned_files, process
 from texbake.errors import ConfigError
@@ -61,15 +60,6 @@ def planned(job: LoadedJob, root: Path) -> list[tuple[str, Loc]]:
             raise ConfigError(f"{job.where((*loc, 'output'))}: {exc}") from None
         out += [(f, (*loc, "output")) for f in files]
     return out
-
-
-def input_paths(job: LoadedJob) -> list[tuple[str, Loc]]:
-    """(path, config key) of every file the envmap steps read (`{face}` expanded)."""
-    found: list[tuple[str, Loc]] = []
-    for i, step in enumerate(job.spec.bake.envmaps):
-        for path in source_files(str(job.base_dir / step.input.path), step.input.projection):
-            found.append((path, ("bake", "envmaps", i, "input", "path")))
-    return found
 
 
 def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outputs: OutputSet) -> list[dict[str, Any]]:

@@ -19,8 +19,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from texbake.bake.maps import MAP_KINDS
+from texbake.config.inputs import files_of, inputs
 from texbake.config.loader import LoadedJob, Loc, format_path
-from texbake.config.textures import Environment, Image, NodeBase, walk
+from texbake.config.textures import Image, walk
 from texbake.errors import ConfigError, InputError
 from texbake.io.formats import obj_material_file
 
@@ -115,48 +116,15 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
 
 
 def input_files(job: LoadedJob) -> list[tuple[Path, Loc, str]]:
-    """Every file the job reads (resolved), with the key that names it and its kind
-    (`config`, `mesh`, `image`, `ocio`, or `material`: an OBJ's MTL and the images it names);
-    the config itself first."""
-    spec = job.spec
+    """Every file the job reads (resolved), with the key that names it and its kind (`config`, a
+    texbake.config.inputs kind: `mesh`, `image`, `envmap`, `ocio`, or `material`: an OBJ's MTL and the
+    images it names); the config itself first. The config's fields declare what they read."""
     found: list[tuple[Path, Loc, str]] = [(_resolved(job.path), (), "config")]
-
-    def add(relative: str | None, loc: Loc, kind: str) -> None:
-        if relative:
-            path = _resolved(job.base_dir / relative)
-            found.append((path, loc, kind))
-            if kind == "mesh" and path.suffix.lower() == ".obj":
-                found.extend((p, loc, "material") for p in _obj_references(path))
-
-    def add_images(node: object, loc: Loc) -> None:
-        if isinstance(node, NodeBase):
-            for sub, item in walk(node):
-                if isinstance(item, Image):
-                    add(item.path, (*loc, *sub, "path"), "image")
-                elif isinstance(item, Environment):
-                    from texbake.envmap.files import source_files  # compiled kernels: only when used
-
-                    for name in source_files(item.path, item.projection):
-                        add(name, (*loc, *sub, "path"), "envmap")
-
-    for i, mesh in enumerate(spec.meshes):
-        for key in ("path", "source", "cage"):
-            add(getattr(mesh, key), ("meshes", i, key), "mesh")
-        for key in ("albedo", "emission"):
-            add_images(getattr(mesh, key), ("meshes", i, key))
-    for name, node in spec.textures.items():
-        add_images(node, ("textures", name))
-    for i, light in enumerate(spec.lights):
-        add(getattr(light, "image", None), ("lights", i, "image"), "image")
-    for i, m in enumerate(spec.bake.maps):
-        for key in ("source", "cage"):
-            add(getattr(m, key, None), ("bake", "maps", i, key), "mesh")
-        add(getattr(m, "source_texture", None), ("bake", "maps", i, "source_texture"), "image")
-    add(spec.color.config, ("color", "config"), "ocio")
-    if spec.bake.envmaps:
-        from texbake.pipeline.environments import input_paths
-
-        found.extend((_resolved(p), loc, "envmap") for p, loc in input_paths(job))
+    for item in inputs(job.spec):
+        for path in files_of(item, job.base_dir):
+            found.append((_resolved(path), item.loc, item.kind))
+            if item.kind == "mesh" and path.suffix.lower() == ".obj":
+                found.extend((p, item.loc, "material") for p in _obj_references(_resolved(path)))
     return found
 
 
