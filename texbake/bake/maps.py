@@ -51,6 +51,20 @@ CHUNK = 1 << 20
 Outputs = dict[str, np.ndarray]
 
 
+@dataclass
+class Memo:
+    """Per-mesh results made once, on first use, and shared by every map of the mesh."""
+
+    textures: dict[str, Any] | None = None
+    """The job's texture records (BakeContext.texture_records)."""
+    tangents: tuple[np.ndarray, np.ndarray] | None = None
+    """MikkTSpace frames and corner normals (BakeContext.tangent_frames)."""
+    seams: tuple[np.ndarray, np.ndarray, Any] | None = None
+    """Welded positions, each corner's welded vertex, the faces across each edge (BakeContext.seams)."""
+    traces: dict[str, Any] = field(default_factory=dict)
+    """Light-map traces by LightmapMap.transport_key."""
+
+
 @dataclass(frozen=True)
 class BakeContext:
     """What bakers may read besides the Surface."""
@@ -72,26 +86,42 @@ class BakeContext:
     """Index of this mesh in the job's `meshes`."""
     pair_by_name: bool = True
     """Transfer: texels of a part `X_low` only see the high part `X_high`."""
+    faces_at: np.ndarray | None = None
+    """(H, W) int: the face under each output texel (-1: none), for `adjacent_faces` margins; None for a
+    texture baked without a Surface."""
     matches: dict = field(default_factory=dict)
     """Transfer matches already found for this Surface, by (source, cage, front, back): maps share them."""
-    memo: dict[str, Any] = field(default_factory=dict)
-    """Per-mesh results computed once on first use (tangent frames)."""
+    memo: Memo = field(default_factory=Memo)
 
     def texture_records(self) -> dict[str, Any]:
         """The job's named texture nodes as the texture engine reads them; made once."""
-        if "textures" not in self.memo:
-            self.memo["textures"] = record(dict(self.job.textures))
-        return self.memo["textures"]
+        if self.memo.textures is None:
+            self.memo.textures = record(dict(self.job.textures))
+        return self.memo.textures
 
     def tangent_frames(self) -> tuple[np.ndarray, np.ndarray]:
         """MikkTSpace frames (F, 3, 4) and corner normals (F, 3, 3) of the mesh in its layout, in the file's
         coordinates; computed once, for every map and the output mesh."""
-        if "tangents" not in self.memo:
+        if self.memo.tangents is None:
             from texbake.bake.tangents import object_tangents
 
             assert self.layout is not None
-            self.memo["tangents"] = object_tangents(self.mesh, self.layout)
-        return self.memo["tangents"]
+            self.memo.tangents = object_tangents(self.mesh, self.layout)
+        return self.memo.tangents
+
+    def seams(self) -> tuple[np.ndarray, np.ndarray, Any]:
+        """(V', 3) welded positions, (F, 3) each face corner's welded vertex and the faces across each edge
+        (texbake.bake.padding.neighbours_of), for margins that cross UV seams; computed once per mesh."""
+        if self.memo.seams is None:
+            from texbake.bake.padding import neighbours_of
+
+            assert self.layout is not None
+            # Faces meet in 3D where their corners have the same positions (a file's vertices are split at
+            # its own UV seams: welded here by exact position).
+            unique, inverse = np.unique(self.mesh.positions, axis=0, return_inverse=True)
+            corner_vertex = inverse.reshape(-1)[self.layout.vertex_map[self.layout.faces]]
+            self.memo.seams = (unique, corner_vertex, neighbours_of(corner_vertex))
+        return self.memo.seams
 
 
 def evaluate_surface(
@@ -490,16 +520,16 @@ def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> 
     assert ctx.scene is not None and ctx.face_normals is not None
     # Entries that differ only in what they make of the light share one trace, kept per mesh under the
     # settings of the light transport (LightmapMap.transport_key).
-    transport = "lightmap:" + spec.transport_key()
-    if transport not in ctx.memo:
-        ctx.memo[transport] = bake_lightmap(
+    transport = spec.transport_key()
+    if transport not in ctx.memo.traces:
+        ctx.memo.traces[transport] = bake_lightmap(
             surface, ctx.scene, ctx.shading, offset_normals(surface, ctx.face_normals), ctx.job.lights,  # type: ignore[arg-type]  # ray maps always get a scene and shading
             samples=spec.samples, bounces=spec.bounces, russian_roulette=spec.russian_roulette,
             leak_threshold=spec.leak_threshold, seed=spec.seed, directions=bool(spec.direction), sh=spec.sh,
             base_dir=ctx.base_dir,
             working=ctx.job.color.working_space, ocio=ctx.job.color.config, mesh=ctx.mesh,
         )  # fmt: skip
-    result = ctx.memo[transport]
+    result = ctx.memo.traces[transport]
     irradiance = result.irradiance
     if spec.denoise:
         irradiance = denoise_lightmap(irradiance, surface, result.valid)

@@ -83,22 +83,12 @@ def seam_pad(ctx: BakeContext, unit: str | None = None) -> Pad | None:
     """The `adjacent_faces` margin of the context's mesh in its layout (texbake.bake.padding), or None
     when the context has no texel-to-face image (a texture baked without a Surface). `unit`: the image
     holds unit vectors, stored `raw` or as `n*0.5+0.5`."""
-    from texbake.bake.padding import adjacent_faces, neighbours_of
+    from texbake.bake.padding import adjacent_faces
 
-    faces_at = ctx.memo.get("faces_at")
-    layout = ctx.layout
+    faces_at, layout = ctx.faces_at, ctx.layout
     if faces_at is None or layout is None:
         return None
-    # Faces meet in 3D where their corners have the same positions (a file's vertices are split at its
-    # own UV seams: welded here by exact position).
-    if "welded" not in ctx.memo:
-        unique, inverse = np.unique(ctx.mesh.positions, axis=0, return_inverse=True)
-        ctx.memo["welded"] = (unique, inverse.reshape(-1))
-    positions, welded = ctx.memo["welded"]
-    corner_vertex = welded[layout.vertex_map[layout.faces]]
-    if "seam_neighbours" not in ctx.memo:  # the faces across each edge: one mesh, every map
-        ctx.memo["seam_neighbours"] = neighbours_of(corner_vertex)
-    across = ctx.memo["seam_neighbours"]
+    positions, corner_vertex, across = ctx.seams()
     return lambda image, covered, margin: adjacent_faces(image, covered, margin, faces_at, layout.uv, layout.faces,
                                                          corner_vertex, positions, unit, across)  # fmt: skip
 

@@ -6,6 +6,7 @@ result is a `JobSummary` the CLI renders (or prints as JSON).
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -26,8 +27,17 @@ from texbake.process import raise_if_stopped
 from texbake.summary import JobSummary, MeshSummary, OutputInfo
 
 if TYPE_CHECKING:
+    from texbake.bake.lightmap import SceneShading
+    from texbake.bake.maps import BakeContext
+    from texbake.bake.surface import Surface
+    from texbake.config.schema import MapSpec, PackSpec
     from texbake.io.cache import Cache
+    from texbake.io.meshes import Mesh
+    from texbake.outputs.encode import Coverage
+    from texbake.outputs.maps import StoredMap
+    from texbake.outputs.meshes import Material
     from texbake.pipeline.cache import CacheSession, Unit
+    from texbake.raytrace.scene import RayScene
 
 # Bytes of memory per texel of the target, peak, for the estimate made before work.
 BYTES_PER_TEXEL = 120
@@ -328,6 +338,24 @@ def _threads() -> int:
     return numba.get_num_threads()
 
 
+@dataclass
+class _MeshBake:
+    """What the units of one mesh's bake share."""
+
+    spec: MeshSpec
+    surface: Surface
+    coverage: Coverage
+    ctx: BakeContext
+    metadata: dict[str, str]
+    """Attributes every file of the mesh carries."""
+    timer: _Timer
+    result: MeshSummary
+    material: Material | None
+    """The mesh files' material, when they are written: the maps and packs offer it their files."""
+    finished: dict[str, StoredMap] = field(default_factory=dict)
+    """The first finished map of each type, for packs."""
+
+
 class _JobRun:
     """One job's baking into its OutputSet, with the cache's hits put back instead of baked."""
 
@@ -371,8 +399,8 @@ class _JobRun:
 
     # Meshes --------------------------------------------------------------------------------------
 
-    def mesh(self, mesh_spec: MeshSpec, mesh: Any, scene: Any, shading: Any, work: _MeshWork,
-             seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+    def mesh(self, mesh_spec: MeshSpec, mesh: Mesh, scene: RayScene | None, shading: SceneShading | None,
+             work: _MeshWork, seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
         """One mesh's maps, packs and mesh files: baked, or put back from the cache."""
         if not work.prepare:
             return self._cached_mesh(mesh_spec, work, seconds)
@@ -393,13 +421,33 @@ class _JobRun:
             self._replay(unit, result)
         return result
 
-    def _bake_mesh(self, mesh_spec: MeshSpec, mesh: Any, scene: Any, shading: Any, work: _MeshWork,
-                   seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+    def _through_cache(self, units: list[Unit], kind: str, index: int | None, result: MeshSummary | None,
+                       needed: bool, make: Callable[[dict[Path, Path]], dict[str, Any] | None]) -> None:  # fmt: skip
+        """Run one unit of the plan with the cache around it.
+
+        A hit's files are put back; the unit is made (`make(where)`, `where`: each put-back final path ->
+        the file holding its bytes) when it missed, or when it hit but is `needed` (its values feed packs or
+        the mesh files). A miss is stored with the outputs and warnings it added and what `make` returns.
+        """
+        unit = self._unit(units, kind, index)
+        hit = unit is not None and self.session is not None and self.session.hit(unit) is not None
+        where = self._replay(unit, result) if hit and unit is not None else {}
+        if hit and not needed:
+            return
+        outputs_before, warnings_before = len(result.outputs) if result is not None else 0, len(self.warnings)
+        data = make(where) or {}
+        if hit:
+            del self.warnings[warnings_before:]  # the entry's warnings were put back with it
+        else:
+            self._store(unit, result, outputs_before, warnings_before, **data)
+
+    def _bake_mesh(self, mesh_spec: MeshSpec, mesh: Mesh, scene: RayScene | None, shading: SceneShading | None,
+                   work: _MeshWork, seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+        """Prepare a mesh, then run its units: every map, every pack, its mesh files."""
         from texbake.bake.ao import geometric_normals
         from texbake.bake.maps import BakeContext
-        from texbake.outputs.maps import write_map
-        from texbake.outputs.meshes import Material, write_meshes
-        from texbake.pipeline.cache import settings_hash
+        from texbake.bake.padding import face_image
+        from texbake.outputs.meshes import Material
 
         job, spec = self.job, self.job.spec
         timer = _Timer(mesh_spec.label, seconds, self.progress)
@@ -409,75 +457,27 @@ class _JobRun:
             summary_data = {k: v for k, v in asdict(result).items() if k not in ("outputs", "qa", "seconds")}
             self.session.cache.put("summary", self.session.keys.meshes[mesh_spec.label],
                                    {"summary": summary_data, "warnings": self.warnings[warnings_before:]})  # fmt: skip
-        ctx = BakeContext(
-            mesh=mesh, job=spec, base_dir=job.base_dir, scene=scene, face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
-            shading=shading, albedo=mesh_spec.albedo,
-            layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
-        )  # fmt: skip
-        from texbake.bake.padding import face_image
-
         width, height = spec.bake.resolution
-        ctx.memo["faces_at"] = face_image(surface.pixel, surface.face, width, height, spec.bake.supersample)
+        ctx = BakeContext(
+            mesh=mesh, job=spec, base_dir=job.base_dir, scene=scene, shading=shading, albedo=mesh_spec.albedo,
+            face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
+            layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
+            faces_at=face_image(surface.pixel, surface.face, width, height, spec.bake.supersample),
+        )  # fmt: skip
         maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
         _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
-        metadata = {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name}
-        material = Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None
-        finished: dict[str, Any] = {}  # the first finished map of each type, for packs
+        m = _MeshBake(
+            mesh_spec, surface, coverage, ctx, {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name},
+            timer, result, Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None,
+        )  # fmt: skip
         for index, map_spec in enumerate(maps):
-            unit = self._unit(work.units, "map", index)
-            cached = unit is not None and self.session is not None and self.session.hit(unit) is not None
-            where = self._replay(unit, result) if cached and unit is not None else {}
-            if index in work.bake:
-                outputs_before, warnings_before = len(result.outputs), len(self.warnings)
-                made_with = {**metadata, "texbake:settings_hash": settings_hash(job, mesh_spec, "map", map_spec)}
-                self._bake_map(index, map_spec, mesh_spec, surface, coverage, ctx, made_with, timer, result, material,
-                               finished, where)  # fmt: skip
-                if cached:
-                    del self.warnings[warnings_before:]  # the cached entry's warnings were replayed
-                else:
-                    self._store(unit, result, outputs_before, warnings_before, qa=result.qa[-1])
+            self._through_cache(work.units, "map", index, result, index in work.bake,
+                                functools.partial(self._bake_map, m, index, map_spec))  # fmt: skip
         for index, pack in enumerate(spec.bake.pack):
-            from texbake.outputs.packs import finish_pack
-
-            unit = self._unit(work.units, "pack", index)
-            if unit is not None and self.session is not None and self.session.hit(unit) is not None:
-                where = self._replay(unit, result)
-                if material is None:
-                    continue
-            else:
-                where = {}
-            outputs_before, warnings_before = len(result.outputs), len(self.warnings)
-            final = self.planned[(mesh_spec.label, None, f"pack:{index}")]
-            made_with = {**metadata, "texbake:settings_hash": settings_hash(job, mesh_spec, "pack", pack)}
-            with timer.stage("pack"):
-                stored = finish_pack(pack, finished, surface, coverage, ctx, final, made_with)
-            if final in where:  # cached: made only for the mesh files' material
-                material.offer_pack(pack.preset, stored, where[final])  # type: ignore[union-attr]
-                continue
-            with timer.stage("write"):
-                written = write_map(stored, self.outputs)
-            result.outputs.append(stored.info)
-            if material is not None:
-                material.offer_pack(pack.preset, stored, written)
-            self._store(unit, result, outputs_before, warnings_before)
-
-        mesh_files = {
-            key[len("mesh:") :]: path
-            for (name, _, key), path in self.planned.items()
-            if name == mesh_spec.label and key.startswith("mesh:")
-        }
-        if mesh_files:
-            unit = self._unit(work.units, "mesh", None)
-            if unit is not None and self.session is not None and self.session.hit(unit) is not None:
-                self._replay(unit, result)
-                return result
-            assert material is not None  # _plan_work: the mesh files are written
-            if not spec.bake.glb_basisu:
-                material.maps.ktx2.clear()
-            outputs_before, warnings_before = len(result.outputs), len(self.warnings)
-            with timer.stage("mesh"):
-                write_meshes(mesh_files, mesh, layout, material, self.outputs, result, spec.bake.second_uv_set)
-            self._store(unit, result, outputs_before, warnings_before)
+            self._through_cache(work.units, "pack", index, result, m.material is not None,
+                                functools.partial(self._pack, m, index, pack))  # fmt: skip
+        if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
+            self._through_cache(work.units, "mesh", None, result, False, lambda where: self._mesh_files(m))
         return result
 
     def _prepare(self, mesh_spec: MeshSpec, mesh: Any, timer: _Timer,
@@ -560,64 +560,101 @@ class _JobRun:
             self.session.put_arrays("layout", key, layout_to_arrays(layout), warnings=made)
         return layout
 
-    def _bake_map(self, index: int, map_spec: Any, mesh_spec: MeshSpec, surface: Any, coverage: Any, ctx: Any,
-                  metadata: dict[str, str], timer: _Timer, result: MeshSummary, material: Any,
-                  finished: dict[str, Any], where: dict[Path, Path]) -> None:  # fmt: skip
-        """Bake one map; write its outputs unless the cache put them back (`where`: final -> bytes' path)."""
+    def _bake_map(self, m: _MeshBake, index: int, map_spec: MapSpec, where: dict[Path, Path]) -> dict[str, Any]:
+        """Bake one map; write its outputs unless the cache put them back (`where`: final -> bytes' path).
+        Returns what its cache entry keeps besides the files (its QA entry)."""
         from texbake.outputs.maps import finish_map, write_map
+        from texbake.pipeline.cache import settings_hash
 
         kind = MAP_KINDS[map_spec.type]
         if getattr(map_spec, "target", "texture") == "vertices":
-            self._bake_vertices(index, map_spec, mesh_spec, ctx, timer, result, where)
-            return
-        with timer.stage(map_spec.type):
-            baked = kind.bake(surface, ctx, map_spec)
+            return self._bake_vertices(m, index, map_spec, where)
+        with m.timer.stage(map_spec.type):
+            baked = kind.bake(m.surface, m.ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
         valid = baked.pop("valid", None)
         miss = baked.pop("miss", None)
-        qa = _qa(ctx.mesh.name, index, map_spec, valid, miss, self.job.spec.bake.qa, self.warnings)
+        qa = _qa(m.ctx.mesh.name, index, map_spec, valid, miss, self.job.spec.bake.qa, self.warnings)
         if not where:
-            result.qa.append(qa)
-        valid_image = None if valid is None else surface.to_image(valid.astype(np.float32))[..., 0]
-        baked = _finite(baked, qa, ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
+            m.result.qa.append(qa)
+        valid_image = None if valid is None else m.surface.to_image(valid.astype(np.float32))[..., 0]
+        baked = _finite(baked, qa, m.ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
+        metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "map", map_spec)}
         for key, values in baked.items():
-            final = self.planned[(mesh_spec.label, index, key)]
-            with timer.stage(map_spec.type):
-                stored = finish_map(surface.to_image(values), valid_image, coverage, kind, map_spec, key, final, ctx,
-                                    metadata)  # fmt: skip
+            final = self.planned[(m.spec.label, index, key)]
+            with m.timer.stage(map_spec.type):
+                stored = finish_map(m.surface.to_image(values), valid_image, m.coverage, kind, map_spec, key, final,
+                                    m.ctx, metadata)  # fmt: skip
             if final in where:
                 written = where[final]
             else:
-                with timer.stage("write"):
+                with m.timer.stage("write"):
                     written = write_map(stored, self.outputs)
-                result.outputs.append(stored.info)
-            if material is not None:
-                material.offer(kind, map_spec, key, stored, coverage, ctx, written)
+                m.result.outputs.append(stored.info)
+            if m.material is not None:
+                m.material.offer(kind, map_spec, key, stored, m.coverage, m.ctx, written)
             if key == "output":
-                finished.setdefault(map_spec.type, stored)
+                m.finished.setdefault(map_spec.type, stored)
+        return {"qa": qa}
 
-    def _bake_vertices(self, index: int, map_spec: Any, mesh_spec: MeshSpec, ctx: Any, timer: _Timer,
-                       result: MeshSummary, where: dict[Path, Path]) -> None:  # fmt: skip
+    def _bake_vertices(self, m: _MeshBake, index: int, map_spec: MapSpec, where: dict[Path, Path]) -> dict[str, Any]:
         """A `target: vertices` map: baked at samples over the faces, averaged into vertex colors, written
         with the mesh (PLY or GLB) unless the cache put it back."""
         from texbake.bake.vertices import to_vertices, vertex_surface
         from texbake.io.meshes import write_vertex_colors
 
         kind = MAP_KINDS[map_spec.type]
-        with timer.stage(map_spec.type):
+        mesh = m.ctx.mesh
+        with m.timer.stage(map_spec.type):
             width, height = self.job.spec.bake.resolution
-            baked = kind.bake(vertex_surface(ctx.mesh, ctx.layout, width, height), ctx, map_spec)
-            colors = to_vertices(baked["output"], ctx.mesh)
+            baked = kind.bake(vertex_surface(mesh, m.ctx.layout, width, height), m.ctx, map_spec)
+            colors = to_vertices(baked["output"], mesh)
         qa: dict[str, Any] = {"map": index, "type": map_spec.type, "target": "vertices"}
         if not where:
-            result.qa.append(qa)
-        final = self.planned[(mesh_spec.label, index, "output")]
+            m.result.qa.append(qa)
+        final = self.planned[(m.spec.label, index, "output")]
+        if final not in where:
+            with m.timer.stage("write"):
+                write_vertex_colors(self.outputs.path(final), mesh, colors, self.job.spec.color.working_space,
+                                    self.job.spec.color.config)  # fmt: skip
+            m.result.outputs.append(OutputInfo(str(final), map_spec.type, 0, 0, colors.shape[1], "uint8", None))
+        return {"qa": qa}
+
+    def _pack(self, m: _MeshBake, index: int, pack: PackSpec, where: dict[Path, Path]) -> None:
+        """One channel pack of the mesh's finished maps; written unless the cache put it back (then made
+        only for the mesh files' material)."""
+        from texbake.outputs.maps import write_map
+        from texbake.outputs.packs import finish_pack
+        from texbake.pipeline.cache import settings_hash
+
+        final = self.planned[(m.spec.label, None, f"pack:{index}")]
+        metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "pack", pack)}
+        with m.timer.stage("pack"):
+            stored = finish_pack(pack, m.finished, m.surface, m.coverage, m.ctx, final, metadata)
         if final in where:
-            return
-        with timer.stage("write"):
-            write_vertex_colors(self.outputs.path(final), ctx.mesh, colors, self.job.spec.color.working_space,
-                                self.job.spec.color.config)  # fmt: skip
-        result.outputs.append(OutputInfo(str(final), map_spec.type, 0, 0, colors.shape[1], "uint8", None))
+            written = where[final]
+        else:
+            with m.timer.stage("write"):
+                written = write_map(stored, self.outputs)
+            m.result.outputs.append(stored.info)
+        if m.material is not None:
+            m.material.offer_pack(pack.preset, stored, written)
+
+    def _mesh_files(self, m: _MeshBake) -> None:
+        """The mesh's OBJ/MTL/GLB files with the material its maps and packs offered."""
+        from texbake.outputs.meshes import write_meshes
+
+        files = {
+            key[len("mesh:") :]: path
+            for (name, _, key), path in self.planned.items()
+            if name == m.spec.label and key.startswith("mesh:")
+        }
+        assert m.material is not None  # _plan_work: the mesh files are written
+        if not self.job.spec.bake.glb_basisu:
+            m.material.maps.ktx2.clear()
+        with m.timer.stage("mesh"):
+            write_meshes(files, m.ctx.mesh, m.ctx.layout, m.material, self.outputs, m.result,
+                         self.job.spec.bake.second_uv_set)  # fmt: skip
 
     # Environments and impostors ------------------------------------------------------------------
 
