@@ -26,28 +26,10 @@ def displace(mesh: str, output: str, texture_file: str, scale: float, subdivide:
     its UVs, positions and normals), then write it: a high-poly `source` for normal, height and AO bakes
     onto MESH, so procedural surface detail becomes a normal map.
     """
-    import numpy as np
+    from texbake.pipeline.tools import displace_mesh
 
-    from texbake.bake.displace import displace as run
-    from texbake.bake.displace import too_many_faces, write_displaced
-    from texbake.config.loader import load_texture_file
-    from texbake.errors import ConfigError
-    from texbake.io.atomic import OutputSet
-    from texbake.io.meshes import load_mesh
-    from texbake.pipeline.plan import check_command_output
-
-    if not np.isfinite(scale):
-        raise ConfigError(f"--scale {scale}: must be a finite number")
-    tex = load_texture_file(texture_file)
-    out = check_command_output("--output", output, [mesh, texture_file, *map(str, tex.image_paths())],
-                               (".obj", ".glb", ".ply"))  # fmt: skip
-    source = load_mesh(mesh)
-    if problem := too_many_faces(source, subdivide):
-        raise ConfigError(f"--subdivide {subdivide}: {problem}")
-    moved = run(source, tex.node, scale, subdivide, tex.named, tex.base_dir)
-    with OutputSet() as outputs:
-        write_displaced(outputs.path(out), moved)
-    report = {"mesh": mesh, "output": output, "faces": len(moved.faces), "vertices": len(moved.positions)}
+    labels = {"output": "--output", "scale": "--scale", "subdivide": "--subdivide"}
+    report = displace_mesh(mesh, output, texture_file, scale, subdivide, labels=labels)
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:

@@ -102,15 +102,8 @@ def _input_options(fn: Any) -> Any:
     return wrapper
 
 
-def _run(inp: EnvInput, env: Any, spec: Any, as_json: bool, quiet: bool) -> None:
-    from texbake.envmap.tasks import planned_files, process
-    from texbake.io.atomic import OutputSet
-    from texbake.pipeline.plan import check_command_output
-
-    for path in planned_files(spec):
-        check_command_output("--output", path, inp.files(), (*ENV_EXTENSIONS, ".json"))
-    with OutputSet() as outputs:
-        report = process(env, spec, outputs)
+def _print_report(report: dict[str, Any], as_json: bool, quiet: bool) -> None:
+    """A conversion's report: JSON, or its files and the sun it took out."""
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:
@@ -199,43 +192,18 @@ def convert(
     threads: int | None,
 ) -> None:
     """Convert SOURCE to another projection, size or layout (and filter it)."""
-    from texbake import targets
-    from texbake.envmap.tasks import EnvOutput, check_memory
     from texbake.errors import ConfigError
-    from texbake.pipeline.environments import cube_convention
-    from texbake.pipeline.run import available_memory
+    from texbake.pipeline.tools import convert_envmap
 
     set_threads(threads)
     if layout not in (None, "faces") and to != "cube":
         raise ConfigError(f"--layout {layout}: lays out cube faces; --to is {to}")
-    env = inp.load()
-    face = size or _default_size(env, to)
-    spec = EnvOutput(
-        output,
-        to,
-        face,
-        layout if to == "cube" else None,
-        convention or cube_convention(output, target=target),
-        filters,
-        ggx_samples=samples,
-        irradiance_method=irradiance_method,
-        clamp=clamp,
-        sun_threshold=sun_threshold,
-        roughness_mapping=targets.value("roughness_lod", target),
-        irradiance_units=targets.value("irradiance", target),
-        latlong=latlong or targets.value("latlong", target),
-    )
-    check_memory(spec, "--size", available_memory())  # before any work, naming the option
-    _run(inp, env, spec, as_json, quiet)
-
-
-def _default_size(env: Any, to: str) -> int:
-    """A face size keeping about the input's texel density."""
-    import math
-
-    texels = env.faces.shape[0] * env.faces.shape[1] * env.faces.shape[2]
-    faces, aspect = {"cube": (6, 1), "latlong": (1, 2), "dualparaboloid": (2, 1)}.get(to, (1, 1))
-    return max(1, int(round(math.sqrt(texels / (faces * aspect)))))
+    report = convert_envmap(
+        inp.load(), output, to, size, layout=layout, filters=filters, target=target, convention=convention,
+        latlong=latlong, samples=samples, irradiance_method=irradiance_method, clamp=clamp,
+        sun_threshold=sun_threshold, reads=inp.files(), labels={"output": "--output", "size": "--size"},
+    )  # fmt: skip
+    _print_report(report, as_json, quiet)
 
 
 @envmap.command()
@@ -352,57 +320,27 @@ def prefilter(
     threads: int | None,
 ) -> None:
     """GGX-prefiltered cube mips of SOURCE for split-sum image-based lighting (Karis 2013)."""
-    import numpy as np
-
     from texbake import targets
     from texbake.envmap import filters
-    from texbake.envmap.files import output_paths
-    from texbake.envmap.image import EnvMap
-    from texbake.envmap.projections import frame
-    from texbake.envmap.tasks import EnvOutput, check_ggx_size, check_memory, write_ggx_chain
-    from texbake.errors import ConfigError
-    from texbake.io.atomic import OutputSet
+    from texbake.envmap.tasks import EnvOutput, check_ggx_size, check_memory
     from texbake.pipeline.environments import cube_convention
-    from texbake.pipeline.plan import check_command_output
     from texbake.pipeline.run import available_memory
+    from texbake.pipeline.tools import prefilter_envmap
 
     set_threads(threads)
     check_ggx_size(size)
     check_memory(EnvOutput(output, "cube", size, filters=("ggx",)), "--size", available_memory())
-    roughness_mapping = roughness_mapping or targets.value("roughness_lod", target)
     env = inp.load()
     if clamp is not None:
         env = filters.clamp(env, clamp)
-    convention = convention or cube_convention(output, target=target)
-    world = frame("y", 0.0, convention)
-    per_level = "{level}" in output
-    levels = int(size).bit_length()
-    if per_level:
-        names = [
-            n
-            for lv in range(levels)
-            for n in output_paths(
-                EnvMap("cube", np.zeros((6, 1, 1, 1), np.float32)), output.replace("{level}", str(lv)), layout
-            )  # fmt: skip
-        ]
-    else:
-        names = [output]
-        if not output.lower().endswith((".exr", ".ktx2")):
-            raise ConfigError(
-                f"--output '{output}': a MIP-mapped chain is an .exr or a .ktx2 cube; name levels with {{level}} otherwise"
-            )
-    for name in names:
-        check_command_output("--output", name, inp.files(), ENV_EXTENSIONS)
-    chain = filters.ggx_chain(env.convert("cube", size, world), size, samples, roughness_mapping)
-    roughness = [filters.roughness_of(i, len(chain), roughness_mapping) for i in range(len(chain))]
-    with OutputSet() as outputs:
-        files = write_ggx_chain(chain, output, outputs, layout, convention, roughness_mapping)
-    report = {"files": files, "levels": len(chain), "roughness": roughness, "samples": samples}
+    report = prefilter_envmap(env, output, size, samples, roughness_mapping or targets.value("roughness_lod", target),
+                              layout, convention or cube_convention(output, target=target), inp.files(),
+                              labels={"output": "--output"})  # fmt: skip
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:
-        click.echo(f"{len(chain)} levels, roughness {', '.join(f'{r:.3g}' for r in roughness)}")
-        click.echo("\n".join(files))
+        click.echo(f"{report['levels']} levels, roughness {', '.join(f'{r:.3g}' for r in report['roughness'])}")
+        click.echo("\n".join(report["files"]))
 
 
 @envmap.command("brdf-lut")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from typing import Any
 
 import click
 
@@ -40,36 +39,11 @@ def preview(configs: tuple[str, ...], output: str, views: str | None, turntable:
     (every albedo, the light map, the normal map in its own space, AO) and with all of them, beside its
     high-poly source when it has one; impostors from their atlases beside the mesh. One sheet per config;
     each panel's label names what it shows. Bake first."""
-    from pathlib import Path
-
-    from texbake._version import __version__
-    from texbake.config.loader import load_job
-    from texbake.errors import ConfigError
-    from texbake.io.atomic import OutputSet
-    from texbake.io.color import SRGB
-    from texbake.io.images import write_image
-    from texbake.pipeline.plan import check_command_output, input_files, planned_outputs
-    from texbake.pipeline.preview import preview as make_preview
+    from texbake.pipeline.tools import preview_jobs
 
     set_threads(threads)
-    if len(configs) > 1 and "{config}" not in output:
-        raise ConfigError(f"--output '{output}': several configs need {{config}} in the name (one sheet each)")
-    jobs = [load_job(c) for c in configs]
-    names = [output.replace("{config}", Path(c).stem) for c in configs]
-    if len(set(names)) != len(names):
-        raise ConfigError(f"--output '{output}': two configs share a name: {{config}} must tell them apart")
-    # Never over a file a job reads (its config, meshes, textures) nor one it baked (a map the sheet shows).
-    reads = [*configs, *(str(p) for job in jobs for p, _, _ in input_files(job))]
-    reads += [str(o.path) for job in jobs for o in planned_outputs(job, Path(out_dir) if out_dir else None)]
-    targets = [check_command_output("--output", n, reads, (".png",)) for n in names]
-    reports: list[dict[str, Any]] = []
-    with OutputSet() as outputs:
-        for job, name, target in zip(jobs, names, targets):
-            result = make_preview(job, Path(out_dir) if out_dir else None, views.split(",") if views else None,
-                                  turntable, size)  # fmt: skip
-            write_image(outputs.path(target), result.sheet, pixel_type="uint8", colorspace=SRGB,
-                        metadata={"Software": f"texbake {__version__}"})  # fmt: skip
-            reports.append({"config": str(job.path), "output": name, "rms": result.rms})
+    reports = preview_jobs(configs, output, views.split(",") if views else None, turntable, size, out_dir,
+                           labels={"output": "--output"})  # fmt: skip
     if as_json:
         click.echo(json.dumps(reports[0] if len(reports) == 1 else reports, indent=2))
     elif not quiet:

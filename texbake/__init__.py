@@ -24,7 +24,11 @@ if "NUMBA_CACHE_DIR" not in _os.environ and (_Path(__file__).resolve().parent.pa
 
     _os.environ["NUMBA_CACHE_DIR"] = str(_Path(_platformdirs.user_cache_dir("texbake")) / "numba")
 
-__all__ = ["__version__", "TexbakeError", "ConfigError", "JobError", "evaluate_texture", "bake_job", "load_job"]
+# The one-off commands' work, as functions (texbake.pipeline.tools).
+_TOOLS = ("unwrap_mesh", "displace_mesh", "preview_jobs", "convert_envmap", "prefilter_envmap")
+
+__all__ = ["__version__", "TexbakeError", "ConfigError", "JobError", "evaluate_texture", "bake_job", "load_job",
+           "load_envmap", *_TOOLS]  # fmt: skip
 
 
 def __getattr__(name: str) -> object:
@@ -37,4 +41,12 @@ def __getattr__(name: str) -> object:
         from texbake.pipeline import api
 
         return getattr(api, name)
+    if name in _TOOLS:
+        from texbake.pipeline import tools
+
+        return getattr(tools, name)
+    if name == "load_envmap":
+        from texbake.envmap.tasks import load
+
+        return load
     raise AttributeError(f"module 'texbake' has no attribute {name!r}")
