@@ -655,3 +655,30 @@ def test_ktx2_cubes_follow_the_opengl_face_table(tmp_path):
         assert ktx_validate(tmp_path / name) is None
     r = runner.invoke(cli, ["envmap", "convert", sky, "--convention", "directx", "-o", str(tmp_path / "d.ktx2")])
     assert r.exit_code == 2 and "OpenGL" in r.output
+
+
+def test_the_target_sets_the_latlong_orientation_of_files_and_of_lights(tmp_path, write_config):
+    """Godot reads lat-longs as OIIO does (+Z at the center): `--target godot` writes that orientation,
+    and a godot job reads its HDRI so, unless a key says otherwise."""
+    from texbake.config.loader import load_job
+
+    sky = _sky(tmp_path)
+    run = CliRunner()
+    for name, args in (("godot", ["--target", "godot"]), ("oiio", ["--latlong", "oiio"]), ("gltf", [])):
+        r = run.invoke(cli, ["envmap", "convert", str(sky), "--to", "latlong", "--size", "32", "-o", str(tmp_path / f"{name}.exr"), *args])  # fmt: skip
+        assert r.exit_code == 0, r.output
+    godot, oiio, gltf = (read_image(tmp_path / f"{n}.exr")[0] for n in ("godot", "oiio", "gltf"))
+    assert np.array_equal(godot, oiio) and np.abs(godot - gltf).max() > 0.05
+    # A quarter turn: OIIO's column of +Z (the center) is glTF's column at u = 0.75.
+    np.testing.assert_allclose(oiio[:, 32], gltf[:, 48], atol=0.02)
+    config = write_config(
+        """
+        version: 1
+        target: godot
+        meshes: [{primitive: plane}]
+        lights: [{type: sky, image: sky.exr}, {type: sky, image: sky.exr, latlong: khronos}]
+        bake: {resolution: 8, maps: [{type: lightmap, samples: 1, output: l.exr}]}
+        """
+    )
+    lights = load_job(config).spec.lights
+    assert [light.latlong for light in lights] == ["oiio", "khronos"]

@@ -116,7 +116,7 @@ CONVENTIONS: dict[str, Convention] = {
             "Which direction a lat-long (equirectangular) file's center looks along, read and written: `khronos` "
             "(+X at u = 0.5, +Z at u = 0.75, +Y at the top row) or `oiio` (+Z at the center, OIIO's and "
             "RenderMan's). Inputs default to `khronos` too (`latlong:` of an input, `--in-latlong`).",
-            _all("khronos"),
+            {**_all("khronos"), "godot": "oiio"},
             {
                 "gltf": "KhronosGroup/glTF-IBL-Sampler lib/shaders/filter.frag `dirToUV`: u = 0.5 + atan(dir.z, "
                 "dir.x) / 2 pi, v = 1 - acos(dir.y) / pi; three.js src/renderers/shaders/ShaderChunk/common.glsl.js "
@@ -127,7 +127,9 @@ CONVENTIONS: dict[str, Convention] = {
                 "unity": "Unity built-in shaders DefaultResourcesExtra/Skybox-Panoramic.shader `ToRadialCoords`: u = 0.5 - atan2(z, x) "
                 "/ 2 pi in Unity's left-handed frame (z flipped from glTF's): the same image as glTF's",
                 "unreal": "not yet read from this engine's source: texbake writes glTF's",
-                "godot": "not yet read from this engine's source: texbake writes glTF's",
+                "godot": "godotengine/godot servers/rendering/renderer_rd/shaders/environment/sky.glsl `main`: "
+                "panorama_coords = (atan(x, -z) mod 2 pi, acos(y)) / (2 pi, pi): -Z at u = 0, +Z at the center, "
+                "as OIIO's (Godot's frame is glTF's)",
             },
         ),
         Convention(

@@ -45,9 +45,10 @@ class EnvSourceSpec(StrictModel):
     rotation: float = 0.0
     """Turns the map about its pole, degrees."""
 
-    latlong: LatlongName = "khronos"
+    latlong: LatlongName | None = None
     """A lat-long file's orientation: `khronos` (+X at the center, as glTF's IBL tools, three.js and
-    Blender read it) or `oiio` (+Z at the center, OIIO's and RenderMan's; docs/targets.md)."""
+    Blender read it) or `oiio` (+Z at the center, as OIIO, RenderMan and Godot read it); default: the
+    job's target's (docs/targets.md)."""
 
     colorspace: str | None = None
     """Color space of the file (default: linear for float files, sRGB for 8/16-bit ones)."""

@@ -216,9 +216,10 @@ class SkyLight(Animated):
     """Turns the image about `up`, degrees: a direction d reads the unturned image at d turned by
     +rotation about `up` (right-hand rule)."""
 
-    latlong: Literal["khronos", "oiio"] = "khronos"
+    latlong: Literal["khronos", "oiio"] | None = None
     """A lat-long image's orientation: `khronos` (+X at the center, as Blender's world and glTF's IBL
-    tools read it) or `oiio` (+Z at the center, OIIO's and RenderMan's)."""
+    tools read it) or `oiio` (+Z at the center, as OIIO, RenderMan and Godot read it); default: the
+    job's target's (docs/targets.md)."""
 
 
 Light = Annotated[Union[PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight], Field(discriminator="type")]

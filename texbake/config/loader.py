@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from texbake import targets
 from texbake.config.base import StrictModel
 from texbake.config.compose import assemble, named_stream
 from texbake.config.compose import where as node_where
@@ -834,7 +835,30 @@ def _load(data: dict, file: Path, marks: _Marks, overrides: Iterable[tuple[str, 
         job = job.model_copy(
             update={"color": job.color.model_copy(update={"config": str(base_dir / job.color.config)})}
         )
+    # Lat-long orientations left open (environment inputs, outputs, sky lights, environment nodes) are
+    # the engine target's: an HDRI lights the bake as that engine shows it.
+    job = _filled(job, "latlong", targets.value("latlong", job.target))
     return LoadedJob(spec=job, path=file, base_dir=base_dir, config_hash=digest, marks=marks)
+
+
+def _filled(node: Any, key: str, value: object) -> Any:
+    """`node` with every model field `key` that is None set to `value`, at any depth (unchanged parts shared)."""
+    if isinstance(node, BaseModel):
+        updates = {}
+        for name in type(node).model_fields:
+            item = getattr(node, name)
+            if name == key and item is None:
+                updates[name] = value
+            elif (new := _filled(item, key, value)) is not item:
+                updates[name] = new
+        return node.model_copy(update=updates) if updates else node
+    if isinstance(node, (list, tuple)):
+        items = [_filled(item, key, value) for item in node]
+        return type(node)(items) if any(a is not b for a, b in zip(items, node)) else node
+    if isinstance(node, dict):
+        entries = {k: _filled(v, key, value) for k, v in node.items()}
+        return entries if any(entries[k] is not node[k] for k in node) else node
+    return node
 
 
 @dataclass(frozen=True)

@@ -70,7 +70,8 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
         raise_if_stopped()
         src = step.input
         env = load(str(job.base_dir / src.path), src.projection, None if src.layout == "faces" else src.layout, src.up,
-                   src.rotation, src.convention, src.colorspace, spec.color.config, latlong=src.latlong)  # fmt: skip
+                   src.rotation, src.convention, src.colorspace, spec.color.config,
+                   latlong=src.latlong or targets.value("latlong", spec.target))  # fmt: skip
         reports.append(
             {
                 "step": f"bake.envmaps[{i}]",

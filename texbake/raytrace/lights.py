@@ -122,7 +122,8 @@ class SkyLight:
     projection: str | None = None
     layout: str | None = None
     colorspace: str | None = None
-    latlong: str = "khronos"
+    latlong: str | None = None
+    """A lat-long image's orientation (None: `khronos`; a loaded job holds its target's)."""
     type: str = "sky"
 
 
@@ -266,7 +267,7 @@ class Sky:
 
             layout = None if spec.layout == "faces" else spec.layout
             env = load(str(base_dir / spec.image), spec.projection, layout, tuple(self.up), spec.rotation, "opengl",
-                       spec.colorspace, ocio, working, spec.latlong)  # fmt: skip
+                       spec.colorspace, ocio, working, spec.latlong or "khronos")  # fmt: skip
             self.env = env
             latlong = (
                 env.cell_centered() if env.projection == "latlong" else env.convert("latlong", max(2 * env.size, 32))

@@ -609,8 +609,9 @@ def _environment(node, s):
         d = v - 2.0 * (n @ v)[:, None] * n
     path = s.base_dir / node.path
     mtime = path.stat().st_mtime_ns if path.is_file() else 0
+    latlong = node.latlong or "khronos"  # a job fills in its target's; a texture file has none
     env = _environment_map(str(path), mtime, node.projection, node.layout, node.convention, node.up,
-                           node.rotation, node.colorspace, s.working_space, s.ocio_config, node.latlong)  # fmt: skip
+                           node.rotation, node.colorspace, s.working_space, s.ocio_config, latlong)  # fmt: skip
     return env.lookup(d).astype(np.float64) * node.strength
 
 
