@@ -170,25 +170,16 @@ def _projected(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
         raise TexbakeError(f"{node.type} texture: coords: {node.coords} projects the positions, which are not"
                            " available here")  # fmt: skip
     p = np.asarray(s.position, dtype=np.float64)
-    defaults = {"planar": T.PlanarSpec, "cylindrical": T.CylindricalSpec, "spherical": T.SphericalSpec,
-                "projective": T.ProjectiveSpec}  # fmt: skip
-    c: Any = None if node.coords == "box" else (getattr(node, node.coords) or defaults[node.coords]())
     period = None  # the u period of a projection that wraps around
     project: Callable[[np.ndarray], np.ndarray]
-    if node.coords == "planar":
-        project = lambda q: proj.planar_uv(q, c.origin, c.rotate, c.axes, c.scale, c.offset)  # noqa: E731
-    elif node.coords == "cylindrical":
-        period = c.alpha
-        project = lambda q: proj.cylindrical_uv(q, c.axis, c.origin, c.height, c.alpha, c.offset)  # noqa: E731
-    elif node.coords == "spherical":
-        period = 1.0
-        project = lambda q: proj.spherical_uv(q, c.center, c.up)  # noqa: E731
-    elif node.coords == "projective":
-        fov = None if c.extent else c.fov
-        project = lambda q: proj.projective_uv(q, c.position, c.target, c.up, fov, c.extent, c.aspect)[0]  # noqa: E731
-    else:
+    if node.coords == "box":
         normals = np.asarray(s.normal, dtype=np.float64)
         project = lambda q: proj.box_uv(q, normals)  # noqa: E731
+    else:
+        projection = proj.POINT_PROJECTIONS[node.coords]
+        c: Any = getattr(node, node.coords) or projection.spec()
+        period = projection.period(c)
+        project = lambda q: projection.uv(q, c)  # noqa: E731
     uv = project(p)
     if s.dposition is None:
         return uv, None

@@ -8,6 +8,7 @@ from typing import Any
 from texbake.io.meshes import Mesh
 from texbake.registry import registrar
 from texbake.uv.layout import UVLayout, existing_layout
+from texbake.uv.projections import POINT_PROJECTIONS
 from texbake.uv.unwrap import unwrap
 
 # xatlas presets; explicit `charts` / `pack` keys override them key by key.
@@ -62,35 +63,17 @@ def _box(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | N
     return P.box(mesh, resolution, spec.padding, spec.timeout)
 
 
-@uv_method("planar")
-def _planar(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
-    from texbake.uv import projections as P
+def _projection_method(name: str) -> LayoutMaker:
+    """The layout maker of a projection of positions: its layout with the config's `uv.<name>` keys."""
 
-    p = spec.planar
-    return P.planar(mesh, p.origin, p.rotate, p.axes, p.scale, p.offset)
+    def make(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
+        return POINT_PROJECTIONS[name].layout(mesh, getattr(spec, name))
 
-
-@uv_method("cylindrical")
-def _cylindrical(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
-    from texbake.uv import projections as P
-
-    c = spec.cylindrical
-    return P.cylindrical(mesh, c.axis, c.origin, c.height, c.alpha, c.offset)
+    return make
 
 
-@uv_method("spherical")
-def _spherical(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
-    from texbake.uv import projections as P
-
-    return P.spherical(mesh, spec.spherical.center, spec.spherical.up)
-
-
-@uv_method("projective")
-def _projective(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
-    from texbake.uv import projections as P
-
-    p = spec.projective
-    return P.projective(mesh, p.position, p.target, p.up, p.fov, p.extent, p.aspect)
+for _name in POINT_PROJECTIONS:
+    UV_METHODS[_name] = _projection_method(_name)
 
 
 __all__ = ["UV_METHODS", "UVLayout", "existing_layout", "make_layout", "unwrap", "uv_method", "xatlas_options"]

@@ -19,8 +19,14 @@ so a non-orthogonal frame is inverted for you.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
+from texbake.config.base import StrictModel
+from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 from texbake.io.meshes import Mesh
 from texbake.rotation import euler_xyz
 from texbake.uv.layout import UVLayout
@@ -203,27 +209,90 @@ def box(mesh: Mesh, resolution: int, padding: int, timeout: float = 600.0) -> UV
     return pack_charts(mesh, chart_uv, chart_faces, chart_vertices, resolution, padding, timeout, "box", n_charts)
 
 
-def fitted_parameters(mesh: Mesh, method: str) -> dict[str, object]:
-    """Parameters that fit a projection's default frame to the mesh's bounds, so its UVs fill the
-    unit square (planar: the XY extent scaled uniformly and centered; cylindrical: the Z axis through
-    the center, v spanning the height; spherical: centered; projective: an orthographic view down -Z
-    framing the mesh)."""
+# Each projection as one entry: its parameters' config model, its UVs point by point (texture nodes'
+# `coords:`), its layout of a whole mesh (`uv.mode`) and the parameters that fit it to a mesh. -------
+
+
+@dataclass(frozen=True)
+class PointProjection:
+    """A projection of positions to UVs, by the `uv.mode` and `coords:` name it is registered under.
+
+    Attributes
+    ----------
+    spec : the config model of its parameters (texbake.config.projections)
+    uv : (points (N, 3), spec) -> (N, 2) UVs
+    layout : (mesh, spec) -> the mesh's UVLayout
+    fit : mesh -> the parameters that fill the unit square with the mesh's bounds
+    period : spec -> the u period of a projection that wraps around (None: it does not)
+    """
+
+    spec: type[StrictModel]
+    uv: Callable[[np.ndarray, Any], np.ndarray]
+    layout: Callable[[Mesh, Any], UVLayout]
+    fit: Callable[[Mesh], dict[str, object]]
+    period: Callable[[Any], float | None] = lambda spec: None
+
+
+def _bounds(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     lo, hi = mesh.bounds
-    center = (lo + hi) / 2
-    size = hi - lo
-    if method == "planar":
-        s = 1.0 / max(float(size[:2].max()), 1e-300)
-        offset = -lo[:2] * s + (1.0 - size[:2] * s) / 2
-        return {"scale": (s, s), "offset": tuple(float(x) for x in offset)}
-    if method == "cylindrical":
-        height = max(float(size[2]), 1e-300)
-        return {"origin": (float(center[0]), float(center[1]), float(lo[2])), "height": height}
-    if method == "spherical":
-        return {"center": tuple(float(x) for x in center)}
-    if method == "projective":
-        diag = float(np.linalg.norm(size)) or 1.0
-        position = (float(center[0]), float(center[1]), float(hi[2] + diag))
-        aspect = float(size[0] / size[1]) if size[1] > 0 and size[0] > 0 else 1.0
-        return {"position": position, "target": tuple(float(x) for x in center), "extent": float(size[1]) or diag,
-                "aspect": aspect}  # fmt: skip
-    return {}
+    return lo, hi, (lo + hi) / 2, hi - lo
+
+
+def _fit_planar(mesh: Mesh) -> dict[str, object]:
+    """The XY extent scaled uniformly into the square, centered."""
+    lo, _, _, size = _bounds(mesh)
+    s = 1.0 / max(float(size[:2].max()), 1e-300)
+    offset = -lo[:2] * s + (1.0 - size[:2] * s) / 2
+    return {"scale": (s, s), "offset": tuple(float(x) for x in offset)}
+
+
+def _fit_cylindrical(mesh: Mesh) -> dict[str, object]:
+    """The Z axis through the center, v spanning the height."""
+    lo, _, center, size = _bounds(mesh)
+    return {"origin": (float(center[0]), float(center[1]), float(lo[2])), "height": max(float(size[2]), 1e-300)}
+
+
+def _fit_projective(mesh: Mesh) -> dict[str, object]:
+    """An orthographic view down -Z framing the mesh."""
+    _, hi, center, size = _bounds(mesh)
+    diag = float(np.linalg.norm(size)) or 1.0
+    aspect = float(size[0] / size[1]) if size[1] > 0 and size[0] > 0 else 1.0
+    return {"position": (float(center[0]), float(center[1]), float(hi[2] + diag)),
+            "target": tuple(float(x) for x in center), "extent": float(size[1]) or diag, "aspect": aspect}  # fmt: skip
+
+
+POINT_PROJECTIONS: dict[str, PointProjection] = {
+    "planar": PointProjection(
+        PlanarSpec,
+        lambda q, c: planar_uv(q, c.origin, c.rotate, c.axes, c.scale, c.offset),
+        lambda mesh, c: planar(mesh, c.origin, c.rotate, c.axes, c.scale, c.offset),
+        _fit_planar,
+    ),
+    "cylindrical": PointProjection(
+        CylindricalSpec,
+        lambda q, c: cylindrical_uv(q, c.axis, c.origin, c.height, c.alpha, c.offset),
+        lambda mesh, c: cylindrical(mesh, c.axis, c.origin, c.height, c.alpha, c.offset),
+        _fit_cylindrical,
+        lambda c: c.alpha,
+    ),
+    "spherical": PointProjection(
+        SphericalSpec,
+        lambda q, c: spherical_uv(q, c.center, c.up),
+        lambda mesh, c: spherical(mesh, c.center, c.up),
+        lambda mesh: {"center": tuple(float(x) for x in _bounds(mesh)[2])},
+        lambda c: 1.0,
+    ),
+    "projective": PointProjection(
+        ProjectiveSpec,
+        lambda q, c: projective_uv(q, c.position, c.target, c.up, None if c.extent else c.fov, c.extent, c.aspect)[0],
+        lambda mesh, c: projective(mesh, c.position, c.target, c.up, c.fov, c.extent, c.aspect),
+        _fit_projective,
+    ),
+}
+"""Every projection of positions by name (`box` projects by the normal too: box_uv, box)."""
+
+
+def fitted_parameters(mesh: Mesh, method: str) -> dict[str, object]:
+    """The parameters that fit projection `method`'s default frame to the mesh's bounds, so its UVs fill
+    the unit square; none for methods that are no such projection."""
+    return POINT_PROJECTIONS[method].fit(mesh) if method in POINT_PROJECTIONS else {}
