@@ -16,7 +16,7 @@ from _timing import best_of
 
 from texbake.bake.rasterize import rasterize
 from texbake.io.meshes import load_mesh
-from texbake.raster import rasterize_texels
+from texbake.texel_cover import rasterize_texels
 from texbake.uv.layout import existing_layout
 
 MESH = Path(__file__).resolve().parents[1].parent / "shared" / "meshes" / "stanford-bunny-uv.obj"

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from texbake.outputs.textures import TextureImage, TextureSettings, write_texture
+from texbake.outputs.containers import TextureImage, TextureSettings, write_texture
 
 
 def _picture(size: int) -> np.ndarray:

@@ -196,7 +196,7 @@ def convert_(source: str, output: str, kind: str | None, codec: str | None, qual
     """Convert SOURCE to a MIP-mapped, tiled or GPU-compressed texture, filtered the way its data needs."""
     from texbake.io.atomic import OutputSet
     from texbake.io.formats import TEXTURE_EXTENSIONS
-    from texbake.outputs.textures import TextureSettings, describe
+    from texbake.outputs.containers import TextureSettings, describe
     from texbake.pipeline.convert import ConvertRequest, check, convert, load
     from texbake.pipeline.plan import check_command_output
 

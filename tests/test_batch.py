@@ -197,7 +197,7 @@ def test_warmup_bakes_every_map_type_and_cache_state_is_read(tmp_path, monkeypat
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert cache_is_cold()
     (tmp_path / "texbake").mkdir()
-    (tmp_path / "texbake" / "raster._count-131.py311.nbi").write_bytes(b"")
+    (tmp_path / "texbake" / "texel_cover._count-131.py311.nbi").write_bytes(b"")
     assert not cache_is_cold()
 
 

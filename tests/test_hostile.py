@@ -844,7 +844,7 @@ def test_negative_radiance_is_clamped_with_a_warning(tmp_path):
 def test_no_writer_stores_non_finite_texels(tmp_path):
     from texbake.errors import JobError
     from texbake.io.images import write_image
-    from texbake.outputs.textures import TextureImage, TextureSettings, write_texture
+    from texbake.outputs.containers import TextureImage, TextureSettings, write_texture
 
     bad = np.zeros((8, 8, 3), np.float32)
     bad[1, 2] = np.nan

@@ -18,7 +18,7 @@ RANK = {
     "errors": 0, "_version": 0, "rotation": 0, "process": 0, "summary": 0, "registry": 0, "threads": 0, "progress": 0,
     "domains": 0, "targets": 0,
     "io": 1,
-    "config": 2, "raster": 2,
+    "config": 2, "texel_cover": 2,
     "uv": 3, "textures": 3, "envmap": 3,
     "raytrace": 4,
     "bake": 5,

@@ -9,7 +9,7 @@ import pytest
 
 from texbake.bake.rasterize import rasterize
 from texbake.io.meshes import Mesh
-from texbake.raster import rasterize_texels
+from texbake.texel_cover import rasterize_texels
 from texbake.uv.layout import UVLayout
 
 

@@ -18,8 +18,8 @@ from texbake.cli.main import cli
 from texbake.io.blocks import BLOCK_CODECS, QUALITY
 from texbake.io.images import RESIZE_FILTERS, read_image
 from texbake.io.ktx2 import read_header
+from texbake.outputs.containers import CODECS, TextureImage, TextureSettings, write_texture
 from texbake.outputs.mips import MIP_RULES, WRAPS, level_sizes, mip_chain, toksvig_roughness
-from texbake.outputs.textures import CODECS, TextureImage, TextureSettings, write_texture
 
 TOOLS = Path(__file__).resolve().parents[1] / "tools"
 NODE = shutil.which("node") if (TOOLS / "node_modules").is_dir() else None
@@ -331,7 +331,7 @@ def test_validate_refuses_a_codec_the_format_cannot_hold(write_config, box_obj):
 
 def test_format_codec_tables_agree():
     from texbake.io.formats import TEXTURE_CODECS
-    from texbake.outputs.textures import TEXTURE_FORMATS
+    from texbake.outputs.containers import TEXTURE_FORMATS
 
     assert TEXTURE_CODECS == {f".{name}": TEXTURE_FORMATS[name].codecs for name in ("dds", "ktx2")}
 

@@ -398,7 +398,7 @@ def bake_id(surface: Surface, ctx: BakeContext, spec: IDMap) -> Outputs:
 @map_type("wireframe", is_color=False)
 def bake_wireframe(surface: Surface, ctx: BakeContext, spec: WireframeMap) -> Outputs:
     """(N, 1): 1 within `width` texels of the texel's triangle's edges (in the layout), fading over a texel."""
-    from texbake.raster import pixel_coordinates
+    from texbake.texel_cover import pixel_coordinates
 
     assert ctx.layout is not None
     xy = pixel_coordinates(ctx.layout.uv, surface.width, surface.height)[ctx.layout.faces]  # (F, 3, 2)
@@ -425,7 +425,7 @@ def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Ou
 
 def _at_vertices(of_mesh: Callable[[Mesh], np.ndarray], surface: Surface, ctx: BakeContext, spec: Transfer) -> Outputs:
     """A per-vertex quantity (V, C) of the low mesh interpolated at each texel, or of the high mesh at the matches."""
-    from texbake.raster import interpolate
+    from texbake.texel_cover import interpolate
 
     if spec.source is None:
         assert ctx.layout is not None

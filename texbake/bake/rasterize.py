@@ -1,4 +1,4 @@
-"""A mesh's Surface: its layout's coverage (texbake.raster) with positions and normals at the texels."""
+"""A mesh's Surface: its layout's coverage (texbake.texel_cover) with positions and normals at the texels."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 from texbake.bake.surface import FaceData, Surface
 from texbake.io.meshes import Mesh
-from texbake.raster import RasterStats, cover, face_derivatives, interpolate, normalize_rows
+from texbake.texel_cover import RasterStats, cover, face_derivatives, interpolate, normalize_rows
 from texbake.uv.layout import UVLayout
 
 # Barycentrics (b1, b2) of a face's three corners.

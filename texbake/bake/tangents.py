@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 from texbake.io.meshes import Mesh
-from texbake.raster import interpolate
+from texbake.texel_cover import interpolate
 from texbake.uv.layout import UVLayout
 
 # The reference's NotZero(): |x| > FLT_MIN.

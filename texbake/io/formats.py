@@ -11,7 +11,7 @@ TEXTURE_EXTENSIONS = (".png", ".exr", ".tif", ".tiff", ".tx", ".dds", ".ktx2", "
 
 _BLOCK_CODECS = ("bc1", "bc3", "bc4", "bc5", "bc6h", "bc7")
 TEXTURE_CODECS = {".dds": _BLOCK_CODECS, ".ktx2": ("etc1s", "uastc", *_BLOCK_CODECS)}
-"""GPU codecs each compressed texture format takes (the writers: texbake.outputs.textures)."""
+"""GPU codecs each compressed texture format takes (the writers: texbake.outputs.containers)."""
 
 OBJ_IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tga", ".tif", ".tiff")
 """Images OBJ viewers open, and so an MTL may name."""

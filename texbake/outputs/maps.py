@@ -24,6 +24,7 @@ from texbake.errors import JobError
 from texbake.io.atomic import OutputSet
 from texbake.io.color import DATA
 from texbake.io.images import write_image
+from texbake.outputs.containers import GPU_FORMATS, TextureImage, TextureSettings, format_of, settings_of, write_texture
 from texbake.outputs.encode import (
     Coverage,
     Pad,
@@ -35,7 +36,6 @@ from texbake.outputs.encode import (
     output_domain,
     resolve,
 )
-from texbake.outputs.textures import GPU_FORMATS, TextureImage, TextureSettings, format_of, settings_of, write_texture
 from texbake.summary import OutputInfo
 from texbake.targets import float_vectors
 

@@ -19,9 +19,9 @@ from texbake.config.schema import MapChannel, PackSpec, TextureChannel
 from texbake.domains import default_pixel_type
 from texbake.errors import JobError
 from texbake.io.color import DATA
+from texbake.outputs.containers import GPU_FORMATS, format_of, settings_of
 from texbake.outputs.encode import Coverage, finish, margin_texels, resolve
 from texbake.outputs.maps import StoredMap
-from texbake.outputs.textures import GPU_FORMATS, format_of, settings_of
 from texbake.summary import OutputInfo
 
 # Value of a preset role nobody gave: occlusion falls back to the job's `ao` map (see `_default`).

@@ -10,7 +10,7 @@ import numpy as np
 from texbake.errors import ConfigError, InputError
 from texbake.io.atomic import OutputSet
 from texbake.io.color import DATA, LINEAR, SRGB, colorspace_problem
-from texbake.outputs.textures import TextureImage, TextureSettings, settings_problem, toksvig_levels, write_texture
+from texbake.outputs.containers import TextureImage, TextureSettings, settings_problem, toksvig_levels, write_texture
 
 # Float copies of level 0 a conversion holds at its peak (pixels, decoded, level chain, writer's buffer).
 _COPIES = 6

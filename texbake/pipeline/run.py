@@ -372,18 +372,19 @@ class _JobRun:
         return next((u for u in units if u.kind == kind and u.index == index), None)
 
     def _replay(self, unit: Unit, result: MeshSummary | None) -> dict[Path, Path]:
-        """Put a cached unit's files back (where they differ) and its report into the summary."""
+        """Put a cached unit's files back (where they differ) and its report into the summary; returns
+        each restored final path -> the file holding its bytes."""
         assert self.session is not None
         entry = self.session.hits[unit.key]
         self.counts["current" if self.session.current(unit) else "restored"] += 1
-        where = self.session.restore(unit, self.outputs)
+        restored = self.session.restore(unit, self.outputs)
         if result is not None:
             for position, info in entry.get("info", []):
                 result.outputs.append(OutputInfo(**{**info, "path": str(unit.outputs[position].path)}))
             if "qa" in entry:
                 result.qa.append({**entry["qa"], "map": unit.index})
         self.warnings.extend(entry.get("warnings", []))
-        return where
+        return restored
 
     def _store(self, unit: Unit | None, result: MeshSummary | None, outputs_before: int, warnings_before: int,
                **data: Any) -> None:  # fmt: skip
@@ -425,17 +426,17 @@ class _JobRun:
                        needed: bool, make: Callable[[dict[Path, Path]], dict[str, Any] | None]) -> None:  # fmt: skip
         """Run one unit of the plan with the cache around it.
 
-        A hit's files are put back; the unit is made (`make(where)`, `where`: each put-back final path ->
+        A hit's files are put back; the unit is made (`make(restored)`, `restored`: each put-back final path ->
         the file holding its bytes) when it missed, or when it hit but is `needed` (its values feed packs or
         the mesh files). A miss is stored with the outputs and warnings it added and what `make` returns.
         """
         unit = self._unit(units, kind, index)
         hit = unit is not None and self.session is not None and self.session.hit(unit) is not None
-        where = self._replay(unit, result) if hit and unit is not None else {}
+        restored = self._replay(unit, result) if hit and unit is not None else {}
         if hit and not needed:
             return
         outputs_before, warnings_before = len(result.outputs) if result is not None else 0, len(self.warnings)
-        data = make(where) or {}
+        data = make(restored) or {}
         if hit:
             del self.warnings[warnings_before:]  # the entry's warnings were put back with it
         else:
@@ -477,7 +478,7 @@ class _JobRun:
             self._through_cache(work.units, "pack", index, result, m.material is not None,
                                 functools.partial(self._pack, m, index, pack))  # fmt: skip
         if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
-            self._through_cache(work.units, "mesh", None, result, False, lambda where: self._mesh_files(m))
+            self._through_cache(work.units, "mesh", None, result, False, lambda restored: self._mesh_files(m))
         return result
 
     def _prepare(self, mesh_spec: MeshSpec, mesh: Any, timer: _Timer,
@@ -560,22 +561,22 @@ class _JobRun:
             self.session.put_arrays("layout", key, layout_to_arrays(layout), warnings=made)
         return layout
 
-    def _bake_map(self, m: _MeshBake, index: int, map_spec: MapSpec, where: dict[Path, Path]) -> dict[str, Any]:
-        """Bake one map; write its outputs unless the cache put them back (`where`: final -> bytes' path).
+    def _bake_map(self, m: _MeshBake, index: int, map_spec: MapSpec, restored: dict[Path, Path]) -> dict[str, Any]:
+        """Bake one map; write its outputs unless the cache put them back (`restored`: final -> bytes' path).
         Returns what its cache entry keeps besides the files (its QA entry)."""
         from texbake.outputs.maps import finish_map, write_map
         from texbake.pipeline.cache import settings_hash
 
         kind = MAP_KINDS[map_spec.type]
         if getattr(map_spec, "target", "texture") == "vertices":
-            return self._bake_vertices(m, index, map_spec, where)
+            return self._bake_vertices(m, index, map_spec, restored)
         with m.timer.stage(map_spec.type):
             baked = kind.bake(m.surface, m.ctx, map_spec)
         # Texels a baker marks invalid (inside geometry) are filled by the padding from valid ones.
         valid = baked.pop("valid", None)
         miss = baked.pop("miss", None)
         qa = _qa(m.ctx.mesh.name, index, map_spec, valid, miss, self.job.spec.bake.qa, self.warnings)
-        if not where:
+        if not restored:
             m.result.qa.append(qa)
         valid_image = None if valid is None else m.surface.to_image(valid.astype(np.float32))[..., 0]
         baked = _finite(baked, qa, m.ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
@@ -585,8 +586,8 @@ class _JobRun:
             with m.timer.stage(map_spec.type):
                 stored = finish_map(m.surface.to_image(values), valid_image, m.coverage, kind, map_spec, key, final,
                                     m.ctx, metadata)  # fmt: skip
-            if final in where:
-                written = where[final]
+            if final in restored:
+                written = restored[final]
             else:
                 with m.timer.stage("write"):
                     written = write_map(stored, self.outputs)
@@ -597,7 +598,7 @@ class _JobRun:
                 m.finished.setdefault(map_spec.type, stored)
         return {"qa": qa}
 
-    def _bake_vertices(self, m: _MeshBake, index: int, map_spec: MapSpec, where: dict[Path, Path]) -> dict[str, Any]:
+    def _bake_vertices(self, m: _MeshBake, index: int, map_spec: MapSpec, restored: dict[Path, Path]) -> dict[str, Any]:
         """A `target: vertices` map: baked at samples over the faces, averaged into vertex colors, written
         with the mesh (PLY or GLB) unless the cache put it back."""
         from texbake.bake.vertices import to_vertices, vertex_surface
@@ -610,17 +611,17 @@ class _JobRun:
             baked = kind.bake(vertex_surface(mesh, m.ctx.layout, width, height), m.ctx, map_spec)
             colors = to_vertices(baked["output"], mesh)
         qa: dict[str, Any] = {"map": index, "type": map_spec.type, "target": "vertices"}
-        if not where:
+        if not restored:
             m.result.qa.append(qa)
         final = self.planned[(m.spec.label, index, "output")]
-        if final not in where:
+        if final not in restored:
             with m.timer.stage("write"):
                 write_vertex_colors(self.outputs.path(final), mesh, colors, self.job.spec.color.working_space,
                                     self.job.spec.color.config)  # fmt: skip
             m.result.outputs.append(OutputInfo(str(final), map_spec.type, 0, 0, colors.shape[1], "uint8", None))
         return {"qa": qa}
 
-    def _pack(self, m: _MeshBake, index: int, pack: PackSpec, where: dict[Path, Path]) -> None:
+    def _pack(self, m: _MeshBake, index: int, pack: PackSpec, restored: dict[Path, Path]) -> None:
         """One channel pack of the mesh's finished maps; written unless the cache put it back (then made
         only for the mesh files' material)."""
         from texbake.outputs.maps import write_map
@@ -631,8 +632,8 @@ class _JobRun:
         metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "pack", pack)}
         with m.timer.stage("pack"):
             stored = finish_pack(pack, m.finished, m.surface, m.coverage, m.ctx, final, metadata)
-        if final in where:
-            written = where[final]
+        if final in restored:
+            written = restored[final]
         else:
             with m.timer.stage("write"):
                 written = write_map(stored, self.outputs)

@@ -62,7 +62,7 @@ def cache_is_cold() -> bool:
         user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "numba"
         roots = [Path(__file__).resolve().parents[1], user]
     # Every bake rasterizes: its index file is there once any bake (or the warm-up) ran.
-    return not any(next(root.rglob("raster.*.nbi"), None) for root in roots if root.is_dir())
+    return not any(next(root.rglob("texel_cover.*.nbi"), None) for root in roots if root.is_dir())
 
 
 def _sky(path: Path) -> None:

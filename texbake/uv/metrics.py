@@ -80,7 +80,7 @@ def layout_metrics(mesh: Mesh, layout: UVLayout, resolution: int = 1024, stats=N
 
     `stats` (RasterStats of a bake at that resolution) saves rasterizing again.
     """
-    from texbake.raster import cover
+    from texbake.texel_cover import cover
 
     if stats is None:
         *_, stats = cover(layout.uv, layout.faces, resolution, resolution, layout.face_rank)

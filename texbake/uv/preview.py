@@ -17,7 +17,7 @@ def layout_preview(mesh: Mesh, layout: UVLayout, size: int = 1024) -> np.ndarray
     chart outlines are dark; texels covered more than once are red; the rest is
     the dark background.
     """
-    from texbake.raster import cover
+    from texbake.texel_cover import cover
 
     pixel, face, _, stats = cover(layout.uv, layout.faces, size, size, layout.face_rank)
     _, label = chart_labels(layout)
