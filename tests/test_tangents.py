@@ -31,10 +31,15 @@ def mikktspace(tmp_path_factory):
     """The reference: the mikktspace crate (Mikkelsen's C code ported to Rust) in WebAssembly, run by Node.js."""
     if shutil.which("node") is None or shutil.which("npm") is None:
         pytest.skip("Node.js and npm are needed to run the MikkTSpace reference")
+    # Installed into a copy of the reference's folder: the tests never write into the checkout.
+    reference = REFERENCE
     if not (REFERENCE / "node_modules" / "mikktspace").is_dir():
+        reference = tmp_path_factory.mktemp("mikktspace-reference")
+        for name in ("package.json", "package-lock.json", "tangents.js"):
+            shutil.copy(REFERENCE / name, reference / name)
         done = subprocess.run(
             ["npm", "ci", "--silent", "--no-audit", "--no-fund"],
-            cwd=REFERENCE,
+            cwd=reference,
             capture_output=True,
             text=True,
             timeout=300,
@@ -48,7 +53,7 @@ def mikktspace(tmp_path_factory):
         for key, a in zip("pnt", (p, n, t)):
             a.astype("<f4").tofile(work / key)
             names.append(str(work / key))
-        subprocess.run(["node", str(REFERENCE / "tangents.js"), *names, str(work / "out")], check=True, timeout=300)
+        subprocess.run(["node", str(reference / "tangents.js"), *names, str(work / "out")], check=True, timeout=300)
         return np.fromfile(work / "out", "<f4").reshape(-1, 3, 4).astype(np.float64)
 
     return run
