@@ -81,8 +81,9 @@ CONVENTIONS: dict[str, Convention] = {
                 "iblRoughnessOneLevel * r * (2 - r)",
                 "unity": "Unity-Technologies/Graphics com.unity.render-pipelines.core ShaderLibrary/"
                 "ImageBasedLighting.hlsl `PerceptualRoughnessToMipmapLevel`: r (1.7 - 0.7 r) * maxMipLevel",
-                "unreal": "not yet read from this engine's source (UE's ComputeReflectionCaptureMipFromRoughness "
-                "maps roughness logarithmically): texbake writes the linear chain",
+                "unreal": "not read: Unreal Engine's source is open only to Epic's GitHub organisation, not stored "
+                "here (its ComputeReflectionCaptureMipFromRoughness maps roughness logarithmically): texbake "
+                "writes the linear chain",
                 "godot": "godotengine/godot servers/rendering/renderer_rd/shaders/forward_clustered/"
                 "scene_forward_clustered.glsl: textureLod(reflection_atlas, ..., roughness * MAX_ROUGHNESS_LOD)",
             },
@@ -122,11 +123,13 @@ CONVENTIONS: dict[str, Convention] = {
                 "dir.x) / 2 pi, v = 1 - acos(dir.y) / pi; three.js src/renderers/shaders/ShaderChunk/common.glsl.js "
                 "`equirectUv` (the same u)",
                 "filament": "not yet verified: google/filament libs/ibl/src/CubemapUtils.cpp "
-                "`equirectangularToCubemap` reads u = 0.5 + atan2(x, z) / 2 pi in Filament's own cube frame, "
-                "which this table does not map yet; texbake writes glTF's",
+                "`equirectangularToCubemap` reads u = 0.5 + atan2(x, z) / 2 pi in its cube frame (Cubemap.h "
+                "`getDirectionFor`: OpenGL's table), a mirror of the others; the runtime's lookup frame "
+                "(shaders/src/light_indirect.fs) is not yet read, so texbake writes glTF's",
                 "unity": "Unity built-in shaders DefaultResourcesExtra/Skybox-Panoramic.shader `ToRadialCoords`: u = 0.5 - atan2(z, x) "
                 "/ 2 pi in Unity's left-handed frame (z flipped from glTF's): the same image as glTF's",
-                "unreal": "not yet read from this engine's source: texbake writes glTF's",
+                "unreal": "not read: Unreal Engine's source is open only to Epic's GitHub organisation, not stored "
+                "here; texbake writes glTF's",
                 "godot": "godotengine/godot servers/rendering/renderer_rd/shaders/environment/sky.glsl `main`: "
                 "panorama_coords = (atan(x, -z) mod 2 pi, acos(y)) / (2 pi, pi): -Z at u = 0, +Z at the center, "
                 "as OIIO's (Godot's frame is glTF's)",
@@ -140,7 +143,8 @@ CONVENTIONS: dict[str, Convention] = {
             {
                 "gltf": "KhronosGroup/glTF-IBL-Sampler lib/shaders/filter.frag `uvToXYZ` (OpenGL's face table, "
                 "unmirrored); glTF-Sample-Viewer samples its cubes with world directions",
-                "filament": "not yet read from this engine's source: OpenGL's table, as its KTX cubes",
+                "filament": "google/filament libs/ibl/include/ibl/Cubemap.h `Cubemap::getDirectionFor`: +X s -> -z, "
+                "t -> -y; +Y s -> +x, t -> +z; ... -Z s -> -x, t -> -y (OpenGL's table)",
                 "unity": "Unity's left-handed +Y-up frame: z flips between the handednesses (texbake "
                 "envmap/projections.py CONVENTIONS['unity'])",
                 "unreal": "Unreal's left-handed +Z-up frame, X forward (CONVENTIONS['unreal'])",
@@ -160,10 +164,9 @@ CONVENTIONS: dict[str, Convention] = {
                 'diffuseIrradiance(n) * ... ("Fd_Lambert() is baked in the SH below")',
                 "unity": "Unity built-in shaders CGIncludes/UnityStandardBRDF.cginc `BRDF1_Unity_PBS`: diffColor * "
                 "(gi.diffuse + ...), no 1/pi on the ambient term",
-                **dict.fromkeys(
-                    ("unreal", "godot"),
-                    "not yet read from this engine's source: E/pi as glTF",
-                ),
+                "unreal": "not read: Unreal Engine's source is open only to Epic's GitHub organisation, not stored "
+                "here; E/pi as glTF",
+                "godot": "not yet read from this engine's source (Godot lights with its own sky pass): E/pi as glTF",
             },
         ),
     )
