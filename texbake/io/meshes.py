@@ -152,16 +152,16 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     or a mesh texbake wrote): re-smoothing would change what an engine
     decodes its normal maps with.
     """
+    _, group = same_position(positions)
+    counts = np.bincount(group)
+    shared = np.flatnonzero(counts[group] > 1)
+    if len(shared) == 0:  # a welded mesh (a scan's PLY): no seams to smooth, nothing more to compute
+        return normals
     tri = positions[faces]
     weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
     sums = np.zeros_like(positions)
     for k in range(3):
         np.add.at(sums, faces[:, k], weighted)
-    _, group = same_position(positions)
-    counts = np.bincount(group)
-    shared = np.flatnonzero(counts[group] > 1)
-    if len(shared) == 0:
-        return normals
     out = normals.copy()
     cos_limit = np.cos(np.radians(SEAM_SMOOTHING_ANGLE))
     order = shared[np.argsort(group[shared], kind="stable")]
