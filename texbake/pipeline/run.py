@@ -466,7 +466,9 @@ class _JobRun:
             faces_at=face_image(surface.pixel, surface.face, width, height, spec.bake.supersample),
         )  # fmt: skip
         maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
-        _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
+        if mesh_spec.pair_by_name and any(getattr(m, "source", None) for m in maps):
+            with timer.stage("source"):  # the high meshes load here first (kept for the maps that read them)
+                _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
         m = _MeshBake(
             mesh_spec, surface, coverage, ctx, {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name},
             timer, result, Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None,
