@@ -166,7 +166,9 @@ CONVENTIONS: dict[str, Convention] = {
                 "(gi.diffuse + ...), no 1/pi on the ambient term",
                 "unreal": "not read: Unreal Engine's source is open only to Epic's GitHub organisation, not stored "
                 "here; E/pi as glTF",
-                "godot": "not yet read from this engine's source (Godot lights with its own sky pass): E/pi as glTF",
+                "godot": "godotengine/godot 3.x drivers/gles2/shaders/scene.glsl: env_ambient = textureCubeLod("
+                "radiance_map, ambient_dir, RADIANCE_MAX_LOD), then ambient_light *= albedo: a radiance (Godot "
+                "makes that map from its sky), no 1/pi on the ambient term",
             },
         ),
     )
