@@ -124,8 +124,9 @@ CONVENTIONS: dict[str, Convention] = {
                 "`equirectUv` (the same u)",
                 "filament": "not yet verified: google/filament libs/ibl/src/CubemapUtils.cpp "
                 "`equirectangularToCubemap` reads u = 0.5 + atan2(x, z) / 2 pi in its cube frame (Cubemap.h "
-                "`getDirectionFor`: OpenGL's table), a mirror of the others; the runtime's lookup frame "
-                "(shaders/src/light_indirect.fs) is not yet read, so texbake writes glTF's",
+                "`getDirectionFor`: OpenGL's table), a mirror of the others, and shaders/src/light_indirect.fs "
+                "`prefilteredRadiance` samples it with the world reflection vector; whether its KTX loader or "
+                "skybox mirrors it back is not yet read, so texbake writes glTF's",
                 "unity": "Unity built-in shaders DefaultResourcesExtra/Skybox-Panoramic.shader `ToRadialCoords`: u = 0.5 - atan2(z, x) "
                 "/ 2 pi in Unity's left-handed frame (z flipped from glTF's): the same image as glTF's",
                 "unreal": "not read: Unreal Engine's source is open only to Epic's GitHub organisation, not stored "
