@@ -117,16 +117,16 @@ CONVENTIONS: dict[str, Convention] = {
             "Which direction a lat-long (equirectangular) file's center looks along, read and written: `khronos` "
             "(+X at u = 0.5, +Z at u = 0.75, +Y at the top row) or `oiio` (+Z at the center, OIIO's and "
             "RenderMan's). Inputs default to `khronos` too (`latlong:` of an input, `--in-latlong`).",
-            {**_all("khronos"), "godot": "oiio"},
+            {**_all("khronos"), "filament": "oiio", "godot": "oiio"},
             {
                 "gltf": "KhronosGroup/glTF-IBL-Sampler lib/shaders/filter.frag `dirToUV`: u = 0.5 + atan(dir.z, "
                 "dir.x) / 2 pi, v = 1 - acos(dir.y) / pi; three.js src/renderers/shaders/ShaderChunk/common.glsl.js "
                 "`equirectUv` (the same u)",
-                "filament": "not yet verified: google/filament libs/ibl/src/CubemapUtils.cpp "
-                "`equirectangularToCubemap` reads u = 0.5 + atan2(x, z) / 2 pi in its cube frame (Cubemap.h "
-                "`getDirectionFor`: OpenGL's table), a mirror of the others, and shaders/src/light_indirect.fs "
-                "`prefilteredRadiance` samples it with the world reflection vector; whether its KTX loader or "
-                "skybox mirrors it back is not yet read, so texbake writes glTF's",
+                "filament": "google/filament libs/ibl/src/CubemapUtils.cpp `equirectangularToCubemap` reads u = "
+                "0.5 + atan2(x, z) / 2 pi into OpenGL's table (Cubemap.h `getDirectionFor`), then cmgen mirrors x "
+                "by default (`--no-mirror` turns it off; filament PR #285, issue #2248) and "
+                "shaders/src/light_indirect.fs `prefilteredRadiance` samples with the world reflection vector: "
+                "u = 0.5 - atan2(x, z) / 2 pi in the world, +Z at the center, OIIO's",
                 "unity": "Unity built-in shaders DefaultResourcesExtra/Skybox-Panoramic.shader `ToRadialCoords`: u = 0.5 - atan2(z, x) "
                 "/ 2 pi in Unity's left-handed frame (z flipped from glTF's): the same image as glTF's",
                 "unreal": "not read: Unreal Engine's source is open only to Epic's GitHub organisation, not stored "

@@ -47,7 +47,7 @@ class EnvSourceSpec(StrictModel):
 
     latlong: LatlongName | None = None
     """A lat-long file's orientation: `khronos` (+X at the center, as glTF's IBL tools, three.js and
-    Blender read it) or `oiio` (+Z at the center, as OIIO, RenderMan and Godot read it); default: the
+    Blender read it) or `oiio` (+Z at the center, as OIIO, RenderMan, Filament and Godot read it); default: the
     job's target's (docs/targets.md)."""
 
     colorspace: str | None = None

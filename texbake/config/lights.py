@@ -218,7 +218,7 @@ class SkyLight(Animated):
 
     latlong: Literal["khronos", "oiio"] | None = None
     """A lat-long image's orientation: `khronos` (+X at the center, as Blender's world and glTF's IBL
-    tools read it) or `oiio` (+Z at the center, as OIIO, RenderMan and Godot read it); default: the
+    tools read it) or `oiio` (+Z at the center, as OIIO, RenderMan, Filament and Godot read it); default: the
     job's target's (docs/targets.md)."""
 
 
