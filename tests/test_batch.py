@@ -188,9 +188,9 @@ def test_python_api_file_and_dict_go_through_the_same_checks(folder):
 @pytest.mark.slow
 def test_warmup_bakes_every_map_type_and_cache_state_is_read(tmp_path, monkeypatch):
     from texbake.bake.maps import MAP_KINDS
-    from texbake.pipeline.warmup import _MAPS, cache_is_cold
+    from texbake.pipeline.warmup import cache_is_cold, warmup_maps
 
-    assert {m["type"] for m in _MAPS} == set(MAP_KINDS)  # a new map type joins the warm-up
+    assert {m["type"] for m in warmup_maps()} == set(MAP_KINDS)  # a new map type joins the warm-up
     result = CliRunner().invoke(cli, ["warmup"])
     assert result.exit_code == 0, result.output
     assert "kernels" in result.output

@@ -219,6 +219,9 @@ class MapKind:
     mip_rule: str = ""
     margin_mode: str = "extend"
     """How `margin_mode: auto` fills its margin: `extend` or `adjacent_faces` (texbake.bake.padding)."""
+    warmup: tuple[dict[str, Any], ...] = ({},)
+    """Config entries (less `type` and `output`) that `texbake warmup` bakes to compile every kernel the
+    map reaches (texbake.pipeline.warmup: the job's mesh has a high-poly source and lights)."""
 
     def rule(self) -> str:
         """The MIP rule of its main output."""
@@ -324,6 +327,7 @@ def bake_height(surface: Surface, ctx: BakeContext, spec: HeightMap) -> Outputs:
     material_slot=lambda spec: "normal" if spec.space == "tangent" else None,
     mip_rule="normal",
     margin_mode="adjacent_faces",  # object and world space; tangent space stays extended (encode.margin_mode)
+    warmup=({"space": "tangent", "ray_miss": "out/{mesh}_miss.png"}, {"space": "tangent", "bump": {"type": "fbm"}}),
 )
 @map_type("world_normal", is_color=False, extras=_TRANSFER_EXTRAS, mip_rule="normal", margin_mode="adjacent_faces")
 def bake_normal(surface: Surface, ctx: BakeContext, spec: NormalMap) -> Outputs:
@@ -412,7 +416,7 @@ def bake_wireframe(surface: Surface, ctx: BakeContext, spec: WireframeMap) -> Ou
     return {"output": np.clip(w + 0.5 - d, 0.0, 1.0).astype(np.float32)[:, None]}
 
 
-@map_type("thickness", is_color=False, needs_rays=True)
+@map_type("thickness", is_color=False, needs_rays=True, warmup=({"samples": 4},))
 def bake_thickness(surface: Surface, ctx: BakeContext, spec: ThicknessMap) -> Outputs:
     """(N, 1): mean hit distance of rays cast into the surface, over max_distance, in [0, 1]."""
     from texbake.bake.ao import hit_distances
@@ -472,6 +476,7 @@ def bake_cavity(surface: Surface, ctx: BakeContext, spec: CavityMap) -> Outputs:
     extras={**_TRANSFER_EXTRAS, "bent_normal": "unit_vector"},
     material_slot=lambda spec: "occlusion",
     margin_mode="adjacent_faces",
+    warmup=({"samples": 4, "bent_normal": "out/{mesh}_bent.png"},),
 )
 def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     """Ambient occlusion (N, 1), and the bent normal (N, 3) when asked for."""
@@ -510,6 +515,7 @@ def bake_ao_map(surface: Surface, ctx: BakeContext, spec: AOMap) -> Outputs:
     extras={"preview": "color", "direction": "data", "sh_l1x": "data", "sh_l1y": "data", "sh_l1z": "data"},
     material_slot=lambda spec: "lightmap",
     margin_mode="adjacent_faces",
+    warmup=({"samples": 2, "bounces": 1},),
 )
 def bake_lightmap_map(surface: Surface, ctx: BakeContext, spec: LightmapMap) -> Outputs:
     """Irradiance, radiosity or a composite with a base texture; (N, 3) linear HDR, plus validity."""

@@ -29,27 +29,20 @@ _TEXTURES = {
 }  # fmt: skip
 """One node of every procedural type (and an image, and triplanar coordinates)."""
 
-_MAPS: list[dict[str, Any]] = [
-    {"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES
-] + [
-    {"type": "albedo", "output": "out/{mesh}_transfer.png"},
-    {"type": "normal", "space": "tangent", "output": "out/{mesh}_normal.png", "ray_miss": "out/{mesh}_miss.png"},
-    {"type": "normal", "space": "tangent", "bump": "fbm", "output": "out/{mesh}_bump.png"},
-    {"type": "world_normal", "output": "out/{mesh}_world.exr"},
-    {"type": "height", "output": "out/{mesh}_height.exr"},
-    {"type": "position", "output": "out/{mesh}_position.exr"},
-    {"type": "ao", "samples": 4, "output": "out/{mesh}_ao.png", "bent_normal": "out/{mesh}_bent.png"},
-    {"type": "curvature", "output": "out/{mesh}_curvature.png"},
-    {"type": "cavity", "output": "out/{mesh}_cavity.png"},
-    {"type": "thickness", "samples": 4, "output": "out/{mesh}_thickness.png"},
-    {"type": "proximity", "output": "out/{mesh}_proximity.png"},
-    {"type": "uv_mask", "output": "out/{mesh}_mask.png"},
-    {"type": "id", "output": "out/{mesh}_id.png"},
-    {"type": "wireframe", "output": "out/{mesh}_wire.png"},
-    {"type": "lightmap", "samples": 2, "bounces": 1, "output": "out/{mesh}_light.exr"},
-    {"type": "albedo", "texture": "wood", "output": "out/{mesh}_wood.dds"},
-]
-"""Every map type at least once (the mesh has a high-poly source: transfer maps read it)."""
+
+def warmup_maps() -> list[dict[str, Any]]:
+    """The warm-up's `bake.maps`: an albedo of every texture node, every map type's own warm-up entries
+    (MapKind.warmup: a new type joins by registering), and a GPU texture (BCn encoders, DDS mips)."""
+    from texbake.bake.maps import MAP_KINDS
+
+    maps: list[dict[str, Any]] = [
+        {"type": "albedo", "texture": name, "output": f"out/{{mesh}}_{name}.png"} for name in _TEXTURES
+    ]
+    for kind_name, kind in MAP_KINDS.items():
+        for i, entry in enumerate(kind.warmup):
+            # EXR holds every value domain (signed, HDR, vectors): no entry is refused for its file.
+            maps.append({"type": kind_name, **entry, "output": f"out/{{mesh}}_{kind_name}{i}.exr"})
+    return [*maps, {"type": "albedo", "texture": "wood", "output": "out/{mesh}_wood.dds"}]
 
 
 def cache_is_cold() -> bool:
@@ -99,7 +92,7 @@ def warmup() -> dict[str, float]:
             "lights": [{"type": "sun", "direction": [0, -1, 0.3], "irradiance": 2},
                        {"type": "sky", "image": "sky.exr"}],  # fmt: skip
             "bake": {
-                "resolution": 32, "margin": 2, "maps": _MAPS,
+                "resolution": 32, "margin": 2, "maps": warmup_maps(),
                 "pack": [{"preset": "gltf_orm", "output": "out/{mesh}_orm.png"}],
                 "envmaps": [{"input": "sky.exr", "projection": "cube", "layout": "hcross", "size": 8, "output": "out/sky_cube.exr",
                              "filters": ["irradiance", "sh9", "ggx"], "ggx_samples": 8}],
