@@ -66,9 +66,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         config = Path(tmp, "ao.yaml")
         config.write_text(CONFIG)
-        subprocess.run([sys.executable, "-m", "texbake", "bake", str(config), "-q"], check=True)  # warm caches
+        subprocess.run([sys.executable, "-P", "-m", "texbake", "bake", str(config), "-q"], check=True)  # warm caches
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "texbake", "bake", str(config), "-q"], check=True)
+        subprocess.run([sys.executable, "-P", "-m", "texbake", "bake", str(config), "-q"], check=True)
         process = time.perf_counter() - start
         baked, _ = read_image(Path(tmp, "ao.exr"))
 
@@ -80,8 +80,17 @@ def main() -> int:
         # Every ray of the bake, generated once, for embreex alone.
         origins = np.empty((rays, 3), np.float32)
         directions = np.empty_like(origins)
-        hemisphere_rays(surface.position, surface.normal, offset_normals(surface, face_normals), surface.linear_index,
-                        base_pattern(SAMPLES), np.uint64(0), np.float32(scene.epsilon), origins, directions)  # fmt: skip
+        hemisphere_rays(
+            surface.position,
+            surface.normal,
+            offset_normals(surface, face_normals),
+            surface.linear_index,
+            base_pattern(SAMPLES),
+            np.uint64(0),
+            np.float32(scene.epsilon),
+            origins,
+            directions,
+        )
         # Alternate the two, best of 3 each: the machine's speed drifts between runs.
         bake_times, raw_rates = [], []
         for _ in range(3):

@@ -35,7 +35,7 @@ def main() -> int:
             "  mesh_output: null\n"
         )
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "texbake", "bake", str(config), "-q"], check=True)
+        subprocess.run([sys.executable, "-P", "-m", "texbake", "bake", str(config), "-q"], check=True)
         seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20  # KiB -> GiB
     print(f"8192^2 AO, {args.samples} samples: {seconds:.1f} s, peak memory {peak:.2f} GiB (limit {LIMIT_GIB} GiB)")

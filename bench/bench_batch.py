@@ -25,13 +25,13 @@ SHARED = ROOT.parent / "shared" / "meshes"
 
 _MAP_SETS = {
     "albedo_normal": '[{type: albedo, texture: marble, output: "out/{mesh}_{config}_albedo.png"},'
-                     ' {type: normal, space: tangent, output: "out/{mesh}_{config}_normal.png"}]',
+    ' {type: normal, space: tangent, output: "out/{mesh}_{config}_normal.png"}]',
     "ao": '[{type: ao, samples: 16, output: "out/{mesh}_{config}_ao.png"}]',
     "curvature_mask": '[{type: curvature, output: "out/{mesh}_{config}_curv.png"},'
-                      ' {type: uv_mask, output: "out/{mesh}_{config}_mask.png"}]',
+    ' {type: uv_mask, output: "out/{mesh}_{config}_mask.png"}]',
     "position_id": '[{type: position, output: "out/{mesh}_{config}_pos.exr"}, {type: id, output: "out/{mesh}_{config}_id.png"}]',
     "wood": '[{type: albedo, texture: grain, output: "out/{mesh}_{config}_wood.png"}]',
-}  # fmt: skip
+}
 
 
 def _timed(args: list[str], env: dict[str, str] | None = None) -> float:
@@ -54,7 +54,7 @@ def _baked(batch_json: str) -> int:
 def _cold_warm(label: str, config: Path, target: float) -> bool:
     with tempfile.TemporaryDirectory() as cache:
         env = {"NUMBA_CACHE_DIR": cache}
-        cmd = [sys.executable, "-m", "texbake", "bake", str(config), "-q", "--allow-outside", "--no-cache"]
+        cmd = [sys.executable, "-P", "-m", "texbake", "bake", str(config), "-q", "--allow-outside", "--no-cache"]
         cold = _timed(cmd, env)
         warm = min(_timed(cmd, env) for _ in range(2))
     ratio = cold / warm
@@ -72,15 +72,18 @@ def main() -> int:
         bunny = SHARED / "stanford-bunny-uv.obj"
         if bunny.is_file():
             ao = folder / "bunny_ao.yaml"
-            ao.write_text(f"version: 1\nmeshes: [{{path: {bunny}, name: bunny}}]\nuv: {{mode: existing}}\n"
-                          "bake: {resolution: 1024, maps: [{type: ao, samples: 64, output: out/bunny_ao.png}],"
-                          " mesh_output: null}\n")  # fmt: skip
+            ao.write_text(
+                f"version: 1\nmeshes: [{{path: {bunny}, name: bunny}}]\nuv: {{mode: existing}}\n"
+                "bake: {resolution: 1024, maps: [{type: ao, samples: 64, output: out/bunny_ao.png}],"
+                " mesh_output: null}\n"
+            )
             ok &= _cold_warm("bunny-uv AO 1024^2 64 spp", ao, 1.5)
         with tempfile.TemporaryDirectory() as cache:
             env = {"NUMBA_CACHE_DIR": cache}
-            warmup = _timed([sys.executable, "-m", "texbake", "warmup", "-q"], env)
-            after = _timed([sys.executable, "-m", "texbake", "bake", str(quick / "quickstart.yaml"), "-q", "--no-cache"],
-                           env)  # fmt: skip
+            warmup = _timed([sys.executable, "-P", "-m", "texbake", "warmup", "-q"], env)
+            after = _timed(
+                [sys.executable, "-P", "-m", "texbake", "bake", str(quick / "quickstart.yaml"), "-q", "--no-cache"], env
+            )
         print(f"texbake warmup on a fresh cache: {warmup:.1f} s; the Quickstart after it: {after:.1f} s")
         # A batch of 20 configs: 4 shared meshes x 5 map sets; the wood set reads one image, grain.png.
         meshes = [m for m in ("spot.obj", "suzanne.obj", "cow.obj", "teapot.obj") if (SHARED / m).is_file()]
@@ -95,14 +98,16 @@ def main() -> int:
                     f"bake: {{resolution: 256, maps: {maps}, mesh_output: null}}\n"
                 )
         count = len(list(jobs.glob("*.yaml")))
-        base = [sys.executable, "-m", "texbake", "bake", str(jobs), "-q", "--allow-outside"]
+        base = [sys.executable, "-P", "-m", "texbake", "bake", str(jobs), "-q", "--allow-outside"]
         sequential = _timed([*base, "--no-cache"])
         shutil.rmtree(jobs / "out")
         parallel = _timed([*base, "--jobs", "2", "--no-cache"])
         shutil.rmtree(jobs / "out")
         dask = _timed([*base, "--scheduler", "local", "--jobs", "2", "--no-cache"])
-        print(f"batch of {count} configs: one after the other {sequential:.1f} s, --jobs 2 {parallel:.1f} s,"
-              f" Dask LocalCluster of 2 workers {dask:.1f} s (start-up included)")  # fmt: skip
+        print(
+            f"batch of {count} configs: one after the other {sequential:.1f} s, --jobs 2 {parallel:.1f} s,"
+            f" Dask LocalCluster of 2 workers {dask:.1f} s (start-up included)"
+        )
         cache = ["--cache", str(folder / "cache"), "--json"]
         filled, _ = _run([*base, *cache])
         unchanged, out = _run([*base, *cache])
@@ -112,9 +117,11 @@ def main() -> int:
         with Image.open(jobs / "grain.png") as image:
             image.rotate(90).save(jobs / "grain.png")
         changed, out = _run([*base, *cache])
-        print(f"with the cache: filling it {filled:.1f} s; a re-run with nothing changed {unchanged:.2f} s"
-              f" (whole process, target < 1 s); after one texture changed {changed:.1f} s, {_baked(out)} maps baked"
-              " (the 4 that read it)")  # fmt: skip
+        print(
+            f"with the cache: filling it {filled:.1f} s; a re-run with nothing changed {unchanged:.2f} s"
+            f" (whole process, target < 1 s); after one texture changed {changed:.1f} s, {_baked(out)} maps baked"
+            " (the 4 that read it)"
+        )
     return 0 if ok else 1
 
 

@@ -56,8 +56,15 @@ def _cornell_probe() -> float | None:
     scene = RayScene(meshes, threads=numba.get_num_threads())
     shaded = [ShadedMesh(m, s.albedo, s.emission, s.emission_strength) for m, s in zip(meshes, job.spec.meshes)]
     shading = SceneShading(shaded, scene, dict(job.spec.textures), job.base_dir, "lin_rec709", None)
-    spec = ProbeSpec(at=(278.0, 400.0, 200.0), projection="cube", layout="hcross", size=256, samples=256, bounces=2,
-                     output="probe.exr")  # fmt: skip
+    spec = ProbeSpec(
+        at=(278.0, 400.0, 200.0),
+        projection="cube",
+        layout="hcross",
+        size=256,
+        samples=256,
+        bounces=2,
+        output="probe.exr",
+    )
     start = time.perf_counter()
     probe = bake_probe(spec, scene, shading, list(job.spec.lights), job.base_dir)
     seconds = time.perf_counter() - start
@@ -74,8 +81,23 @@ def _cold_and_warm(path: Path) -> tuple[float, float]:
     """Wall seconds of `texbake envmap convert` in a fresh process: empty kernel cache, then warm."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
-        cmd = [sys.executable, "-m", "texbake", "envmap", "convert", str(path), "--to", "cube", "--size", "256",
-               "--layout", "hcross", "-o", str(Path(tmp) / "c.exr"), "-q"]  # fmt: skip
+        cmd = [
+            sys.executable,
+            "-m",
+            "texbake",
+            "envmap",
+            "convert",
+            str(path),
+            "--to",
+            "cube",
+            "--size",
+            "256",
+            "--layout",
+            "hcross",
+            "-o",
+            str(Path(tmp) / "c.exr"),
+            "-q",
+        ]
         times = []
         for _ in range(2):
             start = time.perf_counter()
@@ -115,8 +137,10 @@ def main() -> int:
         path = Path(tmp) / "sky.exr"
         write_image(path, from_function("latlong", 512, sky).faces[0], pixel_type="half")
         cold, warm = _cold_and_warm(path)
-    print(f"texbake envmap convert 1024x512 -> 6x256^2, whole process: first run {cold:.1f} s "
-          f"(empty kernel cache), warm {warm:.1f} s")  # fmt: skip
+    print(
+        f"texbake envmap convert 1024x512 -> 6x256^2, whole process: first run {cold:.1f} s "
+        f"(empty kernel cache), warm {warm:.1f} s"
+    )
     return 0 if ok else 1
 
 

@@ -39,12 +39,22 @@ def main() -> int:
     with RayScene([bunny], threads=numba.get_num_threads()) as scene:
 
         def impostor() -> object:
-            return bake_impostor(scene, None, [bunny], layout="octahedral", frames=12, frame_size=256, supersample=2,
-                                 maps=["albedo", "normal", "depth"])  # fmt: skip
+            return bake_impostor(
+                scene,
+                None,
+                [bunny],
+                layout="octahedral",
+                frames=12,
+                frame_size=256,
+                supersample=2,
+                maps=["albedo", "normal", "depth"],
+            )
 
         t = best_of(3, impostor, warmup=True)
-    print(f"octahedral impostor 12x12 x 256^2 of {len(bunny.faces)} faces, albedo + normal/depth, 2x2 ss: {t:.2f} s "
-          "(target <= 5 s)")  # fmt: skip
+    print(
+        f"octahedral impostor 12x12 x 256^2 of {len(bunny.faces)} faces, albedo + normal/depth, 2x2 ss: {t:.2f} s "
+        "(target <= 5 s)"
+    )
     ok &= t <= 5.0
     with tempfile.TemporaryDirectory() as tmp:
         # The highpoly example, baked at 512 (its low mesh made as make_low.py does), then previewed.
@@ -59,7 +69,7 @@ def main() -> int:
         data["meshes"][0]["source"] = str(BUNNY)
         data["bake"]["resolution"] = 512
         (folder / "highpoly.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-        subprocess.run([sys.executable, "-m", "texbake", "bake", str(folder / "highpoly.yaml"), "-q"], check=True)
+        subprocess.run([sys.executable, "-P", "-m", "texbake", "bake", str(folder / "highpoly.yaml"), "-q"], check=True)
         from texbake.config.loader import load_job
         from texbake.pipeline.preview import preview
 
@@ -71,11 +81,26 @@ def main() -> int:
             ok &= t <= 2.0 or size != 256
         result = preview(job, size=256)
         for r in result.rms:
-            print(f"  {r['view']}: RMS from the source render: plain {r['plain_rms']:.4f}, "
-                  f"normal-mapped {r['normal_mapped_rms']:.4f}")  # fmt: skip
+            print(
+                f"  {r['view']}: RMS from the source render: plain {r['plain_rms']:.4f}, "
+                f"normal-mapped {r['normal_mapped_rms']:.4f}"
+            )
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "texbake", "preview", str(folder / "highpoly.yaml"), "-o",
-                        str(folder / "p.png"), "--size", "256", "-q"], check=True)  # fmt: skip
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "texbake",
+                "preview",
+                str(folder / "highpoly.yaml"),
+                "-o",
+                str(folder / "p.png"),
+                "--size",
+                "256",
+                "-q",
+            ],
+            check=True,
+        )
         print(f"  texbake preview --size 256, whole process: {time.perf_counter() - start:.2f} s")
     return 0 if ok else 1
 

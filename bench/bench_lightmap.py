@@ -38,16 +38,22 @@ HERE = Path(__file__).resolve().parent
 POWER_PER_RADIANCE = np.pi
 
 
-def texbake_bake(folder: Path, samples: int, *, denoise: bool = False, seed: int = 0,
-                 layouts: Path | None = None) -> tuple[float, dict[str, np.ndarray]]:  # fmt: skip
+def texbake_bake(
+    folder: Path, samples: int, *, denoise: bool = False, seed: int = 0, layouts: Path | None = None
+) -> tuple[float, dict[str, np.ndarray]]:
     """(seconds of the light-map stage, {mesh: irradiance (H, W, 3)}); with `layouts`, written there
     together with the meshes in their bake UVs."""
     from texbake import bake_job
     from texbake.io.images import read_image
 
     target = layouts or folder / f"texbake_{samples}{'_dn' if denoise else ''}"
-    overrides = {"bake.maps[0].samples": samples, "bake.maps[0].denoise": denoise, "bake.maps[0].seed": seed,
-                 "bake.maps[0].preview": None, "bake.maps[0].output": "{mesh}_irradiance.exr"}  # fmt: skip
+    overrides = {
+        "bake.maps[0].samples": samples,
+        "bake.maps[0].denoise": denoise,
+        "bake.maps[0].seed": seed,
+        "bake.maps[0].preview": None,
+        "bake.maps[0].output": "{mesh}_irradiance.exr",
+    }
     if layouts is None:
         overrides["bake.mesh_output"] = None
     summary = bake_job(folder / "cornell.yaml", out_dir=target, allow_outside=True, overrides=overrides)
@@ -75,8 +81,9 @@ def blender_command(args: argparse.Namespace) -> list[str] | None:
     return None
 
 
-def cycles_bake(command: list[str], folder: Path, layouts: Path, samples: int, seed: int = 0,
-                margin: int = 0) -> tuple[float, dict[str, np.ndarray]]:  # fmt: skip
+def cycles_bake(
+    command: list[str], folder: Path, layouts: Path, samples: int, seed: int = 0, margin: int = 0
+) -> tuple[float, dict[str, np.ndarray]]:
     """(seconds of Cycles' bake, {mesh: irradiance (H, W, 3)}) of the Cornell scene in texbake's layouts."""
     import yaml
 
@@ -90,14 +97,14 @@ def cycles_bake(command: list[str], folder: Path, layouts: Path, samples: int, s
                 "albedo": m["albedo"],
             }
             for m in config["meshes"]
-        ],  # fmt: skip
+        ],
         "light": {
             "center": light["center"],
             "edge_u": light["edge_u"],
             "edge_v": light["edge_v"],
             "radiance": [light["radiance"] * c for c in light["color"]],
             "power_per_radiance": POWER_PER_RADIANCE,
-        },  # fmt: skip
+        },
         "resolution": config["bake"]["resolution"],
         "margin": margin,
         "samples": samples,
@@ -173,8 +180,10 @@ def main() -> int:
             # Texels both cover: Cycles leaves texels outside the charts black (no margin).
             covered = {k: covered[k] & (cycles_reference[k].max(axis=2) > 0) for k in covered}
             agree = [float(cycles_reference[k][covered[k]].mean() / reference[k][covered[k]].mean()) for k in reference]
-            print(f"references ({args.reference} paths): Cycles' mean irradiance over texbake's, per mesh:"
-                  f" {' '.join(f'{a:.4f}' for a in agree)}")  # fmt: skip
+            print(
+                f"references ({args.reference} paths): Cycles' mean irradiance over texbake's, per mesh:"
+                f" {' '.join(f'{a:.4f}' for a in agree)}"
+            )
             for samples in (64, 128, 256):
                 seconds, maps = cycles_bake(command, folder, layouts, samples)
                 cycles_rows[samples] = (f"Cycles {samples} samples", seconds, noise(maps, cycles_reference, covered))
@@ -202,13 +211,17 @@ def main() -> int:
             good = [r for r in texbake_rows.values() if corrected(r) <= corrected(c128)]
             if good:
                 best = min(good, key=lambda r: r[1])
-                print(f"equal noise: {best[0]} ({best[1]:.2f} s, {corrected(best):.4f}) against Cycles 128 samples"
-                      f" ({c128[1]:.2f} s, {corrected(c128):.4f}): {c128[1] / best[1]:.2f}x faster")  # fmt: skip
+                print(
+                    f"equal noise: {best[0]} ({best[1]:.2f} s, {corrected(best):.4f}) against Cycles 128 samples"
+                    f" ({c128[1]:.2f} s, {corrected(c128):.4f}): {c128[1] / best[1]:.2f}x faster"
+                )
             raw = texbake_rows[(128, False)]
             # Raw paths: noise falls as 1 / sqrt(paths), so equal noise takes (rms / rms_cycles)^2 the time.
             equal = raw[1] * (corrected(raw) / corrected(c128)) ** 2
-            print(f"equal noise without denoising: texbake ~{equal:.2f} s against Cycles' {c128[1]:.2f} s"
-                  f" ({c128[1] / equal:.2f}x)")  # fmt: skip
+            print(
+                f"equal noise without denoising: texbake ~{equal:.2f} s against Cycles' {c128[1]:.2f} s"
+                f" ({c128[1] / equal:.2f}x)"
+            )
     return 0
 
 

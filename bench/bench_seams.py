@@ -69,10 +69,19 @@ def measure(mesh: Path, mode: str, folder: Path) -> tuple[list[float], float, in
     from texbake import bake_job
     from texbake.io.images import read_image
 
-    config = {"version": 1, "meshes": [{"path": str(mesh), "name": "m"}], "uv": {"mode": "unwrap"},
-              "bake": {"resolution": 1024, "margin": 16, "margin_mode": mode, "mesh_formats": ["obj"],
-                       "mesh_output": "{mesh}_" + mode,
-                       "maps": [{"type": "ao", "samples": 64, "output": "m_ao_" + mode + ".png"}]}}  # fmt: skip
+    config = {
+        "version": 1,
+        "meshes": [{"path": str(mesh), "name": "m"}],
+        "uv": {"mode": "unwrap"},
+        "bake": {
+            "resolution": 1024,
+            "margin": 16,
+            "margin_mode": mode,
+            "mesh_formats": ["obj"],
+            "mesh_output": "{mesh}_" + mode,
+            "maps": [{"type": "ao", "samples": 64, "output": "m_ao_" + mode + ".png"}],
+        },
+    }
     start = time.perf_counter()
     bake_job(config, out_dir=folder, base_dir=folder, allow_outside=True)
     seconds = time.perf_counter() - start
@@ -97,8 +106,10 @@ def main() -> int:
             results = {mode: measure(mesh, mode, Path(tmp)) for mode in ("extend", "adjacent_faces")}
         for mode, (diffs, seconds, count) in results.items():
             levels = ", ".join(f"L{i} {d:.4f}" for i, d in enumerate(diffs))
-            print(f"{name} AO 1024^2, margin 16 {mode:14}: mean |side A - side B| over {count} seam points: {levels}"
-                  f"  (bake {seconds:.1f} s)")  # fmt: skip
+            print(
+                f"{name} AO 1024^2, margin 16 {mode:14}: mean |side A - side B| over {count} seam points: {levels}"
+                f"  (bake {seconds:.1f} s)"
+            )
     return 0
 
 

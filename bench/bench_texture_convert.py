@@ -47,7 +47,7 @@ def main() -> int:
         folder = Path(tmp)
         src = folder / "big.png"
         oiio.ImageBuf(_picture(4096)).write(str(src), "uint8")
-        texbake = [sys.executable, "-m", "texbake", "texture", "convert", str(src)]
+        texbake = [sys.executable, "-P", "-m", "texbake", "texture", "convert", str(src)]
         oiiotool = shutil.which("oiiotool") or str(Path(sys.executable).parent / "oiiotool")
         _run([*texbake, "-o", str(folder / "warm.exr")])  # first run: imports cached
         ours = min(_run([*texbake, "-o", str(folder / f"t{i}.exr")]) for i in range(3))
@@ -55,9 +55,11 @@ def main() -> int:
         # The same job: oiiotool's --otex keeps the PNG's sRGB codes; texbake's EXR is linear light.
         same = [oiiotool, str(src), "--colorconvert", "srgb_texture", "lin_rec709", "-otex:filter=lanczos3"]
         linear = min(_run([*same, str(folder / f"l{i}.exr")]) for i in range(3))
-        print(f"4096^2 PNG -> tiled MIP-mapped EXR (lanczos3): texbake {ours:.2f} s; oiiotool --otex {peer:.2f} s "
-              f"({ours / peer:.2f}x); oiiotool --colorconvert srgb_texture lin_rec709 --otex, the same job, "
-              f"{linear:.2f} s ({ours / linear:.2f}x; target <= 1.2x)")  # fmt: skip
+        print(
+            f"4096^2 PNG -> tiled MIP-mapped EXR (lanczos3): texbake {ours:.2f} s; oiiotool --otex {peer:.2f} s "
+            f"({ours / peer:.2f}x); oiiotool --colorconvert srgb_texture lin_rec709 --otex, the same job, "
+            f"{linear:.2f} s ({ours / linear:.2f}x; target <= 1.2x)"
+        )
         ok &= ours / linear <= 1.2
 
         picture = _picture(2048)

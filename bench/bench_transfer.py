@@ -44,8 +44,12 @@ def main() -> int:
             f"    - {{type: ao, samples: {SAMPLES}, source: {MESH}, output: ao.png}}\n  mesh_output: null\n"
         )
         start = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(Path(tmp, "t.yaml")), "--json"],
-                              check=True, capture_output=True, text=True)  # fmt: skip
+        proc = subprocess.run(
+            [sys.executable, "-P", "-m", "texbake", "bake", str(Path(tmp, "t.yaml")), "--json"],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
     mesh = json.loads(proc.stdout)["meshes"][0]
@@ -86,8 +90,17 @@ def main() -> int:
     )
     origins = np.empty((len(at) * SAMPLES, 3), np.float32)
     directions = np.empty_like(origins)
-    hemisphere_rays(at.position, at.normal, offset_normals(at, face_normals), at.linear_index, base_pattern(SAMPLES, "sobol", 0),
-                    np.uint64(0), np.float32(whole.scene.epsilon), origins, directions)  # fmt: skip
+    hemisphere_rays(
+        at.position,
+        at.normal,
+        offset_normals(at, face_normals),
+        at.linear_index,
+        base_pattern(SAMPLES, "sobol", 0),
+        np.uint64(0),
+        np.float32(whole.scene.epsilon),
+        origins,
+        directions,
+    )
     scene = rtcore_scene.EmbreeScene()
     TriangleMesh(scene, whole.mesh.positions.astype(np.float32), whole.mesh.faces.astype(np.int32))
     reach = float(whole.scene.diagonal)

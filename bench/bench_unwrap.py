@@ -51,8 +51,10 @@ def main() -> int:
             ]
         for label, sec, m, method in rows:
             name = f"{label}: {method}"
-            print(f"{path.name:24s} {len(mesh.faces):6d}  {name:34s} {sec:7.2f} {m.utilization:6.1%} {m.stretch_l2:6.3f} "
-                  f"{m.angle_distortion:6.3f} {m.charts:6d}")  # fmt: skip
+            print(
+                f"{path.name:24s} {len(mesh.faces):6d}  {name:34s} {sec:7.2f} {m.utilization:6.1%} {m.stretch_l2:6.3f} "
+                f"{m.angle_distortion:6.3f} {m.charts:6d}"
+            )
         if path.name == "stanford-bunny.obj":
             (_, t0, m0, _), (_, t1, m1, _), (_, t2, m2, _), (_, t3, m3, _) = rows
             met = t1 <= 10 and m1.utilization >= m0.utilization - 0.005 and m1.stretch_l2 <= m0.stretch_l2 + 1e-3
@@ -60,8 +62,10 @@ def main() -> int:
             print(
                 f"bunny, same settings: {t0 / t1:.1f}x faster; <= 10 s with utilization and stretch no worse: {'met' if met else 'MISSED'}"
             )
-            print(f"bunny, padding 0: {t2 / t3:.1f}x faster; utilization {m3.utilization:.1%} vs {m2.utilization:.1%},"
-                  f" stretch {m3.stretch_l2:.3f} vs {m2.stretch_l2:.3f}")  # fmt: skip
+            print(
+                f"bunny, padding 0: {t2 / t3:.1f}x faster; utilization {m3.utilization:.1%} vs {m2.utilization:.1%},"
+                f" stretch {m3.stretch_l2:.3f} vs {m2.stretch_l2:.3f}"
+            )
     return 0 if ok else 1
 
 

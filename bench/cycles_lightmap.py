@@ -124,8 +124,7 @@ def main() -> int:
     bpy.context.view_layer.objects.active = meshes[0]
 
     start = time.perf_counter()
-    bpy.ops.object.bake(type="DIFFUSE", pass_filter={"DIRECT", "INDIRECT"}, use_clear=True,
-                        margin=spec["margin"])  # fmt: skip
+    bpy.ops.object.bake(type="DIFFUSE", pass_filter={"DIRECT", "INDIRECT"}, use_clear=True, margin=spec["margin"])
     seconds = time.perf_counter() - start
     print(f"cycles-bake-seconds {seconds:.3f}", flush=True)
 

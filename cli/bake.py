@@ -31,8 +31,13 @@ from texbake.targets import TARGETS
 @quiet_option
 @threads_option
 @allow_outside_option
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a config value (bake.resolution=4096, meshes[0].path=crate_v2.obj); repeatable.")  # fmt: skip
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a config value (bake.resolution=4096, meshes[0].path=crate_v2.obj); repeatable.",
+)
 @click.option(
     "--fixnan",
     is_flag=True,
@@ -45,18 +50,39 @@ from texbake.targets import TARGETS
     default=None,
     help="Engine the outputs are for (the config's `target:`; docs/targets.md).",
 )
-@click.option("--only", default=None, metavar="TYPES",
-              help="Bake only these map types and steps (ao,normal; pack, envmaps, probes, impostors, mesh).")  # fmt: skip
-@click.option("--jobs", type=click.IntRange(min=1), default=1,
-              help="Configs baked at a time, each in its own process with its share of the cores.")  # fmt: skip
+@click.option(
+    "--only",
+    default=None,
+    metavar="TYPES",
+    help="Bake only these map types and steps (ao,normal; pack, envmaps, probes, impostors, mesh).",
+)
+@click.option(
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=1,
+    help="Configs baked at a time, each in its own process with its share of the cores.",
+)
 @click.option("--keep-going", is_flag=True, help="A failed job does not stop the others.")
-@click.option("--frames", default=None, metavar="RANGE",
-              help="Bake each config once per frame (1-24, or 5): animated lights at that frame, {frame} in outputs.")  # fmt: skip
-@click.option("--progress", "progress_mode", type=click.Choice(["auto", "json", "none"]), default="auto",
-              help="auto: a progress bar on a terminal; json: JSON lines on stderr per stage and chunk (pipeline UIs).")  # fmt: skip
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
-                   " \"texbake[dask]\"; workers must see the same files at the same paths).")  # fmt: skip
+@click.option(
+    "--frames",
+    default=None,
+    metavar="RANGE",
+    help="Bake each config once per frame (1-24, or 5): animated lights at that frame, {frame} in outputs.",
+)
+@click.option(
+    "--progress",
+    "progress_mode",
+    type=click.Choice(["auto", "json", "none"]),
+    default="auto",
+    help="auto: a progress bar on a terminal; json: JSON lines on stderr per stage and chunk (pipeline UIs).",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run the jobs on a Dask cluster: tcp://host:8786, or `local` for a LocalCluster (pip install"
+    ' "texbake[dask]"; workers must see the same files at the same paths).',
+)
 @click.option(
     "--scheduler-timeout",
     type=FiniteFloat(min=0.1, max=3600),
@@ -64,17 +90,39 @@ from texbake.targets import TARGETS
     show_default=True,
     help="Seconds to reach the --scheduler before the batch is refused (exit 2).",
 )
-@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=str), default=None,
-              metavar="FILE", help="Write the QA report (per map and layout, with the warnings) as JSON to FILE.")  # fmt: skip
+@click.option(
+    "--report",
+    "report_path",
+    type=click.Path(dir_okay=False, path_type=str),
+    default=None,
+    metavar="FILE",
+    help="Write the QA report (per map and layout, with the warnings) as JSON to FILE.",
+)
 @cache_options
 @click.option("--dry-run", is_flag=True, help="Bake nothing: say what would be baked and why (as `texbake plan`).")
 @handle_errors
-def bake(configs: tuple[str, ...], out_dir: str | None, as_json: bool, quiet: bool, threads: int | None,
-         allow_outside: bool, overrides: tuple[str, ...], fixnan: bool, target: str | None, only: str | None,
-         jobs: int, keep_going: bool,
-         frames: str | None, progress_mode: str, scheduler: str | None, scheduler_timeout: float,
-         report_path: str | None, cache_dir: str | None,
-         no_cache: bool, dry_run: bool) -> None:  # fmt: skip
+def bake(
+    configs: tuple[str, ...],
+    out_dir: str | None,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+    allow_outside: bool,
+    overrides: tuple[str, ...],
+    fixnan: bool,
+    target: str | None,
+    only: str | None,
+    jobs: int,
+    keep_going: bool,
+    frames: str | None,
+    progress_mode: str,
+    scheduler: str | None,
+    scheduler_timeout: float,
+    report_path: str | None,
+    cache_dir: str | None,
+    no_cache: bool,
+    dry_run: bool,
+) -> None:
     """Bake the maps of each CONFIG: YAML job files, folders of them, globs or batch files.
 
     Outputs whose inputs and settings have not changed come from the cache (--cache, TEXBAKE_CACHE):
@@ -130,8 +178,11 @@ def _per_frame(items: list[Any], frames: str) -> list[Any]:
     from texbake.cli.options import parse_frames
 
     numbers = [f for f in parse_frames(frames) if f is not None]
-    return [replace(item, overrides=(*item.overrides, ("bake.frame", f)), label=f"{item.label}@{f}")
-            for item in items for f in numbers]  # fmt: skip
+    return [
+        replace(item, overrides=(*item.overrides, ("bake.frame", f)), label=f"{item.label}@{f}")
+        for item in items
+        for f in numbers
+    ]
 
 
 def _report_file(path: str | None, items: list[Any]) -> Path | None:
@@ -153,8 +204,17 @@ def _write_report(path: Path | None, qa: dict[str, Any]) -> None:
         outputs.path(path).write_text(json.dumps(qa, indent=2) + "\n")
 
 
-def _one(item: Any, only: list[str] | None, out_dir: str | None, as_json: bool, quiet: bool,
-         allow_outside: bool, progress_mode: str, cache_dir: Path | None, report: Path | None = None) -> None:  # fmt: skip
+def _one(
+    item: Any,
+    only: list[str] | None,
+    out_dir: str | None,
+    as_json: bool,
+    quiet: bool,
+    allow_outside: bool,
+    progress_mode: str,
+    cache_dir: Path | None,
+    report: Path | None = None,
+) -> None:
     """One job, with the progress line on a terminal; `--json` prints a document also on failure."""
     from texbake.errors import TexbakeError
     from texbake.io.cache import Cache
@@ -229,8 +289,13 @@ class _JsonProgress:
     def _line(self, **extra: Any) -> None:
         import time
 
-        line = {"config": self.config, "mesh": self.mesh, "stage": self.name,
-                "seconds": round(time.perf_counter() - self.start, 3), **extra}  # fmt: skip
+        line = {
+            "config": self.config,
+            "mesh": self.mesh,
+            "stage": self.name,
+            "seconds": round(time.perf_counter() - self.start, 3),
+            **extra,
+        }
         click.echo(json.dumps(line), err=True)
 
     def stage(self, mesh: str, stage: str) -> None:
@@ -303,17 +368,21 @@ def _batch(
 
         signum = stopped_by() or getattr(exc, "signum", None) or signal.SIGINT
         done = sum(r.status == "ok" for r in ended)
-        click.echo(f"texbake: stopped by {signal.Signals(signum).name} ({done} of {len(items)} jobs reported done);"
-                   " every job's files are whole or absent: finished jobs keep theirs, stopped ones wrote nothing",
-                   err=True)  # fmt: skip
+        click.echo(
+            f"texbake: stopped by {signal.Signals(signum).name} ({done} of {len(items)} jobs reported done);"
+            " every job's files are whole or absent: finished jobs keep theirs, stopped ones wrote nothing",
+            err=True,
+        )
         sys.exit(128 + signum)
     doc = summary.to_dict()
     _write_report(report_file, doc["qa"])
     if as_json:
         click.echo(json.dumps(doc, indent=2))
     elif not quiet:
-        click.echo(f"{len(summary.jobs)} jobs: {doc['ok']} ok, {doc['failed']} failed, {doc['skipped']} skipped,"
-                   f" in {summary.seconds:.2f} s")  # fmt: skip
+        click.echo(
+            f"{len(summary.jobs)} jobs: {doc['ok']} ok, {doc['failed']} failed, {doc['skipped']} skipped,"
+            f" in {summary.seconds:.2f} s"
+        )
         for j in summary.jobs:
             files = sum(len(m["outputs"]) for m in (j.summary or {}).get("meshes", []))
             use = (j.summary or {}).get("cache") or {}

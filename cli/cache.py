@@ -15,8 +15,14 @@ def cache() -> None:
     user cache folder). Entries are verified when read; deleting the folder is always safe."""
 
 
-_dir_option = click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=str), default=None,
-                           metavar="DIR", help="The cache folder (default: $TEXBAKE_CACHE, else the user cache folder).")  # fmt: skip
+_dir_option = click.option(
+    "--cache",
+    "cache_dir",
+    type=click.Path(file_okay=False, path_type=str),
+    default=None,
+    metavar="DIR",
+    help="The cache folder (default: $TEXBAKE_CACHE, else the user cache folder).",
+)
 
 
 @cache.command()

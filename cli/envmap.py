@@ -55,8 +55,16 @@ class EnvInput:
         layout = None if self.in_layout == "faces" else self.in_layout
         try:
             with policy("repair" if self.fixnan else "refuse") as repairs:
-                env = load(self.source, self.from_, layout, self.up, self.rotate, self.in_convention, self.colorspace,
-                           latlong=self.in_latlong)  # fmt: skip
+                env = load(
+                    self.source,
+                    self.from_,
+                    layout,
+                    self.up,
+                    self.rotate,
+                    self.in_convention,
+                    self.colorspace,
+                    latlong=self.in_latlong,
+                )
         except InputError as exc:
             raise ConfigError(str(exc)) from None
         for path, what in repairs:
@@ -84,20 +92,35 @@ def _input_options(fn: Any) -> Any:
         inp = EnvInput(**{k: kwargs.pop(k) for k in _INPUT_OPTIONS})
         return fn(inp=inp, **kwargs)
 
-    for option in reversed((
-        click.argument("source", type=str),
-        click.option("--from", "from_", type=click.Choice(PROJECTION_NAMES), default=None,
-                     help="Input projection (default: from metadata, else the aspect ratio: 2:1 lat-long, crosses, strips)."),
-        click.option("--in-layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Input cube layout."),
-        click.option("--in-convention", type=click.Choice(CONVENTION_NAMES), default="opengl",
-                     help="Input cube convention."),
-        click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
-        click.option("--rotate", type=FINITE, default=0.0, help="Turn the input about its pole, degrees."),
-        click.option("--in-latlong", type=click.Choice(LATLONG_NAMES), default="khronos", help="Input " + LATLONG_HELP),
-        click.option("--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."),
-        click.option("--fixnan", is_flag=True, help="Repair NaN and Inf texels of the input from their neighbours "
-                     "(refused otherwise)."),
-    )):  # fmt: skip
+    for option in reversed(
+        (
+            click.argument("source", type=str),
+            click.option(
+                "--from",
+                "from_",
+                type=click.Choice(PROJECTION_NAMES),
+                default=None,
+                help="Input projection (default: from metadata, else the aspect ratio: 2:1 lat-long, crosses, strips).",
+            ),
+            click.option("--in-layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Input cube layout."),
+            click.option(
+                "--in-convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Input cube convention."
+            ),
+            click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
+            click.option("--rotate", type=FINITE, default=0.0, help="Turn the input about its pole, degrees."),
+            click.option(
+                "--in-latlong", type=click.Choice(LATLONG_NAMES), default="khronos", help="Input " + LATLONG_HELP
+            ),
+            click.option(
+                "--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."
+            ),
+            click.option(
+                "--fixnan",
+                is_flag=True,
+                help="Repair NaN and Inf texels of the input from their neighbours (refused otherwise).",
+            ),
+        )
+    ):
         wrapper = option(wrapper)
     return wrapper
 
@@ -111,8 +134,10 @@ def _print_report(report: dict[str, Any], as_json: bool, quiet: bool) -> None:
             click.echo(path)
         if report.get("sun"):
             sun = report["sun"]
-            click.echo(f"sun: direction {tuple(round(x, 4) for x in sun['direction'])}, irradiance "
-                       f"{tuple(round(x, 4) for x in sun['irradiance'])} W/m^2 from {sun['texels']} texels")  # fmt: skip
+            click.echo(
+                f"sun: direction {tuple(round(x, 4) for x in sun['direction'])}, irradiance "
+                f"{tuple(round(x, 4) for x in sun['irradiance'])} W/m^2 from {sun['texels']} texels"
+            )
 
 
 @click.group()
@@ -199,10 +224,22 @@ def convert(
     if layout not in (None, "faces") and to != "cube":
         raise ConfigError(f"--layout {layout}: lays out cube faces; --to is {to}")
     report = convert_envmap(
-        inp.load(), output, to, size, layout=layout, filters=filters, target=target, convention=convention,
-        latlong=latlong, samples=samples, irradiance_method=irradiance_method, clamp=clamp,
-        sun_threshold=sun_threshold, reads=inp.files(), labels={"output": "--output", "size": "--size"},
-    )  # fmt: skip
+        inp.load(),
+        output,
+        to,
+        size,
+        layout=layout,
+        filters=filters,
+        target=target,
+        convention=convention,
+        latlong=latlong,
+        samples=samples,
+        irradiance_method=irradiance_method,
+        clamp=clamp,
+        sun_threshold=sun_threshold,
+        reads=inp.files(),
+        labels={"output": "--output", "size": "--size"},
+    )
     _print_report(report, as_json, quiet)
 
 
@@ -265,8 +302,13 @@ def irradiance(
             outputs.path(output).write_text(json.dumps(doc, indent=1) + "\n")
             report["files"].append(output)
         else:
-            world = frame("y", 0.0, convention or cube_convention(output, target=target), to,
-                          latlong or targets.value("latlong", target))  # fmt: skip
+            world = frame(
+                "y",
+                0.0,
+                convention or cube_convention(output, target=target),
+                to,
+                latlong or targets.value("latlong", target),
+            )
             irr = filters.irradiance_map(env, to, size, method, world, units)
             report["files"] += write_envmap(irr, output, outputs, layout if to == "cube" else None)
     if as_json:
@@ -333,9 +375,17 @@ def prefilter(
     env = inp.load()
     if clamp is not None:
         env = filters.clamp(env, clamp)
-    report = prefilter_envmap(env, output, size, samples, roughness_mapping or targets.value("roughness_lod", target),
-                              layout, convention or cube_convention(output, target=target), inp.files(),
-                              labels={"output": "--output"})  # fmt: skip
+    report = prefilter_envmap(
+        env,
+        output,
+        size,
+        samples,
+        roughness_mapping or targets.value("roughness_lod", target),
+        layout,
+        convention or cube_convention(output, target=target),
+        inp.files(),
+        labels={"output": "--output"},
+    )
     if as_json:
         click.echo(json.dumps(report, indent=2))
     elif not quiet:

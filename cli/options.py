@@ -61,9 +61,13 @@ def cache_options(command: Callable[..., Any]) -> Callable[..., Any]:
     """--cache DIR and --no-cache (the cache folder: --cache, else TEXBAKE_CACHE, else the user cache folder)."""
     command = click.option("--no-cache", is_flag=True, help="Bake everything; read and write no cache.")(command)
     return click.option(
-        "--cache", "cache_dir", type=click.Path(file_okay=False, path_type=str), default=None, metavar="DIR",
+        "--cache",
+        "cache_dir",
+        type=click.Path(file_okay=False, path_type=str),
+        default=None,
+        metavar="DIR",
         help="Cache folder for incremental re-bakes (default: $TEXBAKE_CACHE, else the user cache folder).",
-    )(command)  # fmt: skip
+    )(command)
 
 
 def cache_root(cache_dir: str | None, no_cache: bool = False) -> Any:

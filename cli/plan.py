@@ -20,8 +20,16 @@ from texbake.cli.options import allow_outside_option, cache_options, handle_erro
 @click.option("--only", default=None, metavar="TYPES", help="Plan only these map types and steps.")
 @cache_options
 @handle_errors
-def plan(configs: tuple[str, ...], out_dir: str | None, as_json: bool, allow_outside: bool,
-         overrides: tuple[str, ...], only: str | None, cache_dir: str | None, no_cache: bool) -> None:  # fmt: skip
+def plan(
+    configs: tuple[str, ...],
+    out_dir: str | None,
+    as_json: bool,
+    allow_outside: bool,
+    overrides: tuple[str, ...],
+    only: str | None,
+    cache_dir: str | None,
+    no_cache: bool,
+) -> None:
     """Say what `texbake bake` would bake, put back from the cache or leave alone, and why.
 
     For each output: `bake` (with the inputs or settings that changed since the last bake into this
@@ -30,8 +38,16 @@ def plan(configs: tuple[str, ...], out_dir: str | None, as_json: bool, allow_out
     show_plan(configs, out_dir, overrides, only, cache_dir, as_json, allow_outside, no_cache)
 
 
-def show_plan(configs: tuple[str, ...], out_dir: str | None, overrides: tuple[str, ...], only: str | None,
-              cache_dir: str | None, as_json: bool, allow_outside: bool, no_cache: bool = False) -> None:  # fmt: skip
+def show_plan(
+    configs: tuple[str, ...],
+    out_dir: str | None,
+    overrides: tuple[str, ...],
+    only: str | None,
+    cache_dir: str | None,
+    as_json: bool,
+    allow_outside: bool,
+    no_cache: bool = False,
+) -> None:
     """Print the plan of every job (exit 2 for a bad config, as bake)."""
     from texbake.cli.options import cache_root
     from texbake.config.loader import parse_override
@@ -65,8 +81,10 @@ def _plans(jobs: list[tuple[Any, Any]], out_dir: str | None, allow_outside: bool
         except OSError as exc:
             documents.append({"config": item.label, "error": f"{exc.filename}: {exc.strerror or exc}"})
             continue
-        units = [{"unit": s.unit.label, "action": s.action, "why": s.why,
-                  "files": [str(o.path) for o in s.unit.outputs]} for s in statuses]  # fmt: skip
+        units = [
+            {"unit": s.unit.label, "action": s.action, "why": s.why, "files": [str(o.path) for o in s.unit.outputs]}
+            for s in statuses
+        ]
         documents.append({"config": item.label, "units": units})
     return documents
 

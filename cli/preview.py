@@ -33,8 +33,17 @@ from texbake.cli.options import handle_errors, json_option, quiet_option, set_th
 @quiet_option
 @threads_option
 @handle_errors
-def preview(configs: tuple[str, ...], output: str, views: str | None, turntable: int | None, size: int,
-            out_dir: str | None, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+def preview(
+    configs: tuple[str, ...],
+    output: str,
+    views: str | None,
+    turntable: int | None,
+    size: int,
+    out_dir: str | None,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+) -> None:
     """Render every baked mesh of each CONFIG under a fixed light rig: plain, with each baked map alone
     (every albedo, the light map, the normal map in its own space, AO) and with all of them, beside its
     high-poly source when it has one; impostors from their atlases beside the mesh. One sheet per config;
@@ -42,13 +51,16 @@ def preview(configs: tuple[str, ...], output: str, views: str | None, turntable:
     from texbake.pipeline.tools import preview_jobs
 
     set_threads(threads)
-    reports = preview_jobs(configs, output, views.split(",") if views else None, turntable, size, out_dir,
-                           labels={"output": "--output"})  # fmt: skip
+    reports = preview_jobs(
+        configs, output, views.split(",") if views else None, turntable, size, out_dir, labels={"output": "--output"}
+    )
     if as_json:
         click.echo(json.dumps(reports[0] if len(reports) == 1 else reports, indent=2))
     elif not quiet:
         for report in reports:
             click.echo(report["output"])
             for r in report["rms"]:
-                click.echo(f"  {r['mesh']} {r['view']}: RMS from the source render: plain {r['plain_rms']:.4f}, "
-                           f"normal-mapped {r['normal_mapped_rms']:.4f}")  # fmt: skip
+                click.echo(
+                    f"  {r['mesh']} {r['view']}: RMS from the source render: plain {r['plain_rms']:.4f}, "
+                    f"normal-mapped {r['normal_mapped_rms']:.4f}"
+                )

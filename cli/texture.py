@@ -52,14 +52,29 @@ def texture() -> None:
 @click.option("--fps", type=FiniteFloat(min=1e-6), default=24.0, help="Frames per unit of texture time.")
 @click.option("--pixel-type", type=click.Choice(["uint8", "uint16", "half", "float"]), default=None)
 @click.option("--data", is_flag=True, help="Write values as they are (no sRGB encoding in integer files).")
-@click.option("--supersample", type=click.IntRange(1, 8), default=1,
-              help="N: each texel is the mean of N x N samples (patterns already filter their edges by the texel).")  # fmt: skip
+@click.option(
+    "--supersample",
+    type=click.IntRange(1, 8),
+    default=1,
+    help="N: each texel is the mean of N x N samples (patterns already filter their edges by the texel).",
+)
 @json_option
 @quiet_option
 @threads_option
 @handle_errors
-def render(spec: str, output: str, size: str, frames: str | None, fps: float, pixel_type: str | None,
-           data: bool, supersample: int, as_json: bool, quiet: bool, threads: int | None) -> None:  # fmt: skip
+def render(
+    spec: str,
+    output: str,
+    size: str,
+    frames: str | None,
+    fps: float,
+    pixel_type: str | None,
+    data: bool,
+    supersample: int,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+) -> None:
     """Render the texture in SPEC over the unit UV square.
 
     SPEC holds one texture node (a mapping with `type:`), or `textures:` with
@@ -92,16 +107,27 @@ def render(spec: str, output: str, size: str, frames: str | None, fps: float, pi
     written = []
     with OutputSet() as outputs:
         for frame, name in zip(frame_list, names):
-            written.append(_render_frame(tex, frame, fps, name, outputs.path(name), width, height, kind, data,
-                                         supersample))  # fmt: skip
+            written.append(
+                _render_frame(tex, frame, fps, name, outputs.path(name), width, height, kind, data, supersample)
+            )
             if not quiet and not as_json:
                 click.echo(f"{name}: {width}x{height}x{written[-1]['channels']} {kind}")
     if as_json:
         click.echo(json.dumps(written, indent=2))
 
 
-def _render_frame(tex: Any, frame: int | None, fps: float, name: str, tmp: Path, width: int, height: int, kind: str,
-                  data: bool, supersample: int = 1) -> dict[str, Any]:  # fmt: skip
+def _render_frame(
+    tex: Any,
+    frame: int | None,
+    fps: float,
+    name: str,
+    tmp: Path,
+    width: int,
+    height: int,
+    kind: str,
+    data: bool,
+    supersample: int = 1,
+) -> dict[str, Any]:
     """Render one frame of a texture file into `tmp` (the temporary path of `name`)."""
     from texbake._version import __version__
     from texbake.io.color import LINEAR, SRGB, convert
@@ -109,14 +135,21 @@ def _render_frame(tex: Any, frame: int | None, fps: float, name: str, tmp: Path,
     from texbake.textures.render import render as render_texture
 
     time = 0.0 if frame is None else frame / fps
-    image = render_texture(tex.node, width, height, named=tex.named, base_dir=tex.base_dir, time=time,
-                           supersample=supersample)  # fmt: skip
+    image = render_texture(
+        tex.node, width, height, named=tex.named, base_dir=tex.base_dir, time=time, supersample=supersample
+    )
     colorspace = None
     if image.shape[2] >= 3 and not data:
         colorspace = SRGB if kind in INTEGER_TYPES else LINEAR
         image = convert(image, LINEAR, colorspace)
-    write_image(tmp, image, pixel_type=kind, compression="zip" if name.lower().endswith(".exr") else None,
-                colorspace=colorspace, metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+    write_image(
+        tmp,
+        image,
+        pixel_type=kind,
+        compression="zip" if name.lower().endswith(".exr") else None,
+        colorspace=colorspace,
+        metadata={"Software": f"texbake {__version__}"},
+    )
     return {"path": name, "frame": frame, "width": width, "height": height, "channels": image.shape[2]}
 
 
@@ -153,28 +186,49 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
             image = np.clip(convert(image[..., :3], LINEAR, SRGB), 0, 1)
         tiles.append((Path(spec).stem, image))
     with OutputSet() as outputs:
-        write_image(outputs.path(target), contact_sheet(tiles, columns), pixel_type="uint8", colorspace=SRGB,
-                    metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+        write_image(
+            outputs.path(target),
+            contact_sheet(tiles, columns),
+            pixel_type="uint8",
+            colorspace=SRGB,
+            metadata={"Software": f"texbake {__version__}"},
+        )
     click.echo(f"{output}: {len(tiles)} textures")
 
 
 @texture.command("convert")
 @click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=str))
-@click.option("-o", "--output", required=True,
-              help="Output texture: .tx .exr .tif (tiled, MIP-mapped), .dds .ktx2 (GPU-compressed), .png .jpg .tga.")  # fmt: skip
-@click.option("--kind", type=click.Choice(MIP_RULE_CHOICES), default=None,
-              help="How levels are filtered: color (linear light), normal (renormalized), data, nearest (IDs). "
-                   "Default: the map type texbake wrote, else color for RGB(A), data for 1-2 channels.")  # fmt: skip
-@click.option("--codec", type=click.Choice(CODEC_CHOICES), default=None,
-              help="DDS/KTX2 codec; default bc7 / uastc for color, bc5 for DDS normals, bc4 for one channel, bc6h for HDR.")  # fmt: skip
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    help="Output texture: .tx .exr .tif (tiled, MIP-mapped), .dds .ktx2 (GPU-compressed), .png .jpg .tga.",
+)
+@click.option(
+    "--kind",
+    type=click.Choice(MIP_RULE_CHOICES),
+    default=None,
+    help="How levels are filtered: color (linear light), normal (renormalized), data, nearest (IDs). "
+    "Default: the map type texbake wrote, else color for RGB(A), data for 1-2 channels.",
+)
+@click.option(
+    "--codec",
+    type=click.Choice(CODEC_CHOICES),
+    default=None,
+    help="DDS/KTX2 codec; default bc7 / uastc for color, bc5 for DDS normals, bc4 for one channel, bc6h for HDR.",
+)
 @click.option("--quality", type=click.Choice(QUALITY_CHOICES), default="basic", help="Encoder effort.")
 @click.option("--filter", "filtername", type=click.Choice(FILTER_CHOICES), default="lanczos3", help="MIP filter.")
 @click.option("--wrap", type=click.Choice(WRAP_CHOICES), default="clamp", help="Wrap the filters see at the edges.")
 @click.option("--tile", type=click.IntRange(8, 1024), default=64, help="Tile size of TX/EXR/TIFF textures.")
 @click.option("--resize", default=None, help="N or WxH: resize first, by the data's rule (IDs point-sampled).")
 @click.option("--no-mips", is_flag=True, help="Level 0 only.")
-@click.option("--alpha-cutoff", type=FiniteFloat(0.0, 1.0, min_open=True, max_open=True), default=None,
-              help="Keep the alpha-test coverage at this cutoff in every level (cut-outs, foliage).")  # fmt: skip
+@click.option(
+    "--alpha-cutoff",
+    type=FiniteFloat(0.0, 1.0, min_open=True, max_open=True),
+    default=None,
+    help="Keep the alpha-test coverage at this cutoff in every level (cut-outs, foliage).",
+)
 @click.option("--colorspace", default=None, help="The source's color space (default: its tag, else sRGB / linear).")
 @click.option("--colorconvert", default=None, help="Color space of a TX/EXR/TIFF color texture (default linear).")
 @click.option("--zstd", type=click.IntRange(0, 22), default=18, help="Zstandard level of UASTC KTX2 (0: none).")
@@ -188,11 +242,31 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
 @quiet_option
 @threads_option
 @handle_errors
-def convert_(source: str, output: str, kind: str | None, codec: str | None, quality: str, filtername: str,
-             wrap: str, tile: int, resize: str | None, no_mips: bool, alpha_cutoff: float | None, colorspace: str | None,
-             colorconvert: str | None, zstd: int, toksvig: str | None, roughness: float, constant_color_detect: bool,
-             monochrome_detect: bool, fixnan: bool, unpremult: bool, as_json: bool, quiet: bool,
-             threads: int | None) -> None:  # fmt: skip
+def convert_(
+    source: str,
+    output: str,
+    kind: str | None,
+    codec: str | None,
+    quality: str,
+    filtername: str,
+    wrap: str,
+    tile: int,
+    resize: str | None,
+    no_mips: bool,
+    alpha_cutoff: float | None,
+    colorspace: str | None,
+    colorconvert: str | None,
+    zstd: int,
+    toksvig: str | None,
+    roughness: float,
+    constant_color_detect: bool,
+    monochrome_detect: bool,
+    fixnan: bool,
+    unpremult: bool,
+    as_json: bool,
+    quiet: bool,
+    threads: int | None,
+) -> None:
     """Convert SOURCE to a MIP-mapped, tiled or GPU-compressed texture, filtered the way its data needs."""
     from texbake.io.atomic import OutputSet
     from texbake.io.formats import TEXTURE_EXTENSIONS
@@ -206,11 +280,21 @@ def convert_(source: str, output: str, kind: str | None, codec: str | None, qual
     if toksvig:
         check_command_output("--toksvig", toksvig, [source, output], TEXTURE_EXTENSIONS)
     settings = TextureSettings(
-        mips=not no_mips, codec=codec, quality=quality, filtername=filtername, wrap=wrap, tile=tile,
-        alpha_cutoff=alpha_cutoff, zstd=zstd or None, colorspace=colorconvert,
-        constant_color_detect=constant_color_detect, monochrome_detect=monochrome_detect, fixnan=fixnan,
-        unpremult=unpremult, size=_size(resize, "--resize") if resize else None,
-    )  # fmt: skip
+        mips=not no_mips,
+        codec=codec,
+        quality=quality,
+        filtername=filtername,
+        wrap=wrap,
+        tile=tile,
+        alpha_cutoff=alpha_cutoff,
+        zstd=zstd or None,
+        colorspace=colorconvert,
+        constant_color_detect=constant_color_detect,
+        monochrome_detect=monochrome_detect,
+        fixnan=fixnan,
+        unpremult=unpremult,
+        size=_size(resize, "--resize") if resize else None,
+    )
     request = ConvertRequest(source, output, settings, kind, colorspace, toksvig, roughness)
     image = load(request)
     check(request, image)

@@ -13,22 +13,46 @@ from texbake.cli.options import handle_errors, json_option, quiet_option
 @click.command()
 @click.argument("mesh", type=click.Path(exists=True, dir_okay=False, path_type=str))
 @click.option("-o", "--output", required=True, help="Output mesh (.obj, .glb, .ply) with the new UVs.")
-@click.option("--method", type=click.Choice(["unwrap", "xatlas", "planar", "cylindrical", "spherical", "projective", "box"]),
-              default="unwrap", show_default=True,
-              help="The config's uv.mode names; xatlas is another name for unwrap.")  # fmt: skip
+@click.option(
+    "--method",
+    type=click.Choice(["unwrap", "xatlas", "planar", "cylindrical", "spherical", "projective", "box"]),
+    default="unwrap",
+    show_default=True,
+    help="The config's uv.mode names; xatlas is another name for unwrap.",
+)
 @click.option("--preset", type=click.Choice(["texture", "lightmap"]), default=None, help="xatlas preset.")
-@click.option("--resolution", type=click.IntRange(16, 16384), default=1024, show_default=True,
-              help="Texels the layout is packed and measured for.")  # fmt: skip
+@click.option(
+    "--resolution",
+    type=click.IntRange(16, 16384),
+    default=1024,
+    show_default=True,
+    help="Texels the layout is packed and measured for.",
+)
 @click.option("--padding", type=click.IntRange(0, 256), default=4, show_default=True, help="Texels between charts.")
-@click.option("--param", "params", multiple=True, metavar="KEY=VALUE",
-              help="A projection parameter (as in a config's uv.<method> keys), e.g. axis=0,1,0; repeatable."
-                   " Projections fit the mesh's bounds by default.")  # fmt: skip
+@click.option(
+    "--param",
+    "params",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="A projection parameter (as in a config's uv.<method> keys), e.g. axis=0,1,0; repeatable."
+    " Projections fit the mesh's bounds by default.",
+)
 @click.option("--preview", type=click.Path(dir_okay=False), default=None, help="PNG picture of the layout.")
 @json_option
 @quiet_option
 @handle_errors
-def unwrap(mesh: str, output: str, method: str, preset: str | None, resolution: int, padding: int,
-           params: tuple[str, ...], preview: str | None, as_json: bool, quiet: bool) -> None:  # fmt: skip
+def unwrap(
+    mesh: str,
+    output: str,
+    method: str,
+    preset: str | None,
+    resolution: int,
+    padding: int,
+    params: tuple[str, ...],
+    preview: str | None,
+    as_json: bool,
+    quiet: bool,
+) -> None:
     """Lay out new UVs for MESH and write it to OUTPUT, with layout-quality numbers.
 
     Projections (planar, cylindrical, spherical, projective) are fitted to the
@@ -47,11 +71,15 @@ def unwrap(mesh: str, output: str, method: str, preset: str | None, resolution: 
             click.echo(f"texbake: warning: {w}", err=True)
         r = report
         click.echo(f"{output}: {r['method']}, {r['charts']} charts, {r['seconds']:.2f} s")
-        click.echo(f"  utilization {r['utilization']:.1%} at {resolution}^2, stretch L2 {r['stretch_l2']:.3f}"
-                   f" (max {r['stretch_linf']:.2f}), angle distortion {r['angle_distortion']:.3f},"
-                   f" area distortion {r['area_distortion']:.3f}")  # fmt: skip
-        click.echo(f"  texel density spread (p95/p5) {r['texel_density_spread']:.2f},"
-                   f" overlapping faces {r['overlapping_faces']}, flipped faces {r['flipped_faces']}")  # fmt: skip
+        click.echo(
+            f"  utilization {r['utilization']:.1%} at {resolution}^2, stretch L2 {r['stretch_l2']:.3f}"
+            f" (max {r['stretch_linf']:.2f}), angle distortion {r['angle_distortion']:.3f},"
+            f" area distortion {r['area_distortion']:.3f}"
+        )
+        click.echo(
+            f"  texel density spread (p95/p5) {r['texel_density_spread']:.2f},"
+            f" overlapping faces {r['overlapping_faces']}, flipped faces {r['flipped_faces']}"
+        )
 
 
 def _uv_keys(method: str, padding: int, preset: str | None, params: tuple[str, ...]) -> dict[str, Any]:

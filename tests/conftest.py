@@ -171,11 +171,22 @@ def render_in_browser(folder: Path, query: str, timeout: float = 240.0):
     try:
         url = f"http://127.0.0.1:{server.server_port}/three_render.html?{query}"
         run = subprocess.run(
-            [chromium, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-             "--disable-gpu-sandbox", f"--user-data-dir={folder / '.chromium'}", "--virtual-time-budget=120000",
-             "--dump-dom", url],
-            capture_output=True, text=True, timeout=timeout,
-        )  # fmt: skip
+            [
+                chromium,
+                "--headless=new",
+                "--no-sandbox",
+                "--use-angle=swiftshader",
+                "--enable-unsafe-swiftshader",
+                "--disable-gpu-sandbox",
+                f"--user-data-dir={folder / '.chromium'}",
+                "--virtual-time-budget=120000",
+                "--dump-dom",
+                url,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
     finally:
         server.shutdown()
     found = re.search(r"data:image/png;base64,([A-Za-z0-9+/=]+)", run.stdout)

@@ -64,8 +64,13 @@ def test_unoccluded_plane_has_ao_exactly_one():
 def test_inside_a_closed_box_ao_is_zero():
     outside = trimesh.creation.box(extents=(1, 1, 1))
     box = trimesh.Trimesh(outside.vertices, outside.faces[:, ::-1], process=False)  # wound inward
-    mesh = Mesh("inside", np.asarray(box.vertices, float), np.asarray(box.faces, np.int64),
-                np.asarray(box.vertex_normals, float), None)  # fmt: skip
+    mesh = Mesh(
+        "inside",
+        np.asarray(box.vertices, float),
+        np.asarray(box.faces, np.int64),
+        np.asarray(box.vertex_normals, float),
+        None,
+    )
     assert (mesh.normals @ [0, 0, 1])[mesh.positions[:, 2] > 0].max() < 0  # top corners point down
     from texbake.uv import unwrap
 
@@ -82,8 +87,13 @@ def test_disc_above_a_point_blocks_its_form_factor(radius, height):
     plane = ground(size=0.02)  # a tiny receiver under the disc's center
     disc = trimesh.creation.cylinder(radius=radius, height=1e-3, sections=256)
     disc.apply_translation([0, 0, height])
-    occluder = Mesh("disc", np.asarray(disc.vertices, float), np.asarray(disc.faces, np.int64),
-                    np.asarray(disc.vertex_normals, float), None)  # fmt: skip
+    occluder = Mesh(
+        "disc",
+        np.asarray(disc.vertices, float),
+        np.asarray(disc.faces, np.int64),
+        np.asarray(disc.vertex_normals, float),
+        None,
+    )
     surface = surface_of(plane, 8)
     with RayScene([plane, occluder]) as scene:
         ao = bake_ao(surface, scene, geometric_normals(plane.positions, plane.faces), samples=4096).ao
@@ -95,8 +105,13 @@ def test_falloff_and_max_distance_reduce_occlusion():
     plane = ground(size=0.02)
     disc = trimesh.creation.cylinder(radius=1.0, height=1e-3, sections=128)
     disc.apply_translation([0, 0, 0.5])
-    occluder = Mesh("disc", np.asarray(disc.vertices, float), np.asarray(disc.faces, np.int64),
-                    np.asarray(disc.vertex_normals, float), None)  # fmt: skip
+    occluder = Mesh(
+        "disc",
+        np.asarray(disc.vertices, float),
+        np.asarray(disc.faces, np.int64),
+        np.asarray(disc.vertex_normals, float),
+        None,
+    )
     surface = surface_of(plane, 4)
     fn = geometric_normals(plane.positions, plane.faces)
     with RayScene([plane, occluder]) as scene:
@@ -128,8 +143,17 @@ def test_cosine_sampler_passes_chi_square():
     n = 1 << 16
     origins, directions = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
     up = np.array([[0, 0, 1]], np.float32)
-    hemisphere_rays(np.zeros((1, 3), np.float32), up, up, np.zeros(1, np.int64), base_pattern(n, "random", seed=3),
-                    np.uint64(0), np.float32(0), origins, directions)  # fmt: skip
+    hemisphere_rays(
+        np.zeros((1, 3), np.float32),
+        up,
+        up,
+        np.zeros(1, np.int64),
+        base_pattern(n, "random", seed=3),
+        np.uint64(0),
+        np.float32(0),
+        origins,
+        directions,
+    )
     d = directions.astype(np.float64)
     # Cosine-weighted: cos^2(theta) is uniform on [0, 1], phi uniform on [0, 2 pi).
     cos2 = d[:, 2] ** 2
@@ -151,8 +175,17 @@ def test_world_rays_follow_the_normal_and_leave_the_surface():
     samples = 64
     origins = np.empty((200 * samples, 3), np.float32)
     directions = np.empty_like(origins)
-    hemisphere_rays(position, normal.astype(np.float32), normal.astype(np.float32), np.arange(200), base_pattern(samples),
-                    np.uint64(0), np.float32(1e-3), origins, directions)  # fmt: skip
+    hemisphere_rays(
+        position,
+        normal.astype(np.float32),
+        normal.astype(np.float32),
+        np.arange(200),
+        base_pattern(samples),
+        np.uint64(0),
+        np.float32(1e-3),
+        origins,
+        directions,
+    )
     cos = (directions.reshape(200, samples, 3) * normal[:, None]).sum(axis=2)
     assert cos.min() >= 0 and abs(cos.mean() - 2 / 3) < 0.02  # E[cos] = 2/3 under cosine weighting
     np.testing.assert_allclose(origins.reshape(200, samples, 3)[:, 0], position + 1e-3 * normal, atol=1e-6)

@@ -18,7 +18,7 @@ def _plane_context(resolution: int = 8):
     and its BakeContext."""
     from texbake.bake.maps import BakeContext
     from texbake.bake.rasterize import rasterize
-    from texbake.config.schema import Job, UVSpec
+    from texbake.config.schema import UVSpec, job_model
     from texbake.io.meshes import Mesh
     from texbake.uv import make_layout
 
@@ -28,15 +28,16 @@ def _plane_context(resolution: int = 8):
     mesh = Mesh(name="plane", positions=positions, faces=faces, normals=normals, uv=positions[:, :2].copy())
     layout = make_layout(mesh, UVSpec(mode="existing"), resolution)
     surface, _ = rasterize(mesh, layout, resolution, resolution)
-    job = Job.model_validate({"version": 1, "meshes": [{"primitive": "plane"}],
-                              "bake": {"maps": [{"type": "position", "output": "p.exr"}]}})  # fmt: skip
+    job = job_model().model_validate(
+        {"version": 1, "meshes": [{"primitive": "plane"}], "bake": {"maps": [{"type": "position", "output": "p.exr"}]}}
+    )
     return surface, BakeContext(mesh=mesh, job=job, base_dir=Path("."), layout=layout)
 
 
 def test_a_baker_is_a_function_of_a_surface_and_a_context():
     """The position baker on a plane whose UVs are its x, y: every texel center holds (u, v, 0) exactly."""
+    from texbake.bake.kinds.position import PositionMap
     from texbake.bake.maps import MAP_KINDS
-    from texbake.config.schema import PositionMap
 
     surface, ctx = _plane_context()
     out = MAP_KINDS["position"].bake(surface, ctx, PositionMap(type="position", output="p.exr"))["output"]
@@ -49,8 +50,9 @@ def test_a_baker_is_a_function_of_a_surface_and_a_context():
 
 
 def test_unwrap_mesh_writes_the_mesh_and_reports_its_layout(tmp_path, box_obj):
-    report = texbake.unwrap_mesh(box_obj, tmp_path / "box_uv.obj", {"mode": "unwrap", "padding": 2}, 256,
-                                 preview=tmp_path / "layout.png")  # fmt: skip
+    report = texbake.unwrap_mesh(
+        box_obj, tmp_path / "box_uv.obj", {"mode": "unwrap", "padding": 2}, 256, preview=tmp_path / "layout.png"
+    )
     assert report["method"] == "xatlas" and report["charts"] >= 1 and report["outside_faces"] == 0
     assert (tmp_path / "box_uv.obj").is_file() and read_image(tmp_path / "layout.png")[0].shape[:2] == (256, 256)
     # A planar projection with no keys is fitted to the mesh's bounds: every face inside the square.

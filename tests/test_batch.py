@@ -243,8 +243,12 @@ def test_progress_json_lines(folder):
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(folder / "a.yaml"), "--progress", "json", "-q"],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-P", "-m", "texbake", "bake", str(folder / "a.yaml"), "--progress", "json", "-q"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     lines = [json.loads(line) for line in proc.stderr.splitlines()]
     stages = [line["stage"] for line in lines]

@@ -46,8 +46,23 @@ def scene(tmp_path_factory) -> Path:
     )
     run = CliRunner()
     for name, extra in (("cube", []), ("turned", ["--in-latlong", "oiio"])):
-        r = run.invoke(cli, ["envmap", "convert", str(folder / "sky.exr"), "--to", "cube", "--size", "128",
-                             "--convention", "threejs", "-o", str(folder / f"{name}_{{face}}.exr"), *extra])  # fmt: skip
+        r = run.invoke(
+            cli,
+            [
+                "envmap",
+                "convert",
+                str(folder / "sky.exr"),
+                "--to",
+                "cube",
+                "--size",
+                "128",
+                "--convention",
+                "threejs",
+                "-o",
+                str(folder / f"{name}_{{face}}.exr"),
+                *extra,
+            ],
+        )
         assert r.exit_code == 0, r.output
     (folder / "job.yaml").write_text(
         f"""
@@ -87,8 +102,11 @@ def test_three_js_draws_texbakes_cube_as_it_draws_the_source(scene):
     assert np.percentile(np.abs(own - turned), 99) > 40  # the markers moved: the test can fail
 
 
-@pytest.mark.skipif(blender_command() is None, reason="Blender is not installed (apt install blender, or pip install "
-                    "bpy into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)")  # fmt: skip
+@pytest.mark.skipif(
+    blender_command() is None,
+    reason="Blender is not installed (apt install blender, or pip install "
+    "bpy into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)",
+)
 def test_three_js_render_of_the_glb_matches_blender_cycles(scene):
     """The GLB under texbake's cube in three.js against Cycles (64 paths a pixel) under the source sky:
     the background within 2/255 on average (measured 0.6), the object within 14/255 (measured 11.6) (Cycles traces the cow's
@@ -97,9 +115,24 @@ def test_three_js_render_of_the_glb_matches_blender_cycles(scene):
 
     ours = render_in_browser(scene, _query("cube=cube_{face}.exr")).astype(np.float64)
     script = ROOT / "tools" / "blender_render.py"
-    subprocess.run([*(blender_command() or []), str(script), "--", str(scene / "out" / "spot_baked.glb"),
-                    str(scene / "sky.exr"), str(scene / "cycles.png"), f"--view={VIEW}", "--size", "256",
-                    "--samples", "64"], check=True, capture_output=True, timeout=600)  # fmt: skip
+    subprocess.run(
+        [
+            *(blender_command() or []),
+            str(script),
+            "--",
+            str(scene / "out" / "spot_baked.glb"),
+            str(scene / "sky.exr"),
+            str(scene / "cycles.png"),
+            f"--view={VIEW}",
+            "--size",
+            "256",
+            "--samples",
+            "64",
+        ],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
     cycles = np.asarray(Image.open(scene / "cycles.png").convert("RGB"), np.float64)
     empty = render_in_browser(scene, _query("cube=cube_{face}.exr") + "&hide=1").astype(np.float64)
     # The object's pixels: where three.js's render differs from the same view without the GLB.

@@ -172,14 +172,19 @@ def test_two_processes_share_one_cache(project, tmp_path):
     shutil.copytree(project, other)
     env = {**os.environ, "TEXBAKE_CACHE": str(tmp_path / "shared-cache")}
     runs = [
-        subprocess.Popen([sys.executable, "-m", "texbake", "bake", str(folder / "job.yaml"), "-q"], env=env)
+        subprocess.Popen([sys.executable, "-P", "-m", "texbake", "bake", str(folder / "job.yaml"), "-q"], env=env)
         for folder in (project, other)
     ]
     assert [p.wait(timeout=300) for p in runs] == [0, 0]
     for name in FILES:
         assert (project / "out" / name).read_bytes() == (other / "out" / name).read_bytes()
-    result = subprocess.run([sys.executable, "-m", "texbake", "bake", str(project / "job.yaml"), "--json"], env=env,
-                            capture_output=True, text=True, check=True)  # fmt: skip
+    result = subprocess.run(
+        [sys.executable, "-P", "-m", "texbake", "bake", str(project / "job.yaml"), "--json"],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert json.loads(result.stdout)["cache"]["current"] == 3
 
 

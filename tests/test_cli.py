@@ -25,7 +25,7 @@ QUICKSTART = ROOT / "examples" / "quickstart"
 
 def run(*args: str) -> subprocess.CompletedProcess:
     """texbake in a real child process (real exit codes, signals, stderr)."""
-    return subprocess.run([sys.executable, "-m", "texbake", *args], capture_output=True, text=True, timeout=600)
+    return subprocess.run([sys.executable, "-P", "-m", "texbake", *args], capture_output=True, text=True, timeout=600)
 
 
 @pytest.fixture(scope="module")

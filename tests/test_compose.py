@@ -119,17 +119,23 @@ def test_literal_dollar_brace(tmp_path):
 @pytest.mark.parametrize(
     ("leaf", "message"),
     [
-        ("extends: base.yaml\nmeshes: [{path: box.obj, name: '${nope}'}]\n",
-         "leaf.yaml:2:32: ${nope}: no such variable in vars (res, samples)"),
+        (
+            "extends: base.yaml\nmeshes: [{path: box.obj, name: '${nope}'}]\n",
+            "leaf.yaml:2:32: ${nope}: no such variable in vars (res, samples)",
+        ),
         ("extends: missing.yaml\n", "leaf.yaml:1:10: extends: "),
         ("extends: leaf.yaml\n", "leaf.yaml:1:10: extends: leaf.yaml is already being read (a cycle"),
         ("extends: [base.yaml, list.yaml]\n", "leaf.yaml:1:22: extends: list.yaml is not a mapping of config keys"),
-        ("extends: base.yaml\nvars: {a: '${b}', b: '${a}'}\nmeshes: [{path: box.obj, name: '${a}'}]\n",
-         "${a}: the variable refers to itself (a -> b -> a)"),
-        ("extends: base.yaml\nvars: {l: [1, 2]}\nmeshes: [{path: box.obj, name: 'x${l}'}]\n",
-         "${l} is a list or mapping: it can only stand alone"),
+        (
+            "extends: base.yaml\nvars: {a: '${b}', b: '${a}'}\nmeshes: [{path: box.obj, name: '${a}'}]\n",
+            "${a}: the variable refers to itself (a -> b -> a)",
+        ),
+        (
+            "extends: base.yaml\nvars: {l: [1, 2]}\nmeshes: [{path: box.obj, name: 'x${l}'}]\n",
+            "${l} is a list or mapping: it can only stand alone",
+        ),
     ],
-)  # fmt: skip
+)
 def test_errors_name_the_file_and_line(files, leaf, message):
     files("base.yaml", BASE)
     files("list.yaml", "- 1\n")

@@ -19,9 +19,22 @@ HEIGHT = "type: remap\ninput: {type: perlin, transform: {scale: 3}}\nfrom_range:
 def test_displaced_plane_moves_along_its_normal(tmp_path):
     (tmp_path / "plane.obj").write_text(PLANE)
     (tmp_path / "h.yaml").write_text(HEIGHT)
-    result = CliRunner().invoke(cli, ["displace", str(tmp_path / "plane.obj"), "--texture", str(tmp_path / "h.yaml"),
-                                      "--scale", "0.05", "--subdivide", "4", "-o", str(tmp_path / "high.obj"),
-                                      "--json"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        [
+            "displace",
+            str(tmp_path / "plane.obj"),
+            "--texture",
+            str(tmp_path / "h.yaml"),
+            "--scale",
+            "0.05",
+            "--subdivide",
+            "4",
+            "-o",
+            str(tmp_path / "high.obj"),
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["faces"] == 2 * 4**4
     high = load_mesh(tmp_path / "high.obj")
@@ -38,8 +51,22 @@ def test_displaced_plane_moves_along_its_normal(tmp_path):
 def test_a_displaced_high_mesh_bakes_the_bump_mapped_normal_map(tmp_path):
     (tmp_path / "plane.obj").write_text(PLANE)
     (tmp_path / "h.yaml").write_text(HEIGHT)
-    result = CliRunner().invoke(cli, ["displace", str(tmp_path / "plane.obj"), "--texture", str(tmp_path / "h.yaml"),
-                                      "--scale", "0.05", "--subdivide", "6", "-o", str(tmp_path / "high.obj"), "-q"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        [
+            "displace",
+            str(tmp_path / "plane.obj"),
+            "--texture",
+            str(tmp_path / "h.yaml"),
+            "--scale",
+            "0.05",
+            "--subdivide",
+            "6",
+            "-o",
+            str(tmp_path / "high.obj"),
+            "-q",
+        ],
+    )
     assert result.exit_code == 0, result.output
     (tmp_path / "job.yaml").write_text(
         "version: 1\nmeshes: [{path: plane.obj}]\nuv: {mode: existing}\n"
@@ -71,8 +98,9 @@ JOB = (
     "    - {type: normal, space: object, output: transfer.exr, pixel_type: float}\n"
 )
 # The same plane bump-mapped by the same height, in a job of its own (a mesh's source reaches all its maps).
-BUMP = (JOB.replace("displace: {texture: h, scale: 0.05, subdivide: 6}, front: 0.1, back: 0.1", "")
-        .replace("output: transfer.exr", "bump: h, strength: 0.05, output: bump.exr"))  # fmt: skip
+BUMP = JOB.replace("displace: {texture: h, scale: 0.05, subdivide: 6}, front: 0.1, back: 0.1", "").replace(
+    "output: transfer.exr", "bump: h, strength: 0.05, output: bump.exr"
+)
 
 
 def test_displace_on_a_mesh_is_its_source(tmp_path):

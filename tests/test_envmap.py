@@ -80,11 +80,20 @@ def test_where_each_projection_puts_the_axes(name):
 
 @pytest.mark.parametrize(
     "convention, world, face",
-    [("opengl", (1, 0, 0), 0), ("opengl", (0, 0, 1), 4), ("gltf", (1, 0, 0), 0), ("gltf", (0, 0, 1), 4),
-     ("threejs", (1, 0, 0), 1), ("threejs", (0, 0, 1), 4),
-     ("directx", (0, 0, 1), 5), ("unity", (0, 0, -1), 4), ("unreal", (0, 0, 1), 0), ("unreal", (0, 1, 0), 4),
-     ("unreal", (1, 0, 0), 3)],
-)  # fmt: skip
+    [
+        ("opengl", (1, 0, 0), 0),
+        ("opengl", (0, 0, 1), 4),
+        ("gltf", (1, 0, 0), 0),
+        ("gltf", (0, 0, 1), 4),
+        ("threejs", (1, 0, 0), 1),
+        ("threejs", (0, 0, 1), 4),
+        ("directx", (0, 0, 1), 5),
+        ("unity", (0, 0, -1), 4),
+        ("unreal", (0, 0, 1), 0),
+        ("unreal", (0, 1, 0), 4),
+        ("unreal", (1, 0, 0), 3),
+    ],
+)
 def test_cube_conventions_put_a_color_on_the_face_they_name(convention, world, face):
     """A red spot in world direction `world`, converted to a cube of the convention, lands on `face`."""
     w = np.asarray(world, float)
@@ -207,8 +216,16 @@ def test_every_projection_round_trips_through_latlong(name):
     assert err[keep].mean() < 1e-3, name
 
 
-@pytest.mark.parametrize("pair", [("cube", "octahedral"), ("dualparaboloid", "cube"), ("angular", "octahedral_equal_area"),
-                                  ("octahedral", "dualparaboloid"), ("cube", "angular")])  # fmt: skip
+@pytest.mark.parametrize(
+    "pair",
+    [
+        ("cube", "octahedral"),
+        ("dualparaboloid", "cube"),
+        ("angular", "octahedral_equal_area"),
+        ("octahedral", "dualparaboloid"),
+        ("cube", "angular"),
+    ],
+)
 def test_conversions_between_projections_keep_the_map(pair):
     a = from_function(pair[0], 96, smooth)
     b = a.convert(pair[1], 96)
@@ -369,9 +386,31 @@ def test_cli_filters_write_irradiance_sh9_and_a_mipmapped_ggx_chain(tmp_path):
 
     sky = _sky(tmp_path)
     out = tmp_path / "env.exr"
-    r = CliRunner().invoke(cli, ["envmap", "convert", str(sky), "--to", "cube", "--size", "16", "--layout", "strip",
-                                 "--filter", "irradiance", "--filter", "sh9", "--filter", "ggx", "--samples", "32",
-                                 "-o", str(out), "--json"])  # fmt: skip
+    r = CliRunner().invoke(
+        cli,
+        [
+            "envmap",
+            "convert",
+            str(sky),
+            "--to",
+            "cube",
+            "--size",
+            "16",
+            "--layout",
+            "strip",
+            "--filter",
+            "irradiance",
+            "--filter",
+            "sh9",
+            "--filter",
+            "ggx",
+            "--samples",
+            "32",
+            "-o",
+            str(out),
+            "--json",
+        ],
+    )
     assert r.exit_code == 0, r.output
     report = json.loads(r.output)
     assert sorted(report["files"]) == sorted(
@@ -389,8 +428,20 @@ def test_cli_filters_write_irradiance_sh9_and_a_mipmapped_ggx_chain(tmp_path):
 
 def test_cli_prefilter_per_level_files_and_lut(tmp_path):
     sky = _sky(tmp_path)
-    r = CliRunner().invoke(cli, ["envmap", "prefilter", str(sky), "--size", "8", "--samples", "16", "-o",
-                                 str(tmp_path / "ggx_{level}_{face}.exr")])  # fmt: skip
+    r = CliRunner().invoke(
+        cli,
+        [
+            "envmap",
+            "prefilter",
+            str(sky),
+            "--size",
+            "8",
+            "--samples",
+            "16",
+            "-o",
+            str(tmp_path / "ggx_{level}_{face}.exr"),
+        ],
+    )
     assert r.exit_code == 0, r.output
     assert read_image(tmp_path / "ggx_3_pz.exr")[0].shape == (1, 1, 3)
     r = CliRunner().invoke(
@@ -448,19 +499,26 @@ def test_ggx_chain_roughness_follows_the_target():
 
 @pytest.mark.parametrize(
     "args, code, words",
-    [(["convert", "{sq}", "--to", "cube", "--layout", "hcross", "-o", "{o}"], 2, ["square", "name its projection"]),
-     (["convert", "{missing}", "-o", "{o}"], 2, ["missing.exr", "no such"]),
-     (["convert", "{sky}", "--to", "cube", "--layout", "faces", "-o", "{o}"], 2, ["{face}"]),
-     (["convert", "{sky}", "--to", "latlong", "-o", "{sky}"], 2, ["overwrite an input"]),
-     (["convert", "{sky}", "--to", "latlong", "--layout", "hcross", "-o", "{o}"], 2, ["--layout"]),
-     (["prefilter", "{sky}", "-o", "{png}"], 2, ["MIP"]),
-     (["prefilter", "{sky}", "--size", "100", "-o", "{o}"], 2, ["power-of-two"])],
-)  # fmt: skip
+    [
+        (["convert", "{sq}", "--to", "cube", "--layout", "hcross", "-o", "{o}"], 2, ["square", "name its projection"]),
+        (["convert", "{missing}", "-o", "{o}"], 2, ["missing.exr", "no such"]),
+        (["convert", "{sky}", "--to", "cube", "--layout", "faces", "-o", "{o}"], 2, ["{face}"]),
+        (["convert", "{sky}", "--to", "latlong", "-o", "{sky}"], 2, ["overwrite an input"]),
+        (["convert", "{sky}", "--to", "latlong", "--layout", "hcross", "-o", "{o}"], 2, ["--layout"]),
+        (["prefilter", "{sky}", "-o", "{png}"], 2, ["MIP"]),
+        (["prefilter", "{sky}", "--size", "100", "-o", "{o}"], 2, ["power-of-two"]),
+    ],
+)
 def test_cli_refuses_bad_input_in_one_line(tmp_path, args, code, words):
     sky = _sky(tmp_path)
     write_image(tmp_path / "sq.exr", np.ones((8, 8, 3), np.float32), pixel_type="float")
-    names = {"sky": str(sky), "sq": str(tmp_path / "sq.exr"), "missing": str(tmp_path / "missing.exr"),
-             "o": str(tmp_path / "out.exr"), "png": str(tmp_path / "out.png")}  # fmt: skip
+    names = {
+        "sky": str(sky),
+        "sq": str(tmp_path / "sq.exr"),
+        "missing": str(tmp_path / "missing.exr"),
+        "o": str(tmp_path / "out.exr"),
+        "png": str(tmp_path / "out.png"),
+    }
     before = sky.read_bytes()
     r = CliRunner().invoke(
         cli, ["envmap", *[a.format(**names) if a.startswith("{") and a != "{face}" else a for a in args]]
@@ -569,15 +627,17 @@ def test_kernels_pad_latlong_across_the_poles():
 
 @pytest.mark.parametrize(
     "step, code, words",
-    [("{input: sky.exr, size: 0, layout: hcross, output: c.exr}", 2, ["bake.envmaps[0].size"]),
-     ("{input: sky.exr, output: c.exr, layout: faces}", 2, ["{face}"]),
-     ("{input: sky.exr, projection: latlong, output: sky.exr}", 2, ["overwrite an input"]),
-     ("{input: sky.exr, projection: latlong, layout: strip, output: l.exr}", 2, ["lays out cube faces"]),
-     ("{input: broken.exr, projection: latlong, output: l.exr}", 2, ["broken.exr"]),
-     ("{input: {path: sky.exr, projection: cube}, projection: latlong, output: l.exr}", 2, ["cube", "sky.exr"]),
-     ("{input: sky.exr, size: 48, layout: strip, output: c.exr, filters: [ggx]}", 2, ["power-of-two"]),
-     ("{input: sky.exr, layout: strip, output: c.jpg}", 2, ["unsupported format"])],
-)  # fmt: skip
+    [
+        ("{input: sky.exr, size: 0, layout: hcross, output: c.exr}", 2, ["bake.envmaps[0].size"]),
+        ("{input: sky.exr, output: c.exr, layout: faces}", 2, ["{face}"]),
+        ("{input: sky.exr, projection: latlong, output: sky.exr}", 2, ["overwrite an input"]),
+        ("{input: sky.exr, projection: latlong, layout: strip, output: l.exr}", 2, ["lays out cube faces"]),
+        ("{input: broken.exr, projection: latlong, output: l.exr}", 2, ["broken.exr"]),
+        ("{input: {path: sky.exr, projection: cube}, projection: latlong, output: l.exr}", 2, ["cube", "sky.exr"]),
+        ("{input: sky.exr, size: 48, layout: strip, output: c.exr, filters: [ggx]}", 2, ["power-of-two"]),
+        ("{input: sky.exr, layout: strip, output: c.jpg}", 2, ["unsupported format"]),
+    ],
+)
 def test_bad_envmap_steps_are_refused_before_work(tmp_path, write_config, step, code, words):
     sky = _sky(tmp_path)
     (tmp_path / "broken.exr").write_bytes(sky.read_bytes()[:200])
@@ -665,7 +725,21 @@ def test_the_target_sets_the_latlong_orientation_of_files_and_of_lights(tmp_path
     sky = _sky(tmp_path)
     run = CliRunner()
     for name, args in (("godot", ["--target", "godot"]), ("oiio", ["--latlong", "oiio"]), ("gltf", [])):
-        r = run.invoke(cli, ["envmap", "convert", str(sky), "--to", "latlong", "--size", "32", "-o", str(tmp_path / f"{name}.exr"), *args])  # fmt: skip
+        r = run.invoke(
+            cli,
+            [
+                "envmap",
+                "convert",
+                str(sky),
+                "--to",
+                "latlong",
+                "--size",
+                "32",
+                "-o",
+                str(tmp_path / f"{name}.exr"),
+                *args,
+            ],
+        )
         assert r.exit_code == 0, r.output
     godot, oiio, gltf = (read_image(tmp_path / f"{n}.exr")[0] for n in ("godot", "oiio", "gltf"))
     assert np.array_equal(godot, oiio) and np.abs(godot - gltf).max() > 0.05

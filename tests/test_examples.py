@@ -52,8 +52,12 @@ def shrink(config: Path, resolution: int = 64) -> None:
 
 def bake(config: Path, *args: str) -> dict:
     """`texbake bake --json`, in a child process; the summary."""
-    proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(config), "--json", *args],
-                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-P", "-m", "texbake", "bake", str(config), "--json", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     # Every GLB an example writes passes the Khronos glTF-Validator, where it is installed (tools/).
@@ -119,13 +123,21 @@ def test_envmap(tmp_path):
     import OpenImageIO as oiio
 
     folder = copy_example("envmap", tmp_path)
-    subprocess.run([sys.executable, str(folder / "make_sky.py"), "--size", "64"], check=True, capture_output=True,
-                   timeout=300)  # fmt: skip
+    subprocess.run(
+        [sys.executable, str(folder / "make_sky.py"), "--size", "64"], check=True, capture_output=True, timeout=300
+    )
     shrink(folder / "envmap.yaml")
     summary = bake(folder / "envmap.yaml")
     files = {Path(f).name for step in summary["environments"] for f in step["files"]}
-    assert files == {"sky_cube.exr", "sky_cube_irradiance.exr", "sky_cube_sh9.json", "sky_cube_ggx.exr", "probe.exr",
-                     "probe_irradiance.exr", "probe_sh9.json"}  # fmt: skip
+    assert files == {
+        "sky_cube.exr",
+        "sky_cube_irradiance.exr",
+        "sky_cube_sh9.json",
+        "sky_cube_ggx.exr",
+        "probe.exr",
+        "probe_irradiance.exr",
+        "probe_sh9.json",
+    }
     cross, _ = read_image(folder / "out" / "sky_cube.exr")
     assert cross.shape == (48, 64, 3) and np.isfinite(cross).all()
     # The probe sees the red ball toward -X (the ball sits at the origin, the probe at x = 1.2): the middle
@@ -154,10 +166,19 @@ def test_impostor(tmp_path):
     shrink(folder / "impostor.yaml")
     summary = bake(folder / "impostor.yaml")
     names = {Path(f).name for step in summary["impostors"] for f in step["files"]}
-    assert names == {"bunny_octahedral_albedo.png", "bunny_octahedral_normal.png", "bunny_octahedral_impostor.json",
-                     "bunny_hemi_albedo.png", "bunny_hemi_normal.png", "bunny_hemi_ao.png", "bunny_hemi_impostor.json",
-                     "bunny_billboard_albedo.png", "bunny_billboard_normal.png", "bunny_billboard_impostor.json",
-                     "bunny_billboard.glb"}  # fmt: skip
+    assert names == {
+        "bunny_octahedral_albedo.png",
+        "bunny_octahedral_normal.png",
+        "bunny_octahedral_impostor.json",
+        "bunny_hemi_albedo.png",
+        "bunny_hemi_normal.png",
+        "bunny_hemi_ao.png",
+        "bunny_hemi_impostor.json",
+        "bunny_billboard_albedo.png",
+        "bunny_billboard_normal.png",
+        "bunny_billboard_impostor.json",
+        "bunny_billboard.glb",
+    }
     octa = np.asarray(Image.open(folder / "out" / "bunny_octahedral_albedo.png"))
     assert octa.shape == (128, 128, 4) and 0.05 < (octa[..., 3] > 0).mean() < 0.9
     meta = json.loads((folder / "out" / "bunny_hemi_impostor.json").read_text())
@@ -202,9 +223,23 @@ def test_highpoly(tmp_path):
     ao = images["bunny_low_ao.png"][0]
     assert miss.mean() < 0.05 and 0.3 < ao.mean() < 1.0
     # `texbake preview`: the normal-mapped low bunny is closer to the high bunny than the plain low one.
-    proc = subprocess.run([sys.executable, "-m", "texbake", "preview", str(folder / "highpoly.yaml"), "-o",
-                           str(folder / "out" / "preview.png"), "--size", "128", "--json"],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "texbake",
+            "preview",
+            str(folder / "highpoly.yaml"),
+            "-o",
+            str(folder / "out" / "preview.png"),
+            "--size",
+            "128",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     rms = json.loads(proc.stdout)["rms"]
     assert len(rms) == 4 and all(r["normal_mapped_rms"] < r["plain_rms"] for r in rms), rms
@@ -250,8 +285,13 @@ def test_engine(tmp_path):
     summary = bake(folder / "engine.yaml")
     out = folder / "out"
     assert {Path(o["path"]).name for o in summary["meshes"][0]["outputs"]} >= {
-        "ring_albedo.ktx2", "ring_albedo.dds", "ring_albedo.tx", "ring_normal.dds", "ring_orm.ktx2", "ring_mask.dds",
-    }  # fmt: skip
+        "ring_albedo.ktx2",
+        "ring_albedo.dds",
+        "ring_albedo.tx",
+        "ring_normal.dds",
+        "ring_orm.ktx2",
+        "ring_mask.dds",
+    }
     albedo = read_header((out / "ring_albedo.ktx2").read_bytes())
     assert (albedo.vk_format, albedo.transfer, albedo.levels, albedo.supercompression) == (0, 2, 7, 2)
     assert read_header((out / "ring_orm.ktx2").read_bytes()).transfer == 1  # data: linear

@@ -80,13 +80,23 @@ def job(tmp_path: Path) -> Path:
     return tmp_path
 
 
-def texbake(cwd: Path, *args: str, timeout: float = 120, limits: Callable[[], None] | None = None,
-            env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:  # fmt: skip
+def texbake(
+    cwd: Path,
+    *args: str,
+    timeout: float = 120,
+    limits: Callable[[], None] | None = None,
+    env: dict[str, str] | None = None,
+) -> subprocess.CompletedProcess[str]:
     """texbake in a child process, in `cwd`."""
     return subprocess.run(
-        [sys.executable, "-m", "texbake", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout,
-        preexec_fn=limits, env={**os.environ, **(env or {})},
-    )  # fmt: skip
+        [sys.executable, "-P", "-m", "texbake", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=limits,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
@@ -619,8 +629,14 @@ def _alive(pid: int) -> bool:
 def _start(cwd: Path, *args: str) -> subprocess.Popen[str]:
     env = {**os.environ, "TMPDIR": str(cwd / "tmp")}
     (cwd / "tmp").mkdir(exist_ok=True)
-    return subprocess.Popen([sys.executable, "-m", "texbake", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    return subprocess.Popen(
+        [sys.executable, "-P", "-m", "texbake", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
 
 
 @pytest.mark.slow
@@ -881,7 +897,11 @@ def test_validate_finds_every_unreadable_input_with_exit_2(tmp_path):
     )
     env = {**os.environ, "OCIO": str(tmp_path / "nope.ocio")}
     proc = subprocess.run(
-        [sys.executable, "-m", "texbake", "validate", "job.yaml"], cwd=tmp_path, capture_output=True, text=True, env=env
+        [sys.executable, "-P", "-m", "texbake", "validate", "job.yaml"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
     )
     assert_one_line(proc, 2, "$OCIO=", "nope.ocio", "cannot load OCIO config")
 
@@ -977,8 +997,12 @@ def test_envmap_command_ranges_are_the_configs():
     def option(command: str, name: str) -> click.IntRange:
         return next(p.type for p in envmap.commands[command].params if p.name == name)
 
-    for command, name, field in (("convert", "size", "size"), ("prefilter", "size", "size"),
-                                 ("irradiance", "size", "irradiance_size"), ("convert", "samples", "ggx_samples"),
-                                 ("prefilter", "samples", "ggx_samples")):  # fmt: skip
+    for command, name, field in (
+        ("convert", "size", "size"),
+        ("prefilter", "size", "size"),
+        ("irradiance", "size", "irradiance_size"),
+        ("convert", "samples", "ggx_samples"),
+        ("prefilter", "samples", "ggx_samples"),
+    ):
         t = option(command, name)
         assert (t.min, t.max) == bounds(field), (command, name)

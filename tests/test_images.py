@@ -110,10 +110,15 @@ def test_output_set_is_all_or_nothing(tmp_path):
 
 @pytest.mark.parametrize(
     "name, encoded, linear",
-    [("linear", 0.5, 0.5), ("Linear", 0.5, 0.5), ("sRGB", 0.5, ((0.5 + 0.055) / 1.055) ** 2.4),
-     ("raw", 0.5, 0.5), ("Rec709", 0.5, ((0.5 + 0.099) / 1.099) ** (1 / 0.45)),
-     ("Rec709", 0.9, ((0.9 + 0.099) / 1.099) ** (1 / 0.45))],
-)  # fmt: skip
+    [
+        ("linear", 0.5, 0.5),
+        ("Linear", 0.5, 0.5),
+        ("sRGB", 0.5, ((0.5 + 0.055) / 1.055) ** 2.4),
+        ("raw", 0.5, 0.5),
+        ("Rec709", 0.5, ((0.5 + 0.099) / 1.099) ** (1 / 0.45)),
+        ("Rec709", 0.9, ((0.9 + 0.099) / 1.099) ** (1 / 0.45)),
+    ],
+)
 def test_oiio_color_space_names_are_accepted(name, encoded, linear):
     """OIIO's everyday names work with OCIO's built-in config: aliases of its spaces, and Rec709 (the camera
     OETF) added as an OCIO space; the values are the published transfer functions."""

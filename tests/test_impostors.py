@@ -60,8 +60,16 @@ def test_sphere_impostor_has_its_analytic_normals_and_depth():
     sphere = primitive_mesh("sphere")  # radius 0.5, centered
     f = 64
     with RayScene([sphere]) as scene:
-        atlas = bake_impostor(scene, None, [sphere], layout="octahedral", frames=4, frame_size=f, supersample=1,
-                              maps=["albedo", "normal", "depth"])  # fmt: skip
+        atlas = bake_impostor(
+            scene,
+            None,
+            [sphere],
+            layout="octahedral",
+            frames=4,
+            frame_size=f,
+            supersample=1,
+            maps=["albedo", "normal", "depth"],
+        )
     r = atlas.radius
     j, i = np.mgrid[0:f, 0:f]
     x, y = ((i + 0.5) / f * 2 - 1) * r, (1 - (j + 0.5) / f * 2) * r
@@ -89,12 +97,14 @@ def test_reconstruction_between_frames_is_closer_than_the_nearest_frame():
     bunny = load_mesh(shared_mesh("stanford-bunny.obj"))
     n, f = 12, 96
     with RayScene([bunny]) as scene:
-        atlas = bake_impostor(scene, None, [bunny], layout="octahedral", frames=n, frame_size=f, supersample=2,
-                              maps=["albedo"])  # fmt: skip
+        atlas = bake_impostor(
+            scene, None, [bunny], layout="octahedral", frames=n, frame_size=f, supersample=2, maps=["albedo"]
+        )
         for s, t in ((0.37, 0.41), (0.6, 0.3)):
             d = octahedral_direction(s, t)
-            direct = render_view(scene, None, frame_camera(d, atlas.center, atlas.radius), f, f, 2, albedo=False,
-                                 normals=bunny.normals)  # fmt: skip
+            direct = render_view(
+                scene, None, frame_camera(d, atlas.center, atlas.radius), f, f, 2, albedo=False, normals=bunny.normals
+            )
             blended = reconstruct(atlas, "albedo", d)[..., 3]
             i, j = round(s * (n - 1)), round(t * (n - 1))  # frames on the grid's vertices
             nearest = atlas.maps["albedo"][j * f : (j + 1) * f, i * f : (i + 1) * f, 3]
@@ -146,11 +156,13 @@ def test_impostor_and_billboard_job_writes_atlases_metadata_and_a_glb(tmp_path, 
 
 @pytest.mark.parametrize(
     "impostor, words",
-    [("{mesh: nope, output: 'o_{map}.png'}", ["bake.impostors[0].mesh", "nope"]),
-     ("{maps: [albedo, ao], output: o.png}", ["{map}"]),
-     ("{mesh_output: o.glb, output: 'o_{map}.png'}", ["billboard"]),
-     ("{output: 'o_{map}.jpg'}", ["unsupported format"])],
-)  # fmt: skip
+    [
+        ("{mesh: nope, output: 'o_{map}.png'}", ["bake.impostors[0].mesh", "nope"]),
+        ("{maps: [albedo, ao], output: o.png}", ["{map}"]),
+        ("{mesh_output: o.glb, output: 'o_{map}.png'}", ["billboard"]),
+        ("{output: 'o_{map}.jpg'}", ["unsupported format"]),
+    ],
+)
 def test_bad_impostors_are_refused_before_work(tmp_path, write_config, impostor, words):
     config = write_config(f"version: 1\nmeshes: [{{primitive: box, name: box}}]\nbake:\n  impostors: [{impostor}]\n")
     r = CliRunner().invoke(cli, ["validate", str(config)])
@@ -215,8 +227,9 @@ def test_views_filter_textures_by_the_pixel_footprint(tmp_path):
 
     checker = (np.indices((256, 256)).sum(axis=0) % 2).astype(np.float32)[..., None].repeat(3, axis=2)
     write_image(tmp_path / "fine.png", checker, pixel_type="uint8")
-    (tmp_path / "plane.obj").write_text("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
-                                        "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")  # fmt: skip
+    (tmp_path / "plane.obj").write_text(
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
+    )
     plane = load_mesh(tmp_path / "plane.obj")
     from texbake.config.textures import Image as ImageNode
 

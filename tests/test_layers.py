@@ -15,17 +15,30 @@ CLI = ROOT / "cli"  # installed as texbake.cli
 
 # Lower numbers sit lower: a module may import its own layer and those below it.
 RANK = {
-    "errors": 0, "_version": 0, "rotation": 0, "process": 0, "summary": 0, "registry": 0, "threads": 0, "progress": 0,
-    "domains": 0, "targets": 0,
+    "errors": 0,
+    "_version": 0,
+    "rotation": 0,
+    "process": 0,
+    "summary": 0,
+    "registry": 0,
+    "threads": 0,
+    "progress": 0,
+    "domains": 0,
+    "targets": 0,
     "io": 1,
-    "config": 2, "texel_cover": 2,
-    "uv": 3, "textures": 3, "envmap": 3,
+    "config": 2,
+    "texel_cover": 2,
+    "uv": 3,
+    "textures": 3,
+    "envmap": 3,
     "raytrace": 4,
     "bake": 5,
     "outputs": 6,
     "pipeline": 7,
-    "cli": 8, "__main__": 8, "__init__": 8,
-}  # fmt: skip
+    "cli": 8,
+    "__main__": 8,
+    "__init__": 8,
+}
 
 # Imports that break the order today, each to be removed (the test fails once one is gone, so the list
 # only shrinks).

@@ -47,8 +47,15 @@ def lightmap(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=None
     base_dir = kw.pop("base_dir", Path("."))
     with RayScene(meshes, threads=kw.pop("threads", None)) as scene:
         shading = SceneShading(shaded, scene, {}, base_dir, "lin_rec709", None)
-        r = bake_lightmap(surface, scene, shading, offset_normals(surface, geometric_normals(receiver.positions, receiver.faces)),
-                          lights, base_dir=base_dir, **kw)  # fmt: skip
+        r = bake_lightmap(
+            surface,
+            scene,
+            shading,
+            offset_normals(surface, geometric_normals(receiver.positions, receiver.faces)),
+            lights,
+            base_dir=base_dir,
+            **kw,
+        )
     return surface, r
 
 
@@ -122,8 +129,15 @@ def furnace(albedo, bounces, samples=2048):
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
     inside = trimesh.Trimesh(sphere.vertices, sphere.faces[:, ::-1], process=False)  # facing inward
     shell = from_trimesh(inside, "shell")
-    _, e, valid = irradiance(plane(size=0.01), [], others=[(shell, albedo, (1.0, 1.0, 1.0))], res=2, samples=samples,
-                             bounces=bounces, russian_roulette=3)  # fmt: skip
+    _, e, valid = irradiance(
+        plane(size=0.01),
+        [],
+        others=[(shell, albedo, (1.0, 1.0, 1.0))],
+        res=2,
+        samples=samples,
+        bounces=bounces,
+        russian_roulette=3,
+    )
     assert valid.all()
     return e[:, 0].mean()
 
@@ -182,8 +196,7 @@ def test_an_emitter_seen_from_behind_is_a_light_not_a_leak():
     # A large emitting quad above the plane, its front facing up: the plane sees only its back faces.
     # Emission is two-sided, so E = pi L (the quad nearly fills the hemisphere), and no texel is a leak.
     big = plane(size=100.0, z=0.5)
-    _, e, valid = irradiance(plane(size=0.4), [], others=[(big, 0.0, (2.0, 2.0, 2.0))], res=8, samples=64,
-                             bounces=0)  # fmt: skip
+    _, e, valid = irradiance(plane(size=0.4), [], others=[(big, 0.0, (2.0, 2.0, 2.0))], res=8, samples=64, bounces=0)
     assert valid.all()
     assert e[:, 0].mean() == pytest.approx(np.pi * 2.0, rel=0.01)
 
@@ -359,8 +372,9 @@ def test_emissive_meshes_are_sampled_directly():
     # with 8% of their samples; sampled directly (with MIS) 16 paths per texel give it within 2%.
     radius, height, radiance = 0.3, 1.0, 5.0
     receiver = plane(size=0.02)
-    _, e, valid = irradiance(receiver, [], others=[(_disk(radius, height), 0.0, (radiance,) * 3)], res=8,
-                             samples=16, bounces=0)  # fmt: skip
+    _, e, valid = irradiance(
+        receiver, [], others=[(_disk(radius, height), 0.0, (radiance,) * 3)], res=8, samples=16, bounces=0
+    )
     expect = np.pi * radiance * radius**2 / (height**2 + radius**2)
     assert valid.all()
     assert e[:, 0].mean() == pytest.approx(expect, rel=0.02)
@@ -371,8 +385,7 @@ def test_emitter_sampling_agrees_with_bounce_rays_in_a_closed_room():
     # Furnace: inside a closed emissive box, E = pi L everywhere whatever the mix of strategies.
     box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
     inside = from_trimesh(box, "room")
-    _, e, _ = irradiance(plane(size=0.5), [], others=[(inside, 0.0, (1.0, 1.0, 1.0))], res=8, samples=32,
-                         bounces=0)  # fmt: skip
+    _, e, _ = irradiance(plane(size=0.5), [], others=[(inside, 0.0, (1.0, 1.0, 1.0))], res=8, samples=32, bounces=0)
     assert e[:, 0].mean() == pytest.approx(np.pi, rel=0.01)
 
 
@@ -459,8 +472,11 @@ def test_animate_keys_are_checked():
         L.PointLight(type="point", position=(0, 0, 1), animate=[{"frame": 1, "radiance": 2}])
     with pytest.raises(ValidationError, match="needs a `frame` number"):
         L.PointLight(type="point", position=(0, 0, 1), animate=[{"position": [0, 0, 2]}])
-    light = L.SunLight(type="sun", direction=(0, 0, -1), animate=[{"frame": 0, "direction": [0, 0, -1]},
-                                                                  {"frame": 10, "direction": [1, 0, 0]}])  # fmt: skip
+    light = L.SunLight(
+        type="sun",
+        direction=(0, 0, -1),
+        animate=[{"frame": 0, "direction": [0, 0, -1]}, {"frame": 10, "direction": [1, 0, 0]}],
+    )
     mid = light.at(5).direction
     assert np.linalg.norm(mid) == pytest.approx(1.0) and mid[0] == pytest.approx(mid[2] * -1)
 
@@ -495,8 +511,9 @@ def test_a_shadow_edge_across_a_texel_is_averaged_over_its_area():
     blocker = Mesh("blocker", p, np.array([[0, 1, 2], [0, 2, 3]]), np.tile([0, 0, 1.0], (4, 1)), None)
     sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
     receiver = plane()
-    surface, e, _ = irradiance(receiver, [sun], others=[(blocker, 0.0, None)], res=8, samples=64, bounces=0,
-                               mesh=receiver)  # fmt: skip
+    surface, e, _ = irradiance(
+        receiver, [sun], others=[(blocker, 0.0, None)], res=8, samples=64, bounces=0, mesh=receiver
+    )
     column = surface.pixel[:, 0]
     # Texels away from the quad's diagonal (footprints crossing it are mirrored back into their triangle).
     away = np.abs(surface.position[:, 0] - surface.position[:, 1]) > 0.2
@@ -513,8 +530,9 @@ def test_texel_footprints_start_at_the_center_and_stay_on_the_face():
     # A hemisphere's worth of faces seen from above: UVs are x, y (the back half overlaps; harmless here).
     tm = trimesh.creation.icosphere(subdivisions=1)
     uv = np.column_stack([0.5 + 0.45 * tm.vertices[:, 0], 0.5 + 0.45 * tm.vertices[:, 1]])
-    mesh = Mesh("ball", np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64),
-                np.asarray(tm.vertex_normals, float), uv)  # fmt: skip
+    mesh = Mesh(
+        "ball", np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), np.asarray(tm.vertex_normals, float), uv
+    )
     surface, _ = rasterize(mesh, UVLayout(uv, mesh.faces, np.arange(len(uv)), "existing"), 64, 64)
     fp = TexelFootprints.of(surface, mesh)
     texels = np.arange(len(surface))
@@ -586,8 +604,9 @@ def test_the_part_of_a_texel_under_a_box_does_not_darken_it():
     box.apply_translation([0.0, 0.0, 0.25])
     sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
     receiver = plane()
-    surface, e, valid = irradiance(receiver, [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=8,
-                                   samples=64, bounces=0, mesh=receiver)  # fmt: skip
+    surface, e, valid = irradiance(
+        receiver, [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=8, samples=64, bounces=0, mesh=receiver
+    )
     outside = (np.abs(surface.position[:, :2]) > 0.29).any(axis=1)
     ring = outside & (np.abs(surface.position[:, :2]) < 0.5).all(axis=1)
     assert ring.sum() == 12
@@ -597,15 +616,30 @@ def test_the_part_of_a_texel_under_a_box_does_not_darken_it():
 def test_every_lightmap_setting_outside_presentation_keys_its_own_trace():
     """A setting of the light transport that the trace key left out would reuse another entry's trace:
     changing any field not in PRESENTATION changes the key; changing a presentation field does not."""
-    from texbake.config.schema import LightmapMap
+    from texbake.bake.kinds.lightmap import LightmapMap
 
     base = LightmapMap(type="lightmap", output="a.exr")
     changed = {
-        "target": "vertices", "samples": 9, "bounces": 1, "russian_roulette": 5, "leak_threshold": 0.25,
-        "seed": 7, "output_quantity": "radiosity", "composite": "wood", "exposure": 1.0, "preview": "p.png",
-        "direction": "d.exr", "sh_l1x": "x.exr", "sh_l1y": "y.exr", "sh_l1z": "z.exr", "denoise": True,
-        "output": "b.exr", "pixel_type": "float", "compression": "piz", "encoding": {"codec": "bc6h"},
-    }  # fmt: skip
+        "target": "vertices",
+        "samples": 9,
+        "bounces": 1,
+        "russian_roulette": 5,
+        "leak_threshold": 0.25,
+        "seed": 7,
+        "output_quantity": "radiosity",
+        "composite": "wood",
+        "exposure": 1.0,
+        "preview": "p.png",
+        "direction": "d.exr",
+        "sh_l1x": "x.exr",
+        "sh_l1y": "y.exr",
+        "sh_l1z": "z.exr",
+        "denoise": True,
+        "output": "b.exr",
+        "pixel_type": "float",
+        "compression": "piz",
+        "encoding": {"codec": "bc6h"},
+    }
     fields = set(LightmapMap.model_fields) - {"type"}
     assert fields <= set(changed), f"give the new settings a changed value here: {sorted(fields - set(changed))}"
     for name in sorted(fields):

@@ -36,8 +36,14 @@ def test_filtered_pulse_is_the_covered_share():
 def test_thin_mortar_keeps_its_area_at_160_texels():
     # Mortar 0.02 of a tile, 8 tiles over 160 texels: lines 0.4 texel wide. Point sampling draws each
     # line fully or not at all; filtered, every line keeps its share of every texel it crosses.
-    spec = {"type": "tiles", "scale": [8, 8], "mortar": 0.02, "tile_color": WHITE, "mortar_color": BLACK,
-            "color_variation": 0}  # fmt: skip
+    spec = {
+        "type": "tiles",
+        "scale": [8, 8],
+        "mortar": 0.02,
+        "tile_color": WHITE,
+        "mortar_color": BLACK,
+        "color_variation": 0,
+    }
     image = _render(spec, 160)[..., 0]
     mortar = 1.0 - image
     analytic = 1.0 - (1.0 - 0.02) ** 2
@@ -110,8 +116,15 @@ def test_tileable_needs_uv_and_no_rotation():
 
 
 def test_bricks_vary_between_bricks_and_not_within_one():
-    spec = {"type": "bricks", "scale": [4, 8], "mortar": 0.05, "brick_color": (0.5, 0.5, 0.5),
-            "mortar_color": (0.9, 0.9, 0.9), "color_variation": 0.3, "seed": 3}  # fmt: skip
+    spec = {
+        "type": "bricks",
+        "scale": [4, 8],
+        "mortar": 0.05,
+        "brick_color": (0.5, 0.5, 0.5),
+        "mortar_color": (0.9, 0.9, 0.9),
+        "color_variation": 0.3,
+        "seed": 3,
+    }
     # Nine points inside each brick of rows 0 and 2 (unshifted): a brick is 1/4 wide and 1/8 high.
     within, means = [], []
     for row in (0, 2):
@@ -128,8 +141,13 @@ def test_bricks_vary_between_bricks_and_not_within_one():
 
 
 def test_element_offset_moves_each_bricks_texture():
-    spec = {"type": "bricks", "scale": [4, 8], "color_variation": 0, "element_offset": True,
-            "brick_color": {"type": "fbm", "transform": {"scale": 8}}}  # fmt: skip
+    spec = {
+        "type": "bricks",
+        "scale": [4, 8],
+        "color_variation": 0,
+        "element_offset": True,
+        "brick_color": {"type": "fbm", "transform": {"scale": 8}},
+    }
     plain = {**spec, "element_offset": False}
     uv = np.array([[0.1, 0.06], [0.35, 0.06]])  # the same spot of two neighbouring bricks, one brick apart
     a = evaluate_texture(spec, uv=uv)
@@ -148,8 +166,10 @@ def test_2d_noise_is_not_evaluated_on_the_lattice_plane():
 def test_texture_render_supersample_option(tmp_path):
     spec = tmp_path / "t.yaml"
     spec.write_text("type: bricks\n")
-    result = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(tmp_path / "b.png"), "--size", "64",
-                                      "--supersample", "3", "--json"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        ["texture", "render", str(spec), "-o", str(tmp_path / "b.png"), "--size", "64", "--supersample", "3", "--json"],
+    )
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)[0]["width"] == 64
     bad = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(tmp_path / "c.png"), "--supersample", "0"])

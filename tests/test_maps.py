@@ -123,9 +123,11 @@ def test_supersampling_averages_subtexel_detail(tmp_path, write_config):
 
     s = (np.arange(16) + 0.5) / 16
     uu, vv = np.meshgrid(s, 1 - s)
-    fine = evaluate_texture({"type": "checker", "scale": [3, 3], "colors": [[0, 0, 0], [1, 1, 1]]},
-                            uv=np.column_stack([uu.ravel(), vv.ravel()]),
-                            duv=np.array([[1 / 16, 0, 0, -1 / 16]]))[:, 0].reshape(16, 16)  # fmt: skip
+    fine = evaluate_texture(
+        {"type": "checker", "scale": [3, 3], "colors": [[0, 0, 0], [1, 1, 1]]},
+        uv=np.column_stack([uu.ravel(), vv.ravel()]),
+        duv=np.array([[1 / 16, 0, 0, -1 / 16]]),
+    )[:, 0].reshape(16, 16)
     np.testing.assert_allclose(got[..., 0], fine.reshape(4, 4, 4, 4).mean(axis=(1, 3)), atol=1e-6)
     assert ((got[..., 0] > 0) & (got[..., 0] < 1)).any()  # cell edges cross texels: some are mixtures
 
@@ -137,11 +139,14 @@ def test_flat_tangent_normal_map_and_an_analytic_bump(tmp_path, write_config):
     a = 0.5
     ramp = ((np.arange(64) + 0.5) / 64 * a).astype(np.float32)
     write_image(tmp_path / "h.exr", np.tile(ramp, (64, 1))[..., None], pixel_type="float")
-    bake(tmp_path, write_config,
-         "[{type: normal, float_encoding: raw, space: tangent, output: flat.exr, pixel_type: float},"
-         " {type: normal, float_encoding: raw, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
-         " {type: normal, float_encoding: raw, space: tangent, normal_convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
-         res=32)  # fmt: skip
+    bake(
+        tmp_path,
+        write_config,
+        "[{type: normal, float_encoding: raw, space: tangent, output: flat.exr, pixel_type: float},"
+        " {type: normal, float_encoding: raw, space: tangent, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none}, output: b.exr, pixel_type: float},"
+        " {type: normal, float_encoding: raw, space: tangent, normal_convention: directx, bump: {type: image, path: h.exr, wrap: clamp, mipmap: none, transform: {rotate: 90, offset: [1, 0]}}, output: dx.exr, pixel_type: float}]",
+        res=32,
+    )
     flat = read_image(tmp_path / "flat.exr")[0][..., :3]  # RGB; A is the coverage
     np.testing.assert_allclose(flat[4:-4, 4:-4].reshape(-1, 3), np.tile([0, 0, 1.0], (576, 1)), atol=1e-6)
     b = read_image(tmp_path / "b.exr")[0][..., :3]  # RGB; A is the coverage
@@ -177,9 +182,14 @@ def transfer_job(tmp_path, write_config, low, high, maps):
 @pytest.mark.slow
 def test_transfer_from_itself_is_flat(tmp_path, write_config):
     ball = trimesh.creation.icosphere(subdivisions=2)
-    transfer_job(tmp_path, write_config, ball, ball,
-                 "[{type: normal, float_encoding: raw, space: tangent, source: high.obj, output: n.exr, pixel_type: float},"
-                 " {type: height, source: high.obj, output: h.exr, pixel_type: float}]")  # fmt: skip
+    transfer_job(
+        tmp_path,
+        write_config,
+        ball,
+        ball,
+        "[{type: normal, float_encoding: raw, space: tangent, source: high.obj, output: n.exr, pixel_type: float},"
+        " {type: height, source: high.obj, output: h.exr, pixel_type: float}]",
+    )
     n = read_image(tmp_path / "n.exr")[0][..., :3]
     h, _ = read_image(tmp_path / "h.exr")
     covered = np.abs(n).sum(axis=2) > 0
@@ -193,8 +203,13 @@ def test_height_to_a_finer_sphere_is_analytic(tmp_path, write_config):
     from texbake.io.meshes import load_mesh
     from texbake.uv.layout import existing_layout
 
-    transfer_job(tmp_path, write_config, trimesh.creation.icosphere(subdivisions=1), trimesh.creation.icosphere(subdivisions=6),
-                 "[{type: height, source: high.obj, output: h.exr, pixel_type: float, ray_miss: miss.png}]")  # fmt: skip
+    transfer_job(
+        tmp_path,
+        write_config,
+        trimesh.creation.icosphere(subdivisions=1),
+        trimesh.creation.icosphere(subdivisions=6),
+        "[{type: height, source: high.obj, output: h.exr, pixel_type: float, ray_miss: miss.png}]",
+    )
     h, _ = read_image(tmp_path / "h.exr")
     low = load_mesh(tmp_path / "low_baked.obj")
     surface, _ = rasterize(low, existing_layout(low), 128, 128)
@@ -268,9 +283,13 @@ def test_albedo_transferred_from_vertex_colors_and_textures(tmp_path, write_conf
     tex = np.zeros((4, 4, 3), np.float32)
     tex[:, 2:] = 1.0
     write_image(tmp_path / "t.png", tex, pixel_type="uint8")
-    bake(tmp_path, write_config,
-         "[{type: albedo, source: high.ply, output: c.exr, pixel_type: float, ray_miss: miss.exr},"
-         " {type: albedo, source: plane.obj, source_texture: t.png, output: t.exr, pixel_type: float}]", res=8)  # fmt: skip
+    bake(
+        tmp_path,
+        write_config,
+        "[{type: albedo, source: high.ply, output: c.exr, pixel_type: float, ray_miss: miss.exr},"
+        " {type: albedo, source: plane.obj, source_texture: t.png, output: t.exr, pixel_type: float}]",
+        res=8,
+    )
     c, _ = read_image(tmp_path / "c.exr")
     np.testing.assert_allclose(c.reshape(-1, 3), np.tile([1.0, 0, 0], (64, 1)), atol=1e-3)  # sRGB red is linear red
     assert read_image(tmp_path / "miss.exr")[0].max() == 0.0
@@ -373,8 +392,13 @@ def test_maps_are_continuous_across_uv_seams(tmp_path, write_config):
     # Filtering error: bilinear lookups on a seam mix the edge texel with its padding, about one texel
     # of surface (spot: 5.7 units^2 over ~515k texels at 1024^2, so ~0.0033 units a texel).
     texel = np.sqrt(5.71 / 515_000)
-    for name, median_tol, p95_tol in (("p.exr", 2 * texel, 6 * texel), ("n.exr", 0.05, 0.15), ("tn.exr", 0.015, 0.06),
-                                      ("bump.exr", 0.05, 0.15), ("h.exr", 5e-4, 2e-3)):  # fmt: skip
+    for name, median_tol, p95_tol in (
+        ("p.exr", 2 * texel, 6 * texel),
+        ("n.exr", 0.05, 0.15),
+        ("tn.exr", 0.015, 0.06),
+        ("bump.exr", 0.05, 0.15),
+        ("h.exr", 5e-4, 2e-3),
+    ):
         a, b = read(name, side1), read(name, side2)
         diff = np.linalg.norm(a - b, axis=1)
         assert np.median(diff) < median_tol and np.quantile(diff, 0.95) < p95_tol, (

@@ -46,9 +46,11 @@ bake:
 
 def test_gltf_orm_pack_holds_ao_roughness_and_metallic(tmp_path):
     maps = "    - {type: ao, samples: 8, output: ao.png}"
-    pack = ("    - {preset: gltf_orm, output: orm.png, roughness: {texture: half, channel: 1}, metallic: 0.25}\n"
-            "    - {preset: unity_mask, output: mask.png, roughness: 0.2}\n"
-            "    - {output: two.png, r: {texture: half, channel: 2, invert: true}, g: ao}")  # fmt: skip
+    pack = (
+        "    - {preset: gltf_orm, output: orm.png, roughness: {texture: half, channel: 1}, metallic: 0.25}\n"
+        "    - {preset: unity_mask, output: mask.png, roughness: 0.2}\n"
+        "    - {output: two.png, r: {texture: half, channel: 2, invert: true}, g: ao}"
+    )
     result = _bake(tmp_path, _JOB.format(maps=maps, pack=pack))
     assert result.exit_code == 0, result.output
     ao = read_image(tmp_path / "ao.png")[0][..., 0]
@@ -84,9 +86,11 @@ def test_ao_alone_is_the_occlusion_texture(tmp_path):
 
 
 def test_opacity_makes_an_rgba_cutout_with_a_masked_material(tmp_path):
-    maps = ("    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
-            "    - {type: albedo, texture: wood, opacity: holes, output: a.dds}\n"
-            "    - {type: albedo, texture: half, material: emissive, output: glow.png}")  # fmt: skip
+    maps = (
+        "    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
+        "    - {type: albedo, texture: wood, opacity: holes, output: a.dds}\n"
+        "    - {type: albedo, texture: half, material: emissive, output: glow.png}"
+    )
     result = _bake(tmp_path, _JOB.format(maps=maps, pack="    []"))
     assert result.exit_code == 0, result.output
     rgba = read_image(tmp_path / "a.png", straight_alpha=True)[0]
@@ -166,10 +170,12 @@ def test_validate_refuses_bad_packs(tmp_path, pack, message):
 
 @pytest.mark.slow
 def test_obj_mtl_names_the_maps_it_has_statements_for(tmp_path):
-    maps = ("    - {type: albedo, texture: wood, opacity: holes, output: a.ktx2}\n"
-            "    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
-            "    - {type: normal, space: tangent, output: n.png}\n"
-            "    - {type: albedo, texture: half, material: emissive, output: glow.png}")  # fmt: skip
+    maps = (
+        "    - {type: albedo, texture: wood, opacity: holes, output: a.ktx2}\n"
+        "    - {type: albedo, texture: wood, opacity: holes, output: a.png}\n"
+        "    - {type: normal, space: tangent, output: n.png}\n"
+        "    - {type: albedo, texture: half, material: emissive, output: glow.png}"
+    )
     text = _JOB.format(maps=maps, pack="    []").replace("mesh_formats: [glb]", "mesh_formats: [obj]")
     result = _bake(tmp_path, text)
     assert result.exit_code == 0, result.output

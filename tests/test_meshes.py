@@ -177,8 +177,14 @@ def test_box_and_cylinder_primitives_keep_hard_edges():
 def test_info_lists_a_glb_material(tmp_path):
     from texbake.io.meshes import mesh_facts, write_glb
 
-    write_glb(tmp_path / "m.glb", np.eye(3), np.array([[0, 1, 2]]), np.zeros((3, 2)), np.tile([0, 0, 1.0], (3, 1)),
-              texture_rgb8=np.zeros((4, 4, 3), np.uint8))  # fmt: skip
+    write_glb(
+        tmp_path / "m.glb",
+        np.eye(3),
+        np.array([[0, 1, 2]]),
+        np.zeros((3, 2)),
+        np.tile([0, 0, 1.0], (3, 1)),
+        texture_rgb8=np.zeros((4, 4, 3), np.uint8),
+    )
     assert mesh_facts(tmp_path / "m.glb")["materials"] == ["material 0"]
 
 

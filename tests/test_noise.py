@@ -41,10 +41,19 @@ def reference_noise(x, y, z):
     B = P[X + 1] + Y
     BA = P[B] + Z
     BB = P[B + 1] + Z
-    return _lerp(w, _lerp(v, _lerp(u, _grad(P[AA], x, y, z), _grad(P[BA], x - 1, y, z)),
-                         _lerp(u, _grad(P[AB], x, y - 1, z), _grad(P[BB], x - 1, y - 1, z))),
-                 _lerp(v, _lerp(u, _grad(P[AA + 1], x, y, z - 1), _grad(P[BA + 1], x - 1, y, z - 1)),
-                         _lerp(u, _grad(P[AB + 1], x, y - 1, z - 1), _grad(P[BB + 1], x - 1, y - 1, z - 1))))  # fmt: skip
+    return _lerp(
+        w,
+        _lerp(
+            v,
+            _lerp(u, _grad(P[AA], x, y, z), _grad(P[BA], x - 1, y, z)),
+            _lerp(u, _grad(P[AB], x, y - 1, z), _grad(P[BB], x - 1, y - 1, z)),
+        ),
+        _lerp(
+            v,
+            _lerp(u, _grad(P[AA + 1], x, y, z - 1), _grad(P[BA + 1], x - 1, y, z - 1)),
+            _lerp(u, _grad(P[AB + 1], x, y - 1, z - 1), _grad(P[BB + 1], x - 1, y - 1, z - 1)),
+        ),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -103,8 +112,10 @@ def test_turbulence_and_fbm_are_their_sums(points):
 
 def test_lacunarity_and_persistence(points):
     expect = sum(3.0**-i * fractal(points * 3.0**i) for i in range(3))
-    got = evaluate_texture({"type": "fbm", "coords": "position", "octaves": 3, "lacunarity": 3, "persistence": 3,
-                            "bandlimit": False}, position=points)[:, 0]  # fmt: skip
+    got = evaluate_texture(
+        {"type": "fbm", "coords": "position", "octaves": 3, "lacunarity": 3, "persistence": 3, "bandlimit": False},
+        position=points,
+    )[:, 0]
     np.testing.assert_allclose(got, expect, atol=1e-9)
 
 

@@ -57,8 +57,14 @@ def test_marble_period_follows_frequency():
 
 def test_wood_ring_spacing():
     center = [0.5, -0.5]
-    spec = {"type": "wood", "rings": 12, "center": center, "light": [1, 1, 1], "dark": [0, 0, 0],
-            "turbulence": {"amplitude": 0.0}}  # fmt: skip
+    spec = {
+        "type": "wood",
+        "rings": 12,
+        "center": center,
+        "light": [1, 1, 1],
+        "dark": [0, 0, 0],
+        "turbulence": {"amplitude": 0.0},
+    }
     column = picture(spec)[::-1, SIZE // 2]  # bottom to top: radius = v + 0.5 along u = 0.5
     # A ring ends where dark snaps back to light: radius n / rings.
     jumps = np.flatnonzero(np.diff(column) < -0.5)

@@ -59,8 +59,23 @@ def test_progress_json_has_chunk_lines(tmp_path):
         "version: 1\nmeshes: [{path: box.obj}]\nuv: {mode: unwrap}\n"
         "bake: {resolution: 128, mesh_output: null, maps: [{type: ao, samples: 256, output: ao.png}]}\n"
     )
-    proc = subprocess.run([sys.executable, "-m", "texbake", "bake", str(tmp_path / "job.yaml"), "--progress", "json",
-                           "-q", "--no-cache"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-P",
+            "-m",
+            "texbake",
+            "bake",
+            str(tmp_path / "job.yaml"),
+            "--progress",
+            "json",
+            "-q",
+            "--no-cache",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     lines = [json.loads(line) for line in proc.stderr.splitlines()]
     counted = [line for line in lines if "done" in line]

@@ -25,15 +25,24 @@ def _checker(coords: str, **params) -> dict:
 @pytest.mark.parametrize(
     ("coords", "params", "uv"),
     [
-        ("planar", {"planar": {"rotate": [0, 0, 30], "scale": [2, 3], "offset": [0.1, 0.2]}},
-         proj.planar_uv(POINTS, rotate=(0, 0, 30), scale=(2, 3), offset=(0.1, 0.2))),
-        ("cylindrical", {"cylindrical": {"axis": [0, 1, 0], "height": 2, "alpha": 2}},
-         proj.cylindrical_uv(POINTS, axis=(0, 1, 0), height=2, alpha=2)),
+        (
+            "planar",
+            {"planar": {"rotate": [0, 0, 30], "scale": [2, 3], "offset": [0.1, 0.2]}},
+            proj.planar_uv(POINTS, rotate=(0, 0, 30), scale=(2, 3), offset=(0.1, 0.2)),
+        ),
+        (
+            "cylindrical",
+            {"cylindrical": {"axis": [0, 1, 0], "height": 2, "alpha": 2}},
+            proj.cylindrical_uv(POINTS, axis=(0, 1, 0), height=2, alpha=2),
+        ),
         ("spherical", {"spherical": {"up": [1, 0, 0]}}, proj.spherical_uv(POINTS, up=(1, 0, 0))),
-        ("projective", {"projective": {"position": [0, 0, 4], "fov": 40}},
-         proj.projective_uv(POINTS, (0, 0, 4), (0, 0, 0), fov=40)[0]),
+        (
+            "projective",
+            {"projective": {"position": [0, 0, 4], "fov": 40}},
+            proj.projective_uv(POINTS, (0, 0, 4), (0, 0, 0), fov=40)[0],
+        ),
     ],
-)  # fmt: skip
+)
 def test_projected_coords_are_the_layout_projections(coords, params, uv):
     got = evaluate_texture(_checker(coords, **params), position=POINTS)
     expect = evaluate_texture(_checker("uv"), uv=uv)

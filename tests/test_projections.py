@@ -53,8 +53,13 @@ def test_spherical_coordinates():
 
 def test_projective_frustum_and_facing():
     # A camera at z = 2 looking at the origin, 90 degree fov: the square [-2, 2]^2 at z = 0 fills the image.
-    quad = Mesh("q", np.array([[-2, -2, 0], [2, -2, 0], [2, 2, 0], [5, 5, 0.0]]), np.array([[0, 1, 2], [0, 2, 3], [0, 2, 1]]),
-                np.tile([0, 0, 1.0], (4, 1)), None)  # fmt: skip
+    quad = Mesh(
+        "q",
+        np.array([[-2, -2, 0], [2, -2, 0], [2, 2, 0], [5, 5, 0.0]]),
+        np.array([[0, 1, 2], [0, 2, 3], [0, 2, 1]]),
+        np.tile([0, 0, 1.0], (4, 1)),
+        None,
+    )
     layout = P.projective(quad, position=(0, 0, 2), target=(0, 0, 0), up=(0, 1, 0), fov=90.0)
     np.testing.assert_allclose(layout.uv[:3], [[0, 0], [1, 0], [1, 1]], atol=1e-12)
     # Face 0 faces the camera and is inside; face 1 reaches outside; face 2 faces away.
@@ -115,8 +120,22 @@ def test_unwrap_cli(tmp_path, method, ext):
     src = tmp_path / "torus.obj"
     trimesh.creation.torus(major_radius=1, minor_radius=0.4).export(src)
     out, preview = tmp_path / f"t.{ext}", tmp_path / "layout.png"
-    result = CliRunner().invoke(cli, ["unwrap", str(src), "-o", str(out), "--method", method, "--resolution", "256",
-                                      "--preview", str(preview), "--json"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        [
+            "unwrap",
+            str(src),
+            "-o",
+            str(out),
+            "--method",
+            method,
+            "--resolution",
+            "256",
+            "--preview",
+            str(preview),
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
     assert report["charts"] >= 1 and 0 < report["utilization"] <= 1 and report["stretch_l2"] >= 1 - 1e-9

@@ -78,8 +78,10 @@ def test_report_file_for_a_job_and_a_batch(tmp_path):
     report = json.loads((tmp_path / "qa.json").read_text())
     assert report["meshes"][0]["name"] == "a" and report["meshes"][0]["maps"][0]["type"] == "ao"
     assert report["meshes"][0]["overlap_share"] == 0.0
-    result = CliRunner().invoke(cli, ["bake", str(tmp_path / "a.yaml"), str(tmp_path / "b.yaml"), "--report",
-                                      str(tmp_path / "batch.json"), "-q"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        ["bake", str(tmp_path / "a.yaml"), str(tmp_path / "b.yaml"), "--report", str(tmp_path / "batch.json"), "-q"],
+    )
     assert result.exit_code == 0, result.output
     batch = json.loads((tmp_path / "batch.json").read_text())
     assert [j["meshes"][0]["name"] for j in batch["jobs"]] == ["a", "b"]

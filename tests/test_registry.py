@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import typing
 
+import numpy as np
+import pytest
+
 from texbake.bake.maps import MAP_KINDS
 from texbake.config import schema
 from texbake.config.lights import Light
@@ -23,8 +26,11 @@ def _tag(model: type) -> str:
 
 
 def test_every_map_type_has_a_baker_and_its_extra_outputs_agree():
-    models = {_tag(m): m for m in _union_models(schema.MapSpec)}
-    assert set(models) == set(MAP_KINDS)
+    from texbake.config.maps import MAP_MODELS
+
+    bake_spec = schema.job_model().model_fields["bake"].annotation
+    models = {_tag(m): m for m in _union_models(typing.get_args(bake_spec.model_fields["maps"].annotation)[0])}
+    assert models == MAP_MODELS and set(models) == set(MAP_KINDS)
     for name, model in models.items():
         assert set(getattr(model, "extra_outputs", ())) == set(MAP_KINDS[name].extras), name
 
@@ -80,3 +86,76 @@ def test_every_environment_name_of_the_schema_is_registered():
 
     assert set(cli_envmap.PROJECTION_NAMES) == set(PROJECTIONS) and set(cli_envmap.LAYOUT_NAMES) == set(LAYOUTS)
     assert set(cli_envmap.CONVENTION_NAMES) == set(CONVENTIONS) and cli_envmap.ENV_EXTENSIONS == EXTENSIONS
+
+
+TOY_MAP = '''
+"""A map type in one module: the texel's u coordinate times a gain."""
+
+from typing import Literal
+
+import numpy as np
+
+from texbake.bake.maps import map_type
+from texbake.config.maps import MapOutput
+
+
+class ToyMap(MapOutput):
+    """u times `gain` (a data map)."""
+
+    type: Literal["toy_u"]
+    """Map type."""
+
+    gain: float = 1.0
+    """Multiplies u."""
+
+
+@map_type("toy_u", model=ToyMap, is_color=False)
+def bake_toy(surface, ctx, spec):
+    return {"output": (surface.uv[:, :1] * spec.gain).astype(np.float32)}
+'''
+
+
+@pytest.fixture
+def registries():
+    """Restores the map-type tables (and the job model) after a test that adds a type."""
+    from texbake.config.maps import MAP_MODELS
+
+    saved = dict(MAP_MODELS), dict(MAP_KINDS)
+    yield
+    for table, kept in zip((MAP_MODELS, MAP_KINDS), saved, strict=True):
+        table.clear()
+        table.update(kept)
+    schema.job_model()
+
+
+def test_a_map_type_is_one_new_module(tmp_path, monkeypatch, registries):
+    """A toy map type written as one module and imported: the config accepts it (and its keys), `texbake
+    schema` lists it, a bake writes it; nothing else was edited."""
+    import importlib
+
+    import texbake
+    from texbake.config.docs import json_schema
+    from texbake.errors import ConfigError
+    from texbake.io.images import read_image
+
+    (tmp_path / "toy_map.py").write_text(TOY_MAP)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("toy_map")
+    job = {
+        "version": 1,
+        "meshes": [{"primitive": "plane"}],
+        "uv": {"mode": "planar", "planar": {"offset": [0.5, 0.5]}},
+        "bake": {
+            "resolution": 8,
+            "margin": 0,
+            "mesh_output": None,
+            "maps": [{"type": "toy_u", "output": "toy.exr", "gain": 2}],
+        },
+    }
+    assert "ToyMap" in json_schema()["$defs"]
+    with pytest.raises(ConfigError, match="gian"):
+        texbake.load_job({**job, "bake": {**job["bake"], "maps": [{"type": "toy_u", "output": "t.exr", "gian": 2}]}})
+    texbake.bake_job(job, base_dir=tmp_path)
+    toy, _ = read_image(tmp_path / "toy.exr")
+    # Every texel of the plane: 2 u at its center, u = (i + 0.5) / 8 (half floats).
+    np.testing.assert_allclose(toy[..., 0], np.tile(2 * (np.arange(8) + 0.5) / 8, (8, 1)), atol=1e-3)

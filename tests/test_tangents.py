@@ -188,8 +188,11 @@ def test_basis_interpolates_corner_values():
 
 
 @pytest.mark.external
-@pytest.mark.skipif(blender_command() is None, reason="Blender is not installed (apt install blender, or pip install bpy "
-                    "into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)")  # fmt: skip
+@pytest.mark.skipif(
+    blender_command() is None,
+    reason="Blender is not installed (apt install blender, or pip install bpy "
+    "into a Python 3.11 named by TEXBAKE_BLENDER_PYTHON)",
+)
 def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     # A texbake bake of spot with its own UVs; Blender imports the output OBJ and computes its tangents.
     config = write_config(
@@ -207,8 +210,12 @@ def test_blender_decodes_with_the_same_tangents(tmp_path, write_config):
     assert CliRunner().invoke(cli, ["bake", str(config), "-q"]).exit_code == 0
     baked = tmp_path / "spot_baked.obj"
     script = Path(__file__).parent / "reference" / "blender_tangents.py"
-    subprocess.run([*(blender_command() or []), str(script), "--", str(baked), str(tmp_path / "b.bin")], check=True,
-                   capture_output=True, timeout=300)  # fmt: skip
+    subprocess.run(
+        [*(blender_command() or []), str(script), "--", str(baked), str(tmp_path / "b.bin")],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     mesh = load_mesh(baked)
     loops = 3 * len(mesh.faces)
     raw = np.fromfile(tmp_path / "b.bin", np.uint8)

@@ -38,16 +38,28 @@ def test_checker3d_parity():
 
 
 def test_tiles_mortar():
-    spec = {"type": "tiles", "scale": [2, 2], "mortar": 0.1, "tile_color": WHITE, "mortar_color": BLACK,
-            "color_variation": 0}  # fmt: skip
+    spec = {
+        "type": "tiles",
+        "scale": [2, 2],
+        "mortar": 0.1,
+        "tile_color": WHITE,
+        "mortar_color": BLACK,
+        "color_variation": 0,
+    }
     # Tile cells are 0.5 wide; mortar is 0.05 of a tile at each side (0.025 in UV).
     out = ev(spec, [[0.25, 0.25], [0.51, 0.25], [0.25, 0.49], [0.1, 0.1], [0.024, 0.3]])
     assert out[:, 0].tolist() == [1, 0, 0, 1, 0]
 
 
 def test_bricks_odd_rows_shift_by_half():
-    spec = {"type": "bricks", "scale": [2, 4], "mortar": 0.2, "brick_color": WHITE, "mortar_color": BLACK,
-            "color_variation": 0}  # fmt: skip
+    spec = {
+        "type": "bricks",
+        "scale": [2, 4],
+        "mortar": 0.2,
+        "brick_color": WHITE,
+        "mortar_color": BLACK,
+        "color_variation": 0,
+    }
     # Row 0 (v in [0, .25)) has a joint at u = 0.5; row 1 is shifted by half a brick: joints at 0.25, 0.75.
     row0 = ev(spec, [[0.5, 0.125], [0.25, 0.125]])[:, 0]
     row1 = ev(spec, [[0.5, 0.375], [0.25, 0.375], [0.75, 0.375]])[:, 0]
@@ -62,8 +74,15 @@ def test_circular_tiles():
 
 
 def test_octagonal_tiles():
-    spec = {"type": "octagonal_tiles", "scale": [1, 1], "corner": 0.3, "mortar": 0.04,
-            "tile_color": [1, 0, 0], "square_color": [0, 1, 0], "mortar_color": [0, 0, 1]}  # fmt: skip
+    spec = {
+        "type": "octagonal_tiles",
+        "scale": [1, 1],
+        "corner": 0.3,
+        "mortar": 0.04,
+        "tile_color": [1, 0, 0],
+        "square_color": [0, 1, 0],
+        "mortar_color": [0, 0, 1],
+    }
     out = ev(spec, [[0.5, 0.5], [0.02, 0.02], [0.5, 0.005]])
     assert out.tolist() == [[1, 0, 0], [0, 1, 0], [0, 0, 1]]  # octagon, corner square, edge mortar
 
@@ -214,8 +233,21 @@ def test_texture_render_yaml_to_image(tmp_path):
 def test_texture_render_frames(tmp_path):
     spec = tmp_path / "n.yaml"
     spec.write_text("type: remap\ninput: {type: perlin, transform: {scale: 4}}\n")
-    result = CliRunner().invoke(cli, ["texture", "render", str(spec), "-o", str(tmp_path / "n_{frame:02d}.exr"),
-                                      "--size", "16", "--frames", "1-3", "--json"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        [
+            "texture",
+            "render",
+            str(spec),
+            "-o",
+            str(tmp_path / "n_{frame:02d}.exr"),
+            "--size",
+            "16",
+            "--frames",
+            "1-3",
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     frames = json.loads(result.output)
     assert [f["frame"] for f in frames] == [1, 2, 3]
@@ -369,8 +401,20 @@ def test_triplanar_reads_a_named_input_on_each_plane():
 def test_texture_render_of_a_triplanar_node(tmp_path):
     """The render's flat square (position (u, v, 0), normal +z) gives the xy plane's lookup."""
     (tmp_path / "t.yaml").write_text("type: checker\ncoords: triplanar\nscale: [2, 2]\ncolors: [0, 1]\n")
-    result = CliRunner().invoke(cli, ["texture", "render", str(tmp_path / "t.yaml"), "-o", str(tmp_path / "t.exr"),
-                                      "--size", "4", "--pixel-type", "float"])  # fmt: skip
+    result = CliRunner().invoke(
+        cli,
+        [
+            "texture",
+            "render",
+            str(tmp_path / "t.yaml"),
+            "-o",
+            str(tmp_path / "t.exr"),
+            "--size",
+            "4",
+            "--pixel-type",
+            "float",
+        ],
+    )
     assert result.exit_code == 0, result.output
     pixels, _ = read_image(tmp_path / "t.exr")
     expect = np.array([[1, 1, 0, 0], [1, 1, 0, 0], [0, 0, 1, 1], [0, 0, 1, 1]], np.float32)  # v up, row 0 on top

@@ -244,8 +244,21 @@ def test_convert_normal_map_with_toksvig(tmp_path):
     n /= np.linalg.norm(n, axis=-1, keepdims=True)
     src = tmp_path / "n.png"
     oiio.ImageBuf(n * 0.5 + 0.5).write(str(src), "uint8")
-    args = ["texture", "convert", str(src), "--kind", "normal", "-o", str(tmp_path / "n.exr"),
-            "--toksvig", str(tmp_path / "r.exr"), "--roughness", "0.25", "--filter", "box"]  # fmt: skip
+    args = [
+        "texture",
+        "convert",
+        str(src),
+        "--kind",
+        "normal",
+        "-o",
+        str(tmp_path / "n.exr"),
+        "--toksvig",
+        str(tmp_path / "r.exr"),
+        "--roughness",
+        "0.25",
+        "--filter",
+        "box",
+    ]
     result = CliRunner().invoke(cli, args)
     assert result.exit_code == 0, result.output
     for level in _levels(tmp_path / "n.exr")[1:]:

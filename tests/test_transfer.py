@@ -110,9 +110,12 @@ def test_rays_start_on_the_cage_and_run_toward_the_low_surface(tmp_path, write_c
     (tmp_path / "cage.obj").write_text(plane_obj(0.3))
     # A cage pushed sideways as well as up: rays run diagonally, and the height is measured along them.
     (tmp_path / "slant.obj").write_text(plane_obj(0.3, 0.3, 1.3))
-    config = job(write_config, "[{type: height, source: high.obj, front: 0.05, output: no_cage.exr, pixel_type: float, ray_miss: m0.exr},"
-                               " {type: height, source: high.obj, cage: cage.obj, output: cage.exr, pixel_type: float, ray_miss: m1.exr},"
-                               " {type: height, source: high.obj, cage: slant.obj, output: slant.exr, pixel_type: float}]")  # fmt: skip
+    config = job(
+        write_config,
+        "[{type: height, source: high.obj, front: 0.05, output: no_cage.exr, pixel_type: float, ray_miss: m0.exr},"
+        " {type: height, source: high.obj, cage: cage.obj, output: cage.exr, pixel_type: float, ray_miss: m1.exr},"
+        " {type: height, source: high.obj, cage: slant.obj, output: slant.exr, pixel_type: float}]",
+    )
     bake_ok(config)
     # Without a cage the high plane (0.1 up) is beyond front = 0.05: misses, closest point 0.1 up.
     assert (read_image(tmp_path / "m0.exr")[0] == 1).all()
@@ -178,8 +181,10 @@ def test_unpaired_low_parts_are_named_in_a_warning(tmp_path, write_config):
 def test_a_mesh_source_serves_all_its_maps(tmp_path, write_config):
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "low.obj")
     trimesh.creation.icosphere(subdivisions=4, radius=0.97).export(tmp_path / "high.obj")
-    maps = ("[{type: normal, space: tangent, output: '{config}_n.exr', pixel_type: float},"
-            " {type: height, output: '{config}_h.exr', pixel_type: float}]")  # fmt: skip
+    maps = (
+        "[{type: normal, space: tangent, output: '{config}_n.exr', pixel_type: float},"
+        " {type: height, output: '{config}_h.exr', pixel_type: float}]"
+    )
     on_map = maps.replace("space: tangent,", "space: tangent, source: high.obj, back: 0.1,").replace(
         "type: height,", "type: height, source: high.obj, back: 0.1,"
     )
@@ -232,10 +237,12 @@ def test_transfer_config_errors(tmp_path, write_config, maps, message):
 
 def test_placed_meshes_bake_world_and_object_spaces(tmp_path, write_config):
     (tmp_path / "low.obj").write_text(plane_obj(0.0))
-    maps = ("[{type: normal, float_encoding: raw, output: '{mesh}_n.exr', pixel_type: float}, {type: world_normal, float_encoding: raw, output: '{mesh}_wn.exr', pixel_type: float},"
-            " {type: position, output: '{mesh}_p.exr', pixel_type: float},"
-            " {type: position, space: world, output: '{mesh}_wp.exr', pixel_type: float},"
-            " {type: albedo, texture: solid, output: '{mesh}_t.exr', pixel_type: float}]")  # fmt: skip
+    maps = (
+        "[{type: normal, float_encoding: raw, output: '{mesh}_n.exr', pixel_type: float}, {type: world_normal, float_encoding: raw, output: '{mesh}_wn.exr', pixel_type: float},"
+        " {type: position, output: '{mesh}_p.exr', pixel_type: float},"
+        " {type: position, space: world, output: '{mesh}_wp.exr', pixel_type: float},"
+        " {type: albedo, texture: solid, output: '{mesh}_t.exr', pixel_type: float}]"
+    )
     config = write_config(
         f"""
         version: 1
@@ -332,8 +339,11 @@ def test_cavity_inside_a_sphere_is_analytic(tmp_path, write_config):
 
 
 def test_id_by_material_and_part(tmp_path, write_config):
-    text = ("mtllib none.mtl\n" + plane_obj(0.0, u1=0.5, name="left").replace("f ", "usemtl red\nf ", 1)
-            + plane_obj(0.0, 1, 2, u0=0.5, name="right", first=5).replace("f ", "usemtl blue\nf ", 1))  # fmt: skip
+    text = (
+        "mtllib none.mtl\n"
+        + plane_obj(0.0, u1=0.5, name="left").replace("f ", "usemtl red\nf ", 1)
+        + plane_obj(0.0, 1, 2, u0=0.5, name="right", first=5).replace("f ", "usemtl blue\nf ", 1)
+    )
     (tmp_path / "low.obj").write_text(text)
     bake_ok(job(write_config, "[{type: id, by: material, output: m.png}, {type: id, by: part, output: p.png}]"))
     for name in ("m.png", "p.png"):

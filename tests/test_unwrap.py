@@ -118,9 +118,23 @@ def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
     mesh.apply_translation((10.0, -4.0, 1.0))
     mesh.export(tmp_path / "b.obj")
     for method in ("planar", "cylindrical", "spherical", "projective"):
-        proc = subprocess.run([sys.executable, "-m", "texbake", "unwrap", str(tmp_path / "b.obj"), "-o",
-                               str(tmp_path / f"{method}.obj"), "--method", method, "--json"],
-                              capture_output=True, text=True, timeout=120)  # fmt: skip
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "texbake",
+                "unwrap",
+                str(tmp_path / "b.obj"),
+                "-o",
+                str(tmp_path / f"{method}.obj"),
+                "--method",
+                method,
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert proc.returncode == 0, proc.stderr
         report = json.loads(proc.stdout)
         uv = load_mesh(tmp_path / f"{method}.obj").uv

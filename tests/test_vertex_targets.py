@@ -48,8 +48,10 @@ def test_a_sun_lit_sphere_gets_cosine_vertex_colors(tmp_path, write_config):
 
 def test_vertex_targets_refuse_image_options(tmp_path, write_config):
     _sphere(tmp_path)
-    for extra, message in (("output: ao.png", "unsupported image format '.png' (valid: .ply, .glb)"),
-                           ("output: ao.ply, bent_normal: b.exr", "bent_normal is for texture targets")):  # fmt: skip
+    for extra, message in (
+        ("output: ao.png", "unsupported image format '.png' (valid: .ply, .glb)"),
+        ("output: ao.ply, bent_normal: b.exr", "bent_normal is for texture targets"),
+    ):
         config = write_config(
             f"version: 1\nmeshes: [{{path: ball.obj}}]\nbake: {{maps: [{{type: ao, target: vertices, {extra}}}]}}\n"
         )

@@ -10,13 +10,6 @@ from pathlib import Path as _Path
 from texbake._version import __version__
 from texbake.errors import ConfigError, JobError, TexbakeError
 
-# Imported from a source checkout (its root on sys.path: `python -m texbake` there, even with texbake
-# installed), the command-line layer is the top-level cli/ folder beside this package; an installed
-# texbake has it as texbake/cli (pyproject.toml's package-dir).
-_checkout = _Path(__file__).resolve().parent.parent
-if (_checkout / "cli" / "__init__.py").is_file() and not (_Path(__file__).parent / "cli").is_dir():
-    __path__.append(str(_checkout))  # noqa: F821 - the package's own search path
-
 # numba caches compiled kernels beside their modules: in a checkout (an editable install) that is the
 # source tree. There, unless NUMBA_CACHE_DIR says otherwise, they go to the user cache folder instead.
 if "NUMBA_CACHE_DIR" not in _os.environ and (_Path(__file__).resolve().parent.parent / ".git").exists():
@@ -27,8 +20,17 @@ if "NUMBA_CACHE_DIR" not in _os.environ and (_Path(__file__).resolve().parent.pa
 # The one-off commands' work, as functions (texbake.pipeline.tools).
 _TOOLS = ("unwrap_mesh", "displace_mesh", "preview_jobs", "convert_envmap", "prefilter_envmap")
 
-__all__ = ["__version__", "TexbakeError", "ConfigError", "JobError", "evaluate_texture", "bake_job", "load_job",
-           "load_envmap", *_TOOLS]  # fmt: skip
+__all__ = [
+    "__version__",
+    "TexbakeError",
+    "ConfigError",
+    "JobError",
+    "evaluate_texture",
+    "bake_job",
+    "load_job",
+    "load_envmap",
+    *_TOOLS,
+]
 
 
 def __getattr__(name: str) -> object:

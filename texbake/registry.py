@@ -1,8 +1,16 @@
-"""The one shape of every extension point: a table by `type` name, filled by a decorator."""
+"""The one shape of every extension point: a table by `type` name, filled by a decorator.
+
+The tables live low (texbake.config.maps, texbake.bake.maps, ...); the modules that fill them are
+variants in higher layers, imported by `load_variants`: texbake's own packages, then any installed
+plugin's (the entry-point group `texbake.variants`, each entry a module whose import registers its
+variants).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from importlib import import_module
+from importlib.metadata import entry_points
 from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -20,3 +28,20 @@ def registrar(table: dict[str, Any], make: Callable[..., Any] | None = None) -> 
         return register
 
     return decorator
+
+
+BUILTIN_VARIANTS = ("texbake.bake.kinds",)
+"""texbake's own variant packages: each imports its variant modules, which register themselves."""
+
+_loaded: list[bool] = [False]
+
+
+def load_variants() -> None:
+    """Import every variant package once: texbake's own, then the plugins' entry points."""
+    if _loaded[0]:
+        return
+    _loaded[0] = True
+    for name in BUILTIN_VARIANTS:
+        import_module(name)
+    for entry in entry_points(group="texbake.variants"):
+        entry.load()

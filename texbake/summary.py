@@ -80,7 +80,15 @@ def qa_section(job: dict[str, Any]) -> dict[str, Any]:
     for m in job.get("meshes", []):
         covered = max(1, m["covered_texels"])
         layout = {k: m["layout"][k] for k in _LAYOUT_QA if k in m["layout"]}
-        meshes.append({"name": m["name"], "overlap_texels": m["overlap_texels"],
-                       "overlap_share": m["overlap_texels"] / covered, "overlap_faces": m["overlap_faces"],
-                       "outside_uv_faces": m["outside_uv_faces"], **layout, "maps": m["qa"]})  # fmt: skip
+        meshes.append(
+            {
+                "name": m["name"],
+                "overlap_texels": m["overlap_texels"],
+                "overlap_share": m["overlap_texels"] / covered,
+                "overlap_faces": m["overlap_faces"],
+                "outside_uv_faces": m["outside_uv_faces"],
+                **layout,
+                "maps": m["qa"],
+            }
+        )
     return {"config": job.get("config"), "meshes": meshes, "warnings": job.get("warnings", [])}

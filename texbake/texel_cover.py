@@ -148,12 +148,21 @@ def _count(xy: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.nda
     return counts
 
 
-def _emit(xy: np.ndarray, faces: np.ndarray, width: int, height: int, offsets: np.ndarray, out_pixel: np.ndarray,
-          out_face: np.ndarray, out_bary: np.ndarray) -> None:  # fmt: skip
+def _emit(
+    xy: np.ndarray,
+    faces: np.ndarray,
+    width: int,
+    height: int,
+    offsets: np.ndarray,
+    out_pixel: np.ndarray,
+    out_face: np.ndarray,
+    out_bary: np.ndarray,
+) -> None:
     """Write every face's texels at its offset."""
     unused = np.zeros(0, np.int64)  # counts are not written in this pass
-    in_threads(_scan_range, faces.shape[0], xy, faces, width, height, True, offsets, unused, out_pixel, out_face,
-               out_bary)  # fmt: skip
+    in_threads(
+        _scan_range, faces.shape[0], xy, faces, width, height, True, offsets, unused, out_pixel, out_face, out_bary
+    )
 
 
 @numba.njit(cache=True)

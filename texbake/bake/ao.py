@@ -88,9 +88,16 @@ def bake_ao(
         origins = np.empty((count, 3), np.float32)
         directions = np.empty((count, 3), np.float32)
         hemisphere_rays(
-            surface.position[start:stop], surface.normal[start:stop], offsets[start:stop], ids[start:stop],
-            pattern, np.uint64(seed), np.float32(scene.epsilon), origins, directions,
-        )  # fmt: skip
+            surface.position[start:stop],
+            surface.normal[start:stop],
+            offsets[start:stop],
+            ids[start:stop],
+            pattern,
+            np.uint64(seed),
+            np.float32(scene.epsilon),
+            origins,
+            directions,
+        )
         if falloff == "none":
             open_ = 1.0 - scene.occluded_batch(origins, directions, reach).reshape(-1, samples).astype(np.float32)
         else:
@@ -109,9 +116,15 @@ def bake_ao(
 
 
 def hit_distances(
-    surface: Surface, scene: RayScene, face_normals: np.ndarray, samples: int, seed: int, reach: float,
-    inward: bool, reduce: str,
-) -> np.ndarray:  # fmt: skip
+    surface: Surface,
+    scene: RayScene,
+    face_normals: np.ndarray,
+    samples: int,
+    seed: int,
+    reach: float,
+    inward: bool,
+    reduce: str,
+) -> np.ndarray:
     """Per texel, the distances to the first hits of cosine-weighted rays, reduced over its samples.
 
     Rays leave the surface outward (around n) or `inward` (around -n), offset to that side; a ray that
@@ -131,9 +144,17 @@ def hit_distances(
         stop = min(start + per_task, len(surface))
         n = (stop - start) * samples
         origins, directions = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
-        hemisphere_rays(surface.position[start:stop], sign * surface.normal[start:stop], sign * side[start:stop],
-                        surface.linear_index[start:stop], pattern, np.uint64(seed), np.float32(scene.epsilon),
-                        origins, directions)  # fmt: skip
+        hemisphere_rays(
+            surface.position[start:stop],
+            sign * surface.normal[start:stop],
+            sign * side[start:stop],
+            surface.linear_index[start:stop],
+            pattern,
+            np.uint64(seed),
+            np.float32(scene.epsilon),
+            origins,
+            directions,
+        )
         t = np.minimum(scene.intersect_batch(origins, directions, reach), reach).reshape(-1, samples)
         out[start:stop] = t.mean(axis=1) if reduce == "mean" else t.min(axis=1)
 

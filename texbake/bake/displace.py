@@ -50,8 +50,14 @@ def subdivide(mesh: Mesh, levels: int) -> Mesh:
         positions, faces, attributes = trimesh.remesh.subdivide(positions, faces, vertex_attributes=attributes)
     normals = attributes["normals"]
     normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
-    return Mesh(mesh.name, np.asarray(positions, np.float64), np.asarray(faces, np.int64), normals,
-                attributes.get("uv"), mesh.source)  # fmt: skip
+    return Mesh(
+        mesh.name,
+        np.asarray(positions, np.float64),
+        np.asarray(faces, np.int64),
+        normals,
+        attributes.get("uv"),
+        mesh.source,
+    )
 
 
 def vertex_normals(positions: np.ndarray, faces: np.ndarray, weld: np.ndarray) -> np.ndarray:
@@ -65,8 +71,9 @@ def vertex_normals(positions: np.ndarray, faces: np.ndarray, weld: np.ndarray) -
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
 
 
-def displace(mesh: Mesh, node: Any, scale: float, levels: int, named: dict[str, Any] | None = None,
-             base_dir: Path = Path(".")) -> Mesh:  # fmt: skip
+def displace(
+    mesh: Mesh, node: Any, scale: float, levels: int, named: dict[str, Any] | None = None, base_dir: Path = Path(".")
+) -> Mesh:
     """The mesh subdivided `levels` times with every vertex moved by scale * h along its normal.
 
     Parameters
@@ -82,8 +89,9 @@ def displace(mesh: Mesh, node: Any, scale: float, levels: int, named: dict[str, 
     fine = subdivide(mesh, levels)
     _, weld = np.unique(fine.positions, axis=0, return_inverse=True)
     weld = weld.reshape(-1)
-    samples = Samples(uv=fine.uv, position=fine.positions, normal=fine.normals, base_dir=base_dir,
-                      named=record(dict(named or {})))  # fmt: skip
+    samples = Samples(
+        uv=fine.uv, position=fine.positions, normal=fine.normals, base_dir=base_dir, named=record(dict(named or {}))
+    )
     height = evaluate(record(node), samples)[:, 0]
     # One height and one normal per position, so that copies of a point split at a seam stay together.
     count = np.bincount(weld).astype(np.float64)

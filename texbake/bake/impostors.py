@@ -66,8 +66,13 @@ def frame_directions(
 def frame_camera(direction: np.ndarray, center: np.ndarray, radius: float) -> Camera:
     """The orthographic camera of a frame looking at the bounding sphere from `direction`."""
     up = (0.0, 1.0, 0.0) if abs(direction[1]) < 0.999 else (0.0, 0.0, -1.0 if direction[1] > 0 else 1.0)
-    return Camera(position=tuple(center + 2 * radius * direction), target=tuple(center), up=up,
-                  projection="orthographic", extent=radius)  # fmt: skip
+    return Camera(
+        position=tuple(center + 2 * radius * direction),
+        target=tuple(center),
+        up=up,
+        projection="orthographic",
+        extent=radius,
+    )
 
 
 @dataclass
@@ -115,11 +120,18 @@ class ImpostorAtlas:
             "normal_alpha": self.normal_alpha,
             "normal_space": self.normal_space,
             "frames": [
-                {"index": k, "column": k % self.grid[0], "row": k // self.grid[0], **self._st(k, layout),
-                 "direction": [float(x) for x in d], "right": [float(x) for x in b[0]], "up": [float(x) for x in b[1]]}
+                {
+                    "index": k,
+                    "column": k % self.grid[0],
+                    "row": k // self.grid[0],
+                    **self._st(k, layout),
+                    "direction": [float(x) for x in d],
+                    "right": [float(x) for x in b[0]],
+                    "up": [float(x) for x in b[1]],
+                }
                 for k, (d, b) in enumerate(zip(self.directions, self.bases))
             ],
-        }  # fmt: skip
+        }
 
 
 def bake_impostor(
@@ -171,12 +183,15 @@ def bake_impostor(
     normals = np.ascontiguousarray(shading.normals if shading is not None else _vertex_normals(scene), np.float32)
     for k, d in enumerate(directions):
         cam = frame_camera(d, center, radius)
-        view = render_view(scene, shading, cam, f, f, supersample, albedo="albedo" in maps, normals=normals,
-                           adaptive=True)  # fmt: skip
+        view = render_view(
+            scene, shading, cam, f, f, supersample, albedo="albedo" in maps, normals=normals, adaptive=True
+        )
         atlas.bases.append(cam.basis())
         r, c = divmod(k, cols)
-        values = [_frame_map(name, view, cam, radius, normal_space, "depth" in maps, scene, ao_samples, seed + k)
-                  for name in atlases]  # fmt: skip
+        values = [
+            _frame_map(name, view, cam, radius, normal_space, "depth" in maps, scene, ao_samples, seed + k)
+            for name in atlases
+        ]
         # Transparent texels of every map are filled from the nearest covered texel, in one pass.
         stacked = np.concatenate(values, axis=2)
         covered = view.alpha > 0
@@ -192,8 +207,17 @@ def bake_impostor(
     return atlas
 
 
-def _frame_map(name: str, view: View, cam: Camera, radius: float, normal_space: str, with_depth: bool, scene,
-               ao_samples: int, seed: int) -> np.ndarray:  # fmt: skip
+def _frame_map(
+    name: str,
+    view: View,
+    cam: Camera,
+    radius: float,
+    normal_space: str,
+    with_depth: bool,
+    scene,
+    ao_samples: int,
+    seed: int,
+) -> np.ndarray:
     """One frame of one atlas, (F, F, C) float32, before its transparent texels are filled."""
     depth = np.clip((view.depth - radius) / (2 * radius), 0.0, 1.0)  # camera 2R from the center: near plane at R
     if name == "albedo":
@@ -229,9 +253,15 @@ def _ambient_occlusion(view: View, scene, samples: int, seed: int, pixel: float)
     rows, cols = np.divmod(covered, w)
     normal = view.normal.reshape(-1, 3)[covered]
     # One "face" per hit: its ray offset is along the hit's own (camera-facing) normal.
-    surface = Surface(width=w, height=h, pixel=np.column_stack([cols, rows]).astype(np.int32),
-                      face=np.arange(len(covered), dtype=np.int32), bary=np.zeros((len(covered), 2), np.float32),
-                      position=view.position.reshape(-1, 3)[covered] + 0.5 * pixel * normal, normal=normal)  # fmt: skip
+    surface = Surface(
+        width=w,
+        height=h,
+        pixel=np.column_stack([cols, rows]).astype(np.int32),
+        face=np.arange(len(covered), dtype=np.int32),
+        bary=np.zeros((len(covered), 2), np.float32),
+        position=view.position.reshape(-1, 3)[covered] + 0.5 * pixel * normal,
+        normal=normal,
+    )
     result = bake_ao(surface, scene, normal, samples=samples, seed=seed)
     out[covered] = result.ao
     return dilate(out.reshape(h, w, 1), whole, max(h, w))[..., 0]

@@ -60,8 +60,9 @@ class ShadedMesh:
 class SceneShading:
     """Material lookups at ray hits, for every mesh of the RayScene (in its order)."""
 
-    def __init__(self, meshes: list[ShadedMesh], scene: RayScene, textures: dict, base_dir: Path,
-                 working: str, ocio: str | None) -> None:  # fmt: skip
+    def __init__(
+        self, meshes: list[ShadedMesh], scene: RayScene, textures: dict, base_dir: Path, working: str, ocio: str | None
+    ) -> None:
         # The texture engine reads records of the config's nodes (texbake.textures.nodes).
         self.meshes = [replace(m, albedo=record(m.albedo), emission=record(m.emission)) for m in meshes]
         self.scene = scene
@@ -73,8 +74,15 @@ class SceneShading:
             "emission": [_constant_rgb(m.emission, m.emission_strength) for m in self.meshes],
         }
 
-    def _samples(self, mesh: Mesh, local_face: np.ndarray, bary: np.ndarray, position: np.ndarray,
-                 normal: np.ndarray, dposition: np.ndarray | None = None) -> Samples:  # fmt: skip
+    def _samples(
+        self,
+        mesh: Mesh,
+        local_face: np.ndarray,
+        bary: np.ndarray,
+        position: np.ndarray,
+        normal: np.ndarray,
+        dposition: np.ndarray | None = None,
+    ) -> Samples:
         uv: np.ndarray | None = None
         duv: np.ndarray | None = None
         if mesh.uv is not None:
@@ -90,11 +98,28 @@ class SceneShading:
             if mesh.world_from_object is not None:
                 dp = dp @ np.linalg.inv(mesh.world_from_object[:3, :3]).T
             object_dp = dp.reshape(-1, 6)
-        return Samples(uv=uv, position=object_position, normal=object_normal, duv=duv, dposition=object_dp,
-                       base_dir=self.base_dir, named=self.textures, working_space=self.working, ocio_config=self.ocio)  # fmt: skip
+        return Samples(
+            uv=uv,
+            position=object_position,
+            normal=object_normal,
+            duv=duv,
+            dposition=object_dp,
+            base_dir=self.base_dir,
+            named=self.textures,
+            working_space=self.working,
+            ocio_config=self.ocio,
+        )
 
-    def _material(self, which: str, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray,
-                  position: np.ndarray, normal: np.ndarray, dposition: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    def _material(
+        self,
+        which: str,
+        mesh_idx: np.ndarray,
+        face: np.ndarray,
+        bary: np.ndarray,
+        position: np.ndarray,
+        normal: np.ndarray,
+        dposition: np.ndarray | None = None,
+    ) -> np.ndarray:
         constant = self._constant[which]
         if all(c is not None for c in constant):  # one gather for scenes of plain colors
             return np.array(constant)[mesh_idx]
@@ -108,15 +133,23 @@ class SceneShading:
                 out[sel] = constant[k]
                 continue
             local = face[sel] - self.scene.face_offsets[k]
-            s = self._samples(sm.mesh, local, bary[sel], position[sel], normal[sel],
-                              None if dposition is None else dposition[sel])  # fmt: skip
+            s = self._samples(
+                sm.mesh, local, bary[sel], position[sel], normal[sel], None if dposition is None else dposition[sel]
+            )
             raw = value(v, s)
             got = np.broadcast_to(raw, (len(sel), raw.shape[1]))
             out[sel] = as_rgb(got) * (1.0 if which == "albedo" else sm.emission_strength)
         return out
 
-    def albedo(self, mesh_idx: np.ndarray, face: np.ndarray, bary: np.ndarray, position: np.ndarray,
-               normal: np.ndarray, dposition: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    def albedo(
+        self,
+        mesh_idx: np.ndarray,
+        face: np.ndarray,
+        bary: np.ndarray,
+        position: np.ndarray,
+        normal: np.ndarray,
+        dposition: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(N, 3) albedo at hits (mesh index, global face, bary, position, normal); `dposition` (N, 6): the
         world footprint (dP/dx, dP/dy) of each hit, so textures filter over it (camera views)."""
         return np.clip(self._material("albedo", mesh_idx, face, bary, position, normal, dposition), 0.0, 1.0)
@@ -137,8 +170,14 @@ class SceneShading:
 
     def hit_frame(self, face: np.ndarray, bary: np.ndarray, wo: np.ndarray):
         """Position, shading normal and geometric normal at hits, both normals turned toward -wo."""
-        return hit_frames(self.scene.positions, self.scene.faces, self.normals, face,
-                          np.ascontiguousarray(bary, np.float64), np.ascontiguousarray(wo, np.float64))  # fmt: skip
+        return hit_frames(
+            self.scene.positions,
+            self.scene.faces,
+            self.normals,
+            face,
+            np.ascontiguousarray(bary, np.float64),
+            np.ascontiguousarray(wo, np.float64),
+        )
 
 
 def _constant_rgb(v: object, strength: float) -> np.ndarray | None:
@@ -284,9 +323,12 @@ class TexelFootprints:
         if faces is None or faces.corners is None or faces.dbary is None:
             return None
         corners = faces.corners[surface.face]
-        return cls(corners=mesh.positions[corners].astype(np.float64),
-                   corner_normals=mesh.normals[corners].astype(np.float64),
-                   bary=surface.bary[:, 1:].astype(np.float64), dbary=faces.dbary[surface.face])  # fmt: skip
+        return cls(
+            corners=mesh.positions[corners].astype(np.float64),
+            corner_normals=mesh.normals[corners].astype(np.float64),
+            bary=surface.bary[:, 1:].astype(np.float64),
+            dbary=faces.dbary[surface.face],
+        )
 
     def at(self, texel: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions (M, 3) and unit normals (M, 3) at `offset` (M, 2) in [0, 1)^2 across texels `texel` (M,)."""
@@ -354,12 +396,25 @@ def bake_lightmap(
     """
     direct, skies = scene_lights(lights, base_dir, working, ocio)
     traced = trace_irradiance(
-        surface.position, surface.normal, offset_normals, surface.linear_index, scene, shading, direct, skies,
-        samples=samples, bounces=bounces, russian_roulette=russian_roulette, seed=seed, directions=directions,
-        sh=sh, footprints=None if mesh is None else TexelFootprints.of(surface, mesh),
-    )  # fmt: skip
-    return LightmapResult(irradiance=traced.irradiance, valid=traced.backface <= leak_threshold,
-                          direction=traced.direction, sh=traced.sh)  # fmt: skip
+        surface.position,
+        surface.normal,
+        offset_normals,
+        surface.linear_index,
+        scene,
+        shading,
+        direct,
+        skies,
+        samples=samples,
+        bounces=bounces,
+        russian_roulette=russian_roulette,
+        seed=seed,
+        directions=directions,
+        sh=sh,
+        footprints=None if mesh is None else TexelFootprints.of(surface, mesh),
+    )
+    return LightmapResult(
+        irradiance=traced.irradiance, valid=traced.backface <= leak_threshold, direction=traced.direction, sh=traced.sh
+    )
 
 
 # Rec. 709 luminance weights: how much a contribution counts toward the dominant direction.
@@ -477,8 +532,16 @@ def _power_heuristic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(a2 + b2 > 0, a2 / np.maximum(a2 + b2, 1e-300), 1.0)
 
 
-def _emitter_sample(emitters: Emitters, shading: SceneShading, scene: RayScene, u: np.ndarray, x: np.ndarray,
-                    n: np.ndarray, origin: np.ndarray, defensive: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _emitter_sample(
+    emitters: Emitters,
+    shading: SceneShading,
+    scene: RayScene,
+    u: np.ndarray,
+    x: np.ndarray,
+    n: np.ndarray,
+    origin: np.ndarray,
+    defensive: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) irradiance estimate from one point on an emissive face per path vertex, MIS-weighted against
     the cosine-sampled bounce ray (which finds the same emitters: its hits carry the other weight), and
     (N, 3) the directions toward those points."""
@@ -547,9 +610,18 @@ def trace_irradiance(
     backface_share = np.zeros(n_tex)
     direction = np.zeros((n_tex, 4), np.float32)
     sh_terms = np.zeros((n_tex, 4, 3), np.float32)
-    tracer = _PathTracer(scene, shading, direct, skies, samples=samples, bounces=bounces,
-                         russian_roulette=russian_roulette, directions=directions, sh=sh,
-                         jitter=footprints is not None)  # fmt: skip
+    tracer = _PathTracer(
+        scene,
+        shading,
+        direct,
+        skies,
+        samples=samples,
+        bounces=bounces,
+        russian_roulette=russian_roulette,
+        directions=directions,
+        sh=sh,
+        jitter=footprints is not None,
+    )
 
     def batch(span: tuple[int, int]) -> None:
         start, stop = span
@@ -573,8 +645,16 @@ def trace_irradiance(
     return Traced(irradiance, backface_share, direction, sh_terms)
 
 
-def _spread_starts(footprints: TexelFootprints, scene: RayScene, center: np.ndarray, normal: np.ndarray,
-                   offset_normal: np.ndarray, first: int, samples: int, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _spread_starts(
+    footprints: TexelFootprints,
+    scene: RayScene,
+    center: np.ndarray,
+    normal: np.ndarray,
+    offset_normal: np.ndarray,
+    first: int,
+    samples: int,
+    u: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Path starts (P, 3) and normals spread over their texels (texel-major, from texel `first` on) by
     u (P, 2); a start that geometry separates from its texel's center (where a wall stands on the
     surface, the part of the texel behind it: under a box resting on a floor) stays at the center, so
@@ -584,8 +664,11 @@ def _spread_starts(footprints: TexelFootprints, scene: RayScene, center: np.ndar
     d = x - center
     length = np.sqrt(_dot(d, d))
     moved = np.flatnonzero(length > 0)
-    hidden = scene.occluded(center[moved] + scene.epsilon * offset_normal[moved], d[moved] / length[moved, None],
-                            (length[moved] * (1 + 1e-4)).astype(np.float32))  # fmt: skip
+    hidden = scene.occluded(
+        center[moved] + scene.epsilon * offset_normal[moved],
+        d[moved] / length[moved, None],
+        (length[moved] * (1 + 1e-4)).astype(np.float32),
+    )
     back = moved[hidden]
     x[back], n[back] = center[back], normal[back]
     return x, n
@@ -616,8 +699,20 @@ class _PathTracer:
     """The paths of a batch, bounce by bounce (wavefront): next-event estimation of every light and
     emitter, a cosine-weighted bounce ray, Russian roulette."""
 
-    def __init__(self, scene: RayScene, shading: SceneShading, direct: list, skies: list[Sky], *, samples: int,
-                 bounces: int, russian_roulette: int, directions: bool, sh: bool, jitter: bool) -> None:  # fmt: skip
+    def __init__(
+        self,
+        scene: RayScene,
+        shading: SceneShading,
+        direct: list,
+        skies: list[Sky],
+        *,
+        samples: int,
+        bounces: int,
+        russian_roulette: int,
+        directions: bool,
+        sh: bool,
+        jitter: bool,
+    ) -> None:
         self.scene, self.shading, self.direct, self.skies = scene, shading, direct, skies
         self.samples, self.bounces, self.russian_roulette = samples, bounces, russian_roulette
         self.directions, self.sh = directions, sh

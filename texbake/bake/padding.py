@@ -178,9 +178,18 @@ def _bilinear_covered(image: np.ndarray, covered: np.ndarray, uv: np.ndarray) ->
     return total / np.maximum(weight, 1e-30)[:, None], found
 
 
-def adjacent_faces(image: np.ndarray, covered: np.ndarray, margin: int, faces_at: np.ndarray, uv: np.ndarray,
-                   corner_uv: np.ndarray, corner_vertex: np.ndarray, positions: np.ndarray,
-                   unit: str | None = None, neighbours: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+def adjacent_faces(
+    image: np.ndarray,
+    covered: np.ndarray,
+    margin: int,
+    faces_at: np.ndarray,
+    uv: np.ndarray,
+    corner_uv: np.ndarray,
+    corner_vertex: np.ndarray,
+    positions: np.ndarray,
+    unit: str | None = None,
+    neighbours: np.ndarray | None = None,
+) -> np.ndarray:
     """Pad charts by `margin` texels with the surface across their UV seams, as Blender's "adjacent faces"
     margin does: a margin texel's UV is continued past the edge of the nearest chart texel's face onto the
     face across that edge in 3D (unfolded into the same plane), and the baked image is sampled where that

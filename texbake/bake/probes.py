@@ -22,9 +22,16 @@ from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.scene import RayScene
 
 
-def bake_probe(spec: ProbeSpec, scene: RayScene, shading: SceneShading, lights: list, base_dir: Path = Path("."),
-               working: str = "lin_rec709", ocio: str | None = None,
-               world_to_map: np.ndarray | None = None) -> EnvMap:  # fmt: skip
+def bake_probe(
+    spec: ProbeSpec,
+    scene: RayScene,
+    shading: SceneShading,
+    lights: list,
+    base_dir: Path = Path("."),
+    working: str = "lin_rec709",
+    ocio: str | None = None,
+    world_to_map: np.ndarray | None = None,
+) -> EnvMap:
     """The probe's radiance map (F, H, W, 3) in its projection, in the frame `world_to_map` (3, 3) (default:
     OpenGL's cube convention, a lat-long in the khronos orientation)."""
     proj = PROJECTIONS[spec.projection]
@@ -57,9 +64,20 @@ def bake_probe(spec: ProbeSpec, scene: RayScene, shading: SceneShading, lights: 
             p, n, ng = shading.hit_frame(f, bary, wi[hit])
             args = (hits.mesh[hit], f, bary, p, n)
             # Each hit gets one light-map path of its own (its index: the ray's, past every probe ray).
-            e = trace_irradiance(p, n, ng, texels * spec.samples + start * spec.samples + hit, scene, shading,
-                                    direct, skies, samples=1, bounces=spec.bounces,
-                                    russian_roulette=spec.russian_roulette, seed=spec.seed).irradiance  # fmt: skip
+            e = trace_irradiance(
+                p,
+                n,
+                ng,
+                texels * spec.samples + start * spec.samples + hit,
+                scene,
+                shading,
+                direct,
+                skies,
+                samples=1,
+                bounces=spec.bounces,
+                russian_roulette=spec.russian_roulette,
+                seed=spec.seed,
+            ).irradiance
             values[hit] = shading.albedo(*args) / np.pi * e
             if shading.emissive:
                 values[hit] += shading.emission(*args)

@@ -36,9 +36,17 @@ class View:
     position: np.ndarray
 
 
-def render_view(scene: RayScene, shading: SceneShading | None, camera: Camera, width: int, height: int,
-                supersample: int = 1, albedo: bool = True, normals: np.ndarray | None = None,
-                adaptive: bool = False) -> View:  # fmt: skip
+def render_view(
+    scene: RayScene,
+    shading: SceneShading | None,
+    camera: Camera,
+    width: int,
+    height: int,
+    supersample: int = 1,
+    albedo: bool = True,
+    normals: np.ndarray | None = None,
+    adaptive: bool = False,
+) -> View:
     """Ray-cast one view; `shading` gives albedo (None or `albedo=False`: white).
 
     normals : (V, 3) the scene's vertex normals, in its vertex order (default: the shading's, else the
@@ -80,8 +88,17 @@ def _edges(view: View, pixel: float) -> np.ndarray:
     return mixed | (hit & (hi - lo > 16 * pixel))
 
 
-def _render(scene: RayScene, shading: SceneShading | None, camera: Camera, width: int, height: int,
-            supersample: int, albedo: bool, normals: np.ndarray, pixels: np.ndarray | None) -> View:  # fmt: skip
+def _render(
+    scene: RayScene,
+    shading: SceneShading | None,
+    camera: Camera,
+    width: int,
+    height: int,
+    supersample: int,
+    albedo: bool,
+    normals: np.ndarray,
+    pixels: np.ndarray | None,
+) -> View:
     """Trace the pixels (all, or `pixels`) with s x s samples each and resolve them."""
     origins, directions = camera.rays(width, height, supersample, pixels)
     hits = scene.intersect(origins, directions)
@@ -89,9 +106,18 @@ def _render(scene: RayScene, shading: SceneShading | None, camera: Camera, width
     _, _, forward = camera.basis()
     orthographic = camera.projection == "orthographic"
     alpha, normal, depth, position = _resolve(
-        scene.positions, scene.faces, normals, hits.face, hits.bary, hits.t, origins, directions,
-        np.asarray(forward, np.float32), orthographic, s2,
-    )  # fmt: skip
+        scene.positions,
+        scene.faces,
+        normals,
+        hits.face,
+        hits.bary,
+        hits.t,
+        origins,
+        directions,
+        np.asarray(forward, np.float32),
+        orthographic,
+        s2,
+    )
     count = len(alpha)
     color = np.ones((count, 3), np.float32) * (alpha > 0)[:, None]
     if shading is not None and albedo:
@@ -105,8 +131,13 @@ def _render(scene: RayScene, shading: SceneShading | None, camera: Camera, width
             values[hit] = shading.albedo(hits.mesh[hit], face, bary, p, nrm, dposition=footprint)
             color = (values.reshape(-1, s2, 3).sum(axis=1) / np.maximum(alpha * s2, 1)[:, None]).astype(np.float32)
     shape = (height, width) if pixels is None else (count,)
-    return View(alpha=alpha.reshape(shape), albedo=color.reshape(*shape, 3), normal=normal.reshape(*shape, 3),
-                depth=depth.reshape(shape), position=position.reshape(*shape, 3))  # fmt: skip
+    return View(
+        alpha=alpha.reshape(shape),
+        albedo=color.reshape(*shape, 3),
+        normal=normal.reshape(*shape, 3),
+        depth=depth.reshape(shape),
+        position=position.reshape(*shape, 3),
+    )
 
 
 def _footprint(camera: Camera, rows: int, wi: np.ndarray, ng: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -226,8 +226,20 @@ class _Accumulator:
     def trace(self, part: HighPart, rows: np.ndarray) -> None:
         """Rays `rows` against one high part; misses take its closest point to the low surface."""
         hits = part.scene.intersect(self.origins[rows], self.directions[rows], self.tmax[rows])
-        _store(rows, hits.face, hits.bary, hits.t, self.origins, self.directions, part.faces,
-               self.hit, self.face, self.bary, self.position, self.t)  # fmt: skip
+        _store(
+            rows,
+            hits.face,
+            hits.bary,
+            hits.t,
+            self.origins,
+            self.directions,
+            part.faces,
+            self.hit,
+            self.face,
+            self.bary,
+            self.position,
+            self.t,
+        )
         miss = rows[hits.face < 0]
         if len(miss):
             near = part.closest.query(self.p[miss])

@@ -38,11 +38,19 @@ def vertex_surface(mesh: Mesh, layout: Any, width: int, height: int) -> Surface:
     normals = at_samples(mesh.normals[mesh.faces])
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
     uv = at_samples(layout.uv[layout.faces])
-    pixel = np.column_stack([np.clip(np.floor(uv[:, 0] * width), 0, width - 1),
-                             np.clip(np.floor((1.0 - uv[:, 1]) * height), 0, height - 1)]).astype(np.int32)  # fmt: skip
-    return Surface(width=width, height=height, pixel=pixel, face=face, bary=bary,
-                   position=position.astype(np.float32), normal=normals.astype(np.float32),
-                   faces=FaceData(dposition=np.zeros((f, 6))))  # fmt: skip
+    pixel = np.column_stack(
+        [np.clip(np.floor(uv[:, 0] * width), 0, width - 1), np.clip(np.floor((1.0 - uv[:, 1]) * height), 0, height - 1)]
+    ).astype(np.int32)
+    return Surface(
+        width=width,
+        height=height,
+        pixel=pixel,
+        face=face,
+        bary=bary,
+        position=position.astype(np.float32),
+        normal=normals.astype(np.float32),
+        faces=FaceData(dposition=np.zeros((f, 6))),
+    )
 
 
 def to_vertices(values: np.ndarray, mesh: Mesh) -> np.ndarray:

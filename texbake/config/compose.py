@@ -54,8 +54,9 @@ def named_stream(text: str, file: Path) -> io.StringIO:
     return stream
 
 
-def assemble(root: yaml.Node | None, file: Path, compose: Compose, read: Callable[[Path], str],
-             chain: tuple[Path, ...] = ()) -> yaml.Node | None:  # fmt: skip
+def assemble(
+    root: yaml.Node | None, file: Path, compose: Compose, read: Callable[[Path], str], chain: tuple[Path, ...] = ()
+) -> yaml.Node | None:
     """The config tree of `file`: its bases and fragments merged under it, `vars` substituted, `x-` keys
     dropped.
 
@@ -79,8 +80,9 @@ def assemble(root: yaml.Node | None, file: Path, compose: Compose, read: Callabl
     return merged
 
 
-def _with_bases(root: yaml.Node | None, file: Path, compose: Compose, read: Callable[[Path], str],
-                chain: tuple[Path, ...]) -> yaml.Node | None:  # fmt: skip
+def _with_bases(
+    root: yaml.Node | None, file: Path, compose: Compose, read: Callable[[Path], str], chain: tuple[Path, ...]
+) -> yaml.Node | None:
     """`root` merged over the files its `extends:` and `include:` name (recursively)."""
     if not isinstance(root, yaml.MappingNode):
         return root
@@ -96,8 +98,10 @@ def _with_bases(root: yaml.Node | None, file: Path, compose: Compose, read: Call
                 raise ConfigError(f"{where(item, file)}: {key}: name a config file (or a list of them)")
             path = file.parent / item.value  # named as written (relative to the naming file's folder)
             if path.resolve() in chain:
-                raise ConfigError(f"{where(item, file)}: {key}: {item.value} is already being read (a cycle:"
-                                  f" {' -> '.join(p.name for p in (*chain, path.resolve()))})")  # fmt: skip
+                raise ConfigError(
+                    f"{where(item, file)}: {key}: {item.value} is already being read (a cycle:"
+                    f" {' -> '.join(p.name for p in (*chain, path.resolve()))})"
+                )
             if len(chain) >= MAX_BASES:
                 raise ConfigError(f"{where(item, file)}: {key}: more than {MAX_BASES} files deep")
             try:
@@ -129,8 +133,9 @@ def merge(base: yaml.Node, over: yaml.Node) -> yaml.Node:
             pairs.append((k, v))
         else:
             pairs[i] = (k, merge(pairs[i][1], v))
-    return yaml.MappingNode(over.tag, pairs, start_mark=over.start_mark, end_mark=over.end_mark,
-                            flow_style=over.flow_style)  # fmt: skip
+    return yaml.MappingNode(
+        over.tag, pairs, start_mark=over.start_mark, end_mark=over.end_mark, flow_style=over.flow_style
+    )
 
 
 def _pop(mapping: yaml.MappingNode, key: str) -> yaml.Node | None:
@@ -142,19 +147,26 @@ def _pop(mapping: yaml.MappingNode, key: str) -> yaml.Node | None:
     return None
 
 
-def _substitute(node: yaml.Node, table: dict[str, yaml.Node], file: Path, using: tuple[str, ...],
-                memo: dict[str, yaml.Node] | None = None) -> yaml.Node:  # fmt: skip
+def _substitute(
+    node: yaml.Node,
+    table: dict[str, yaml.Node],
+    file: Path,
+    using: tuple[str, ...],
+    memo: dict[str, yaml.Node] | None = None,
+) -> yaml.Node:
     """A copy of `node` with `${name}` in its string values replaced from `table` (`using`: variables being
     expanded; `memo`: variables expanded already, shared as YAML aliases are)."""
     memo = {} if memo is None else memo
     if isinstance(node, yaml.MappingNode):
         pairs = [(k, _substitute(v, table, file, using, memo)) for k, v in node.value]
-        return yaml.MappingNode(node.tag, pairs, start_mark=node.start_mark, end_mark=node.end_mark,
-                                flow_style=node.flow_style)  # fmt: skip
+        return yaml.MappingNode(
+            node.tag, pairs, start_mark=node.start_mark, end_mark=node.end_mark, flow_style=node.flow_style
+        )
     if isinstance(node, yaml.SequenceNode):
         items = [_substitute(v, table, file, using, memo) for v in node.value]
-        return yaml.SequenceNode(node.tag, items, start_mark=node.start_mark, end_mark=node.end_mark,
-                                 flow_style=node.flow_style)  # fmt: skip
+        return yaml.SequenceNode(
+            node.tag, items, start_mark=node.start_mark, end_mark=node.end_mark, flow_style=node.flow_style
+        )
     if not (isinstance(node, yaml.ScalarNode) and node.tag == _STR and "$" in node.value):
         return node
     text = node.value
@@ -171,8 +183,10 @@ def _substitute(node: yaml.Node, table: dict[str, yaml.Node], file: Path, using:
             continue
         value = _value(m.group(1).strip(), node, table, file, using, memo)
         if not isinstance(value, yaml.ScalarNode):
-            raise ConfigError(f"{where(node, file)}: ${{{m.group(1)}}} is a list or mapping: it can only stand"
-                              " alone in a value, not inside a string")  # fmt: skip
+            raise ConfigError(
+                f"{where(node, file)}: ${{{m.group(1)}}} is a list or mapping: it can only stand"
+                " alone in a value, not inside a string"
+            )
         pieces.append(value.value)
         if sum(map(len, pieces)) > MAX_EXPANDED:
             name = using[-1] if using else m.group(1).strip()
@@ -184,8 +198,14 @@ def _substitute(node: yaml.Node, table: dict[str, yaml.Node], file: Path, using:
     return yaml.ScalarNode(_STR, "".join(pieces), start_mark=node.start_mark, end_mark=node.end_mark, style=node.style)
 
 
-def _value(name: str, used: yaml.Node, table: dict[str, yaml.Node], file: Path, using: tuple[str, ...],
-           memo: dict[str, yaml.Node]) -> yaml.Node:  # fmt: skip
+def _value(
+    name: str,
+    used: yaml.Node,
+    table: dict[str, yaml.Node],
+    file: Path,
+    using: tuple[str, ...],
+    memo: dict[str, yaml.Node],
+) -> yaml.Node:
     """Variable `name` (itself substituted) where `used` names it."""
     if name in memo:
         return memo[name]
@@ -193,7 +213,8 @@ def _value(name: str, used: yaml.Node, table: dict[str, yaml.Node], file: Path, 
         known = ", ".join(sorted(table)) or "none defined"
         raise ConfigError(f"{where(used, file)}: ${{{name}}}: no such variable in vars ({known})")
     if name in using:
-        raise ConfigError(f"{where(used, file)}: ${{{name}}}: the variable refers to itself"
-                          f" ({' -> '.join((*using, name))})")  # fmt: skip
+        raise ConfigError(
+            f"{where(used, file)}: ${{{name}}}: the variable refers to itself ({' -> '.join((*using, name))})"
+        )
     memo[name] = _substitute(table[name], table, file, (*using, name), memo)
     return memo[name]

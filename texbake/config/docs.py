@@ -9,12 +9,12 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from texbake.config.schema import Job
+from texbake.config.schema import job_model
 
 
 def json_schema() -> dict[str, Any]:
     """JSON Schema (draft 2020-12) of the config, with every key described."""
-    schema = Job.model_json_schema()
+    schema = job_model().model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "texbake config, version 1"
     return schema

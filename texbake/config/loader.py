@@ -28,7 +28,8 @@ from texbake.config.base import StrictModel
 from texbake.config.compose import assemble, named_stream
 from texbake.config.compose import where as node_where
 from texbake.config.inputs import files_of, inputs
-from texbake.config.schema import Job, MapSpec
+from texbake.config.maps import MAP_MODELS
+from texbake.config.schema import Job, job_model
 from texbake.config.textures import Image, NodeBase, TextureNode, walk
 from texbake.errors import ConfigError
 from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS, TEXTURE_CODECS, TEXTURE_EXTENSIONS
@@ -357,8 +358,12 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         if mesh.displace is not None:
             height = mesh.displace.texture
             if height not in job.textures:
-                errors.append((("meshes", i, "displace", "texture"),
-                               f"no texture named '{height}'{_suggest(height, job.textures)}"))  # fmt: skip
+                errors.append(
+                    (
+                        ("meshes", i, "displace", "texture"),
+                        f"no texture named '{height}'{_suggest(height, job.textures)}",
+                    )
+                )
             if mesh.shadow_only:
                 errors.append((("meshes", i, "displace"), "a shadow_only mesh gets no maps to displace into"))
 
@@ -379,8 +384,11 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         # A transfer map needs a source, its own or every baked mesh's.
         need = m.source_need()
         if need and getattr(m, "source", None) is None:
-            lacking = [mesh.label for mesh in job.meshes
-                       if not mesh.shadow_only and mesh.source is None and mesh.displace is None]  # fmt: skip
+            lacking = [
+                mesh.label
+                for mesh in job.meshes
+                if not mesh.shadow_only and mesh.source is None and mesh.displace is None
+            ]
             if lacking:
                 errors.append(
                     (("bake", "maps", i), f"{m.type} needs {need}, on the map or on mesh {', '.join(lacking)}")
@@ -443,8 +451,10 @@ def padding_problem(padding: int, resolution: int) -> str | None:
     Packing needs room for charts between the gaps: padding may be at most a quarter of the side.
     """
     if padding * 4 > resolution:
-        return (f"{padding} texels between charts cannot fit in a {resolution}-texel map"
-                f" (at most {resolution // 4} at this resolution)")  # fmt: skip
+        return (
+            f"{padding} texels between charts cannot fit in a {resolution}-texel map"
+            f" (at most {resolution // 4} at this resolution)"
+        )
     return None
 
 
@@ -493,8 +503,9 @@ def _placeholders(path: str) -> list[str]:
     return [f for _, f, _, _ in string.Formatter().parse(path) if f is not None]
 
 
-def _output_problem(path: str, pixel_type: str | None, several_meshes: bool,
-                    extensions: tuple[str, ...] = OUTPUT_IMAGE_EXTENSIONS) -> str | None:  # fmt: skip
+def _output_problem(
+    path: str, pixel_type: str | None, several_meshes: bool, extensions: tuple[str, ...] = OUTPUT_IMAGE_EXTENSIONS
+) -> str | None:
     """What is wrong with an output path template, if anything."""
     problem = template_problem(path)
     if problem:
@@ -749,12 +760,15 @@ ONLY_STEPS = ("pack", "envmaps", "probes", "impostors", "mesh")
 def _only(data: dict, only: Iterable[str], file: Path) -> None:
     """Keep the maps whose type is in `only` (and the steps it names: pack, envmaps, probes, impostors, mesh)."""
 
-    types_ = [tag for m in _members(MapSpec) for tag in _tags(m)]
+    job_model()  # the map types registered
+    types_ = list(MAP_MODELS)
     wanted = set(only)
     unknown = sorted(wanted - set(types_) - set(ONLY_STEPS))
     if unknown:
-        raise ConfigError(f"--only {','.join(unknown)}: not a map type or step (map types: {', '.join(types_)};"
-                          f" steps: {', '.join(ONLY_STEPS)})")  # fmt: skip
+        raise ConfigError(
+            f"--only {','.join(unknown)}: not a map type or step (map types: {', '.join(types_)};"
+            f" steps: {', '.join(ONLY_STEPS)})"
+        )
     bake = data.get("bake")
     if not isinstance(bake, dict):
         return
@@ -793,8 +807,13 @@ def load_job(
     return _load(data, file, marks, overrides, only)
 
 
-def load_job_data(data: dict, path: str | Path = "<dict>", base_dir: str | Path | None = None,
-                  overrides: Iterable[tuple[str, Any]] = (), only: Iterable[str] | None = None) -> LoadedJob:  # fmt: skip
+def load_job_data(
+    data: dict,
+    path: str | Path = "<dict>",
+    base_dir: str | Path | None = None,
+    overrides: Iterable[tuple[str, Any]] = (),
+    only: Iterable[str] | None = None,
+) -> LoadedJob:
     """A job from a mapping (the Python API), through exactly the checks a file goes through.
 
     `path` names it in messages and in `{config}`; relative inputs resolve against `base_dir` (default:
@@ -812,14 +831,15 @@ def load_job_data(data: dict, path: str | Path = "<dict>", base_dir: str | Path 
     return _load(parsed or {}, file, _Marks(None), overrides, only)
 
 
-def _load(data: dict, file: Path, marks: _Marks, overrides: Iterable[tuple[str, Any]],
-          only: Iterable[str] | None) -> LoadedJob:  # fmt: skip
+def _load(
+    data: dict, file: Path, marks: _Marks, overrides: Iterable[tuple[str, Any]], only: Iterable[str] | None
+) -> LoadedJob:
     """Validate parsed config data (after `--set` and `--only`) into a LoadedJob."""
     for key, value in overrides:
         _set_key(data, key, value)
     if only is not None:
         _only(data, only, file)
-    job = _validate(Job, data, file, marks)
+    job = _validate(job_model(), data, file, marks)
     base_dir = file.resolve().parent
     _raise_first(file, marks, _semantic_errors(job, base_dir))
     digest = config_hash(job)

@@ -13,20 +13,19 @@ Conventions stated once:
 
 from __future__ import annotations
 
-import json
-from typing import Annotated, Any, ClassVar, Literal, Union
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
-from texbake.config.base import Seed, StrictModel
+from texbake.config.base import StrictModel
 from texbake.config.envmaps import EnvmapStep, ProbeSpec
 from texbake.config.impostors import ImpostorSpec
-from texbake.config.inputs import ImagePath, MeshPath, OcioPath
+from texbake.config.inputs import MeshPath, OcioPath
 from texbake.config.lights import Light
+from texbake.config.maps import MAP_MODELS, ExrCompression, MapOutput, PixelType, TextureEncoding
 from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 from texbake.config.textures import TextureNode, Value
-from texbake.domains import Domain
 from texbake.rotation import euler_xyz
 
 # Hard limits that stop a typo from asking for 100 GB before any work starts.
@@ -275,535 +274,8 @@ class UVSpec(StrictModel):
 
 
 # Maps -----------------------------------------------------------------------
-
-PixelType = Literal["uint8", "uint16", "half", "float"]
-ExrCompression = Literal["none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"]
-
-
-class TextureEncoding(StrictModel):
-    """How a map becomes an engine-ready texture file (MIP levels, tiles, GPU codec); the same options as
-    `texbake texture convert`. A map written to .tx, .dds or .ktx2 gets them by default."""
-
-    mips: bool = True
-    """Write the whole MIP chain, filtered by the map's rule (color in linear light, normals renormalized,
-    IDs point-sampled)."""
-
-    codec: Literal["etc1s", "uastc", "bc1", "bc3", "bc4", "bc5", "bc6h", "bc7"] | None = None
-    """GPU codec of .dds / .ktx2 files; default: bc7 (DDS) or uastc (KTX2) for color, bc5 for DDS
-    normals, bc4 for one channel, bc6h for HDR color."""
-
-    quality: Literal["fast", "basic", "slow"] = "basic"
-    """Encoder effort."""
-
-    filter: Literal["box", "triangle", "gaussian", "catmull-rom", "mitchell", "lanczos3", "blackman-harris"] = (
-        "lanczos3"
-    )
-    """Filter of the MIP levels (OIIO's)."""
-
-    wrap: Literal["clamp", "repeat", "mirror", "black"] = "clamp"
-    """What the filters see beyond the edges (repeat for tiling textures)."""
-
-    tile: int = Field(default=64, ge=8, le=1024)
-    """Tile size of .tx / .exr / .tif textures."""
-
-    alpha_cutoff: float | None = Field(default=None, gt=0, lt=1)
-    """Keep the alpha-test coverage at this cutoff in every level."""
-
-    zstd: int | None = Field(default=18, ge=1, le=22)
-    """Zstandard level of UASTC KTX2 files; null: none."""
-
-
-class MapOutput(StrictModel):
-    """Keys every map shares: where and how its image is written."""
-
-    output: str
-    """Output image path (.png, .exr, .tif, or the textures .tx, .dds, .ktx2); placeholders: {mesh}, {type},
-    {width}, {height}, {config}."""
-
-    encoding: TextureEncoding | None = None
-    """Write the main output as an engine-ready texture (MIP-mapped, GPU-compressed); default for .tx,
-    .dds and .ktx2 outputs."""
-
-    pixel_type: PixelType | None = None
-    """Stored pixel type; default: uint8 for PNG/TIFF, half for EXR."""
-
-    compression: ExrCompression = "zip"
-    """EXR compression."""
-
-    def texture_names(self) -> dict[str, str]:
-        """Keys of this map that name a node under `textures:`, and the names."""
-        return {}
-
-    def source_need(self) -> str | None:
-        """What the map lacks without a `source` mesh ("a 'source' mesh"), or None if it needs none."""
-        return None
-
-    def declared_colorspace(self) -> str | None:
-        """The color space the map's file is written in, if the config names one."""
-        return None
-
-    def domain(self) -> Domain:
-        """The value domain of the main output (texbake.domains): how any file stores it."""
-        return Domain.UNIT
-
-    def channels(self) -> int:
-        """Channels of the main output."""
-        return 1
-
-    def self_describing(self) -> bool:
-        """Signed maps: their integer remap is fixed by the config (or not needed to read the map), so a
-        file that keeps no scale/offset attributes still decodes."""
-        return True
-
-
-class Transfer(StrictModel):
-    """Keys of maps whose values can come from a high-poly mesh (default: the mesh's `source`, `cage`, ...).
-
-    Each texel casts a ray toward the high mesh (from the cage, or from `front` outside along the
-    normal); the first hit is its match. Where the ray meets nothing, the closest high point is
-    used instead and the texel is marked in `ray_miss`.
-    """
-
-    source: MeshPath | None = None
-    """High-poly mesh the values come from, relative to the config; default: the mesh's `source`."""
-
-    cage: MeshPath | None = None
-    """Cage mesh: the low mesh with vertices pushed outward (same vertex and face count). Rays start on
-    it and run toward the low surface, then `back` beyond; `front` is not used."""
-
-    front: float | None = Field(default=None, gt=0)
-    """How far outside the low surface rays start (a uniform cage offset); default: the mesh's, else
-    1/50 of the low mesh's diagonal."""
-
-    back: float | None = Field(default=None, gt=0)
-    """How far inside the low surface hits still count; default: the mesh's, else the same as `front`."""
-
-    ray_miss: str | None = None
-    """Also write a mask here: 1 where the ray met nothing and the closest high point was used."""
-
-    extra_outputs: ClassVar[tuple[str, ...]] = ("ray_miss",)
-    """Keys naming extra output images beside `output`."""
-
-    def takes_source(self) -> bool:
-        """True if the map's values can come from a `source` mesh."""
-        return True
-
-
-class AlbedoMap(MapOutput, Transfer):
-    """Base color: a texture evaluated at every texel (a color map)."""
-
-    type: Literal["albedo"]
-    """Map type."""
-
-    texture: str | None = None
-    """Name of a node under `textures:`; without it the base color is transferred from `source`."""
-
-    source_texture: ImagePath | None = None
-    """Transfer: the high mesh's base-color image (sampled at its own UVs), when its file does not name one.
-    Without it: the texture its material names, else its vertex colors."""
-
-    colorspace: str | None = None
-    """OCIO color space written to the file; default: sRGB for integer pixel types, linear for float."""
-
-    opacity: str | None = None
-    """Name of a node under `textures:` whose value (its first channel) is the alpha: the map is written
-    as RGBA with straight alpha (a fence's cut-out, the edge of a leaf or a cloud)."""
-
-    alpha_mode: Literal["mask", "blend"] = "mask"
-    """How the output mesh's material uses the alpha: `mask` (alpha test at `alpha_cutoff`; MIP levels
-    keep the share of texels that pass) or `blend` (transparency)."""
-
-    alpha_cutoff: float = Field(default=0.5, gt=0, lt=1)
-    """Alpha-test cutoff of `mask`."""
-
-    material: Literal["base_color", "emissive", "none"] = "base_color"
-    """The output mesh material's slot this map fills: base color, emission, or none."""
-
-    def texture_names(self) -> dict[str, str]:
-        names = {"texture": self.texture} if self.texture is not None else {}
-        return names | ({"opacity": self.opacity} if self.opacity is not None else {})
-
-    def source_need(self) -> str | None:
-        return "'texture' or a 'source' mesh" if self.texture is None else None
-
-    def takes_source(self) -> bool:
-        return self.texture is None  # with a texture it evaluates that
-
-    def declared_colorspace(self) -> str | None:
-        return self.colorspace
-
-    def domain(self) -> Domain:
-        return Domain.COLOR
-
-    def channels(self) -> int:
-        return 3 if self.opacity is None else 4
-
-    @model_validator(mode="after")
-    def _one_source(self) -> AlbedoMap:
-        if self.texture is not None and self.source is not None:
-            raise ValueError("give 'texture' or 'source', not both")
-        return self
-
-
-class PositionMap(MapOutput):
-    """Surface position (a data map). Integer files hold it normalized to the mesh's bounding box."""
-
-    type: Literal["position"]
-    """Map type."""
-
-    space: Literal["object", "world"] = "object"
-    """`object`: the file's coordinates; `world`: after the mesh's `transform`."""
-
-    def domain(self) -> Domain:
-        return Domain.SIGNED
-
-    def channels(self) -> int:
-        return 3
-
-    def self_describing(self) -> bool:
-        return False  # the mesh's bounds decode it: `texbake:scale` / `texbake:offset`
-
-
-class NormalMap(MapOutput, Transfer):
-    """Surface normal (a data map), encoded n * 0.5 + 0.5 in integer files, raw in float files.
-
-    With `bump`, the normal is perturbed by a height texture (Blinn 1978):
-    n' = n + (B_u (n x P_v) - B_v (n x P_u)) / |P_u x P_v|.
-    """
-
-    type: Literal["normal"]
-    """Map type."""
-
-    space: Literal["object", "world", "tangent"] = "object"
-    """`object`: in the file's coordinates; `world`: after the mesh's `transform`; `tangent`: in each texel's tangent frame (MikkTSpace tangents, as Blender, Unity, Unreal and glTF viewers decode)."""
-
-    bump: Value | None = None
-    """Height texture (its first channel, in mesh units per unit of `strength`) that perturbs the normal."""
-
-    strength: float = 1.0
-    """Multiplies the height's slopes."""
-
-    normal_convention: Literal["opengl", "directx"] | None = None
-    """Tangent-space green channel: OpenGL (+Y, bitangent up) or DirectX (-Y); default: the job's target's
-    (DirectX for unreal, OpenGL for the others; docs/targets.md)."""
-
-    float_encoding: Literal["unorm", "raw"] | None = None
-    """How float files (EXR, half/float TX) store the normal: `unorm` n * 0.5 + 0.5 as Blender, Substance
-    and Marmoset write it, or `raw` n; default: the engine target's (texbake.targets). Integer and GPU
-    files always hold n * 0.5 + 0.5."""
-
-    coverage_alpha: bool = True
-    """Float EXR files get a fourth channel, A: the share of each texel the mesh's charts cover (1 inside,
-    fractions on chart edges, 0 in the margin and background; straight, the normal is not multiplied by
-    it), the mask a compositor or another tool's dilation reads. `false` writes RGB only."""
-
-    def domain(self) -> Domain:
-        return Domain.TANGENT_VECTOR if self.space == "tangent" else Domain.VECTOR
-
-    def channels(self) -> int:
-        return 3
-
-
-class HeightMap(MapOutput, Transfer):
-    """Height (a data map): signed distance from the low surface to a high-poly mesh along the normal."""
-
-    type: Literal["height"]
-    """Map type."""
-
-    range: float | None = Field(default=None, gt=0)
-    """Heights from -range to +range (mesh units) map to 0..1 in integer and GPU files, 0.5 at the low
-    surface (Substance's max frontal/rear distance); default: the map's own largest |height|, recorded
-    in the file's `texbake:scale` / `texbake:offset` (so .dds/.ktx2 need `range`). Float files hold
-    heights as they are."""
-
-    def domain(self) -> Domain:
-        return Domain.SIGNED
-
-    def self_describing(self) -> bool:
-        return self.range is not None
-
-    def source_need(self) -> str | None:
-        return "a 'source' mesh"
-
-
-class AOMap(MapOutput, Transfer):
-    """Ambient occlusion (a data map, one channel): the cosine-weighted share of the hemisphere that is open."""
-
-    type: Literal["ao"]
-    """Map type."""
-
-    target: Literal["texture", "vertices"] = "texture"
-    """`vertices`: bake into the mesh's vertex colors instead of a texture (each vertex the area-weighted
-    mean of samples over the faces around it, the same at every copy of a position), written with the
-    mesh to `output`: `.ply` (8-bit sRGB vertex colors) or `.glb` (COLOR_0, linear 8-bit)."""
-
-    samples: int = Field(default=64, ge=1, le=65536)
-    """Rays per texel."""
-
-    max_distance: float | None = Field(default=None, gt=0)
-    """Occluders farther than this do not count; default: the scene's bounding-box diagonal."""
-
-    falloff: Literal["none", "linear", "smooth"] = "none"
-    """How much an occluder at distance t counts: fully (none), 1 - t/max (linear), or a smoothstep of it."""
-
-    sampler: Literal["sobol", "random"] = "sobol"
-    """Hemisphere sample pattern: scrambled Sobol' (low discrepancy) or independent random points."""
-
-    seed: Seed = 0
-    """Seed of the sample pattern and of each texel's rotation of it."""
-
-    bent_normal: str | None = None
-    """Also write the bent normal (mean open direction, object space) to this path; placeholders as in `output`."""
-
-    extra_outputs: ClassVar[tuple[str, ...]] = ("ray_miss", "bent_normal")
-
-
-class LightmapMap(MapOutput):
-    """Light map: irradiance from the job's lights, path-traced with bounces (linear HDR; EXR by default)."""
-
-    type: Literal["lightmap"]
-    """Map type."""
-
-    target: Literal["texture", "vertices"] = "texture"
-    """`vertices`: bake into the mesh's vertex colors instead of a texture (each vertex the area-weighted
-    mean of samples over the faces around it, the same at every copy of a position), written with the
-    mesh to `output`: `.ply` (8-bit sRGB vertex colors) or `.glb` (COLOR_0, linear 8-bit)."""
-
-    samples: int = Field(default=64, ge=1, le=65536)
-    """Paths per texel. Their starts are spread over the texel (stratified, as Cycles' baker jitters its
-    samples), except where a wall standing on the surface hides part of it: the texel is the mean over
-    the part of it that can be seen."""
-
-    bounces: int = Field(default=2, ge=0, le=64)
-    """Indirect bounces between surfaces (0: direct light only)."""
-
-    russian_roulette: int = Field(default=3, ge=1)
-    """Bounce from which paths are randomly ended, with probability 1 - sqrt(throughput) (Cycles' rule;
-    the survivors are weighted up)."""
-
-    output_quantity: Literal["irradiance", "radiosity", "directional", "sh_l1"] = "irradiance"
-    """irradiance E (W/m^2), radiosity: the mesh's albedo times E, directional: E with the dominant
-    direction map (`direction`, which it requires), or sh_l1: L1 spherical harmonics, the band-0 term E0
-    in `output` and the band-1 terms in `sh_l1x`, `sh_l1y`, `sh_l1z` (which it requires), so that a
-    surface of any unit normal n (world space; a normal-mapped one) receives E0 + n.x L1x + n.y L1y +
-    n.z L1z (RGB each), as the SH light maps of Bakery and Godot store it."""
-
-    composite: str | None = None
-    """Name of a base texture the light map is multiplied with (as engines do), instead of the raw quantity."""
-
-    exposure: float = 0.0
-    """Stops: values are multiplied by 2^exposure before they are stored."""
-
-    preview: str | None = None
-    """Also write a display preview here (radiosity times 2^exposure, sRGB-encoded in PNG); placeholders as in `output`."""
-
-    direction: str | None = None
-    """Directional light map (as Unity's directional mode): also write the light's dominant incoming
-    direction here, RGBA: the world-space unit vector (xyz * 0.5 + 0.5 in integer files, raw in float
-    ones) and in A its directionality, |sum of E_i w_i| / sum of E_i (1: all light from one direction,
-    0: evenly from all sides), so normal maps still shade under baked light. Placeholders as in `output`."""
-
-    sh_l1x: str | None = None
-    """SH L1 light map: also write its band-1 terms along world x here (RGB; EXR, as the values are signed
-    HDR). E0 = pi Y00 L00 and L1x = (2 pi / 3) Y1 L11 of the incoming radiance L (Ramamoorthi and
-    Hanrahan 2001), estimated from the paths' first directions; `denoise` leaves them as traced.
-    Placeholders as in `output`."""
-
-    sh_l1y: str | None = None
-    """SH L1 band-1 terms along world y (see `sh_l1x`)."""
-
-    sh_l1z: str | None = None
-    """SH L1 band-1 terms along world z (see `sh_l1x`)."""
-
-    extra_outputs: ClassVar[tuple[str, ...]] = ("preview", "direction", "sh_l1x", "sh_l1y", "sh_l1z")
-
-    def domain(self) -> Domain:
-        return Domain.HDR
-
-    def channels(self) -> int:
-        return 3
-
-    def texture_names(self) -> dict[str, str]:
-        return {"composite": self.composite} if self.composite is not None else {}
-
-    @property
-    def sh(self) -> bool:
-        """Whether SH L1 terms are written."""
-        return bool(self.sh_l1x or self.sh_l1y or self.sh_l1z)
-
-    leak_threshold: float = Field(default=0.5, gt=0, le=1)
-    """A texel whose first rays hit back faces more often than this sits inside geometry: it is invalid
-    and filled from its valid neighbours."""
-
-    @model_validator(mode="after")
-    def _directional(self) -> LightmapMap:
-        if self.output_quantity == "directional" and not self.direction:
-            raise ValueError("output_quantity: directional needs `direction:`, the path of the direction map")
-        terms = {"sh_l1x": self.sh_l1x, "sh_l1y": self.sh_l1y, "sh_l1z": self.sh_l1z}
-        if self.output_quantity == "sh_l1" and not all(terms.values()):
-            lacking = ", ".join(k for k, v in terms.items() if not v)
-            raise ValueError(f"output_quantity: sh_l1 needs {lacking}, the paths of its band-1 terms")
-        for key, path in terms.items():
-            if path and not path.lower().endswith(".exr"):
-                raise ValueError(f"{key} holds signed HDR values: write it as .exr, not {path!r}")
-        if self.output_quantity == "sh_l1" and self.composite is not None:
-            raise ValueError("composite multiplies one irradiance; sh_l1 writes terms, not an irradiance")
-        return self
-
-    denoise: bool = False
-    """Denoise with Intel Open Image Denoise (PyPI pyoidn) when installed, guided by albedo and normal."""
-
-    seed: Seed = 0
-    """Seed of the paths' random numbers."""
-
-    # What is made of the traced light and where it goes: entries differing in these alone share one
-    # trace of the mesh. Every other setting, a new one too, is part of the trace's key.
-    PRESENTATION: ClassVar[frozenset[str]] = frozenset(
-        {"type", "output", "encoding", "pixel_type", "compression", "output_quantity", "composite", "exposure",
-         "preview", "denoise", "direction", "sh_l1x", "sh_l1y", "sh_l1z"}
-    )  # fmt: skip
-
-    def transport_key(self) -> str:
-        """The settings the light transport depends on (a JSON string): the trace is shared under it."""
-        settings = self.model_dump(mode="json", exclude=set(self.PRESENTATION))
-        return json.dumps({**settings, "directions": bool(self.direction), "sh": self.sh}, sort_keys=True)
-
-
-class UVMaskMap(MapOutput):
-    """1 where a texel's face is mapped by the layout (a projector: facing it, inside its frustum), else 0."""
-
-    type: Literal["uv_mask"]
-    """Map type."""
-
-
-class IDMap(MapOutput):
-    """Distinct flat colors per mesh or per UV chart (a color map, for masking in texturing tools)."""
-
-    type: Literal["id"]
-    """Map type."""
-
-    by: Literal["mesh", "chart", "material", "part"] = "mesh"
-    """What gets its own color: each mesh of the job, UV chart, material (OBJ `usemtl`, glTF material),
-    or part (OBJ object or group, glTF node)."""
-
-    def domain(self) -> Domain:
-        return Domain.ID
-
-    def channels(self) -> int:
-        return 3
-
-
-class WireframeMap(MapOutput):
-    """The layout's triangle edges as lines (a data map: 1 on an edge, 0 inside)."""
-
-    type: Literal["wireframe"]
-    """Map type."""
-
-    width: float = Field(default=1.0, gt=0)
-    """Line width in texels (anti-aliased over one texel)."""
-
-
-class ThicknessMap(MapOutput):
-    """Thickness (a data map): mean distance along rays cast into the surface, over max_distance."""
-
-    type: Literal["thickness"]
-    """Map type."""
-
-    samples: int = Field(default=32, ge=1, le=4096)
-    """Rays per texel, cosine-weighted around the inward normal."""
-
-    max_distance: float | None = Field(default=None, gt=0)
-    """Distance that maps to 1 (and what a ray that escapes counts as); default: the scene diagonal / 4."""
-
-    seed: Seed = 0
-    """Seed of the sample pattern."""
-
-
-class ProximityMap(MapOutput):
-    """Proximity (a data map, one channel): how near other surfaces are, seen from the surface.
-
-    1 - t_min / max_distance, where t_min is the nearest hit of cosine-weighted rays over the outer
-    hemisphere (clamped to [0, 1]; 0 where nothing is within reach). Under a parallel plane at
-    distance d it is 1 - d / max_distance.
-    """
-
-    type: Literal["proximity"]
-    """Map type."""
-
-    samples: int = Field(default=32, ge=1, le=4096)
-    """Rays per texel."""
-
-    max_distance: float | None = Field(default=None, gt=0)
-    """Distance that maps to 0; default: the scene diagonal / 4."""
-
-    seed: Seed = 0
-    """Seed of the sample pattern."""
-
-
-class CurvatureMap(MapOutput, Transfer):
-    """Mean curvature from the mesh (a data map): convex > 0, concave < 0, in 1 / mesh units; with `source`,
-    the high mesh's at the matched points.
-
-    Float files hold the curvature; integer files 0.5 + 0.5 * clamp(curvature * scale), so 0.5 is flat.
-    """
-
-    type: Literal["curvature"]
-    """Map type."""
-
-    scale: float | None = Field(default=None, gt=0)
-    """Length that maps curvature 1/scale to white in integer files; default: 1/20 of the mesh's diagonal."""
-
-    def domain(self) -> Domain:
-        return Domain.SIGNED
-
-
-class WorldNormalMap(NormalMap):
-    """World-space normal (a data map): `normal` with `space: world`."""
-
-    type: Literal["world_normal"]  # type: ignore[assignment]  # narrows the parent's literal
-    """Map type."""
-
-    space: Literal["world"] = "world"
-    """Always world."""
-
-
-class CavityMap(MapOutput, Transfer):
-    """Cavity (a data map, one channel): 1 on open surface, darker in creases and pits up to `radius` wide.
-
-    Per vertex, d is how far it lies below the area-weighted mean of the surface within `radius`,
-    along its normal; the map is 1 - clamp(contrast * d / radius, 0, 1). Convex and flat surface
-    stay 1. Inside a sphere of radius R, d = radius^2 / (4 R). With `source`, from the high mesh.
-    """
-
-    type: Literal["cavity"]
-    """Map type."""
-
-    radius: float | None = Field(default=None, gt=0)
-    """Scale of the cavities, in mesh units; default: 1/100 of the mesh's diagonal."""
-
-    contrast: float = Field(default=4.0, gt=0)
-    """Multiplies the depth before it is clamped."""
-
-
-MapSpec = Annotated[
-    Union[
-        AlbedoMap,
-        PositionMap,
-        NormalMap,
-        WorldNormalMap,
-        AOMap,
-        LightmapMap,
-        UVMaskMap,
-        IDMap,
-        WireframeMap,
-        ThicknessMap,
-        ProximityMap,
-        CurvatureMap,
-        CavityMap,
-        HeightMap,
-    ],
-    Field(discriminator="type"),
-]
+# Each map type's model is in its own module (texbake/bake/kinds/); the keys they share are in
+# texbake.config.maps, and `job_model` makes the union of `bake.maps` from the registered types.
 
 
 class MapChannel(StrictModel):
@@ -970,7 +442,7 @@ class BakeSpec(StrictModel):
     """Samples per texel along each axis (anti-aliasing): the bake runs at this many times the
     resolution and is averaged down, weighted by coverage."""
 
-    maps: list[MapSpec] = []
+    maps: list[MapOutput] = []
     """The maps to bake for every mesh."""
 
     envmaps: list[EnvmapStep] = []
@@ -1055,3 +527,28 @@ class Job(StrictModel):
     target: Literal["gltf", "filament", "unity", "unreal", "godot"] = "gltf"
     """Engine the outputs are for: sets every convention that differs between consumers (float normal
     encoding, ...); the table with each value's source is docs/targets.md."""
+
+
+_ASSEMBLED: list[tuple[type[MapOutput], ...]] = [()]
+"""The map models `Job` was last built with."""
+
+
+def job_model() -> type[Job]:
+    """`Job`, with `bake.maps` the union of every registered map type (texbake.config.maps.MAP_MODELS).
+
+    The variant packages are imported first (texbake.registry.load_variants); the models are rebuilt
+    whenever the table has changed since, so a map type registered later (a plugin's) is accepted too.
+    """
+    from texbake.registry import load_variants
+
+    load_variants()
+    models = tuple(MAP_MODELS.values())
+    if models != _ASSEMBLED[0]:
+        if not models:
+            raise RuntimeError("no map types are registered (texbake.registry.load_variants imported none)")
+        union = Annotated[Union[models], Field(discriminator="type")]  # type: ignore[valid-type]  # noqa: UP007 - built at run time
+        BakeSpec.model_fields["maps"].annotation = list[union]
+        BakeSpec.model_rebuild(force=True)
+        Job.model_rebuild(force=True)
+        _ASSEMBLED[0] = models
+    return Job

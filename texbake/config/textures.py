@@ -552,11 +552,30 @@ class Environment(NodeBase, EnvSourceSpec):
 
 TextureNode = Annotated[
     Union[
-        Checker, Checker3D, Tiles, Bricks, CircularTiles, OctagonalTiles, Noise, Fractal, Marble, Wood, Granite,
-        Clouds, Bark, Ramp, Mix, Multiply, Add, Remap, Slope, Image, Environment,
+        Checker,
+        Checker3D,
+        Tiles,
+        Bricks,
+        CircularTiles,
+        OctagonalTiles,
+        Noise,
+        Fractal,
+        Marble,
+        Wood,
+        Granite,
+        Clouds,
+        Bark,
+        Ramp,
+        Mix,
+        Multiply,
+        Add,
+        Remap,
+        Slope,
+        Image,
+        Environment,
     ],
     Field(discriminator="type"),
-]  # fmt: skip
+]
 
 Value = Union[float, tuple[float, float, float], tuple[float, float, float, float], str, TextureNode]
 """A number, an RGB(A) color, the name of a node under `textures:`, or an inline node."""

@@ -27,8 +27,11 @@ LATLONG, CUBE, MIRRORBALL, ANGULAR, DUALPARABOLOID, OCTAHEDRAL, EQUAL_AREA = ran
 @numba.njit(cache=True, inline="always")
 def _rotate(m: np.ndarray, x: float, y: float, z: float) -> tuple[float, float, float]:
     """m (3, 3) times the vector (x, y, z)."""
-    return (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z, m[1, 0] * x + m[1, 1] * y + m[1, 2] * z,
-            m[2, 0] * x + m[2, 1] * y + m[2, 2] * z)  # fmt: skip
+    return (
+        m[0, 0] * x + m[0, 1] * y + m[0, 2] * z,
+        m[1, 0] * x + m[1, 1] * y + m[1, 2] * z,
+        m[2, 0] * x + m[2, 1] * y + m[2, 2] * z,
+    )
 
 
 @numba.njit(cache=True, inline="always")
@@ -334,9 +337,11 @@ def bilinear(padded: np.ndarray, f: int, s: float, t: float, weight: float, out:
     w01, w11 = (1 - fx) * fy * weight, fx * fy * weight
     for k in range(c):
         out[k] += (
-            padded[f, j0, i0, k] * w00 + padded[f, j0, i0 + 1, k] * w10
-            + padded[f, j0 + 1, i0, k] * w01 + padded[f, j0 + 1, i0 + 1, k] * w11
-        )  # fmt: skip
+            padded[f, j0, i0, k] * w00
+            + padded[f, j0, i0 + 1, k] * w10
+            + padded[f, j0 + 1, i0, k] * w01
+            + padded[f, j0 + 1, i0 + 1, k] * w11
+        )
 
 
 @numba.njit(cache=True, parallel=True)
@@ -416,8 +421,9 @@ def solid_angles(proj: int, nf: int, h: int, w: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, parallel=True)
-def resample(src_proj: int, padded: np.ndarray, rotation: np.ndarray, dst_proj: int, nf: int, h: int, w: int,
-             max_grid: int) -> np.ndarray:  # fmt: skip
+def resample(
+    src_proj: int, padded: np.ndarray, rotation: np.ndarray, dst_proj: int, nf: int, h: int, w: int, max_grid: int
+) -> np.ndarray:
     """(F, H, W, C) float32: each output texel the average over its solid angle of the source.
 
     An output texel covering k source texels averages an n x n grid of stratified bilinear lookups,
@@ -519,8 +525,9 @@ def sh9_project(proj: int, faces: np.ndarray, rotation: np.ndarray) -> np.ndarra
 
 
 @numba.njit(cache=True, parallel=True)
-def convolve_cosine(dirs: np.ndarray, src_dirs: np.ndarray, src_radiance: np.ndarray,
-                    src_omega: np.ndarray) -> np.ndarray:  # fmt: skip
+def convolve_cosine(
+    dirs: np.ndarray, src_dirs: np.ndarray, src_radiance: np.ndarray, src_omega: np.ndarray
+) -> np.ndarray:
     """(N, C) irradiance at normals dirs (N, 3): the sum over source texels of L max(n . w, 0) dOmega."""
     n, m, c = dirs.shape[0], src_dirs.shape[0], src_radiance.shape[1]
     out = np.zeros((n, c), np.float32)

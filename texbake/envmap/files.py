@@ -93,10 +93,13 @@ def _detect(width: int, height: int, metadata: dict, path: Path) -> tuple[str, s
         if width * b == height * a:
             return "cube", layout
     if width == height:
-        raise ConfigError(f"{path}: a square image may be a mirror ball, an angular map or an octahedral map: "
-                          "name its projection")  # fmt: skip
-    raise ConfigError(f"{path}: a {width}x{height} image is no environment layout texbake knows "
-                      "(2:1 lat-long, 4:3 or 3:4 cross, 6:1 or 1:6 strip, 3:2 envcube)")  # fmt: skip
+        raise ConfigError(
+            f"{path}: a square image may be a mirror ball, an angular map or an octahedral map: name its projection"
+        )
+    raise ConfigError(
+        f"{path}: a {width}x{height} image is no environment layout texbake knows "
+        "(2:1 lat-long, 4:3 or 3:4 cross, 6:1 or 1:6 strip, 3:2 envcube)"
+    )
 
 
 def _no_layout(path: Path, w: int, h: int, layout: str | None) -> str:
@@ -178,8 +181,9 @@ def check_source(source: EnvSource) -> None:
     _plan(source)
 
 
-def read_envmap(source: EnvSource, frame: np.ndarray | None = None, ocio: str | None = None,
-                working: str = LINEAR) -> EnvMap:  # fmt: skip
+def read_envmap(
+    source: EnvSource, frame: np.ndarray | None = None, ocio: str | None = None, working: str = LINEAR
+) -> EnvMap:
     """An environment file as an EnvMap (in the working space), its projection and layout given or detected;
     `frame` takes world directions to the file's frame (a lat-long's is then turned to its orientation)."""
     plan = _plan(source)
@@ -246,8 +250,9 @@ def output_paths(env: EnvMap, path: str, layout: str | None) -> list[str]:
     layout = cube_layout(path, layout) if env.projection == "cube" else layout
     if env.projection == "cube" and layout == "faces":
         if "{face}" not in path:
-            raise ConfigError(f"{path}: six cube faces need {{face}} in the output name (or a layout: "
-                              f"{', '.join(CUBE_LAYOUTS)})")  # fmt: skip
+            raise ConfigError(
+                f"{path}: six cube faces need {{face}} in the output name (or a layout: {', '.join(CUBE_LAYOUTS)})"
+            )
         return [str(p) for p in _face_paths(path, FACE_NAMES)]
     if env.projection == "dualparaboloid" and "{face}" in path:
         return [str(p) for p in _face_paths(path, PARABOLOID_NAMES)]
@@ -264,8 +269,14 @@ def images_of(env: EnvMap, path: str, layout: str | None) -> list[tuple[str, np.
     return [(finals[0], np.concatenate(list(env.faces), axis=1))]
 
 
-def write_envmap(env: EnvMap, path: str, outputs: OutputSet, layout: str | None = None, ocio: str | None = None,
-                 metadata: dict[str, str] | None = None) -> list[str]:  # fmt: skip
+def write_envmap(
+    env: EnvMap,
+    path: str,
+    outputs: OutputSet,
+    layout: str | None = None,
+    ocio: str | None = None,
+    metadata: dict[str, str] | None = None,
+) -> list[str]:
     """Write the map (through the OutputSet: whole or not at all); returns the final names. A `.ktx2` name
     is a KTX2 cube map (half-float RGBA, OpenGL's face table)."""
     if path.lower().endswith(".ktx2"):
@@ -280,7 +291,13 @@ def write_envmap(env: EnvMap, path: str, outputs: OutputSet, layout: str | None 
             meta["texbake:projection"] = env.projection
             if env.projection == "cube":
                 meta["texbake:layout"] = layout or ""
-        write_image(outputs.path(final), pixels, pixel_type=pixel_type, colorspace=space,
-                    compression="zip" if pixel_type == "half" else None, metadata=meta)  # fmt: skip
+        write_image(
+            outputs.path(final),
+            pixels,
+            pixel_type=pixel_type,
+            colorspace=space,
+            compression="zip" if pixel_type == "half" else None,
+            metadata=meta,
+        )
         written.append(final)
     return written

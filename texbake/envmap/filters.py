@@ -35,8 +35,20 @@ def sh9_basis(dirs: np.ndarray) -> np.ndarray:
     d = np.asarray(dirs, np.float64).reshape(-1, 3)
     x, y, z = d[:, 0], d[:, 1], d[:, 2]
     a, b, c, e = 0.4886025119029199, 1.0925484305920792, 0.31539156525252005, 0.5462742152960396
-    return np.stack([np.full_like(x, 0.28209479177387814), a * y, a * z, a * x, b * x * y, b * y * z,
-                     c * (3 * z * z - 1), b * x * z, e * (x * x - y * y)], axis=1)  # fmt: skip
+    return np.stack(
+        [
+            np.full_like(x, 0.28209479177387814),
+            a * y,
+            a * z,
+            a * x,
+            b * x * y,
+            b * y * z,
+            c * (3 * z * z - 1),
+            b * x * z,
+            e * (x * x - y * y),
+        ],
+        axis=1,
+    )
 
 
 def sh9_irradiance(coefficients: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -80,8 +92,12 @@ def irradiance_exact(env: EnvMap, normals: np.ndarray) -> np.ndarray:
     dirs = np.concatenate([src.directions(f)[0].reshape(-1, 3) for f in range(len(src.faces))])
     radiance = src.faces.reshape(-1, src.channels).astype(np.float64)
     keep = omega.ravel() > 0
-    return k.convolve_cosine(np.ascontiguousarray(normals, np.float64), np.ascontiguousarray(dirs[keep]),
-                             np.ascontiguousarray(radiance[keep]), np.ascontiguousarray(omega.ravel()[keep]))  # fmt: skip
+    return k.convolve_cosine(
+        np.ascontiguousarray(normals, np.float64),
+        np.ascontiguousarray(dirs[keep]),
+        np.ascontiguousarray(radiance[keep]),
+        np.ascontiguousarray(omega.ravel()[keep]),
+    )
 
 
 # GGX ----------------------------------------------------------------------------------------
@@ -147,8 +163,9 @@ def roughness_of(level: int, levels: int, mapping: str = "linear") -> float:
     raise ValueError(f"unknown roughness mapping '{mapping}' (choose from {', '.join(ROUGHNESS_MAPPINGS)})")
 
 
-def ggx_chain(env: EnvMap, size: int, samples: int = 1024, mapping: str = "linear",
-              levels: int | None = None) -> list[EnvMap]:  # fmt: skip
+def ggx_chain(
+    env: EnvMap, size: int, samples: int = 1024, mapping: str = "linear", levels: int | None = None
+) -> list[EnvMap]:
     """Prefiltered cube levels size, size / 2, ... 1 (or `levels` of them); level 0 is the map itself."""
     cube = env if env.projection == "cube" and env.size == size else env.convert("cube", size)
     rgb = cube.faces if cube.channels == 3 else np.repeat(cube.faces[..., :1], 3, axis=3)
@@ -255,6 +272,10 @@ def extract_sun(env: EnvMap, threshold: float) -> tuple[EnvMap, Sun | None]:
     weight = energy[:, :3] @ LUMINANCE if src.channels >= 3 else energy[:, 0]
     d = (dirs.reshape(-1, 3) * weight[:, None]).sum(0)
     d /= np.linalg.norm(d)
-    sun = Sun((float(d[0]), float(d[1]), float(d[2])), tuple(float(x) for x in energy.sum(0)), float((omega[..., 0] * hot).sum()),
-              int(hot.sum()))  # fmt: skip
+    sun = Sun(
+        (float(d[0]), float(d[1]), float(d[2])),
+        tuple(float(x) for x in energy.sum(0)),
+        float((omega[..., 0] * hot).sum()),
+        int(hot.sum()),
+    )
     return EnvMap(src.projection, (src.faces * scale).astype(np.float32), src.frame), sun

@@ -156,8 +156,13 @@ def oriented(frame_: np.ndarray, projection: str, latlong: str = "khronos") -> n
     return LATLONG_ORIENTATIONS[latlong] @ frame_ if projection == "latlong" else frame_
 
 
-def frame(up: str | tuple[float, float, float] = "y", rotation: float = 0.0, convention: str = "opengl",
-          projection: str = "cube", latlong: str = "khronos") -> np.ndarray:  # fmt: skip
+def frame(
+    up: str | tuple[float, float, float] = "y",
+    rotation: float = 0.0,
+    convention: str = "opengl",
+    projection: str = "cube",
+    latlong: str = "khronos",
+) -> np.ndarray:
     """(3, 3) matrix taking world directions to the canonical frame of a file in `projection`.
 
     Parameters
@@ -186,6 +191,8 @@ def to_image(proj: Projection, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray
 def to_world(proj: Projection, face: np.ndarray, s: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Canonical unit directions (N, 3) of image points, and (N,) whether each lies on the map."""
     return k.to_direction_many(
-        proj.kernel, np.ascontiguousarray(face, np.int64), np.ascontiguousarray(s, np.float64),
+        proj.kernel,
+        np.ascontiguousarray(face, np.int64),
+        np.ascontiguousarray(s, np.float64),
         np.ascontiguousarray(t, np.float64),
-    )  # fmt: skip
+    )

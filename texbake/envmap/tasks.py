@@ -73,10 +73,18 @@ class EnvOutput:
     latlong: str = "khronos"
 
 
-def load(path: str, projection: str | None = None, layout: str | None = None,
-         up: str | tuple[float, float, float] = "y",
-         rotation: float = 0.0, convention: str = "opengl", colorspace: str | None = None,
-         ocio: str | None = None, working: str = LINEAR, latlong: str = "khronos") -> EnvMap:  # fmt: skip
+def load(
+    path: str,
+    projection: str | None = None,
+    layout: str | None = None,
+    up: str | tuple[float, float, float] = "y",
+    rotation: float = 0.0,
+    convention: str = "opengl",
+    colorspace: str | None = None,
+    ocio: str | None = None,
+    working: str = LINEAR,
+    latlong: str = "khronos",
+) -> EnvMap:
     """An environment file placed in texbake's world (its pole on `up`: `y`, `z` or a direction; turned
     `rotation` degrees about it; a lat-long in the `latlong` orientation), in the working space."""
     frame_ = frame(up, rotation, convention)
@@ -233,8 +241,15 @@ def _write_ggx(env: EnvMap, spec: EnvOutput, target: np.ndarray, outputs: Output
     return write_ggx_chain(chain, path, outputs, spec.layout, spec.convention, spec.roughness_mapping, ocio)
 
 
-def write_ggx_chain(chain: list[EnvMap], path: str, outputs: OutputSet, layout: str | None = None,
-                    convention: str = "opengl", mapping: str = "linear", ocio: str | None = None) -> list[str]:  # fmt: skip
+def write_ggx_chain(
+    chain: list[EnvMap],
+    path: str,
+    outputs: OutputSet,
+    layout: str | None = None,
+    convention: str = "opengl",
+    mapping: str = "linear",
+    ocio: str | None = None,
+) -> list[str]:
     """Write a GGX chain: one MIP-mapped EXR (cube faces in a strip unless a one-image `layout` is given),
     or, with `{level}` in `path`, each level's files. Returns the final names."""
     roughness = [filters.roughness_of(i, len(chain), mapping) for i in range(len(chain))]
@@ -282,7 +297,14 @@ def describe(env: EnvMap) -> dict[str, Any]:
     src = env.cell_centered()
     omega = src.solid_angles()
     mean = (src.faces * omega[..., None]).reshape(-1, src.channels).sum(0) / omega.sum()
-    return {"projection": env.projection, "faces": len(env.faces), "size": env.size,
-            "width": int(env.faces.shape[2]), "channels": env.channels, "border_sampled": env.border,
-            "mean_radiance": [float(x) for x in mean], "max": float(src.faces.max()),
-            "projections": list(PROJECTIONS)}  # fmt: skip
+    return {
+        "projection": env.projection,
+        "faces": len(env.faces),
+        "size": env.size,
+        "width": int(env.faces.shape[2]),
+        "channels": env.channels,
+        "border_sampled": env.border,
+        "mean_radiance": [float(x) for x in mean],
+        "max": float(src.faces.max()),
+        "projections": list(PROJECTIONS),
+    }

@@ -27,8 +27,7 @@ BUILTIN_CONFIG = "ocio://default"
 
 
 # OIIO's common color space names -> the names to look up instead, when the config has none of its own.
-ALIASES = {"linear": LINEAR, "Linear": LINEAR, "sRGB": SRGB, "srgb": SRGB, "raw": DATA, "Raw": DATA,
-           "rec709": "Rec709"}  # fmt: skip
+ALIASES = {"linear": LINEAR, "Linear": LINEAR, "sRGB": SRGB, "srgb": SRGB, "raw": DATA, "Raw": DATA, "rec709": "Rec709"}
 REC709 = "Rec709"
 
 
@@ -56,10 +55,17 @@ def _add_rec709(config: Any) -> None:
     if config.getColorSpace(REC709) is not None or config.getColorSpace(LINEAR) is None:
         return
     # The scene reference: the scene-referred space with no transform of its own.
-    reference = next((cs.getName() for cs in config.getColorSpaces()
-                      if cs.getReferenceSpaceType() == ocio.REFERENCE_SPACE_SCENE and not cs.isData()
-                      and cs.getTransform(ocio.COLORSPACE_DIR_TO_REFERENCE) is None
-                      and cs.getTransform(ocio.COLORSPACE_DIR_FROM_REFERENCE) is None), None)  # fmt: skip
+    reference = next(
+        (
+            cs.getName()
+            for cs in config.getColorSpaces()
+            if cs.getReferenceSpaceType() == ocio.REFERENCE_SPACE_SCENE
+            and not cs.isData()
+            and cs.getTransform(ocio.COLORSPACE_DIR_TO_REFERENCE) is None
+            and cs.getTransform(ocio.COLORSPACE_DIR_FROM_REFERENCE) is None
+        ),
+        None,
+    )
     if reference is None:
         return
     decode = ocio.GroupTransform()

@@ -220,8 +220,15 @@ def texture_hints(top: np.ndarray, software: str | None = None) -> dict[str, str
     }
 
 
-def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: str = "half",
-                    metadata: dict[str, str] | None = None, tile: int = 64, sha1: bool = False) -> None:  # fmt: skip
+def write_mipmapped(
+    path: str | Path,
+    levels: list[np.ndarray],
+    *,
+    pixel_type: str = "half",
+    metadata: dict[str, str] | None = None,
+    tile: int = 64,
+    sha1: bool = False,
+) -> None:
     """Write a tiled, MIP-mapped file (OpenEXR, or TIFF/.tx) with the given levels, finest first, each half the last.
 
     sha1 : bool
@@ -282,8 +289,15 @@ def write_mipmapped(path: str | Path, levels: list[np.ndarray], *, pixel_type: s
         raise JobError(f"{p}: cannot write image: the file came out truncated (disk full or file size limit?)")
 
 
-def make_texture(path: str | Path, pixels: np.ndarray, *, pixel_type: str, tile: int = 64,
-                 options: Mapping[str, str | int] | None = None, metadata: Mapping[str, str] | None = None) -> int:  # fmt: skip
+def make_texture(
+    path: str | Path,
+    pixels: np.ndarray,
+    *,
+    pixel_type: str,
+    tile: int = 64,
+    options: Mapping[str, str | int] | None = None,
+    metadata: Mapping[str, str] | None = None,
+) -> int:
     """A tiled, MIP-mapped texture by OIIO's make_texture (what maketx and `oiiotool --otex` run).
 
     Parameters

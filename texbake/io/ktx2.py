@@ -178,8 +178,9 @@ def basis_available() -> bool:
     return importlib.util.find_spec("alktx2") is not None
 
 
-def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: str = "basic",
-                     zstd: int | None = 9, threads: int = 2) -> bytes:  # fmt: skip
+def basis_ktx2_bytes(
+    levels: list[np.ndarray], codec: str, srgb: bool, quality: str = "basic", zstd: int | None = 9, threads: int = 2
+) -> bytes:
     """A KTX2 file of Basis Universal `levels` (finest first; (H, W, 4) uint8 stored values).
 
     Parameters
@@ -202,11 +203,19 @@ def basis_ktx2_bytes(levels: list[np.ndarray], codec: str, srgb: bool, quality: 
     try:
         data = bytes(
             alktx2.encode_raw_mips_to_ktx2(
-                raw, alpha, codec=codec, quality=basis_quality, effort=effort, srgb=srgb,  # type: ignore[arg-type]  # codec: one of BASIS_CODECS
-                linear=not srgb, threads=threads, check_for_alpha=False, force_alpha=alpha,
+                raw,
+                alpha,
+                codec=codec,  # type: ignore[arg-type]  # codec: one of BASIS_CODECS
+                quality=basis_quality,
+                effort=effort,
+                srgb=srgb,
+                linear=not srgb,
+                threads=threads,
+                check_for_alpha=False,
+                force_alpha=alpha,
                 zstd_supercompression_level=zstd if codec == "uastc" else None,
             )
-        )  # fmt: skip
+        )
     except RuntimeError as exc:
         raise JobError(f"Basis Universal ({codec}) encoding failed: {exc}") from None
     return _with_primaries(data, primaries(srgb))

@@ -31,9 +31,12 @@ def place(mesh: Mesh, world_from_object: np.ndarray | None) -> Mesh:
     normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # n' = M^-T n, as rows
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
     return replace(
-        mesh, positions=mesh.positions @ m[:3, :3].T + m[:3, 3], normals=normals, world_from_object=m,
+        mesh,
+        positions=mesh.positions @ m[:3, :3].T + m[:3, 3],
+        normals=normals,
+        world_from_object=m,
         file_space=(mesh.positions, mesh.normals),
-    )  # fmt: skip
+    )
 
 
 def to_object(
@@ -261,8 +264,16 @@ def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = 
         texture = np.asarray(image.convert("RGBA"), dtype=np.float32) / 255.0
     if getattr(tm.visual, "kind", None) == "vertex":
         colors = np.asarray(tm.visual.vertex_colors, dtype=np.float32) / 255.0
-    return Mesh(name=name, positions=positions, faces=faces, normals=normals, uv=uv, source=source,
-                texture=texture, colors=colors)  # fmt: skip
+    return Mesh(
+        name=name,
+        positions=positions,
+        faces=faces,
+        normals=normals,
+        uv=uv,
+        source=source,
+        texture=texture,
+        colors=colors,
+    )
 
 
 def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
@@ -531,8 +542,7 @@ def write_glb(
         fallback = np.cross(normals, side)
         length = np.linalg.norm(xyz, axis=1, keepdims=True)
         xyz = np.where((length > 1e-8) & np.isfinite(length), xyz, fallback)
-        frame = np.column_stack([_unit_vectors(xyz, np.array([1.0, 0.0, 0.0])),
-                                 np.where(frame[:, 3] < 0, -1.0, 1.0)])  # fmt: skip
+        frame = np.column_stack([_unit_vectors(xyz, np.array([1.0, 0.0, 0.0])), np.where(frame[:, 3] < 0, -1.0, 1.0)])
     visual: Any
     images = {}
     if texture_rgb8 is not None:
@@ -554,8 +564,9 @@ def write_glb(
     # metallic-roughness texture holds the values itself (the factors multiply it).
     metallic = 1.0 if maps.metallic_roughness is not None else 0.0
     base = None if "baseColorTexture" in images else [255, 255, 255, 255]
-    material = trimesh.visual.material.PBRMaterial(baseColorFactor=base, metallicFactor=metallic, roughnessFactor=1.0,
-                                                   **images, **masked)  # fmt: skip
+    material = trimesh.visual.material.PBRMaterial(
+        baseColorFactor=base, metallicFactor=metallic, roughnessFactor=1.0, **images, **masked
+    )
     visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     tm = trimesh.Trimesh(vertices=positions, faces=faces, vertex_normals=normals, visual=visual, process=False)
     # trimesh writes extra attributes as "_NAME"; renamed below. glTF's v runs down.
@@ -603,11 +614,13 @@ def _share_images(glb: bytes) -> bytes:
     new_image = {old: new for new, old in enumerate(kept_images)}
     for slot in _texture_slots(doc):
         slot["index"] = new_texture[slot["index"]]
-    doc["textures"] = [{**doc["textures"][t], "source": new_image[image_of[doc["textures"][t]["source"]]]}
-                       for t in kept_textures]  # fmt: skip
+    doc["textures"] = [
+        {**doc["textures"][t], "source": new_image[image_of[doc["textures"][t]["source"]]]} for t in kept_textures
+    ]
     images = [doc["images"][i] for i in kept_images]
-    used_views = sorted({a["bufferView"] for a in doc.get("accessors", []) if "bufferView" in a}
-                        | {im["bufferView"] for im in images})  # fmt: skip
+    used_views = sorted(
+        {a["bufferView"] for a in doc.get("accessors", []) if "bufferView" in a} | {im["bufferView"] for im in images}
+    )
     new_view, packed = {}, b""
     for new, old in enumerate(used_views):
         packed += b"\x00" * (-len(packed) % 4)
@@ -660,8 +673,11 @@ class GlbMaps:
 
     def textures(self) -> dict[str, np.ndarray]:
         """The PBR material slots these maps fill, by glTF name."""
-        slots = {"occlusionTexture": self.occlusion, "metallicRoughnessTexture": self.metallic_roughness,
-                 "emissiveTexture": self.emissive}  # fmt: skip
+        slots = {
+            "occlusionTexture": self.occlusion,
+            "metallicRoughnessTexture": self.metallic_roughness,
+            "emissiveTexture": self.emissive,
+        }
         return {k: v for k, v in slots.items() if v is not None}
 
 
@@ -732,10 +748,12 @@ def _add_lightmap_and_ktx2(glb: bytes, maps: GlbMaps, texture_set: int) -> bytes
         doc.setdefault("textures", []).append({"source": add_image(png.getvalue(), "image/png")})
         material["extras"] = {
             "texbake_lightmap": {
-                "index": len(doc["textures"]) - 1, "texCoord": texture_set, "exposure": maps.lightmap_exposure,
+                "index": len(doc["textures"]) - 1,
+                "texCoord": texture_set,
+                "exposure": maps.lightmap_exposure,
                 "encoding": "sRGB of radiosity x 2^exposure",
             }
-        }  # fmt: skip
+        }
     doc["buffers"][0]["byteLength"] = len(binary)
     return _join_glb(doc, binary)
 
@@ -775,8 +793,12 @@ def _rename_glb_attribute(glb: bytes, old: str, new: str, texture_set: int | Non
 
 def _texture_slots(doc: dict) -> list[dict]:
     """Every material's texture references (`{"index": ..., "texCoord": ...}`), PBR block included."""
-    return [slot for mat in doc.get("materials", []) for slot in [*mat.get("pbrMetallicRoughness", {}).values(), *mat.values()]
-            if isinstance(slot, dict) and "index" in slot]  # fmt: skip
+    return [
+        slot
+        for mat in doc.get("materials", [])
+        for slot in [*mat.get("pbrMetallicRoughness", {}).values(), *mat.values()]
+        if isinstance(slot, dict) and "index" in slot
+    ]
 
 
 def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
@@ -792,13 +814,19 @@ def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
     elif ext == ".glb":
         write_glb(p, positions, layout.faces, layout.uv, normals)
     else:
-        tm = trimesh.Trimesh(vertices=positions, faces=layout.faces, vertex_normals=normals,
-                             visual=trimesh.visual.TextureVisuals(uv=layout.uv), process=False)  # fmt: skip
+        tm = trimesh.Trimesh(
+            vertices=positions,
+            faces=layout.faces,
+            vertex_normals=normals,
+            visual=trimesh.visual.TextureVisuals(uv=layout.uv),
+            process=False,
+        )
         _write(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))
 
 
-def write_vertex_colors(path: str | Path, mesh: Mesh, colors: np.ndarray, working: str = "lin_rec709",
-                        ocio: str | None = None) -> None:  # fmt: skip
+def write_vertex_colors(
+    path: str | Path, mesh: Mesh, colors: np.ndarray, working: str = "lin_rec709", ocio: str | None = None
+) -> None:
     """The mesh (in the file's coordinates) with per-vertex colors, as PLY (8-bit sRGB) or GLB (COLOR_0:
     glTF's linear colors, 8-bit).
 
@@ -818,8 +846,9 @@ def write_vertex_colors(path: str | Path, mesh: Mesh, colors: np.ndarray, workin
     rgba = np.column_stack([(rgb * 255.0 + 0.5).astype(np.uint8), np.full(len(rgb), 255, np.uint8)])
     # Vertices only zero-area faces use have no normal of their own: glTF's NORMAL must be unit length.
     normals = _unit_vectors(mesh.file_normals, np.array([0.0, 0.0, 1.0]))
-    tm = trimesh.Trimesh(vertices=mesh.file_positions, faces=mesh.faces, vertex_normals=normals,
-                         vertex_colors=rgba, process=False)  # fmt: skip
+    tm = trimesh.Trimesh(
+        vertices=mesh.file_positions, faces=mesh.faces, vertex_normals=normals, vertex_colors=rgba, process=False
+    )
     data = tm.export(file_type="ply" if p.suffix.lower() == ".ply" else "glb")
     assert isinstance(data, bytes)  # binary formats
     _write(p, data)

@@ -159,9 +159,15 @@ def settings_of(encoding: Any) -> TextureSettings:
     if encoding is None:
         return TextureSettings()
     return TextureSettings(
-        mips=encoding.mips, codec=encoding.codec, quality=encoding.quality, filtername=encoding.filter,
-        wrap=encoding.wrap, tile=encoding.tile, alpha_cutoff=encoding.alpha_cutoff, zstd=encoding.zstd,
-    )  # fmt: skip
+        mips=encoding.mips,
+        codec=encoding.codec,
+        quality=encoding.quality,
+        filtername=encoding.filter,
+        wrap=encoding.wrap,
+        tile=encoding.tile,
+        alpha_cutoff=encoding.alpha_cutoff,
+        zstd=encoding.zstd,
+    )
 
 
 def format_of(path: str | Path) -> str:
@@ -252,9 +258,13 @@ def levels(
     if settings.size and settings.size != (top.shape[1], top.shape[0]):
         top = resample(top, settings.size, image.rule, filtername=settings.filtername, wrap=settings.wrap)
     chain, lengths = mip_chain(
-        top, image.rule, filtername=settings.filtername, wrap=settings.wrap,
-        count=None if settings.mips else 1, alpha_cutoff=settings.alpha_cutoff,
-    )  # fmt: skip
+        top,
+        image.rule,
+        filtername=settings.filtername,
+        wrap=settings.wrap,
+        count=None if settings.mips else 1,
+        alpha_cutoff=settings.alpha_cutoff,
+    )
     keep = image.normal_encoded if unorm is None else unorm
     return [_encoded(level, image, colorspace, keep) for level in chain], lengths
 
@@ -267,8 +277,9 @@ def toksvig_levels(image: TextureImage, settings: TextureSettings, roughness: fl
     if settings.size and settings.size != (top.shape[1], top.shape[0]):
         # Resized as data (not renormalized): the spread the resize averages away counts from level 0.
         top = resample(top, settings.size, "data", filtername=settings.filtername, wrap=settings.wrap)
-    _, lengths = mip_chain(top, "normal", filtername=settings.filtername, wrap=settings.wrap,
-                           count=None if settings.mips else 1)  # fmt: skip
+    _, lengths = mip_chain(
+        top, "normal", filtername=settings.filtername, wrap=settings.wrap, count=None if settings.mips else 1
+    )
     return [r[..., None] for r in toksvig_roughness(lengths or [], roughness)]
 
 
@@ -401,8 +412,9 @@ def _offline(path: Path, image: TextureImage, settings: TextureSettings) -> dict
             "wrapmodes": _wrapmodes(settings.wrap),
             "oiio:ColorSpace": tag,
         }
-        count = make_texture(path, chain[0], pixel_type=pixel_type, tile=settings.tile, options=options,
-                             metadata=image.metadata)  # fmt: skip
+        count = make_texture(
+            path, chain[0], pixel_type=pixel_type, tile=settings.tile, options=options, metadata=image.metadata
+        )
     _fix_timestamps(path, started)
     return {"codec": "", "levels": str(count), "transfer": tag}
 

@@ -140,8 +140,15 @@ def margin_mode(bake: Any, kind: MapKind, spec: Any, key: str) -> str:
     return kind.margin_mode if key in ("output", "bent_normal") else "extend"
 
 
-def finish(stored: np.ndarray, sources: np.ndarray, coverage: Coverage, background: float, margin: int,
-           pad: Pad | None = None, fill: str = "background") -> np.ndarray:  # fmt: skip
+def finish(
+    stored: np.ndarray,
+    sources: np.ndarray,
+    coverage: Coverage,
+    background: float,
+    margin: int,
+    pad: Pad | None = None,
+    fill: str = "background",
+) -> np.ndarray:
     """The stored (H, W, C) image with the background outside the charts, texels inside geometry filled
     smoothly from the valid ones (`sources`, pull-push), the charts padded by `margin` texels (by `pad`,
     default the nearest texel extended), and with `fill` "pull_push" every texel beyond the margin

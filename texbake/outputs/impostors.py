@@ -20,8 +20,9 @@ def _pixel_type(path: str) -> str:
     return "half" if suffix == ".exr" else "uint16" if suffix in (".tif", ".tiff") else "uint8"
 
 
-def write_atlas(name: str, image: np.ndarray, path: str, outputs: OutputSet, working: str = LINEAR,
-                ocio: str | None = None) -> None:  # fmt: skip
+def write_atlas(
+    name: str, image: np.ndarray, path: str, outputs: OutputSet, working: str = LINEAR, ocio: str | None = None
+) -> None:
     """One atlas: `albedo` RGB encoded to sRGB in integer files (alpha linear), other maps as data."""
     pixel_type = _pixel_type(path)
     data = np.asarray(image, np.float32)
@@ -32,8 +33,13 @@ def write_atlas(name: str, image: np.ndarray, path: str, outputs: OutputSet, wor
         colorspace = SRGB if pixel_type != "half" else LINEAR
     if pixel_type != "half":
         data = np.clip(data, 0.0, 1.0)
-    write_image(outputs.path(path), data, pixel_type=pixel_type, colorspace=colorspace,
-                compression="zip" if pixel_type == "half" else None)  # fmt: skip
+    write_image(
+        outputs.path(path),
+        data,
+        pixel_type=pixel_type,
+        colorspace=colorspace,
+        compression="zip" if pixel_type == "half" else None,
+    )
 
 
 def write_metadata(atlas: ImpostorAtlas, layout: str, files: dict[str, str], path: str, outputs: OutputSet) -> None:
@@ -64,8 +70,9 @@ def billboard_quads(atlas: ImpostorAtlas) -> tuple[np.ndarray, np.ndarray, np.nd
     return np.array(positions), np.array(faces), np.array(uv), np.array(normals)
 
 
-def write_billboard_glb(atlas: ImpostorAtlas, path: str, outputs: OutputSet, working: str = LINEAR,
-                        ocio: str | None = None) -> None:  # fmt: skip
+def write_billboard_glb(
+    atlas: ImpostorAtlas, path: str, outputs: OutputSet, working: str = LINEAR, ocio: str | None = None
+) -> None:
     """A GLB of the billboard's quads, textured with the albedo atlas, alpha-masked (cutoff 0.5) and double-sided."""
     image = atlas.maps["albedo"]
     rgb = np.clip(convert(np.ascontiguousarray(image[..., :3]), working, SRGB, ocio), 0, 1)

@@ -89,8 +89,9 @@ def seam_pad(ctx: BakeContext, unit: str | None = None) -> Pad | None:
     if faces_at is None or layout is None:
         return None
     positions, corner_vertex, across = ctx.seams()
-    return lambda image, covered, margin: adjacent_faces(image, covered, margin, faces_at, layout.uv, layout.faces,
-                                                         corner_vertex, positions, unit, across)  # fmt: skip
+    return lambda image, covered, margin: adjacent_faces(
+        image, covered, margin, faces_at, layout.uv, layout.faces, corner_vertex, positions, unit, across
+    )
 
 
 def finish_map(
@@ -124,8 +125,15 @@ def finish_map(
     bake = ctx.job.bake
     unit = storing.vectors or None
     pad = seam_pad(ctx, unit) if margin_mode(bake, kind, spec, key) == "adjacent_faces" else None
-    stored = finish(stored, sources, coverage, kind.background if key == "output" else 0.0,
-                    margin_texels(bake, kind, spec), pad, bake.fill)  # fmt: skip
+    stored = finish(
+        stored,
+        sources,
+        coverage,
+        kind.background if key == "output" else 0.0,
+        margin_texels(bake, kind, spec),
+        pad,
+        bake.fill,
+    )
     if key == "output" and getattr(spec, "coverage_alpha", False) and final.suffix.lower() == ".exr":
         stored = np.concatenate([stored, coverage.share()[..., None].astype(stored.dtype)], axis=2)
     colorspace = output_colorspace(kind, spec, key, pixel_type, ctx.job.color.working_space)

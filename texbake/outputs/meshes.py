@@ -57,8 +57,16 @@ class Material:
     obj_normal_map: str = "map_Bump"
     """The MTL statement of the normal map (`bake.obj_normal_map`)."""
 
-    def offer(self, kind: MapKind, spec: Any, key: str, stored: StoredMap, coverage: Coverage, ctx: Any,
-              written: Path | None = None) -> None:  # fmt: skip
+    def offer(
+        self,
+        kind: MapKind,
+        spec: Any,
+        key: str,
+        stored: StoredMap,
+        coverage: Coverage,
+        ctx: Any,
+        written: Path | None = None,
+    ) -> None:
         """Take a map output for its material slot, if the slot is still free (`written`: the file it
         went to, whose KTX2 bytes a GLB embeds)."""
         slot = kind.material_slot(spec) if key == "output" else None
@@ -215,8 +223,9 @@ mesh_format = registrar(MESH_FORMATS, MeshFormat)
 
 
 @mesh_format("obj", companions=lambda has_material: ("mtl",) if has_material else ())
-def _obj(final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet,
-         second_uv_set: bool) -> None:  # fmt: skip
+def _obj(
+    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
+) -> None:
     """OBJ + MTL referencing the base-color map (OBJ holds one UV set: the bake's)."""
     from texbake.io.meshes import write_obj
 
@@ -226,19 +235,30 @@ def _obj(final: Path, files: dict[str, Path], g: MeshGeometry, material: Materia
     # MTL's statements for the other maps: the tangent-space normals (`map_Bump -bm 1` or `norm`, as
     # `bake.obj_normal_map` says), `map_Ke` (emission), `map_d` (the base color's alpha, a cut-out).
     normal = "map_Bump -bm 1" if material.obj_normal_map == "map_Bump" else "norm"
-    extra = {normal: material.files.get("normal"), "map_Ke": material.files.get("emissive"),
-             "map_d": albedo if material.alpha else None}  # fmt: skip
+    extra = {
+        normal: material.files.get("normal"),
+        "map_Ke": material.files.get("emissive"),
+        "map_d": albedo if material.alpha else None,
+    }
     mtl_maps = {k: os.path.relpath(v, final.parent) for k, v in extra.items() if v is not None}
     has_mtl = texture is not None or bool(mtl_maps)
     write_obj(
-        outputs.path(final), g.positions, g.faces, g.uv, g.normals, texture,
-        mtl_name=mtl.name, mtl_path=outputs.path(mtl) if has_mtl else None, mtl_maps=mtl_maps,
-    )  # fmt: skip
+        outputs.path(final),
+        g.positions,
+        g.faces,
+        g.uv,
+        g.normals,
+        texture,
+        mtl_name=mtl.name,
+        mtl_path=outputs.path(mtl) if has_mtl else None,
+        mtl_maps=mtl_maps,
+    )
 
 
 @mesh_format("glb")
-def _glb(final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet,
-         second_uv_set: bool) -> None:  # fmt: skip
+def _glb(
+    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
+) -> None:
     """Binary glTF embedding the material's maps; with a normal map, its MikkTSpace frames as TANGENT
     (three.js and others do not compute them). `second_uv_set`: the mesh's own UVs stay TEXCOORD_0 and
     the bake layout is TEXCOORD_1."""
@@ -246,11 +266,18 @@ def _glb(final: Path, files: dict[str, Path], g: MeshGeometry, material: Materia
 
     own = g.own_uv if second_uv_set else None
     write_glb(
-        outputs.path(final), g.positions, g.faces, g.uv if own is None else own, g.normals, material.base_color,
-        uv1=None if own is None else g.uv, normal_rgb8=material.normal, tangents=material.tangents,
+        outputs.path(final),
+        g.positions,
+        g.faces,
+        g.uv if own is None else own,
+        g.normals,
+        material.base_color,
+        uv1=None if own is None else g.uv,
+        normal_rgb8=material.normal,
+        tangents=material.tangents,
         alpha_cutoff=material.alpha[1] if material.alpha and material.alpha[0] == "mask" else None,
         maps=replace(material.maps, blend=bool(material.alpha and material.alpha[0] == "blend")),
-    )  # fmt: skip
+    )
 
 
 def write_meshes(

@@ -60,8 +60,9 @@ def _nearest(level: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return level[rows][:, cols]
 
 
-def resample(image: np.ndarray, size: tuple[int, int], rule: str, *, filtername: str = "lanczos3",
-             wrap: str = "clamp") -> np.ndarray:  # fmt: skip
+def resample(
+    image: np.ndarray, size: tuple[int, int], rule: str, *, filtername: str = "lanczos3", wrap: str = "clamp"
+) -> np.ndarray:
     """`image` (H, W, C) resized to `size` (w, h) by its rule: point-sampled for `nearest`, filtered
     otherwise, normals renormalized, color kept non-negative (values as `mip_chain` takes them)."""
     if rule == "nearest":

@@ -35,8 +35,14 @@ def _default(role: str, maps: dict[str, StoredMap]) -> Any:
     return _ROLE_DEFAULTS.get(role, 0.0)
 
 
-def _channel(source: Any, maps: dict[str, StoredMap], surface: Surface, coverage: Coverage, ctx: BakeContext,
-             shape: tuple[int, int]) -> np.ndarray:  # fmt: skip
+def _channel(
+    source: Any,
+    maps: dict[str, StoredMap],
+    surface: Surface,
+    coverage: Coverage,
+    ctx: BakeContext,
+    shape: tuple[int, int],
+) -> np.ndarray:
     """One (H, W) channel from a constant, a map's stored channel or a texture node's."""
     if isinstance(source, (int, float)):
         return np.full(shape, float(source), np.float32)
@@ -69,8 +75,15 @@ def _channel(source: Any, maps: dict[str, StoredMap], surface: Surface, coverage
     return (1.0 - value) if source.invert else value
 
 
-def finish_pack(pack: PackSpec, maps: dict[str, StoredMap], surface: Surface, coverage: Coverage,
-                ctx: BakeContext, final: Path, metadata: dict[str, str]) -> StoredMap:  # fmt: skip
+def finish_pack(
+    pack: PackSpec,
+    maps: dict[str, StoredMap],
+    surface: Surface,
+    coverage: Coverage,
+    ctx: BakeContext,
+    final: Path,
+    metadata: dict[str, str],
+) -> StoredMap:
     """The packed image of one mesh, ready to write.
 
     Parameters

@@ -22,8 +22,13 @@ JobSource = str | Path | Mapping[str, Any] | LoadedJob
 """A config file's path, a config as a mapping, or a job already loaded."""
 
 
-def load_job(config: JobSource, *, base_dir: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
-             only: Iterable[str] | None = None) -> LoadedJob:  # fmt: skip
+def load_job(
+    config: JobSource,
+    *,
+    base_dir: str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    only: Iterable[str] | None = None,
+) -> LoadedJob:
     """Load and validate a job: a file exactly as `texbake validate` reads it, a mapping through the same checks.
 
     Parameters
@@ -51,10 +56,17 @@ def load_job(config: JobSource, *, base_dir: str | Path | None = None, overrides
     return _load_file(config, overrides=pairs, only=only)
 
 
-def bake_job(config: JobSource, out_dir: str | Path | None = None, progress: Progress | None = None, *,
-             base_dir: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
-             only: Iterable[str] | None = None, allow_outside: bool = False,
-             cache: str | Path | None = None) -> JobSummary:  # fmt: skip
+def bake_job(
+    config: JobSource,
+    out_dir: str | Path | None = None,
+    progress: Progress | None = None,
+    *,
+    base_dir: str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    only: Iterable[str] | None = None,
+    allow_outside: bool = False,
+    cache: str | Path | None = None,
+) -> JobSummary:
     """Bake a job (see `load_job` for `config`, `base_dir`, `overrides`, `only`) and return its summary.
 
     Parameters
@@ -77,5 +89,6 @@ def bake_job(config: JobSource, out_dir: str | Path | None = None, progress: Pro
     from texbake.io.cache import Cache
 
     store = Cache(Path(cache).expanduser()) if cache is not None else None
-    return run_job(job, Path(out_dir) if out_dir is not None else None, progress, allow_outside=allow_outside,
-                   cache=store)  # fmt: skip
+    return run_job(
+        job, Path(out_dir) if out_dir is not None else None, progress, allow_outside=allow_outside, cache=store
+    )

@@ -334,8 +334,15 @@ def _work(item: BatchItem, args: RunArgs) -> JobResult:
         return JobResult(item.label, "failed", exc.exit_code, time.perf_counter() - t0, error=str(exc))
 
 
-def _run_children(loaded: list[tuple[int, BatchItem, LoadedJob]], args: RunArgs, jobs: int, threads: int | None,
-                  keep_going: bool, failed: threading.Event, finish: Callable[[int, JobResult], None]) -> None:  # fmt: skip
+def _run_children(
+    loaded: list[tuple[int, BatchItem, LoadedJob]],
+    args: RunArgs,
+    jobs: int,
+    threads: int | None,
+    keep_going: bool,
+    failed: threading.Event,
+    finish: Callable[[int, JobResult], None],
+) -> None:
     """Run the jobs in `jobs` worker processes (spawned; each imports texbake once and takes jobs from a
     queue, with `threads` threads, default cores / jobs). A stop terminates the workers (SIGTERM: each
     removes its job's temporary files); they also die with this process."""
@@ -344,8 +351,12 @@ def _run_children(loaded: list[tuple[int, BatchItem, LoadedJob]], args: RunArgs,
 
     workers = min(jobs, len(loaded))
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                               initargs=(os.getpid(), threads or max(1, _cores() // workers)))  # fmt: skip
+    pool = ProcessPoolExecutor(
+        workers,
+        mp_context=context,
+        initializer=_init_worker,
+        initargs=(os.getpid(), threads or max(1, _cores() // workers)),
+    )
     try:
         pending = {pool.submit(_work, item, args): (index, item) for index, item, _ in loaded}
         while pending:

@@ -46,15 +46,35 @@ from texbake.io.cache import Cache
 from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files
 
 # Libraries whose versions change output bytes (distribution names).
-_LIBRARIES = ("numpy", "numba", "scipy", "OpenImageIO", "opencolorio", "embreex", "xatlas", "trimesh",
-              "ispc-texcomp", "alktx2", "pyoidn")  # fmt: skip
+_LIBRARIES = (
+    "numpy",
+    "numba",
+    "scipy",
+    "OpenImageIO",
+    "opencolorio",
+    "embreex",
+    "xatlas",
+    "trimesh",
+    "ispc-texcomp",
+    "alktx2",
+    "pyoidn",
+)
 
 # Bake settings every map of a mesh shares (the rest of `bake` is per unit).
 _SHARED_BAKE = ("resolution", "margin", "margin_mode", "margin_mips", "fill", "supersample", "qa")
 
 # Mesh keys that do not change its geometry or layout (what a layout's key leaves out).
-_NOT_GEOMETRY = {"albedo", "emission", "emission_strength", "source", "cage", "front", "back", "pair_by_name",
-                 "shadow_only"}  # fmt: skip
+_NOT_GEOMETRY = {
+    "albedo",
+    "emission",
+    "emission_strength",
+    "source",
+    "cage",
+    "front",
+    "back",
+    "pair_by_name",
+    "shadow_only",
+}
 
 
 @cache
@@ -174,8 +194,12 @@ class FileHashes:
 def _shared_settings(job: LoadedJob) -> dict[str, Any]:
     """The settings every map of a mesh shares, as dumped JSON."""
     spec = job.spec
-    return {"uv": _dump(spec.uv), "color": _dump(spec.color), "textures": {k: _dump(v) for k, v in spec.textures.items()},
-            "bake": {k: _dump(getattr(spec.bake, k)) for k in _SHARED_BAKE}}  # fmt: skip
+    return {
+        "uv": _dump(spec.uv),
+        "color": _dump(spec.color),
+        "textures": {k: _dump(v) for k, v in spec.textures.items()},
+        "bake": {k: _dump(getattr(spec.bake, k)) for k in _SHARED_BAKE},
+    }
 
 
 def settings_hash(job: LoadedJob, mesh_spec: Any, kind: str, spec: Any) -> str:
@@ -272,8 +296,9 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         mine = [o for o in outs if o.key.startswith("mesh:")]
         if mine:
             root = mine[0].path.parent
-            settings = {k: _dump(getattr(spec.bake, k)) for k in ("mesh_output", "mesh_formats", "glb_basisu",
-                                                                     "second_uv_set")}  # fmt: skip
+            settings = {
+                k: _dump(getattr(spec.bake, k)) for k in ("mesh_output", "mesh_formats", "glb_basisu", "second_uv_set")
+            }
             # Paths count: an MTL names its maps by their paths relative to it.
             paths = sorted(_relative(o.path, root) for o in outs)
             key = _hash(common, "mesh", settings, paths, map_keys, pack_keys)
@@ -324,8 +349,12 @@ def mesh_to_arrays(mesh: Any) -> dict[str, np.ndarray]:
     for kind, labels in (mesh.groups or {}).items():
         arrays[f"group.{kind}"] = labels.face
         groups[kind] = list(labels.names)
-    meta = {"name": mesh.name, "source": None if mesh.source is None else str(mesh.source), "groups": groups,
-            "has_groups": mesh.groups is not None}  # fmt: skip
+    meta = {
+        "name": mesh.name,
+        "source": None if mesh.source is None else str(mesh.source),
+        "groups": groups,
+        "has_groups": mesh.groups is not None,
+    }
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
     return arrays
 
@@ -338,10 +367,16 @@ def mesh_from_arrays(arrays: dict[str, np.ndarray]) -> Any:
     meta = json.loads(arrays["meta"].tobytes())
     groups = {k: Labels(tuple(v), arrays[f"group.{k}"]) for k, v in meta["groups"].items()}
     return Mesh(
-        name=meta["name"], positions=arrays["positions"], faces=arrays["faces"], normals=arrays["normals"],
-        uv=arrays.get("uv"), source=None if meta["source"] is None else Path(meta["source"]),
-        texture=arrays.get("texture"), colors=arrays.get("colors"), groups=groups if meta["has_groups"] else None,
-    )  # fmt: skip
+        name=meta["name"],
+        positions=arrays["positions"],
+        faces=arrays["faces"],
+        normals=arrays["normals"],
+        uv=arrays.get("uv"),
+        source=None if meta["source"] is None else Path(meta["source"]),
+        texture=arrays.get("texture"),
+        colors=arrays.get("colors"),
+        groups=groups if meta["has_groups"] else None,
+    )
 
 
 def layout_to_arrays(layout: Any) -> dict[str, np.ndarray]:
@@ -360,8 +395,15 @@ def layout_from_arrays(arrays: dict[str, np.ndarray]) -> Any:
     from texbake.uv.layout import UVLayout
 
     meta = json.loads(arrays["meta"].tobytes())
-    return UVLayout(uv=arrays["uv"], faces=arrays["faces"], vertex_map=arrays["vertex_map"], method=meta["method"],
-                    charts=meta["charts"], face_valid=arrays.get("face_valid"), face_rank=arrays.get("face_rank"))  # fmt: skip
+    return UVLayout(
+        uv=arrays["uv"],
+        faces=arrays["faces"],
+        vertex_map=arrays["vertex_map"],
+        method=meta["method"],
+        charts=meta["charts"],
+        face_valid=arrays.get("face_valid"),
+        face_rank=arrays.get("face_rank"),
+    )
 
 
 # A job's use of the cache ---------------------------------------------------------------------------
@@ -444,8 +486,9 @@ class CacheSession:
                 continue
             data = self.cache.get_bytes(blob)
             if data is None:
-                raise JobError(f"{out.path}: its cache entry in {self.cache.root} is corrupt and was removed;"
-                               " run again to bake it")  # fmt: skip
+                raise JobError(
+                    f"{out.path}: its cache entry in {self.cache.root} is corrupt and was removed; run again to bake it"
+                )
             tmp = outputs.path(out.path)
             tmp.write_bytes(data)
             where[out.path] = tmp

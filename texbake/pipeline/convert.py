@@ -66,8 +66,10 @@ def load(request: ConvertRequest) -> TextureImage:
         header = read_info(request.source)
         need = header.width * header.height * max(header.channels, 4) * 4 * _COPIES
         if need > available_memory():
-            raise ConfigError(f"{request.source}: {header.width}x{header.height}x{header.channels} needs about "
-                              f"{need / 2**30:.1f} GiB to convert, this process may use {available_memory() / 2**30:.1f} GiB")  # fmt: skip
+            raise ConfigError(
+                f"{request.source}: {header.width}x{header.height}x{header.channels} needs about "
+                f"{need / 2**30:.1f} GiB to convert, this process may use {available_memory() / 2**30:.1f} GiB"
+            )
         # NaN and Inf are refused, or with --fixnan repaired from their neighbours before any level is made.
         with policy("repair" if request.settings.fixnan else "refuse"):
             pixels, info = read_image(request.source, straight_alpha=True)

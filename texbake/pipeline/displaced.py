@@ -26,8 +26,10 @@ def with_displaced_sources(job: LoadedJob, cache: Cache) -> LoadedJob:
     """`job` with every `displace:` mesh's `source` set to its displaced mesh (made if not kept yet)."""
     if not any(m.displace is not None for m in job.spec.meshes):
         return job
-    meshes = [m if m.displace is None else m.model_copy(update={"source": str(_made(job, i, m, cache))})
-              for i, m in enumerate(job.spec.meshes)]  # fmt: skip
+    meshes = [
+        m if m.displace is None else m.model_copy(update={"source": str(_made(job, i, m, cache))})
+        for i, m in enumerate(job.spec.meshes)
+    ]
     return replace(job, spec=job.spec.model_copy(update={"meshes": meshes}))
 
 
@@ -58,13 +60,18 @@ def _made(job: LoadedJob, index: int, mesh_spec: MeshSpec, cache: Cache) -> Path
         assert mesh_spec.primitive is not None
         mesh = primitive_mesh(mesh_spec.primitive, mesh_spec.label)
     if problem := too_many_faces(mesh, spec.subdivide):
-        raise ConfigError(f"{job.where(('meshes', index, 'displace', 'subdivide'))}: meshes[{index}].displace."
-                          f"subdivide: {spec.subdivide} makes {problem}")  # fmt: skip
-    moved = displace(mesh, job.spec.textures[spec.texture], spec.scale, spec.subdivide, dict(job.spec.textures),
-                     job.base_dir)  # fmt: skip
+        raise ConfigError(
+            f"{job.where(('meshes', index, 'displace', 'subdivide'))}: meshes[{index}].displace."
+            f"subdivide: {spec.subdivide} makes {problem}"
+        )
+    moved = displace(
+        mesh, job.spec.textures[spec.texture], spec.scale, spec.subdivide, dict(job.spec.textures), job.base_dir
+    )
     if not np.isfinite(moved.positions).all():
-        raise ConfigError(f"{job.where(('meshes', index, 'displace', 'texture'))}: meshes[{index}].displace: "
-                          f"the height '{spec.texture}' is not finite everywhere on {mesh_spec.label}")  # fmt: skip
+        raise ConfigError(
+            f"{job.where(('meshes', index, 'displace', 'texture'))}: meshes[{index}].displace: "
+            f"the height '{spec.texture}' is not finite everywhere on {mesh_spec.label}"
+        )
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{key}.{os.getpid()}.obj")
     try:

@@ -31,8 +31,14 @@ def _client(scheduler: str, workers: int, threads: int, timeout: float = SCHEDUL
             f'--scheduler {scheduler}: Dask is not installed; install it with: pip install "texbake[dask]"'
         ) from None
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(threads)})  # fmt: skip
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            env={"NUMBA_NUM_THREADS": str(threads)},
+        )
         return Client(cluster), cluster
     try:
         return Client(scheduler, timeout=timeout), None
@@ -74,8 +80,10 @@ def run_on_dask(
     try:
         from distributed import as_completed
 
-        futures = {client.submit(_task, item, args, threads, pure=False, key=f"texbake-{index}"): (index, item)
-                   for index, item, _ in loaded}  # fmt: skip
+        futures = {
+            client.submit(_task, item, args, threads, pure=False, key=f"texbake-{index}"): (index, item)
+            for index, item, _ in loaded
+        }
         for future in as_completed(list(futures)):
             index, item = futures.pop(future)
             if future.cancelled():

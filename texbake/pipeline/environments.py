@@ -69,9 +69,17 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
     for i, step in enumerate(spec.bake.envmaps):
         raise_if_stopped()
         src = step.input
-        env = load(str(job.base_dir / src.path), src.projection, None if src.layout == "faces" else src.layout, src.up,
-                   src.rotation, src.convention, src.colorspace, spec.color.config,
-                   latlong=src.latlong or targets.value("latlong", spec.target))  # fmt: skip
+        env = load(
+            str(job.base_dir / src.path),
+            src.projection,
+            None if src.layout == "faces" else src.layout,
+            src.up,
+            src.rotation,
+            src.convention,
+            src.colorspace,
+            spec.color.config,
+            latlong=src.latlong or targets.value("latlong", spec.target),
+        )
         reports.append(
             {
                 "step": f"bake.envmaps[{i}]",
@@ -84,7 +92,15 @@ def run_environments(job: LoadedJob, root: Path, scene: Any, shading: Any, outpu
         for i, probe in enumerate(spec.bake.probes):
             raise_if_stopped()
             out = env_output(probe, root, spec.target)
-            env = bake_probe(probe, scene, shading, list(spec.lights), job.base_dir, spec.color.working_space,
-                             spec.color.config, frame("y", 0.0, out.convention, out.projection, out.latlong))  # fmt: skip
+            env = bake_probe(
+                probe,
+                scene,
+                shading,
+                list(spec.lights),
+                job.base_dir,
+                spec.color.working_space,
+                spec.color.config,
+                frame("y", 0.0, out.convention, out.projection, out.latlong),
+            )
             reports.append({"step": f"bake.probes[{i}]", **process(env, out, outputs, spec.color.config)})
     return reports

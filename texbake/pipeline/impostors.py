@@ -24,16 +24,20 @@ def files(job: LoadedJob, i: int, root: Path) -> dict[str, tuple[str, Loc]]:
     loc: Loc = ("bake", "impostors", i)
     names = [m.label for m in job.spec.meshes]
     if spec.mesh is not None and spec.mesh not in names:
-        raise ConfigError(f"{job.where((*loc, 'mesh'))}: bake.impostors[{i}].mesh: no mesh named '{spec.mesh}' "
-                          f"(the job's meshes: {', '.join(names)})")  # fmt: skip
+        raise ConfigError(
+            f"{job.where((*loc, 'mesh'))}: bake.impostors[{i}].mesh: no mesh named '{spec.mesh}' "
+            f"(the job's meshes: {', '.join(names)})"
+        )
     mesh = spec.mesh or (names[0] if len(names) == 1 else "scene")
 
     def filled(template: str, key: str) -> str:
         try:
             return str(root / template.format(mesh=mesh, config=job.path.stem))
         except (KeyError, IndexError, ValueError) as exc:
-            raise ConfigError(f"{job.where((*loc, key))}: bake.impostors[{i}].{key}: bad placeholder ({exc}); "
-                              "{map}, {mesh} and {config} are known") from None  # fmt: skip
+            raise ConfigError(
+                f"{job.where((*loc, key))}: bake.impostors[{i}].{key}: bad placeholder ({exc}); "
+                "{map}, {mesh} and {config} are known"
+            ) from None
 
     out = {name: (filled(spec.output.replace("{map}", name), "output"), (*loc, "output")) for name in atlases(spec)}
     meta = spec.metadata or str(Path(spec.output.replace("{map}", "impostor")).with_suffix(".json"))
@@ -67,8 +71,9 @@ def run_impostors(job: LoadedJob, root: Path, meshes: list[Any], outputs: Output
         chosen = [(m, ms) for m, ms in zip(meshes, spec.meshes) if imp.mesh is None or ms.label == imp.mesh]
         with RayScene([m for m, _ in chosen]) as scene:
             shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in chosen]
-            shading = SceneShading(shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space,
-                                   spec.color.config)  # fmt: skip
+            shading = SceneShading(
+                shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space, spec.color.config
+            )
             atlas = bake_impostor(
                 scene,
                 shading,
@@ -91,7 +96,14 @@ def run_impostors(job: LoadedJob, root: Path, meshes: list[Any], outputs: Output
         write_metadata(atlas, imp.layout, {n: paths[n][0] for n in atlases(imp)}, paths["metadata"][0], outputs)
         if "mesh" in paths:
             write_billboard_glb(atlas, paths["mesh"][0], outputs, spec.color.working_space, spec.color.config)
-        reports.append({"step": f"bake.impostors[{i}]", "files": [p for p, _ in paths.values()],
-                        "grid": list(atlas.grid), "frame_size": atlas.frame_size,
-                        "center": [float(x) for x in atlas.center], "radius": atlas.radius})  # fmt: skip
+        reports.append(
+            {
+                "step": f"bake.impostors[{i}]",
+                "files": [p for p, _ in paths.values()],
+                "grid": list(atlas.grid),
+                "frame_size": atlas.frame_size,
+                "center": [float(x) for x in atlas.center],
+                "radius": atlas.radius,
+            }
+        )
     return reports

@@ -245,8 +245,10 @@ def _check_denoiser(job: LoadedJob) -> None:
     for i, m in enumerate(job.spec.bake.maps):
         if getattr(m, "denoise", False) and importlib.util.find_spec("pyoidn") is None:
             loc = ("bake", "maps", i, "denoise")
-            raise ConfigError(f"{job.where(loc)}: {format_path(loc)}: needs Intel Open Image Denoise, which is not"
-                              " installed: pip install \"texbake[denoise]\" (or set denoise: false)")  # fmt: skip
+            raise ConfigError(
+                f"{job.where(loc)}: {format_path(loc)}: needs Intel Open Image Denoise, which is not"
+                ' installed: pip install "texbake[denoise]" (or set denoise: false)'
+            )
 
 
 def _check_image(job: LoadedJob, path: Path, loc: Loc) -> None:

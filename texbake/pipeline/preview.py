@@ -75,8 +75,10 @@ def baked_meshes(job: LoadedJob, out_dir: Path | None = None) -> list[BakedMesh]
             (o.path for o in mine if o.key == "mesh:glb"), None
         )
         if mesh_file is None:
-            raise ConfigError(f"{job.path}: preview needs the baked mesh with its UVs: set bake.mesh_output and "
-                              "mesh_formats (obj or glb)")  # fmt: skip
+            raise ConfigError(
+                f"{job.path}: preview needs the baked mesh with its UVs: set bake.mesh_output and "
+                "mesh_formats (obj or glb)"
+            )
         maps: list[PreviewMap] = []
         exposure = 0.0
         for o in mine:
@@ -120,9 +122,13 @@ def _space(spec: Any) -> str:
 def view_directions(views: list[str] | None, turntable: int | None) -> list[tuple[str, np.ndarray]]:
     """(label, unit direction toward the camera) of each view."""
     if turntable:
-        return [(f"{360 * k // turntable} deg", np.array([np.sin(2 * np.pi * k / turntable), 0.25,
-                                                          np.cos(2 * np.pi * k / turntable)]))
-                for k in range(turntable)]  # fmt: skip
+        return [
+            (
+                f"{360 * k // turntable} deg",
+                np.array([np.sin(2 * np.pi * k / turntable), 0.25, np.cos(2 * np.pi * k / turntable)]),
+            )
+            for k in range(turntable)
+        ]
     out = []
     for name in views or DEFAULT_VIEWS:
         if name not in VIEWS:
@@ -139,8 +145,16 @@ def _rig(normal: np.ndarray, right: np.ndarray, up: np.ndarray, forward: np.ndar
     return 0.08 + 0.7 * np.clip(normal @ key, 0, 1) + 0.2 * np.clip(normal @ fill, 0, 1)
 
 
-def render_mesh(scene: Any, mesh: Any, camera: Any, size: int, albedo: np.ndarray | None, maps: dict[str, np.ndarray],
-                tangents: tuple[np.ndarray, np.ndarray] | None, exposure: float = 0.0) -> np.ndarray:  # fmt: skip
+def render_mesh(
+    scene: Any,
+    mesh: Any,
+    camera: Any,
+    size: int,
+    albedo: np.ndarray | None,
+    maps: dict[str, np.ndarray],
+    tangents: tuple[np.ndarray, np.ndarray] | None,
+    exposure: float = 0.0,
+) -> np.ndarray:
     """(size, size, 3) linear image of one mesh (alone in `scene`, a RayScene) from one camera: plain when
     `maps` is empty.
 
@@ -218,8 +232,13 @@ class Preview:
     rms: list[dict[str, Any]]
 
 
-def preview(job: LoadedJob, out_dir: Path | None = None, views: list[str] | None = None, turntable: int | None = None,
-            size: int = 512) -> Preview:  # fmt: skip
+def preview(
+    job: LoadedJob,
+    out_dir: Path | None = None,
+    views: list[str] | None = None,
+    turntable: int | None = None,
+    size: int = 512,
+) -> Preview:
     """Render every baked mesh of the job from each view: plain, with each map alone, with all of them (and
     its source); and every impostor reconstructed from its atlases beside the mesh it stands for."""
     from texbake.io.color import LINEAR, SRGB, convert
@@ -427,5 +446,7 @@ def _render_scene(scene: Any, shading: Any, cam: Any, size: int) -> np.ndarray:
 def _rms(source: np.ndarray, plain: np.ndarray, mapped: np.ndarray) -> dict[str, float]:
     """RMS differences from the source render where all three see the mesh."""
     seen = np.all([(p != BACKGROUND).any(axis=2) for p in (source, plain, mapped)], axis=0)
-    return {"plain_rms": float(np.sqrt(np.mean((plain[seen] - source[seen]) ** 2))),
-            "normal_mapped_rms": float(np.sqrt(np.mean((mapped[seen] - source[seen]) ** 2)))}  # fmt: skip
+    return {
+        "plain_rms": float(np.sqrt(np.mean((plain[seen] - source[seen]) ** 2))),
+        "normal_mapped_rms": float(np.sqrt(np.mean((mapped[seen] - source[seen]) ** 2))),
+    }

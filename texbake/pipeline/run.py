@@ -20,7 +20,8 @@ import numpy as np
 from texbake._version import __version__
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob
-from texbake.config.schema import MeshSpec, Transfer
+from texbake.config.maps import Transfer
+from texbake.config.schema import MeshSpec
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
 from texbake.process import raise_if_stopped
@@ -30,7 +31,8 @@ if TYPE_CHECKING:
     from texbake.bake.lightmap import SceneShading
     from texbake.bake.maps import BakeContext
     from texbake.bake.surface import Surface
-    from texbake.config.schema import MapSpec, PackSpec
+    from texbake.config.maps import MapOutput
+    from texbake.config.schema import PackSpec
     from texbake.io.cache import Cache
     from texbake.io.meshes import Mesh
     from texbake.outputs.encode import Coverage
@@ -135,8 +137,9 @@ def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = N
 
     if spec.path is None:
         assert spec.primitive is not None
-        return place(primitive_mesh(spec.primitive, spec.label),
-                     spec.transform.world_from_object() if spec.transform else None)  # fmt: skip
+        return place(
+            primitive_mesh(spec.primitive, spec.label), spec.transform.world_from_object() if spec.transform else None
+        )
     key = session.keys.parsed.get(spec.label) if session is not None else None
     got = session.get_arrays("parsed", key) if session is not None and key else None
     if got is not None:
@@ -252,8 +255,9 @@ def run_job(
     return _run_job(job, out_dir, progress, allow_outside, cache)
 
 
-def _run_job(job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool,
-             cache: Cache | None) -> JobSummary:  # fmt: skip
+def _run_job(
+    job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool, cache: Cache | None
+) -> JobSummary:
     """The job under its policy for non-finite input texels (texbake.io.nonfinite), repairs reported."""
     from texbake.io.nonfinite import policy
 
@@ -305,8 +309,9 @@ def _run_job_checked(
         with _Timer("scene", scene_seconds, progress).stage("scene"):
             scene = RayScene(meshes, threads=_threads())
             shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, spec.meshes)]
-            shading = SceneShading(shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space,
-                                   spec.color.config)  # fmt: skip
+            shading = SceneShading(
+                shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space, spec.color.config
+            )
     planned = {(o.mesh, o.map_index, o.key): o.path for o in planned_list}
     try:
         with OutputSet() as outputs:
@@ -359,8 +364,15 @@ class _MeshBake:
 class _JobRun:
     """One job's baking into its OutputSet, with the cache's hits put back instead of baked."""
 
-    def __init__(self, job: LoadedJob, planned: dict[tuple[str, int | None, str], Path], outputs: OutputSet,
-                 warnings: list[str], progress: Progress | None, session: CacheSession | None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        job: LoadedJob,
+        planned: dict[tuple[str, int | None, str], Path],
+        outputs: OutputSet,
+        warnings: list[str],
+        progress: Progress | None,
+        session: CacheSession | None,
+    ) -> None:
         self.job, self.planned, self.outputs = job, planned, outputs
         self.warnings, self.progress, self.session = warnings, progress, session
         self.counts = {"baked": 0, "restored": 0, "current": 0}
@@ -386,8 +398,9 @@ class _JobRun:
         self.warnings.extend(entry.get("warnings", []))
         return restored
 
-    def _store(self, unit: Unit | None, result: MeshSummary | None, outputs_before: int, warnings_before: int,
-               **data: Any) -> None:  # fmt: skip
+    def _store(
+        self, unit: Unit | None, result: MeshSummary | None, outputs_before: int, warnings_before: int, **data: Any
+    ) -> None:
         """Store a unit just made, with the outputs and warnings it added to the summary."""
         self.counts["baked"] += 1
         if self.session is None or unit is None:
@@ -400,8 +413,15 @@ class _JobRun:
 
     # Meshes --------------------------------------------------------------------------------------
 
-    def mesh(self, mesh_spec: MeshSpec, mesh: Mesh, scene: RayScene | None, shading: SceneShading | None,
-             work: _MeshWork, seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+    def mesh(
+        self,
+        mesh_spec: MeshSpec,
+        mesh: Mesh,
+        scene: RayScene | None,
+        shading: SceneShading | None,
+        work: _MeshWork,
+        seconds: dict[str, float],
+    ) -> MeshSummary:
         """One mesh's maps, packs and mesh files: baked, or put back from the cache."""
         if not work.prepare:
             return self._cached_mesh(mesh_spec, work, seconds)
@@ -422,8 +442,15 @@ class _JobRun:
             self._replay(unit, result)
         return result
 
-    def _through_cache(self, units: list[Unit], kind: str, index: int | None, result: MeshSummary | None,
-                       needed: bool, make: Callable[[dict[Path, Path]], dict[str, Any] | None]) -> None:  # fmt: skip
+    def _through_cache(
+        self,
+        units: list[Unit],
+        kind: str,
+        index: int | None,
+        result: MeshSummary | None,
+        needed: bool,
+        make: Callable[[dict[Path, Path]], dict[str, Any] | None],
+    ) -> None:
         """Run one unit of the plan with the cache around it.
 
         A hit's files are put back; the unit is made (`make(restored)`, `restored`: each put-back final path ->
@@ -442,8 +469,15 @@ class _JobRun:
         else:
             self._store(unit, result, outputs_before, warnings_before, **data)
 
-    def _bake_mesh(self, mesh_spec: MeshSpec, mesh: Mesh, scene: RayScene | None, shading: SceneShading | None,
-                   work: _MeshWork, seconds: dict[str, float]) -> MeshSummary:  # fmt: skip
+    def _bake_mesh(
+        self,
+        mesh_spec: MeshSpec,
+        mesh: Mesh,
+        scene: RayScene | None,
+        shading: SceneShading | None,
+        work: _MeshWork,
+        seconds: dict[str, float],
+    ) -> MeshSummary:
         """Prepare a mesh, then run its units: every map, every pack, its mesh files."""
         from texbake.bake.ao import geometric_normals
         from texbake.bake.maps import BakeContext
@@ -456,35 +490,59 @@ class _JobRun:
         layout, surface, coverage, result = self._prepare(mesh_spec, mesh, timer, seconds)
         if self.session is not None:
             summary_data = {k: v for k, v in asdict(result).items() if k not in ("outputs", "qa", "seconds")}
-            self.session.cache.put("summary", self.session.keys.meshes[mesh_spec.label],
-                                   {"summary": summary_data, "warnings": self.warnings[warnings_before:]})  # fmt: skip
+            self.session.cache.put(
+                "summary",
+                self.session.keys.meshes[mesh_spec.label],
+                {"summary": summary_data, "warnings": self.warnings[warnings_before:]},
+            )
         width, height = spec.bake.resolution
         ctx = BakeContext(
-            mesh=mesh, job=spec, base_dir=job.base_dir, scene=scene, shading=shading, albedo=mesh_spec.albedo,
+            mesh=mesh,
+            job=spec,
+            base_dir=job.base_dir,
+            scene=scene,
+            shading=shading,
+            albedo=mesh_spec.albedo,
             face_normals=geometric_normals(mesh.positions, mesh.faces) if scene is not None else None,
-            layout=layout, mesh_index=job.spec.meshes.index(mesh_spec), pair_by_name=mesh_spec.pair_by_name,
+            layout=layout,
+            mesh_index=job.spec.meshes.index(mesh_spec),
+            pair_by_name=mesh_spec.pair_by_name,
             faces_at=face_image(surface.pixel, surface.face, width, height, spec.bake.supersample),
-        )  # fmt: skip
+        )
         maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
         if mesh_spec.pair_by_name and any(getattr(m, "source", None) for m in maps):
             with timer.stage("source"):  # the high meshes load here first (kept for the maps that read them)
                 _warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
         m = _MeshBake(
-            mesh_spec, surface, coverage, ctx, {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name},
-            timer, result, Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None,
-        )  # fmt: skip
+            mesh_spec,
+            surface,
+            coverage,
+            ctx,
+            {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name},
+            timer,
+            result,
+            Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None,
+        )
         for index, map_spec in enumerate(maps):
-            self._through_cache(work.units, "map", index, result, index in work.bake,
-                                functools.partial(self._bake_map, m, index, map_spec))  # fmt: skip
+            self._through_cache(
+                work.units,
+                "map",
+                index,
+                result,
+                index in work.bake,
+                functools.partial(self._bake_map, m, index, map_spec),
+            )
         for index, pack in enumerate(spec.bake.pack):
-            self._through_cache(work.units, "pack", index, result, m.material is not None,
-                                functools.partial(self._pack, m, index, pack))  # fmt: skip
+            self._through_cache(
+                work.units, "pack", index, result, m.material is not None, functools.partial(self._pack, m, index, pack)
+            )
         if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
             self._through_cache(work.units, "mesh", None, result, False, lambda restored: self._mesh_files(m))
         return result
 
-    def _prepare(self, mesh_spec: MeshSpec, mesh: Any, timer: _Timer,
-                 seconds: dict[str, float]) -> tuple[Any, Any, Any, MeshSummary]:  # fmt: skip
+    def _prepare(
+        self, mesh_spec: MeshSpec, mesh: Any, timer: _Timer, seconds: dict[str, float]
+    ) -> tuple[Any, Any, Any, MeshSummary]:
         """Layout (from the cache when it holds it), Surface, coverage and the summary's mesh fields."""
         from texbake.bake.rasterize import rasterize
         from texbake.outputs.encode import Coverage
@@ -517,11 +575,15 @@ class _JobRun:
         # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
         metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
         if metrics["stretch_l2"] > limits.stretch:
-            self.warnings.append(f"{mesh.name}: the UV layout stretches the surface (L2 stretch"
-                                 f" {metrics['stretch_l2']:.2f}; bake.qa.stretch is {limits.stretch:g})")  # fmt: skip
+            self.warnings.append(
+                f"{mesh.name}: the UV layout stretches the surface (L2 stretch"
+                f" {metrics['stretch_l2']:.2f}; bake.qa.stretch is {limits.stretch:g})"
+            )
         if metrics["texel_density_spread"] > limits.density_spread:
-            self.warnings.append(f"{mesh.name}: texel density varies {metrics['texel_density_spread']:.1f}x over the"
-                                 f" surface (p95 / p5; bake.qa.density_spread is {limits.density_spread:g})")  # fmt: skip
+            self.warnings.append(
+                f"{mesh.name}: texel density varies {metrics['texel_density_spread']:.1f}x over the"
+                f" surface (p95 / p5; bake.qa.density_spread is {limits.density_spread:g})"
+            )
         result = MeshSummary(
             name=mesh.name,
             source=str(mesh.source) if mesh.source else f"primitive: {mesh_spec.primitive}",
@@ -563,7 +625,7 @@ class _JobRun:
             self.session.put_arrays("layout", key, layout_to_arrays(layout), warnings=made)
         return layout
 
-    def _bake_map(self, m: _MeshBake, index: int, map_spec: MapSpec, restored: dict[Path, Path]) -> dict[str, Any]:
+    def _bake_map(self, m: _MeshBake, index: int, map_spec: MapOutput, restored: dict[Path, Path]) -> dict[str, Any]:
         """Bake one map; write its outputs unless the cache put them back (`restored`: final -> bytes' path).
         Returns what its cache entry keeps besides the files (its QA entry)."""
         from texbake.outputs.maps import finish_map, write_map
@@ -586,8 +648,9 @@ class _JobRun:
         for key, values in baked.items():
             final = self.planned[(m.spec.label, index, key)]
             with m.timer.stage(map_spec.type):
-                stored = finish_map(m.surface.to_image(values), valid_image, m.coverage, kind, map_spec, key, final,
-                                    m.ctx, metadata)  # fmt: skip
+                stored = finish_map(
+                    m.surface.to_image(values), valid_image, m.coverage, kind, map_spec, key, final, m.ctx, metadata
+                )
             if final in restored:
                 written = restored[final]
             else:
@@ -600,7 +663,9 @@ class _JobRun:
                 m.finished.setdefault(map_spec.type, stored)
         return {"qa": qa}
 
-    def _bake_vertices(self, m: _MeshBake, index: int, map_spec: MapSpec, restored: dict[Path, Path]) -> dict[str, Any]:
+    def _bake_vertices(
+        self, m: _MeshBake, index: int, map_spec: MapOutput, restored: dict[Path, Path]
+    ) -> dict[str, Any]:
         """A `target: vertices` map: baked at samples over the faces, averaged into vertex colors, written
         with the mesh (PLY or GLB) unless the cache put it back."""
         from texbake.bake.vertices import to_vertices, vertex_surface
@@ -618,8 +683,13 @@ class _JobRun:
         final = self.planned[(m.spec.label, index, "output")]
         if final not in restored:
             with m.timer.stage("write"):
-                write_vertex_colors(self.outputs.path(final), mesh, colors, self.job.spec.color.working_space,
-                                    self.job.spec.color.config)  # fmt: skip
+                write_vertex_colors(
+                    self.outputs.path(final),
+                    mesh,
+                    colors,
+                    self.job.spec.color.working_space,
+                    self.job.spec.color.config,
+                )
             m.result.outputs.append(OutputInfo(str(final), map_spec.type, 0, 0, colors.shape[1], "uint8", None))
         return {"qa": qa}
 
@@ -656,13 +726,15 @@ class _JobRun:
         if not self.job.spec.bake.glb_basisu:
             m.material.maps.ktx2.clear()
         with m.timer.stage("mesh"):
-            write_meshes(files, m.ctx.mesh, m.ctx.layout, m.material, self.outputs, m.result,
-                         self.job.spec.bake.second_uv_set)  # fmt: skip
+            write_meshes(
+                files, m.ctx.mesh, m.ctx.layout, m.material, self.outputs, m.result, self.job.spec.bake.second_uv_set
+            )
 
     # Environments and impostors ------------------------------------------------------------------
 
-    def steps(self, summary: JobSummary, root: Path, scene: Any, shading: Any, meshes: list[Any],
-              run_steps: bool) -> None:  # fmt: skip
+    def steps(
+        self, summary: JobSummary, root: Path, scene: Any, shading: Any, meshes: list[Any], run_steps: bool
+    ) -> None:
         """The job's environment, probe and impostor steps: run, or put back from the cache."""
         spec = self.job.spec
         if not (spec.bake.envmaps or spec.bake.probes or spec.bake.impostors):
@@ -703,28 +775,45 @@ class _JobRun:
         )
 
 
-def _qa(mesh: str, index: int, map_spec: Any, valid: np.ndarray | None, miss: np.ndarray | None, limits: Any,
-        warnings: list[str]) -> dict[str, Any]:  # fmt: skip
+def _qa(
+    mesh: str,
+    index: int,
+    map_spec: Any,
+    valid: np.ndarray | None,
+    miss: np.ndarray | None,
+    limits: Any,
+    warnings: list[str],
+) -> dict[str, Any]:
     """The QA entry of one map: shares of texels inside geometry and of transfer rays that met nothing;
     above `bake.qa`'s limits they are warnings too."""
     entry: dict[str, Any] = {"map": index, "type": map_spec.type}
     if valid is not None:
         entry["inside_geometry"] = float((~valid).mean()) if len(valid) else 0.0
         if not valid.all():
-            warnings.append(f"{mesh}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from"
-                            " neighbours")  # fmt: skip
+            warnings.append(
+                f"{mesh}: {int((~valid).sum())} {map_spec.type} texels sit inside geometry; filled from neighbours"
+            )
     if miss is not None:
         share = float(miss.mean()) if len(miss) else 0.0
         entry["ray_miss"] = share
         if share > limits.ray_miss:
-            warnings.append(f"{mesh}: bake.maps[{index}] ({map_spec.type}): {share:.1%} of the transfer rays met no"
-                            f" high mesh (closest points used instead; bake.qa.ray_miss is {limits.ray_miss:.0%});"
-                            " check front/back or the cage")  # fmt: skip
+            warnings.append(
+                f"{mesh}: bake.maps[{index}] ({map_spec.type}): {share:.1%} of the transfer rays met no"
+                f" high mesh (closest points used instead; bake.qa.ray_miss is {limits.ray_miss:.0%});"
+                " check front/back or the cage"
+            )
     return entry
 
 
-def _finite(baked: dict[str, np.ndarray], qa: dict[str, Any], mesh: str, index: int, kind: str, limit: float,
-            warnings: list[str]) -> dict[str, np.ndarray]:  # fmt: skip
+def _finite(
+    baked: dict[str, np.ndarray],
+    qa: dict[str, Any],
+    mesh: str,
+    index: int,
+    kind: str,
+    limit: float,
+    warnings: list[str],
+) -> dict[str, np.ndarray]:
     """A baker's outputs with values that are not finite numbers replaced by 0; the count of texels that had
     one goes into the QA entry (`nan_texels`), and above `bake.qa.nan` into a warning."""
     bad_texels = 0
@@ -740,8 +829,10 @@ def _finite(baked: dict[str, np.ndarray], qa: dict[str, Any], mesh: str, index: 
     qa["nan_texels"] = bad_texels
     texels = max(1, len(next(iter(baked.values())))) if baked else 1
     if bad_texels and bad_texels / texels > limit:
-        warnings.append(f"{mesh}: bake.maps[{index}] ({kind}): {bad_texels} texels were not finite numbers"
-                        " (NaN or infinity, replaced by 0)")  # fmt: skip
+        warnings.append(
+            f"{mesh}: bake.maps[{index}] ({kind}): {bad_texels} texels were not finite numbers"
+            " (NaN or infinity, replaced by 0)"
+        )
     return clean
 
 
@@ -750,10 +841,14 @@ def _nothing_covered(mesh: Any, job: LoadedJob, method: str, outside: int, size:
     where = f"{job.where(('uv', 'mode'))}: uv.mode: {method}"
     faces = len(mesh.faces)
     if outside == faces:
-        return (f"{where}: all {faces} faces of {mesh.name} lie outside the unit UV square [0, 1]^2, so no texel"
-                " is baked; use uv: {mode: unwrap} (or move the UVs into the square)")  # fmt: skip
-    return (f"{where}: the layout of {mesh.name} covers no texel center at {size[0]}x{size[1]}"
-            f" ({outside} of {faces} faces outside [0, 1]^2); raise bake.resolution or use uv: {{mode: unwrap}}")  # fmt: skip
+        return (
+            f"{where}: all {faces} faces of {mesh.name} lie outside the unit UV square [0, 1]^2, so no texel"
+            " is baked; use uv: {mode: unwrap} (or move the UVs into the square)"
+        )
+    return (
+        f"{where}: the layout of {mesh.name} covers no texel center at {size[0]}x{size[1]}"
+        f" ({outside} of {faces} faces outside [0, 1]^2); raise bake.resolution or use uv: {{mode: unwrap}}"
+    )
 
 
 def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, maps: list[Any], job: LoadedJob, warnings: list[str]) -> None:

@@ -23,8 +23,14 @@ def _label(labels: Mapping[str, str], name: str) -> str:
     return labels.get(name, name)
 
 
-def unwrap_mesh(mesh: str | Path, output: str | Path, uv: Any, resolution: int = 1024,
-                preview: str | Path | None = None, labels: Mapping[str, str] = {}) -> dict[str, Any]:  # fmt: skip
+def unwrap_mesh(
+    mesh: str | Path,
+    output: str | Path,
+    uv: Any,
+    resolution: int = 1024,
+    preview: str | Path | None = None,
+    labels: Mapping[str, str] = {},
+) -> dict[str, Any]:
     """Lay out new UVs for a mesh file and write it with them (and a picture of the layout).
 
     Parameters
@@ -56,8 +62,9 @@ def unwrap_mesh(mesh: str | Path, output: str | Path, uv: Any, resolution: int =
     out = check_command_output(_label(labels, "output"), output, [mesh], (".obj", ".glb", ".ply"))
     picture_path = None
     if preview is not None:
-        picture_path = check_command_output(_label(labels, "preview"), str(preview), [mesh, output],
-                                            OUTPUT_IMAGE_EXTENSIONS)  # fmt: skip
+        picture_path = check_command_output(
+            _label(labels, "preview"), str(preview), [mesh, output], OUTPUT_IMAGE_EXTENSIONS
+        )
     warnings: list[str] = []
     source = load_mesh(mesh)
     spec = uv if isinstance(uv, UVSpec) else _fitted_uv(source, uv, _label(labels, "uv"))
@@ -79,8 +86,15 @@ def unwrap_mesh(mesh: str | Path, output: str | Path, uv: Any, resolution: int =
 
             picture = layout_preview(source, layout, min(resolution, 2048))
             write_image(outputs.path(picture_path), picture, pixel_type="uint8", colorspace=SRGB)
-    return {"mesh": mesh, "output": output, "method": layout.method, "seconds": seconds, **metrics.to_dict(),
-            "outside_faces": outside, "warnings": warnings}  # fmt: skip
+    return {
+        "mesh": mesh,
+        "output": output,
+        "method": layout.method,
+        "seconds": seconds,
+        **metrics.to_dict(),
+        "outside_faces": outside,
+        "warnings": warnings,
+    }
 
 
 def _fitted_uv(mesh: Any, keys: Mapping[str, Any], label: str) -> Any:
@@ -103,8 +117,14 @@ def _fitted_uv(mesh: Any, keys: Mapping[str, Any], label: str) -> Any:
         raise ConfigError(f"{label} {where}: {err['msg']}") from None
 
 
-def displace_mesh(mesh: str | Path, output: str | Path, texture_file: str | Path, scale: float, subdivide: int = 3,
-                  labels: Mapping[str, str] = {}) -> dict[str, Any]:  # fmt: skip
+def displace_mesh(
+    mesh: str | Path,
+    output: str | Path,
+    texture_file: str | Path,
+    scale: float,
+    subdivide: int = 3,
+    labels: Mapping[str, str] = {},
+) -> dict[str, Any]:
     """Subdivide a mesh file `subdivide` times and move every vertex along its normal by `scale` times the
     height texture of `texture_file` (texbake.config.loader.load_texture_file), then write it.
 
@@ -136,9 +156,15 @@ def displace_mesh(mesh: str | Path, output: str | Path, texture_file: str | Path
     return {"mesh": mesh, "output": output, "faces": len(moved.faces), "vertices": len(moved.positions)}
 
 
-def preview_jobs(configs: Sequence[str | Path], output: str, views: Sequence[str] | None = None,
-                 turntable: int | None = None, size: int = 512, out_dir: str | Path | None = None,
-                 labels: Mapping[str, str] = {}) -> list[dict[str, Any]]:  # fmt: skip
+def preview_jobs(
+    configs: Sequence[str | Path],
+    output: str,
+    views: Sequence[str] | None = None,
+    turntable: int | None = None,
+    size: int = 512,
+    out_dir: str | Path | None = None,
+    labels: Mapping[str, str] = {},
+) -> list[dict[str, Any]]:
     """A contact sheet PNG per baked job (texbake.pipeline.preview): `output`, with `{config}` for each
     config's stem when there are several. Never over a file a job reads or baked.
 
@@ -171,17 +197,35 @@ def preview_jobs(configs: Sequence[str | Path], output: str, views: Sequence[str
     with OutputSet() as outputs:
         for job, name, target in zip(jobs, names, targets):
             result = preview(job, baked_in, list(views) if views else None, turntable, size)
-            write_image(outputs.path(target), result.sheet, pixel_type="uint8", colorspace=SRGB,
-                        metadata={"Software": f"texbake {__version__}"})  # fmt: skip
+            write_image(
+                outputs.path(target),
+                result.sheet,
+                pixel_type="uint8",
+                colorspace=SRGB,
+                metadata={"Software": f"texbake {__version__}"},
+            )
             reports.append({"config": str(job.path), "output": name, "rms": result.rms})
     return reports
 
 
-def convert_envmap(env: Any, output: str, projection: str = "cube", size: int | None = None, *,
-                   layout: str | None = None, filters: Sequence[str] = (), target: str = "gltf",
-                   convention: str | None = None, latlong: str | None = None, samples: int = 1024,
-                   irradiance_method: str = "sh9", clamp: float | None = None, sun_threshold: float | None = None,
-                   reads: Sequence[str] = (), labels: Mapping[str, str] = {}) -> dict[str, Any]:  # fmt: skip
+def convert_envmap(
+    env: Any,
+    output: str,
+    projection: str = "cube",
+    size: int | None = None,
+    *,
+    layout: str | None = None,
+    filters: Sequence[str] = (),
+    target: str = "gltf",
+    convention: str | None = None,
+    latlong: str | None = None,
+    samples: int = 1024,
+    irradiance_method: str = "sh9",
+    clamp: float | None = None,
+    sun_threshold: float | None = None,
+    reads: Sequence[str] = (),
+    labels: Mapping[str, str] = {},
+) -> dict[str, Any]:
     """Write an EnvMap (texbake.envmap.tasks.load) in `projection` at face size `size` (default: about
     its texel density), with the maps `filters` name beside it (`irradiance`, `sh9`, `ggx`); the
     conventions left open are `target`'s (texbake.targets). `reads`: the files `env` came from.
@@ -208,12 +252,20 @@ def convert_envmap(env: Any, output: str, projection: str = "cube", size: int | 
         texels = env.faces.shape[0] * env.faces.shape[1] * env.faces.shape[2]
         size = max(1, int(round(math.sqrt(texels / (proj.faces * proj.aspect)))))
     spec = EnvOutput(
-        output, projection, size, layout if projection == "cube" else None,
-        convention or cube_convention(output, target=target), tuple(filters),
-        ggx_samples=samples, irradiance_method=irradiance_method, clamp=clamp, sun_threshold=sun_threshold,
-        roughness_mapping=targets.value("roughness_lod", target), irradiance_units=targets.value("irradiance", target),
+        output,
+        projection,
+        size,
+        layout if projection == "cube" else None,
+        convention or cube_convention(output, target=target),
+        tuple(filters),
+        ggx_samples=samples,
+        irradiance_method=irradiance_method,
+        clamp=clamp,
+        sun_threshold=sun_threshold,
+        roughness_mapping=targets.value("roughness_lod", target),
+        irradiance_units=targets.value("irradiance", target),
         latlong=latlong or targets.value("latlong", target),
-    )  # fmt: skip
+    )
     check_memory(spec, _label(labels, "size"), available_memory())  # before any work
     for path in planned_files(spec):
         check_command_output(_label(labels, "output"), path, list(reads), (*EXTENSIONS, ".json"))
@@ -221,9 +273,17 @@ def convert_envmap(env: Any, output: str, projection: str = "cube", size: int | 
         return process(env, spec, outputs)
 
 
-def prefilter_envmap(env: Any, output: str, size: int = 256, samples: int = 1024, roughness_mapping: str = "linear",
-                     layout: str | None = None, convention: str = "opengl", reads: Sequence[str] = (),
-                     labels: Mapping[str, str] = {}) -> dict[str, Any]:  # fmt: skip
+def prefilter_envmap(
+    env: Any,
+    output: str,
+    size: int = 256,
+    samples: int = 1024,
+    roughness_mapping: str = "linear",
+    layout: str | None = None,
+    convention: str = "opengl",
+    reads: Sequence[str] = (),
+    labels: Mapping[str, str] = {},
+) -> dict[str, Any]:
     """The GGX-prefiltered cube mips of an EnvMap (texbake.envmap.tasks.load) for split-sum IBL: one
     MIP-mapped .exr or .ktx2 cube, or with `{level}` in `output` one file set per level. `reads`: the
     files `env` came from (never overwritten).

@@ -19,14 +19,25 @@ from typing import Any
 import numpy as np
 
 _TEXTURES = {
-    "checker": {"type": "checker"}, "checker3d": {"type": "checker3d", "coords": "position"},
-    "tiles": {"type": "tiles"}, "bricks": {"type": "bricks"}, "circles": {"type": "circular_tiles"},
-    "octagons": {"type": "octagonal_tiles"}, "perlin": {"type": "perlin"}, "value": {"type": "value_noise"},
-    "simplex": {"type": "simplex"}, "fbm": {"type": "fbm"}, "turbulence": {"type": "turbulence"},
-    "marble": {"type": "marble"}, "wood": {"type": "wood"}, "granite": {"type": "granite"},
-    "clouds": {"type": "clouds"}, "bark": {"type": "bark"}, "image": {"type": "image", "path": "sky.exr"},
+    "checker": {"type": "checker"},
+    "checker3d": {"type": "checker3d", "coords": "position"},
+    "tiles": {"type": "tiles"},
+    "bricks": {"type": "bricks"},
+    "circles": {"type": "circular_tiles"},
+    "octagons": {"type": "octagonal_tiles"},
+    "perlin": {"type": "perlin"},
+    "value": {"type": "value_noise"},
+    "simplex": {"type": "simplex"},
+    "fbm": {"type": "fbm"},
+    "turbulence": {"type": "turbulence"},
+    "marble": {"type": "marble"},
+    "wood": {"type": "wood"},
+    "granite": {"type": "granite"},
+    "clouds": {"type": "clouds"},
+    "bark": {"type": "bark"},
+    "image": {"type": "image", "path": "sky.exr"},
     "triplanar": {"type": "perlin", "coords": "triplanar"},
-}  # fmt: skip
+}
 """One node of every procedural type (and an image, and triplanar coordinates)."""
 
 
@@ -85,22 +96,55 @@ def warmup() -> dict[str, float]:
         _sky(folder / "sky.exr")
         config = {
             "version": 1,
-            "meshes": [{"primitive": "box", "source": "high.obj", "albedo": [0.6, 0.6, 0.6]},
-                       {"primitive": "plane", "shadow_only": True}],  # fmt: skip
+            "meshes": [
+                {"primitive": "box", "source": "high.obj", "albedo": [0.6, 0.6, 0.6]},
+                {"primitive": "plane", "shadow_only": True},
+            ],
             "uv": {"mode": "unwrap"},
             "textures": _TEXTURES,
-            "lights": [{"type": "sun", "direction": [0, -1, 0.3], "irradiance": 2},
-                       {"type": "sky", "image": "sky.exr"}],  # fmt: skip
+            "lights": [
+                {"type": "sun", "direction": [0, -1, 0.3], "irradiance": 2},
+                {"type": "sky", "image": "sky.exr"},
+            ],
             "bake": {
-                "resolution": 32, "margin": 2, "maps": warmup_maps(),
+                "resolution": 32,
+                "margin": 2,
+                "maps": warmup_maps(),
                 "pack": [{"preset": "gltf_orm", "output": "out/{mesh}_orm.png"}],
-                "envmaps": [{"input": "sky.exr", "projection": "cube", "layout": "hcross", "size": 8, "output": "out/sky_cube.exr",
-                             "filters": ["irradiance", "sh9", "ggx"], "ggx_samples": 8}],
-                "probes": [{"at": [0, 2, 0], "projection": "cube", "layout": "hcross", "size": 4, "samples": 2, "bounces": 1,
-                            "output": "out/probe.exr", "filters": ["irradiance", "sh9"]}],
-                "impostors": [{"layout": "octahedral", "frames": 2, "frame_size": 8, "maps": ["albedo", "normal", "ao"],
-                               "ao_samples": 2, "output": "out/{mesh}_imp_{map}.png"}],
+                "envmaps": [
+                    {
+                        "input": "sky.exr",
+                        "projection": "cube",
+                        "layout": "hcross",
+                        "size": 8,
+                        "output": "out/sky_cube.exr",
+                        "filters": ["irradiance", "sh9", "ggx"],
+                        "ggx_samples": 8,
+                    }
+                ],
+                "probes": [
+                    {
+                        "at": [0, 2, 0],
+                        "projection": "cube",
+                        "layout": "hcross",
+                        "size": 4,
+                        "samples": 2,
+                        "bounces": 1,
+                        "output": "out/probe.exr",
+                        "filters": ["irradiance", "sh9"],
+                    }
+                ],
+                "impostors": [
+                    {
+                        "layout": "octahedral",
+                        "frames": 2,
+                        "frame_size": 8,
+                        "maps": ["albedo", "normal", "ao"],
+                        "ao_samples": 2,
+                        "output": "out/{mesh}_imp_{map}.png",
+                    }
+                ],
             },
-        }  # fmt: skip
+        }
         bake_job(config, base_dir=folder)
     return {"seconds": time.perf_counter() - start, "cold": float(cold)}

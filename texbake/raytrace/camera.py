@@ -49,8 +49,9 @@ class Camera:
         right /= np.linalg.norm(right)
         return right, np.cross(right, forward), forward
 
-    def rays(self, width: int, height: int, supersample: int = 1,
-             pixels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    def rays(
+        self, width: int, height: int, supersample: int = 1, pixels: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Origins and unit directions, (N * s^2, 3) float32 each: every pixel row by row (or only `pixels`,
         flat indices row * W + column), each pixel's s x s samples together."""
         right, up, forward = self.basis()
@@ -62,8 +63,9 @@ class Camera:
         x = x * self.aspect
         n = len(x)
         if self.projection == "orthographic":
-            return _orthographic_rays(x, y, np.asarray(self.position, np.float64), right * self.extent, up * self.extent,
-                                      forward)  # fmt: skip
+            return _orthographic_rays(
+                x, y, np.asarray(self.position, np.float64), right * self.extent, up * self.extent, forward
+            )
         else:
             t = np.tan(np.radians(self.fov) / 2)
             d = forward + (x[:, None] * right + y[:, None] * up) * t

@@ -257,8 +257,9 @@ class Sky:
     on a lat-long of the image (the image itself when it is one) by luminance x sin(theta).
     """
 
-    def __init__(self, spec: SkyLight, base_dir: Path = Path("."), working: str = "lin_rec709",
-                 ocio: str | None = None) -> None:  # fmt: skip
+    def __init__(
+        self, spec: SkyLight, base_dir: Path = Path("."), working: str = "lin_rec709", ocio: str | None = None
+    ) -> None:
         self.spec = spec
         self.up = _unit(spec.up)
         self.env = None
@@ -266,8 +267,18 @@ class Sky:
             from texbake.envmap.tasks import load
 
             layout = None if spec.layout == "faces" else spec.layout
-            env = load(str(base_dir / spec.image), spec.projection, layout, tuple(self.up), spec.rotation, "opengl",
-                       spec.colorspace, ocio, working, spec.latlong or "khronos")  # fmt: skip
+            env = load(
+                str(base_dir / spec.image),
+                spec.projection,
+                layout,
+                tuple(self.up),
+                spec.rotation,
+                "opengl",
+                spec.colorspace,
+                ocio,
+                working,
+                spec.latlong or "khronos",
+            )
             self.env = env
             latlong = (
                 env.cell_centered() if env.projection == "latlong" else env.convert("latlong", max(2 * env.size, 32))

@@ -75,8 +75,9 @@ def evaluate_texture(
 
     node = record(parse_node(spec))
     named = {k: record(parse_node(v)) for k, v in (textures or {}).items()}
-    samples = Samples(uv=uv, position=position, normal=normal, duv=duv, dposition=dposition,
-                      base_dir=Path(base_dir), named=named)  # fmt: skip
+    samples = Samples(
+        uv=uv, position=position, normal=normal, duv=duv, dposition=dposition, base_dir=Path(base_dir), named=named
+    )
     return evaluate(node, samples)
 
 

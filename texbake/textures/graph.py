@@ -144,8 +144,9 @@ def coordinates(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     return _transformed(node, s, points, deriv)
 
 
-def _transformed(node: Node, s: Samples, points: np.ndarray,
-                 deriv: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+def _transformed(
+    node: Node, s: Samples, points: np.ndarray, deriv: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Points and their (N|1, 2, D) derivatives through the node's transform."""
     dims = points.shape[1]
     t = node.transform
@@ -167,8 +168,9 @@ def _projected(node: Node, s: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     from texbake.uv import projections as proj
 
     if s.position is None or (node.coords == "box" and s.normal is None):
-        raise TexbakeError(f"{node.type} texture: coords: {node.coords} projects the positions, which are not"
-                           " available here")  # fmt: skip
+        raise TexbakeError(
+            f"{node.type} texture: coords: {node.coords} projects the positions, which are not available here"
+        )
     p = np.asarray(s.position, dtype=np.float64)
     period = None  # the u period of a projection that wraps around
     project: Callable[[np.ndarray], np.ndarray]
@@ -312,8 +314,9 @@ def _scaled(p: np.ndarray, mult: np.ndarray) -> np.ndarray:
     return out
 
 
-def _noise_at(p: np.ndarray, fp: np.ndarray | None, multiplier: Any, period: np.ndarray | None,
-              **kw: Any) -> np.ndarray:  # fmt: skip
+def _noise_at(
+    p: np.ndarray, fp: np.ndarray | None, multiplier: Any, period: np.ndarray | None, **kw: Any
+) -> np.ndarray:
     """`fractal` of points p scaled by `multiplier` (fitted to whole periods when tileable)."""
     mult, counts = periodic(multiplier, period)
     scaled_fp = None if fp is None else fp * float(mult.max())
@@ -321,8 +324,9 @@ def _noise_at(p: np.ndarray, fp: np.ndarray | None, multiplier: Any, period: np.
     return fractal(_scaled(p, mult), scaled_fp, period=per, **kw)
 
 
-def _turbulence(p: np.ndarray, fp: np.ndarray | None, t: Any, seed: int, period: np.ndarray | None = None,
-                absolute: bool = True) -> np.ndarray:  # fmt: skip
+def _turbulence(
+    p: np.ndarray, fp: np.ndarray | None, t: Any, seed: int, period: np.ndarray | None = None, absolute: bool = True
+) -> np.ndarray:
     return _noise_at(p, fp, t.scale, period, octaves=t.octaves, absolute=absolute, seed=seed)
 
 
@@ -390,8 +394,9 @@ def _cell_scale(node: Node, s: Samples, even_rows: bool = False) -> np.ndarray:
     return np.array([cols[0], rows[1]])
 
 
-def _wrapped(cells: tuple[np.ndarray, np.ndarray], scale: np.ndarray, node: Node,
-             s: Samples) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _wrapped(
+    cells: tuple[np.ndarray, np.ndarray], scale: np.ndarray, node: Node, s: Samples
+) -> tuple[np.ndarray, np.ndarray]:
     """Element (column, row) indices; when tileable, modulo the elements per period (the same element,
     and so the same random values, on both sides of the seam)."""
     if not s.tileable:
@@ -443,8 +448,9 @@ def _octagonal(node, s):
 def _noise(node, s):
     points, _ = coordinates(node, s)
     basis = {"perlin": "perlin", "value_noise": "value", "simplex": "simplex"}[node.type]
-    return _noise_at(_noise_points(node, points, s), None, 1.0, tile_period(node, s), basis=basis,
-                     seed=node.seed)[:, None]  # fmt: skip
+    return _noise_at(_noise_points(node, points, s), None, 1.0, tile_period(node, s), basis=basis, seed=node.seed)[
+        :, None
+    ]
 
 
 @node_evaluator(T.Fractal)
@@ -453,9 +459,17 @@ def _fractal(node, s):
     fp = footprint(deriv, len(points)) if node.bandlimit else None
     gain = node.gain if node.gain is not None else 1.0 / node.persistence
     out = _noise_at(
-        _noise_points(node, points, s), fp, 1.0, tile_period(node, s), basis=node.basis, octaves=node.octaves,
-        lacunarity=node.lacunarity, gain=gain, absolute=node.type == "turbulence", seed=node.seed,
-    )  # fmt: skip
+        _noise_points(node, points, s),
+        fp,
+        1.0,
+        tile_period(node, s),
+        basis=node.basis,
+        octaves=node.octaves,
+        lacunarity=node.lacunarity,
+        gain=gain,
+        absolute=node.type == "turbulence",
+        seed=node.seed,
+    )
     return out[:, None]
 
 
@@ -580,11 +594,17 @@ def _image(node, s):
     border = _fit_channels(np.asarray(node.border_color), chain.channels)
     duv = None if deriv is None else np.broadcast_to(deriv.reshape(-1, 4), (len(points), 4))
     return sample_image(
-        chain, points, filter=node.filter, wrap=(Wrap(wrap[0]), Wrap(wrap[1])), border_color=border,
+        chain,
+        points,
+        filter=node.filter,
+        wrap=(Wrap(wrap[0]), Wrap(wrap[1])),
+        border_color=border,
         centers=Centers.CELL if node.sample_centers == "cell" else Centers.NODE,
-        clamp_overshoot=node.clamp_overshoot, mipmap=node.mipmap if duv is not None else "none",
-        duv=duv, max_anisotropy=node.max_anisotropy,
-    )  # fmt: skip
+        clamp_overshoot=node.clamp_overshoot,
+        mipmap=node.mipmap if duv is not None else "none",
+        duv=duv,
+        max_anisotropy=node.max_anisotropy,
+    )
 
 
 @node_evaluator(T.Environment)
@@ -601,19 +621,51 @@ def _environment(node, s):
     path = s.base_dir / node.path
     mtime = path.stat().st_mtime_ns if path.is_file() else 0
     latlong = node.latlong or "khronos"  # a job fills in its target's; a texture file has none
-    env = _environment_map(str(path), mtime, node.projection, node.layout, node.convention, node.up,
-                           node.rotation, node.colorspace, s.working_space, s.ocio_config, latlong)  # fmt: skip
+    env = _environment_map(
+        str(path),
+        mtime,
+        node.projection,
+        node.layout,
+        node.convention,
+        node.up,
+        node.rotation,
+        node.colorspace,
+        s.working_space,
+        s.ocio_config,
+        latlong,
+    )
     return env.lookup(d).astype(np.float64) * node.strength
 
 
 @functools.lru_cache(maxsize=8)
-def _environment_map(path: str, mtime_ns: int, projection: str | None, layout: str | None, convention: str, up: str, rotation: float,
-                     colorspace: str | None, working: str, ocio: str | None, latlong: str = "khronos"):  # fmt: skip
+def _environment_map(
+    path: str,
+    mtime_ns: int,
+    projection: str | None,
+    layout: str | None,
+    convention: str,
+    up: str,
+    rotation: float,
+    colorspace: str | None,
+    working: str,
+    ocio: str | None,
+    latlong: str = "khronos",
+):
     """An environment file, read once per process (in the working space)."""
     from texbake.envmap.tasks import load
 
-    return load(path, projection, None if layout == "faces" else layout, up, rotation, convention, colorspace, ocio,
-                working, latlong)  # fmt: skip
+    return load(
+        path,
+        projection,
+        None if layout == "faces" else layout,
+        up,
+        rotation,
+        convention,
+        colorspace,
+        ocio,
+        working,
+        latlong,
+    )
 
 
 def _fit_channels(rgb: np.ndarray, channels: int) -> np.ndarray:
@@ -635,9 +687,19 @@ def _triplanar(node: Node, s: Samples) -> np.ndarray:
     for axis, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
         duv = None if dp is None else dp[:, :, [a, b]].reshape(-1, 4)
         # Named inputs differ per plane: each plane has a cache of its own.
-        plane = Samples(uv=p[:, [a, b]], position=s.position, normal=s.normal, duv=duv, dposition=s.dposition,
-                        base_dir=s.base_dir, named=s.named, working_space=s.working_space, ocio_config=s.ocio_config,
-                        time=s.time, _cache={})  # fmt: skip
+        plane = Samples(
+            uv=p[:, [a, b]],
+            position=s.position,
+            normal=s.normal,
+            duv=duv,
+            dposition=s.dposition,
+            base_dir=s.base_dir,
+            named=s.named,
+            working_space=s.working_space,
+            ocio_config=s.ocio_config,
+            time=s.time,
+            _cache={},
+        )
         part = evaluate_node(flat, plane) * w[:, axis : axis + 1]
         if total is None:
             total = part

@@ -50,9 +50,14 @@ def _load(
 
 @functools.lru_cache(maxsize=16)
 def _chain(
-    path: str, mtime_ns: int, colorspace: str | None, working: str, ocio: str | None, mips: bool,
+    path: str,
+    mtime_ns: int,
+    colorspace: str | None,
+    working: str,
+    ocio: str | None,
+    mips: bool,
     channels: tuple[str, ...] | None,
-) -> MipChain:  # fmt: skip
+) -> MipChain:
     pixels = _load(path, mtime_ns, colorspace, working, ocio, channels)
     return build_mip_chain(pixels) if mips else MipChain.single(pixels)
 
@@ -70,8 +75,12 @@ def load_texture_image(
 
 
 def texture_chain(
-    path: str | Path, colorspace: str | None, working: str, ocio_config: str | None, mips: bool,
+    path: str | Path,
+    colorspace: str | None,
+    working: str,
+    ocio_config: str | None,
+    mips: bool,
     channels: tuple[str, ...] | None = None,
-) -> MipChain:  # fmt: skip
+) -> MipChain:
     """The image's channels (with mip levels when `mips`) ready for the sampling kernels; cached."""
     return _chain(*_key(path), colorspace, working, ocio_config, mips, channels)

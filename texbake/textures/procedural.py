@@ -138,8 +138,9 @@ def circular_tiles(points: np.ndarray, scale, radius: float, widths: np.ndarray 
     return edge_coverage(np.hypot(f[:, 0], f[:, 1]) - radius, _longest(widths))
 
 
-def octagonal_tiles(points: np.ndarray, scale, corner: float, mortar: float,
-                    widths: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+def octagonal_tiles(
+    points: np.ndarray, scale, corner: float, mortar: float, widths: np.ndarray | None = None
+) -> np.ndarray:
     """(N, 3) coverage of the octagon, the small square (where four octagons meet) and the mortar."""
     q = _cells(points[:, :2], scale)
     f = np.abs(q - np.floor(q) - 0.5)

@@ -14,8 +14,17 @@ from texbake.textures.nodes import record
 ROWS_PER_CHUNK = 256
 
 
-def grid_samples(width: int, height: int, row0: int, row1: int, needs: set[str], *,
-                 sub: tuple[float, float] = (0.5, 0.5), supersample: int = 1, **kw: Any) -> Samples:  # fmt: skip
+def grid_samples(
+    width: int,
+    height: int,
+    row0: int,
+    row1: int,
+    needs: set[str],
+    *,
+    sub: tuple[float, float] = (0.5, 0.5),
+    supersample: int = 1,
+    **kw: Any,
+) -> Samples:
     """Samples at one point of each texel of rows row0..row1-1 of a width x height image: at `sub`
     (the texel's (x, y) fraction, 0.5 its center), with the footprint of 1/`supersample` of a texel.
 
@@ -60,8 +69,16 @@ def coordinates_read(node: Any, named: dict[str, Any]) -> set[str]:
     return needs
 
 
-def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None = None,
-           base_dir: Path = Path("."), time: float = 0.0, supersample: int = 1) -> np.ndarray:  # fmt: skip
+def render(
+    node: Any,
+    width: int,
+    height: int,
+    *,
+    named: dict[str, Any] | None = None,
+    base_dir: Path = Path("."),
+    time: float = 0.0,
+    supersample: int = 1,
+) -> np.ndarray:
     """(H, W, C) float32 image of a texture node (a config node, `named` likewise) over the unit square,
     row 0 at the top.
 
@@ -78,8 +95,18 @@ def render(node: Any, width: int, height: int, *, named: dict[str, Any] | None =
         total = None
         for a in range(k):
             for b in range(k):
-                samples = grid_samples(width, height, row0, row1, needs, sub=((b + 0.5) / k, (a + 0.5) / k),
-                                       supersample=k, base_dir=base_dir, named=named, time=time)  # fmt: skip
+                samples = grid_samples(
+                    width,
+                    height,
+                    row0,
+                    row1,
+                    needs,
+                    sub=((b + 0.5) / k, (a + 0.5) / k),
+                    supersample=k,
+                    base_dir=base_dir,
+                    named=named,
+                    time=time,
+                )
                 part = evaluate(node, samples)
                 total = part if total is None else total + part
         assert total is not None

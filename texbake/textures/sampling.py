@@ -65,8 +65,11 @@ class MipChain:
         h, w, c = pixels.shape
         return cls(
             np.ascontiguousarray(pixels, dtype=np.float32).ravel(),
-            np.array([0]), np.array([w]), np.array([h]), c,
-        )  # fmt: skip
+            np.array([0]),
+            np.array([w]),
+            np.array([h]),
+            c,
+        )
 
     @classmethod
     def from_levels(cls, levels: list[np.ndarray]) -> MipChain:
@@ -188,15 +191,34 @@ def _sample_level(data, off, w, h, c, u, v, filt, wrap_u, wrap_v, border, center
 
 
 @numba.njit(cache=True, parallel=True)
-def _sample(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers, clamp_over,
-            mip, max_aniso, out):  # fmt: skip
+def _sample(
+    data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers, clamp_over, mip, max_aniso, out
+):
     # The parallel loop runs over blocks of samples and calls the sequential kernel per block: the
     # loop stays small for numba's parallel passes (compiling it whole took 20 s of a first bake).
     n = uv.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for b in numba.prange(blocks):
-        _sample_block(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers,
-                      clamp_over, mip, max_aniso, out, b * _BLOCK, min(n, (b + 1) * _BLOCK))  # fmt: skip
+        _sample_block(
+            data,
+            offsets,
+            widths,
+            heights,
+            c,
+            uv,
+            duv,
+            filt,
+            wrap_u,
+            wrap_v,
+            border,
+            centers,
+            clamp_over,
+            mip,
+            max_aniso,
+            out,
+            b * _BLOCK,
+            min(n, (b + 1) * _BLOCK),
+        )
 
 
 # Samples per block of the parallel loop.
@@ -204,8 +226,26 @@ _BLOCK = 4096
 
 
 @numba.njit(cache=True)
-def _sample_block(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap_v, border, centers, clamp_over,
-                  mip, max_aniso, out, start, stop):  # fmt: skip
+def _sample_block(
+    data,
+    offsets,
+    widths,
+    heights,
+    c,
+    uv,
+    duv,
+    filt,
+    wrap_u,
+    wrap_v,
+    border,
+    centers,
+    clamp_over,
+    mip,
+    max_aniso,
+    out,
+    start,
+    stop,
+):
     """Samples start..stop-1 into `out` (see `sample_image`)."""
     levels = offsets.shape[0]
     w0 = widths[0]
@@ -242,8 +282,23 @@ def _sample_block(data, offsets, widths, heights, c, uv, duv, filt, wrap_u, wrap
             level = l0 + (q % steps)
             wgt = (t if (q % steps) == 1 else 1.0 - t) / probes
             s = (p + 0.5) / probes - 0.5
-            _sample_level(data, offsets[level], widths[level], heights[level], c, u + s * du, v + s * dv, filt,
-                          wrap_u, wrap_v, border, centers, clamp_over, acc, wgt)  # fmt: skip
+            _sample_level(
+                data,
+                offsets[level],
+                widths[level],
+                heights[level],
+                c,
+                u + s * du,
+                v + s * dv,
+                filt,
+                wrap_u,
+                wrap_v,
+                border,
+                centers,
+                clamp_over,
+                acc,
+                wgt,
+            )
 
 
 def sample_image(
@@ -286,10 +341,23 @@ def sample_image(
     fp = np.zeros((1, 4)) if duv is None else np.ascontiguousarray(duv, dtype=np.float64)
     out = np.empty((len(uv), c), dtype=np.float32)
     _sample(
-        chain.data, chain.offsets, chain.widths, chain.heights, c, uv, fp, FILTERS[filter],
-        WRAPS[Wrap(wrap[0])], WRAPS[Wrap(wrap[1])], border, int(centers), bool(clamp_overshoot),
-        mip, float(max_anisotropy), out,
-    )  # fmt: skip
+        chain.data,
+        chain.offsets,
+        chain.widths,
+        chain.heights,
+        c,
+        uv,
+        fp,
+        FILTERS[filter],
+        WRAPS[Wrap(wrap[0])],
+        WRAPS[Wrap(wrap[1])],
+        border,
+        int(centers),
+        bool(clamp_overshoot),
+        mip,
+        float(max_anisotropy),
+        out,
+    )
     return out
 
 

@@ -63,10 +63,16 @@ def singular_values(mesh: Mesh, layout: UVLayout) -> tuple[np.ndarray, np.ndarra
     uv_area = 0.5 * (q1[:, 0] * q2[:, 1] - q1[:, 1] * q2[:, 0])
     denom = np.where(uv_area != 0, 2 * uv_area, np.inf)
     # Sander et al. 2001: S_s and S_t, the surface's change per unit s and t.
-    ss = (p[:, 0] * (q[:, 1, 1] - q[:, 2, 1])[:, None] + p[:, 1] * (q[:, 2, 1] - q[:, 0, 1])[:, None]
-          + p[:, 2] * (q[:, 0, 1] - q[:, 1, 1])[:, None]) / denom[:, None]  # fmt: skip
-    st = (p[:, 0] * (q[:, 2, 0] - q[:, 1, 0])[:, None] + p[:, 1] * (q[:, 0, 0] - q[:, 2, 0])[:, None]
-          + p[:, 2] * (q[:, 1, 0] - q[:, 0, 0])[:, None]) / denom[:, None]  # fmt: skip
+    ss = (
+        p[:, 0] * (q[:, 1, 1] - q[:, 2, 1])[:, None]
+        + p[:, 1] * (q[:, 2, 1] - q[:, 0, 1])[:, None]
+        + p[:, 2] * (q[:, 0, 1] - q[:, 1, 1])[:, None]
+    ) / denom[:, None]
+    st = (
+        p[:, 0] * (q[:, 2, 0] - q[:, 1, 0])[:, None]
+        + p[:, 1] * (q[:, 0, 0] - q[:, 2, 0])[:, None]
+        + p[:, 2] * (q[:, 1, 0] - q[:, 0, 0])[:, None]
+    ) / denom[:, None]
     a, b, c = (ss * ss).sum(1), (ss * st).sum(1), (st * st).sum(1)
     root = np.sqrt(np.maximum((a - c) ** 2 + 4 * b * b, 0))
     big = np.sqrt(np.maximum(0.5 * (a + c + root), 0))

@@ -60,22 +60,30 @@ def axis_frame(axis, reference=None) -> np.ndarray:
 
 
 def _per_corner(mesh: Mesh, uv_vertex: np.ndarray, method: str, face_valid=None, face_rank=None) -> UVLayout:
-    return UVLayout(uv=uv_vertex, faces=mesh.faces.copy(), vertex_map=np.arange(len(mesh.positions)), method=method,
-                    face_valid=face_valid, face_rank=face_rank)  # fmt: skip
+    return UVLayout(
+        uv=uv_vertex,
+        faces=mesh.faces.copy(),
+        vertex_map=np.arange(len(mesh.positions)),
+        method=method,
+        face_valid=face_valid,
+        face_rank=face_rank,
+    )
 
 
 # Point by point: the UVs each projection gives a point (texture nodes' `coords: planar` and the like) --
 
 
-def planar_uv(points: np.ndarray, origin=(0, 0, 0), rotate=None, axes=None, scale=(1.0, 1.0),
-              offset=(0.0, 0.0)) -> np.ndarray:  # fmt: skip
+def planar_uv(
+    points: np.ndarray, origin=(0, 0, 0), rotate=None, axes=None, scale=(1.0, 1.0), offset=(0.0, 0.0)
+) -> np.ndarray:
     """(N, 2) planar UVs of (N, 3) points: the frame's first two coordinates, times `scale` plus `offset`."""
     local = to_frame(points, origin, frame_matrix(rotate, axes))
     return local[:, :2] * np.asarray(scale, np.float64) + np.asarray(offset, np.float64)
 
 
-def cylindrical_uv(points: np.ndarray, axis=(0, 0, 1), origin=(0, 0, 0), height=1.0, alpha=1.0,
-                   offset=(0.0, 0.0), reference=None) -> np.ndarray:  # fmt: skip
+def cylindrical_uv(
+    points: np.ndarray, axis=(0, 0, 1), origin=(0, 0, 0), height=1.0, alpha=1.0, offset=(0.0, 0.0), reference=None
+) -> np.ndarray:
     """(N, 2): u = alpha phi / 2 pi + offset_u (phi in [0, 2 pi)), v = z / height + offset_v."""
     local = to_frame(points, origin, axis_frame(axis, reference))
     phi = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * np.pi)
@@ -91,8 +99,15 @@ def spherical_uv(points: np.ndarray, center=(0, 0, 0), up=(0, 0, 1), reference=N
     return np.column_stack([phi / (2 * np.pi), 1.0 - polar / np.pi])
 
 
-def projective_uv(points: np.ndarray, position, target, up=(0, 1, 0), fov: float | None = 45.0,
-                  extent: float | None = None, aspect: float = 1.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def projective_uv(
+    points: np.ndarray,
+    position,
+    target,
+    up=(0, 1, 0),
+    fov: float | None = 45.0,
+    extent: float | None = None,
+    aspect: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """(N, 2) slide-projector UVs (the image's NDC mapped to [0, 1]^2) and (N,) depth along the view."""
     eye = np.asarray(position, np.float64)
     forward = np.asarray(target, np.float64) - eye
@@ -151,13 +166,16 @@ def _split_seam(mesh: Mesh, u: np.ndarray, v: np.ndarray, pole: np.ndarray, meth
     key = np.column_stack([mesh.faces.reshape(-1), np.round(corner_uv * 2**24).astype(np.int64)])
     unique, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     return UVLayout(
-        uv=corner_uv[first], faces=inverse.reshape(-1, 3).astype(np.int64), vertex_map=unique[:, 0].astype(np.int64),
+        uv=corner_uv[first],
+        faces=inverse.reshape(-1, 3).astype(np.int64),
+        vertex_map=unique[:, 0].astype(np.int64),
         method=method,
-    )  # fmt: skip
+    )
 
 
-def cylindrical(mesh: Mesh, axis=(0, 0, 1), origin=(0, 0, 0), height=1.0, alpha=1.0, offset=(0.0, 0.0),
-                reference=None) -> UVLayout:  # fmt: skip
+def cylindrical(
+    mesh: Mesh, axis=(0, 0, 1), origin=(0, 0, 0), height=1.0, alpha=1.0, offset=(0.0, 0.0), reference=None
+) -> UVLayout:
     """u = alpha phi / 2 pi + offset_u, v = z / height + offset_v, around `axis` through `origin`."""
     local = to_frame(mesh.positions, origin, axis_frame(axis, reference))
     r = np.hypot(local[:, 0], local[:, 1])
@@ -179,8 +197,15 @@ def spherical(mesh: Mesh, center=(0, 0, 0), up=(0, 0, 1), reference=None) -> UVL
     return _split_seam(mesh, phi / (2 * np.pi), 1.0 - polar / np.pi, pole, "spherical")
 
 
-def projective(mesh: Mesh, position, target, up=(0, 1, 0), fov: float | None = 45.0, extent: float | None = None,
-               aspect: float = 1.0) -> UVLayout:  # fmt: skip
+def projective(
+    mesh: Mesh,
+    position,
+    target,
+    up=(0, 1, 0),
+    fov: float | None = 45.0,
+    extent: float | None = None,
+    aspect: float = 1.0,
+) -> UVLayout:
     """Slide-projector UVs: NDC of each vertex mapped to [0, 1]^2; `face_valid` flags faces it can light."""
     eye = np.asarray(position, np.float64)
     forward = np.asarray(target, np.float64) - eye
@@ -257,8 +282,12 @@ def _fit_projective(mesh: Mesh) -> dict[str, object]:
     _, hi, center, size = _bounds(mesh)
     diag = float(np.linalg.norm(size)) or 1.0
     aspect = float(size[0] / size[1]) if size[1] > 0 and size[0] > 0 else 1.0
-    return {"position": (float(center[0]), float(center[1]), float(hi[2] + diag)),
-            "target": tuple(float(x) for x in center), "extent": float(size[1]) or diag, "aspect": aspect}  # fmt: skip
+    return {
+        "position": (float(center[0]), float(center[1]), float(hi[2] + diag)),
+        "target": tuple(float(x) for x in center),
+        "extent": float(size[1]) or diag,
+        "aspect": aspect,
+    }
 
 
 POINT_PROJECTIONS: dict[str, PointProjection] = {

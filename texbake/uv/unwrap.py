@@ -168,8 +168,18 @@ def unwrap(
         # (Padding costs fill: start lower the more of it there is, to save failed attempts.)
         fill = max(0.3, TARGET_FILL - 0.05 * padding)
         pack["start_texels_per_unit"] = resolution * np.sqrt(fill / max(area, 1e-300))
-    return _pack(mesh, np.concatenate(uv_parts), faces, np.concatenate(vmap_parts), resolution, padding, timeout,
-                 method, charts, pack)  # fmt: skip
+    return _pack(
+        mesh,
+        np.concatenate(uv_parts),
+        faces,
+        np.concatenate(vmap_parts),
+        resolution,
+        padding,
+        timeout,
+        method,
+        charts,
+        pack,
+    )
 
 
 def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack) -> UVLayout:
@@ -190,8 +200,19 @@ def _pack(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, cha
                         return denser
                     # One step back up, halfway to the density that overflowed.
                     try:
-                        mid, _, msize = _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method,
-                                                   charts, pack, start * 1.04)  # fmt: skip
+                        mid, _, msize = _pack_once(
+                            mesh,
+                            uv,
+                            faces,
+                            vertex_map,
+                            resolution,
+                            padding,
+                            timeout,
+                            method,
+                            charts,
+                            pack,
+                            start * 1.04,
+                        )
                         if max(msize) <= resolution:
                             return mid
                     except UnwrapError:
@@ -240,8 +261,11 @@ def _coverage(layout: UVLayout) -> float:
 
 
 def _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, tpu):
-    common = {"resolution": np.int64(resolution), "padding": np.int64(padding),
-              "options": np.array(json.dumps({"pack": {**pack, "texels_per_unit": tpu}}))}  # fmt: skip
+    common = {
+        "resolution": np.int64(resolution),
+        "padding": np.int64(padding),
+        "options": np.array(json.dumps({"pack": {**pack, "texels_per_unit": tpu}})),
+    }
     out = _run_child("pack", {"uv": uv, "faces": faces, **common}, timeout)
     _checked(out, len(mesh.faces), "pack")
     layout = UVLayout(
@@ -255,8 +279,13 @@ def xatlas_native(mesh: Mesh, resolution: int, padding: int, timeout: float = 60
     common = {"resolution": np.int64(resolution), "padding": np.int64(padding), "options": np.array("{}")}
     out = _run_child("unwrap", {"positions": mesh.positions, "faces": mesh.faces, **common}, timeout)
     _checked(out, len(mesh.faces), "unwrap")
-    return UVLayout(uv=out["uv"], faces=out["indices"], vertex_map=out["vmapping"], method="xatlas (native)",
-                    charts=int(out["charts"]))  # fmt: skip
+    return UVLayout(
+        uv=out["uv"],
+        faces=out["indices"],
+        vertex_map=out["vmapping"],
+        method="xatlas (native)",
+        charts=int(out["charts"]),
+    )
 
 
 def pack_charts(
