@@ -83,6 +83,7 @@ def _cold_and_warm(path: Path) -> tuple[float, float]:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
         cmd = [
             sys.executable,
+            "-P",
             "-m",
             "texbake",
             "envmap",

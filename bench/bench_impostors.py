@@ -89,6 +89,7 @@ def main() -> int:
         subprocess.run(
             [
                 sys.executable,
+                "-P",
                 "-m",
                 "texbake",
                 "preview",

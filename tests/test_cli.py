@@ -239,7 +239,7 @@ def test_info_on_a_bad_file_exit_1(tmp_path):
 
 def test_cli_start_imports_no_heavy_library():
     code = "import sys, texbake.cli.main; print([m for m in ('numpy', 'OpenImageIO', 'trimesh', 'numba', 'PyOpenColorIO', 'rich') if m in sys.modules])"
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True)
     assert proc.stdout.strip() == "[]"
 
 

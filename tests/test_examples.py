@@ -226,6 +226,7 @@ def test_highpoly(tmp_path):
     proc = subprocess.run(
         [
             sys.executable,
+            "-P",
             "-m",
             "texbake",
             "preview",

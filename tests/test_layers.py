@@ -96,7 +96,7 @@ def test_the_library_works_without_click():
         "from texbake.config import load_job\n"
         "print(texbake.evaluate_texture({'type': 'checker'}, uv=np.array([[0.01, 0.01]]))[0, 0])\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert float(proc.stdout) == 0.1
 

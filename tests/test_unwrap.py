@@ -121,6 +121,7 @@ def test_unwrap_cli_fits_projections_to_the_mesh(tmp_path):
         proc = subprocess.run(
             [
                 sys.executable,
+                "-P",
                 "-m",
                 "texbake",
                 "unwrap",

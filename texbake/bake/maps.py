@@ -205,6 +205,9 @@ class MapKind:
     mip_rule: str = ""
     margin_mode: str = "extend"
     """How `margin_mode: auto` fills its margin: `extend` or `adjacent_faces` (texbake.bake.padding)."""
+    preview: Callable[[Any], str | None] = lambda spec: None
+    """preview(spec) -> how `texbake preview` applies the map (texbake.pipeline.preview.PREVIEW_KINDS:
+    albedo, normal, object_normal, ao, lightmap), or None for a map it does not show."""
     warmup: tuple[dict[str, Any], ...] = ({},)
     """Config entries (less `type` and `output`) that `texbake warmup` bakes to compile every kernel the
     map reaches (texbake.pipeline.warmup: the job's mesh has a high-poly source and lights)."""

@@ -35,7 +35,7 @@ import json
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -44,6 +44,12 @@ from texbake.config.inputs import files_of, reached
 from texbake.config.loader import LoadedJob, format_path
 from texbake.io.cache import Cache
 from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files
+
+if TYPE_CHECKING:
+    from texbake.config.schema import MeshSpec
+    from texbake.io.atomic import OutputSet
+    from texbake.io.meshes import Mesh
+    from texbake.uv.layout import UVLayout
 
 # Libraries whose versions change output bytes (distribution names).
 _LIBRARIES = (
@@ -202,7 +208,7 @@ def _shared_settings(job: LoadedJob) -> dict[str, Any]:
     }
 
 
-def settings_hash(job: LoadedJob, mesh_spec: Any, kind: str, spec: Any) -> str:
+def settings_hash(job: LoadedJob, mesh_spec: MeshSpec, kind: str, spec: Any) -> str:
     """SHA-256 of the settings a map (`kind` "map", with the mesh's transfer defaults) or pack is made
     with: its own spec, its mesh's entry and the shared settings; not the bytes of the files it reads.
 
@@ -339,7 +345,7 @@ def _relative(path: Path, root: Path) -> str:
 # Parsed meshes and layouts as arrays ---------------------------------------------------------------
 
 
-def mesh_to_arrays(mesh: Any) -> dict[str, np.ndarray]:
+def mesh_to_arrays(mesh: Mesh) -> dict[str, np.ndarray]:
     """A loaded (not placed) Mesh as named arrays; `mesh_from_arrays` gives it back."""
     arrays: dict[str, np.ndarray] = {"positions": mesh.positions, "faces": mesh.faces, "normals": mesh.normals}
     for name in ("uv", "texture", "colors"):
@@ -359,7 +365,7 @@ def mesh_to_arrays(mesh: Any) -> dict[str, np.ndarray]:
     return arrays
 
 
-def mesh_from_arrays(arrays: dict[str, np.ndarray]) -> Any:
+def mesh_from_arrays(arrays: dict[str, np.ndarray]) -> Mesh:
     """The Mesh `mesh_to_arrays` stored."""
     from texbake.io.mesh_parts import Labels
     from texbake.io.meshes import Mesh
@@ -379,7 +385,7 @@ def mesh_from_arrays(arrays: dict[str, np.ndarray]) -> Any:
     )
 
 
-def layout_to_arrays(layout: Any) -> dict[str, np.ndarray]:
+def layout_to_arrays(layout: UVLayout) -> dict[str, np.ndarray]:
     """A UVLayout as named arrays."""
     arrays = {"uv": layout.uv, "faces": layout.faces, "vertex_map": layout.vertex_map}
     for name in ("face_valid", "face_rank"):
@@ -390,7 +396,7 @@ def layout_to_arrays(layout: Any) -> dict[str, np.ndarray]:
     return arrays
 
 
-def layout_from_arrays(arrays: dict[str, np.ndarray]) -> Any:
+def layout_from_arrays(arrays: dict[str, np.ndarray]) -> UVLayout:
     """The UVLayout `layout_to_arrays` stored."""
     from texbake.uv.layout import UVLayout
 
@@ -459,7 +465,7 @@ class CacheSession:
                 return False
         return True
 
-    def restore(self, unit: Unit, outputs: Any) -> dict[Path, Path]:
+    def restore(self, unit: Unit, outputs: OutputSet) -> dict[Path, Path]:
         """Put a cached unit's files in place (through the job's OutputSet) where they are missing or differ.
 
         Returns
@@ -495,7 +501,7 @@ class CacheSession:
             self._written.append((out.path, blob))
         return where
 
-    def store(self, unit: Unit, outputs: Any, data: dict[str, Any]) -> None:
+    def store(self, unit: Unit, outputs: OutputSet, data: dict[str, Any]) -> None:
         """Store a unit just made: the bytes of its files (being written through `outputs`) and `data`."""
         blobs = []
         for out in unit.outputs:

@@ -12,13 +12,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.loader import LoadedJob
 from texbake.errors import ConfigError, InputError
+
+if TYPE_CHECKING:
+    from texbake.bake.impostors import ImpostorAtlas
+    from texbake.bake.lightmap import SceneShading
+    from texbake.config.maps import MapOutput
+    from texbake.io.meshes import Mesh
+    from texbake.raytrace.camera import Camera
+    from texbake.raytrace.scene import RayScene
 
 # View name -> direction toward the camera.
 VIEWS = {
@@ -86,7 +94,7 @@ def baked_meshes(job: LoadedJob, out_dir: Path | None = None) -> list[BakedMesh]
             if o.map_index is None or o.key != "output" or o.path.suffix.lower() == ".ktx2":
                 continue
             spec = job.spec.bake.maps[o.map_index]
-            kind = _preview_kind(spec)
+            kind = MAP_KINDS[spec.type].preview(spec)
             if kind is None or getattr(spec, "target", "texture") == "vertices":
                 continue
             if kind != "albedo" and any(m.kind == kind for m in maps):
@@ -102,19 +110,7 @@ def baked_meshes(job: LoadedJob, out_dir: Path | None = None) -> list[BakedMesh]
     return found
 
 
-def _preview_kind(spec: Any) -> str | None:
-    """How a preview applies a map: PREVIEW_KINDS, or None for maps it does not show."""
-    slot = MAP_KINDS[spec.type].material_slot(spec)
-    if slot == "base_color":
-        return "albedo"
-    if spec.type in ("normal", "world_normal"):
-        # World-space normals are object-space ones for a mesh without a transform (the preview's mesh is the
-        # baked file's, in its own coordinates).
-        return "normal" if spec.space == "tangent" else "object_normal"
-    return spec.type if spec.type in ("ao", "lightmap") else None
-
-
-def _space(spec: Any) -> str:
+def _space(spec: MapOutput) -> str:
     space = getattr(spec, "space", None)
     return f", {space} space" if space and spec.type == "normal" else ""
 
@@ -146,9 +142,9 @@ def _rig(normal: np.ndarray, right: np.ndarray, up: np.ndarray, forward: np.ndar
 
 
 def render_mesh(
-    scene: Any,
-    mesh: Any,
-    camera: Any,
+    scene: RayScene,
+    mesh: Mesh,
+    camera: Camera,
     size: int,
     albedo: np.ndarray | None,
     maps: dict[str, np.ndarray],
@@ -391,7 +387,7 @@ def _atlas(path: Path, name: str) -> np.ndarray:
     return pixels
 
 
-def _impostor_view(atlas: Any, layout: str, d: np.ndarray, cam: Any, size: int) -> np.ndarray:
+def _impostor_view(atlas: ImpostorAtlas, layout: str, d: np.ndarray, cam: Camera, size: int) -> np.ndarray:
     """(size, size, 3) the impostor seen from direction `d`, shaded by its normal atlas under the rig."""
     from texbake.bake.impostors import reconstruct
     from texbake.textures.sampling import MipChain, sample_image
@@ -429,7 +425,7 @@ def _impostor_view(atlas: Any, layout: str, d: np.ndarray, cam: Any, size: int) 
     return image.reshape(size, size, 3)
 
 
-def _render_scene(scene: Any, shading: Any, cam: Any, size: int) -> np.ndarray:
+def _render_scene(scene: RayScene, shading: SceneShading, cam: Camera, size: int) -> np.ndarray:
     """(size, size, 3) the meshes with their albedo under the rig, by the renderer impostor frames are made
     with (texbake.bake.render), to set beside an impostor."""
     from texbake.bake.render import render_view

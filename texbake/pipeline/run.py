@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from texbake.bake.maps import BakeContext
     from texbake.bake.surface import Surface
     from texbake.config.maps import MapOutput
-    from texbake.config.schema import PackSpec
+    from texbake.config.schema import PackSpec, QALimits
     from texbake.io.cache import Cache
     from texbake.io.meshes import Mesh
     from texbake.outputs.encode import Coverage
@@ -40,6 +40,7 @@ if TYPE_CHECKING:
     from texbake.outputs.meshes import Material
     from texbake.pipeline.cache import CacheSession, Unit
     from texbake.raytrace.scene import RayScene
+    from texbake.uv.layout import UVLayout
 
 # Bytes of memory per texel of the target, peak, for the estimate made before work.
 BYTES_PER_TEXEL = 120
@@ -131,7 +132,7 @@ def check_budget(job: LoadedJob) -> None:
             )
 
 
-def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Any:
+def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = None) -> Mesh:
     """A mesh of the job, placed; a file's parse comes from the cache when it holds it."""
     from texbake.io.meshes import load_mesh, place, primitive_mesh
 
@@ -155,11 +156,18 @@ def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = N
     return place(mesh, spec.transform.world_from_object() if spec.transform else None)
 
 
+def _loaded(meshes: list[Mesh | None]) -> list[Mesh]:
+    """Every mesh of the job, when a scene or a step needs them all (they were all loaded then)."""
+    every = [m for m in meshes if m is not None]
+    assert len(every) == len(meshes), "every mesh is loaded when the scene or a step needs them"
+    return every
+
+
 # Transfer keys a map takes from its mesh when it does not set them.
 _TRANSFER_KEYS = ("source", "cage", "front", "back")
 
 
-def effective_map(map_spec: Any, mesh_spec: MeshSpec) -> Any:
+def effective_map(map_spec: MapOutput, mesh_spec: MeshSpec) -> MapOutput:
     """A map's spec with the mesh's transfer defaults (`source`, `cage`, `front`, `back`) filled in.
 
     A map that takes no source (an albedo map with a `texture`) is left as it is.
@@ -293,7 +301,7 @@ def _run_job_checked(
     steps_need_meshes = run_steps and bool(spec.bake.probes or spec.bake.impostors)
     # Every mesh is loaded first: ray-traced maps see all of them in one scene.
     mesh_seconds: list[dict[str, float]] = [{} for _ in spec.meshes]
-    meshes: list[Any] = []
+    meshes: list[Mesh | None] = []  # None: a mesh nothing of this run reads
     for mesh_spec, seconds in zip(spec.meshes, mesh_seconds):
         if rays or steps_need_meshes or work[mesh_spec.label].prepare:
             with _Timer(mesh_spec.label, seconds, progress).stage("load"):
@@ -307,8 +315,9 @@ def _run_job_checked(
         from texbake.raytrace.scene import RayScene
 
         with _Timer("scene", scene_seconds, progress).stage("scene"):
-            scene = RayScene(meshes, threads=_threads())
-            shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(meshes, spec.meshes)]
+            every = _loaded(meshes)
+            scene = RayScene(every, threads=_threads())
+            shaded = [ShadedMesh(m, ms.albedo, ms.emission, ms.emission_strength) for m, ms in zip(every, spec.meshes)]
             shading = SceneShading(
                 shaded, scene, dict(spec.textures), job.base_dir, spec.color.working_space, spec.color.config
             )
@@ -416,15 +425,16 @@ class _JobRun:
     def mesh(
         self,
         mesh_spec: MeshSpec,
-        mesh: Mesh,
+        mesh: Mesh | None,
         scene: RayScene | None,
         shading: SceneShading | None,
         work: _MeshWork,
         seconds: dict[str, float],
     ) -> MeshSummary:
-        """One mesh's maps, packs and mesh files: baked, or put back from the cache."""
+        """One mesh's maps, packs and mesh files: baked, or put back from the cache (`mesh` None: not loaded)."""
         if not work.prepare:
             return self._cached_mesh(mesh_spec, work, seconds)
+        assert mesh is not None, "a mesh with units to make is loaded"
         return self._bake_mesh(mesh_spec, mesh, scene, shading, work, seconds)
 
     def _cached_mesh(self, mesh_spec: MeshSpec, work: _MeshWork, seconds: dict[str, float]) -> MeshSummary:
@@ -541,8 +551,8 @@ class _JobRun:
         return result
 
     def _prepare(
-        self, mesh_spec: MeshSpec, mesh: Any, timer: _Timer, seconds: dict[str, float]
-    ) -> tuple[Any, Any, Any, MeshSummary]:
+        self, mesh_spec: MeshSpec, mesh: Mesh, timer: _Timer, seconds: dict[str, float]
+    ) -> tuple[UVLayout, Surface, Coverage, MeshSummary]:
         """Layout (from the cache when it holds it), Surface, coverage and the summary's mesh fields."""
         from texbake.bake.rasterize import rasterize
         from texbake.outputs.encode import Coverage
@@ -602,7 +612,7 @@ class _JobRun:
         )
         return layout, surface, coverage, result
 
-    def _layout(self, mesh_spec: MeshSpec, mesh: Any) -> Any:
+    def _layout(self, mesh_spec: MeshSpec, mesh: Mesh) -> UVLayout:
         """The mesh's UV layout: from the cache when it holds it (its warnings replayed), else made and stored."""
         from texbake.uv import make_layout
 
@@ -733,7 +743,13 @@ class _JobRun:
     # Environments and impostors ------------------------------------------------------------------
 
     def steps(
-        self, summary: JobSummary, root: Path, scene: Any, shading: Any, meshes: list[Any], run_steps: bool
+        self,
+        summary: JobSummary,
+        root: Path,
+        scene: RayScene | None,
+        shading: SceneShading | None,
+        meshes: list[Mesh | None],
+        run_steps: bool,
     ) -> None:
         """The job's environment, probe and impostor steps: run, or put back from the cache."""
         spec = self.job.spec
@@ -763,7 +779,7 @@ class _JobRun:
 
             if self.progress is not None:
                 self.progress("scene", "impostors")
-            summary.impostors = run_impostors(self.job, root, meshes, self.outputs)
+            summary.impostors = run_impostors(self.job, root, _loaded(meshes), self.outputs)
         self._store(
             unit,
             None,
@@ -778,10 +794,10 @@ class _JobRun:
 def _qa(
     mesh: str,
     index: int,
-    map_spec: Any,
+    map_spec: MapOutput,
     valid: np.ndarray | None,
     miss: np.ndarray | None,
-    limits: Any,
+    limits: QALimits,
     warnings: list[str],
 ) -> dict[str, Any]:
     """The QA entry of one map: shares of texels inside geometry and of transfer rays that met nothing;
@@ -836,7 +852,7 @@ def _finite(
     return clean
 
 
-def _nothing_covered(mesh: Any, job: LoadedJob, method: str, outside: int, size: tuple[int, int]) -> str:
+def _nothing_covered(mesh: Mesh, job: LoadedJob, method: str, outside: int, size: tuple[int, int]) -> str:
     """Why a mesh's layout covers no texel center, and what to do."""
     where = f"{job.where(('uv', 'mode'))}: uv.mode: {method}"
     faces = len(mesh.faces)
@@ -851,13 +867,13 @@ def _nothing_covered(mesh: Any, job: LoadedJob, method: str, outside: int, size:
     )
 
 
-def _warn_unpaired(mesh: Any, mesh_spec: MeshSpec, maps: list[Any], job: LoadedJob, warnings: list[str]) -> None:
+def _warn_unpaired(mesh: Mesh, mesh_spec: MeshSpec, maps: list[MapOutput], job: LoadedJob, warnings: list[str]) -> None:
     """Name `*_low` parts that find no `*_high` partner in a source (they see the whole high mesh)."""
     from texbake.bake.transfer import load_cached, pairing
 
     if not mesh_spec.pair_by_name:
         return
-    sources = {m.source for m in maps if getattr(m, "source", None)}
+    sources = {m.source for m in maps if isinstance(m, Transfer) and m.source}
     for source in sorted(sources):
         pairs, unpaired = pairing(mesh, load_cached(job.resolve(source)))
         if pairs and unpaired:

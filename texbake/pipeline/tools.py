@@ -14,9 +14,14 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from texbake.errors import ConfigError
+
+if TYPE_CHECKING:
+    from texbake.config.schema import UVSpec
+    from texbake.envmap.image import EnvMap
+    from texbake.io.meshes import Mesh
 
 
 def _label(labels: Mapping[str, str], name: str) -> str:
@@ -26,7 +31,7 @@ def _label(labels: Mapping[str, str], name: str) -> str:
 def unwrap_mesh(
     mesh: str | Path,
     output: str | Path,
-    uv: Any,
+    uv: UVSpec | Mapping[str, Any],
     resolution: int = 1024,
     preview: str | Path | None = None,
     labels: Mapping[str, str] = {},
@@ -97,7 +102,7 @@ def unwrap_mesh(
     }
 
 
-def _fitted_uv(mesh: Any, keys: Mapping[str, Any], label: str) -> Any:
+def _fitted_uv(mesh: Mesh, keys: Mapping[str, Any], label: str) -> UVSpec:
     """The UVSpec of the config's `uv:` keys, a projection's keys they leave out fitted to the mesh's bounds."""
     from pydantic import ValidationError
 
@@ -209,7 +214,7 @@ def preview_jobs(
 
 
 def convert_envmap(
-    env: Any,
+    env: EnvMap,
     output: str,
     projection: str = "cube",
     size: int | None = None,
@@ -274,7 +279,7 @@ def convert_envmap(
 
 
 def prefilter_envmap(
-    env: Any,
+    env: EnvMap,
     output: str,
     size: int = 256,
     samples: int = 1024,

@@ -86,6 +86,7 @@ class AlbedoMap(MapOutput, Transfer):
     is_color=True,
     extras=TRANSFER_EXTRAS,
     material_slot=lambda spec: None if spec.material == "none" else spec.material,
+    preview=lambda spec: "albedo" if spec.material == "base_color" else None,
 )
 def bake_albedo(surface: Surface, ctx: BakeContext, spec: AlbedoMap) -> Outputs:
     """Base color: the named texture graph at each texel, or a high mesh's own colors; (N, C) linear,

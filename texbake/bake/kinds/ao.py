@@ -62,6 +62,7 @@ class AOMap(MapOutput, Transfer):
     background=1.0,
     extras={**TRANSFER_EXTRAS, "bent_normal": "unit_vector"},
     material_slot=lambda spec: "occlusion",
+    preview=lambda spec: "ao",
     margin_mode="adjacent_faces",
     warmup=({"samples": 4, "bent_normal": "out/{mesh}_bent.png"},),
 )

@@ -154,6 +154,7 @@ class LightmapMap(MapOutput):
     needs_rays=True,
     extras={"preview": "color", "direction": "data", "sh_l1x": "data", "sh_l1y": "data", "sh_l1z": "data"},
     material_slot=lambda spec: "lightmap",
+    preview=lambda spec: "lightmap",
     margin_mode="adjacent_faces",
     warmup=({"samples": 2, "bounces": 1},),
 )

@@ -73,9 +73,16 @@ class WorldNormalMap(NormalMap):
     """Always world."""
 
 
+def _preview(spec: NormalMap) -> str:
+    # World-space normals are object-space ones for a mesh without a transform (the preview's mesh is the
+    # baked file's, in its own coordinates).
+    return "normal" if spec.space == "tangent" else "object_normal"
+
+
 @map_type(
     "world_normal",
     WorldNormalMap,
+    preview=_preview,
     is_color=False,
     extras=TRANSFER_EXTRAS,
     mip_rule="normal",
@@ -87,6 +94,7 @@ class WorldNormalMap(NormalMap):
     is_color=False,
     extras=TRANSFER_EXTRAS,
     material_slot=lambda spec: "normal" if spec.space == "tangent" else None,
+    preview=_preview,
     mip_rule="normal",
     margin_mode="adjacent_faces",  # object and world space; tangent space stays extended (encode.margin_mode)
     warmup=({"space": "tangent", "ray_miss": "out/{mesh}_miss.png"}, {"space": "tangent", "bump": {"type": "fbm"}}),
