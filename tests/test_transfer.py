@@ -69,6 +69,27 @@ def test_closest_points_are_exact():
     assert (got.face == len(f) - 1).any()  # the big triangle wins somewhere
 
 
+def test_closest_point_ties_go_to_the_lowest_face_whatever_the_tree():
+    """Points exactly on shared vertices of a sphere and beyond them and its edges (several faces equally
+    near): the index answers what a search of every face answers, with the same per-face solve: the
+    nearest, and of equals the lowest face."""
+    from texbake.raytrace.closest import _on_triangle
+
+    sphere = trimesh.creation.icosphere(subdivisions=1)
+    p, f = np.asarray(sphere.vertices), np.asarray(sphere.faces)
+    mesh = Mesh("m", p, f, np.asarray(sphere.vertex_normals))
+    q = np.concatenate([p, p * 1.5, (p[f[:, 0]] + p[f[:, 1]]) / 2 * 1.2])
+    got = ClosestPoints(mesh).query(q)
+    tri = p[f]
+    ties = 0
+    for i, x in enumerate(q):
+        d = np.array([np.sqrt(((np.dot(_on_triangle(x, *t), t) - x) ** 2).sum()) for t in tri])
+        tied = np.flatnonzero(d == d.min())
+        ties += len(tied) > 1
+        assert got.distance[i] == d.min() and got.face[i] == tied.min(), (i, got.face[i], tied)
+    assert ties > len(p)  # every vertex is shared by 5 or 6 faces
+
+
 @pytest.mark.slow
 def test_misses_fall_back_to_the_closest_surface(tmp_path, write_config):
     # The high sphere (r = 0.5) lies beyond every ray's reach: each texel takes the closest high point,

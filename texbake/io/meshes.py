@@ -135,13 +135,25 @@ SEAM_SMOOTHING_ANGLE = 60.0
 _SAME_NORMAL = 1e-6
 
 
+def _position_keys(positions: np.ndarray) -> np.ndarray:
+    """(V, 3) int64: positions on a grid of 1e-7 of the mesh's size (equal keys: one position)."""
+    scale = float(np.ptp(positions, axis=0).max()) or 1.0
+    return np.round(positions / (scale * 1e-7)).astype(np.int64)
+
+
 def same_position(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Vertices at one position (within 1e-7 of the mesh's size): the first vertex of each group (W,)
     and every vertex's group (V,)."""
-    scale = float(np.ptp(positions, axis=0).max()) or 1.0
-    key = np.round(positions / (scale * 1e-7)).astype(np.int64)
-    _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    _, first, group = np.unique(_position_keys(positions), axis=0, return_index=True, return_inverse=True)
     return first, group.ravel()
+
+
+def _all_apart(positions: np.ndarray) -> bool:
+    """True if no two vertices share a position (as same_position groups them): distinct hashes of the
+    keys prove it with one sort of (V,) integers, 10x faster than grouping the (V, 3) keys."""
+    key = _position_keys(positions)
+    hashed = np.sort(key[:, 0] * 73856093 ^ key[:, 1] * 19349663 ^ key[:, 2] * 83492791)
+    return not bool((hashed[1:] == hashed[:-1]).any())
 
 
 def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -155,10 +167,12 @@ def _seamless_normals(positions: np.ndarray, faces: np.ndarray, normals: np.ndar
     or a mesh texbake wrote): re-smoothing would change what an engine
     decodes its normal maps with.
     """
+    if _all_apart(positions):  # a welded mesh (a scan's PLY): no seams to smooth, nothing more to compute
+        return normals
     _, group = same_position(positions)
     counts = np.bincount(group)
     shared = np.flatnonzero(counts[group] > 1)
-    if len(shared) == 0:  # a welded mesh (a scan's PLY): no seams to smooth, nothing more to compute
+    if len(shared) == 0:  # (hashes that collided)
         return normals
     tri = positions[faces]
     weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
