@@ -149,8 +149,10 @@ CONVENTIONS: dict[str, Convention] = {
                 "unity": "Unity's left-handed +Y-up frame: z flips between the handednesses (texbake "
                 "envmap/projections.py CONVENTIONS['unity'])",
                 "unreal": "Unreal's left-handed +Z-up frame, X forward (CONVENTIONS['unreal'])",
-                "godot": "not yet read from this engine's source: OpenGL's table (Godot imports cubes through "
-                "Vulkan/GL)",
+                "godot": "godotengine/godot servers/rendering/renderer_rd/environment/sky.cpp: its radiance cube is an "
+                "RD::TEXTURE_TYPE_CUBE of 6 layers in Vulkan's order (+X -X +Y -Y +Z -Z, `view_normals`), and "
+                "scene_forward_clustered.glsl samples it with world directions (samplerCube): Vulkan's face "
+                "table, OpenGL's, in Godot's +Y-up right-handed frame (glTF's)",
             },
         ),
         Convention(
