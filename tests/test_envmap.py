@@ -584,13 +584,14 @@ def test_envmap_step_and_validate(tmp_path, write_config):
 
 def test_sky_light_reads_any_projection(tmp_path):
     """The same sky as a lat-long and as a cross: the light sees the same radiance and samples it alike."""
-    from texbake.raytrace.lights import Sky, SkyLight
+    from texbake.raytrace.kinds.sky import Sky, SkyLight
+    from texbake.raytrace.lights import light_record
 
     env = from_function("latlong", 64, lambda d: 0.5 + 4.0 * np.maximum(d[:, 1:2], 0) ** 8 * np.ones(3))
     write_image(tmp_path / "ll.exr", env.faces[0], pixel_type="float")
     write_image(tmp_path / "cross.exr", pack_cube(env.convert("cube", 32).faces, "hcross"), pixel_type="float")
-    a = Sky(SkyLight(image="ll.exr"), tmp_path)
-    b = Sky(SkyLight(image="cross.exr", projection="cube", layout="hcross"), tmp_path)
+    a = Sky(light_record(SkyLight(type="sky", image="ll.exr")), tmp_path)
+    b = Sky(light_record(SkyLight(type="sky", image="cross.exr", projection="cube", layout="hcross")), tmp_path)
     np.testing.assert_allclose(a.radiance(DIRS), b.radiance(DIRS), rtol=0.015, atol=0.01)
     n = np.tile([[0.0, 1.0, 0.0]], (20000, 1))
     u = RNG.random((20000, 2))

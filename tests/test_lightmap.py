@@ -13,9 +13,14 @@ from texbake.bake.ao import geometric_normals, offset_normals
 from texbake.bake.lightmap import SceneShading, ShadedMesh, bake_lightmap
 from texbake.bake.rasterize import rasterize
 from texbake.cli.main import cli
-from texbake.config import lights as L
 from texbake.io.images import read_image, write_image
 from texbake.io.meshes import Mesh
+from texbake.raytrace.kinds.disk import DiskLight
+from texbake.raytrace.kinds.point import PointLight
+from texbake.raytrace.kinds.rect import RectLight
+from texbake.raytrace.kinds.sky import SkyLight
+from texbake.raytrace.kinds.spot import SpotLight
+from texbake.raytrace.kinds.sun import SunLight
 from texbake.raytrace.scene import RayScene
 from texbake.uv.layout import UVLayout
 
@@ -62,13 +67,13 @@ def lightmap(receiver: Mesh, lights, others=(), res=8, albedo=0.8, emission=None
 @pytest.mark.parametrize("theta", [0.0, 30.0, 60.0, 85.0])
 def test_sun_on_a_plane_gives_e_cos_theta(theta):
     t = np.radians(theta)
-    sun = L.SunLight(type="sun", direction=(0.0, -np.sin(t), -np.cos(t)), irradiance=3.0, color=(1.0, 0.5, 0.25))
+    sun = SunLight(type="sun", direction=(0.0, -np.sin(t), -np.cos(t)), irradiance=3.0, color=(1.0, 0.5, 0.25))
     _, e, _ = irradiance(plane(), [sun], samples=4, bounces=0)
     np.testing.assert_allclose(e, np.tile(3.0 * np.cos(t) * np.array([1, 0.5, 0.25]), (len(e), 1)), rtol=1e-5)
 
 
 def test_soft_sun_keeps_its_irradiance():
-    sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0, angle=10.0)
+    sun = SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0, angle=10.0)
     _, e, _ = irradiance(plane(), [sun], samples=64, bounces=0)
     # Mean cos over a cone of half-angle 5 degrees: (1 + cos 5) / 2.
     assert e[:, 0].mean() == pytest.approx((1 + np.cos(np.radians(5))) / 2, rel=1e-3)
@@ -78,7 +83,7 @@ def test_a_small_spheres_shadow_falls_where_geometry_says():
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.2)
     sphere.apply_translation([0.0, 0.0, 0.5])
     d = np.array([0.3, 0.0, -1.0])
-    sun = L.SunLight(type="sun", direction=tuple(d), irradiance=1.0)
+    sun = SunLight(type="sun", direction=tuple(d), irradiance=1.0)
     surface, e, _ = irradiance(
         plane(), [sun], others=[(from_trimesh(sphere, "ball"), 0.5, None)], res=64, samples=1, bounces=0
     )
@@ -91,7 +96,7 @@ def test_a_small_spheres_shadow_falls_where_geometry_says():
 
 
 def test_point_light_inverse_square():
-    light = L.PointLight(type="point", position=(0.0, 0.0, 2.0), intensity=8.0)
+    light = PointLight(type="point", position=(0.0, 0.0, 2.0), intensity=8.0)
     surface, e, _ = irradiance(plane(), [light], samples=1, bounces=0)
     p = surface.position.astype(float)
     d2 = ((p - [0, 0, 2]) ** 2).sum(axis=1)
@@ -99,9 +104,7 @@ def test_point_light_inverse_square():
 
 
 def test_spot_light_cone():
-    spot = L.SpotLight(
-        type="spot", position=(0.0, 0.0, 1.0), direction=(0, 0, -1), intensity=1.0, angle=60.0, blend=0.0
-    )
+    spot = SpotLight(type="spot", position=(0.0, 0.0, 1.0), direction=(0, 0, -1), intensity=1.0, angle=60.0, blend=0.0)
     surface, e, _ = irradiance(plane(), [spot], res=32, samples=1, bounces=0)
     r = np.linalg.norm(surface.position[:, :2], axis=1)
     edge = np.tan(np.radians(30))
@@ -113,11 +116,11 @@ def test_area_light_form_factor(kind):
     # A point under a coaxial disc (radius R, height h, radiance Le) receives pi Le R^2 / (R^2 + h^2).
     small = plane(size=0.01)
     if kind == "disk":
-        light = L.DiskLight(type="disk", center=(0, 0, 1.0), normal=(0, 0, -1), radius=0.5, radiance=2.0)
+        light = DiskLight(type="disk", center=(0, 0, 1.0), normal=(0, 0, -1), radius=0.5, radiance=2.0)
         expect = np.pi * 2.0 * 0.25 / 1.25
     else:
         # Square of side 2a at height h: E = 4 Le [ a/sqrt(a^2+h^2) atan(a/sqrt(a^2+h^2)) ] (unit-square form factor, doubled).
-        light = L.RectLight(type="rect", center=(0, 0, 1.0), edge_u=(1.0, 0, 0), edge_v=(0, -1.0, 0), radiance=2.0)
+        light = RectLight(type="rect", center=(0, 0, 1.0), edge_u=(1.0, 0, 0), edge_v=(0, -1.0, 0), radiance=2.0)
         a, h = 0.5, 1.0
         s = a / np.sqrt(a * a + h * h)
         expect = 2.0 * 4 * s * np.arctan(s)
@@ -157,13 +160,13 @@ def test_furnace_converges_with_bounces():
 
 def test_sky_gradient_and_hdr_image(tmp_path):
     up = (0.0, 0.0, 1.0)
-    sky = L.SkyLight(type="sky", color=(1.0, 1.0, 1.0), horizon=(0.25, 0.25, 0.25), up=up)
+    sky = SkyLight(type="sky", color=(1.0, 1.0, 1.0), horizon=(0.25, 0.25, 0.25), up=up)
     _, e, _ = irradiance(plane(), [sky], samples=2048, bounces=0)
     # L(theta) = h + (z - h) cos(theta): E = pi h + 2 pi (z - h) / 3.
     assert e[:, 0].mean() == pytest.approx(np.pi * 0.25 + 2 * np.pi * 0.75 / 3, rel=0.01)
     # A constant HDR image, importance-sampled: E = pi L.
     write_image(tmp_path / "sky.exr", np.full((16, 32, 3), 2.0, np.float32), pixel_type="float")
-    hdr = L.SkyLight(type="sky", image="sky.exr", up=up)
+    hdr = SkyLight(type="sky", image="sky.exr", up=up)
     _, e, _ = irradiance(plane(), [hdr], samples=1024, bounces=0, base_dir=tmp_path)
     assert e[:, 0].mean() == pytest.approx(2.0 * np.pi, rel=0.01)
 
@@ -172,7 +175,7 @@ def test_hdr_sky_importance_sampling_finds_a_small_bright_patch(tmp_path):
     img = np.zeros((64, 128, 3), np.float32)
     img[:4] = 1000.0  # a bright cap around the zenith (theta < 11.25 degrees)
     write_image(tmp_path / "cap.exr", img, pixel_type="float")
-    hdr = L.SkyLight(type="sky", image="cap.exr", up=(0.0, 0.0, 1.0))
+    hdr = SkyLight(type="sky", image="cap.exr", up=(0.0, 0.0, 1.0))
     _, e, _ = irradiance(plane(), [hdr], samples=64, bounces=0, base_dir=tmp_path)
     # E = 2 pi L integral_0^theta0 cos sin = pi L sin^2(theta0).
     expect = np.pi * 1000.0 * np.sin(np.radians(11.25)) ** 2
@@ -183,7 +186,7 @@ def test_hdr_sky_importance_sampling_finds_a_small_bright_patch(tmp_path):
 def test_texels_under_a_box_are_leaks():
     box = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
     box.apply_translation([0.0, 0.0, 0.25])  # resting on the plane
-    sun = L.SunLight(type="sun", direction=(0, 0, -1.0), irradiance=1.0)
+    sun = SunLight(type="sun", direction=(0, 0, -1.0), irradiance=1.0)
     surface, e, valid = irradiance(
         plane(), [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=32, samples=16, bounces=1
     )
@@ -202,8 +205,8 @@ def test_an_emitter_seen_from_behind_is_a_light_not_a_leak():
 
 
 def test_same_lightmap_for_any_thread_count(monkeypatch):
-    sun = L.SunLight(type="sun", direction=(0.2, 0.1, -1.0), irradiance=1.0, angle=5.0)
-    sky = L.SkyLight(type="sky", color=(0.3, 0.4, 0.6), up=(0.0, 0.0, 1.0))
+    sun = SunLight(type="sun", direction=(0.2, 0.1, -1.0), irradiance=1.0, angle=5.0)
+    sky = SkyLight(type="sky", color=(0.3, 0.4, 0.6), up=(0.0, 0.0, 1.0))
     ball = trimesh.creation.icosphere(subdivisions=2, radius=0.3)
     ball.apply_translation([0, 0, 0.4])
     args = dict(others=[(from_trimesh(ball, "ball"), 0.7, None)], res=16, samples=8, bounces=2)
@@ -250,8 +253,8 @@ def test_denoising_brings_a_noisy_bake_toward_the_converged_one():
     pytest.importorskip("pyoidn")
     from texbake.bake.denoise import denoise_lightmap
 
-    sun = L.SunLight(type="sun", direction=(0.3, 0.1, -1.0), irradiance=1.0, angle=8.0)
-    sky = L.SkyLight(type="sky", color=(0.2, 0.3, 0.5), up=(0.0, 0.0, 1.0))
+    sun = SunLight(type="sun", direction=(0.3, 0.1, -1.0), irradiance=1.0, angle=8.0)
+    sky = SkyLight(type="sky", color=(0.2, 0.3, 0.5), up=(0.0, 0.0, 1.0))
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.3)
     ball.apply_translation([0, 0, 0.35])
     args = dict(others=[(from_trimesh(ball, "ball"), 0.7, None)], res=64, bounces=1)
@@ -289,13 +292,14 @@ def test_composite_multiplies_the_base_texture(tmp_path, write_config):
 
 def test_sky_rotation_turns_the_image_about_up(tmp_path):
     """rotation r: the radiance from d is the unrotated image's from d turned by +r about `up`."""
-    from texbake.raytrace.lights import Sky, SkyLight
+    from texbake.raytrace.kinds.sky import Sky, SkyLight
+    from texbake.raytrace.lights import light_record
     from texbake.rotation import euler_xyz
 
     img = np.repeat(np.arange(64, dtype=np.float32)[None, :, None], 32, axis=0).repeat(3, axis=2)  # u -> column
     write_image(tmp_path / "cols.exr", img, pixel_type="float")
-    plain = Sky(SkyLight(image="cols.exr", up=(0.0, 0.0, 1.0)), tmp_path)
-    turned = Sky(SkyLight(image="cols.exr", up=(0.0, 0.0, 1.0), rotation=90.0), tmp_path)
+    plain = Sky(light_record(SkyLight(type="sky", image="cols.exr", up=(0.0, 0.0, 1.0))), tmp_path)
+    turned = Sky(light_record(SkyLight(type="sky", image="cols.exr", up=(0.0, 0.0, 1.0), rotation=90.0)), tmp_path)
     d = np.random.default_rng(3).normal(size=(2000, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     spun = d @ euler_xyz((0.0, 0.0, 90.0)).T
@@ -393,8 +397,8 @@ def test_directional_lightmap_points_at_the_light():
     # A sun alone: all light from one direction, directionality 1. A uniform sky alone: the cosine-weighted
     # mean direction is the normal with length 2/3.
     d = np.array([0.3, -0.2, -1.0])
-    sun = L.SunLight(type="sun", direction=tuple(d), irradiance=2.0)
-    sky = L.SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
+    sun = SunLight(type="sun", direction=tuple(d), irradiance=2.0)
+    sky = SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
     for lights, toward, directionality in (([sun], -d / np.linalg.norm(d), 1.0), ([sky], np.array([0, 0, 1.0]), 2 / 3)):
         _, r = lightmap(plane(), lights, samples=256, bounces=0, directions=True)
         np.testing.assert_allclose(r.direction[:, :3], np.tile(toward, (len(r.direction), 1)), atol=0.02)
@@ -469,10 +473,10 @@ def test_animate_keys_are_checked():
     from pydantic import ValidationError
 
     with pytest.raises(ValidationError, match="is not a value of a point light"):
-        L.PointLight(type="point", position=(0, 0, 1), animate=[{"frame": 1, "radiance": 2}])
+        PointLight(type="point", position=(0, 0, 1), animate=[{"frame": 1, "radiance": 2}])
     with pytest.raises(ValidationError, match="needs a `frame` number"):
-        L.PointLight(type="point", position=(0, 0, 1), animate=[{"position": [0, 0, 2]}])
-    light = L.SunLight(
+        PointLight(type="point", position=(0, 0, 1), animate=[{"position": [0, 0, 2]}])
+    light = SunLight(
         type="sun",
         direction=(0, 0, -1),
         animate=[{"frame": 0, "direction": [0, 0, -1]}, {"frame": 10, "direction": [1, 0, 0]}],
@@ -509,7 +513,7 @@ def test_a_shadow_edge_across_a_texel_is_averaged_over_its_area():
     edge = -0.1875
     p = np.array([[-3.0, -3.0, 0.5], [edge, -3.0, 0.5], [edge, 3.0, 0.5], [-3.0, 3.0, 0.5]])
     blocker = Mesh("blocker", p, np.array([[0, 1, 2], [0, 2, 3]]), np.tile([0, 0, 1.0], (4, 1)), None)
-    sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
+    sun = SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
     receiver = plane()
     surface, e, _ = irradiance(
         receiver, [sun], others=[(blocker, 0.0, None)], res=8, samples=64, bounces=0, mesh=receiver
@@ -552,8 +556,8 @@ def test_sh_l1_terms_of_a_sun_and_of_a_uniform_sky():
     # irradiance E0 + E1 . n is exact for n = z (pi L), for a tangent (pi L / 2) and for -z (0).
     d = np.array([0.3, -0.2, -1.0])
     w = -d / np.linalg.norm(d)
-    sun = L.SunLight(type="sun", direction=tuple(d), irradiance=2.0)
-    sky = L.SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
+    sun = SunLight(type="sun", direction=tuple(d), irradiance=2.0)
+    sky = SkyLight(type="sky", color=(0.5, 0.5, 0.5), up=(0.0, 0.0, 1.0))
     cases = (([sun], 0.5, w, 2.0 * w[2], 1e-6), ([sky], np.pi / 4, np.array([0, 0, np.pi / 4]), np.pi / 2, 0.03))
     for lights, e0, e1, e, atol in cases:
         _, r = lightmap(plane(), lights, samples=256, bounces=0, sh=True)
@@ -602,7 +606,7 @@ def test_the_part_of_a_texel_under_a_box_does_not_darken_it():
     # outside the box sees E = 1 (the mean over the part of it that can be seen), not 7/8.
     box = trimesh.creation.box(extents=(0.5625, 0.5625, 0.5))
     box.apply_translation([0.0, 0.0, 0.25])
-    sun = L.SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
+    sun = SunLight(type="sun", direction=(0.0, 0.0, -1.0), irradiance=1.0)
     receiver = plane()
     surface, e, valid = irradiance(
         receiver, [sun], others=[(from_trimesh(box, "box"), 0.5, None)], res=8, samples=64, bounces=0, mesh=receiver

@@ -9,7 +9,6 @@ import pytest
 
 from texbake.bake.maps import MAP_KINDS
 from texbake.config import schema
-from texbake.config.lights import Light
 from texbake.config.textures import TextureNode
 from texbake.raytrace.lights import LIGHT_SAMPLERS
 from texbake.textures.graph import EVALUATORS
@@ -51,17 +50,26 @@ def test_every_texture_node_has_an_evaluator_of_its_record():
     assert all(dataclasses.is_dataclass(k) and not issubclass(k, BaseModel) for k in EVALUATORS)
 
 
-def test_every_light_has_a_sampler_and_an_engine_record_with_its_keys():
+def test_every_light_type_is_sampled_and_its_engine_record_holds_its_keys():
     import dataclasses
 
-    from texbake.raytrace.lights import LIGHT_RECORDS
+    from pydantic import BaseModel
 
-    models = {_tag(m): m for m in _union_models(Light)}
-    assert set(models) == set(LIGHT_SAMPLERS) | {"sky"} == set(LIGHT_RECORDS)
+    from texbake.config.lights import LIGHT_MODELS
+    from texbake.raytrace.lights import LIGHT_ENVIRONMENTS, light_record, record_type
+
+    models = {
+        _tag(m): m for m in _union_models(typing.get_args(schema.job_model().model_fields["lights"].annotation)[0])
+    }
+    assert models == LIGHT_MODELS and set(models) == set(LIGHT_SAMPLERS) | set(LIGHT_ENVIRONMENTS)
+    assert not set(LIGHT_SAMPLERS) & set(LIGHT_ENVIRONMENTS)
     for name, model in models.items():
         # `animate` keys are evaluated when the job is loaded (at bake.frame): the engine never sees them.
-        keys = set(model.model_fields) - {"animate"}
-        assert {f.name for f in dataclasses.fields(LIGHT_RECORDS[name])} == keys, name
+        record = record_type(model)
+        assert {f.name for f in dataclasses.fields(record)} == set(model.model_fields) - {"animate"}, name
+        assert not issubclass(record, BaseModel)
+    sun = light_record(models["sun"](type="sun", direction=(0, 0, -1), irradiance=2.0))
+    assert (sun.type, sun.direction, sun.irradiance, sun.angle) == ("sun", (0.0, 0.0, -1.0), 2.0, 0.0)
 
 
 def test_every_mesh_format_has_a_writer():
@@ -117,12 +125,14 @@ def bake_toy(surface, ctx, spec):
 
 @pytest.fixture
 def registries():
-    """Restores the map-type tables (and the job model) after a test that adds a type."""
+    """Restores the map and light tables (and the job model) after a test that adds a type."""
+    from texbake.config.lights import LIGHT_MODELS
     from texbake.config.maps import MAP_MODELS
 
-    saved = dict(MAP_MODELS), dict(MAP_KINDS)
+    tables = (MAP_MODELS, MAP_KINDS, LIGHT_MODELS, LIGHT_SAMPLERS)
+    saved = tuple(dict(t) for t in tables)
     yield
-    for table, kept in zip((MAP_MODELS, MAP_KINDS), saved, strict=True):
+    for table, kept in zip(tables, saved, strict=True):
         table.clear()
         table.update(kept)
     schema.job_model()
@@ -159,3 +169,58 @@ def test_a_map_type_is_one_new_module(tmp_path, monkeypatch, registries):
     toy, _ = read_image(tmp_path / "toy.exr")
     # Every texel of the plane: 2 u at its center, u = (i + 0.5) / 8 (half floats).
     np.testing.assert_allclose(toy[..., 0], np.tile(2 * (np.arange(8) + 0.5) / 8, (8, 1)), atol=1e-3)
+
+
+TOY_LIGHT = '''
+"""A light type in one module: irradiance E straight along each point's normal (a test light)."""
+
+from typing import Literal
+
+import numpy as np
+
+from texbake.config.lights import Animated
+from texbake.raytrace.lights import LightSample, light_type
+
+
+class OverheadLight(Animated):
+    """E along the normal of every point, from infinitely far."""
+
+    type: Literal["toy_overhead"]
+    """Light type."""
+
+    irradiance: float = 1.0
+    """E, W/m^2."""
+
+
+@light_type("toy_overhead", OverheadLight)
+def _overhead(light, x, n, u):
+    return LightSample(n.copy(), np.full(len(x), np.inf), np.full((len(x), 3), light.irradiance))
+'''
+
+
+def test_a_light_type_is_one_new_module(tmp_path, monkeypatch, registries):
+    """A toy light written as one module and imported: a light map of a plane under it alone, direct light
+    only, holds its E at every texel."""
+    import importlib
+
+    import texbake
+    from texbake.io.images import read_image
+
+    (tmp_path / "toy_light.py").write_text(TOY_LIGHT)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("toy_light")
+    job = {
+        "version": 1,
+        "meshes": [{"primitive": "plane"}],
+        "uv": {"mode": "planar", "planar": {"offset": [0.5, 0.5]}},
+        "lights": [{"type": "toy_overhead", "irradiance": 2.5}],
+        "bake": {
+            "resolution": 8,
+            "margin": 0,
+            "mesh_output": None,
+            "maps": [{"type": "lightmap", "output": "lm.exr", "samples": 4, "bounces": 0}],
+        },
+    }
+    texbake.bake_job(job, base_dir=tmp_path)
+    lightmap, _ = read_image(tmp_path / "lm.exr")
+    np.testing.assert_allclose(lightmap[..., :3], 2.5, rtol=1e-3)

@@ -30,7 +30,7 @@ def registrar(table: dict[str, Any], make: Callable[..., Any] | None = None) -> 
     return decorator
 
 
-BUILTIN_VARIANTS = ("texbake.bake.kinds",)
+BUILTIN_VARIANTS = ("texbake.bake.kinds", "texbake.raytrace.kinds")
 """texbake's own variant packages: each imports its variant modules, which register themselves."""
 
 _loaded: list[bool] = [False]

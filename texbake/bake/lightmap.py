@@ -36,7 +36,14 @@ from texbake.bake.surface import Surface
 from texbake.io.color import as_rgb
 from texbake.io.meshes import Mesh, to_object
 from texbake.raytrace.hits import hit_frames, points_on_faces
-from texbake.raytrace.lights import LIGHT_SAMPLERS, DirectLight, Sky, light_record, orthonormal_frame
+from texbake.raytrace.lights import (
+    LIGHT_ENVIRONMENTS,
+    LIGHT_SAMPLERS,
+    DirectLight,
+    Environment,
+    light_record,
+    orthonormal_frame,
+)
 from texbake.raytrace.rng import path_keys, uniform
 from texbake.raytrace.sampling import cosine_about, rotated_points
 from texbake.raytrace.scene import RayScene
@@ -563,12 +570,14 @@ def _emitter_sample(
     return out, wi
 
 
-def scene_lights(lights: list, base_dir: Path, working: str, ocio: str | None) -> tuple[list, list[Sky]]:
+def scene_lights(lights: list, base_dir: Path, working: str, ocio: str | None) -> tuple[list, list[Environment]]:
     """(lights sampled directly, skies) of config lights: lights with a sampler and HDR skies are sampled
     directly; every sky is what rays miss into."""
     records = [light_record(lt) for lt in lights]
     nee = [DirectLight(lt) for lt in records if lt.type in LIGHT_SAMPLERS]
-    skies = [Sky(lt, base_dir, working, ocio) for lt in records if lt.type == "sky"]
+    skies = [
+        LIGHT_ENVIRONMENTS[lt.type](lt, base_dir, working, ocio) for lt in records if lt.type in LIGHT_ENVIRONMENTS
+    ]
     return [*nee, *(s for s in skies if s.sampled_directly)], skies
 
 
@@ -580,7 +589,7 @@ def trace_irradiance(
     scene: RayScene,
     shading: SceneShading,
     direct: list,
-    skies: list[Sky],
+    skies: list[Environment],
     *,
     samples: int,
     bounces: int,
@@ -704,7 +713,7 @@ class _PathTracer:
         scene: RayScene,
         shading: SceneShading,
         direct: list,
-        skies: list[Sky],
+        skies: list[Environment],
         *,
         samples: int,
         bounces: int,

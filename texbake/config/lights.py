@@ -1,4 +1,8 @@
-"""Light schema: the job's `lights:` list, each with a `type`.
+"""Light schema: what every light shares, and the table of light types' config models.
+
+Each light type is one module in texbake/raytrace/kinds/ (its model and its sampler), registered
+here (texbake.raytrace.lights.light_type); `texbake.config.schema.job_model` makes the union of
+`lights:` from the table.
 
 Units: radiance L in W/(m^2 sr) (area lights, sky), intensity I in W/sr
 (point, spot), irradiance E in W/m^2 (sun, measured perpendicular to it);
@@ -8,14 +12,12 @@ be unit length. The sky's `up` is +Y by default (OBJ and glTF assets).
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+from typing import Any, get_args
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import model_validator
 
-from texbake.config.base import Direction, StrictModel
-from texbake.config.envmaps import LayoutName, ProjectionName
-from texbake.config.inputs import EnvPath
+from texbake.config.base import StrictModel
 
 Color = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
@@ -76,150 +78,12 @@ def _interpolate(track: list[tuple[float, Any]], frame: float) -> Any:
     return track[-1][1]
 
 
-class PointLight(Animated):
-    """An isotropic point light."""
-
-    type: Literal["point"]
-    """Light type."""
-
-    position: Vec3
-    """Where it is."""
-
-    intensity: float = Field(default=1.0, ge=0)
-    """Radiant intensity, W/sr: irradiance I cos(theta) / r^2 at distance r."""
-
-    color: Color = (1.0, 1.0, 1.0)
-    """Linear RGB tint."""
+LIGHT_MODELS: dict[str, type[Animated]] = {}
+"""Every light type's config model by its `type:` name, in the order they registered."""
 
 
-class SpotLight(PointLight):
-    """A point light restricted to a cone, with a smooth edge."""
-
-    type: Literal["spot"]  # type: ignore[assignment]  # narrows the parent's literal
-    """Light type."""
-
-    direction: Direction
-    """The cone's axis."""
-
-    angle: float = Field(default=45.0, gt=0, le=180)
-    """Full cone angle in degrees: nothing outside it."""
-
-    blend: float = Field(default=0.15, ge=0, le=1)
-    """Share of the cone (from its edge inward) over which the light fades in."""
-
-
-class SunLight(Animated):
-    """A distant directional light (optionally a disc of finite angular size, for soft shadows)."""
-
-    type: Literal["sun"]
-    """Light type."""
-
-    direction: Direction
-    """Direction the light travels (from the sun toward the scene)."""
-
-    irradiance: float = Field(default=1.0, ge=0)
-    """Irradiance on a surface facing the sun, W/m^2."""
-
-    angle: float = Field(default=0.0, ge=0, le=90)
-    """Angular diameter in degrees (the real sun: 0.53); 0 gives hard shadows."""
-
-    color: Color = (1.0, 1.0, 1.0)
-    """Linear RGB tint."""
-
-
-class RectLight(Animated):
-    """A one-sided rectangular area light; it emits toward edge_u x edge_v."""
-
-    type: Literal["rect"]
-    """Light type."""
-
-    center: Vec3
-    """Center of the rectangle."""
-
-    edge_u: Vec3
-    """One full edge vector."""
-
-    edge_v: Vec3
-    """The other full edge vector; the light faces edge_u x edge_v."""
-
-    @model_validator(mode="after")
-    def _area(self) -> RectLight:
-        u, v = self.edge_u, self.edge_v
-        cross = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-        if max(abs(c) for c in cross) == 0.0:
-            raise ValueError("edge_u and edge_v are parallel or zero: the rectangle has no area")
-        return self
-
-    radiance: float = Field(default=1.0, ge=0)
-    """Emitted radiance, W/(m^2 sr)."""
-
-    color: Color = (1.0, 1.0, 1.0)
-    """Linear RGB tint."""
-
-
-class DiskLight(Animated):
-    """A one-sided disc area light."""
-
-    type: Literal["disk"]
-    """Light type."""
-
-    center: Vec3
-    """Center of the disc."""
-
-    normal: Direction
-    """Side it emits toward."""
-
-    radius: float = Field(gt=0)
-    """Disc radius."""
-
-    radiance: float = Field(default=1.0, ge=0)
-    """Emitted radiance, W/(m^2 sr)."""
-
-    color: Color = (1.0, 1.0, 1.0)
-    """Linear RGB tint."""
-
-
-class SkyLight(Animated):
-    """Light from every direction: a constant color, a gradient, or an HDR latitude-longitude image."""
-
-    type: Literal["sky"]
-    """Light type."""
-
-    color: Color = (1.0, 1.0, 1.0)
-    """Constant radiance (or, with `horizon`, the zenith's), linear RGB, W/(m^2 sr)."""
-
-    horizon: Color | None = None
-    """Radiance at the horizon: the sky blends from it to `color` at the zenith."""
-
-    ground: Color | None = None
-    """Radiance below the horizon (default: the horizon's, or the constant color)."""
-
-    image: EnvPath | None = None
-    """HDR environment image (EXR/HDR) in any projection, importance-sampled; overrides the colors."""
-
-    projection: ProjectionName | None = None
-    """The image's projection (default: from its metadata or aspect ratio, as `texbake envmap` reads it)."""
-
-    layout: LayoutName | None = None
-    """Cube layout of a one-image cube (default: from the aspect ratio)."""
-
-    colorspace: str | None = None
-    """Color space of the image (default: linear for float files)."""
-
-    strength: float = Field(default=1.0, ge=0)
-    """Multiplies the sky's radiance."""
-
-    up: Direction = (0.0, 1.0, 0.0)
-    """The zenith direction."""
-
-    rotation: float = 0.0
-    """Turns the image about `up`, degrees: a direction d reads the unturned image at d turned by
-    +rotation about `up` (right-hand rule)."""
-
-    latlong: Literal["khronos", "oiio"] | None = None
-    """A lat-long image's orientation: `khronos` (+X at the center, as Blender's world and glTF's IBL
-    tools read it) or `oiio` (+Z at the center, as OIIO, RenderMan, Filament and Godot read it); default: the
-    job's target's (docs/targets.md)."""
-
-
-Light = Annotated[Union[PointLight, SpotLight, SunLight, RectLight, DiskLight, SkyLight], Field(discriminator="type")]
+def register_model(name: str, model: type[Animated]) -> None:
+    """Make `model` the config of light type `name` (its `type` field must be `Literal[name]`)."""
+    if get_args(model.model_fields["type"].annotation) != (name,):
+        raise TypeError(f"{model.__name__}.type must be Literal[{name!r}] to register as light type {name!r}")
+    LIGHT_MODELS[name] = model

@@ -22,7 +22,7 @@ from texbake.config.base import StrictModel
 from texbake.config.envmaps import EnvmapStep, ProbeSpec
 from texbake.config.impostors import ImpostorSpec
 from texbake.config.inputs import MeshPath, OcioPath
-from texbake.config.lights import Light
+from texbake.config.lights import LIGHT_MODELS, Animated
 from texbake.config.maps import MAP_MODELS, ExrCompression, MapOutput, PixelType, TextureEncoding
 from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 from texbake.config.textures import TextureNode, Value
@@ -510,7 +510,7 @@ class Job(StrictModel):
     textures: dict[str, TextureNode] = {}
     """Named texture nodes (graphs) that maps and other nodes refer to."""
 
-    lights: list[Light] = []
+    lights: list[Animated] = []
     """Lights of the scene, for light maps."""
 
     bake: BakeSpec
@@ -529,26 +529,32 @@ class Job(StrictModel):
     encoding, ...); the table with each value's source is docs/targets.md."""
 
 
-_ASSEMBLED: list[tuple[type[MapOutput], ...]] = [()]
-"""The map models `Job` was last built with."""
+_ASSEMBLED: dict[str, tuple[type, ...]] = {}
+"""The variant models `Job` was last built with, by the field they fill."""
 
 
 def job_model() -> type[Job]:
-    """`Job`, with `bake.maps` the union of every registered map type (texbake.config.maps.MAP_MODELS).
+    """`Job`, with `bake.maps` the union of every registered map type (texbake.config.maps.MAP_MODELS) and
+    `lights` of every light type (texbake.config.lights.LIGHT_MODELS).
 
     The variant packages are imported first (texbake.registry.load_variants); the models are rebuilt
-    whenever the table has changed since, so a map type registered later (a plugin's) is accepted too.
+    whenever a table has changed since, so a type registered later (a plugin's) is accepted too.
     """
     from texbake.registry import load_variants
 
     load_variants()
-    models = tuple(MAP_MODELS.values())
-    if models != _ASSEMBLED[0]:
+    changed = False
+    for owner, key, table in ((BakeSpec, "maps", MAP_MODELS), (Job, "lights", LIGHT_MODELS)):
+        models = tuple(table.values())
+        if models == _ASSEMBLED.get(key):
+            continue
         if not models:
-            raise RuntimeError("no map types are registered (texbake.registry.load_variants imported none)")
+            raise RuntimeError(f"no {key} types are registered (texbake.registry.load_variants imported none)")
         union = Annotated[Union[models], Field(discriminator="type")]  # type: ignore[valid-type]  # noqa: UP007 - built at run time
-        BakeSpec.model_fields["maps"].annotation = list[union]
+        owner.model_fields[key].annotation = list[union]
+        _ASSEMBLED[key] = models
+        changed = True
+    if changed:
         BakeSpec.model_rebuild(force=True)
         Job.model_rebuild(force=True)
-        _ASSEMBLED[0] = models
     return Job
