@@ -125,6 +125,40 @@ def test_misses_fall_back_to_the_closest_surface(tmp_path, write_config):
 # Cages ----------------------------------------------------------------------------
 
 
+def test_an_offset_cage_closes_the_gaps_split_normals_leave_at_hard_edges(tmp_path, write_config):
+    """A hard-edged box baked from a sphere that its corners poke out of: rays along the box's split face
+    normals run past the sphere near every edge and corner (they fall back to the closest point); rays
+    from `cage: {offset}`, the box pushed out along averaged normals, converge toward its center and hit
+    it. Where they hit, the normal is the sphere's: radial."""
+    box = trimesh.creation.box()
+    box.unmerge_vertices()  # split at every edge: a hard-edged low mesh, as exported
+    box.export(tmp_path / "low.obj")
+    trimesh.creation.icosphere(subdivisions=5, radius=0.6).export(tmp_path / "high.obj")
+    import yaml
+
+    common = {"type": "normal", "source": "high.obj", "back": 0.3, "float_encoding": "raw", "pixel_type": "float"}
+    rays = {"split": {"front": 0.3}, "cage": {"cage": {"offset": 0.3}}}
+    maps = [{**common, **keys, "output": f"{name}.exr", "ray_miss": f"{name}_miss.exr"} for name, keys in rays.items()]
+    maps.append({"type": "position", "output": "p.exr", "pixel_type": "float"})
+    job = {"version": 1, "meshes": [{"path": "low.obj"}], "uv": {"mode": "unwrap"}}
+    job["bake"] = {"resolution": 64, "margin": 0, "mesh_output": None, "maps": maps}
+    config = tmp_path / "job.yaml"
+    config.write_text(yaml.safe_dump(job))
+    bake_ok(config)
+    p = read_image(tmp_path / "p.exr")[0][..., :3]
+    covered = np.abs(p).sum(axis=2) > 0
+    split_miss, cage_miss = (
+        read_image(tmp_path / f"{n}_miss.exr")[0][..., 0][covered].mean() for n in ("split", "cage")
+    )
+    # Along -x from a face at x = 0.5 a ray meets the sphere within `back` (at x >= 0.2) where y^2 + z^2 <=
+    # 0.6^2 - 0.2^2: the share of the face outside that disc misses.
+    face = np.stack(np.meshgrid(*[np.arange(1000) / 1000 - 0.4995] * 2), axis=-1)
+    assert split_miss == pytest.approx(((face**2).sum(axis=-1) > 0.32).mean(), abs=0.02)
+    assert cage_miss == 0.0
+    n = read_image(tmp_path / "cage.exr")[0][..., :3][covered]
+    assert (np.linalg.norm(n, axis=1) > 0.99).all()
+
+
 def test_rays_start_on_the_cage_and_run_toward_the_low_surface(tmp_path, write_config):
     (tmp_path / "low.obj").write_text(plane_obj(0.0))
     (tmp_path / "high.obj").write_text(plane_obj(0.1, -5, 6))

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 
 from texbake.bake.surface import Surface
-from texbake.config.maps import MapOutput, Transfer, register_model
+from texbake.config.maps import MapOutput, OffsetCage, Transfer, register_model
 from texbake.config.schema import Job
 from texbake.io.meshes import Mesh, to_object
 from texbake.textures.nodes import record
@@ -243,12 +243,16 @@ TRANSFER_EXTRAS = {"ray_miss": "data"}
 
 def transfer_match(surface: Surface, ctx: BakeContext, spec: Transfer):
     """Where every texel lands on the spec's high mesh (texbake.bake.transfer.match)."""
-    from texbake.bake.transfer import load_cage, match
+    from texbake.bake.transfer import load_cage, match, offset_cage
 
     assert spec.source is not None and ctx.layout is not None
     key = (spec.source, spec.cage, spec.front, spec.back)
     if key not in ctx.matches:
-        cage = None if spec.cage is None else load_cage(ctx.base_dir / spec.cage, ctx.mesh)
+        cage: Mesh | None = None
+        if isinstance(spec.cage, OffsetCage):
+            cage = offset_cage(ctx.mesh, spec.cage.offset)
+        elif spec.cage is not None:
+            cage = load_cage(ctx.base_dir / spec.cage, ctx.mesh)
         corners = ctx.layout.vertex_map[ctx.layout.faces]
         ctx.matches[key] = match(
             surface, ctx.mesh, ctx.base_dir / spec.source, spec.front, spec.back, cage, corners, ctx.pair_by_name

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import functools
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numba
@@ -23,7 +23,7 @@ import numpy as np
 
 from texbake.bake.surface import Surface
 from texbake.errors import InputError
-from texbake.io.meshes import Mesh, load_mesh, place
+from texbake.io.meshes import Mesh, load_mesh, place, same_position
 from texbake.raytrace.closest import ClosestPoints
 from texbake.raytrace.scene import RayScene
 
@@ -255,6 +255,22 @@ def load_cage(path: Path, low: Mesh) -> Mesh:
             f" {len(cage.faces)} faces, {low.source or low.name} has {len(low.positions)} and {len(low.faces)}"
         )
     return cage
+
+
+def offset_cage(low: Mesh, offset: float) -> Mesh:
+    """The low mesh with every vertex pushed `offset` along the area-weighted mean normal of all faces at
+    its position: one normal per position, so copies split at hard edges and UV seams move together and
+    the cage is closed where the low mesh is."""
+
+    _, group = same_position(low.positions)
+    tri = low.positions[low.faces]
+    weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
+    sums = np.zeros((group.max() + 1, 3))
+    for k in range(3):
+        np.add.at(sums, group[low.faces[:, k]], weighted)
+    length = np.linalg.norm(sums, axis=1, keepdims=True)
+    normals = np.where(length > 0, sums / np.maximum(length, 1e-300), 0.0)
+    return replace(low, positions=low.positions + offset * normals[group])
 
 
 def transfer_albedo(high: Mesh, m: Match, working: str = "lin_rec709", ocio: str | None = None) -> np.ndarray:

@@ -8,9 +8,9 @@ model here (texbake.bake.maps.map_type). `texbake.config.schema.job_model` makes
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, Annotated, ClassVar, Literal, Union, get_args
 
-from pydantic import Field
+from pydantic import Discriminator, Field, Tag
 
 from texbake.config.base import StrictModel
 from texbake.config.inputs import MeshPath
@@ -99,6 +99,26 @@ class MapOutput(StrictModel):
         return True
 
 
+class OffsetCage(StrictModel):
+    """A cage made from the low mesh itself: every vertex pushed `offset` along the area-weighted mean
+    normal of all faces at its position (xNormal's and Marmoset's averaged cage), so rays stay continuous
+    across hard edges and UV seams, where rays along split normals leave gaps in the high mesh."""
+
+    offset: float = Field(gt=0)
+    """How far out the cage lies, mesh units (rays start there and reach `back` beyond the low surface)."""
+
+
+def _cage_kind(value: object) -> str:
+    return "mapping" if isinstance(value, (dict, OffsetCage)) else "file"
+
+
+CageSpec = Annotated[
+    Union[Annotated[MeshPath, Tag("file")], Annotated[OffsetCage, Tag("mapping")]],  # noqa: UP007 - tagged members
+    Discriminator(_cage_kind),
+]
+"""A cage: a mesh file's path, or `{offset: d}` (errors name only the form that was written)."""
+
+
 class Transfer(StrictModel):
     """Keys of maps whose values can come from a high-poly mesh (default: the mesh's `source`, `cage`, ...).
 
@@ -110,9 +130,11 @@ class Transfer(StrictModel):
     source: MeshPath | None = None
     """High-poly mesh the values come from, relative to the config; default: the mesh's `source`."""
 
-    cage: MeshPath | None = None
-    """Cage mesh: the low mesh with vertices pushed outward (same vertex and face count). Rays start on
-    it and run toward the low surface, then `back` beyond; `front` is not used."""
+    cage: CageSpec | None = None
+    """Cage: a mesh file (the low mesh with vertices pushed outward: same vertex and face count) or
+    `{offset: d}`, the low mesh pushed out along averaged normals. Rays start on it and run toward the low
+    surface, then `back` beyond; `front` is not used. (Blender's cage extrusion is this offset; its max
+    ray distance, measured from the cage, is offset + back.)"""
 
     front: float | None = Field(default=None, gt=0)
     """How far outside the low surface rays start (a uniform cage offset); default: the mesh's, else

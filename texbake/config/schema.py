@@ -23,7 +23,7 @@ from texbake.config.envmaps import EnvmapStep, ProbeSpec
 from texbake.config.impostors import ImpostorSpec
 from texbake.config.inputs import MeshPath, OcioPath
 from texbake.config.lights import LIGHT_MODELS, Animated
-from texbake.config.maps import MAP_MODELS, ExrCompression, MapOutput, PixelType, TextureEncoding
+from texbake.config.maps import MAP_MODELS, CageSpec, ExrCompression, MapOutput, PixelType, TextureEncoding
 from texbake.config.projections import CylindricalSpec, PlanarSpec, ProjectiveSpec, SphericalSpec
 from texbake.config.textures import TextureNode, Value
 from texbake.rotation import euler_xyz
@@ -144,8 +144,8 @@ class MeshSpec(StrictModel):
     (and other transfer) maps bake the displaced detail onto the mesh as it is. The displaced mesh is
     made once per content (kept in the cache); `texbake displace` writes it to a file."""
 
-    cage: MeshPath | None = None
-    """Cage mesh for those maps (see the maps' `cage`)."""
+    cage: CageSpec | None = None
+    """Cage for those maps: a mesh file or `{offset: d}` (see the maps' `cage`)."""
 
     front: float | None = Field(default=None, gt=0)
     """Transfer ray start distance for those maps (see the maps' `front`)."""
