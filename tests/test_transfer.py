@@ -137,7 +137,7 @@ def test_an_offset_cage_closes_the_gaps_split_normals_leave_at_hard_edges(tmp_pa
     import yaml
 
     common = {"type": "normal", "source": "high.obj", "back": 0.3, "float_encoding": "raw", "pixel_type": "float"}
-    rays = {"split": {"front": 0.3}, "cage": {"cage": {"offset": 0.3}}}
+    rays = {"split": {"front": 0.3}, "cage": {"cage": {"offset": 0.3}}, "fill": {"front": 0.3, "misses": "fill"}}
     maps = [{**common, **keys, "output": f"{name}.exr", "ray_miss": f"{name}_miss.exr"} for name, keys in rays.items()]
     maps.append({"type": "position", "output": "p.exr", "pixel_type": "float"})
     job = {"version": 1, "meshes": [{"path": "low.obj"}], "uv": {"mode": "unwrap"}}
@@ -157,6 +157,13 @@ def test_an_offset_cage_closes_the_gaps_split_normals_leave_at_hard_edges(tmp_pa
     assert cage_miss == 0.0
     n = read_image(tmp_path / "cage.exr")[0][..., :3][covered]
     assert (np.linalg.norm(n, axis=1) > 0.99).all()
+    # `misses: fill`: texels that hit keep their values exactly; the misses take the hits' around them
+    # (spread as the margin is) instead of the closest point's.
+    miss = read_image(tmp_path / "split_miss.exr")[0][..., 0][covered] > 0.5
+    split, fill = (read_image(tmp_path / f"{n}.exr")[0][..., :3][covered] for n in ("split", "fill"))
+    np.testing.assert_array_equal(split[~miss], fill[~miss])
+    assert (np.abs(split[miss] - fill[miss]).max(axis=1) > 1e-3).mean() > 0.5
+    assert (np.linalg.norm(fill, axis=1) > 0.99).all()
 
 
 def test_rays_start_on_the_cage_and_run_toward_the_low_surface(tmp_path, write_config):

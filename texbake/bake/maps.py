@@ -269,10 +269,13 @@ def high_mesh(ctx: BakeContext, spec: Transfer):
 
 
 def with_miss(out: Outputs, spec: Transfer, m) -> Outputs:
-    """Add the `ray_miss` mask when the spec asks for it, and `miss` (N,) bool for the QA report."""
+    """Add the `ray_miss` mask when the spec asks for it, `miss` (N,) bool for the QA report, and with
+    `misses: fill`, `valid` (N,) bool: the texels whose rays hit, from which the others are filled."""
     if spec.ray_miss:
         out["ray_miss"] = (~m.hit).astype(np.float32)[:, None]
     out["miss"] = ~m.hit
+    if spec.misses == "fill":
+        out["valid"] = m.hit & out["valid"] if "valid" in out else m.hit.copy()
     return out
 
 

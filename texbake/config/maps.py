@@ -144,7 +144,12 @@ class Transfer(StrictModel):
     """How far inside the low surface hits still count; default: the mesh's, else the same as `front`."""
 
     ray_miss: str | None = None
-    """Also write a mask here: 1 where the ray met nothing and the closest high point was used."""
+    """Also write a mask here: 1 where the ray met nothing (and `misses` decided the texel's value)."""
+
+    misses: Literal["nearest", "fill"] = "nearest"
+    """What a texel whose ray met nothing gets: `nearest`, the values of the closest high point (xNormal's
+    and Marmoset's way), or `fill`, those of the nearest texels whose rays hit, spread as the margin is
+    (Blender leaves misses to its margin fill)."""
 
     extra_outputs: ClassVar[tuple[str, ...]] = ("ray_miss",)
     """Keys naming extra output images beside `output`."""

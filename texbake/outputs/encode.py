@@ -140,6 +140,16 @@ def margin_mode(bake: Any, kind: MapKind, spec: Any, key: str) -> str:
     return kind.margin_mode if key in ("output", "bent_normal") else "extend"
 
 
+def _renormalized(stored: np.ndarray, vectors: str) -> np.ndarray:
+    """(N, C) stored texels whose first three channels hold unit vectors (`raw` or n * 0.5 + 0.5), made unit
+    length again after an average."""
+    out = stored.copy()
+    n = out[:, :3] * 2 - 1 if vectors == UNORM else out[:, :3]
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    out[:, :3] = n * 0.5 + 0.5 if vectors == UNORM else n
+    return out
+
+
 def finish(
     stored: np.ndarray,
     sources: np.ndarray,
@@ -148,17 +158,22 @@ def finish(
     margin: int,
     pad: Pad | None = None,
     fill: str = "background",
+    vectors: str = "",
 ) -> np.ndarray:
     """The stored (H, W, C) image with the background outside the charts, texels inside geometry filled
     smoothly from the valid ones (`sources`, pull-push), the charts padded by `margin` texels (by `pad`,
     default the nearest texel extended), and with `fill` "pull_push" every texel beyond the margin
-    filled smoothly."""
+    filled smoothly. `vectors`: how the image stores unit vectors (its first three channels), if it does
+    (texbake.domains.Encoding.vectors)."""
     covered = coverage.texels
     stored[~covered] = background
     if not np.array_equal(sources, covered):
-        # Texels inside geometry take a smooth fill from the valid ones around them (pull-push: no streaks).
+        # Texels inside geometry take a smooth fill from the valid ones around them (pull-push: no streaks);
+        # unit vectors, renormalized.
         inside = covered & ~sources
         stored[inside] = pull_push(stored, sources)[inside]
+        if vectors:
+            stored[inside] = _renormalized(stored[inside], vectors)
     padded = dilate(stored, covered, margin) if pad is None else pad(stored, covered, margin)
     if fill == "pull_push" and not covered.all():
         reach = dilate(covered[..., None].astype(np.float32), covered, margin)[..., 0] > 0.5

@@ -133,6 +133,7 @@ def finish_map(
         margin_texels(bake, kind, spec),
         pad,
         bake.fill,
+        storing.vectors,
     )
     if key == "output" and getattr(spec, "coverage_alpha", False) and final.suffix.lower() == ".exr":
         stored = np.concatenate([stored, coverage.share()[..., None].astype(stored.dtype)], axis=2)

@@ -803,6 +803,9 @@ def _qa(
     """The QA entry of one map: shares of texels inside geometry and of transfer rays that met nothing;
     above `bake.qa`'s limits they are warnings too."""
     entry: dict[str, Any] = {"map": index, "type": map_spec.type}
+    filled = getattr(map_spec, "misses", "nearest") == "fill"
+    if valid is not None and filled and miss is not None:
+        valid = valid | miss  # the misses' fill is reported as misses, not as texels inside geometry
     if valid is not None:
         entry["inside_geometry"] = float((~valid).mean()) if len(valid) else 0.0
         if not valid.all():
@@ -815,8 +818,8 @@ def _qa(
         if share > limits.ray_miss:
             warnings.append(
                 f"{mesh}: bake.maps[{index}] ({map_spec.type}): {share:.1%} of the transfer rays met no"
-                f" high mesh (closest points used instead; bake.qa.ray_miss is {limits.ray_miss:.0%});"
-                " check front/back or the cage"
+                f" high mesh ({'filled from the texels that hit' if filled else 'closest points used instead'};"
+                f" bake.qa.ray_miss is {limits.ray_miss:.0%}); check front/back or the cage"
             )
     return entry
 
