@@ -44,7 +44,7 @@ def _cornell_probe() -> float | None:
     from texbake.bake.probes import bake_probe
     from texbake.config.envmaps import ProbeSpec
     from texbake.config.loader import load_job
-    from texbake.pipeline.run import load_placed
+    from texbake.pipeline.units import load_placed
     from texbake.raytrace.scene import RayScene
 
     folder = ROOT / "examples" / "cornell"

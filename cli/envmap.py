@@ -365,8 +365,8 @@ def prefilter(
     from texbake import targets
     from texbake.envmap import filters
     from texbake.envmap.tasks import EnvOutput, check_ggx_size, check_memory
+    from texbake.pipeline.budget import available_memory
     from texbake.pipeline.environments import cube_convention
-    from texbake.pipeline.run import available_memory
     from texbake.pipeline.tools import prefilter_envmap
 
     set_threads(threads)

@@ -20,8 +20,8 @@ def validate(config: str, out_dir: str | None, as_json: bool, allow_outside: boo
     """Check CONFIG without baking: schema, references, outputs (writable, no clashes, no input
     overwritten), and every input opened (meshes parsed, image headers, color spaces)."""
     from texbake.config import load_job
+    from texbake.pipeline.budget import check_budget
     from texbake.pipeline.plan import check_inputs, check_outputs
-    from texbake.pipeline.run import check_budget
 
     job = load_job(config)
     check_budget(job)

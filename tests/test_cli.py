@@ -193,9 +193,9 @@ def test_memory_estimate_refuses_before_work(tmp_path, write_config, monkeypatch
           maps: [{type: normal, output: n.exr}]
         """
     )
-    import texbake.pipeline.run as run_mod
+    import texbake.pipeline.budget as budget
 
-    monkeypatch.setattr(run_mod, "available_memory", lambda: 8 << 30)
+    monkeypatch.setattr(budget, "available_memory", lambda: 8 << 30)
     result = CliRunner().invoke(cli, ["validate", str(config)])
     assert result.exit_code == 2
     assert (

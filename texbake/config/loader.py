@@ -338,11 +338,21 @@ def _missing(base_dir: Path, relative: str) -> str | None:
 
 
 def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
-    """References, files and output paths: what pydantic cannot know."""
-    errors: list[tuple[Loc, str]] = []
+    """References, files and output paths: what pydantic cannot know, in the order the config reads."""
+    outputs: dict[str, int] = {}  # output path -> the map that writes it
+    return [
+        *_input_errors(job, base_dir),
+        *_mesh_errors(job),
+        *_texture_errors(job, base_dir),
+        *_map_errors(job, outputs),
+        *_pack_errors(job, outputs),
+        *_layout_errors(job),
+    ]
 
-    errors += _input_errors(job, base_dir)
-    # Mesh formats are known, names are unique.
+
+def _mesh_errors(job: Job) -> list[tuple[Loc, str]]:
+    """Mesh formats are known, names are unique, displacements name a texture."""
+    errors: list[tuple[Loc, str]] = []
     names: dict[str, int] = {}
     for i, mesh in enumerate(job.meshes):
         if mesh.path is not None and Path(mesh.path).suffix.lower() not in MESH_EXTENSIONS:
@@ -367,13 +377,16 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             if mesh.shadow_only:
                 errors.append((("meshes", i, "displace"), "a shadow_only mesh gets no maps to displace into"))
 
-    errors += _texture_errors(job, base_dir)
+    return errors
 
-    # Maps: texture references, output paths, no two maps on one file.
+
+def _map_errors(job: Job, outputs: dict[str, int]) -> list[tuple[Loc, str]]:
+    """Maps: texture references, sources, output paths and formats, no two maps on one file (`outputs`
+    gets every path a map writes)."""
+    errors: list[tuple[Loc, str]] = []
     baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
     if baked_meshes == 0:
         errors.append((("meshes",), "every mesh is shadow_only: nothing to bake"))
-    outputs: dict[str, int] = {}
     for i, m in enumerate(job.bake.maps):
         for key, name in m.texture_names().items():
             if name not in job.textures:
@@ -413,6 +426,13 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             elif path in outputs:
                 errors.append((loc, f"bake.maps[{outputs[path]}] writes the same file"))
             outputs.setdefault(path, i)
+    return errors
+
+
+def _pack_errors(job: Job, outputs: dict[str, int]) -> list[tuple[Loc, str]]:
+    """Packs: the maps and textures they read are there, their files are nobody else's."""
+    errors: list[tuple[Loc, str]] = []
+    baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
     baked_types = {m.type for m in job.bake.maps}
     for i, pack in enumerate(job.bake.pack):
         where: tuple[str, str, int] = ("bake", "pack", i)
@@ -432,6 +452,13 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
             errors.append(((*where, "output"), pack_problem))
         elif pack.output in outputs:
             errors.append(((*where, "output"), f"bake.maps[{outputs[pack.output]}] writes the same file"))
+    return errors
+
+
+def _layout_errors(job: Job) -> list[tuple[Loc, str]]:
+    """The output mesh's name and the UV padding fit the job."""
+    errors: list[tuple[Loc, str]] = []
+    baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
     if job.bake.mesh_output:
         problem = template_problem(job.bake.mesh_output)
         if problem is None and baked_meshes > 1 and "mesh" not in _placeholders(job.bake.mesh_output):

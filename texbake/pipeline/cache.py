@@ -215,7 +215,7 @@ def settings_hash(job: LoadedJob, mesh_spec: MeshSpec, kind: str, spec: Any) -> 
     It is the `texbake:settings_hash` of the file: two configs that differ only in other maps give the
     map the same hash (and the same bytes).
     """
-    from texbake.pipeline.run import effective_map
+    from texbake.pipeline.units import effective_map
 
     own = _dump(effective_map(spec, mesh_spec) if kind == "map" else spec)
     mesh = _dump(mesh_spec)
@@ -234,7 +234,7 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
     OSError
         An input cannot be read (the job's own checks then say which and why).
     """
-    from texbake.pipeline.run import effective_map
+    from texbake.pipeline.units import effective_map
 
     spec = job.spec
     files = FileHashes(job, cache)

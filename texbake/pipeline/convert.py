@@ -59,7 +59,7 @@ def load(request: ConvertRequest) -> TextureImage:
     """The source image and how to filter it; every problem a ConfigError naming the file or option."""
     from texbake.io.images import read_image, read_info
     from texbake.io.nonfinite import policy
-    from texbake.pipeline.run import available_memory
+    from texbake.pipeline.budget import available_memory
 
     # An input that does not open, or would not fit, is refused before any work (exit 2, as `validate`).
     try:

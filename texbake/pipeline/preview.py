@@ -328,7 +328,7 @@ def _impostor_rows(
     from texbake.bake.impostors import ImpostorAtlas, frame_camera
     from texbake.bake.lightmap import SceneShading, ShadedMesh
     from texbake.pipeline.impostors import files
-    from texbake.pipeline.run import load_placed
+    from texbake.pipeline.units import load_placed
     from texbake.raytrace.scene import RayScene
 
     spec = job.spec.bake.impostors[i]

@@ -246,9 +246,9 @@ def convert_envmap(
     from texbake.envmap.projections import PROJECTIONS
     from texbake.envmap.tasks import EXTENSIONS, EnvOutput, check_memory, planned_files, process
     from texbake.io.atomic import OutputSet
+    from texbake.pipeline.budget import available_memory
     from texbake.pipeline.environments import cube_convention
     from texbake.pipeline.plan import check_command_output
-    from texbake.pipeline.run import available_memory
 
     if layout not in (None, "faces") and projection != "cube":
         raise ConfigError(f"{_label(labels, 'layout')} {layout}: lays out cube faces; the projection is {projection}")
