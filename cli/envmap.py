@@ -12,6 +12,7 @@ import click
 from texbake.cli.options import (
     FINITE,
     FiniteFloat,
+    LazyChoice,
     handle_errors,
     json_option,
     quiet_option,
@@ -20,12 +21,40 @@ from texbake.cli.options import (
     threads_option,
 )
 
-# The library's registries, spelled out so the CLI loads without numpy (tests/test_registry.py keeps them equal).
-PROJECTION_NAMES = ("latlong", "cube", "mirrorball", "angular", "dualparaboloid", "octahedral", "octahedral_equal_area")
-LAYOUT_NAMES = ("faces", "hcross", "vcross", "strip", "vstrip", "envcube")
-CONVENTION_NAMES = ("opengl", "gltf", "threejs", "directx", "unity", "unreal")
-LATLONG_NAMES = ("khronos", "oiio")
-ENV_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".ktx2")
+
+def _projections() -> list[str]:
+    from texbake.envmap.projections import PROJECTIONS
+
+    return list(PROJECTIONS)
+
+
+def _layouts() -> list[str]:
+    from texbake.envmap.files import LAYOUTS
+
+    return list(LAYOUTS)
+
+
+def _conventions() -> list[str]:
+    from texbake.envmap.projections import CONVENTIONS
+
+    return list(CONVENTIONS)
+
+
+# The registries' names, read when an option is parsed (texbake.envmap's projections, layouts, conventions).
+PROJECTION_NAMES, LAYOUT_NAMES, CONVENTION_NAMES = (
+    LazyChoice(_projections),
+    LazyChoice(_layouts),
+    LazyChoice(_conventions),
+)
+
+
+def _latlongs() -> list[str]:
+    from texbake.envmap.projections import LATLONG_ORIENTATIONS
+
+    return list(LATLONG_ORIENTATIONS)
+
+
+LATLONG_NAMES = LazyChoice(_latlongs)
 
 
 @dataclass(frozen=True)
@@ -98,19 +127,15 @@ def _input_options(fn: Any) -> Any:
             click.option(
                 "--from",
                 "from_",
-                type=click.Choice(PROJECTION_NAMES),
+                type=PROJECTION_NAMES,
                 default=None,
                 help="Input projection (default: from metadata, else the aspect ratio: 2:1 lat-long, crosses, strips).",
             ),
-            click.option("--in-layout", type=click.Choice(LAYOUT_NAMES), default=None, help="Input cube layout."),
-            click.option(
-                "--in-convention", type=click.Choice(CONVENTION_NAMES), default="opengl", help="Input cube convention."
-            ),
+            click.option("--in-layout", type=LAYOUT_NAMES, default=None, help="Input cube layout."),
+            click.option("--in-convention", type=CONVENTION_NAMES, default="opengl", help="Input cube convention."),
             click.option("--up", type=click.Choice(["y", "z"]), default="y", help="The input's pole axis."),
             click.option("--rotate", type=FINITE, default=0.0, help="Turn the input about its pole, degrees."),
-            click.option(
-                "--in-latlong", type=click.Choice(LATLONG_NAMES), default="khronos", help="Input " + LATLONG_HELP
-            ),
+            click.option("--in-latlong", type=LATLONG_NAMES, default="khronos", help="Input " + LATLONG_HELP),
             click.option(
                 "--colorspace", default=None, help="Input color space (default: linear for float files, sRGB else)."
             ),
@@ -152,7 +177,7 @@ def envmap() -> None:
 @envmap.command()
 @_input_options
 @click.option("-o", "--output", required=True, help="Output file; {face} for separate cube faces.")
-@click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube", help="Output projection.")
+@click.option("--to", "to", type=PROJECTION_NAMES, default="cube", help="Output projection.")
 @click.option(
     "--size",
     type=click.IntRange(1, 8192),
@@ -161,19 +186,19 @@ def envmap() -> None:
 )
 @click.option(
     "--layout",
-    type=click.Choice(LAYOUT_NAMES),
+    type=LAYOUT_NAMES,
     default=None,
     help="Output cube layout (default: six files with {face} in the name, else hcross).",
 )
 @click.option(
     "--convention",
-    type=click.Choice(CONVENTION_NAMES),
+    type=CONVENTION_NAMES,
     default=None,
     help="Output cube convention (default: --target's).",
 )
 @click.option(
     "--latlong",
-    type=click.Choice(LATLONG_NAMES),
+    type=LATLONG_NAMES,
     default=None,
     help="Output " + LATLONG_HELP[:-1] + "; default: --target's.",
 )
@@ -246,13 +271,13 @@ def convert(
 @envmap.command()
 @_input_options
 @click.option("-o", "--output", required=True, help="Irradiance map, or a .json for the SH9 coefficients only.")
-@click.option("--to", "to", type=click.Choice(PROJECTION_NAMES), default="cube")
+@click.option("--to", "to", type=PROJECTION_NAMES, default="cube")
 @click.option("--size", type=click.IntRange(1, 1024), default=32)
-@click.option("--layout", type=click.Choice(LAYOUT_NAMES), default=None)
-@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default=None, help="Default: --target's.")
+@click.option("--layout", type=LAYOUT_NAMES, default=None)
+@click.option("--convention", type=CONVENTION_NAMES, default=None, help="Default: --target's.")
 @click.option(
     "--latlong",
-    type=click.Choice(LATLONG_NAMES),
+    type=LATLONG_NAMES,
     default=None,
     help="Output " + LATLONG_HELP[:-1] + "; default: --target's.",
 )
@@ -293,7 +318,9 @@ def irradiance(
 
     set_threads(threads)
     env = inp.load()
-    check_command_output("--output", output, inp.files(), (*ENV_EXTENSIONS, ".json"))
+    from texbake.envmap.tasks import EXTENSIONS
+
+    check_command_output("--output", output, inp.files(), (*EXTENSIONS, ".json"))
     units = targets.value("irradiance", target)
     doc = sh9_document(env, units)
     report: dict[str, Any] = {**doc, "files": []}
@@ -336,11 +363,11 @@ def irradiance(
 )
 @click.option(
     "--layout",
-    type=click.Choice(LAYOUT_NAMES),
+    type=LAYOUT_NAMES,
     default=None,
     help="Cube layout (one MIP-mapped file: default strip; per level: default faces).",
 )
-@click.option("--convention", type=click.Choice(CONVENTION_NAMES), default=None, help="Default: --target's.")
+@click.option("--convention", type=CONVENTION_NAMES, default=None, help="Default: --target's.")
 @click.option("--clamp", type=FiniteFloat(min=0, min_open=True), default=None)
 @target_option
 @json_option

@@ -7,7 +7,14 @@ from typing import Any
 
 import click
 
-from texbake.cli.options import handle_errors, json_option, quiet_option
+from texbake.cli.options import LazyChoice, handle_errors, json_option, quiet_option
+
+
+def _methods() -> list[str]:
+    """The config's uv.mode names (less `existing`: the mesh keeps its UVs), and xatlas, unwrap's other name."""
+    from texbake.uv import UV_METHODS
+
+    return [m for m in UV_METHODS if m != "existing"] + ["xatlas"]
 
 
 @click.command()
@@ -15,7 +22,7 @@ from texbake.cli.options import handle_errors, json_option, quiet_option
 @click.option("-o", "--output", required=True, help="Output mesh (.obj, .glb, .ply) with the new UVs.")
 @click.option(
     "--method",
-    type=click.Choice(["unwrap", "xatlas", "planar", "cylindrical", "spherical", "projective", "box"]),
+    type=LazyChoice(_methods),
     default="unwrap",
     show_default=True,
     help="The config's uv.mode names; xatlas is another name for unwrap.",
@@ -85,13 +92,15 @@ def unwrap(
 def _uv_keys(method: str, padding: int, preset: str | None, params: tuple[str, ...]) -> dict[str, Any]:
     """The `uv:` keys of the command line: the method, padding, preset and each `--param KEY=VALUE`
     (numbers and comma-separated vectors parsed); texbake fits what they leave out to the mesh."""
+    from texbake.uv.projections import POINT_PROJECTIONS
+
     mode = "unwrap" if method == "xatlas" else method
     keys: dict[str, Any] = {}
     for item in params:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise click.BadParameter(f"'{item}' is not KEY=VALUE", param_hint="--param")
-        if mode not in ("planar", "cylindrical", "spherical", "projective"):
+        if mode not in POINT_PROJECTIONS:
             raise click.BadParameter(f"--method {method} takes no projection parameters", param_hint="--param")
         parts = [p.strip() for p in value.split(",")]
         try:

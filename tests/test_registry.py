@@ -89,11 +89,14 @@ def test_every_environment_name_of_the_schema_is_registered():
     assert set(typing.get_args(E.LayoutName)) == set(LAYOUTS)
     assert set(typing.get_args(E.ConventionName)) == set(CONVENTIONS)
     assert set(typing.get_args(E.FilterName)) == set(FILTERS)
-    from texbake.cli import envmap as cli_envmap
-    from texbake.envmap.tasks import EXTENSIONS
+    from click.testing import CliRunner
 
-    assert set(cli_envmap.PROJECTION_NAMES) == set(PROJECTIONS) and set(cli_envmap.LAYOUT_NAMES) == set(LAYOUTS)
-    assert set(cli_envmap.CONVENTION_NAMES) == set(CONVENTIONS) and cli_envmap.ENV_EXTENSIONS == EXTENSIONS
+    from texbake.cli.main import cli
+
+    # The command line offers the registries' names, read from them (a lazy click.Choice).
+    help_text = CliRunner().invoke(cli, ["envmap", "convert", "--help"]).output
+    for names in (PROJECTIONS, LAYOUTS, CONVENTIONS):
+        assert all(name in help_text for name in names)
 
 
 TOY_MAP = '''
