@@ -168,33 +168,37 @@ def render_in_browser(folder: Path, query: str, timeout: float = 240.0):
     handler = partial(Quiet, directory=str(folder))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     threading.Thread(target=server.serve_forever, daemon=True).start()
+    url = f"http://127.0.0.1:{server.server_port}/three_render.html?{query}"
     try:
-        url = f"http://127.0.0.1:{server.server_port}/three_render.html?{query}"
-        run = subprocess.run(
-            [
-                chromium,
-                "--headless=new",
-                "--no-sandbox",
-                "--use-angle=swiftshader",
-                "--enable-unsafe-swiftshader",
-                "--disable-gpu-sandbox",
-                f"--user-data-dir={folder / '.chromium'}",
-                "--virtual-time-budget=120000",
-                "--dump-dom",
-                url,
-            ],
-            capture_output=True,
-            text=True,
-            timeout=timeout,
-        )
+        # The page writes its PNG (or ERROR and the exception) into #out; a machine under load can dump the
+        # page before it has: that is tried once more, with twice the time.
+        for budget in (120_000, 240_000):
+            run = subprocess.run(
+                [
+                    chromium,
+                    "--headless=new",
+                    "--no-sandbox",
+                    "--use-angle=swiftshader",
+                    "--enable-unsafe-swiftshader",
+                    "--disable-gpu-sandbox",
+                    f"--user-data-dir={folder / '.chromium'}",
+                    f"--virtual-time-budget={budget}",
+                    "--dump-dom",
+                    url,
+                ],
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+            )
+            shown = re.search(r'<pre id="out">(.*?)</pre>', run.stdout, re.S)
+            if shown is None or shown.group(1) != "PENDING":
+                break
     finally:
         server.shutdown()
     found = re.search(r"data:image/png;base64,([A-Za-z0-9+/=]+)", run.stdout)
     if found is None:
-        error = re.search(r"ERROR[^<]*", run.stdout)
-        raise AssertionError(
-            f"three.js did not render: {error.group(0) if error else run.stdout[-400:] + run.stderr[-400:]}"
-        )
+        what = shown.group(1)[:400] if shown is not None else run.stdout[-400:] + run.stderr[-400:]
+        raise AssertionError(f"three.js did not render: {what}")
     return np.asarray(Image.open(io.BytesIO(base64.b64decode(found.group(1)))).convert("RGB"))
 
 
