@@ -168,3 +168,15 @@ def test_time_animates_noise():
 
     p = permutation(0)
     np.testing.assert_allclose(b[:, 0], [perlin3(u * 8, v * 8, NOISE_SLICE + 0.3, p) for u, v in uv], atol=1e-12)
+
+
+def test_2d_points_on_a_slice_are_the_3d_noise_there_exactly():
+    """fractal(p, z=c) evaluates the 3D noise at (x, y, c) without making the (N, 3) array: bit-identical."""
+    from texbake.textures.noise import fractal
+
+    p = np.random.default_rng(4).uniform(-8, 8, (5000, 2))
+    for kw in ({"octaves": 5}, {"octaves": 3, "absolute": True, "basis": "value"}, {"period": (4, 4), "octaves": 2}):
+        sliced = fractal(p, np.full(1, 1e-3), z=7.25, **kw)
+        whole = fractal(np.column_stack([p, np.full(len(p), 7.25)]), np.full(1, 1e-3), **kw)
+        np.testing.assert_array_equal(sliced, whole)
+        assert not np.array_equal(sliced, fractal(p, np.full(1, 1e-3), **kw))  # not the 2D noise

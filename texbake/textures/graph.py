@@ -306,8 +306,16 @@ def _noise_points(node: Node, points: np.ndarray, s: Samples) -> np.ndarray:
     return points + time
 
 
+def _noise_slice(node: Node, points: np.ndarray, s: Samples) -> tuple[np.ndarray, float | None]:
+    """`_noise_points` without making the 3D array: 2D points and their slice z, or 3D points and None."""
+    time = node.time + s.time
+    return (points, NOISE_SLICE + time) if points.shape[1] == 2 else (points + time, None)
+
+
 def _scaled(p: np.ndarray, mult: np.ndarray) -> np.ndarray:
     """Noise points with x and y scaled per axis (z by their mean: the slice keeps its spacing)."""
+    if (mult == 1.0).all():
+        return p  # x * 1 is x: no copy
     out = p * mult.mean()
     out[:, 0] = p[:, 0] * mult[0]
     out[:, 1] = p[:, 1] * mult[1]
@@ -315,12 +323,20 @@ def _scaled(p: np.ndarray, mult: np.ndarray) -> np.ndarray:
 
 
 def _noise_at(
-    p: np.ndarray, fp: np.ndarray | None, multiplier: Any, period: np.ndarray | None, **kw: Any
+    p: np.ndarray,
+    fp: np.ndarray | None,
+    multiplier: Any,
+    period: np.ndarray | None,
+    z: float | None = None,
+    **kw: Any,
 ) -> np.ndarray:
-    """`fractal` of points p scaled by `multiplier` (fitted to whole periods when tileable)."""
+    """`fractal` of points p scaled by `multiplier` (fitted to whole periods when tileable); with `z`, 2D
+    points on that slice (scaled as `_scaled` scales the third coordinate)."""
     mult, counts = periodic(multiplier, period)
     scaled_fp = None if fp is None else fp * float(mult.max())
     per = None if counts is None else (int(counts[0]), int(counts[1]))
+    if z is not None and p.shape[1] == 2:
+        return fractal(_scaled(p, mult), scaled_fp, period=per, z=z * float(mult.mean()), **kw)
     return fractal(_scaled(p, mult), scaled_fp, period=per, **kw)
 
 
@@ -448,9 +464,8 @@ def _octagonal(node, s):
 def _noise(node, s):
     points, _ = coordinates(node, s)
     basis = {"perlin": "perlin", "value_noise": "value", "simplex": "simplex"}[node.type]
-    return _noise_at(_noise_points(node, points, s), None, 1.0, tile_period(node, s), basis=basis, seed=node.seed)[
-        :, None
-    ]
+    p, z = _noise_slice(node, points, s)
+    return _noise_at(p, None, 1.0, tile_period(node, s), z, basis=basis, seed=node.seed)[:, None]
 
 
 @node_evaluator(T.Fractal)
@@ -458,11 +473,13 @@ def _fractal(node, s):
     points, deriv = coordinates(node, s)
     fp = footprint(deriv, len(points)) if node.bandlimit else None
     gain = node.gain if node.gain is not None else 1.0 / node.persistence
+    p, z = _noise_slice(node, points, s)
     out = _noise_at(
-        _noise_points(node, points, s),
+        p,
         fp,
         1.0,
         tile_period(node, s),
+        z,
         basis=node.basis,
         octaves=node.octaves,
         lacunarity=node.lacunarity,

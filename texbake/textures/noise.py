@@ -287,14 +287,14 @@ def band_weight(cycles_per_texel):
 
 
 @numba.njit(cache=True, parallel=True)
-def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, px, py, out):
+def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, px, py, zslice, slice3, out):
     n, dims = points.shape
     constant = footprint.shape[0] == 1
     for k in numba.prange(n):
         fp = footprint[0] if constant else footprint[k]
         x = points[k, 0]
         y = points[k, 1]
-        z = points[k, 2] if dims == 3 else 0.0
+        z = points[k, 2] if dims == 3 else zslice
         total = 0.0
         freq = 1.0
         amp = 1.0
@@ -305,7 +305,7 @@ def _fractal(points, footprint, basis, octaves, lacunarity, gain, absolute, p, p
             # A periodic noise keeps whole periods at every octave (the lacunarity is an integer then).
             qx = int(px * freq + 0.5) if px > 0 else 0
             qy = int(py * freq + 0.5) if py > 0 else 0
-            v = _noise(basis, dims, x * freq, y * freq, z * freq, p, qx, qy)
+            v = _noise(basis, 3 if slice3 else dims, x * freq, y * freq, z * freq, p, qx, qy)
             total += wgt * amp * (abs(v) if absolute else v)
             freq *= lacunarity
             amp *= gain
@@ -323,6 +323,7 @@ def fractal(
     absolute: bool = False,
     seed: int = 0,
     period: tuple[int, int] | None = None,
+    z: float | None = None,
 ) -> np.ndarray:
     """Sum of noise octaves at each point.
 
@@ -341,6 +342,8 @@ def fractal(
     period : (int, int), optional
         Repeat every period[0] along x and period[1] along y (tileable; perlin and value only). The
         lacunarity is rounded to an integer, so that every octave repeats too.
+    z : float, optional
+        2D points as 3D noise on the plane z (the 3D noise at (x, y, z), without making the (N, 3) array).
 
     Returns
     -------
@@ -369,6 +372,8 @@ def fractal(
         permutation(seed),
         px,
         py,
+        0.0 if z is None else float(z),
+        z is not None and pts.shape[1] == 2,
         out,
     )
     return out
