@@ -227,3 +227,19 @@ def test_a_light_type_is_one_new_module(tmp_path, monkeypatch, registries):
     texbake.bake_job(job, base_dir=tmp_path)
     lightmap, _ = read_image(tmp_path / "lm.exr")
     np.testing.assert_allclose(lightmap[..., :3], 2.5, rtol=1e-3)
+
+
+def test_a_plugin_that_cannot_be_imported_is_named_in_one_line(monkeypatch):
+    """A broken plugin (an entry point of group texbake.variants) is a TexbakeError naming it, no traceback."""
+    from importlib.metadata import EntryPoint
+
+    from texbake import registry
+    from texbake.errors import TexbakeError
+
+    broken = EntryPoint(name="studio_maps", value="no_such_module_xyz", group="texbake.variants")
+    monkeypatch.setattr(registry, "entry_points", lambda group: [broken] if group == "texbake.variants" else [])
+    monkeypatch.setattr(registry, "_loaded", [False])
+    with pytest.raises(
+        TexbakeError, match=r"plugin studio_maps \(no_such_module_xyz.*cannot be loaded: No module named"
+    ):
+        registry.load_variants()

@@ -13,6 +13,8 @@ from importlib import import_module
 from importlib.metadata import entry_points
 from typing import Any, TypeVar
 
+from texbake.errors import TexbakeError
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 
@@ -44,4 +46,10 @@ def load_variants() -> None:
     for name in BUILTIN_VARIANTS:
         import_module(name)
     for entry in entry_points(group="texbake.variants"):
-        entry.load()
+        try:
+            entry.load()
+        except Exception as exc:  # noqa: BLE001 - a plugin's import may raise anything
+            raise TexbakeError(
+                f"plugin {entry.name} ({entry.value}, entry point group texbake.variants) cannot be loaded: "
+                f"{exc or type(exc).__name__}"
+            ) from None
