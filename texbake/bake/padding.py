@@ -276,12 +276,12 @@ def adjacent_faces(
     target = beta[:, 0:1] * g_uv[rows, pos_a] + beta[:, 1:2] * g_uv[rows, pos_b] + beta[:, 2:3] * g_uv[rows, third]
     values, found = _bilinear_covered(np.asarray(image, dtype=np.float32), covered, target)
     if unit is not None:
-        values[:, :3] = _renormalized(values[:, :3], encoded=unit != "raw")
+        values[:, :3] = renormalized(values[:, :3], encoded=unit != "raw")
     out[my[found], mx[found]] = values[found]
     return out
 
 
-def _renormalized(v: np.ndarray, encoded: bool) -> np.ndarray:
+def renormalized(v: np.ndarray, encoded: bool) -> np.ndarray:
     """Unit vectors (N, 3) back to unit length after interpolation (decoded from n * 0.5 + 0.5 first)."""
     n = v * 2.0 - 1.0 if encoded else v
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)

@@ -21,6 +21,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from texbake.bake.displace import vertex_normals
 from texbake.bake.surface import Surface
 from texbake.errors import InputError
 from texbake.io.meshes import Mesh, load_mesh, place, same_position
@@ -261,16 +262,8 @@ def offset_cage(low: Mesh, offset: float) -> Mesh:
     """The low mesh with every vertex pushed `offset` along the area-weighted mean normal of all faces at
     its position: one normal per position, so copies split at hard edges and UV seams move together and
     the cage is closed where the low mesh is."""
-
     _, group = same_position(low.positions)
-    tri = low.positions[low.faces]
-    weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # area-weighted face normals
-    sums = np.zeros((group.max() + 1, 3))
-    for k in range(3):
-        np.add.at(sums, group[low.faces[:, k]], weighted)
-    length = np.linalg.norm(sums, axis=1, keepdims=True)
-    normals = np.where(length > 0, sums / np.maximum(length, 1e-300), 0.0)
-    return replace(low, positions=low.positions + offset * normals[group])
+    return replace(low, positions=low.positions + offset * vertex_normals(low.positions, low.faces, group))
 
 
 def transfer_albedo(high: Mesh, m: Match, working: str = "lin_rec709", ocio: str | None = None) -> np.ndarray:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from texbake.bake.maps import BakeContext, MapKind
-from texbake.bake.padding import dilate, pull_push
+from texbake.bake.padding import dilate, pull_push, renormalized
 from texbake.domains import UNORM, Domain, Encoding
 from texbake.io.color import DATA, SRGB, convert
 from texbake.io.images import INTEGER_TYPES
@@ -140,16 +140,6 @@ def margin_mode(bake: Any, kind: MapKind, spec: Any, key: str) -> str:
     return kind.margin_mode if key in ("output", "bent_normal") else "extend"
 
 
-def _renormalized(stored: np.ndarray, vectors: str) -> np.ndarray:
-    """(N, C) stored texels whose first three channels hold unit vectors (`raw` or n * 0.5 + 0.5), made unit
-    length again after an average."""
-    out = stored.copy()
-    n = out[:, :3] * 2 - 1 if vectors == UNORM else out[:, :3]
-    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-    out[:, :3] = n * 0.5 + 0.5 if vectors == UNORM else n
-    return out
-
-
 def finish(
     stored: np.ndarray,
     sources: np.ndarray,
@@ -173,7 +163,7 @@ def finish(
         inside = covered & ~sources
         stored[inside] = pull_push(stored, sources)[inside]
         if vectors:
-            stored[inside] = _renormalized(stored[inside], vectors)
+            stored[inside, :3] = renormalized(stored[inside, :3], encoded=vectors == UNORM)
     padded = dilate(stored, covered, margin) if pad is None else pad(stored, covered, margin)
     if fill == "pull_push" and not covered.all():
         reach = dilate(covered[..., None].astype(np.float32), covered, margin)[..., 0] > 0.5
