@@ -21,40 +21,11 @@ from texbake.cli.options import (
     threads_option,
 )
 
-
-def _projections() -> list[str]:
-    from texbake.envmap.projections import PROJECTIONS
-
-    return list(PROJECTIONS)
-
-
-def _layouts() -> list[str]:
-    from texbake.envmap.files import LAYOUTS
-
-    return list(LAYOUTS)
-
-
-def _conventions() -> list[str]:
-    from texbake.envmap.projections import CONVENTIONS
-
-    return list(CONVENTIONS)
-
-
 # The registries' names, read when an option is parsed (texbake.envmap's projections, layouts, conventions).
-PROJECTION_NAMES, LAYOUT_NAMES, CONVENTION_NAMES = (
-    LazyChoice(_projections),
-    LazyChoice(_layouts),
-    LazyChoice(_conventions),
-)
-
-
-def _latlongs() -> list[str]:
-    from texbake.envmap.projections import LATLONG_ORIENTATIONS
-
-    return list(LATLONG_ORIENTATIONS)
-
-
-LATLONG_NAMES = LazyChoice(_latlongs)
+PROJECTION_NAMES = LazyChoice.of("texbake.envmap.projections", "PROJECTIONS")
+LAYOUT_NAMES = LazyChoice.of("texbake.envmap.files", "LAYOUTS")
+CONVENTION_NAMES = LazyChoice.of("texbake.envmap.projections", "CONVENTIONS")
+LATLONG_NAMES = LazyChoice.of("texbake.envmap.projections", "LATLONG_ORIENTATIONS")
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,13 @@ class LazyChoice(click.Choice):
         self._names = names
         super().__init__(())
 
+    @classmethod
+    def of(cls, module: str, table: str) -> LazyChoice:
+        """The keys of registry `table` in `module` (imported when the choice is first read)."""
+        from importlib import import_module
+
+        return cls(lambda: list(getattr(import_module(module), table)))
+
     @property  # type: ignore[override]  # click.Choice keeps a plain attribute
     def choices(self) -> Sequence[str]:
         return tuple(self._names())

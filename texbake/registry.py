@@ -32,6 +32,14 @@ def registrar(table: dict[str, Any], make: Callable[..., Any] | None = None) -> 
     return decorator
 
 
+def import_modules(package: str, path: list[str]) -> None:
+    """Import every module of a variant package, in name order (each registers its variant as it is)."""
+    from pkgutil import iter_modules
+
+    for name in sorted(m.name for m in iter_modules(path)):
+        import_module(f"{package}.{name}")
+
+
 BUILTIN_VARIANTS = ("texbake.bake.kinds", "texbake.raytrace.kinds")
 """texbake's own variant packages: each imports its variant modules, which register themselves."""
 

@@ -18,6 +18,7 @@ from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
+from texbake.config.base import plain_record
 from texbake.config.lights import LIGHT_MODELS, register_model
 from texbake.raytrace.sampling import orthonormal_frames
 
@@ -54,18 +55,9 @@ def towards(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @functools.cache
 def record_type(model: type) -> type:
-    """The engine's plain record of a light's config model: a frozen dataclass of the same keys (less
-    `animate`, which the loader has evaluated), with the model's defaults."""
-    made = []
-    for name, info in model.model_fields.items():  # type: ignore[attr-defined]  # a config model
-        if name == "animate":
-            continue
-        default = info.default
-        made.append((name, Any) if info.is_required() else (name, Any, dataclasses.field(default=default)))
-    made.sort(key=len)  # fields without a default first
-    record = dataclasses.make_dataclass(model.__name__, made, frozen=True)
-    record.__doc__, record.__module__ = model.__doc__, __name__
-    return record
+    """The engine's plain record of a light's config model: a frozen dataclass of the same keys, less
+    `animate` (the loader has evaluated it)."""
+    return plain_record(model, __name__, leave_out=("animate",))
 
 
 def light_record(config: Any) -> Any:

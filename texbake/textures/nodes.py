@@ -7,21 +7,18 @@ never touches a pydantic model. Lists become tuples.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any
 
 from pydantic import BaseModel
 
+from texbake.config.base import plain_record
+
 
 @functools.cache
 def record_type(model: type) -> type:
     """The frozen dataclass that stands for config model `model` (same name, same fields, in order)."""
-    fields = [(name, Any) for name in model.model_fields]  # type: ignore[attr-defined]  # a config model
-    made = dataclasses.make_dataclass(model.__name__, fields, frozen=True)
-    made.__doc__ = model.__doc__
-    made.__module__ = __name__
-    return made
+    return plain_record(model, __name__)
 
 
 def record(value: Any) -> Any:

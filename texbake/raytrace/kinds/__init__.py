@@ -4,8 +4,6 @@ Every module of this package is imported here, in name order, and registers its 
 (texbake.raytrace.lights.light_type): a new light type is a new module in this folder, nothing else.
 """
 
-from importlib import import_module
-from pkgutil import iter_modules
+from texbake.registry import import_modules
 
-for _module in sorted(m.name for m in iter_modules(__path__)):
-    import_module(f"{__name__}.{_module}")
+import_modules(__name__, __path__)
