@@ -40,7 +40,7 @@ def import_modules(package: str, path: list[str]) -> None:
         import_module(f"{package}.{name}")
 
 
-BUILTIN_VARIANTS = ("texbake.bake.kinds", "texbake.raytrace.kinds")
+BUILTIN_VARIANTS = ("texbake.bake.kinds", "texbake.raytrace.kinds", "texbake.outputs.formats")
 """texbake's own variant packages: each imports its variant modules, which register themselves."""
 
 _loaded: list[bool] = [False]

@@ -465,11 +465,22 @@ def _layout_errors(job: Job) -> list[tuple[Loc, str]]:
             problem = "several meshes need '{mesh}' in the mesh output name"
         if problem:
             errors.append((("bake", "mesh_output"), problem))
+        errors.extend(_mesh_format_errors(job))
     packs = job.uv.mode in ("unwrap", "box") and "padding" in job.uv.model_fields_set  # a default padding is fitted
     problem = padding_problem(job.uv.padding, min(job.bake.resolution)) if packs else None
     if problem:
         errors.append((("uv", "padding"), problem))
     return errors
+
+
+def _mesh_format_errors(job: Job) -> list[tuple[Loc, str]]:
+    """Output mesh formats whose library is not installed (USD's usd-core is an extra)."""
+    from texbake.io.usd import USD_EXTRA, USD_FORMATS, usd_available
+
+    for i, fmt in enumerate(job.bake.mesh_formats):
+        if fmt in USD_FORMATS and not usd_available():
+            return [(("bake", "mesh_formats", i), f"{USD_EXTRA}, or remove '{fmt}'")]
+    return []
 
 
 def padding_problem(padding: int, resolution: int) -> str | None:

@@ -460,9 +460,11 @@ class BakeSpec(StrictModel):
     mesh_output: str | None = "{mesh}_baked"
     """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""
 
-    mesh_formats: list[Literal["obj", "glb"]] = ["obj", "glb"]
+    mesh_formats: list[Literal["obj", "glb", "usd", "usdc", "usdz"]] = ["obj", "glb"]
     """Formats of the output mesh: OBJ + MTL referencing the albedo, normal and emission maps, GLB with them
-    embedded."""
+    embedded, USD (`usd`: a .usda text stage, `usdc`: binary, `usdz`: a package holding its PNG/JPEG/EXR
+    maps) with a UsdPreviewSurface reading the map files (base color and opacity, normal, emission,
+    occlusion, and roughness/metallic from packs). USD needs the `usd` extra (Pixar's usd-core)."""
 
     obj_normal_map: Literal["map_Bump", "norm"] = "map_Bump"
     """The MTL statement naming the tangent-space normal map: `map_Bump -bm 1` (what Blender's, Maya's and

@@ -651,6 +651,30 @@ def _share_images(glb: bytes) -> bytes:
     return _join_glb(doc, packed)
 
 
+@dataclass(frozen=True)
+class MeshGeometry:
+    """The output mesh in the bake layout, in the file's coordinates.
+
+    Attributes
+    ----------
+    name : str
+        The mesh's name (`{mesh}`).
+    positions, normals : (V, 3) float
+    faces : (F, 3) int
+    uv : (V, 2) float
+        The bake layout (v up).
+    own_uv : (V, 2) float or None
+        The mesh's own UVs at the same vertices, if it has any.
+    """
+
+    name: str
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    own_uv: np.ndarray | None
+
+
 @dataclass
 class GlbMaps:
     """A GLB material's maps besides base color and normal (8-bit, row 0 at the top).

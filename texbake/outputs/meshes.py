@@ -1,11 +1,11 @@
-"""The output mesh with its bake UVs: OBJ + MTL (referencing the base color) and GLB (embedding the
-maps its material uses, with the TANGENT frames the normal map was baked with)."""
+"""The output mesh with its bake UVs, in every format of `bake.mesh_formats`: the material its maps and
+packs fill, the geometry, and the table of formats (each one module of texbake.outputs.formats: OBJ + MTL,
+GLB embedding the maps, USD reading the map files)."""
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -15,7 +15,7 @@ from texbake import targets
 from texbake.io.atomic import OutputSet
 from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.formats import obj_material_file
-from texbake.io.meshes import GlbMaps
+from texbake.io.meshes import GlbMaps, MeshGeometry
 from texbake.registry import registrar
 from texbake.summary import MeshSummary, OutputInfo
 
@@ -23,6 +23,38 @@ if TYPE_CHECKING:
     from texbake.bake.maps import MapKind
     from texbake.outputs.encode import Coverage
     from texbake.outputs.maps import StoredMap
+
+
+@dataclass(frozen=True)
+class SlotFile:
+    """A written map file that fills a material slot, and how its values decode.
+
+    Attributes
+    ----------
+    path : Path
+        Its final path.
+    written : Path
+        Where its bytes are now (the temporary file, or the cache's copy): what a package copies.
+    colorspace : str or None
+        The OCIO space of its values (texbake.io.color.DATA for data).
+    pixel_type : str
+    normal_encoded : bool
+        Unit vectors stored as n * 0.5 + 0.5 (else raw, in a float file).
+    convention : str or None
+        A normal map's green axis: `opengl` (+Y up) or `directx`.
+    channels : int
+    roles : tuple of str
+        A pack's role of each channel, R first (`occlusion`, `roughness`, `smoothness`, `metallic`...).
+    """
+
+    path: Path
+    written: Path
+    colorspace: str | None
+    pixel_type: str
+    normal_encoded: bool = False
+    convention: str | None = None
+    channels: int = 3
+    roles: tuple[str, ...] = ()
 
 
 @dataclass
@@ -56,6 +88,8 @@ class Material:
     """Per slot, the settings of the map that fills it (_content_key)."""
     obj_normal_map: str = "map_Bump"
     """The MTL statement of the normal map (`bake.obj_normal_map`)."""
+    slot_files: dict[str, list[SlotFile]] = field(default_factory=dict)
+    """Every file written of each slot (and `pack`), in the order written: what a USD material reads."""
 
     def offer(
         self,
@@ -70,6 +104,22 @@ class Material:
         """Take a map output for its material slot, if the slot is still free (`written`: the file it
         went to, whose KTX2 bytes a GLB embeds)."""
         slot = kind.material_slot(spec) if key == "output" else None
+        if slot is not None and written is not None:
+            info = stored.info
+            convention = (
+                (spec.normal_convention or targets.value("normal_y", ctx.job.target)) if slot == "normal" else None
+            )
+            self.slot_files.setdefault(slot, []).append(
+                SlotFile(
+                    Path(info.path),
+                    written,
+                    info.colorspace,
+                    info.pixel_type,
+                    stored.normal_encoded,
+                    convention,
+                    info.channels,
+                )
+            )
         # For the OBJ's MTL: files a viewer reads; normals encoded n * 0.5 + 0.5 (integer files).
         if slot in ("normal", "emissive") and obj_material_file(slot, stored.info.path, stored.info.pixel_type):
             self.files.setdefault(slot, Path(stored.info.path))
@@ -113,8 +163,18 @@ class Material:
             self.maps.lightmap = _srgb8(lit, coverage.texels, margin, color.working_space, color.config)
             self.maps.lightmap_exposure = exposure
 
-    def offer_pack(self, preset: str | None, stored: StoredMap, written: Path | None = None) -> None:
-        """Take a glTF ORM pack (R occlusion, G roughness, B metallic) as metallic-roughness and occlusion."""
+    def offer_pack(
+        self, preset: str | None, stored: StoredMap, written: Path | None = None, roles: tuple[str, ...] = ()
+    ) -> None:
+        """Take a glTF ORM pack (R occlusion, G roughness, B metallic) as metallic-roughness and occlusion,
+        and any pack whose channels have `roles` (PackSpec.channels) for USD's material."""
+        if written is not None and roles:
+            info = stored.info
+            self.slot_files.setdefault("pack", []).append(
+                SlotFile(
+                    Path(info.path), written, info.colorspace, info.pixel_type, channels=info.channels, roles=roles
+                )
+            )
         if preset not in ("gltf_orm", "unreal_orm") or self.maps.metallic_roughness is not None:
             return
         orm = _uint8(stored.stored[..., :3])
@@ -183,101 +243,24 @@ def _uint8(image: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class MeshGeometry:
-    """The output mesh in the bake layout, in the file's coordinates.
-
-    Attributes
-    ----------
-    positions, normals : (V, 3) float
-    faces : (F, 3) int
-    uv : (V, 2) float
-        The bake layout (v up).
-    own_uv : (V, 2) float or None
-        The mesh's own UVs at the same vertices, if it has any.
-    """
-
-    positions: np.ndarray
-    normals: np.ndarray
-    faces: np.ndarray
-    uv: np.ndarray
-    own_uv: np.ndarray | None
-
-
-@dataclass(frozen=True)
 class MeshFormat:
-    """An output mesh format: its writer, and the files it writes besides its own (by suffix)."""
+    """An output mesh format: its writer, its file's suffix, and the files it writes besides its own."""
 
     write: Callable[[Path, dict[str, Path], MeshGeometry, Material, OutputSet, bool], None]
     """write(final, files, geometry, material, outputs, second_uv_set)."""
     companions: Callable[[bool], tuple[str, ...]] = lambda has_material: ()
     """companions(has_material) -> suffixes of the other files it writes (OBJ: its MTL, when a map fills a
     material slot in a file OBJ viewers read: `obj_material_file`)."""
+    suffix: str | None = None
+    """The file's suffix, without the dot; default: the format's name."""
 
 
 MESH_FORMATS: dict[str, MeshFormat] = {}
-"""Every `bake.mesh_formats` entry by name."""
+"""Every `bake.mesh_formats` entry by name (filled by texbake.outputs.formats when variants load)."""
 
 
 mesh_format = registrar(MESH_FORMATS, MeshFormat)
 """@mesh_format(name, **options): register the decorated writer as output mesh format `name`."""
-
-
-@mesh_format("obj", companions=lambda has_material: ("mtl",) if has_material else ())
-def _obj(
-    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
-) -> None:
-    """OBJ + MTL referencing the base-color map (OBJ holds one UV set: the bake's)."""
-    from texbake.io.meshes import write_obj
-
-    albedo = material.base_color_path
-    texture = os.path.relpath(albedo, final.parent) if albedo else None
-    mtl = files.get("mtl", final.with_suffix(".mtl"))
-    # MTL's statements for the other maps: the tangent-space normals (`map_Bump -bm 1` or `norm`, as
-    # `bake.obj_normal_map` says), `map_Ke` (emission), `map_d` (the base color's alpha, a cut-out).
-    normal = "map_Bump -bm 1" if material.obj_normal_map == "map_Bump" else "norm"
-    extra = {
-        normal: material.files.get("normal"),
-        "map_Ke": material.files.get("emissive"),
-        "map_d": albedo if material.alpha else None,
-    }
-    mtl_maps = {k: os.path.relpath(v, final.parent) for k, v in extra.items() if v is not None}
-    has_mtl = texture is not None or bool(mtl_maps)
-    write_obj(
-        outputs.path(final),
-        g.positions,
-        g.faces,
-        g.uv,
-        g.normals,
-        texture,
-        mtl_name=mtl.name,
-        mtl_path=outputs.path(mtl) if has_mtl else None,
-        mtl_maps=mtl_maps,
-    )
-
-
-@mesh_format("glb")
-def _glb(
-    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
-) -> None:
-    """Binary glTF embedding the material's maps; with a normal map, its MikkTSpace frames as TANGENT
-    (three.js and others do not compute them). `second_uv_set`: the mesh's own UVs stay TEXCOORD_0 and
-    the bake layout is TEXCOORD_1."""
-    from texbake.io.meshes import write_glb
-
-    own = g.own_uv if second_uv_set else None
-    write_glb(
-        outputs.path(final),
-        g.positions,
-        g.faces,
-        g.uv if own is None else own,
-        g.normals,
-        material.base_color,
-        uv1=None if own is None else g.uv,
-        normal_rgb8=material.normal,
-        tangents=material.tangents,
-        alpha_cutoff=material.alpha[1] if material.alpha and material.alpha[0] == "mask" else None,
-        maps=replace(material.maps, blend=bool(material.alpha and material.alpha[0] == "blend")),
-    )
 
 
 def write_meshes(
@@ -293,7 +276,7 @@ def write_meshes(
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
     positions, normals = mesh.file_positions[layout.vertex_map], mesh.file_normals[layout.vertex_map]
     own_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map]
-    geometry = MeshGeometry(positions, normals, layout.faces, layout.uv, own_uv)
+    geometry = MeshGeometry(mesh.name, positions, normals, layout.faces, layout.uv, own_uv)
     for fmt, final in files.items():
         if fmt in MESH_FORMATS:  # companions are written by their format
             MESH_FORMATS[fmt].write(final, files, geometry, material, outputs, second_uv_set)

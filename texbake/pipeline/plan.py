@@ -98,9 +98,12 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
 
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
             for fmt in spec.bake.mesh_formats:
-                for suffix in (fmt, *MESH_FORMATS[fmt].companions(has_material)):
+                # The format's own file under `mesh:FORMAT`, the others it writes under `mesh:SUFFIX`.
+                written = MESH_FORMATS[fmt]
+                files = [(fmt, written.suffix or fmt)] + [(c, c) for c in written.companions(has_material)]
+                for key, suffix in files:
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
-                    planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{suffix}"))
+                    planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{key}"))
     # The environment and impostor modules import compiled kernels: only for jobs that have such steps.
     if spec.bake.envmaps or spec.bake.probes:
         from texbake.pipeline.environments import planned as environment_outputs

@@ -510,7 +510,7 @@ class JobRun:
                 written = write_map(stored, self.outputs)
             m.result.outputs.append(stored.info)
         if m.material is not None:
-            m.material.offer_pack(pack.preset, stored, written)
+            m.material.offer_pack(pack.preset, stored, written, tuple(role for role, _ in pack.channels()))
 
     def _mesh_files(self, m: MeshBake) -> None:
         """The mesh's OBJ/MTL/GLB files with the material its maps and packs offered."""
