@@ -15,6 +15,7 @@ from conftest import ROOT, blender_command, render_in_browser, shared_mesh
 from texbake.cli.main import cli
 from texbake.envmap.image import from_function
 from texbake.io.images import write_image
+from texbake.io.usd import usd_available
 
 pytestmark = [pytest.mark.slow, pytest.mark.external]
 
@@ -64,6 +65,7 @@ def scene(tmp_path_factory) -> Path:
             ],
         )
         assert r.exit_code == 0, r.output
+    formats = "[glb, usdz]" if usd_available() else "[glb]"  # USD needs the usd extra
     (folder / "job.yaml").write_text(
         f"""
 version: 1
@@ -79,7 +81,7 @@ bake:
     - {{type: normal, space: tangent, bump: grain, strength: 0.1, output: "out/{{mesh}}_normal.png"}}
   pack:
     - {{preset: gltf_orm, roughness: 0.6, metallic: 0.0, output: "out/{{mesh}}_orm.png"}}
-  mesh_formats: [glb]
+  mesh_formats: {formats}
 """
     )
     r = run.invoke(cli, ["bake", str(folder / "job.yaml"), "-q", "--no-cache"])
@@ -100,6 +102,35 @@ def test_three_js_draws_texbakes_cube_as_it_draws_the_source(scene):
     diff = np.abs(own - ours)
     assert diff.mean() < 1.0 and np.percentile(diff, 99.9) < 12, (diff.mean(), np.percentile(diff, 99.9))
     assert np.percentile(np.abs(own - turned), 99) > 40  # the markers moved: the test can fail
+
+
+@pytest.mark.skipif(not usd_available(), reason="the usd extra (usd-core) is not installed")
+def test_three_js_draws_the_usdz_as_it_draws_the_glb_of_the_same_bake(scene):
+    """three.js's USD reader (UsdPreviewSurface as its standard material) draws the USDZ within 1.2/255 on
+    average of the GLB (measured 0.68: three.js derives the USD's tangents from the UVs, the GLB has
+    them); the normal map's green read flipped (scale/bias of a DirectX map) is off by more than 1.8
+    (measured 2.1): the test can fail."""
+    glb = render_in_browser(scene, _query("equirect=sky.exr")).astype(np.float64)
+    usdz = render_in_browser(
+        scene, _query("equirect=sky.exr").replace("glb=out/spot_baked.glb", "usd=out/spot_baked.usdz")
+    )
+    assert np.abs(glb - usdz).mean() < 1.2, np.abs(glb - usdz).mean()
+    # The same stage with the normal texture's green scale and bias flipped, as text beside its maps.
+    import zipfile
+
+    with zipfile.ZipFile(scene / "out" / "spot_baked.usdz") as z:
+        z.extractall(scene / "flipped")
+    from pxr import Gf, Usd, UsdShade
+
+    stage = Usd.Stage.Open(str(scene / "flipped" / "spot_baked.usdc"))
+    node = UsdShade.Shader(stage.GetPrimAtPath("/spot/materials/spot_mat/spot_normal"))
+    node.GetInput("scale").Set(Gf.Vec4f(2, -2, 2, 1))
+    node.GetInput("bias").Set(Gf.Vec4f(-1, 1, -1, 0))
+    stage.GetRootLayer().Export(str(scene / "flipped" / "flipped.usda"))
+    flipped = render_in_browser(
+        scene, _query("equirect=sky.exr").replace("glb=out/spot_baked.glb", "usd=flipped/flipped.usda")
+    )
+    assert np.abs(glb - flipped).mean() > 1.8, np.abs(glb - flipped).mean()
 
 
 @pytest.mark.skipif(
