@@ -346,6 +346,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         *_texture_errors(job, base_dir),
         *_map_errors(job, outputs),
         *_pack_errors(job, outputs),
+        *_layer_errors(job, outputs),
         *_layout_errors(job),
     ]
 
@@ -453,6 +454,45 @@ def _pack_errors(job: Job, outputs: dict[str, int]) -> list[tuple[Loc, str]]:
         elif pack.output in outputs:
             errors.append(((*where, "output"), f"bake.maps[{outputs[pack.output]}] writes the same file"))
     return errors
+
+
+def _layer_errors(job: Job, outputs: dict[str, int]) -> list[tuple[Loc, str]]:
+    """Multi-layer EXRs: each names a texture map of the job once, under a layer name of its own."""
+    errors: list[tuple[Loc, str]] = []
+    baked_meshes = sum(not mesh.shadow_only for mesh in job.meshes)
+    types = [m.type for m in job.bake.maps]
+    for i, layers in enumerate(job.bake.layers):
+        where: Loc = ("bake", "layers", i)
+        problem = _output_problem(layers.output, "half", baked_meshes > 1, (".exr",))
+        if problem is None and layers.output in outputs:
+            problem = f"bake.maps[{outputs[layers.output]}] writes the same file"
+        if problem:
+            errors.append(((*where, "output"), problem))
+        names: dict[str, int] = {}
+        for j, layer in enumerate(layers.maps):
+            at = (*where, "maps", j)
+            index = layer_map_index(job, layer.map)
+            if index is None:
+                listed = ", ".join(f"{k}: {t}" for k, t in enumerate(types)) or "none"
+                ref = layer.map
+                hint = _suggest(ref, types) if isinstance(ref, str) else ""
+                errors.append(((*at, "map"), f"no map {ref!r} in bake.maps{hint} (baked: {listed})"))
+                continue
+            if getattr(job.bake.maps[index], "target", "texture") == "vertices":
+                errors.append(((*at, "map"), f"bake.maps[{index}] has target: vertices: it has no image to layer"))
+                continue
+            name = layer.name or job.bake.maps[index].layer_name()
+            if name in names:
+                errors.append(((*at, "name"), f"layer '{name}' is also maps[{names[name]}]'s: give one a `name`"))
+            names.setdefault(name, j)
+    return errors
+
+
+def layer_map_index(job: Job, ref: str | int) -> int | None:
+    """The index into `bake.maps` a layer names (a type: the first map of it), or None."""
+    if isinstance(ref, int):
+        return ref if 0 <= ref < len(job.bake.maps) else None
+    return next((k for k, m in enumerate(job.bake.maps) if m.type == ref), None)
 
 
 def _layout_errors(job: Job) -> list[tuple[Loc, str]]:

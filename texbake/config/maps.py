@@ -98,6 +98,10 @@ class MapOutput(StrictModel):
         file that keeps no scale/offset attributes still decodes."""
         return True
 
+    def layer_name(self) -> str:
+        """Its layer's name in a multi-layer EXR (`bake.layers`); Houdini's and Nuke's where they have one."""
+        return self.type
+
 
 class OffsetCage(StrictModel):
     """A cage made from the low mesh itself: every vertex pushed `offset` along the area-weighted mean

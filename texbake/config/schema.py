@@ -387,6 +387,41 @@ class PackSpec(StrictModel):
         return [getattr(self, k) for k in keys if getattr(self, k) is not None]
 
 
+class LayerMap(StrictModel):
+    """One map as a layer of a multi-layer EXR."""
+
+    map: str | int
+    """A map of `bake.maps`: its type (the first map of that type) or its index."""
+
+    name: str | None = Field(default=None, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
+    """The layer's name; default: the map's (`N` for normals, `P` for positions, as Houdini and Nuke
+    name them; the type's for the others)."""
+
+    pixel_type: Literal["half", "float"] = "half"
+    """The layer's stored pixel type."""
+
+
+def _layer_map(value: object) -> object:
+    """A bare map type or index is `{map: ...}`."""
+    return {"map": value} if isinstance(value, (str, int)) else value
+
+
+class LayerSpec(StrictModel):
+    """Several maps of a mesh as named layers of one EXR (`albedo.R/G/B`, `N.X/Y/Z`, `ao.Y`, `P.X/Y/Z`): a
+    single-part file whose channels Nuke, Houdini and OIIO group by their prefix. Color layers are
+    scene-linear (the working space), unit vectors raw in [-1, 1], data as baked; every layer padded
+    as its map is."""
+
+    output: str
+    """Output EXR path; placeholders as in maps' `output`."""
+
+    maps: list[Annotated[LayerMap, BeforeValidator(_layer_map)]] = Field(min_length=1)
+    """The maps it holds, in order: a map type, an index into `bake.maps`, or `{map, name, pixel_type}`."""
+
+    compression: ExrCompression = "zip"
+    """EXR compression."""
+
+
 class QALimits(StrictModel):
     """Shares above which the QA report's figures become warnings."""
 
@@ -456,6 +491,9 @@ class BakeSpec(StrictModel):
 
     impostors: list[ImpostorSpec] = []
     """Impostors and billboards: atlases of views of the meshes from many directions."""
+
+    layers: list[LayerSpec] = []
+    """Multi-layer EXRs: several maps of each mesh as named layers of one file."""
 
     mesh_output: str | None = "{mesh}_baked"
     """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""

@@ -7,7 +7,7 @@ adapter turns every one into an exception that names the file. Arrays are
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -182,6 +182,13 @@ def write_image(
     if channels in (2, 4):
         # texbake's alpha is straight (unassociated): OIIO would otherwise divide colors by it in PNG and TIFF.
         spec.attribute("oiio:UnassociatedAlpha", 1)
+    _write(p, spec, data, metadata)
+
+
+def _write(p: Path, spec: Any, data: np.ndarray, metadata: Mapping[str, str | int] | None) -> None:
+    """Write (H, W, C) float32 `data` to `p` with OIIO's writer for its extension, `spec` plus `metadata`
+    as attributes, and check the file reads back whole."""
+    oiio = _oiio()
     for key, value in (metadata or {}).items():
         spec.attribute(key, value)
     out = oiio.ImageOutput.create(str(p))
@@ -194,7 +201,38 @@ def write_image(
     ok = out.close() and ok
     if not ok:
         raise JobError(f"{p}: cannot write image: {out.geterror()}")
-    _verify_written(p, height)
+    _verify_written(p, data.shape[0])
+
+
+def write_layers(
+    path: str | Path,
+    layers: Sequence[tuple[str, Sequence[str], np.ndarray, str]],
+    *,
+    compression: str | None = None,
+    metadata: Mapping[str, str | int] | None = None,
+) -> None:
+    """Write a single-part EXR whose channels are named layers (`albedo.R`, `N.X`, ...), as Nuke, Houdini
+    and OIIO group them by prefix.
+
+    Parameters
+    ----------
+    layers : list of (name, channel names, (H, W, C) float pixels, pixel type 'half' or 'float')
+        One entry per layer, all of one size; a layer's channels are stored as `name.channel`.
+    """
+    oiio = _oiio()
+    p = Path(path)
+    names = [f"{name}.{c}" for name, channels, _, _ in layers for c in channels]
+    formats = [_OIIO_TYPES[pixel_type] for _, channels, _, pixel_type in layers for _ in channels]
+    data = np.ascontiguousarray(np.concatenate([pixels for _, _, pixels, _ in layers], axis=2), dtype=np.float32)
+    refuse_nonfinite(p, data)
+    height, width, count = data.shape
+    spec = oiio.ImageSpec(width, height, count, oiio.FLOAT)
+    spec.channelnames = tuple(names)
+    spec.channelformats = tuple(formats)
+    if compression:
+        spec.attribute("compression", compression)
+    spec.attribute("DateTime", "")  # no write time: the same pixels give the same bytes
+    _write(p, spec, data, metadata)
 
 
 def texture_hints(top: np.ndarray, software: str | None = None) -> dict[str, str]:

@@ -299,6 +299,11 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
             pack_keys.append(key)
             mine = [o for o in outs if o.key == f"pack:{i}"]
             keys.units.append(Unit("pack", label, i, key, mine, reads, {"pack": data, "maps": map_keys, **context}))
+        for i, layers in enumerate(spec.bake.layers):
+            data = _dump(layers)
+            key = _hash(common, "layers", data, map_keys)
+            mine = [o for o in outs if o.key == f"layers:{i}"]
+            keys.units.append(Unit("layers", label, i, key, mine, {}, {"layers": data, "maps": map_keys, **context}))
         mine = [o for o in outs if o.key.startswith("mesh:")]
         if mine:
             root = mine[0].path.parent

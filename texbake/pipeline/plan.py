@@ -93,6 +93,10 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
             path = _resolved(root / fill(pack.output, job, mesh, "pack"))
             first_dir = first_dir or path.parent
             planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, f"pack:{i}"))
+        for i, layers in enumerate(spec.bake.layers):
+            path = _resolved(root / fill(layers.output, job, mesh, "layers"))
+            first_dir = first_dir or path.parent
+            planned.append(PlannedOutput(path, ("bake", "layers", i, "output"), mesh, f"layers:{i}"))
         if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
             from texbake.outputs.meshes import MESH_FORMATS  # the writers import numba: only when there are meshes
 

@@ -41,8 +41,8 @@ def _plan_work(job: LoadedJob, session: CacheSession | None) -> tuple[dict[str, 
     for mesh_spec in spec.meshes:
         units = session.keys.of_mesh(mesh_spec.label)
         missed = [u for u in units if session.hit(u) is None]
-        # Packs and mesh files are made from every map's values: one of them missing bakes all maps.
-        full = any(u.kind in ("pack", "mesh") for u in missed)
+        # Packs, layers and mesh files are made from every map's values: one of them missing bakes all maps.
+        full = any(u.kind in ("pack", "layers", "mesh") for u in missed)
         bake = set(every) if full else {u.index for u in missed if u.kind == "map" and u.index is not None}
         summary = session.cache.get("summary", session.keys.meshes.get(mesh_spec.label, ""))
         material = any(u.kind == "mesh" for u in missed)

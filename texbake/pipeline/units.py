@@ -26,12 +26,13 @@ from texbake.summary import JobSummary, MeshSummary, OutputInfo
 
 if TYPE_CHECKING:
     from texbake.bake.lightmap import SceneShading
-    from texbake.bake.maps import BakeContext
+    from texbake.bake.maps import BakeContext, MapKind
     from texbake.bake.surface import Surface
     from texbake.config.maps import MapOutput
     from texbake.config.schema import PackSpec
     from texbake.io.meshes import Mesh
     from texbake.outputs.encode import Coverage
+    from texbake.outputs.layers import Layer
     from texbake.outputs.maps import StoredMap
     from texbake.outputs.meshes import Material
     from texbake.pipeline.cache import CacheSession, Unit
@@ -157,6 +158,8 @@ class MeshBake:
     """The mesh files' material, when they are written: the maps and packs offer it their files."""
     finished: dict[str, StoredMap] = field(default_factory=dict)
     """The first finished map of each type, for packs."""
+    layers: dict[tuple[int, int], Layer] = field(default_factory=dict)
+    """Finished layers of multi-layer EXRs by (`bake.layers` index, its `maps` index)."""
 
 
 class JobRun:
@@ -335,6 +338,10 @@ class JobRun:
             self._through_cache(
                 work.units, "pack", index, result, m.material is not None, functools.partial(self._pack, m, index, pack)
             )
+        for index in range(len(spec.bake.layers)):
+            self._through_cache(
+                work.units, "layers", index, result, False, functools.partial(self._layer_file, m, index)
+            )
         if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
             self._through_cache(work.units, "mesh", None, result, False, lambda restored: self._mesh_files(m))
         return result
@@ -460,7 +467,43 @@ class JobRun:
                 m.material.offer(kind, map_spec, key, stored, m.coverage, m.ctx, written)
             if key == "output":
                 m.finished.setdefault(map_spec.type, stored)
+                self._layers_of(m, index, kind, map_spec, values, valid_image)
         return {"qa": qa}
+
+    def _layers_of(
+        self, m: MeshBake, index: int, kind: MapKind, map_spec: MapOutput, values: np.ndarray, valid: np.ndarray | None
+    ) -> None:
+        """Finish map `index`'s main output once more for each multi-layer EXR that holds it."""
+        from texbake.config.loader import layer_map_index
+        from texbake.outputs.layers import finish_layer
+        from texbake.pipeline.cache import settings_hash
+
+        spec = self.job.spec
+        for i, layers in enumerate(spec.bake.layers):
+            final = self.planned[(m.spec.label, None, f"layers:{i}")]
+            metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers)}
+            for j, layer in enumerate(layers.maps):
+                if layer_map_index(spec, layer.map) == index:
+                    with m.timer.stage("layers"):
+                        image = m.surface.to_image(values)
+                        m.layers[(i, j)] = finish_layer(
+                            image, valid, m.coverage, kind, map_spec, layer, final, m.ctx, metadata
+                        )
+
+    def _layer_file(self, m: MeshBake, index: int, restored: dict[Path, Path]) -> None:
+        """One multi-layer EXR of the mesh, from the layers its maps finished; written unless the cache put
+        it back."""
+        from texbake.outputs.layers import write_layer_file
+        from texbake.pipeline.cache import settings_hash
+
+        layers = self.job.spec.bake.layers[index]
+        final = self.planned[(m.spec.label, None, f"layers:{index}")]
+        if final in restored:
+            return
+        found = [m.layers[(index, j)] for j in range(len(layers.maps))]
+        metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers)}
+        with m.timer.stage("write"):
+            m.result.outputs.append(write_layer_file(final, found, layers.compression, metadata, self.outputs))
 
     def _bake_vertices(
         self, m: MeshBake, index: int, map_spec: MapOutput, restored: dict[Path, Path]

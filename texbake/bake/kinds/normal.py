@@ -59,6 +59,9 @@ class NormalMap(MapOutput, Transfer):
     def domain(self) -> Domain:
         return Domain.TANGENT_VECTOR if self.space == "tangent" else Domain.VECTOR
 
+    def layer_name(self) -> str:
+        return "N"  # Houdini's and Nuke's name of the layer
+
     def channels(self) -> int:
         return 3
 

@@ -30,6 +30,9 @@ class PositionMap(MapOutput):
     def domain(self) -> Domain:
         return Domain.SIGNED
 
+    def layer_name(self) -> str:
+        return "P"  # Houdini's and Nuke's name of the layer
+
     def channels(self) -> int:
         return 3
 
