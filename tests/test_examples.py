@@ -303,3 +303,29 @@ def test_engine(tmp_path):
     pbr = material["pbrMetallicRoughness"]
     assert material["occlusionTexture"]["index"] == pbr["metallicRoughnessTexture"]["index"]
     assert {"baseColorTexture", "metallicRoughnessTexture"} <= set(pbr) and "normalTexture" in material
+
+
+@pytest.mark.slow
+def test_lookdev(tmp_path):
+    """The USD stage and package pass usdchecker's validators and read every map; the multi-layer EXR
+    holds each layer under its Houdini/Nuke name."""
+    pytest.importorskip("pxr", reason="the usd extra (usd-core) is not installed")
+    import OpenImageIO as oiio
+
+    from texbake.io.usd import checker_report
+
+    folder = copy_example("lookdev", tmp_path)
+    shrink(folder / "lookdev.yaml")
+    summary = bake(folder / "lookdev.yaml")
+    out = folder / "out"
+    kinds = {o["kind"] for o in summary["meshes"][0]["outputs"]}
+    assert {"mesh:usd", "mesh:usdz", "layers"} <= kinds
+    for name in ("ring_baked.usda", "ring_baked.usdz"):
+        assert checker_report(out / name) == [], name
+    stage_text = (out / "ring_baked.usda").read_text()
+    for texture in ("ring_albedo.png", "ring_normal.png", "ring_ao.png", "ring_orm.png"):
+        assert f"@{texture}@" in stage_text
+    spec = oiio.ImageInput.open(str(out / "ring_layers.exr")).spec()
+    assert sorted(spec.channelnames) == sorted(
+        ["albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z", "ao.Y", "P.X", "P.Y", "P.Z"]
+    )
