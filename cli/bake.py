@@ -397,7 +397,11 @@ def _print_summary(s: dict[str, Any]) -> None:
     width, height = s["resolution"]
     for m in s["meshes"]:
         layout = m["uv_method"] + (f" ({m['charts']} charts)" if m["charts"] else "")
-        click.echo(f"{m['name']}: {m['faces']} faces, UVs: {layout}, {m['coverage']:.1%} of {width}x{height} covered")
+        tiles = m.get("tiles") or []
+        where = (
+            f"{len(tiles)} UDIM tiles ({tiles[0]}-{tiles[-1]}) of {width}x{height}" if tiles else f"{width}x{height}"
+        )
+        click.echo(f"{m['name']}: {m['faces']} faces, UVs: {layout}, {m['coverage']:.1%} of {where} covered")
         rows = [("map", "file", "size", "pixels", "color space")]
         for o in m["outputs"]:
             size = f"{o['width']}x{o['height']}x{o['channels']}" if o["width"] else ""

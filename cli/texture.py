@@ -197,7 +197,7 @@ def sheet(specs: tuple[str, ...], output: str, size: int, columns: int, threads:
 
 
 @texture.command("convert")
-@click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=str))
+@click.argument("source", type=click.Path(dir_okay=False, path_type=str))
 @click.option(
     "-o",
     "--output",
@@ -267,16 +267,34 @@ def convert_(
     quiet: bool,
     threads: int | None,
 ) -> None:
-    """Convert SOURCE to a MIP-mapped, tiled or GPU-compressed texture, filtered the way its data needs."""
+    """Convert SOURCE to a MIP-mapped, tiled or GPU-compressed texture, filtered the way its data needs.
+
+    A SOURCE naming a UDIM tile (`<UDIM>`, `%(UDIM)d`, `{udim}`, `<UVTILE>`) converts every tile of the set
+    on disk into the tiles of OUTPUT, which names its tile too."""
+    from texbake.errors import ConfigError
     from texbake.io.atomic import OutputSet
     from texbake.io.formats import TEXTURE_EXTENSIONS
     from texbake.outputs.containers import TextureSettings, describe
     from texbake.pipeline.convert import ConvertRequest, check, convert, load
     from texbake.pipeline.plan import check_command_output
+    from texbake.udim import fill_tile, has_tile_token, tile_files
 
     set_threads(threads)
-    reads = [source]
-    check_command_output("--output", output, reads, TEXTURE_EXTENSIONS)
+    if has_tile_token(source):
+        if not has_tile_token(output):
+            raise ConfigError(f"--output {output}: SOURCE is a UDIM set ({source}): name the tile here too (<UDIM>)")
+        if toksvig:
+            raise ConfigError("--toksvig: not for a UDIM set (convert its tiles one by one)")
+        pairs = [(str(path), fill_tile(output, tile).format(udim=tile)) for tile, path in tile_files(source)]
+        if not pairs:
+            raise ConfigError(f"{source}: no tile of this UDIM set is there")
+    else:
+        if not Path(source).is_file():
+            raise ConfigError(f"SOURCE '{source}' does not exist")
+        pairs = [(source, output)]
+    reads = [s for s, _ in pairs]
+    for _, target in pairs:
+        check_command_output("--output", target, reads, TEXTURE_EXTENSIONS)
     if toksvig:
         check_command_output("--toksvig", toksvig, [source, output], TEXTURE_EXTENSIONS)
     settings = TextureSettings(
@@ -295,11 +313,13 @@ def convert_(
         unpremult=unpremult,
         size=_size(resize, "--resize") if resize else None,
     )
-    request = ConvertRequest(source, output, settings, kind, colorspace, toksvig, roughness)
-    image = load(request)
-    check(request, image)
-    with OutputSet() as outputs:
-        reports = convert(request, image, outputs)
+    reports = []
+    with OutputSet() as outputs:  # every tile of a set, or none; one tile's image in memory at a time
+        for s, o in pairs:
+            request = ConvertRequest(s, o, settings, kind, colorspace, toksvig, roughness)
+            image = load(request)
+            check(request, image)
+            reports += convert(request, image, outputs)
     if as_json:
         click.echo(json.dumps(reports, indent=2))
     elif not quiet:

@@ -25,6 +25,7 @@ RANK = {
     "progress": 0,
     "domains": 0,
     "targets": 0,
+    "udim": 0,
     "io": 1,
     "config": 2,
     "texel_cover": 2,

@@ -41,6 +41,8 @@ class MeshSummary:
     qa: list[dict[str, Any]] = field(default_factory=list)
     """Per map: `inside_geometry` and (transfer maps) `ray_miss` shares of the covered texels."""
     seconds: dict[str, float] = field(default_factory=dict)
+    tiles: list[int] = field(default_factory=list)
+    """The UDIM tiles baked, in a job that bakes tiles (each output names its tile)."""
 
 
 @dataclass

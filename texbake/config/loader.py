@@ -37,7 +37,7 @@ from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS, TEXTURE
 Loc = tuple[str | int, ...]
 
 # Placeholders allowed in output paths.
-OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config", "frame")
+OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config", "frame", "udim")
 
 
 @dataclass(frozen=True)
@@ -347,6 +347,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         *_map_errors(job, outputs),
         *_pack_errors(job, outputs),
         *_layer_errors(job, outputs),
+        *_tile_errors(job),
         *_layout_errors(job),
     ]
 
@@ -488,6 +489,61 @@ def _layer_errors(job: Job, outputs: dict[str, int]) -> list[tuple[Loc, str]]:
     return errors
 
 
+def tile_outputs(job: Job) -> list[tuple[Loc, str]]:
+    """Every texture output a job writes per UDIM tile when it bakes tiles: maps' (but `target:
+    vertices`), packs' and layer sets'."""
+    found: list[tuple[Loc, str]] = []
+    for i, m in enumerate(job.bake.maps):
+        if getattr(m, "target", "texture") == "vertices":
+            continue
+        found.append((("bake", "maps", i, "output"), m.output))
+        for extra in getattr(m, "extra_outputs", ()):
+            if getattr(m, extra, None):
+                found.append((("bake", "maps", i, extra), getattr(m, extra)))
+    found += [(("bake", "pack", i, "output"), p.output) for i, p in enumerate(job.bake.pack)]
+    found += [(("bake", "layers", i, "output"), s.output) for i, s in enumerate(job.bake.layers)]
+    return found
+
+
+def bakes_tiles(job: Job) -> bool:
+    """True when an output path names a UDIM tile: then every mesh bakes each tile its own UVs hold."""
+    from texbake.udim import has_tile_token
+
+    return any(has_tile_token(path) for _, path in tile_outputs(job))
+
+
+def mesh_formats(job: Job) -> list[str]:
+    """The output mesh formats a job writes: `bake.mesh_formats`, less the default GLB of a UDIM job (glTF
+    has no tiles)."""
+    if bakes_tiles(job) and "mesh_formats" not in job.bake.model_fields_set:
+        return [f for f in job.bake.mesh_formats if f != "glb"]
+    return list(job.bake.mesh_formats)
+
+
+def _tile_errors(job: Job) -> list[tuple[Loc, str]]:
+    """A UDIM job: every texture output names its tile, the tiles are the meshes' own UVs, no GLB."""
+    from texbake.udim import TOKENS, has_tile_token
+
+    if not bakes_tiles(job):
+        return []
+    errors: list[tuple[Loc, str]] = []
+    first = next(format_path(loc) for loc, path in tile_outputs(job) if has_tile_token(path))
+    for loc, path in tile_outputs(job):
+        if not has_tile_token(path):
+            errors.append((loc, f"{first} names a UDIM tile: this output needs one of {', '.join(TOKENS)} too"))
+        elif has_tile_token(str(Path(path).parent)):
+            errors.append((loc, f"'{path}': the UDIM tile goes in the file's name, not its folder"))
+    if job.uv.mode != "existing":
+        errors.append((("uv", "mode"), f"UDIM tiles ({first}) are the meshes' own UVs: use uv.mode: existing"))
+    if "glb" in job.bake.mesh_formats and job.bake.mesh_output and "mesh_formats" in job.bake.model_fields_set:
+        at = ("bake", "mesh_formats", job.bake.mesh_formats.index("glb"))
+        errors.append((at, "glTF has no UDIM tiles: write obj or usd (USD names the tiles with <UDIM>)"))
+    if "usdz" in job.bake.mesh_formats and job.bake.mesh_output:
+        at = ("bake", "mesh_formats", job.bake.mesh_formats.index("usdz"))
+        errors.append((at, "a USDZ package (AR Quick Look) holds no UDIM tiles: write usd or usdc"))
+    return errors
+
+
 def layer_map_index(job: Job, ref: str | int) -> int | None:
     """The index into `bake.maps` a layer names (a type: the first map of it), or None."""
     if isinstance(ref, int):
@@ -553,7 +609,7 @@ def template_problem(path: str) -> str | None:
             f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})"
         )
     try:
-        filled = path.format(mesh="mesh", type="albedo", width=1024, height=1024, config="job", frame=1)
+        filled = path.format(mesh="mesh", type="albedo", width=1024, height=1024, config="job", frame=1, udim=1001)
     except (ValueError, KeyError, IndexError, AttributeError) as exc:
         return f"bad placeholder in '{path}': {exc}"
     if not filled.strip() or Path(filled).name in ("", ".", ".."):

@@ -43,7 +43,7 @@ from texbake.bake.maps import MAP_KINDS
 from texbake.config.inputs import files_of, reached
 from texbake.config.loader import LoadedJob, format_path
 from texbake.io.cache import Cache
-from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files
+from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files, tile_key
 
 if TYPE_CHECKING:
     from texbake.config.schema import MeshSpec
@@ -144,6 +144,8 @@ class Unit:
     outputs: list[PlannedOutput]
     reads: dict[str, str]
     spec: Any
+    tile: int | None = None
+    """The UDIM tile its outputs hold, in a job that bakes tiles."""
 
     @property
     def label(self) -> str:
@@ -151,9 +153,10 @@ class Unit:
         if self.kind == "steps":
             return "environments and impostors"
         loc = self.outputs[0].loc if self.outputs else ()
-        what = format_path(loc[:3]) if self.kind in ("map", "pack") else "mesh files"
+        what = format_path(loc[:3]) if self.kind in ("map", "pack", "layers") else "mesh files"
         kind = f" ({self.spec['map']['type']})" if self.kind == "map" else ""
-        return f"{self.mesh}: {what}{kind}"
+        tile = f" tile {self.tile}" if self.tile is not None else ""
+        return f"{self.mesh}: {what}{kind}{tile}"
 
 
 @dataclass
@@ -278,32 +281,47 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         common = _hash(shared, _dump(mesh_spec), index, portable(mesh_files))
         keys.meshes[label] = common
         context = {"settings": _shared_settings(job), "mesh": _dump(mesh_spec)}  # what plan compares too
+        # One unit per map, pack and layer set, and per UDIM tile in a job that bakes tiles.
+        tiles = list(dict.fromkeys(o.tile for o in outs if not o.key.startswith("mesh:"))) or [None]
+        tiled = any(t is not None for t in tiles)
         map_keys: list[str] = []
-        for i, m in enumerate(spec.bake.maps):
-            effective = effective_map(m, mesh_spec)
-            data = _dump(effective)
-            reads = {**mesh_files, **files.read_by(effective)}
-            unit_spec: dict[str, Any] = {"map": data}
-            if MAP_KINDS[m.type].needs_rays:
-                reads.update(scene["files"])
-                unit_spec["scene"] = {"meshes": scene["meshes"], "lights": scene["lights"]}
-            key = _hash(common, "map", unit_spec, portable(reads))
-            map_keys.append(key)
-            mine = [o for o in outs if o.map_index == i]
-            keys.units.append(Unit("map", label, i, key, mine, reads, {**unit_spec, **context}))
         pack_keys: list[str] = []
-        for i, pack in enumerate(spec.bake.pack):
-            data = _dump(pack)
-            reads = files.read_by(pack)
-            key = _hash(common, "pack", data, map_keys, portable(reads))
-            pack_keys.append(key)
-            mine = [o for o in outs if o.key == f"pack:{i}"]
-            keys.units.append(Unit("pack", label, i, key, mine, reads, {"pack": data, "maps": map_keys, **context}))
-        for i, layers in enumerate(spec.bake.layers):
-            data = _dump(layers)
-            key = _hash(common, "layers", data, map_keys)
-            mine = [o for o in outs if o.key == f"layers:{i}"]
-            keys.units.append(Unit("layers", label, i, key, mine, {}, {"layers": data, "maps": map_keys, **context}))
+        for tile in tiles:
+            in_tile = [o for o in outs if o.tile == tile]
+            tile_maps: list[str] = []
+            for i, m in enumerate(spec.bake.maps):
+                mine = [o for o in in_tile if o.map_index == i]
+                if tiled and not mine:
+                    continue  # a UDIM job's target: vertices map is its own group (tile None), written once
+                effective = effective_map(m, mesh_spec)
+                data = _dump(effective)
+                reads = {**mesh_files, **files.read_by(effective)}
+                unit_spec: dict[str, Any] = {"map": data}
+                if MAP_KINDS[m.type].needs_rays:
+                    reads.update(scene["files"])
+                    unit_spec["scene"] = {"meshes": scene["meshes"], "lights": scene["lights"]}
+                key = _hash(common, "map", unit_spec, portable(reads), *(() if tile is None else (tile,)))
+                tile_maps.append(key)
+                keys.units.append(Unit("map", label, i, key, mine, reads, {**unit_spec, **context}, tile))
+            map_keys += tile_maps
+            if tiled and tile is None:
+                continue  # the group of a UDIM job's target: vertices maps has no packs or layers
+            for i, pack in enumerate(spec.bake.pack):
+                data = _dump(pack)
+                reads = files.read_by(pack)
+                key = _hash(common, "pack", data, tile_maps, portable(reads))
+                pack_keys.append(key)
+                mine = [o for o in in_tile if o.key == tile_key(f"pack:{i}", tile)]
+                keys.units.append(
+                    Unit("pack", label, i, key, mine, reads, {"pack": data, "maps": tile_maps, **context}, tile)
+                )
+            for i, layers in enumerate(spec.bake.layers):
+                data = _dump(layers)
+                key = _hash(common, "layers", data, tile_maps)
+                mine = [o for o in in_tile if o.key == tile_key(f"layers:{i}", tile)]
+                keys.units.append(
+                    Unit("layers", label, i, key, mine, {}, {"layers": data, "maps": tile_maps, **context}, tile)
+                )
         mine = [o for o in outs if o.key.startswith("mesh:")]
         if mine:
             root = mine[0].path.parent

@@ -20,14 +20,17 @@ from typing import TYPE_CHECKING
 
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.inputs import files_of, inputs
-from texbake.config.loader import LoadedJob, Loc, format_path
+from texbake.config.loader import LoadedJob, Loc, format_path, mesh_formats
 from texbake.config.textures import Image, walk
 from texbake.errors import ConfigError, InputError
 from texbake.io.formats import obj_material_file
+from texbake.udim import FIRST as FIRST_TILE
+from texbake.udim import fill_tile
 
 if TYPE_CHECKING:
     import numpy as np
 
+    from texbake.config.schema import MeshSpec
     from texbake.io.meshes import Mesh
 
 
@@ -44,9 +47,12 @@ class PlannedOutput:
     mesh : str
         The mesh it belongs to.
     key : str
-        `output`, an extra (`bent_normal`, ...), or `mesh:obj`, `mesh:mtl`, `mesh:glb`.
+        `output`, an extra (`bent_normal`, ...), `pack:I`, `layers:I`, or `mesh:obj`, `mesh:mtl`, `mesh:glb`;
+        a UDIM tile's adds `@TILE` (tile_key).
     map_index : int or None
         Index into `bake.maps`; None for mesh files.
+    tile : int or None
+        The UDIM tile it holds, in a job that bakes tiles.
     """
 
     path: Path
@@ -54,14 +60,59 @@ class PlannedOutput:
     mesh: str
     key: str
     map_index: int | None = None
+    tile: int | None = None
 
 
-def fill(template: str, job: LoadedJob, mesh: str, kind: str) -> str:
+def tile_key(key: str, tile: int | None) -> str:
+    """A planned output's key for UDIM tile `tile` (None: the job bakes no tiles)."""
+    return key if tile is None else f"{key}@{tile}"
+
+
+def fill(template: str, job: LoadedJob, mesh: str, kind: str, tile: int | None = None) -> str:
     """A path template with `{mesh}`, `{type}`, `{width}`, `{height}`, `{config}`, `{frame}` filled
-    (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it)."""
+    (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it), and UDIM tile `tile`'s
+    tokens (texbake.udim)."""
     width, height = job.spec.bake.resolution
     frame = int(round(job.spec.bake.frame or 0))
-    return template.format(mesh=mesh, type=kind, width=width, height=height, config=job.path.stem, frame=frame)
+    if tile is not None:
+        template = fill_tile(template, tile)
+    udim = tile or FIRST_TILE
+    return template.format(
+        mesh=mesh, type=kind, width=width, height=height, config=job.path.stem, frame=frame, udim=udim
+    )
+
+
+_TILES: dict[tuple[str, int, int], tuple[int, ...]] = {}
+"""Tiles of mesh files by (path, mtime, size): a job's plan is made more than once."""
+
+
+def mesh_tiles(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[int | None, ...]:
+    """The UDIM tiles a mesh bakes: those its own UVs hold, in a job that bakes tiles (texbake.config.loader
+    bakes_tiles); (None,) in one that does not. The mesh file is read for its UVs."""
+    from texbake.config.loader import bakes_tiles
+    from texbake.io.meshes import load_mesh, primitive_mesh
+    from texbake.udim import tile_problem, tiles_of
+    from texbake.uv.layout import existing_layout
+
+    if not bakes_tiles(job.spec):
+        return (None,)
+    if mesh_spec.path is None:
+        assert mesh_spec.primitive is not None
+        layout = existing_layout(primitive_mesh(mesh_spec.primitive, mesh_spec.label))
+        return tiles_of(layout.uv, layout.faces)
+    path = job.resolve(mesh_spec.path)
+    try:
+        stat = path.stat()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read mesh: {exc.strerror}") from None
+    memo = (str(path), stat.st_mtime_ns, stat.st_size)
+    if memo not in _TILES:
+        layout = existing_layout(load_mesh(path, mesh_spec.label))
+        problem = tile_problem(layout.uv, layout.faces)
+        if problem:
+            raise InputError(f"{path}: {problem}")
+        _TILES[memo] = tiles_of(layout.uv, layout.faces)
+    return _TILES[memo]
 
 
 def _resolved(path: str | Path) -> Path:
@@ -79,29 +130,39 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
         mesh = mesh_spec.label
         first_dir: Path | None = None
         has_material = False
-        for i, m in enumerate(spec.bake.maps):
-            for key in ("output", *getattr(m, "extra_outputs", ())):
-                template = getattr(m, key, None)
-                if not template:
+        # A UDIM job's texture outputs, tile by tile (a target: vertices map writes the mesh once).
+        tiles = mesh_tiles(job, mesh_spec)
+        for tile in tiles:
+            for i, m in enumerate(spec.bake.maps):
+                vertices = getattr(m, "target", "texture") == "vertices"
+                if vertices and tile not in (None, tiles[0]):
                     continue
-                path = _resolved(root / fill(template, job, mesh, m.type))
+                at = None if vertices else tile
+                for key in ("output", *getattr(m, "extra_outputs", ())):
+                    template = getattr(m, key, None)
+                    if not template:
+                        continue
+                    path = _resolved(root / fill(template, job, mesh, m.type, at))
+                    first_dir = first_dir or path.parent
+                    planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, tile_key(key, at), i, at))
+                slot = MAP_KINDS[m.type].material_slot(m)
+                has_material = has_material or obj_material_file(slot, m.output, m.pixel_type)
+            for i, pack in enumerate(spec.bake.pack):
+                path = _resolved(root / fill(pack.output, job, mesh, "pack", tile))
                 first_dir = first_dir or path.parent
-                planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, key, i))
-            slot = MAP_KINDS[m.type].material_slot(m)
-            has_material = has_material or obj_material_file(slot, m.output, m.pixel_type)
-        for i, pack in enumerate(spec.bake.pack):
-            path = _resolved(root / fill(pack.output, job, mesh, "pack"))
-            first_dir = first_dir or path.parent
-            planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, f"pack:{i}"))
-        for i, layers in enumerate(spec.bake.layers):
-            path = _resolved(root / fill(layers.output, job, mesh, "layers"))
-            first_dir = first_dir or path.parent
-            planned.append(PlannedOutput(path, ("bake", "layers", i, "output"), mesh, f"layers:{i}"))
-        if spec.bake.mesh_output and spec.bake.mesh_formats and first_dir is not None:
+                key = tile_key(f"pack:{i}", tile)
+                planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, key, tile=tile))
+            for i, layers in enumerate(spec.bake.layers):
+                path = _resolved(root / fill(layers.output, job, mesh, "layers", tile))
+                first_dir = first_dir or path.parent
+                key = tile_key(f"layers:{i}", tile)
+                planned.append(PlannedOutput(path, ("bake", "layers", i, "output"), mesh, key, tile=tile))
+        formats = mesh_formats(spec)
+        if spec.bake.mesh_output and formats and first_dir is not None:
             from texbake.outputs.meshes import MESH_FORMATS  # the writers import numba: only when there are meshes
 
             stem = first_dir / fill(spec.bake.mesh_output, job, mesh, "mesh")
-            for fmt in spec.bake.mesh_formats:
+            for fmt in formats:
                 # The format's own file under `mesh:FORMAT`, the others it writes under `mesh:SUFFIX`.
                 written = MESH_FORMATS[fmt]
                 files = [(fmt, written.suffix or fmt)] + [(c, c) for c in written.companions(has_material)]

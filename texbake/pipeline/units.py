@@ -7,7 +7,7 @@ import functools
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -20,13 +20,14 @@ from texbake.config.maps import Transfer
 from texbake.config.schema import MeshSpec
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
+from texbake.pipeline.plan import tile_key
 from texbake.pipeline.qa import finite, map_qa, nothing_covered, warn_unpaired
 from texbake.process import raise_if_stopped
 from texbake.summary import JobSummary, MeshSummary, OutputInfo
 
 if TYPE_CHECKING:
     from texbake.bake.lightmap import SceneShading
-    from texbake.bake.maps import BakeContext, MapKind
+    from texbake.bake.maps import BakeContext, MapKind, Memo
     from texbake.bake.surface import Surface
     from texbake.config.maps import MapOutput
     from texbake.config.schema import PackSpec
@@ -109,6 +110,14 @@ def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = N
     return place(mesh, spec.transform.world_from_object() if spec.transform else None)
 
 
+def mesh_first_tile(job: LoadedJob, mesh_spec: MeshSpec) -> int | None:
+    """The first UDIM tile of a mesh (None in a job that bakes no tiles): its units also do the mesh's
+    once-only work (high-mesh pairing, vertex-color maps, the mesh files' material)."""
+    from texbake.pipeline.plan import mesh_tiles
+
+    return mesh_tiles(job, mesh_spec)[0]
+
+
 def loaded(meshes: list[Mesh | None]) -> list[Mesh]:
     """Every mesh of the job, when a scene or a step needs them all (they were all loaded then)."""
     every = [m for m in meshes if m is not None]
@@ -160,6 +169,8 @@ class MeshBake:
     """The first finished map of each type, for packs."""
     layers: dict[tuple[int, int], Layer] = field(default_factory=dict)
     """Finished layers of multi-layer EXRs by (`bake.layers` index, its `maps` index)."""
+    tile: int | None = None
+    """The UDIM tile its units bake, in a job that bakes tiles."""
 
 
 class JobRun:
@@ -181,8 +192,8 @@ class JobRun:
 
     # Cache units ---------------------------------------------------------------------------------
 
-    def _unit(self, units: list[Unit], kind: str, index: int | None) -> Unit | None:
-        return next((u for u in units if u.kind == kind and u.index == index), None)
+    def _unit(self, units: list[Unit], kind: str, index: int | None, tile: int | None = None) -> Unit | None:
+        return next((u for u in units if u.kind == kind and u.index == index and u.tile == tile), None)
 
     def _replay(self, unit: Unit, result: MeshSummary | None) -> dict[Path, Path]:
         """Put a cached unit's files back (where they differ) and its report into the summary; returns
@@ -252,6 +263,7 @@ class JobRun:
         result: MeshSummary | None,
         needed: bool,
         make: Callable[[dict[Path, Path]], dict[str, Any] | None],
+        tile: int | None = None,
     ) -> None:
         """Run one unit of the plan with the cache around it.
 
@@ -259,7 +271,7 @@ class JobRun:
         the file holding its bytes) when it missed, or when it hit but is `needed` (its values feed packs or
         the mesh files). A miss is stored with the outputs and warnings it added and what `make` returns.
         """
-        unit = self._unit(units, kind, index)
+        unit = self._unit(units, kind, index, tile)
         hit = unit is not None and self.session is not None and self.session.hit(unit) is not None
         restored = self._replay(unit, result) if hit and unit is not None else {}
         if hit and not needed:
@@ -280,23 +292,70 @@ class JobRun:
         work: MeshWork,
         seconds: dict[str, float],
     ) -> MeshSummary:
-        """Prepare a mesh, then run its units: every map, every pack, its mesh files."""
-        from texbake.bake.ao import geometric_normals
-        from texbake.bake.maps import BakeContext
-        from texbake.bake.padding import face_image
+        """Prepare a mesh, then run its units: every map, every pack and layer set (each UDIM tile's, in a
+        job that bakes tiles: one tile's images at a time), its mesh files."""
         from texbake.outputs.meshes import Material
+        from texbake.pipeline.plan import mesh_tiles
 
-        job, spec = self.job, self.job.spec
+        spec = self.job.spec
         timer = Timer(mesh_spec.label, seconds, self.progress)
-        warnings_before = len(self.warnings)
-        layout, surface, coverage, result = self._prepare(mesh_spec, mesh, timer, seconds)
+        tiles = mesh_tiles(self.job, mesh_spec)
+        material = Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None
+        result: MeshSummary | None = None
+        prepared: list[str] = []  # what preparing the mesh warned of (its summary's cache entry keeps it)
+        layout: UVLayout | None = None
+        memo: Memo | None = None
+        for tile in tiles:
+            before = len(self.warnings)
+            layout, tile_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, timer, seconds, tile)
+            prepared += self.warnings[before:]
+            if result is None:
+                result = made
+            else:  # a further tile: its texels count with the mesh's
+                result.covered_texels += made.covered_texels
+                result.overlap_texels += made.overlap_texels
+            if tile is not None:
+                result.tiles.append(tile)
+            m = self._mesh_bake(mesh_spec, mesh, scene, shading, tile_layout, surface, coverage, timer, result)
+            if memo is not None:  # what the tiles share: the textures, the seams, the frames (UV shifts keep them)
+                m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents = memo.textures, memo.seams, memo.tangents
+            m.tile, m.material = tile, material if tile in (None, tiles[0]) else None
+            self._tile_units(m, work, material)
+            memo = m.ctx.memo
+        assert result is not None and layout is not None
+        if len(tiles) > 1:
+            width, height = spec.bake.resolution
+            result.coverage = result.covered_texels / (len(tiles) * width * height)
         if self.session is not None:
             summary_data = {k: v for k, v in asdict(result).items() if k not in ("outputs", "qa", "seconds")}
             self.session.cache.put(
-                "summary",
-                self.session.keys.meshes[mesh_spec.label],
-                {"summary": summary_data, "warnings": self.warnings[warnings_before:]},
+                "summary", self.session.keys.meshes[mesh_spec.label], {"summary": summary_data, "warnings": prepared}
             )
+        if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
+            assert material is not None  # _plan_work: the mesh files are written
+            self._through_cache(
+                work.units, "mesh", None, result, False, lambda restored: self._mesh_files(m, material, layout)
+            )
+        return result
+
+    def _mesh_bake(
+        self,
+        mesh_spec: MeshSpec,
+        mesh: Mesh,
+        scene: RayScene | None,
+        shading: SceneShading | None,
+        layout: UVLayout,
+        surface: Surface,
+        coverage: Coverage,
+        timer: Timer,
+        result: MeshSummary,
+    ) -> MeshBake:
+        """What the units of a mesh (of one of its UDIM tiles) share: its context in `layout`."""
+        from texbake.bake.ao import geometric_normals
+        from texbake.bake.maps import BakeContext
+        from texbake.bake.padding import face_image
+
+        job, spec = self.job, self.job.spec
         width, height = spec.bake.resolution
         ctx = BakeContext(
             mesh=mesh,
@@ -311,11 +370,7 @@ class JobRun:
             pair_by_name=mesh_spec.pair_by_name,
             faces_at=face_image(surface.pixel, surface.face, width, height, spec.bake.supersample),
         )
-        maps = [effective_map(m, mesh_spec) for m in spec.bake.maps]
-        if mesh_spec.pair_by_name and any(getattr(m, "source", None) for m in maps):
-            with timer.stage("source"):  # the high meshes load here first (kept for the maps that read them)
-                warn_unpaired(mesh, mesh_spec, maps, job, self.warnings)
-        m = MeshBake(
+        return MeshBake(
             mesh_spec,
             surface,
             coverage,
@@ -323,50 +378,77 @@ class JobRun:
             {"Software": f"texbake {__version__}", "texbake:mesh": mesh.name},
             timer,
             result,
-            Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None,
+            None,
         )
+
+    def _tile_units(self, m: MeshBake, work: MeshWork, material: Material | None) -> None:
+        """The map, pack and layer-set units of a mesh (of one UDIM tile)."""
+        spec = self.job.spec
+        maps = [effective_map(map_spec, m.spec) for map_spec in spec.bake.maps]
+        if m.tile in (None, mesh_first_tile(self.job, m.spec)):
+            if m.spec.pair_by_name and any(getattr(map_spec, "source", None) for map_spec in maps):
+                with m.timer.stage("source"):  # the high meshes load here first (kept for the maps that read them)
+                    warn_unpaired(m.ctx.mesh, m.spec, maps, self.job, self.warnings)
         for index, map_spec in enumerate(maps):
+            vertices = getattr(map_spec, "target", "texture") == "vertices"
+            if vertices and m.tile not in (None, mesh_first_tile(self.job, m.spec)):
+                continue  # written once, with the mesh
             self._through_cache(
                 work.units,
                 "map",
                 index,
-                result,
+                m.result,
                 index in work.bake,
                 functools.partial(self._bake_map, m, index, map_spec),
+                None if vertices else m.tile,
             )
         for index, pack in enumerate(spec.bake.pack):
             self._through_cache(
-                work.units, "pack", index, result, m.material is not None, functools.partial(self._pack, m, index, pack)
+                work.units,
+                "pack",
+                index,
+                m.result,
+                material is not None,
+                functools.partial(self._pack, m, index, pack),
+                m.tile,
             )
         for index in range(len(spec.bake.layers)):
             self._through_cache(
-                work.units, "layers", index, result, False, functools.partial(self._layer_file, m, index)
+                work.units, "layers", index, m.result, False, functools.partial(self._layer_file, m, index), m.tile
             )
-        if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
-            self._through_cache(work.units, "mesh", None, result, False, lambda restored: self._mesh_files(m))
-        return result
 
     def _prepare(
-        self, mesh_spec: MeshSpec, mesh: Mesh, timer: Timer, seconds: dict[str, float]
-    ) -> tuple[UVLayout, Surface, Coverage, MeshSummary]:
-        """Layout (from the cache when it holds it), Surface, coverage and the summary's mesh fields."""
+        self, mesh_spec: MeshSpec, mesh: Mesh, timer: Timer, seconds: dict[str, float], tile: int | None = None
+    ) -> tuple[UVLayout, UVLayout, Surface, Coverage, MeshSummary]:
+        """Layout (from the cache when it holds it), the layout of UDIM tile `tile` (its square moved to
+        [0, 1]^2; the layout itself without tiles), its Surface, coverage and the summary's mesh fields."""
         from texbake.bake.rasterize import rasterize
         from texbake.outputs.encode import Coverage
+        from texbake.udim import shifted, straddling
         from texbake.uv.metrics import layout_metrics
 
         spec = self.job.spec
         width, height = spec.bake.resolution
         with timer.stage("uv"):
             layout = self._layout(mesh_spec, mesh)
+        tile_layout = layout if tile is None else shifted(layout, tile)
         # Supersampling: bake at `factor` times the resolution per axis, average down (weighted by coverage).
         factor = spec.bake.supersample
         with timer.stage("rasterize"):
-            surface, stats = rasterize(mesh, layout, width * factor, height * factor)
+            surface, stats = rasterize(mesh, tile_layout, width * factor, height * factor)
             coverage = Coverage.of(surface.mask, factor)
         if not len(surface):
             raise ConfigError(
                 nothing_covered(mesh, self.job, layout.method, stats.outside_faces, (width * factor, height * factor))
             )
+        if tile is not None:
+            # The other tiles' faces lie outside this one's square: faces reach outside only across tiles.
+            across = straddling(layout.uv, layout.faces) if tile == mesh_first_tile(self.job, mesh_spec) else 0
+            if across:
+                self.warnings.append(
+                    f"{mesh.name}: {across} faces cross UDIM tile borders; each tile bakes the part inside it"
+                )
+            stats = replace(stats, outside_faces=0)
         limits = spec.bake.qa
         covered = max(1, int(coverage.texels.sum()) * factor * factor)
         if stats.overlap_texels and stats.overlap_texels / covered > limits.overlap:
@@ -379,7 +461,8 @@ class JobRun:
                 f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked"
             )
         # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
-        metrics = layout_metrics(mesh, layout, max(width, height), stats if factor == 1 else None).to_dict()
+        measured = stats if factor == 1 and tile is None else None
+        metrics = layout_metrics(mesh, layout, max(width, height), measured).to_dict()
         if metrics["stretch_l2"] > limits.stretch:
             self.warnings.append(
                 f"{mesh.name}: the UV layout stretches the surface (L2 stretch"
@@ -406,7 +489,7 @@ class JobRun:
             layout=metrics,
             seconds=seconds,
         )
-        return layout, surface, coverage, result
+        return layout, tile_layout, surface, coverage, result
 
     def _layout(self, mesh_spec: MeshSpec, mesh: Mesh) -> UVLayout:
         """The mesh's UV layout: from the cache when it holds it (its warnings replayed), else made and stored."""
@@ -446,13 +529,15 @@ class JobRun:
         valid = baked.pop("valid", None)
         miss = baked.pop("miss", None)
         qa = map_qa(m.ctx.mesh.name, index, map_spec, valid, miss, self.job.spec.bake.qa, self.warnings)
+        if m.tile is not None:
+            qa["tile"] = m.tile
         if not restored:
             m.result.qa.append(qa)
         valid_image = None if valid is None else m.surface.to_image(valid.astype(np.float32))[..., 0]
         baked = finite(baked, qa, m.ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
         metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "map", map_spec)}
         for key, values in baked.items():
-            final = self.planned[(m.spec.label, index, key)]
+            final = self.planned[(m.spec.label, index, tile_key(key, m.tile))]
             with m.timer.stage(map_spec.type):
                 stored = finish_map(
                     m.surface.to_image(values), valid_image, m.coverage, kind, map_spec, key, final, m.ctx, metadata
@@ -464,11 +549,21 @@ class JobRun:
                     written = write_map(stored, self.outputs)
                 m.result.outputs.append(stored.info)
             if m.material is not None:
-                m.material.offer(kind, map_spec, key, stored, m.coverage, m.ctx, written)
+                m.material.offer(kind, map_spec, key, self._tile_set(m, stored), m.coverage, m.ctx, written)
             if key == "output":
                 m.finished.setdefault(map_spec.type, stored)
                 self._layers_of(m, index, kind, map_spec, values, valid_image)
         return {"qa": qa}
+
+    def _tile_set(self, m: MeshBake, stored: StoredMap) -> StoredMap:
+        """A tile's finished map as the mesh files' material names it: its file with `<UDIM>` for the tile
+        number (USD's and Mari's name of the set; the job's output paths hold it in the file name)."""
+        if m.tile is None:
+            return stored
+        from texbake.udim import udim_name
+
+        path = Path(stored.info.path)
+        return replace(stored, info=replace(stored.info, path=str(path.with_name(udim_name(path.name, m.tile)))))
 
     def _layers_of(
         self, m: MeshBake, index: int, kind: MapKind, map_spec: MapOutput, values: np.ndarray, valid: np.ndarray | None
@@ -480,7 +575,7 @@ class JobRun:
 
         spec = self.job.spec
         for i, layers in enumerate(spec.bake.layers):
-            final = self.planned[(m.spec.label, None, f"layers:{i}")]
+            final = self.planned[(m.spec.label, None, tile_key(f"layers:{i}", m.tile))]
             metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers)}
             for j, layer in enumerate(layers.maps):
                 if layer_map_index(spec, layer.map) == index:
@@ -497,7 +592,7 @@ class JobRun:
         from texbake.pipeline.cache import settings_hash
 
         layers = self.job.spec.bake.layers[index]
-        final = self.planned[(m.spec.label, None, f"layers:{index}")]
+        final = self.planned[(m.spec.label, None, tile_key(f"layers:{index}", m.tile))]
         if final in restored:
             return
         found = [m.layers[(index, j)] for j in range(len(layers.maps))]
@@ -542,7 +637,7 @@ class JobRun:
         from texbake.outputs.packs import finish_pack
         from texbake.pipeline.cache import settings_hash
 
-        final = self.planned[(m.spec.label, None, f"pack:{index}")]
+        final = self.planned[(m.spec.label, None, tile_key(f"pack:{index}", m.tile))]
         metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "pack", pack)}
         with m.timer.stage("pack"):
             stored = finish_pack(pack, m.finished, m.surface, m.coverage, m.ctx, final, metadata)
@@ -553,10 +648,12 @@ class JobRun:
                 written = write_map(stored, self.outputs)
             m.result.outputs.append(stored.info)
         if m.material is not None:
-            m.material.offer_pack(pack.preset, stored, written, tuple(role for role, _ in pack.channels()))
+            roles = tuple(role for role, _ in pack.channels())
+            m.material.offer_pack(pack.preset, self._tile_set(m, stored), written, roles)
 
-    def _mesh_files(self, m: MeshBake) -> None:
-        """The mesh's OBJ/MTL/GLB files with the material its maps and packs offered."""
+    def _mesh_files(self, m: MeshBake, material: Material, layout: UVLayout) -> None:
+        """The mesh's OBJ/MTL/GLB/USD files in its whole `layout`, with the material its maps and packs
+        offered."""
         from texbake.outputs.meshes import write_meshes
 
         files = {
@@ -564,13 +661,10 @@ class JobRun:
             for (name, _, key), path in self.planned.items()
             if name == m.spec.label and key.startswith("mesh:")
         }
-        assert m.material is not None  # _plan_work: the mesh files are written
         if not self.job.spec.bake.glb_basisu:
-            m.material.maps.ktx2.clear()
+            material.maps.ktx2.clear()
         with m.timer.stage("mesh"):
-            write_meshes(
-                files, m.ctx.mesh, m.ctx.layout, m.material, self.outputs, m.result, self.job.spec.bake.second_uv_set
-            )
+            write_meshes(files, m.ctx.mesh, layout, material, self.outputs, m.result, self.job.spec.bake.second_uv_set)
 
     # Environments and impostors ------------------------------------------------------------------
 

@@ -67,8 +67,12 @@ def usd_mesh(g: MeshGeometry, material: Material, folder: Path, packaged: bool, 
         colorspace, ocio = usd_colorspace(f.colorspace)
         return UsdTexture(name, f.written, colorspace, scale, bias, ocio)
 
+    def usable(f: SlotFile) -> bool:
+        # USD names a tile set with <UDIM> only: a <UVTILE> (u1_v1) set is not one it reads.
+        return f.path.suffix.lower() in readable and "<UVTILE>" not in f.path.name
+
     def first(slot: str) -> SlotFile | None:
-        return next((f for f in material.slot_files.get(slot, ()) if f.path.suffix.lower() in readable), None)
+        return next((f for f in material.slot_files.get(slot, ()) if usable(f)), None)
 
     inputs: list[UsdInput] = []
     constants: dict[str, float | int] = {}
@@ -93,7 +97,7 @@ def usd_mesh(g: MeshGeometry, material: Material, folder: Path, packaged: bool, 
     if (occlusion := first("occlusion")) is not None:
         inputs.append(UsdInput("occlusion", texture(occlusion), "r"))
     taken = {i.name for i in inputs}
-    for pack in (f for f in material.slot_files.get("pack", ()) if f.path.suffix.lower() in readable):
+    for pack in (f for f in material.slot_files.get("pack", ()) if usable(f)):
         # A pack's channels by role: smoothness is read as roughness = 1 - smoothness (its channel's scale -1, bias 1).
         roles = dict(zip("rgba", pack.roles))
         if not {"occlusion", "roughness", "smoothness", "metallic"} & set(roles.values()) - taken:
