@@ -329,3 +329,40 @@ def test_lookdev(tmp_path):
     assert sorted(spec.channelnames) == sorted(
         ["albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z", "ao.Y", "P.X", "P.Y", "P.Z"]
     )
+
+
+@pytest.mark.slow
+def test_udim(tmp_path):
+    """Every map of the pillar is one image per tile of its UVs; the USD stage reads each set through its
+    <UDIM> path and passes usdchecker's validators; OIIO's TextureSystem reads the position set back."""
+    import OpenImageIO as oiio
+
+    folder = copy_example("udim", tmp_path)
+    shrink(folder / "pillar.yaml")
+    summary = bake(folder / "pillar.yaml")
+    mesh = summary["meshes"][0]
+    assert mesh["tiles"] == [1001, 1002, 1011, 1012]
+    names = {Path(o["path"]).name for o in mesh["outputs"]}
+    for kind in ("albedo", "normal", "ao"):
+        assert {f"pillar_{kind}.{t}.png" for t in mesh["tiles"]} <= names
+    assert {f"pillar_layers.{t}.exr" for t in mesh["tiles"]} <= names
+    # The top cap (tile 1011) at its center: the top of the shaft (y = 0.8) on its axis.
+    ts = oiio.TextureSystem(False)
+    udim = str(folder / "out" / "pillar_position.<UDIM>.exr")
+    center = ts.texture(udim, oiio.TextureOpt(), 0.5, 1.5, 0, 0, 0, 0, 3)
+    np.testing.assert_allclose(center, [0.0, 0.8, 0.0], atol=0.02)
+    pytest.importorskip("pxr", reason="the usd extra (usd-core) is not installed")
+    from pxr import Sdf, UsdUtils
+
+    from texbake.io.usd import checker_report
+
+    stage = folder / "out" / "pillar_baked.usda"
+    # usdchecker's NormalMapTextureValidator resolves inputs:file with the plain resolver, which a <UDIM>
+    # path never satisfies (OpenUSD pxr/usd/usdShade/validators.cpp, _NormalMapTextureValidator): that one
+    # finding is expected for a UDIM normal map, nothing else.
+    found = checker_report(stage)
+    udim_normal = "NormalMapTextureValidator.InvalidFile"
+    assert [m for _, m in found if udim_normal not in m] == []
+    assert [m for _, m in found if udim_normal in m and "pillar_normal.<UDIM>.png" in m] and len(found) == 1
+    _, assets, unresolved = UsdUtils.ComputeAllDependencies(Sdf.AssetPath(str(stage)))
+    assert unresolved == [] and len(assets) == 3 * 4  # albedo, normal and AO of each tile

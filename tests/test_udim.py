@@ -167,11 +167,25 @@ def test_udim_mistakes_are_config_errors(tmp_path, maps, extra, message):
     assert result.exit_code == 2 and message in result.output, result.output
 
 
-def test_udim_needs_the_meshes_own_uvs(tmp_path):
+@pytest.mark.parametrize(
+    ("uv", "message"),
+    [
+        ("mode: unwrap", "uv.tiles: bake.maps[0].output names a UDIM tile: give uv.tiles"),
+        ("mode: planar", "uv.mode: UDIM tiles (bake.maps[0].output) are the meshes' own UVs or an unwrap's"),
+    ],
+)
+def test_udim_tiles_are_the_meshes_own_uvs_or_an_unwraps(tmp_path, uv, message):
     config = _write(tmp_path, '    - {type: ao, output: "out/a.<UDIM>.png"}')
-    config.write_text(config.read_text().replace("mode: existing", "mode: unwrap"))
+    config.write_text(config.read_text().replace("mode: existing", uv))
     result = CliRunner().invoke(cli, ["validate", str(config)])
-    assert result.exit_code == 2 and "uv.mode: UDIM tiles" in result.output, result.output
+    assert result.exit_code == 2 and message in result.output, result.output
+
+
+def test_uv_tiles_need_tiles_in_the_output_names(tmp_path):
+    config = _write(tmp_path, '    - {type: ao, output: "out/a.png"}')
+    config.write_text(config.read_text().replace("mode: existing", "mode: unwrap, tiles: 3"))
+    result = CliRunner().invoke(cli, ["validate", str(config)])
+    assert result.exit_code == 2 and "uv.tiles is 3: the outputs need a UDIM tile" in result.output, result.output
 
 
 @pytest.mark.slow
@@ -199,3 +213,30 @@ def test_texture_convert_converts_every_tile_of_a_set(tmp_path):
     assert missing.exit_code == 2 and "no tile of this UDIM set" in missing.output
     untiled = run.invoke(cli, ["texture", "convert", str(tmp_path / "ao.<UDIM>.png"), "-o", str(tmp_path / "x.tx")])
     assert untiled.exit_code == 2 and "name the tile here too" in untiled.output
+
+
+@pytest.mark.slow
+def test_an_unwrap_spreads_its_charts_over_uv_tiles_at_one_texel_density():
+    from conftest import shared_mesh
+
+    from texbake.io.meshes import load_mesh
+    from texbake.uv.unwrap import over_tiles, unwrap
+
+    mesh = load_mesh(shared_mesh("spot.obj"))
+    layout = over_tiles(mesh, unwrap(mesh, 256, 4), 3, 256, 4, 600.0)
+    tiles = face_tiles(layout.uv, layout.faces)
+    assert tiles_of(layout.uv, layout.faces) == (1001, 1002, 1003)
+    assert straddling(layout.uv, layout.faces) == 0
+    # Each face keeps its mesh face: the layout's corners are the mesh's corners.
+    np.testing.assert_array_equal(layout.vertex_map[layout.faces], mesh.faces)
+    # Texel density (UV area per surface area) is one across the tiles, and the tiles are about as full.
+    p = mesh.positions[mesh.faces]
+    surface = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    t = layout.uv[layout.faces]
+    uv_area = 0.5 * np.abs(
+        (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    )
+    density = [uv_area[tiles == k].sum() / surface[tiles == k].sum() for k in (1001, 1002, 1003)]
+    assert max(density) / min(density) < 1.1, density
+    fill = [uv_area[tiles == k].sum() for k in (1001, 1002, 1003)]
+    assert min(fill) > 0.3 and max(fill) / min(fill) < 1.2, fill

@@ -521,10 +521,14 @@ def mesh_formats(job: Job) -> list[str]:
 
 
 def _tile_errors(job: Job) -> list[tuple[Loc, str]]:
-    """A UDIM job: every texture output names its tile, the tiles are the meshes' own UVs, no GLB."""
+    """A UDIM job: every texture output names its tile, the tiles are the meshes' own UVs or `uv.tiles`,
+    no GLB or USDZ."""
     from texbake.udim import TOKENS, has_tile_token
 
     if not bakes_tiles(job):
+        if job.uv.tiles > 1 and job.uv.mode in ("unwrap", "box") and tile_outputs(job):
+            loc, _ = tile_outputs(job)[0]
+            return [(loc, f"uv.tiles is {job.uv.tiles}: the outputs need a UDIM tile in their names ({TOKENS[0]})")]
         return []
     errors: list[tuple[Loc, str]] = []
     first = next(format_path(loc) for loc, path in tile_outputs(job) if has_tile_token(path))
@@ -533,8 +537,10 @@ def _tile_errors(job: Job) -> list[tuple[Loc, str]]:
             errors.append((loc, f"{first} names a UDIM tile: this output needs one of {', '.join(TOKENS)} too"))
         elif has_tile_token(str(Path(path).parent)):
             errors.append((loc, f"'{path}': the UDIM tile goes in the file's name, not its folder"))
-    if job.uv.mode != "existing":
-        errors.append((("uv", "mode"), f"UDIM tiles ({first}) are the meshes' own UVs: use uv.mode: existing"))
+    if job.uv.mode not in ("existing", "unwrap", "box"):
+        errors.append((("uv", "mode"), f"UDIM tiles ({first}) are the meshes' own UVs or an unwrap's (uv.tiles)"))
+    elif job.uv.mode != "existing" and job.uv.tiles == 1:
+        errors.append((("uv", "tiles"), f"{first} names a UDIM tile: give uv.tiles (how many), or uv.mode: existing"))
     if "glb" in job.bake.mesh_formats and job.bake.mesh_output and "mesh_formats" in job.bake.model_fields_set:
         at = ("bake", "mesh_formats", job.bake.mesh_formats.index("glb"))
         errors.append((at, "glTF has no UDIM tiles: write obj or usd (USD names the tiles with <UDIM>)"))

@@ -249,6 +249,10 @@ class UVSpec(StrictModel):
     timeout: float = Field(default=600.0, gt=0)
     """Seconds the unwrapper may run on one mesh before it is stopped and the fallback used."""
 
+    tiles: int = Field(default=1, ge=1, le=100)
+    """`unwrap` and `box`: spread the charts over this many UDIM tiles (1001, 1002, ..., rows of ten) at one
+    texel density, for assets too dense for one map; the outputs then name their tile (`<UDIM>`)."""
+
     preset: Literal["texture", "lightmap"] | None = None
     """xatlas presets: `texture` (xatlas defaults), `lightmap` (bigger charts: normal_seam_weight 1 and
     max_cost 4, since normal seams matter little for light; block-aligned and bilinear-padded packing);

@@ -96,6 +96,8 @@ def mesh_tiles(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[int | None, ...]:
 
     if not bakes_tiles(job.spec):
         return (None,)
+    if job.spec.uv.mode != "existing":  # an unwrap over uv.tiles tiles: each holds charts
+        return tuple(range(FIRST_TILE, FIRST_TILE + job.spec.uv.tiles))
     if mesh_spec.path is None:
         assert mesh_spec.primitive is not None
         layout = existing_layout(primitive_mesh(mesh_spec.primitive, mesh_spec.label))

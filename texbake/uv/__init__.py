@@ -53,14 +53,24 @@ def _existing(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None
 
 @uv_method("unwrap")
 def _unwrap(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
-    return unwrap(mesh, resolution, spec.padding, spec.timeout, warn=warn, options=xatlas_options(spec))
+    layout = unwrap(mesh, resolution, spec.padding, spec.timeout, warn=warn, options=xatlas_options(spec))
+    return _tiled(mesh, layout, spec, resolution)
 
 
 @uv_method("box")
 def _box(mesh: Mesh, spec: Any, resolution: int, warn: Callable[[str], None] | None) -> UVLayout:
     from texbake.uv import projections as P
 
-    return P.box(mesh, resolution, spec.padding, spec.timeout)
+    return _tiled(mesh, P.box(mesh, resolution, spec.padding, spec.timeout), spec, resolution)
+
+
+def _tiled(mesh: Mesh, layout: UVLayout, spec: Any, resolution: int) -> UVLayout:
+    """`layout`, or its charts over `uv.tiles` UDIM tiles."""
+    if spec.tiles == 1:
+        return layout
+    from texbake.uv.unwrap import over_tiles
+
+    return over_tiles(mesh, layout, spec.tiles, resolution, spec.padding, spec.timeout)
 
 
 def _projection_method(name: str) -> LayoutMaker:

@@ -335,3 +335,90 @@ def split_faces(centers: np.ndarray, max_faces: int) -> list[np.ndarray]:
         half = len(order) // 2
         stack += [order[half:], order[:half]]
     return pieces
+
+
+def over_tiles(mesh: Mesh, layout: UVLayout, tiles: int, resolution: int, padding: int, timeout: float) -> UVLayout:
+    """A packed layout's charts spread over UDIM tiles 1001, 1002, ... (rows of ten), at one texel density.
+
+    The charts (connected UV components) go to `tiles` groups of about equal surface area, largest
+    first; every group is packed by xatlas into its own tile at the density the fullest group allows
+    (lowered until each fits one tile), so a texel covers the same surface in every tile.
+    """
+    from texbake.udim import tile_offset
+    from texbake.uv.metrics import chart_labels
+
+    count, labels = chart_labels(layout)
+    if count < tiles:
+        raise UnwrapError(f"{mesh.source or mesh.name}: {count} charts cannot fill {tiles} UDIM tiles")
+    # Surface area per chart, then the charts to the group with the least area so far, largest first.
+    p = mesh.positions[layout.vertex_map[layout.faces]]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    chart_area = np.bincount(labels, weights=area, minlength=count)
+    group_of = np.empty(count, dtype=np.int64)
+    totals = np.zeros(tiles)
+    for chart in np.argsort(-chart_area, kind="stable"):
+        group_of[chart] = int(np.argmin(totals))
+        totals[group_of[chart]] += chart_area[chart]
+    face_group = group_of[labels]
+    groups = [np.flatnonzero(face_group == g) for g in range(tiles)]
+    # One density for all, in texels per unit of the layout's UVs: the fullest group fills TARGET_FILL
+    # of its tile (lowered below while any group overflows).
+    share = totals.max() / max(totals.sum(), 1e-300)
+    tpu = resolution * np.sqrt(TARGET_FILL / max(_coverage(layout) * share, 1e-12))
+    order = np.argsort(-totals, kind="stable")  # the fullest group first: it overflows first
+
+    def pack_all(tpu: float) -> list[UVLayout] | None:
+        packed: dict[int, UVLayout] = {}
+        for g in order:
+            part = _pack_group(mesh, layout, groups[g], resolution, padding, timeout, tpu)
+            if part is None:
+                return None
+            packed[int(g)] = part
+        return [packed[g] for g in range(tiles)]
+
+    found, overflowed = None, False
+    for _ in range(16):
+        found = pack_all(tpu)
+        if found is not None:
+            break
+        overflowed = True
+        tpu *= 0.92
+    if found is None:
+        raise UnwrapError(f"{mesh.source or mesh.name}: the charts do not fit {tiles} UDIM tiles")
+    if overflowed:  # one step back up, halfway to the density that overflowed
+        found = pack_all(tpu * 1.04) or found
+    # Put the tiles together: faces keep the mesh's order; each group's UVs moved to its tile.
+    uv_parts, vmap_parts = [], []
+    faces = np.empty_like(layout.faces)
+    start = 0
+    for k, (g, part) in enumerate(zip(groups, found)):
+        u, v = tile_offset(1001 + k)
+        uv_parts.append(part.uv + [u, v])
+        vmap_parts.append(part.vertex_map)
+        faces[g] = part.faces + start
+        start += len(part.uv)
+    return UVLayout(
+        uv=np.concatenate(uv_parts),
+        faces=faces,
+        vertex_map=np.concatenate(vmap_parts),
+        method=f"{layout.method} over {tiles} UDIM tiles",
+        charts=layout.charts,
+    )
+
+
+def _pack_group(
+    mesh: Mesh, layout: UVLayout, faces: np.ndarray, resolution: int, padding: int, timeout: float, tpu: float
+) -> UVLayout | None:
+    """The charts of `faces` packed by xatlas into one tile at `tpu` texels per layout unit; None when
+    they do not fit."""
+    used, local = np.unique(layout.faces[faces], return_inverse=True)
+    sub = Mesh(
+        mesh.name, mesh.positions[layout.vertex_map[used]], local.reshape(-1, 3), mesh.normals[layout.vertex_map[used]]
+    )
+    try:
+        part, _, size = _pack_once(
+            sub, layout.uv[used], sub.faces, layout.vertex_map[used], resolution, padding, timeout, "", None, {}, tpu
+        )
+    except UnwrapError:
+        return None
+    return part if max(size) <= resolution else None
