@@ -240,3 +240,12 @@ def test_an_unwrap_spreads_its_charts_over_uv_tiles_at_one_texel_density():
     assert max(density) / min(density) < 1.1, density
     fill = [uv_area[tiles == k].sum() for k in (1001, 1002, 1003)]
     assert min(fill) > 0.3 and max(fill) / min(fill) < 1.2, fill
+
+
+def test_uvs_outside_the_udim_range_are_an_input_error(tmp_path):
+    config = _write(tmp_path, '    - {type: ao, output: "out/a.<UDIM>.png"}')
+    text = (tmp_path / "strip.obj").read_text().replace("vt 0.05", "vt -3.05", 1)
+    (tmp_path / "strip.obj").write_text(text)
+    result = CliRunner().invoke(cli, ["validate", str(config)])
+    assert result.exit_code != 0 and "outside the UDIM range" in result.output, result.output
+    assert "Traceback" not in result.output

@@ -66,12 +66,16 @@ def tiles_of(uv: np.ndarray, faces: np.ndarray) -> tuple[int, ...]:
     return tuple(int(t) for t in np.unique(face_tiles(uv, faces)))
 
 
+MAX_V = 100
+"""Rows of tiles a layout may use (tiles 1001 to 1999: Mari's range)."""
+
+
 def tile_problem(uv: np.ndarray, faces: np.ndarray) -> str | None:
-    """What keeps a layout from being UDIM tiles: UVs left of u = 0 or right of u = 10, or below v = 0."""
+    """What keeps a layout from being UDIM tiles: face centers outside 0 <= u < 10, 0 <= v < MAX_V."""
     center = uv[faces].mean(axis=1)
-    bad = (center[:, 0] < 0) | (center[:, 0] >= 10) | (center[:, 1] < 0)
+    bad = ~((center[:, 0] >= 0) & (center[:, 0] < 10) & (center[:, 1] >= 0) & (center[:, 1] < MAX_V))
     if bad.any():
-        return f"{int(bad.sum())} faces lie outside the UDIM range (0 <= u < 10, v >= 0)"
+        return f"{int(bad.sum())} faces lie outside the UDIM range (0 <= u < 10, 0 <= v < {MAX_V}: tiles 1001-1999)"
     return None
 
 

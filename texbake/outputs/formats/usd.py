@@ -100,8 +100,9 @@ def usd_mesh(g: MeshGeometry, material: Material, folder: Path, packaged: bool, 
     for pack in (f for f in material.slot_files.get("pack", ()) if usable(f)):
         # A pack's channels by role: smoothness is read as roughness = 1 - smoothness (its channel's scale -1, bias 1).
         roles = dict(zip("rgba", pack.roles))
-        if not {"occlusion", "roughness", "smoothness", "metallic"} & set(roles.values()) - taken:
-            continue
+        fills = {"roughness" if role == "smoothness" else role for role in roles.values()}
+        if not fills & {"occlusion", "roughness", "metallic"} - taken:
+            continue  # nothing the surface still lacks
         k = [-1.0 if roles.get(c) == "smoothness" else 1.0 for c in "rgba"]
         o = [1.0 if roles.get(c) == "smoothness" else 0.0 for c in "rgba"]
         smooth = "smoothness" in roles.values()
