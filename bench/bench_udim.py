@@ -11,6 +11,7 @@ the scene. Each bake runs in a child process; its peak resident set size is the 
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import tempfile
@@ -74,16 +75,21 @@ bake:
     return config
 
 
-def _bake(config: Path) -> tuple[float, float]:
-    """Seconds and peak GiB of `texbake bake` in a child process (measured by a launcher of its own)."""
+def _bake(config: Path) -> tuple[float, float, int]:
+    """Seconds, peak GiB and covered texels of `texbake bake` in a child process (measured by a launcher
+    of its own, which prints the bake's --json summary, then the child's peak resident set in KiB)."""
     launcher = (
         "import resource, subprocess, sys; "
-        "subprocess.run([sys.executable, '-P', '-m', 'texbake', 'bake', sys.argv[1], '-q', '--no-cache'], check=True); "
-        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+        "out = subprocess.run([sys.executable, '-P', '-m', 'texbake', 'bake', sys.argv[1], '--json', '--no-cache'],"
+        " check=True, capture_output=True, text=True).stdout; "
+        "print(out); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
     )
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", launcher, str(config)], capture_output=True, text=True, check=True)
-    return time.perf_counter() - start, int(proc.stdout.split()[-1]) / 2**20
+    seconds = time.perf_counter() - start
+    summary, peak = proc.stdout.rsplit("\n", 2)[0], proc.stdout.split()[-1]
+    covered = sum(m["covered_texels"] for m in json.loads(summary)["meshes"])
+    return seconds, int(peak) / 2**20, covered
 
 
 def main() -> int:
@@ -96,16 +102,16 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         tiled, square = _layouts(folder)
-        print(f"{'layout':<34} {'texels':>7} {'seconds':>8} {'peak GiB':>9}")
-        rows = []
+        # (The square's cells are 1536^2: its charts get 0.56 of the tiles' covered texels.)
+        print(f"{'layout':<28} {'texels':>7} {'covered':>8} {'seconds':>8} {'s / M covered':>13} {'peak GiB':>9}")
         for label, mesh, resolution, tiles in (
             (f"{TILES} UDIM tiles of 2048^2", tiled, 2048, True),
             ("one 0-1 square of 6144^2", square, 6144, False),
         ):
-            seconds, peak = _bake(_config(folder, mesh, resolution, tiles, args.samples))
+            seconds, peak, covered = _bake(_config(folder, mesh, resolution, tiles, args.samples))
             texels = (TILES if tiles else 1) * resolution**2 / 1e6
-            print(f"{label:<34} {texels:>6.1f}M {seconds:>8.1f} {peak:>9.2f}")
-            rows.append(peak)
+            rate = seconds / (covered / 1e6)
+            print(f"{label:<28} {texels:>6.1f}M {covered / 1e6:>7.1f}M {seconds:>8.1f} {rate:>13.2f} {peak:>9.2f}")
         # Peak memory against the tile count: the first 2 and 5 slabs' tiles (the others' faces dropped).
         print(f"{'tiles':>5} {'peak GiB':>9}")
         text = tiled.read_text().splitlines()
@@ -113,7 +119,7 @@ def main() -> int:
             kept = [line for line in text if not line.startswith("f ") or _tile_of(line, text) < count]
             few = folder / f"tiles_{count}.obj"
             few.write_text("\n".join(kept) + "\n")
-            _, peak = _bake(_config(folder, few, 2048, True, args.samples))
+            _, peak, _ = _bake(_config(folder, few, 2048, True, args.samples))
             print(f"{count:>5} {peak:>9.2f}")
     return 0
 

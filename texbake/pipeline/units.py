@@ -27,7 +27,7 @@ from texbake.summary import JobSummary, MeshSummary, OutputInfo
 
 if TYPE_CHECKING:
     from texbake.bake.lightmap import SceneShading
-    from texbake.bake.maps import BakeContext, MapKind, Memo
+    from texbake.bake.maps import BakeContext, MapKind
     from texbake.bake.surface import Surface
     from texbake.config.maps import MapOutput
     from texbake.config.schema import PackSpec
@@ -304,8 +304,12 @@ class JobRun:
         result: MeshSummary | None = None
         prepared: list[str] = []  # what preparing the mesh warned of (its summary's cache entry keeps it)
         layout: UVLayout | None = None
-        memo: Memo | None = None
+        m: MeshBake | None = None
+        shared: tuple[Any, Any, Any] | None = (
+            None  # what the tiles share: textures, seams, frames (UV shifts keep them)
+        )
         for tile in tiles:
+            m = None  # the last tile's buffers go before this one's are made
             before = len(self.warnings)
             layout, tile_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, timer, seconds, tile)
             prepared += self.warnings[before:]
@@ -317,12 +321,14 @@ class JobRun:
             if tile is not None:
                 result.tiles.append(tile)
             m = self._mesh_bake(mesh_spec, mesh, scene, shading, tile_layout, surface, coverage, timer, result)
-            if memo is not None:  # what the tiles share: the textures, the seams, the frames (UV shifts keep them)
-                m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents = memo.textures, memo.seams, memo.tangents
+            del surface, coverage, tile_layout
+            if shared is not None:
+                m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents = shared
             m.tile, m.material = tile, material if tile in (None, tiles[0]) else None
             self._tile_units(m, work, material)
-            memo = m.ctx.memo
-        assert result is not None and layout is not None
+            shared = (m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents)
+        assert result is not None and layout is not None and m is not None
+        last = m
         if len(tiles) > 1:
             width, height = spec.bake.resolution
             result.coverage = result.covered_texels / (len(tiles) * width * height)
@@ -334,7 +340,7 @@ class JobRun:
         if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
             assert material is not None  # _plan_work: the mesh files are written
             self._through_cache(
-                work.units, "mesh", None, result, False, lambda restored: self._mesh_files(m, material, layout)
+                work.units, "mesh", None, result, False, lambda restored: self._mesh_files(last, material, layout)
             )
         return result
 
@@ -461,6 +467,9 @@ class JobRun:
                 f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked"
             )
         # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
+        # (The whole layout's: measured with a UDIM mesh's first tile, whose summary the others add to.)
+        if tile not in (None, mesh_first_tile(self.job, mesh_spec)):
+            return layout, tile_layout, surface, coverage, self._tile_summary(mesh, coverage, stats)
         measured = stats if factor == 1 and tile is None else None
         metrics = layout_metrics(mesh, layout, max(width, height), measured).to_dict()
         if metrics["stretch_l2"] > limits.stretch:
@@ -490,6 +499,24 @@ class JobRun:
             seconds=seconds,
         )
         return layout, tile_layout, surface, coverage, result
+
+    @staticmethod
+    def _tile_summary(mesh: Mesh, coverage: Coverage, stats: Any) -> MeshSummary:
+        """What a UDIM mesh's further tile adds to its summary: its covered and overlapping texels."""
+        return MeshSummary(
+            name=mesh.name,
+            source="",
+            faces=0,
+            vertices=0,
+            uv_method="",
+            charts=None,
+            covered_texels=int(coverage.texels.sum()),
+            coverage=0.0,
+            overlap_texels=stats.overlap_texels,
+            overlap_faces=0,
+            degenerate_uv_faces=0,
+            outside_uv_faces=0,
+        )
 
     def _layout(self, mesh_spec: MeshSpec, mesh: Mesh) -> UVLayout:
         """The mesh's UV layout: from the cache when it holds it (its warnings replayed), else made and stored."""
