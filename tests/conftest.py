@@ -113,6 +113,30 @@ def bake_cli(config: Path, *args: str, ok: bool = True):
     return result
 
 
+BOX_JOB = """
+version: 1
+meshes: [{{path: box.obj}}]
+uv: {{mode: unwrap}}
+textures:
+  holes: {{type: checker, scale: [4, 4], colors: [0.0, 1.0]}}
+  wood: {{type: wood}}
+  glow: {{type: mix, a: [0.5, 0.25, 0.0], b: [0.5, 0.25, 0.0]}}
+bake:
+{bake}
+"""
+
+
+def box_job(folder: Path, bake: str) -> Path:
+    """A job baking trimesh's unit box (unwrapped) with the textures `holes` (a checker of 0 and 1), `wood`
+    and `glow` (a constant orange): `bake` is the bake mapping's text, indented two spaces."""
+    import trimesh
+
+    trimesh.creation.box().export(folder / "box.obj")
+    config = folder / "job.yaml"
+    config.write_text(BOX_JOB.format(bake=bake))
+    return config
+
+
 TOOLS = ROOT / "tools"
 
 

@@ -6,6 +6,7 @@ its config is shrunk (resolution 64, at most 16 samples, one bounce) and baked.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import subprocess
@@ -325,6 +326,22 @@ def test_lookdev(tmp_path):
     stage_text = (out / "ring_baked.usda").read_text()
     for texture in ("ring_albedo.png", "ring_normal.png", "ring_ao.png", "ring_orm.png"):
         assert f"@{texture}@" in stage_text
+    if importlib.util.find_spec("MaterialX") is not None:
+        import MaterialX as mx
+
+        doc = mx.createDocument()
+        mx.readFromXmlFile(doc, str(out / "ring_baked.mtlx"))
+        library = mx.createDocument()
+        mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), library)
+        doc.importLibrary(library)
+        assert doc.validate()[0]
+        graph = doc.getNodeGraph("NG_M_ring")
+        assert {n.getInput("file").getValueString() for n in graph.getNodes("image")} == {
+            "ring_albedo.png",
+            "ring_normal.png",
+            "ring_ao.png",
+            "ring_orm.png",
+        }
     spec = oiio.ImageInput.open(str(out / "ring_layers.exr")).spec()
     assert sorted(spec.channelnames) == sorted(
         ["albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z", "ao.Y", "P.X", "P.Y", "P.Z"]

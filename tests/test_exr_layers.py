@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 import pytest
-import trimesh
 from click.testing import CliRunner
+from conftest import box_job
 
 from texbake.cli.main import cli
 from texbake.io.images import read_image
@@ -17,13 +17,7 @@ OpenEXR = pytest.importorskip("OpenEXR", reason="OpenEXR's Python reader (the te
 
 pytestmark = pytest.mark.integration
 
-_JOB = """
-version: 1
-meshes: [{{path: box.obj}}]
-uv: {{mode: unwrap}}
-textures:
-  wood: {{type: wood}}
-bake:
+_BAKE = """\
   resolution: 48
   maps:
     - {{type: albedo, texture: wood, output: albedo.exr, pixel_type: float}}
@@ -32,14 +26,12 @@ bake:
     - {{type: position, output: position.exr, pixel_type: float}}
   layers:
 {layers}
-  mesh_formats: []
-"""
+  mesh_formats: []"""
 
 
 def _bake(tmp_path, layers: str, command: str = "bake"):
-    (tmp_path / "job.yaml").write_text(_JOB.format(layers=layers))
-    trimesh.creation.box().export(tmp_path / "box.obj")
-    return CliRunner().invoke(cli, [command, str(tmp_path / "job.yaml"), *(["-q"] if command == "bake" else [])])
+    config = box_job(tmp_path, _BAKE.format(layers=layers))
+    return CliRunner().invoke(cli, [command, str(config), *(["-q"] if command == "bake" else [])])
 
 
 def _channels(path) -> tuple[dict[str, np.ndarray], dict]:

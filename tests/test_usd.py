@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
+from conftest import box_job
 
 from texbake.cli.main import cli
 from texbake.io.images import read_image
@@ -21,23 +22,6 @@ from pxr import Usd, UsdGeom, UsdShade  # noqa: E402
 from texbake.io.usd import checker_report  # noqa: E402
 
 pytestmark = pytest.mark.integration
-
-_JOB = """
-version: 1
-meshes: [{{path: box.obj}}]
-uv: {{mode: unwrap}}
-textures:
-  holes: {{type: checker, scale: [4, 4], colors: [0.0, 1.0]}}
-  wood: {{type: wood}}
-  glow: {{type: mix, a: [0.5, 0.25, 0.0], b: [0.5, 0.25, 0.0]}}
-bake:
-  resolution: 64
-  maps:
-{maps}
-  pack:
-{pack}
-  mesh_formats: {formats}
-"""
 
 _MAPS = """\
     - {type: albedo, texture: wood, opacity: holes, alpha_mode: mask, alpha_cutoff: 0.4, output: "{mesh}_albedo.png"}
@@ -50,12 +34,16 @@ _PACK = """\
     - {preset: gltf_orm, roughness: 0.3, metallic: 0.6, output: "{mesh}_orm.png"}"""
 
 
+def _job(tmp_path: Path, maps: str, pack: str, formats: str) -> Path:
+    return box_job(
+        tmp_path, f"  resolution: 64\n  maps:\n{maps}\n  pack:\n{pack or '    []'}\n  mesh_formats: {formats}"
+    )
+
+
 def _bake(
     tmp_path: Path, maps: str = _MAPS, pack: str = _PACK, formats: str = "[obj, usd, usdc, usdz]", args: tuple = ()
 ):
-    (tmp_path / "job.yaml").write_text(_JOB.format(maps=maps, pack=pack or "    []", formats=formats))
-    trimesh.creation.box().export(tmp_path / "box.obj")
-    return CliRunner().invoke(cli, ["bake", str(tmp_path / "job.yaml"), "-q", *args])
+    return CliRunner().invoke(cli, ["bake", str(_job(tmp_path, maps, pack, formats)), "-q", *args])
 
 
 def _surface(stage: Usd.Stage) -> tuple[UsdGeom.Mesh, UsdShade.Shader]:
@@ -218,9 +206,7 @@ def test_usd_formats_without_usd_core_are_a_config_error_before_any_work(tmp_pat
     import texbake.io.usd
 
     monkeypatch.setattr(texbake.io.usd, "usd_available", lambda: False)
-    (tmp_path / "job.yaml").write_text(_JOB.format(maps=_MAPS, pack=_PACK, formats="[glb, usdz]"))
-    trimesh.creation.box().export(tmp_path / "box.obj")
-    result = CliRunner().invoke(cli, ["validate", str(tmp_path / "job.yaml")])
+    result = CliRunner().invoke(cli, ["validate", str(_job(tmp_path, _MAPS, _PACK, "[glb, usdz]"))])
     assert result.exit_code == 2
     assert "bake.mesh_formats[1]" in result.output and "texbake[usd]" in result.output
     assert not list(tmp_path.glob("*.png"))

@@ -4,6 +4,7 @@
 # - USD: a .usda stage (and a .usdz package) whose UsdPreviewSurface reads the base color (sRGB), the
 #   tangent-space normals (raw, scale 2 / bias -1), the AO and the ORM pack's roughness and metallic;
 #   it passes usdchecker and opens in usdview, Houdini Solaris, Maya, Omniverse and AR Quick Look;
+# - MaterialX: the same material as a gltf_pbr document (pip install ".[mtlx]");
 # - a multi-layer EXR for Nuke and Houdini: albedo.RGB (scene-linear), N.XYZ (raw object-space normals),
 #   P.XYZ (positions, float), ao.Y.
 version: 1
@@ -27,4 +28,4 @@ bake:
   layers:
     - output: "out/{mesh}_layers.exr"
       maps: [albedo, {map: 3, name: N}, ao, {map: position, pixel_type: float}]
-  mesh_formats: [usd, usdz]
+  mesh_formats: [usd, usdz, mtlx]

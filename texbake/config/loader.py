@@ -577,11 +577,14 @@ def _layout_errors(job: Job) -> list[tuple[Loc, str]]:
 
 def _mesh_format_errors(job: Job) -> list[tuple[Loc, str]]:
     """Output mesh formats whose library is not installed (USD's usd-core is an extra)."""
+    from texbake.io.mtlx import MTLX_EXTRA, mtlx_available
     from texbake.io.usd import USD_EXTRA, USD_FORMATS, usd_available
 
     for i, fmt in enumerate(job.bake.mesh_formats):
         if fmt in USD_FORMATS and not usd_available():
             return [(("bake", "mesh_formats", i), f"{USD_EXTRA}, or remove '{fmt}'")]
+        if fmt == "mtlx" and not mtlx_available():
+            return [(("bake", "mesh_formats", i), f"{MTLX_EXTRA}, or remove 'mtlx'")]
     return []
 
 

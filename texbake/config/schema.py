@@ -502,11 +502,13 @@ class BakeSpec(StrictModel):
     mesh_output: str | None = "{mesh}_baked"
     """Path stem of the output mesh with its bake UVs, beside the first map; null writes none."""
 
-    mesh_formats: list[Literal["obj", "glb", "usd", "usdc", "usdz"]] = ["obj", "glb"]
+    mesh_formats: list[Literal["obj", "glb", "usd", "usdc", "usdz", "mtlx"]] = ["obj", "glb"]
     """Formats of the output mesh: OBJ + MTL referencing the albedo, normal and emission maps, GLB with them
     embedded, USD (`usd`: a .usda text stage, `usdc`: binary, `usdz`: a package holding its PNG/JPEG/EXR
     maps) with a UsdPreviewSurface reading the map files (base color and opacity, normal, emission,
-    occlusion, and roughness/metallic from packs). USD needs the `usd` extra (Pixar's usd-core)."""
+    occlusion, and roughness/metallic from packs), `mtlx` (the material as a MaterialX document: a
+    gltf_pbr surface reading the same maps). USD needs the `usd` extra (Pixar's usd-core), MaterialX the
+    `mtlx` extra."""
 
     obj_normal_map: Literal["map_Bump", "norm"] = "map_Bump"
     """The MTL statement naming the tangent-space normal map: `map_Bump -bm 1` (what Blender's, Maya's and

@@ -57,6 +57,31 @@ class SlotFile:
     roles: tuple[str, ...] = ()
 
 
+Vec4 = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class SurfaceInput:
+    """A PBR surface input fed by a channel of a map file: texel * scale + bias, per channel.
+
+    Attributes
+    ----------
+    name : str
+        UsdPreviewSurface's name of the input: `diffuseColor`, `opacity`, `normal` (tangent space, +Y up,
+        in [-1, 1] after scale and bias), `emissiveColor`, `occlusion`, `roughness`, `metallic`.
+    file : SlotFile
+    output : str
+        `rgb`, `r`, `g`, `b` or `a`.
+    scale, bias : (4,) tuple or None
+    """
+
+    name: str
+    file: SlotFile
+    output: str
+    scale: Vec4 | None = None
+    bias: Vec4 | None = None
+
+
 @dataclass
 class Material:
     """The maps an output mesh's material uses: the first of each slot a bake writes.
@@ -162,6 +187,53 @@ class Material:
             lit = as_rgb(stored.linear) * np.float32(2.0**exposure)
             self.maps.lightmap = _srgb8(lit, coverage.texels, margin, color.working_space, color.config)
             self.maps.lightmap_exposure = exposure
+
+    def surface(self, readable: Callable[[SlotFile], bool]) -> tuple[list[SurfaceInput], dict[str, float]]:
+        """The surface inputs the slots' first `readable` files feed, and the constant inputs
+        (`opacityThreshold` of a cut-out): what USD's and MaterialX's materials read."""
+        inputs: list[SurfaceInput] = []
+        constants: dict[str, float] = {}
+
+        def first(slot: str) -> SlotFile | None:
+            return next((f for f in self.slot_files.get(slot, ()) if readable(f)), None)
+
+        if (base := first("base_color")) is not None:
+            inputs.append(SurfaceInput("diffuseColor", base, "rgb"))
+            if self.alpha is not None and base.channels == 4:
+                inputs.append(SurfaceInput("opacity", base, "a"))
+                if self.alpha[0] == "mask":
+                    constants["opacityThreshold"] = float(self.alpha[1])
+        if (normal := first("normal")) is not None:
+            # Normals +Y up in [-1, 1]: n * 0.5 + 0.5 files scale by 2 and bias by -1, DirectX's green flipped.
+            flip = -1.0 if normal.convention == "directx" else 1.0
+            encoded = normal.normal_encoded
+            scale: Vec4 | None = (2.0, 2.0 * flip, 2.0, 1.0) if encoded else (1.0, flip, 1.0, 1.0)
+            bias: Vec4 | None = (-1.0, -flip, -1.0, 0.0) if encoded else (0.0, 0.0, 0.0, 0.0)
+            if not encoded and flip > 0:
+                scale = bias = None  # raw +Y up normals are read as they are
+            inputs.append(SurfaceInput("normal", normal, "rgb", scale, bias))
+        if (emissive := first("emissive")) is not None:
+            inputs.append(SurfaceInput("emissiveColor", emissive, "rgb"))
+        if (occlusion := first("occlusion")) is not None:
+            inputs.append(SurfaceInput("occlusion", occlusion, "r"))
+        taken = {i.name for i in inputs}
+        for pack in (f for f in self.slot_files.get("pack", ()) if readable(f)):
+            # A pack's channels by role; smoothness is read as roughness = 1 - smoothness (scale -1, bias 1).
+            roles = dict(zip("rgba", pack.roles))
+            fills = {"roughness" if role == "smoothness" else role for role in roles.values()}
+            if not fills & {"occlusion", "roughness", "metallic"} - taken:
+                continue  # nothing the surface still lacks
+            k = [-1.0 if roles.get(c) == "smoothness" else 1.0 for c in "rgba"]
+            o = [1.0 if roles.get(c) == "smoothness" else 0.0 for c in "rgba"]
+            smooth = "smoothness" in roles.values()
+            pack_scale: Vec4 | None = (k[0], k[1], k[2], k[3]) if smooth else None
+            pack_bias: Vec4 | None = (o[0], o[1], o[2], o[3]) if smooth else None
+            for channel, role in roles.items():
+                name = "roughness" if role == "smoothness" else role
+                if name in ("occlusion", "roughness", "metallic") and name not in taken:
+                    inputs.append(SurfaceInput(name, pack, channel, pack_scale, pack_bias))
+                    taken.add(name)
+        return inputs, constants
 
     def offer_pack(
         self, preset: str | None, stored: StoredMap, written: Path | None = None, roles: tuple[str, ...] = ()

@@ -71,49 +71,11 @@ def usd_mesh(g: MeshGeometry, material: Material, folder: Path, packaged: bool, 
         # USD names a tile set with <UDIM> only: a <UVTILE> (u1_v1) set is not one it reads.
         return f.path.suffix.lower() in readable and "<UVTILE>" not in f.path.name
 
-    def first(slot: str) -> SlotFile | None:
-        return next((f for f in material.slot_files.get(slot, ()) if usable(f)), None)
-
-    inputs: list[UsdInput] = []
-    constants: dict[str, float | int] = {}
-    if (base := first("base_color")) is not None:
-        node = texture(base)
-        inputs.append(UsdInput("diffuseColor", node, "rgb"))
-        if material.alpha is not None and base.channels == 4:
-            inputs.append(UsdInput("opacity", node, "a"))
-            if material.alpha[0] == "mask":
-                constants["opacityThreshold"] = float(material.alpha[1])
-    if (normal := first("normal")) is not None:
-        # Shader normals are +Y up in [-1, 1]: n * 0.5 + 0.5 files scale by 2 and bias by -1, DirectX's green flipped.
-        flip = -1.0 if normal.convention == "directx" else 1.0
-        encoded = normal.normal_encoded
-        scale: Vec4 | None = (2.0, 2.0 * flip, 2.0, 1.0) if encoded else (1.0, flip, 1.0, 1.0)
-        bias: Vec4 | None = (-1.0, -flip, -1.0, 0.0) if encoded else (0.0, 0.0, 0.0, 0.0)
-        if not encoded and flip > 0:
-            scale = bias = None  # raw +Y up normals are read as they are
-        inputs.append(UsdInput("normal", texture(normal, scale, bias), "rgb"))
-    if (emissive := first("emissive")) is not None:
-        inputs.append(UsdInput("emissiveColor", texture(emissive), "rgb"))
-    if (occlusion := first("occlusion")) is not None:
-        inputs.append(UsdInput("occlusion", texture(occlusion), "r"))
-    taken = {i.name for i in inputs}
-    for pack in (f for f in material.slot_files.get("pack", ()) if usable(f)):
-        # A pack's channels by role: smoothness is read as roughness = 1 - smoothness (its channel's scale -1, bias 1).
-        roles = dict(zip("rgba", pack.roles))
-        fills = {"roughness" if role == "smoothness" else role for role in roles.values()}
-        if not fills & {"occlusion", "roughness", "metallic"} - taken:
-            continue  # nothing the surface still lacks
-        k = [-1.0 if roles.get(c) == "smoothness" else 1.0 for c in "rgba"]
-        o = [1.0 if roles.get(c) == "smoothness" else 0.0 for c in "rgba"]
-        smooth = "smoothness" in roles.values()
-        node = texture(pack, (k[0], k[1], k[2], k[3]), (o[0], o[1], o[2], o[3])) if smooth else texture(pack)
-        for channel, role in roles.items():
-            name = "roughness" if role == "smoothness" else role
-            if name in ("occlusion", "roughness", "metallic") and name not in taken:
-                inputs.append(UsdInput(name, node, channel))
-                taken.add(name)
+    surface, constants = material.surface(usable)
+    # One UsdUVTexture per (file, scale, bias): an ORM's three inputs read one node.
+    inputs = [UsdInput(i.name, texture(i.file, i.scale, i.bias), i.output) for i in surface]
     own = g.own_uv if second_uv_set else None
-    return UsdMesh(replace(g, own_uv=own), material.tangents, inputs, constants)
+    return UsdMesh(replace(g, own_uv=own), material.tangents, inputs, dict(constants))
 
 
 def usd_colorspace(colorspace: str | None) -> tuple[str, str | None]:
