@@ -398,9 +398,8 @@ def _print_summary(s: dict[str, Any]) -> None:
     for m in s["meshes"]:
         layout = m["uv_method"] + (f" ({m['charts']} charts)" if m["charts"] else "")
         tiles = m.get("tiles") or []
-        where = (
-            f"{len(tiles)} UDIM tiles ({tiles[0]}-{tiles[-1]}) of {width}x{height}" if tiles else f"{width}x{height}"
-        )
+        named = ", ".join(map(str, tiles)) if len(tiles) <= 6 else f"{tiles[0]} ... {tiles[-1]}"
+        where = f"{len(tiles)} UDIM tiles ({named}) of {width}x{height}" if tiles else f"{width}x{height}"
         click.echo(f"{m['name']}: {m['faces']} faces, UVs: {layout}, {m['coverage']:.1%} of {where} covered")
         rows = [("map", "file", "size", "pixels", "color space")]
         for o in m["outputs"]:

@@ -176,7 +176,10 @@ def write_usd(path: Path, mesh: UsdMesh) -> list[UsdTexture]:
     for item in mesh.inputs:
         node = nodes.get(item.texture)
         if node is None:
+            # Named by its file (a second reading of one file, with another scale or bias, numbered).
             node_name = identifier(Path(item.texture.file).stem)
+            taken = {n.GetPrim().GetName() for n in nodes.values()}
+            node_name = node_name if node_name not in taken else f"{node_name}_{len(nodes)}"
             node = nodes[item.texture] = _texture(stage, f"{material.GetPath()}/{node_name}", item.texture, st)
         channels = Sdf.ValueTypeNames.Float3 if item.output == "rgb" else Sdf.ValueTypeNames.Float
         source = node.CreateOutput(item.output, channels)
