@@ -4,6 +4,7 @@ color space, scale and bias, and the mesh, UVs and tangent frames are the ones t
 
 from __future__ import annotations
 
+import json
 import zipfile
 from pathlib import Path
 
@@ -254,3 +255,17 @@ def test_second_uv_set_keeps_the_mesh_own_uvs_as_st1_and_the_textures_read_st(tm
     base, _ = _fed_by(surface, "diffuseColor")
     reader = UsdShade.Shader(base.GetInput("st").GetConnectedSources()[0][0].source.GetPrim())
     assert reader.GetInput("varname").Get() == "st"
+
+
+@pytest.mark.slow
+def test_a_usdz_rebuilt_from_cached_maps_is_the_same_package(tmp_path):
+    """The package copies its maps' bytes from wherever they are: the cache's copies when the maps are
+    put back rather than baked (here: another mesh format makes the mesh files again, not the maps)."""
+    assert _bake(tmp_path, formats="[usdz]").exit_code == 0
+    first = (tmp_path / "box_baked.usdz").read_bytes()
+    (tmp_path / "box_albedo.png").unlink()
+    result = _bake(tmp_path, formats="[usdz, usd]", args=("--json",))
+    assert result.exit_code == 0, result.output
+    cache = json.loads(result.output)["cache"]
+    assert cache["baked"] == 1 and cache["restored"] == 1, cache  # the mesh files; the albedo map
+    assert (tmp_path / "box_baked.usdz").read_bytes() == first

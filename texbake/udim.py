@@ -37,14 +37,11 @@ def tile_offset(tile: int) -> tuple[int, int]:
     return index % 10, index // 10
 
 
-def fill_tile(template: str, tile: int | str) -> str:
+def fill_tile(template: str, tile: int) -> str:
     """`template` with every tile token but `{udim}` (a format placeholder, filled with the others)
-    replaced by `tile`'s name; a str `tile` (`<UDIM>`) is put in as it is."""
-    if isinstance(tile, str):
-        number, uvtile = tile, tile
-    else:
-        u, v = tile_offset(tile)
-        number, uvtile = str(tile), f"u{u + 1}_v{v + 1}"
+    replaced by `tile`'s name: its number, or `u1_v1` for `<UVTILE>`."""
+    u, v = tile_offset(tile)
+    number, uvtile = str(tile), f"u{u + 1}_v{v + 1}"
     return template.replace("<UDIM>", number).replace("%(UDIM)d", number).replace("<UVTILE>", uvtile)
 
 
