@@ -243,6 +243,15 @@ def test_cli_start_imports_no_heavy_library():
     assert proc.stdout.strip() == "[]"
 
 
+def test_loading_a_config_compiles_nothing():
+    """Loading and checking a job (what `validate` does first) imports the variant modules but not numba:
+    its kernels are for the work."""
+    config = ROOT / "examples" / "quickstart" / "quickstart.yaml"
+    code = f"import sys; from texbake.config.loader import load_job; load_job({str(config)!r}); print('numba' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True)
+    assert proc.stdout.strip() == "False", proc.stderr
+
+
 def test_version():
     from texbake import __version__
 

@@ -20,7 +20,6 @@ import numpy as np
 
 from texbake.config.base import plain_record
 from texbake.config.lights import LIGHT_MODELS, register_model
-from texbake.raytrace.sampling import orthonormal_frames
 
 
 @dataclass(frozen=True)
@@ -40,6 +39,8 @@ def unit(v) -> np.ndarray:
 
 def orthonormal_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Tangent and bitangent for unit normals (N, 3) or (3,) (Duff et al. 2017, as the ray generators)."""
+    from texbake.raytrace.sampling import orthonormal_frames  # numba: not when a config is only loaded
+
     t, b = orthonormal_frames(np.ascontiguousarray(np.reshape(n, (-1, 3)), np.float64))
     return (t, b) if np.ndim(n) == 2 else (t[0], b[0])
 
