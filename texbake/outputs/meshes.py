@@ -16,6 +16,7 @@ from texbake.io.atomic import OutputSet
 from texbake.io.color import SRGB, as_rgb, convert
 from texbake.io.formats import obj_material_file
 from texbake.io.meshes import GlbMaps, MeshGeometry
+from texbake.io.usd import Vec4
 from texbake.registry import registrar
 from texbake.summary import MeshSummary, OutputInfo
 
@@ -55,9 +56,6 @@ class SlotFile:
     convention: str | None = None
     channels: int = 3
     roles: tuple[str, ...] = ()
-
-
-Vec4 = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)

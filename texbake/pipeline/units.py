@@ -544,7 +544,7 @@ class JobRun:
     def _bake_map(self, m: MeshBake, index: int, map_spec: MapOutput, restored: dict[Path, Path]) -> dict[str, Any]:
         """Bake one map; write its outputs unless the cache put them back (`restored`: final -> bytes' path).
         Returns what its cache entry keeps besides the files (its QA entry)."""
-        from texbake.outputs.maps import finish_map, write_map
+        from texbake.outputs.maps import finish_map
         from texbake.pipeline.cache import settings_hash
 
         kind = MAP_KINDS[map_spec.type]
@@ -564,23 +564,35 @@ class JobRun:
         baked = finite(baked, qa, m.ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
         metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "map", map_spec)}
         for key, values in baked.items():
-            final = self.planned[(m.spec.label, index, tile_key(key, m.tile))]
+            final = self._final(m, index, key)
             with m.timer.stage(map_spec.type):
                 stored = finish_map(
                     m.surface.to_image(values), valid_image, m.coverage, kind, map_spec, key, final, m.ctx, metadata
                 )
-            if final in restored:
-                written = restored[final]
-            else:
-                with m.timer.stage("write"):
-                    written = write_map(stored, self.outputs)
-                m.result.outputs.append(stored.info)
+            written = self._written(m, stored, final, restored)
             if m.material is not None:
                 m.material.offer(kind, map_spec, key, self._tile_set(m, stored), m.coverage, m.ctx, written)
             if key == "output":
                 m.finished.setdefault(map_spec.type, stored)
                 self._layers_of(m, index, kind, map_spec, values, valid_image)
         return {"qa": qa}
+
+    def _final(self, m: MeshBake, index: int | None, key: str) -> Path:
+        """The final path of output `key` of map `index` (None: a pack's or layer set's, named in `key`),
+        in the mesh's UDIM tile."""
+        return self.planned[(m.spec.label, index, tile_key(key, m.tile))]
+
+    def _written(self, m: MeshBake, stored: StoredMap, final: Path, restored: dict[Path, Path]) -> Path:
+        """Where a finished map's bytes are: the cache's copy when the cache put it back, else the file
+        written now (and listed in the summary)."""
+        from texbake.outputs.maps import write_map
+
+        if final in restored:
+            return restored[final]
+        with m.timer.stage("write"):
+            written = write_map(stored, self.outputs)
+        m.result.outputs.append(stored.info)
+        return written
 
     def _tile_set(self, m: MeshBake, stored: StoredMap) -> StoredMap:
         """A tile's finished map as the mesh files' material names it: its file with `<UDIM>` for the tile
@@ -602,7 +614,7 @@ class JobRun:
 
         spec = self.job.spec
         for i, layers in enumerate(spec.bake.layers):
-            final = self.planned[(m.spec.label, None, tile_key(f"layers:{i}", m.tile))]
+            final = self._final(m, None, f"layers:{i}")
             metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers)}
             for j, layer in enumerate(layers.maps):
                 if layer_map_index(spec, layer.map) == index:
@@ -619,7 +631,7 @@ class JobRun:
         from texbake.pipeline.cache import settings_hash
 
         layers = self.job.spec.bake.layers[index]
-        final = self.planned[(m.spec.label, None, tile_key(f"layers:{index}", m.tile))]
+        final = self._final(m, None, f"layers:{index}")
         if final in restored:
             return
         found = [m.layers[(index, j)] for j in range(len(layers.maps))]
@@ -660,20 +672,14 @@ class JobRun:
     def _pack(self, m: MeshBake, index: int, pack: PackSpec, restored: dict[Path, Path]) -> None:
         """One channel pack of the mesh's finished maps; written unless the cache put it back (then made
         only for the mesh files' material)."""
-        from texbake.outputs.maps import write_map
         from texbake.outputs.packs import finish_pack
         from texbake.pipeline.cache import settings_hash
 
-        final = self.planned[(m.spec.label, None, tile_key(f"pack:{index}", m.tile))]
+        final = self._final(m, None, f"pack:{index}")
         metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "pack", pack)}
         with m.timer.stage("pack"):
             stored = finish_pack(pack, m.finished, m.surface, m.coverage, m.ctx, final, metadata)
-        if final in restored:
-            written = restored[final]
-        else:
-            with m.timer.stage("write"):
-                written = write_map(stored, self.outputs)
-            m.result.outputs.append(stored.info)
+        written = self._written(m, stored, final, restored)
         if m.material is not None:
             roles = tuple(role for role, _ in pack.channels())
             m.material.offer_pack(pack.preset, self._tile_set(m, stored), written, roles)
