@@ -392,14 +392,23 @@ def _batch(
         sys.exit(summary.exit_code)
 
 
+def _listed(items: list[Any]) -> str:
+    """Up to six items by name, else the first and last."""
+    return ", ".join(map(str, items)) if len(items) <= 6 else f"{items[0]} ... {items[-1]}"
+
+
 def _print_summary(s: dict[str, Any]) -> None:
     """One screen: per mesh, its layout and files, then seconds per stage."""
     width, height = s["resolution"]
     for m in s["meshes"]:
         layout = m["uv_method"] + (f" ({m['charts']} charts)" if m["charts"] else "")
-        tiles = m.get("tiles") or []
-        named = ", ".join(map(str, tiles)) if len(tiles) <= 6 else f"{tiles[0]} ... {tiles[-1]}"
-        where = f"{len(tiles)} UDIM tiles ({named}) of {width}x{height}" if tiles else f"{width}x{height}"
+        tiles, sets = m.get("tiles") or [], m.get("texture_sets") or []
+        pieces = []
+        if sets:
+            pieces.append(f"{len(sets)} texture sets ({_listed(sets)})")
+        if tiles:
+            pieces.append(f"{len(tiles)} UDIM tiles ({_listed(tiles)})")
+        where = f"{', '.join(pieces)} of {width}x{height}" if pieces else f"{width}x{height}"
         click.echo(f"{m['name']}: {m['faces']} faces, UVs: {layout}, {m['coverage']:.1%} of {where} covered")
         rows = [("map", "file", "size", "pixels", "color space")]
         for o in m["outputs"]:

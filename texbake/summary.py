@@ -43,6 +43,8 @@ class MeshSummary:
     seconds: dict[str, float] = field(default_factory=dict)
     tiles: list[int] = field(default_factory=list)
     """The UDIM tiles baked, in a job that bakes tiles (each output names its tile)."""
+    texture_sets: list[str] = field(default_factory=list)
+    """The materials baked as texture sets of their own, in a mesh that bakes one per material."""
 
 
 @dataclass

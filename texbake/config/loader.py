@@ -37,7 +37,7 @@ from texbake.io.formats import MESH_EXTENSIONS, OUTPUT_IMAGE_EXTENSIONS, TEXTURE
 Loc = tuple[str | int, ...]
 
 # Placeholders allowed in output paths.
-OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config", "frame", "udim")
+OUTPUT_FIELDS = ("mesh", "type", "width", "height", "config", "frame", "udim", "material")
 
 
 @dataclass(frozen=True)
@@ -348,6 +348,7 @@ def _semantic_errors(job: Job, base_dir: Path) -> list[tuple[Loc, str]]:
         *_pack_errors(job, outputs),
         *_layer_errors(job, outputs),
         *_tile_errors(job),
+        *_set_errors(job),
         *_layout_errors(job),
     ]
 
@@ -550,6 +551,19 @@ def _tile_errors(job: Job) -> list[tuple[Loc, str]]:
     return errors
 
 
+def _set_errors(job: Job) -> list[tuple[Loc, str]]:
+    """Texture sets per material: an unwrap packs each material into one square (not over UDIM tiles)."""
+    if job.bake.texture_sets == "material" and job.uv.mode in ("unwrap", "box") and job.uv.tiles > 1:
+        return [
+            (
+                ("bake", "texture_sets"),
+                f"an unwrap packs each material's texture set into one square: uv.tiles ({job.uv.tiles})"
+                " spreads one atlas over tiles; set texture_sets: atlas, or uv.tiles: 1",
+            )
+        ]
+    return []
+
+
 def layer_map_index(job: Job, ref: str | int) -> int | None:
     """The index into `bake.maps` a layer names (a type: the first map of it), or None."""
     if isinstance(ref, int):
@@ -618,7 +632,9 @@ def template_problem(path: str) -> str | None:
             f" (valid: {', '.join('{' + f + '}' for f in OUTPUT_FIELDS)})"
         )
     try:
-        filled = path.format(mesh="mesh", type="albedo", width=1024, height=1024, config="job", frame=1, udim=1001)
+        filled = path.format(
+            mesh="mesh", type="albedo", width=1024, height=1024, config="job", frame=1, udim=1001, material="m"
+        )
     except (ValueError, KeyError, IndexError, AttributeError) as exc:
         return f"bad placeholder in '{path}': {exc}"
     if not filled.strip() or Path(filled).name in ("", ".", ".."):
@@ -644,6 +660,14 @@ def _vertex_target_problems(m: Any, i: int) -> list[tuple[Loc, str]]:
 def _placeholders(path: str) -> list[str]:
     """The placeholder names of a template (`{mesh}_{type}.png` -> mesh, type); raises ValueError when malformed."""
     return [f for _, f, _, _ in string.Formatter().parse(path) if f is not None]
+
+
+def placeholders(path: str) -> set[str]:
+    """The placeholder names of a template; none for a malformed one (template_problem names it)."""
+    try:
+        return set(_placeholders(path))
+    except ValueError:
+        return set()
 
 
 def _output_problem(

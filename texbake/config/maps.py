@@ -61,8 +61,8 @@ class MapOutput(StrictModel):
 
     output: str
     """Output image path (.png, .exr, .tif, or the textures .tx, .dds, .ktx2); placeholders: {mesh}, {type},
-    {width}, {height}, {config}, {frame}; a UDIM tile: <UDIM>, %(UDIM)d, {udim} or <UVTILE> (each tile of
-    the mesh's own UVs is baked as its own image)."""
+    {width}, {height}, {config}, {frame}, {material} (the texture set: bake.texture_sets); a UDIM tile:
+    <UDIM>, %(UDIM)d, {udim} or <UVTILE> (each tile of the mesh's own UVs is baked as its own image)."""
 
     encoding: TextureEncoding | None = None
     """Write the main output as an engine-ready texture (MIP-mapped, GPU-compressed); default for .tx,

@@ -445,6 +445,35 @@ def _gltf_materials(path: Path) -> list[str]:
 # Export -------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class ObjMaterial:
+    """A material of an OBJ's MTL: its name, its faces, its maps (paths relative to the OBJ).
+
+    Attributes
+    ----------
+    name : str
+    faces : (K,) int or None
+        Its faces; None: every face.
+    texture : str or None
+        The albedo image, referenced as `map_Kd`.
+    maps : dict
+        More MTL statements and their images (`map_Bump -bm 1`, `map_Ke`, ...).
+    """
+
+    name: str
+    faces: np.ndarray | None = None
+    texture: str | None = None
+    maps: dict[str, str] = field(default_factory=dict)
+
+    def mtl(self) -> str:
+        """Its `newmtl` block."""
+        text = f"newmtl {self.name}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\n"
+        text += f"map_Kd {self.texture}\n" if self.texture is not None else ""
+        if "map_Ke" in self.maps:
+            text += "Ke 1 1 1\n"  # the emission map's factor
+        return text + "".join(f"{key} {value}\n" for key, value in self.maps.items())
+
+
 def write_obj(
     path: str | Path,
     positions: np.ndarray,
@@ -455,6 +484,7 @@ def write_obj(
     mtl_name: str | None = None,
     mtl_path: str | Path | None = None,
     mtl_maps: dict[str, str] | None = None,
+    materials: list[ObjMaterial] | None = None,
 ) -> None:
     """Write OBJ (+ MTL when `texture` is given).
 
@@ -474,36 +504,52 @@ def write_obj(
     mtl_maps : dict, optional
         More MTL statements and their image paths relative to the OBJ (`map_Bump -bm 1`, `map_Ke`, ...).
         An MTL is written when there is a `texture` or any of these.
+    materials : list of ObjMaterial, optional
+        Several materials, each on its faces (`usemtl` where the material changes): then `texture` and
+        `mtl_maps` are theirs, and an MTL is written.
     """
     p = Path(path)
     mtl_name = mtl_name or f"{p.stem}.mtl"
+    sets = materials or [ObjMaterial("baked", None, texture, mtl_maps or {})]
     out = io.StringIO()
     out.write("# written by texbake\n")
-    has_mtl = texture is not None or bool(mtl_maps)
+    has_mtl = len(sets) > 1 or sets[0].texture is not None or bool(sets[0].maps)
     if has_mtl:
         out.write(f"mtllib {mtl_name}\n")
     np.savetxt(out, positions, fmt="v %.9g %.9g %.9g")
     np.savetxt(out, uv, fmt="vt %.9g %.9g")
     # Full float precision: engines compute MikkTSpace from these very normals.
     np.savetxt(out, normals, fmt="vn %.9g %.9g %.9g")
-    if has_mtl:
-        out.write("usemtl baked\n")
-    # Smooth shading: importers (Blender) then keep the stated normals shared across faces, as texbake baked.
-    out.write("s 1\n")
     idx = np.asarray(faces, dtype=np.int64) + 1
     triple = np.repeat(idx, 3, axis=1)
-    np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
+    if len(sets) == 1:
+        if has_mtl:
+            out.write(f"usemtl {sets[0].name}\n")
+        # Smooth shading: importers (Blender) then keep the stated normals shared across faces, as texbake baked.
+        out.write("s 1\n")
+        np.savetxt(out, triple, fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
+    else:
+        out.write("s 1\n")
+        which = np.zeros(len(idx), np.int64)
+        for k, material in enumerate(sets):
+            which[material.faces] = k
+        # The faces in their order, a `usemtl` where the material changes.
+        starts = np.flatnonzero(np.diff(which, prepend=-1))
+        for start, stop in zip(starts, [*starts[1:], len(idx)]):
+            out.write(f"usemtl {sets[which[start]].name}\n")
+            np.savetxt(out, triple[start:stop], fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
     if has_mtl:
-        mtl = "# written by texbake\nnewmtl baked\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\n"
-        mtl += f"map_Kd {texture}\n" if texture is not None else ""
-        if mtl_maps and "map_Ke" in mtl_maps:
-            mtl += "Ke 1 1 1\n"  # the emission map's factor
-        mtl += "".join(f"{key} {value}\n" for key, value in (mtl_maps or {}).items())
-        _write(mtl_path or p.with_suffix(".mtl"), mtl.encode("utf-8"))
-    _write(p, out.getvalue().encode("utf-8"))
+        mtl = "# written by texbake\n" + "\n".join(material.mtl() for material in sets)
+        write_file(mtl_path or p.with_suffix(".mtl"), mtl.encode("utf-8"))
+    write_file(p, out.getvalue().encode("utf-8"))
 
 
-def write_glb(
+def write_glb(path: str | Path, *args: Any, **kwargs: Any) -> None:
+    """Write a binary glTF: glb_bytes(path, ...)'s bytes."""
+    write_file(path, glb_bytes(path, *args, **kwargs))
+
+
+def glb_bytes(
     path: str | Path,
     positions: np.ndarray,
     faces: np.ndarray,
@@ -515,11 +561,13 @@ def write_glb(
     tangents: np.ndarray | None = None,
     alpha_cutoff: float | None = None,
     maps: GlbMaps | None = None,
-) -> None:
-    """Write a binary glTF, with the albedo (and a tangent-space normal map) embedded as PNG.
+) -> bytes:
+    """A binary glTF, with the albedo (and a tangent-space normal map) embedded as PNG.
 
     Parameters
     ----------
+    path : str or Path
+        The file it is for (what an error names).
     texture_rgb8 : (H, W, 3) or (H, W, 4) uint8, optional
         sRGB-encoded albedo (and linear alpha), row 0 at the top (glTF's v-down flip is done by trimesh).
     uv1 : (V, 2) float, optional
@@ -600,7 +648,81 @@ def write_glb(
         data = _share_images(data)
     if maps.lightmap is not None or maps.ktx2 or maps.emissive_strength > 1.0:
         data = _add_lightmap_and_ktx2(data, maps, texture_set=1 if uv1 is not None else 0)
-    _write(path, data)
+    return data
+
+
+def merge_glb(parts: list[bytes], names: list[str]) -> bytes:
+    """One GLB of single-primitive GLBs (glb_bytes', one per texture set): one mesh whose primitives are
+    theirs in order, each with its own material (named `names[i]`), their buffers, images and textures
+    concatenated into the first's scene.
+
+    Parameters
+    ----------
+    parts : list of bytes
+        GLBs of one mesh with one primitive each.
+    names : list of str
+        The material name of each.
+    """
+    import json
+
+    counted = ("accessors", "bufferViews", "images", "samplers", "textures", "materials")
+    out: dict[str, Any] = {}
+    primitives: list[dict] = []
+    binary = b""
+    for part, name in zip(parts, names):
+        doc, data = _split_glb(part)
+        if not out:
+            out = {k: v for k, v in doc.items() if k not in (*counted, "meshes", "buffers")}
+            out.update({k: [] for k in counted})
+            out["meshes"] = [{k: v for k, v in doc["meshes"][0].items() if k != "primitives"}]
+        base = {k: len(out[k]) for k in counted}
+        binary += b"\x00" * (-len(binary) % 8)
+        offset = len(binary)
+        binary += data
+        # Every index into a counted array moves by what the parts before put there.
+        for view in doc.get("bufferViews", []):
+            out["bufferViews"].append({**view, "buffer": 0, "byteOffset": view.get("byteOffset", 0) + offset})
+        for accessor in doc.get("accessors", []):
+            moved = {**accessor}
+            if "bufferView" in moved:
+                moved["bufferView"] += base["bufferViews"]
+            out["accessors"].append(moved)
+        for image in doc.get("images", []):
+            out["images"].append({**image, "bufferView": image["bufferView"] + base["bufferViews"]})
+        out["samplers"] += doc.get("samplers", [])
+        for texture in json.loads(json.dumps(doc.get("textures", []))):
+            if "source" in texture:
+                texture["source"] += base["images"]
+            if "sampler" in texture:
+                texture["sampler"] += base["samplers"]
+            basisu = texture.get("extensions", {}).get("KHR_texture_basisu")
+            if basisu is not None:
+                basisu["source"] += base["images"]
+            out["textures"].append(texture)
+        materials = json.loads(json.dumps(doc.get("materials", [])))
+        for slot in _texture_slots({"materials": materials}):
+            slot["index"] += base["textures"]
+        for material in materials:
+            lightmap = material.get("extras", {}).get("texbake_lightmap")
+            if lightmap is not None:
+                lightmap["index"] += base["textures"]
+            material["name"] = name
+            out["materials"].append(material)
+        for primitive in doc["meshes"][0]["primitives"]:
+            moved = {**primitive, "attributes": {k: v + base["accessors"] for k, v in primitive["attributes"].items()}}
+            if "indices" in moved:
+                moved["indices"] += base["accessors"]
+            if "material" in moved:
+                moved["material"] += base["materials"]
+            primitives.append(moved)
+        if doc.get("extensionsUsed"):
+            out["extensionsUsed"] = sorted({*out.get("extensionsUsed", []), *doc["extensionsUsed"]})
+    out["meshes"][0]["primitives"] = primitives
+    out["buffers"] = [{"byteLength": len(binary)}]
+    for key in counted:  # glTF's arrays hold at least one element
+        if not out[key]:
+            del out[key]
+    return _join_glb(out, binary)
 
 
 def _share_images(glb: bytes) -> bytes:
@@ -673,6 +795,14 @@ class MeshGeometry:
     faces: np.ndarray
     uv: np.ndarray
     own_uv: np.ndarray | None
+
+    def subset(self, faces: np.ndarray) -> MeshGeometry:
+        """The geometry of faces `faces` (K,) alone, in their order, with the vertices they use."""
+        used, local = np.unique(self.faces[faces], return_inverse=True)
+        own = None if self.own_uv is None else self.own_uv[used]
+        return MeshGeometry(
+            self.name, self.positions[used], self.normals[used], local.reshape(-1, 3), self.uv[used], own
+        )
 
 
 @dataclass
@@ -804,7 +934,7 @@ def _unit_vectors(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(good, v / np.where(good, length, 1.0), fallback)
 
 
-def _write(path: str | Path, data: bytes) -> None:
+def write_file(path: str | Path, data: bytes) -> None:
     """Write a file as it is (atomicity is the caller's: texbake.io.atomic)."""
     try:
         Path(path).write_bytes(data)
@@ -859,7 +989,7 @@ def write_layout_mesh(path: str | Path, mesh: Mesh, layout: Any) -> None:
             visual=trimesh.visual.TextureVisuals(uv=layout.uv),
             process=False,
         )
-        _write(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))
+        write_file(p, trimesh.exchange.ply.export_ply(tm, encoding="binary", include_attributes=True))
 
 
 def write_vertex_colors(
@@ -889,4 +1019,4 @@ def write_vertex_colors(
     )
     data = tm.export(file_type="ply" if p.suffix.lower() == ".ply" else "glb")
     assert isinstance(data, bytes)  # binary formats
-    _write(p, data)
+    write_file(p, data)

@@ -67,12 +67,33 @@ def mtlx_available() -> bool:
     return importlib.util.find_spec("MaterialX") is not None
 
 
-def write_mtlx(path: Path, name: str, inputs: Sequence[MtlxInput], constants: dict[str, float]) -> None:
-    """Write material `name` as a MaterialX document at `path`; it must pass MaterialX's own validate()."""
+@dataclass(frozen=True)
+class MtlxMaterial:
+    """A material of a document: its name, the inputs its maps feed, its constant inputs."""
+
+    name: str
+    inputs: Sequence[MtlxInput]
+    constants: dict[str, float]
+
+
+def write_mtlx(path: Path, materials: Sequence[MtlxMaterial]) -> None:
+    """Write `materials` as one MaterialX document at `path`; it must pass MaterialX's own validate()."""
     import MaterialX as mx
 
-    name = mx.createValidName(name)
     doc = mx.createDocument()
+    for material in materials:
+        _add_material(doc, mx.createValidName(material.name), material.inputs, material.constants)
+    library = mx.createDocument()
+    mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), library)
+    doc.setDataLibrary(library)
+    valid, message = doc.validate()
+    if not valid:
+        raise JobError(f"{path.name}: MaterialX finds the document invalid: {message.strip().splitlines()[0]}")
+    mx.writeToXmlFile(doc, str(path))
+
+
+def _add_material(doc: Any, name: str, inputs: Sequence[MtlxInput], constants: dict[str, float]) -> None:
+    """Material `name`: a gltf_pbr surface (SR_name) fed by a node graph (NG_name) reading the maps."""
     graph = doc.addNodeGraph(f"NG_{name}")
     shader = doc.addNode("gltf_pbr", f"SR_{name}", "surfaceshader")
     images: dict[tuple[str, str], Any] = {}
@@ -95,13 +116,6 @@ def write_mtlx(path: Path, name: str, inputs: Sequence[MtlxInput], constants: di
         shader.addInput("alpha_mode", "integer").setValue(2)  # glTF's BLEND
     material = doc.addMaterialNode(name, shader)
     material.setName(name)
-    library = mx.createDocument()
-    mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), library)
-    doc.setDataLibrary(library)
-    valid, message = doc.validate()
-    if not valid:
-        raise JobError(f"{path.name}: MaterialX finds the document invalid: {message.strip().splitlines()[0]}")
-    mx.writeToXmlFile(doc, str(path))
 
 
 def _image(graph: Any, images: dict[tuple[str, str], Any], item: MtlxInput, kind: str | None) -> Any:

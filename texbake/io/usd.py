@@ -74,8 +74,29 @@ class UsdInput:
 
 
 @dataclass(frozen=True)
+class UsdMaterial:
+    """A UsdPreviewSurface material of a stage, bound to some faces.
+
+    Attributes
+    ----------
+    name : str or None
+        Its name (a GeomSubset of its faces is bound to it); None: the mesh's one material, `NAME_mat`.
+    faces : (K,) int or None
+        The faces it is bound to; None: all.
+    inputs : list of UsdInput
+    constants : dict
+        UsdPreviewSurface inputs set to a value (`opacityThreshold`, `useSpecularWorkflow`).
+    """
+
+    name: str | None
+    faces: np.ndarray | None
+    inputs: Sequence[UsdInput]
+    constants: dict[str, float | int]
+
+
+@dataclass(frozen=True)
 class UsdMesh:
-    """What a stage holds: the mesh in the file's coordinates and its material.
+    """What a stage holds: the mesh in the file's coordinates and its materials.
 
     Attributes
     ----------
@@ -85,15 +106,13 @@ class UsdMesh:
     tangents : (F, 3, 4) float or None
         MikkTSpace frames per face corner (w: bitangent sign), as the normal map was baked with: the
         faceVarying `tangents` and `binormals` primvars the UsdPreviewSurface spec's example names.
-    inputs : list of UsdInput
-    constants : dict
-        UsdPreviewSurface inputs set to a value (`opacityThreshold`, `useSpecularWorkflow`).
+    materials : list of UsdMaterial
+        One bound to the whole mesh, or one per texture set, each bound to a GeomSubset of its faces.
     """
 
     geometry: MeshGeometry
     tangents: np.ndarray | None
-    inputs: Sequence[UsdInput]
-    constants: dict[str, float | int]
+    materials: Sequence[UsdMaterial]
 
 
 def usd_available() -> bool:
@@ -161,8 +180,31 @@ def write_usd(path: Path, mesh: UsdMesh) -> list[UsdTexture]:
             pv = primvars.CreatePrimvar(primvar, Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.faceVarying)
             pv.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(values, np.float32)))
 
-    # The material: a UsdPreviewSurface, a reader of `st`, a UsdUVTexture per file.
-    material = UsdShade.Material.Define(stage, f"/{name}/materials/{name}_mat")
+    # The materials: the mesh's one, or one per texture set bound to a GeomSubset (family materialBind).
+    textures: list[UsdTexture] = []
+    binding = UsdShade.MaterialBindingAPI.Apply(geom.GetPrim())
+    for item in mesh.materials:
+        if item.name is None:
+            material, found = _material(stage, f"/{name}/materials/{name}_mat", item)
+            binding.Bind(material)
+        else:
+            material, found = _material(stage, f"/{name}/materials/{identifier(item.name)}", item)
+            assert item.faces is not None
+            indices = Vt.IntArray.FromNumpy(np.ascontiguousarray(item.faces, np.int32))
+            subset = binding.CreateMaterialBindSubset(identifier(item.name), indices, UsdGeom.Tokens.face)
+            UsdShade.MaterialBindingAPI.Apply(subset.GetPrim()).Bind(material)
+        textures += found
+    if any(item.name is not None for item in mesh.materials):
+        binding.SetMaterialBindSubsetsFamilyType(UsdGeom.Tokens.partition)
+    stage.GetRootLayer().Save()
+    return textures
+
+
+def _material(stage: Any, path: str, item: UsdMaterial) -> tuple[Any, list[UsdTexture]]:
+    """A UsdPreviewSurface material at `path`: a reader of `st`, a UsdUVTexture per file; and its textures."""
+    from pxr import Sdf, UsdShade
+
+    material = UsdShade.Material.Define(stage, path)
     surface = UsdShade.Shader.Define(stage, f"{material.GetPath()}/surface")
     surface.CreateIdAttr("UsdPreviewSurface")
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
@@ -170,23 +212,21 @@ def write_usd(path: Path, mesh: UsdMesh) -> list[UsdTexture]:
     reader.CreateIdAttr("UsdPrimvarReader_float2")
     reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
     st = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-    for key, value in mesh.constants.items():
+    for key, value in item.constants.items():
         surface.CreateInput(key, getattr(Sdf.ValueTypeNames, _INPUT_TYPES[key])).Set(value)
     nodes: dict[UsdTexture, Any] = {}
-    for item in mesh.inputs:
-        node = nodes.get(item.texture)
+    for each in item.inputs:
+        node = nodes.get(each.texture)
         if node is None:
             # Named by its file (a second reading of one file, with another scale or bias, numbered).
-            node_name = identifier(Path(item.texture.file).stem)
+            node_name = identifier(Path(each.texture.file).stem)
             taken = {n.GetPrim().GetName() for n in nodes.values()}
             node_name = node_name if node_name not in taken else f"{node_name}_{len(nodes)}"
-            node = nodes[item.texture] = _texture(stage, f"{material.GetPath()}/{node_name}", item.texture, st)
-        channels = Sdf.ValueTypeNames.Float3 if item.output == "rgb" else Sdf.ValueTypeNames.Float
-        source = node.CreateOutput(item.output, channels)
-        surface.CreateInput(item.name, getattr(Sdf.ValueTypeNames, _INPUT_TYPES[item.name])).ConnectToSource(source)
-    UsdShade.MaterialBindingAPI.Apply(geom.GetPrim()).Bind(material)
-    stage.GetRootLayer().Save()
-    return list(nodes)
+            node = nodes[each.texture] = _texture(stage, f"{material.GetPath()}/{node_name}", each.texture, st)
+        channels = Sdf.ValueTypeNames.Float3 if each.output == "rgb" else Sdf.ValueTypeNames.Float
+        source = node.CreateOutput(each.output, channels)
+        surface.CreateInput(each.name, getattr(Sdf.ValueTypeNames, _INPUT_TYPES[each.name])).ConnectToSource(source)
+    return material, list(nodes)
 
 
 def _uv_set(primvars: Any, name: str, uv: np.ndarray) -> None:

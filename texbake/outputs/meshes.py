@@ -313,11 +313,42 @@ def _uint8(image: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class TextureSet:
+    """A texture set of the output mesh: its material's name, its faces, the material its maps filled.
+
+    Attributes
+    ----------
+    name : str or None
+        The material it is baked for; None: the mesh's one set (every face, material `baked`).
+    faces : (K,) int64
+        Its faces, ascending.
+    material : Material
+    """
+
+    name: str | None
+    faces: np.ndarray
+    material: Material
+
+    @property
+    def material_name(self) -> str:
+        """The name the mesh files give its material."""
+        return "baked" if self.name is None else self.name
+
+
+def face_sets(sets: list[TextureSet], faces: int) -> np.ndarray:
+    """(F,) int64 the index into `sets` of each face."""
+    which = np.zeros(faces, np.int64)
+    for k, texture_set in enumerate(sets):
+        which[texture_set.faces] = k
+    return which
+
+
+@dataclass(frozen=True)
 class MeshFormat:
     """An output mesh format: its writer, its file's suffix, and the files it writes besides its own."""
 
-    write: Callable[[Path, dict[str, Path], MeshGeometry, Material, OutputSet, bool], None]
-    """write(final, files, geometry, material, outputs, second_uv_set)."""
+    write: Callable[[Path, dict[str, Path], MeshGeometry, list[TextureSet], OutputSet, bool], None]
+    """write(final, files, geometry, texture sets, outputs, second_uv_set): one material per set."""
     companions: Callable[[bool], tuple[str, ...]] = lambda has_material: ()
     """companions(has_material) -> suffixes of the other files it writes (OBJ: its MTL, when a map fills a
     material slot in a file OBJ viewers read: `obj_material_file`)."""
@@ -337,17 +368,18 @@ def write_meshes(
     files: dict[str, Path],
     mesh: Any,
     layout: Any,
-    material: Material,
+    sets: list[TextureSet],
     outputs: OutputSet,
     result: MeshSummary,
     second_uv_set: bool = False,
 ) -> None:
-    """Write the mesh in each format of `files` ({format or companion suffix: path}, as the plan made it)."""
+    """Write the mesh in each format of `files` ({format or companion suffix: path}, as the plan made it),
+    with a material per texture set of `sets`."""
     # The output mesh keeps the file's coordinates (the placement is the engine's to apply).
     positions, normals = mesh.file_positions[layout.vertex_map], mesh.file_normals[layout.vertex_map]
     own_uv = None if mesh.uv is None else mesh.uv[layout.vertex_map]
     geometry = MeshGeometry(mesh.name, positions, normals, layout.faces, layout.uv, own_uv)
     for fmt, final in files.items():
         if fmt in MESH_FORMATS:  # companions are written by their format
-            MESH_FORMATS[fmt].write(final, files, geometry, material, outputs, second_uv_set)
+            MESH_FORMATS[fmt].write(final, files, geometry, sets, outputs, second_uv_set)
             result.outputs.append(OutputInfo(str(final), f"mesh:{fmt}", 0, 0, 0, "", None))

@@ -43,7 +43,8 @@ from texbake.bake.maps import MAP_KINDS
 from texbake.config.inputs import files_of, reached
 from texbake.config.loader import LoadedJob, format_path
 from texbake.io.cache import Cache
-from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files, tile_key
+from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files, piece_key
+from texbake.texture_sets import WHOLE, Piece
 
 if TYPE_CHECKING:
     from texbake.config.schema import MeshSpec
@@ -144,8 +145,8 @@ class Unit:
     outputs: list[PlannedOutput]
     reads: dict[str, str]
     spec: Any
-    tile: int | None = None
-    """The UDIM tile its outputs hold, in a job that bakes tiles."""
+    piece: Piece = WHOLE
+    """The texture set and UDIM tile its outputs hold."""
 
     @property
     def label(self) -> str:
@@ -155,8 +156,9 @@ class Unit:
         loc = self.outputs[0].loc if self.outputs else ()
         what = format_path(loc[:3]) if self.kind in ("map", "pack", "layers") else "mesh files"
         kind = f" ({self.spec['map']['type']})" if self.kind == "map" else ""
-        tile = f" tile {self.tile}" if self.tile is not None else ""
-        return f"{self.mesh}: {what}{kind}{tile}"
+        material = f" set {self.piece.material}" if self.piece.material is not None else ""
+        tile = f" tile {self.piece.tile}" if self.piece.tile is not None else ""
+        return f"{self.mesh}: {what}{kind}{material}{tile}"
 
 
 @dataclass
@@ -276,23 +278,23 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
             code, "mesh", portable(mesh_files), mesh_spec.label, mesh_spec.path, mesh_spec.primitive
         )
         keys.layouts[label] = _hash(
-            code, "layout", portable(mesh_files), geometry, shared["uv"], max(spec.bake.resolution)
+            code, "layout", portable(mesh_files), geometry, shared["uv"], max(spec.bake.resolution), spec.bake.texture_sets
         )
         common = _hash(shared, _dump(mesh_spec), index, portable(mesh_files))
         keys.meshes[label] = common
         context = {"settings": _shared_settings(job), "mesh": _dump(mesh_spec)}  # what plan compares too
-        # One unit per map, pack and layer set, and per UDIM tile in a job that bakes tiles.
-        tiles = list(dict.fromkeys(o.tile for o in outs if not o.key.startswith("mesh:"))) or [None]
-        tiled = any(t is not None for t in tiles)
+        # One unit per map, pack and layer set, and per piece (texture set, UDIM tile) of a mesh that has them.
+        pieces = list(dict.fromkeys(o.piece for o in outs if not o.key.startswith("mesh:"))) or [WHOLE]
+        split = any(p != WHOLE for p in pieces)
         map_keys: list[str] = []
         pack_keys: list[str] = []
-        for tile in tiles:
-            in_tile = [o for o in outs if o.tile == tile]
-            tile_maps: list[str] = []
+        for piece in pieces:
+            in_piece = [o for o in outs if o.piece == piece]
+            piece_maps: list[str] = []
             for i, m in enumerate(spec.bake.maps):
-                mine = [o for o in in_tile if o.map_index == i]
-                if tiled and not mine:
-                    continue  # a UDIM job's target: vertices map is its own group (tile None), written once
+                mine = [o for o in in_piece if o.map_index == i]
+                if split and not mine:
+                    continue  # a split mesh's target: vertices map is its own group (WHOLE), written once
                 effective = effective_map(m, mesh_spec)
                 data = _dump(effective)
                 reads = {**mesh_files, **files.read_by(effective)}
@@ -300,33 +302,33 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
                 if MAP_KINDS[m.type].needs_rays:
                     reads.update(scene["files"])
                     unit_spec["scene"] = {"meshes": scene["meshes"], "lights": scene["lights"]}
-                key = _hash(common, "map", unit_spec, portable(reads), *(() if tile is None else (tile,)))
-                tile_maps.append(key)
-                keys.units.append(Unit("map", label, i, key, mine, reads, {**unit_spec, **context}, tile))
-            map_keys += tile_maps
-            if tiled and tile is None:
-                continue  # the group of a UDIM job's target: vertices maps has no packs or layers
+                key = _hash(common, "map", unit_spec, portable(reads), *piece.parts())
+                piece_maps.append(key)
+                keys.units.append(Unit("map", label, i, key, mine, reads, {**unit_spec, **context}, piece))
+            map_keys += piece_maps
+            if split and piece == WHOLE:
+                continue  # the group of a split mesh's target: vertices maps has no packs or layers
             for i, pack in enumerate(spec.bake.pack):
                 data = _dump(pack)
                 reads = files.read_by(pack)
-                key = _hash(common, "pack", data, tile_maps, portable(reads))
+                key = _hash(common, "pack", data, piece_maps, portable(reads))
                 pack_keys.append(key)
-                mine = [o for o in in_tile if o.key == tile_key(f"pack:{i}", tile)]
+                mine = [o for o in in_piece if o.key == piece_key(f"pack:{i}", piece)]
                 keys.units.append(
-                    Unit("pack", label, i, key, mine, reads, {"pack": data, "maps": tile_maps, **context}, tile)
+                    Unit("pack", label, i, key, mine, reads, {"pack": data, "maps": piece_maps, **context}, piece)
                 )
             for i, layers in enumerate(spec.bake.layers):
                 data = _dump(layers)
-                key = _hash(common, "layers", data, tile_maps)
-                mine = [o for o in in_tile if o.key == tile_key(f"layers:{i}", tile)]
+                key = _hash(common, "layers", data, piece_maps)
+                mine = [o for o in in_piece if o.key == piece_key(f"layers:{i}", piece)]
                 keys.units.append(
-                    Unit("layers", label, i, key, mine, {}, {"layers": data, "maps": tile_maps, **context}, tile)
+                    Unit("layers", label, i, key, mine, {}, {"layers": data, "maps": piece_maps, **context}, piece)
                 )
         mine = [o for o in outs if o.key.startswith("mesh:")]
         if mine:
             root = mine[0].path.parent
             settings = {
-                k: _dump(getattr(spec.bake, k)) for k in ("mesh_output", "mesh_formats", "glb_basisu", "second_uv_set")
+                k: _dump(getattr(spec.bake, k)) for k in ("mesh_output", "mesh_formats", "glb_basisu", "second_uv_set", "texture_sets")
             }
             # Paths count: an MTL names its maps by their paths relative to it.
             paths = sorted(_relative(o.path, root) for o in outs)

@@ -24,6 +24,7 @@ from texbake.config.loader import LoadedJob, Loc, format_path, mesh_formats
 from texbake.config.textures import Image, walk
 from texbake.errors import ConfigError, InputError
 from texbake.io.formats import obj_material_file
+from texbake.texture_sets import WHOLE, Piece, file_name
 from texbake.udim import FIRST as FIRST_TILE
 from texbake.udim import fill_tile
 
@@ -48,11 +49,11 @@ class PlannedOutput:
         The mesh it belongs to.
     key : str
         `output`, an extra (`bent_normal`, ...), `pack:I`, `layers:I`, or `mesh:obj`, `mesh:mtl`, `mesh:glb`;
-        a UDIM tile's adds `@TILE` (tile_key).
+        a texture set's or UDIM tile's adds `@MATERIAL`, `@TILE` (piece_key).
     map_index : int or None
         Index into `bake.maps`; None for mesh files.
-    tile : int or None
-        The UDIM tile it holds, in a job that bakes tiles.
+    piece : Piece
+        The texture set and UDIM tile it holds (texbake.texture_sets.WHOLE: the mesh's one image).
     """
 
     path: Path
@@ -60,61 +61,164 @@ class PlannedOutput:
     mesh: str
     key: str
     map_index: int | None = None
-    tile: int | None = None
+    piece: Piece = WHOLE
 
 
-def tile_key(key: str, tile: int | None) -> str:
-    """A planned output's key for UDIM tile `tile` (None: the job bakes no tiles)."""
-    return key if tile is None else f"{key}@{tile}"
+def piece_key(key: str, piece: Piece) -> str:
+    """A planned output's key for `piece` (the key itself for the whole mesh)."""
+    return key + piece.suffix()
 
 
-def fill(template: str, job: LoadedJob, mesh: str, kind: str, tile: int | None = None) -> str:
+def fill(template: str, job: LoadedJob, mesh: str, kind: str, piece: Piece = WHOLE, material: str = "") -> str:
     """A path template with `{mesh}`, `{type}`, `{width}`, `{height}`, `{config}`, `{frame}` filled
-    (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it), and UDIM tile `tile`'s
-    tokens (texbake.udim)."""
+    (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it), `{material}` (the piece's
+    texture set, else `material`: the name of the mesh's one set) and the UDIM tile's tokens (texbake.udim)."""
     width, height = job.spec.bake.resolution
     frame = int(round(job.spec.bake.frame or 0))
-    if tile is not None:
-        template = fill_tile(template, tile)
-    udim = tile or FIRST_TILE
+    if piece.tile is not None:
+        template = fill_tile(template, piece.tile)
+    udim = piece.tile or FIRST_TILE
+    named = file_name(piece.material if piece.material is not None else material or mesh)
     return template.format(
-        mesh=mesh, type=kind, width=width, height=height, config=job.path.stem, frame=frame, udim=udim
+        mesh=mesh, type=kind, width=width, height=height, config=job.path.stem, frame=frame, udim=udim, material=named
     )
 
 
-_TILES: dict[tuple[str, int, int], tuple[int, ...]] = {}
-"""Tiles of mesh files by (path, mtime, size): a job's plan is made more than once."""
+@dataclass(frozen=True)
+class MeshSets:
+    """A mesh's texture sets and the UDIM tiles each holds, as the plan finds them.
+
+    Attributes
+    ----------
+    materials : tuple of str
+        The mesh's materials (OBJ `usemtl`, glTF primitives' materials; the mesh's name where it has none).
+    per_material : bool
+        A texture set per material; else one set for all.
+    pieces : tuple of Piece
+        What each map's images hold, set by set and tile by tile.
+    """
+
+    materials: tuple[str, ...]
+    per_material: bool
+    pieces: tuple[Piece, ...]
+
+    @property
+    def name(self) -> str:
+        """The one set's name (`{material}` without sets): the mesh's material, if it has one."""
+        return self.materials[0] if len(self.materials) == 1 else ""
 
 
-def mesh_tiles(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[int | None, ...]:
-    """The UDIM tiles a mesh bakes: those its own UVs hold, in a job that bakes tiles (texbake.config.loader
-    bakes_tiles); (None,) in one that does not. The mesh file is read for its UVs."""
-    from texbake.config.loader import bakes_tiles
+@dataclass(frozen=True)
+class _UVFacts:
+    """What the plan reads of a mesh file: its materials, and where its own UVs lie."""
+
+    materials: tuple[str, ...]
+    tiles: tuple[tuple[int, ...], ...] | None
+    """The UDIM tiles of each material's faces (None: no usable UVs)."""
+    overlap: bool
+    """The materials lie over one another in UV (texbake.texture_sets.own_uv_spaces)."""
+    problem: str | None
+    """What keeps the UVs from being UDIM tiles, if anything."""
+
+
+_FACTS: dict[tuple[str, int, int], _UVFacts] = {}
+"""Facts of mesh files by (path, mtime, size): a job's plan is made more than once."""
+
+
+def _uv_facts(job: LoadedJob, mesh_spec: MeshSpec) -> _UVFacts:
+    """The mesh's materials and its own UVs' tiles and overlap (the file is read once per version)."""
     from texbake.io.meshes import load_mesh, primitive_mesh
-    from texbake.udim import tile_problem, tiles_of
-    from texbake.uv.layout import existing_layout
 
-    if not bakes_tiles(job.spec):
-        return (None,)
-    if job.spec.uv.mode != "existing":  # an unwrap over uv.tiles tiles: each holds charts
-        return tuple(range(FIRST_TILE, FIRST_TILE + job.spec.uv.tiles))
     if mesh_spec.path is None:
         assert mesh_spec.primitive is not None
-        layout = existing_layout(primitive_mesh(mesh_spec.primitive, mesh_spec.label))
-        return tiles_of(layout.uv, layout.faces)
+        return _facts_of(primitive_mesh(mesh_spec.primitive, mesh_spec.label))
     path = job.resolve(mesh_spec.path)
     try:
         stat = path.stat()
     except OSError as exc:
         raise InputError(f"{path}: cannot read mesh: {exc.strerror}") from None
     memo = (str(path), stat.st_mtime_ns, stat.st_size)
-    if memo not in _TILES:
-        layout = existing_layout(load_mesh(path, mesh_spec.label))
-        problem = tile_problem(layout.uv, layout.faces)
-        if problem:
-            raise InputError(f"{path}: {problem}")
-        _TILES[memo] = tiles_of(layout.uv, layout.faces)
-    return _TILES[memo]
+    if memo not in _FACTS:
+        _FACTS[memo] = _facts_of(load_mesh(path, mesh_spec.label))
+    return _FACTS[memo]
+
+
+def _facts_of(mesh: Mesh) -> _UVFacts:
+    import numpy as np  # noqa: F811 (at run time)
+
+    from texbake.texture_sets import own_uv_spaces
+    from texbake.udim import tile_problem, tiles_of
+
+    labels = mesh.labels("material")
+    if mesh.uv is None or not np.isfinite(mesh.uv).all():
+        return _UVFacts(labels.names, None, False, None)
+    tiles = tuple(tiles_of(mesh.uv, mesh.faces[labels.face == k]) for k in range(len(labels.names)))
+    overlap = len(labels.names) > 1 and own_uv_spaces(mesh.uv, mesh.faces, labels.face)
+    return _UVFacts(labels.names, tiles, overlap, tile_problem(mesh.uv, mesh.faces))
+
+
+def names_material(job: LoadedJob) -> bool:
+    """True when a texture output's path names `{material}`."""
+    from texbake.config.loader import placeholders, tile_outputs
+
+    return any("material" in placeholders(path) for _, path in tile_outputs(job.spec))
+
+
+def mesh_sets(job: LoadedJob, mesh_spec: MeshSpec) -> MeshSets:
+    """A mesh's texture sets (bake.texture_sets) and the UDIM tiles of each, in a job that bakes tiles
+    (texbake.config.loader bakes_tiles). The mesh file is read where the answer depends on it.
+
+    Raises
+    ------
+    InputError
+        The mesh cannot be read, or its UVs cannot be tiles (a UDIM job).
+    """
+    from texbake.config.loader import bakes_tiles
+
+    spec = job.spec
+    tiled = bakes_tiles(spec)
+    mode, existing = spec.bake.texture_sets, spec.uv.mode == "existing"
+    if not tiled and not names_material(job) and not (mode == "material" or (mode == "auto" and existing)):
+        return MeshSets((), False, (WHOLE,))
+    facts = _uv_facts(job, mesh_spec)
+    several = len(facts.materials) > 1
+    per_material = several and (mode == "material" or (mode == "auto" and existing and facts.overlap))
+    sets: tuple[str | None, ...] = facts.materials if per_material else (None,)
+    if not tiled:
+        return MeshSets(facts.materials, per_material, tuple(Piece(name) for name in sets))
+    if not existing:  # an unwrap over uv.tiles tiles: each holds charts
+        tiles = range(FIRST_TILE, FIRST_TILE + spec.uv.tiles)
+        return MeshSets(facts.materials, per_material, tuple(Piece(name, t) for name in sets for t in tiles))
+    where = job.resolve(mesh_spec.path) if mesh_spec.path is not None else mesh_spec.label
+    if facts.tiles is None:
+        raise InputError(f"{where}: mesh has no UVs; use uv.mode: unwrap")
+    if facts.problem:
+        raise InputError(f"{where}: {facts.problem}")
+    if per_material:
+        pieces = tuple(Piece(name, t) for name, held in zip(facts.materials, facts.tiles) for t in held)
+    else:
+        pieces = tuple(Piece(None, t) for t in sorted({t for held in facts.tiles for t in held}))
+    return MeshSets(facts.materials, per_material, pieces)
+
+
+def mesh_pieces(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[Piece, ...]:
+    """What each of a mesh's maps writes an image of: its texture sets' UDIM tiles (mesh_sets)."""
+    return mesh_sets(job, mesh_spec).pieces
+
+
+def _check_names_material(job: LoadedJob, mesh_spec: MeshSpec, sets: MeshSets) -> None:
+    """Every texture output of a mesh that bakes a texture set per material names `{material}`."""
+    from texbake.config.loader import placeholders, tile_outputs
+
+    for loc, template in tile_outputs(job.spec):
+        if "material" not in placeholders(template):
+            names = ", ".join(sets.materials[:4]) + (", ..." if len(sets.materials) > 4 else "")
+            why = "bake.texture_sets: material" if job.spec.bake.texture_sets == "material" else "their UVs overlap"
+            raise ConfigError(
+                f"{job.where(loc)}: {format_path(loc)}: mesh {mesh_spec.label} bakes a texture set per material"
+                f" ({len(sets.materials)}: {names}; {why}): name the set with {{material}} in '{template}',"
+                " or set bake.texture_sets: atlas"
+            )
 
 
 def _resolved(path: str | Path) -> Path:
@@ -122,7 +226,13 @@ def _resolved(path: str | Path) -> Path:
 
 
 def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[PlannedOutput]:
-    """Every file the job will write, in the order the runner writes them."""
+    """Every file the job will write, in the order the runner writes them.
+
+    Raises
+    ------
+    ConfigError
+        A mesh bakes a texture set per material and an output does not name `{material}`.
+    """
     spec = job.spec
     root = out_dir or job.base_dir
     planned: list[PlannedOutput] = []
@@ -132,33 +242,37 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
         mesh = mesh_spec.label
         first_dir: Path | None = None
         has_material = False
-        # A UDIM job's texture outputs, tile by tile (a target: vertices map writes the mesh once).
-        tiles = mesh_tiles(job, mesh_spec)
-        for tile in tiles:
+        # The texture outputs piece by piece: each texture set's, each UDIM tile's (a target: vertices map
+        # writes the mesh once).
+        sets = mesh_sets(job, mesh_spec)
+        if sets.per_material:
+            _check_names_material(job, mesh_spec, sets)
+        pieces = sets.pieces
+        for piece in pieces:
             for i, m in enumerate(spec.bake.maps):
                 vertices = getattr(m, "target", "texture") == "vertices"
-                if vertices and tile not in (None, tiles[0]):
+                if vertices and piece != pieces[0]:
                     continue
-                at = None if vertices else tile
+                at = WHOLE if vertices else piece
                 for key in ("output", *getattr(m, "extra_outputs", ())):
                     template = getattr(m, key, None)
                     if not template:
                         continue
-                    path = _resolved(root / fill(template, job, mesh, m.type, at))
+                    path = _resolved(root / fill(template, job, mesh, m.type, at, sets.name))
                     first_dir = first_dir or path.parent
-                    planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, tile_key(key, at), i, at))
+                    planned.append(PlannedOutput(path, ("bake", "maps", i, key), mesh, piece_key(key, at), i, at))
                 slot = MAP_KINDS[m.type].material_slot(m)
                 has_material = has_material or obj_material_file(slot, m.output, m.pixel_type)
             for i, pack in enumerate(spec.bake.pack):
-                path = _resolved(root / fill(pack.output, job, mesh, "pack", tile))
+                path = _resolved(root / fill(pack.output, job, mesh, "pack", piece, sets.name))
                 first_dir = first_dir or path.parent
-                key = tile_key(f"pack:{i}", tile)
-                planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, key, tile=tile))
+                key = piece_key(f"pack:{i}", piece)
+                planned.append(PlannedOutput(path, ("bake", "pack", i, "output"), mesh, key, piece=piece))
             for i, layers in enumerate(spec.bake.layers):
-                path = _resolved(root / fill(layers.output, job, mesh, "layers", tile))
+                path = _resolved(root / fill(layers.output, job, mesh, "layers", piece, sets.name))
                 first_dir = first_dir or path.parent
-                key = tile_key(f"layers:{i}", tile)
-                planned.append(PlannedOutput(path, ("bake", "layers", i, "output"), mesh, key, tile=tile))
+                key = piece_key(f"layers:{i}", piece)
+                planned.append(PlannedOutput(path, ("bake", "layers", i, "output"), mesh, key, piece=piece))
         formats = mesh_formats(spec)
         if spec.bake.mesh_output and formats and first_dir is not None:
             from texbake.outputs.meshes import MESH_FORMATS  # the writers import numba: only when there are meshes

@@ -20,10 +20,11 @@ from texbake.config.maps import Transfer
 from texbake.config.schema import MeshSpec
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
-from texbake.pipeline.plan import tile_key
+from texbake.pipeline.plan import piece_key
 from texbake.pipeline.qa import finite, map_qa, nothing_covered, warn_unpaired
 from texbake.process import raise_if_stopped
 from texbake.summary import JobSummary, MeshSummary, OutputInfo
+from texbake.texture_sets import WHOLE, Piece
 
 if TYPE_CHECKING:
     from texbake.bake.lightmap import SceneShading
@@ -110,12 +111,12 @@ def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = N
     return place(mesh, spec.transform.world_from_object() if spec.transform else None)
 
 
-def mesh_first_tile(job: LoadedJob, mesh_spec: MeshSpec) -> int | None:
-    """The first UDIM tile of a mesh (None in a job that bakes no tiles): its units also do the mesh's
-    once-only work (high-mesh pairing, vertex-color maps, the mesh files' material)."""
-    from texbake.pipeline.plan import mesh_tiles
+def mesh_first_piece(job: LoadedJob, mesh_spec: MeshSpec) -> Piece:
+    """The first piece of a mesh (texbake.texture_sets: WHOLE without sets or tiles): its units also do
+    the mesh's once-only work (high-mesh pairing, vertex-color maps)."""
+    from texbake.pipeline.plan import mesh_pieces
 
-    return mesh_tiles(job, mesh_spec)[0]
+    return mesh_pieces(job, mesh_spec)[0]
 
 
 def loaded(meshes: list[Mesh | None]) -> list[Mesh]:
@@ -164,13 +165,14 @@ class MeshBake:
     timer: Timer
     result: MeshSummary
     material: Material | None
-    """The mesh files' material, when they are written: the maps and packs offer it their files."""
+    """The mesh files' material of its texture set, when they are written (and the piece is the set's first
+    tile): the maps and packs offer it their files."""
     finished: dict[str, StoredMap] = field(default_factory=dict)
     """The first finished map of each type, for packs."""
     layers: dict[tuple[int, int], Layer] = field(default_factory=dict)
     """Finished layers of multi-layer EXRs by (`bake.layers` index, its `maps` index)."""
-    tile: int | None = None
-    """The UDIM tile its units bake, in a job that bakes tiles."""
+    piece: Piece = WHOLE
+    """The texture set and UDIM tile its units bake."""
 
 
 class JobRun:
@@ -192,8 +194,8 @@ class JobRun:
 
     # Cache units ---------------------------------------------------------------------------------
 
-    def _unit(self, units: list[Unit], kind: str, index: int | None, tile: int | None = None) -> Unit | None:
-        return next((u for u in units if u.kind == kind and u.index == index and u.tile == tile), None)
+    def _unit(self, units: list[Unit], kind: str, index: int | None, piece: Piece = WHOLE) -> Unit | None:
+        return next((u for u in units if u.kind == kind and u.index == index and u.piece == piece), None)
 
     def _replay(self, unit: Unit, result: MeshSummary | None) -> dict[Path, Path]:
         """Put a cached unit's files back (where they differ) and its report into the summary; returns
@@ -263,7 +265,7 @@ class JobRun:
         result: MeshSummary | None,
         needed: bool,
         make: Callable[[dict[Path, Path]], dict[str, Any] | None],
-        tile: int | None = None,
+        piece: Piece = WHOLE,
     ) -> None:
         """Run one unit of the plan with the cache around it.
 
@@ -271,7 +273,7 @@ class JobRun:
         the file holding its bytes) when it missed, or when it hit but is `needed` (its values feed packs or
         the mesh files). A miss is stored with the outputs and warnings it added and what `make` returns.
         """
-        unit = self._unit(units, kind, index, tile)
+        unit = self._unit(units, kind, index, piece)
         hit = unit is not None and self.session is not None and self.session.hit(unit) is not None
         restored = self._replay(unit, result) if hit and unit is not None else {}
         if hit and not needed:
@@ -292,57 +294,78 @@ class JobRun:
         work: MeshWork,
         seconds: dict[str, float],
     ) -> MeshSummary:
-        """Prepare a mesh, then run its units: every map, every pack and layer set (each UDIM tile's, in a
-        job that bakes tiles: one tile's images at a time), its mesh files."""
+        """Prepare a mesh, then run its units: every map, every pack and layer set, piece by piece (each
+        texture set's UDIM tiles: one piece's images at a time), its mesh files."""
         from texbake.outputs.meshes import Material
-        from texbake.pipeline.plan import mesh_tiles
+        from texbake.pipeline.plan import mesh_sets
 
         spec = self.job.spec
         timer = Timer(mesh_spec.label, seconds, self.progress)
-        tiles = mesh_tiles(self.job, mesh_spec)
-        material = Material(obj_normal_map=spec.bake.obj_normal_map) if work.material else None
+        sets = mesh_sets(self.job, mesh_spec)
+        pieces = sets.pieces
+        # One material per texture set for the mesh files; a set's first tile offers it its files.
+        materials: dict[str | None, Material] = {}
+        if work.material:
+            for piece in pieces:
+                materials.setdefault(piece.material, Material(obj_normal_map=spec.bake.obj_normal_map))
+        offering = {piece.material: piece for piece in reversed(pieces)}
         result: MeshSummary | None = None
         prepared: list[str] = []  # what preparing the mesh warned of (its summary's cache entry keeps it)
         layout: UVLayout | None = None
         m: MeshBake | None = None
-        shared: tuple[Any, Any, Any] | None = (
-            None  # what the tiles share: textures, seams, frames (UV shifts keep them)
-        )
-        for tile in tiles:
-            m = None  # the last tile's buffers go before this one's are made
+        shared: tuple[Any, Any, Any] | None = None  # what the pieces share: textures, seams, frames (UV shifts keep them)
+        for piece in pieces:
+            m = None  # the last piece's buffers go before this one's are made
             before = len(self.warnings)
-            layout, tile_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, timer, seconds, tile)
+            layout, piece_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, timer, seconds, piece)
             prepared += self.warnings[before:]
             if result is None:
                 result = made
-            else:  # a further tile: its texels count with the mesh's
+            else:  # a further piece: its texels count with the mesh's
                 result.covered_texels += made.covered_texels
                 result.overlap_texels += made.overlap_texels
-            if tile is not None:
-                result.tiles.append(tile)
-            m = self._mesh_bake(mesh_spec, mesh, scene, shading, tile_layout, surface, coverage, timer, result)
-            del surface, coverage, tile_layout
+                result.degenerate_uv_faces += made.degenerate_uv_faces
+            if piece.tile is not None and piece.tile not in result.tiles:
+                result.tiles.append(piece.tile)
+            if piece.material is not None and piece.material not in result.texture_sets:
+                result.texture_sets.append(piece.material)
+            m = self._mesh_bake(mesh_spec, mesh, scene, shading, piece_layout, surface, coverage, timer, result)
+            del surface, coverage, piece_layout
             if shared is not None:
                 m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents = shared
-            m.tile, m.material = tile, material if tile in (None, tiles[0]) else None
-            self._tile_units(m, work, material)
+            m.piece = piece
+            m.material = materials.get(piece.material) if offering[piece.material] == piece else None
+            if piece.material is not None:
+                m.metadata["texbake:texture_set"] = piece.material
+            self._piece_units(m, work)
             shared = (m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents)
         assert result is not None and layout is not None and m is not None
+        result.tiles.sort()
         last = m
-        if len(tiles) > 1:
+        if len(pieces) > 1:
             width, height = spec.bake.resolution
-            result.coverage = result.covered_texels / (len(tiles) * width * height)
+            result.coverage = result.covered_texels / (len(pieces) * width * height)
         if self.session is not None:
             summary_data = {k: v for k, v in asdict(result).items() if k not in ("outputs", "qa", "seconds")}
             self.session.cache.put(
                 "summary", self.session.keys.meshes[mesh_spec.label], {"summary": summary_data, "warnings": prepared}
             )
         if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
-            assert material is not None  # _plan_work: the mesh files are written
+            assert materials  # _plan_work: the mesh files are written
+            faces = self._set_faces(mesh, sets.materials, sets.per_material)
+            named = [(name, faces[name], materials[name]) for name in materials]
             self._through_cache(
-                work.units, "mesh", None, result, False, lambda restored: self._mesh_files(last, material, layout)
+                work.units, "mesh", None, result, False, lambda restored: self._mesh_files(last, named, layout)
             )
         return result
+
+    @staticmethod
+    def _set_faces(mesh: Mesh, materials: tuple[str, ...], per_material: bool) -> dict[str | None, np.ndarray]:
+        """(K,) int64 faces of each texture set by its material (None: the one set, every face)."""
+        if not per_material:
+            return {None: np.arange(len(mesh.faces), dtype=np.int64)}
+        labels = mesh.labels("material")
+        return {name: np.flatnonzero(labels.face == labels.names.index(name)) for name in materials}
 
     def _mesh_bake(
         self,
@@ -387,17 +410,18 @@ class JobRun:
             None,
         )
 
-    def _tile_units(self, m: MeshBake, work: MeshWork, material: Material | None) -> None:
-        """The map, pack and layer-set units of a mesh (of one UDIM tile)."""
+    def _piece_units(self, m: MeshBake, work: MeshWork) -> None:
+        """The map, pack and layer-set units of a mesh (of one piece: a texture set's UDIM tile)."""
         spec = self.job.spec
         maps = [effective_map(map_spec, m.spec) for map_spec in spec.bake.maps]
-        if m.tile in (None, mesh_first_tile(self.job, m.spec)):
+        first = m.piece == mesh_first_piece(self.job, m.spec)
+        if first:
             if m.spec.pair_by_name and any(getattr(map_spec, "source", None) for map_spec in maps):
                 with m.timer.stage("source"):  # the high meshes load here first (kept for the maps that read them)
                     warn_unpaired(m.ctx.mesh, m.spec, maps, self.job, self.warnings)
         for index, map_spec in enumerate(maps):
             vertices = getattr(map_spec, "target", "texture") == "vertices"
-            if vertices and m.tile not in (None, mesh_first_tile(self.job, m.spec)):
+            if vertices and not first:
                 continue  # written once, with the mesh
             self._through_cache(
                 work.units,
@@ -406,7 +430,7 @@ class JobRun:
                 m.result,
                 index in work.bake,
                 functools.partial(self._bake_map, m, index, map_spec),
-                None if vertices else m.tile,
+                WHOLE if vertices else m.piece,
             )
         for index, pack in enumerate(spec.bake.pack):
             self._through_cache(
@@ -414,22 +438,24 @@ class JobRun:
                 "pack",
                 index,
                 m.result,
-                material is not None,
+                m.material is not None,
                 functools.partial(self._pack, m, index, pack),
-                m.tile,
+                m.piece,
             )
         for index in range(len(spec.bake.layers)):
             self._through_cache(
-                work.units, "layers", index, m.result, False, functools.partial(self._layer_file, m, index), m.tile
+                work.units, "layers", index, m.result, False, functools.partial(self._layer_file, m, index), m.piece
             )
 
     def _prepare(
-        self, mesh_spec: MeshSpec, mesh: Mesh, timer: Timer, seconds: dict[str, float], tile: int | None = None
+        self, mesh_spec: MeshSpec, mesh: Mesh, timer: Timer, seconds: dict[str, float], piece: Piece = WHOLE
     ) -> tuple[UVLayout, UVLayout, Surface, Coverage, MeshSummary]:
-        """Layout (from the cache when it holds it), the layout of UDIM tile `tile` (its square moved to
-        [0, 1]^2; the layout itself without tiles), its Surface, coverage and the summary's mesh fields."""
+        """Layout (from the cache when it holds it), the layout of `piece` (its UDIM tile's square moved to
+        [0, 1]^2; the layout itself without tiles), its Surface (the piece's texture set's faces only),
+        coverage and the summary's mesh fields."""
         from texbake.bake.rasterize import rasterize
         from texbake.outputs.encode import Coverage
+        from texbake.texture_sets import restricted
         from texbake.udim import shifted, straddling
         from texbake.uv.metrics import layout_metrics
 
@@ -437,24 +463,33 @@ class JobRun:
         width, height = spec.bake.resolution
         with timer.stage("uv"):
             layout = self._layout(mesh_spec, mesh)
-        tile_layout = layout if tile is None else shifted(layout, tile)
+        piece_layout = layout if piece.tile is None else shifted(layout, piece.tile)
+        # A texture set's image holds its faces alone: the others are collapsed outside it for the raster
+        # (the bake keeps the whole layout: frames, seams and textures are the mesh's).
+        raster_layout, hidden = piece_layout, 0
+        if piece.material is not None:
+            labels = mesh.labels("material")
+            own = np.flatnonzero(labels.face == labels.names.index(piece.material))
+            raster_layout, hidden = restricted(piece_layout, own), len(mesh.faces) - len(own)
+        first = piece == mesh_first_piece(self.job, mesh_spec)
         # Supersampling: bake at `factor` times the resolution per axis, average down (weighted by coverage).
         factor = spec.bake.supersample
         with timer.stage("rasterize"):
-            surface, stats = rasterize(mesh, tile_layout, width * factor, height * factor)
+            surface, stats = rasterize(mesh, raster_layout, width * factor, height * factor)
             coverage = Coverage.of(surface.mask, factor)
+        del raster_layout
         if not len(surface):
             raise ConfigError(
                 nothing_covered(mesh, self.job, layout.method, stats.outside_faces, (width * factor, height * factor))
             )
-        if tile is not None:
-            # The other tiles' faces lie outside this one's square: faces reach outside only across tiles.
-            across = straddling(layout.uv, layout.faces) if tile == mesh_first_tile(self.job, mesh_spec) else 0
+        if piece != WHOLE:
+            # The other pieces' faces lie outside this one's square: faces reach outside only across tiles.
+            across = straddling(layout.uv, layout.faces) if first and piece.tile is not None else 0
             if across:
                 self.warnings.append(
                     f"{mesh.name}: {across} faces cross UDIM tile borders; each tile bakes the part inside it"
                 )
-            stats = replace(stats, outside_faces=0)
+            stats = replace(stats, outside_faces=0, degenerate_faces=stats.degenerate_faces - hidden)
         limits = spec.bake.qa
         covered = max(1, int(coverage.texels.sum()) * factor * factor)
         if stats.overlap_texels and stats.overlap_texels / covered > limits.overlap:
@@ -467,10 +502,13 @@ class JobRun:
                 f"{mesh.name}: {stats.outside_faces} faces reach outside the unit UV square; texels there are not baked"
             )
         # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
-        # (The whole layout's: measured with a UDIM mesh's first tile, whose summary the others add to.)
-        if tile not in (None, mesh_first_tile(self.job, mesh_spec)):
-            return layout, tile_layout, surface, coverage, self._tile_summary(mesh, coverage, stats)
-        measured = stats if factor == 1 and tile is None else None
+        # (The whole layout's: measured with a split mesh's first piece, whose summary the others add to.)
+        if not first:
+            # A texture set's faces count their degenerate UVs once, in the set's first tile.
+            sets_first = piece.material is not None and piece == self._first_of_set(mesh_spec, piece)
+            summary = self._tile_summary(mesh, coverage, stats, stats.degenerate_faces if sets_first else 0)
+            return layout, piece_layout, surface, coverage, summary
+        measured = stats if factor == 1 and piece == WHOLE else None
         metrics = layout_metrics(mesh, layout, max(width, height), measured).to_dict()
         if metrics["stretch_l2"] > limits.stretch:
             self.warnings.append(
@@ -498,11 +536,18 @@ class JobRun:
             layout=metrics,
             seconds=seconds,
         )
-        return layout, tile_layout, surface, coverage, result
+        return layout, piece_layout, surface, coverage, result
+
+    def _first_of_set(self, mesh_spec: MeshSpec, piece: Piece) -> Piece:
+        """The first piece (UDIM tile) of `piece`'s texture set."""
+        from texbake.pipeline.plan import mesh_pieces
+
+        return next(p for p in mesh_pieces(self.job, mesh_spec) if p.material == piece.material)
 
     @staticmethod
-    def _tile_summary(mesh: Mesh, coverage: Coverage, stats: Any) -> MeshSummary:
-        """What a UDIM mesh's further tile adds to its summary: its covered and overlapping texels."""
+    def _tile_summary(mesh: Mesh, coverage: Coverage, stats: Any, degenerate: int = 0) -> MeshSummary:
+        """What a split mesh's further piece adds to its summary: its covered and overlapping texels (and a
+        texture set's first tile its degenerate faces)."""
         return MeshSummary(
             name=mesh.name,
             source="",
@@ -514,12 +559,13 @@ class JobRun:
             coverage=0.0,
             overlap_texels=stats.overlap_texels,
             overlap_faces=0,
-            degenerate_uv_faces=0,
+            degenerate_uv_faces=degenerate,
             outside_uv_faces=0,
         )
 
     def _layout(self, mesh_spec: MeshSpec, mesh: Mesh) -> UVLayout:
         """The mesh's UV layout: from the cache when it holds it (its warnings replayed), else made and stored."""
+        from texbake.pipeline.plan import mesh_sets
         from texbake.uv import make_layout
 
         spec = self.job.spec
@@ -534,6 +580,12 @@ class JobRun:
                 return layout_from_arrays(got[0])
         made: list[str] = []
         layout = make_layout(mesh, spec.uv, resolution, warn=made.append)
+        if spec.uv.mode in ("unwrap", "box") and mesh_sets(self.job, mesh_spec).per_material:
+            from texbake.uv.unwrap import over_sets
+
+            # Each texture set's charts fill a square of their own.
+            face_set = mesh.labels("material").face
+            layout = over_sets(mesh, layout, face_set, resolution, spec.uv.padding, spec.uv.timeout)
         self.warnings.extend(made)
         if self.session is not None and key:
             from texbake.pipeline.cache import layout_to_arrays
@@ -556,8 +608,10 @@ class JobRun:
         valid = baked.pop("valid", None)
         miss = baked.pop("miss", None)
         qa = map_qa(m.ctx.mesh.name, index, map_spec, valid, miss, self.job.spec.bake.qa, self.warnings)
-        if m.tile is not None:
-            qa["tile"] = m.tile
+        if m.piece.material is not None:
+            qa["texture_set"] = m.piece.material
+        if m.piece.tile is not None:
+            qa["tile"] = m.piece.tile
         if not restored:
             m.result.qa.append(qa)
         valid_image = None if valid is None else m.surface.to_image(valid.astype(np.float32))[..., 0]
@@ -579,8 +633,8 @@ class JobRun:
 
     def _final(self, m: MeshBake, index: int | None, key: str) -> Path:
         """The final path of output `key` of map `index` (None: a pack's or layer set's, named in `key`),
-        in the mesh's UDIM tile."""
-        return self.planned[(m.spec.label, index, tile_key(key, m.tile))]
+        in the mesh's piece (texture set, UDIM tile)."""
+        return self.planned[(m.spec.label, index, piece_key(key, m.piece))]
 
     def _written(self, m: MeshBake, stored: StoredMap, final: Path, restored: dict[Path, Path]) -> Path:
         """Where a finished map's bytes are: the cache's copy when the cache put it back, else the file
@@ -597,12 +651,13 @@ class JobRun:
     def _tile_set(self, m: MeshBake, stored: StoredMap) -> StoredMap:
         """A tile's finished map as the mesh files' material names it: its file with `<UDIM>` for the tile
         number (USD's and Mari's name of the set; the job's output paths hold it in the file name)."""
-        if m.tile is None:
+        if m.piece.tile is None:
             return stored
         from texbake.udim import udim_name
 
         path = Path(stored.info.path)
-        return replace(stored, info=replace(stored.info, path=str(path.with_name(udim_name(path.name, m.tile)))))
+        name = udim_name(path.name, m.piece.tile)
+        return replace(stored, info=replace(stored.info, path=str(path.with_name(name))))
 
     def _layers_of(
         self, m: MeshBake, index: int, kind: MapKind, map_spec: MapOutput, values: np.ndarray, valid: np.ndarray | None
@@ -684,10 +739,12 @@ class JobRun:
             roles = tuple(role for role, _ in pack.channels())
             m.material.offer_pack(pack.preset, self._tile_set(m, stored), written, roles)
 
-    def _mesh_files(self, m: MeshBake, material: Material, layout: UVLayout) -> None:
-        """The mesh's OBJ/MTL/GLB/USD files in its whole `layout`, with the material its maps and packs
-        offered."""
-        from texbake.outputs.meshes import write_meshes
+    def _mesh_files(
+        self, m: MeshBake, materials: list[tuple[str | None, np.ndarray, Material]], layout: UVLayout
+    ) -> None:
+        """The mesh's OBJ/MTL/GLB/USD files in its whole `layout`, with the material of each texture set
+        (its material's name, None: the one set; its faces) its maps and packs offered."""
+        from texbake.outputs.meshes import TextureSet, write_meshes
 
         files = {
             key[len("mesh:") :]: path
@@ -695,9 +752,11 @@ class JobRun:
             if name == m.spec.label and key.startswith("mesh:")
         }
         if not self.job.spec.bake.glb_basisu:
-            material.maps.ktx2.clear()
+            for _, _, material in materials:
+                material.maps.ktx2.clear()
+        sets = [TextureSet(name, faces, material) for name, faces, material in materials]
         with m.timer.stage("mesh"):
-            write_meshes(files, m.ctx.mesh, layout, material, self.outputs, m.result, self.job.spec.bake.second_uv_set)
+            write_meshes(files, m.ctx.mesh, layout, sets, self.outputs, m.result, self.job.spec.bake.second_uv_set)
 
     # Environments and impostors ------------------------------------------------------------------
 

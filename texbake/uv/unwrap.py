@@ -406,6 +406,49 @@ def over_tiles(mesh: Mesh, layout: UVLayout, tiles: int, resolution: int, paddin
     )
 
 
+def over_sets(
+    mesh: Mesh, layout: UVLayout, face_set: np.ndarray, resolution: int, padding: int, timeout: float
+) -> UVLayout:
+    """A packed layout's charts repacked set by set, each texture set's into the whole unit square (the
+    sets then lie over one another, as Substance Painter's texture sets): every set at the density that
+    fills its square.
+
+    Parameters
+    ----------
+    face_set : (F,) int
+        The texture set of each face (a chart whose faces span sets is split along them).
+    """
+    p = mesh.positions[layout.vertex_map[layout.faces]]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    total = max(float(area.sum()), 1e-300)
+    uv_parts, vmap_parts = [], []
+    faces = np.empty_like(layout.faces)
+    start = 0
+    for k in np.unique(face_set):
+        group = np.flatnonzero(face_set == k)
+        share = max(float(area[group].sum()) / total, 1e-12)
+        tpu = resolution * np.sqrt(TARGET_FILL / max(_coverage(layout) * share, 1e-12))
+        part = None
+        for _ in range(24):  # lowered until the set fits its square
+            part = _pack_group(mesh, layout, group, resolution, padding, timeout, tpu)
+            if part is not None:
+                break
+            tpu *= 0.92
+        if part is None:
+            raise UnwrapError(f"{mesh.source or mesh.name}: the charts of texture set {int(k)} do not fit one square")
+        uv_parts.append(part.uv)
+        vmap_parts.append(part.vertex_map)
+        faces[group] = part.faces + start
+        start += len(part.uv)
+    return UVLayout(
+        uv=np.concatenate(uv_parts),
+        faces=faces,
+        vertex_map=np.concatenate(vmap_parts),
+        method=f"{layout.method}, a square per texture set",
+        charts=layout.charts,
+    )
+
+
 def _pack_group(
     mesh: Mesh, layout: UVLayout, faces: np.ndarray, resolution: int, padding: int, timeout: float, tpu: float
 ) -> UVLayout | None:

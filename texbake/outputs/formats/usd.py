@@ -13,47 +13,48 @@ from texbake.io.usd import (
     USD_IMAGE_EXTENSIONS,
     USD_RENDERER_EXTENSIONS,
     UsdInput,
+    UsdMaterial,
     UsdMesh,
     UsdTexture,
     Vec4,
     write_usd,
     write_usdz,
 )
-from texbake.outputs.meshes import Material, MeshGeometry, SlotFile, mesh_format
+from texbake.outputs.meshes import MeshGeometry, SlotFile, TextureSet, mesh_format
 
 
 @mesh_format("usd", suffix="usda")
 def _usda(
-    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
+    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
 ) -> None:
     """A text USD stage: the mesh bound to a UsdPreviewSurface reading the map files beside it."""
-    write_usd(outputs.path(final), usd_mesh(g, material, final.parent, False, second_uv_set))
+    write_usd(outputs.path(final), usd_mesh(g, sets, final.parent, False, second_uv_set))
 
 
 @mesh_format("usdc")
 def _usdc(
-    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
+    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
 ) -> None:
     """A binary (crate) USD stage, as `usd`."""
-    write_usd(outputs.path(final), usd_mesh(g, material, final.parent, False, second_uv_set))
+    write_usd(outputs.path(final), usd_mesh(g, sets, final.parent, False, second_uv_set))
 
 
 @mesh_format("usdz")
 def _usdz(
-    final: Path, files: dict[str, Path], g: MeshGeometry, material: Material, outputs: OutputSet, second_uv_set: bool
+    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
 ) -> None:
     """A USDZ package (AR Quick Look, Reality Composer): the stage and the PNG/JPEG/EXR maps it reads."""
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="texbake-usdz-") as scratch:
         layer = Path(scratch) / f"{final.stem}.usdc"
-        textures = write_usd(layer, usd_mesh(g, material, final.parent, True, second_uv_set))
+        textures = write_usd(layer, usd_mesh(g, sets, final.parent, True, second_uv_set))
         write_usdz(outputs.path(final), layer, layer.name, textures)
 
 
-def usd_mesh(g: MeshGeometry, material: Material, folder: Path, packaged: bool, second_uv_set: bool) -> UsdMesh:
-    """The stage's content: the geometry and, per slot, the first map file USD reads (`packaged`: one a
-    USDZ may hold, named inside the package by its file name)."""
+def usd_mesh(g: MeshGeometry, sets: list[TextureSet], folder: Path, packaged: bool, second_uv_set: bool) -> UsdMesh:
+    """The stage's content: the geometry and a material per texture set reading, per slot, the first map
+    file USD reads (`packaged`: one a USDZ may hold, named inside the package by its file name)."""
     readable = USD_IMAGE_EXTENSIONS if packaged else USD_RENDERER_EXTENSIONS
     names: dict[Path, str] = {}
 
@@ -71,11 +72,15 @@ def usd_mesh(g: MeshGeometry, material: Material, folder: Path, packaged: bool, 
         # USD names a tile set with <UDIM> only: a <UVTILE> (u1_v1) set is not one it reads.
         return f.path.suffix.lower() in readable and "<UVTILE>" not in f.path.name
 
-    surface, constants = material.surface(usable)
-    # One UsdUVTexture per (file, scale, bias): an ORM's three inputs read one node.
-    inputs = [UsdInput(i.name, texture(i.file, i.scale, i.bias), i.output) for i in surface]
+    materials = []
+    for texture_set in sets:
+        surface, constants = texture_set.material.surface(usable)
+        # One UsdUVTexture per (file, scale, bias): an ORM's three inputs read one node.
+        inputs = [UsdInput(i.name, texture(i.file, i.scale, i.bias), i.output) for i in surface]
+        faces = None if texture_set.name is None else texture_set.faces
+        materials.append(UsdMaterial(texture_set.name, faces, inputs, dict(constants)))
     own = g.own_uv if second_uv_set else None
-    return UsdMesh(replace(g, own_uv=own), material.tangents, inputs, dict(constants))
+    return UsdMesh(replace(g, own_uv=own), sets[0].material.tangents, materials)
 
 
 def usd_colorspace(colorspace: str | None) -> tuple[str, str | None]:
