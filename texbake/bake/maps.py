@@ -124,6 +124,7 @@ def evaluate_surface(
     # One texel step: u grows by 1/W to the right, v falls by 1/H downwards.
     step = np.array([[1.0 / surface.width, 0.0, 0.0, -1.0 / surface.height]])
     dx, dy = shift
+    materials = ctx.mesh.labels("material")  # what `by_material` nodes read
     parts = []
     for chunk in surface.chunks(CHUNK):
         dpos = chunk.dposition
@@ -147,6 +148,8 @@ def evaluate_surface(
             dposition=dpos,
             uv_input=uv_input,
             duv_input=duv_input,
+            material=materials.face[chunk.face],
+            material_names=materials.names,
             base_dir=ctx.base_dir,
             named=ctx.texture_records(),
             working_space=ctx.job.color.working_space,

@@ -274,7 +274,8 @@ def transfer_albedo(high: Mesh, m: Match, working: str = "lin_rec709", ocio: str
     out = np.zeros((len(m.hit), 3), np.float32)
     w = m.bary[:, :, None]
     if high.texture is not None and high.uv is not None:
-        uv = (w * high.uv[high.faces[m.face]]).sum(axis=1)
+        at = high.uv if high.texture_uv is None else high.texture_uv
+        uv = (w * at[high.faces[m.face]]).sum(axis=1)
         chain = MipChain.single(convert(high.texture[..., :3], SRGB, working, ocio))
         out[:] = sample_image(chain, uv, filter="bilinear")
     elif high.colors is not None:

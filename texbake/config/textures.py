@@ -451,6 +451,21 @@ class Add(NodeBase):
     """Second input."""
 
 
+class ByMaterial(NodeBase):
+    """An input per material of the mesh (OBJ `usemtl`, glTF primitives' materials): each texel takes its
+    face's material's, `default` where the material is not listed (Substance Painter's ID mask; one
+    look per texture set)."""
+
+    type: Literal["by_material"]
+    """Node type."""
+
+    materials: dict[str, Value]
+    """Material name -> its input."""
+
+    default: Value = 0.0
+    """The input of faces whose material is not listed (and where there is no mesh: `texture render`)."""
+
+
 class Remap(NodeBase):
     """Linear remap of an input from one range to another."""
 
@@ -569,6 +584,7 @@ TextureNode = Annotated[
         Mix,
         Multiply,
         Add,
+        ByMaterial,
         Remap,
         Slope,
         Image,
@@ -605,6 +621,9 @@ def _walk_value(value: object, loc: tuple[str | int, ...]):
     elif isinstance(value, (tuple, list)):
         for i, item in enumerate(value):
             yield from _walk_value(item, loc + (i,))
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _walk_value(item, loc + (key,))
 
 
 def _takes_node(tp: object) -> bool:

@@ -134,9 +134,13 @@ def _match_triangles(loaded: np.ndarray, file: np.ndarray) -> np.ndarray | None:
     return order
 
 
-def merge_scene(scene: Any, gltf: bool) -> tuple[Any, dict[str, Labels] | None]:
+def merge_scene(scene: Any, gltf: bool) -> tuple[Any, dict[str, Labels] | None, np.ndarray | None]:
     """A scene's meshes merged in node order with their transforms, normals kept; for glTF, with node and
-    material names per face."""
+    material names per face; and the parts' own UVs, stacked (V, 2), where every part has some.
+
+    trimesh's merge packs the images of different materials into one and moves the UVs into it: the merged
+    mesh's UVs then read that image, the stacked ones are the file's (texture sets, UDIM tiles).
+    """
     import trimesh
 
     parts, names, materials = [], [], []
@@ -153,8 +157,12 @@ def merge_scene(scene: Any, gltf: bool) -> tuple[Any, dict[str, Labels] | None]:
         material = getattr(getattr(g.visual, "material", None), "name", None) or "default"
         materials += [str(material)] * len(g.faces)
     if not parts:
-        return scene, None
+        return scene, None, None
+    uvs = [getattr(g.visual, "uv", None) for g in parts]
+    own = None
+    if all(uv is not None and len(uv) == len(g.vertices) for uv, g in zip(uvs, parts)):
+        own = np.vstack([np.asarray(uv, np.float64) for uv in uvs])
     merged = parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
     if not gltf or len(parts) == 1:
-        return merged, None
-    return merged, {"part": labels_of(names), "material": labels_of(materials)}
+        return merged, None, own
+    return merged, {"part": labels_of(names), "material": labels_of(materials)}, own

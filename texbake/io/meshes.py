@@ -80,6 +80,9 @@ class Mesh:
     source: Path | None = None
     texture: np.ndarray | None = None
     """(H, W, C) float32 base-color image the file's material references (as stored: sRGB-encoded), if any."""
+    texture_uv: np.ndarray | None = None
+    """(V, 2) the UVs `texture` is read at, where they are not `uv`: trimesh packs the images of a file's
+    several materials into one `texture`, with UVs moved into it."""
     colors: np.ndarray | None = None
     """(V, 4) float32 vertex colors in [0, 1] (as stored: sRGB-encoded), if the file has them."""
     groups: dict[str, Labels] | None = None
@@ -250,7 +253,10 @@ def auto_smooth(
     return positions[faces.reshape(-1)[first]], inverse.reshape(-1, 3).astype(np.int64), normals[first]
 
 
-def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = True) -> Mesh:
+def _from_trimesh(
+    name: str, tm: Any, source: Path | None, smooth_seams: bool = True, own_uv: np.ndarray | None = None
+) -> Mesh:
+    """A Mesh of a trimesh; `own_uv`: the file's UVs where trimesh moved them (merge_scene)."""
     positions = np.asarray(tm.vertices, dtype=np.float64)
     faces = _quads_in_file_order(np.asarray(tm.faces, dtype=np.int64))
     where = source or name
@@ -270,6 +276,9 @@ def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = 
         normals = _seamless_normals(positions, faces, normals)
     uv = getattr(tm.visual, "uv", None)
     uv = None if uv is None or len(uv) != len(positions) else np.asarray(uv, dtype=np.float64)
+    texture_uv = None
+    if own_uv is not None and len(own_uv) == len(positions) and uv is not None and not np.array_equal(own_uv, uv):
+        uv, texture_uv = own_uv, uv
     texture = colors = None
     material = getattr(tm.visual, "material", None)
     image = getattr(material, "image", None) or getattr(material, "baseColorTexture", None)
@@ -286,6 +295,7 @@ def _from_trimesh(name: str, tm: Any, source: Path | None, smooth_seams: bool = 
         uv=uv,
         source=source,
         texture=texture,
+        texture_uv=texture_uv if texture is not None else None,
         colors=colors,
     )
 
@@ -316,13 +326,13 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
         loaded = trimesh.load(str(p), process=False)
     except Exception as exc:  # noqa: BLE001 - trimesh raises many kinds
         raise InputError(f"{p}: cannot read mesh: {exc or type(exc).__name__}") from None
-    groups = None
+    groups, own_uv = None, None
     # Normals the file states are what engines shade (and decode normal maps) with: kept as they are.
     pieces = list(loaded.geometry.values()) if isinstance(loaded, trimesh.Scene) else [loaded]
     stated = bool(pieces) and all("vertex_normals" in getattr(g, "_cache", {}) for g in pieces)
     pieces_merged = isinstance(loaded, trimesh.Scene)
     if pieces_merged:
-        loaded, groups = merge_scene(loaded, gltf=suffix in (".glb", ".gltf"))
+        loaded, groups, own_uv = merge_scene(loaded, gltf=suffix in (".glb", ".gltf"))
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         only = "" if isinstance(loaded, (trimesh.Trimesh, trimesh.Scene)) else f" (only a {type(loaded).__name__})"
         raise InputError(f"{p}: no triangles could be read from it{only} (not a valid {suffix[1:].upper()} file?)")
@@ -331,7 +341,7 @@ def load_mesh(path: str | Path, name: str | None = None) -> Mesh:
     if suffix == ".stl":
         # STL is a triangle soup: weld it (hard edges kept), or every triangle is a chart of its own.
         loaded, stated = _welded(loaded), True
-    return replace(_from_trimesh(name or p.stem, loaded, p, smooth_seams=not stated), groups=groups)
+    return replace(_from_trimesh(name or p.stem, loaded, p, not stated, own_uv), groups=groups)
 
 
 def _welded(tm: Any) -> Any:

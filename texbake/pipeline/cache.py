@@ -278,7 +278,13 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
             code, "mesh", portable(mesh_files), mesh_spec.label, mesh_spec.path, mesh_spec.primitive
         )
         keys.layouts[label] = _hash(
-            code, "layout", portable(mesh_files), geometry, shared["uv"], max(spec.bake.resolution), spec.bake.texture_sets
+            code,
+            "layout",
+            portable(mesh_files),
+            geometry,
+            shared["uv"],
+            max(spec.bake.resolution),
+            spec.bake.texture_sets,
         )
         common = _hash(shared, _dump(mesh_spec), index, portable(mesh_files))
         keys.meshes[label] = common
@@ -328,7 +334,8 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
         if mine:
             root = mine[0].path.parent
             settings = {
-                k: _dump(getattr(spec.bake, k)) for k in ("mesh_output", "mesh_formats", "glb_basisu", "second_uv_set", "texture_sets")
+                k: _dump(getattr(spec.bake, k))
+                for k in ("mesh_output", "mesh_formats", "glb_basisu", "second_uv_set", "texture_sets")
             }
             # Paths count: an MTL names its maps by their paths relative to it.
             paths = sorted(_relative(o.path, root) for o in outs)
@@ -373,7 +380,7 @@ def _relative(path: Path, root: Path) -> str:
 def mesh_to_arrays(mesh: Mesh) -> dict[str, np.ndarray]:
     """A loaded (not placed) Mesh as named arrays; `mesh_from_arrays` gives it back."""
     arrays: dict[str, np.ndarray] = {"positions": mesh.positions, "faces": mesh.faces, "normals": mesh.normals}
-    for name in ("uv", "texture", "colors"):
+    for name in ("uv", "texture", "texture_uv", "colors"):
         if getattr(mesh, name) is not None:
             arrays[name] = getattr(mesh, name)
     groups = {}
@@ -405,6 +412,7 @@ def mesh_from_arrays(arrays: dict[str, np.ndarray]) -> Mesh:
         uv=arrays.get("uv"),
         source=None if meta["source"] is None else Path(meta["source"]),
         texture=arrays.get("texture"),
+        texture_uv=arrays.get("texture_uv"),
         colors=arrays.get("colors"),
         groups=groups if meta["has_groups"] else None,
     )

@@ -510,6 +510,29 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
                 f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but none of the {len(mesh.faces)} faces of"
                 f" {path.name} has UVs in the unit square [0, 1]^2, so no texel would be baked; use mode: unwrap"
             )
+    if meshes:
+        _check_material_names(job, list(loaded.values()))
+
+
+def _check_material_names(job: LoadedJob, meshes: list[Mesh]) -> None:
+    """Every material a `by_material` texture names is one of the job's meshes' (a typo would give its
+    faces the default)."""
+    from texbake.config.textures import ByMaterial
+
+    # (A mesh without materials is one of its own name, as it bakes.)
+    known = {name for mesh in meshes if mesh.groups for name in mesh.labels("material").names}
+    known |= {mesh_spec.label for mesh_spec in job.spec.meshes}
+    for texture, node in job.spec.textures.items():
+        for loc, item in walk(node):
+            if not isinstance(item, ByMaterial):
+                continue
+            for name in item.materials:
+                if name not in known:
+                    at = ("textures", texture, *loc, "materials", name)
+                    listed = ", ".join(sorted(known)) or "none"
+                    raise ConfigError(
+                        f"{job.where(at)}: {format_path(at)}: no mesh has a material '{name}' (theirs: {listed})"
+                    )
 
 
 def _any_face_in_unit_square(tri_uv: np.ndarray) -> bool:

@@ -313,7 +313,9 @@ class JobRun:
         prepared: list[str] = []  # what preparing the mesh warned of (its summary's cache entry keeps it)
         layout: UVLayout | None = None
         m: MeshBake | None = None
-        shared: tuple[Any, Any, Any] | None = None  # what the pieces share: textures, seams, frames (UV shifts keep them)
+        shared: tuple[Any, Any, Any] | None = (
+            None  # what the pieces share: textures, seams, frames (UV shifts keep them)
+        )
         for piece in pieces:
             m = None  # the last piece's buffers go before this one's are made
             before = len(self.warnings)

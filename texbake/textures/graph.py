@@ -64,6 +64,9 @@ class Samples:
     """(N, 2) the mesh's own UVs at the samples (`uv_set: input`), when it has any."""
     duv_input: np.ndarray | None = None
     """(N, 4) footprint of `uv_input`, like `duv`."""
+    material: np.ndarray | None = None
+    """(N,) int64 the material of each sample's face, an index into `material_names`; None: no mesh."""
+    material_names: tuple[str, ...] = ()
     base_dir: Path = Path(".")
     named: dict[str, object] = field(default_factory=dict)
     working_space: str = LINEAR
@@ -580,6 +583,22 @@ def _multiply(node, s):
 def _add(node, s):
     a, b = _match(value(node.a, s), value(node.b, s))
     return a + b
+
+
+@node_evaluator(T.ByMaterial)
+def _by_material(node, s):
+    # Each listed material's input where its faces are (only those present are evaluated).
+    out = value(node.default, s)
+    if s.material is None:
+        return out
+    present = set(np.unique(s.material).tolist())
+    for name, item in node.materials.items():
+        if name not in s.material_names or s.material_names.index(name) not in present:
+            continue
+        got = value(item, s)
+        out, got = _match(out, got)
+        out = np.where((s.material == s.material_names.index(name))[:, None], got, out)
+    return out
 
 
 @node_evaluator(T.Remap)

@@ -14,7 +14,12 @@ from texbake.outputs.meshes import Material, MeshGeometry, TextureSet, mesh_form
 
 @mesh_format("glb")
 def _glb(
-    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
+    final: Path,
+    files: dict[str, Path],
+    g: MeshGeometry,
+    sets: list[TextureSet],
+    outputs: OutputSet,
+    second_uv_set: bool,
 ) -> None:
     """Binary glTF embedding each texture set's maps; with a normal map, its MikkTSpace frames as TANGENT
     (three.js and others do not compute them). `second_uv_set`: the mesh's own UVs stay TEXCOORD_0 and

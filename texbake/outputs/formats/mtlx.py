@@ -15,7 +15,12 @@ from texbake.outputs.meshes import MeshGeometry, SlotFile, TextureSet, mesh_form
 
 @mesh_format("mtlx")
 def _mtlx(
-    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
+    final: Path,
+    files: dict[str, Path],
+    g: MeshGeometry,
+    sets: list[TextureSet],
+    outputs: OutputSet,
+    second_uv_set: bool,
 ) -> None:
     """A MaterialX document with the mesh's material, one per texture set (`M_MESH`, `M_MESH_SET`); the mesh
     itself goes in the other formats."""

@@ -14,7 +14,12 @@ from texbake.texture_sets import file_name
 
 @mesh_format("obj", companions=lambda has_material: ("mtl",) if has_material else ())
 def _obj(
-    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
+    final: Path,
+    files: dict[str, Path],
+    g: MeshGeometry,
+    sets: list[TextureSet],
+    outputs: OutputSet,
+    second_uv_set: bool,
 ) -> None:
     """OBJ + MTL referencing each set's base-color map (OBJ holds one UV set: the bake's)."""
     mtl = files.get("mtl", final.with_suffix(".mtl"))

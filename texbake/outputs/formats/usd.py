@@ -25,7 +25,12 @@ from texbake.outputs.meshes import MeshGeometry, SlotFile, TextureSet, mesh_form
 
 @mesh_format("usd", suffix="usda")
 def _usda(
-    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
+    final: Path,
+    files: dict[str, Path],
+    g: MeshGeometry,
+    sets: list[TextureSet],
+    outputs: OutputSet,
+    second_uv_set: bool,
 ) -> None:
     """A text USD stage: the mesh bound to a UsdPreviewSurface reading the map files beside it."""
     write_usd(outputs.path(final), usd_mesh(g, sets, final.parent, False, second_uv_set))
@@ -33,7 +38,12 @@ def _usda(
 
 @mesh_format("usdc")
 def _usdc(
-    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
+    final: Path,
+    files: dict[str, Path],
+    g: MeshGeometry,
+    sets: list[TextureSet],
+    outputs: OutputSet,
+    second_uv_set: bool,
 ) -> None:
     """A binary (crate) USD stage, as `usd`."""
     write_usd(outputs.path(final), usd_mesh(g, sets, final.parent, False, second_uv_set))
@@ -41,7 +51,12 @@ def _usdc(
 
 @mesh_format("usdz")
 def _usdz(
-    final: Path, files: dict[str, Path], g: MeshGeometry, sets: list[TextureSet], outputs: OutputSet, second_uv_set: bool
+    final: Path,
+    files: dict[str, Path],
+    g: MeshGeometry,
+    sets: list[TextureSet],
+    outputs: OutputSet,
+    second_uv_set: bool,
 ) -> None:
     """A USDZ package (AR Quick Look, Reality Composer): the stage and the PNG/JPEG/EXR maps it reads."""
     import tempfile
