@@ -383,3 +383,56 @@ def test_udim(tmp_path):
     assert [m for _, m in found if udim_normal in m and "pillar_normal.<UDIM>.png" in m] and len(found) == 1
     _, assets, unresolved = UsdUtils.ComputeAllDependencies(Sdf.AssetPath(str(stage)))
     assert unresolved == [] and len(assets) == 3 * 4  # albedo, normal and AO of each tile
+
+
+@pytest.mark.slow
+def test_sets(tmp_path):
+    """The column's two materials bake a set each (the stone's over tiles 1001 and 1002), named by
+    {material} and <UDIM>; OIIO's TextureSystem reads each set through <UDIM>; the USD stage binds each
+    set's material to its faces and resolves every tile."""
+    import OpenImageIO as oiio
+
+    folder = copy_example("sets", tmp_path)
+    shrink(folder / "plinth.yaml")
+    summary = bake(folder / "plinth.yaml")
+    mesh = summary["meshes"][0]
+    assert mesh["texture_sets"] == ["stone", "bronze"] and mesh["tiles"] == [1001, 1002]
+    names = {Path(o["path"]).name for o in mesh["outputs"]}
+    for kind in ("albedo", "normal", "ao"):
+        assert {
+            f"plinth_stone_{kind}.1001.png",
+            f"plinth_stone_{kind}.1002.png",
+            f"plinth_bronze_{kind}.1001.png",
+        } <= names
+    assert not any(n.startswith("plinth_bronze_") and ".1002." in n for n in names)
+    # Through <UDIM> (t read top-down within a tile): each set's texel where the bake put it.
+    ts = oiio.TextureSystem(False)
+    opt = oiio.TextureOpt()
+    opt.interpmode = oiio.InterpMode.Closest
+    out = folder / "out"
+    for name, tile, row, col in (("stone", 1001, 31, 31), ("stone", 1002, 20, 45), ("bronze", 1001, 31, 15)):
+        image = read_image(out / f"plinth_{name}_albedo.{tile}.png")[0]
+        size = image.shape[0]
+        u, t = tile - 1001 + (col + 0.5) / size, (row + 0.5) / size  # a texel's center
+        got = ts.texture(str(out / f"plinth_{name}_albedo.<UDIM>.png"), opt, u, t, 0, 0, 0, 0, 3)
+        np.testing.assert_allclose(got, image[row, col], atol=1 / 255, err_msg=f"{name} {tile}")
+    # Each set has its look (by_material): the bronze cap is not the stone's marble.
+    bronze = read_image(out / "plinth_bronze_albedo.1001.png")[0][size // 2, size // 4]
+    stone = read_image(out / "plinth_stone_albedo.1001.png")[0]
+    assert np.ptp(bronze) > 0.2  # a saturated bronze or verdigris, where the marble is near grey
+    assert np.median(stone[..., 0]) > 0.6 and np.ptp(np.median(stone.reshape(-1, 3), axis=0)) < 0.1
+    pytest.importorskip("pxr", reason="the usd extra (usd-core) is not installed")
+    from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+
+    from texbake.io.usd import checker_report
+
+    stage_path = out / "plinth_baked.usda"
+    found = [m for _, m in checker_report(stage_path) if "NormalMapTextureValidator.InvalidFile" not in m]
+    assert found == []  # (a <UDIM> normal map is the one finding: see test_udim)
+    stage = Usd.Stage.Open(str(stage_path))
+    geom = UsdGeom.Imageable(stage.GetPrimAtPath("/plinth/geom"))
+    assert UsdGeom.Subset.ValidateFamily(geom, UsdGeom.Tokens.face, "materialBind")[0]
+    subsets = UsdShade.MaterialBindingAPI(geom.GetPrim()).GetMaterialBindSubsets()
+    assert {s.GetPrim().GetName(): len(s.GetIndicesAttr().Get()) for s in subsets} == {"stone": 9216, "bronze": 192}
+    _, assets, unresolved = UsdUtils.ComputeAllDependencies(Sdf.AssetPath(str(stage_path)))
+    assert unresolved == [] and len(assets) == 3 * 3  # albedo, normal and AO of stone's two tiles, bronze's one

@@ -51,11 +51,16 @@ def main() -> None:
         for i in range(SEGMENTS):
             a = 2 * np.pi * i / SEGMENTS
             r = 1.15 * RADIUS
-            ring.append(vertex((r * np.cos(a), y, r * np.sin(a)), (center_u + 0.23 * np.cos(a), 0.5 + 0.23 * np.sin(a))))
+            ring.append(
+                vertex((r * np.cos(a), y, r * np.sin(a)), (center_u + 0.23 * np.cos(a), 0.5 + 0.23 * np.sin(a)))
+            )
         for i in range(SEGMENTS):
             a, b = ring[i], ring[(i + 1) % SEGMENTS]
             faces["bronze"].append((center, a, b) if flip else (center, b, a))
-    lines = ["# texbake texture-set example: a stone shaft over UDIM tiles 1001, 1002 and bronze caps", "mtllib plinth.mtl"]
+    lines = [
+        "# texbake texture-set example: a stone shaft over UDIM tiles 1001, 1002 and bronze caps",
+        "mtllib plinth.mtl",
+    ]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
     lines += [f"vt {u:.6f} {v:.6f}" for u, v in uvs]
     for material, triangles in faces.items():
