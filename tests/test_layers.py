@@ -26,6 +26,7 @@ RANK = {
     "domains": 0,
     "targets": 0,
     "udim": 0,
+    "texture_sets": 0,
     "io": 1,
     "config": 2,
     "texel_cover": 2,

@@ -433,6 +433,25 @@ def mesh_facts(path: str | Path) -> dict[str, Any]:
     }
 
 
+def several_materials(path: Path) -> bool:
+    """True when a mesh file may hold several materials (two `usemtl` names in an OBJ, two materials in a
+    glTF), read without parsing the mesh; PLY, STL and OFF hold none."""
+    import re
+
+    suffix = path.suffix.lower()
+    if suffix in (".gltf", ".glb"):
+        return len(_gltf_materials(path)) > 1
+    if suffix != ".obj":
+        return False
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return True  # the parse then says what is wrong
+    if data.count(b"usemtl") < 2:  # a plain count first: the line regex costs more on a large file
+        return False
+    return len(set(re.findall(rb"^[ \t]*usemtl[ \t]+(.*?)[ \t\r]*$", data, re.MULTILINE))) > 1
+
+
 def _gltf_materials(path: Path) -> list[str]:
     """Material names a glTF/GLB file declares (`material N` for unnamed ones); [] for other formats."""
     import json

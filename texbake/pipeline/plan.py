@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from texbake.bake.maps import MAP_KINDS
 from texbake.config.inputs import files_of, inputs
 from texbake.config.loader import LoadedJob, Loc, format_path, mesh_formats
@@ -29,8 +31,6 @@ from texbake.udim import FIRST as FIRST_TILE
 from texbake.udim import fill_tile
 
 if TYPE_CHECKING:
-    import numpy as np
-
     from texbake.config.schema import MeshSpec
     from texbake.io.meshes import Mesh
 
@@ -118,7 +118,7 @@ class _UVFacts:
     overlap: bool
     """The materials lie over one another in UV (texbake.texture_sets.own_uv_spaces)."""
     problem: str | None
-    """What keeps the UVs from being UDIM tiles, if anything."""
+    """What keeps the UVs from being UDIM tiles (none, non-finite, outside 1001-1999), if anything."""
 
 
 _FACTS: dict[tuple[str, int, int], _UVFacts] = {}
@@ -144,14 +144,14 @@ def _uv_facts(job: LoadedJob, mesh_spec: MeshSpec) -> _UVFacts:
 
 
 def _facts_of(mesh: Mesh) -> _UVFacts:
-    import numpy as np  # noqa: F811 (at run time)
-
     from texbake.texture_sets import own_uv_spaces
     from texbake.udim import tile_problem, tiles_of
 
     labels = mesh.labels("material")
-    if mesh.uv is None or not np.isfinite(mesh.uv).all():
-        return _UVFacts(labels.names, None, False, None)
+    if mesh.uv is None:
+        return _UVFacts(labels.names, None, False, "mesh has no UVs; use uv.mode: unwrap")
+    if not np.isfinite(mesh.uv).all():
+        return _UVFacts(labels.names, None, False, "mesh has non-finite UVs")
     tiles = tuple(tiles_of(mesh.uv, mesh.faces[labels.face == k]) for k in range(len(labels.names)))
     overlap = len(labels.names) > 1 and own_uv_spaces(mesh.uv, mesh.faces, labels.face)
     return _UVFacts(labels.names, tiles, overlap, tile_problem(mesh.uv, mesh.faces))
@@ -178,8 +178,9 @@ def mesh_sets(job: LoadedJob, mesh_spec: MeshSpec) -> MeshSets:
     spec = job.spec
     tiled = bakes_tiles(spec)
     mode, existing = spec.bake.texture_sets, spec.uv.mode == "existing"
-    if not tiled and not names_material(job) and not (mode == "material" or (mode == "auto" and existing)):
-        return MeshSets((), False, (WHOLE,))
+    splits = mode == "material" or (mode == "auto" and existing)
+    if not tiled and not names_material(job) and not (splits and _may_split(job, mesh_spec)):
+        return MeshSets((), False, (WHOLE,))  # one piece, whatever the file holds: it is not read
     facts = _uv_facts(job, mesh_spec)
     several = len(facts.materials) > 1
     per_material = several and (mode == "material" or (mode == "auto" and existing and facts.overlap))
@@ -190,15 +191,20 @@ def mesh_sets(job: LoadedJob, mesh_spec: MeshSpec) -> MeshSets:
         tiles = range(FIRST_TILE, FIRST_TILE + spec.uv.tiles)
         return MeshSets(facts.materials, per_material, tuple(Piece(name, t) for name in sets for t in tiles))
     where = job.resolve(mesh_spec.path) if mesh_spec.path is not None else mesh_spec.label
-    if facts.tiles is None:
-        raise InputError(f"{where}: mesh has no UVs; use uv.mode: unwrap")
-    if facts.problem:
+    if facts.problem or facts.tiles is None:
         raise InputError(f"{where}: {facts.problem}")
     if per_material:
         pieces = tuple(Piece(name, t) for name, held in zip(facts.materials, facts.tiles) for t in held)
     else:
         pieces = tuple(Piece(None, t) for t in sorted({t for held in facts.tiles for t in held}))
     return MeshSets(facts.materials, per_material, pieces)
+
+
+def _may_split(job: LoadedJob, mesh_spec: MeshSpec) -> bool:
+    """False when the mesh's file cannot hold several materials (texbake.io.meshes.several_materials)."""
+    from texbake.io.meshes import several_materials
+
+    return mesh_spec.path is not None and several_materials(job.resolve(mesh_spec.path))
 
 
 def mesh_pieces(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[Piece, ...]:

@@ -87,6 +87,11 @@ def baked_meshes(job: LoadedJob, out_dir: Path | None = None) -> list[BakedMesh]
                 f"{job.path}: preview needs the baked mesh with its UVs: set bake.mesh_output and "
                 "mesh_formats (obj or glb)"
             )
+        if any(o.piece.tile is not None or o.piece.material is not None for o in mine):
+            raise ConfigError(
+                f"{job.path}: preview shows one image per map; mesh {mesh_spec.label} bakes texture sets or UDIM"
+                " tiles (open its USD stage in usdview, or its OBJ in a DCC)"
+            )
         maps: list[PreviewMap] = []
         exposure = 0.0
         for o in mine:

@@ -311,7 +311,8 @@ class JobRun:
         offering = {piece.material: piece for piece in reversed(pieces)}
         result: MeshSummary | None = None
         prepared: list[str] = []  # what preparing the mesh warned of (its summary's cache entry keeps it)
-        layout: UVLayout | None = None
+        with timer.stage("uv"):  # one layout for every piece
+            layout = self._layout(mesh_spec, mesh)
         m: MeshBake | None = None
         shared: tuple[Any, Any, Any] | None = (
             None  # what the pieces share: textures, seams, frames (UV shifts keep them)
@@ -319,7 +320,7 @@ class JobRun:
         for piece in pieces:
             m = None  # the last piece's buffers go before this one's are made
             before = len(self.warnings)
-            layout, piece_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, timer, seconds, piece)
+            piece_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, layout, timer, seconds, piece)
             prepared += self.warnings[before:]
             if result is None:
                 result = made
@@ -341,7 +342,7 @@ class JobRun:
                 m.metadata["texbake:texture_set"] = piece.material
             self._piece_units(m, work)
             shared = (m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents)
-        assert result is not None and layout is not None and m is not None
+        assert result is not None and m is not None
         result.tiles.sort()
         last = m
         if len(pieces) > 1:
@@ -450,11 +451,17 @@ class JobRun:
             )
 
     def _prepare(
-        self, mesh_spec: MeshSpec, mesh: Mesh, timer: Timer, seconds: dict[str, float], piece: Piece = WHOLE
-    ) -> tuple[UVLayout, UVLayout, Surface, Coverage, MeshSummary]:
-        """Layout (from the cache when it holds it), the layout of `piece` (its UDIM tile's square moved to
-        [0, 1]^2; the layout itself without tiles), its Surface (the piece's texture set's faces only),
-        coverage and the summary's mesh fields."""
+        self,
+        mesh_spec: MeshSpec,
+        mesh: Mesh,
+        layout: UVLayout,
+        timer: Timer,
+        seconds: dict[str, float],
+        piece: Piece = WHOLE,
+    ) -> tuple[UVLayout, Surface, Coverage, MeshSummary]:
+        """The layout of `piece` in the mesh's `layout` (its UDIM tile's square moved to [0, 1]^2; `layout`
+        itself without tiles), its Surface (the piece's texture set's faces only), coverage and the
+        summary's mesh fields."""
         from texbake.bake.rasterize import rasterize
         from texbake.outputs.encode import Coverage
         from texbake.texture_sets import restricted
@@ -463,8 +470,6 @@ class JobRun:
 
         spec = self.job.spec
         width, height = spec.bake.resolution
-        with timer.stage("uv"):
-            layout = self._layout(mesh_spec, mesh)
         piece_layout = layout if piece.tile is None else shifted(layout, piece.tile)
         # A texture set's image holds its faces alone: the others are collapsed outside it for the raster
         # (the bake keeps the whole layout: frames, seams and textures are the mesh's).
@@ -509,7 +514,7 @@ class JobRun:
             # A texture set's faces count their degenerate UVs once, in the set's first tile.
             sets_first = piece.material is not None and piece == self._first_of_set(mesh_spec, piece)
             summary = self._tile_summary(mesh, coverage, stats, stats.degenerate_faces if sets_first else 0)
-            return layout, piece_layout, surface, coverage, summary
+            return piece_layout, surface, coverage, summary
         measured = stats if factor == 1 and piece == WHOLE else None
         metrics = layout_metrics(mesh, layout, max(width, height), measured).to_dict()
         if metrics["stretch_l2"] > limits.stretch:
@@ -538,7 +543,7 @@ class JobRun:
             layout=metrics,
             seconds=seconds,
         )
-        return layout, piece_layout, surface, coverage, result
+        return piece_layout, surface, coverage, result
 
     def _first_of_set(self, mesh_spec: MeshSpec, piece: Piece) -> Piece:
         """The first piece (UDIM tile) of `piece`'s texture set."""

@@ -413,29 +413,38 @@ def over_sets(
     sets then lie over one another, as Substance Painter's texture sets): every set at the density that
     fills its square.
 
+    A set starts at the fill xatlas reached for all the charts (its charts, padding and shapes alike),
+    scaled to its own UV area; it steps down while it overflows, then tries once denser.
+
     Parameters
     ----------
     face_set : (F,) int
         The texture set of each face (a chart whose faces span sets is split along them).
     """
-    p = mesh.positions[layout.vertex_map[layout.faces]]
-    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    total = max(float(area.sum()), 1e-300)
+    t = layout.uv[layout.faces]
+    uv_area = 0.5 * np.abs(
+        (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    )
+    fill = _coverage(layout)
     uv_parts, vmap_parts = [], []
     faces = np.empty_like(layout.faces)
     start = 0
     for k in np.unique(face_set):
         group = np.flatnonzero(face_set == k)
-        share = max(float(area[group].sum()) / total, 1e-12)
-        tpu = resolution * np.sqrt(TARGET_FILL / max(_coverage(layout) * share, 1e-12))
-        part = None
-        for _ in range(24):  # lowered until the set fits its square
+        tpu = resolution * np.sqrt(fill / max(float(uv_area[group].sum()), 1e-12))
+        part, tries = None, 0
+        while part is None and tries < 16:  # stepped down until the set fits its square
             part = _pack_group(mesh, layout, group, resolution, padding, timeout, tpu)
-            if part is not None:
-                break
-            tpu *= 0.92
+            tries += 1
+            if part is None:
+                tpu *= 0.95
         if part is None:
             raise UnwrapError(f"{mesh.source or mesh.name}: the charts of texture set {int(k)} do not fit one square")
+        # One try more, kept if it fits: a step denser when the first fit, else halfway back up.
+        part = (
+            _pack_group(mesh, layout, group, resolution, padding, timeout, tpu * (1.05 if tries == 1 else 1.025))
+            or part
+        )
         uv_parts.append(part.uv)
         vmap_parts.append(part.vertex_map)
         faces[group] = part.faces + start
