@@ -409,6 +409,9 @@ def _print_summary(s: dict[str, Any]) -> None:
         if tiles:
             pieces.append(f"{len(tiles)} UDIM tiles ({_listed(tiles)})")
         where = f"{', '.join(pieces)} of {width}x{height}" if pieces else f"{width}x{height}"
+        others = sorted({f"{o['width']}x{o['height']}" for o in m["outputs"] if o["width"]} - {f"{width}x{height}"})
+        if others and pieces:  # tiles or sets of their own sizes (bake.tile_resolution, set_resolution)
+            where += f" (some at {', '.join(others)})"
         click.echo(f"{m['name']}: {m['faces']} faces, UVs: {layout}, {m['coverage']:.1%} of {where} covered")
         rows = [("map", "file", "size", "pixels", "color space")]
         for o in m["outputs"]:

@@ -247,6 +247,10 @@ def test_by_material_names_a_material_some_mesh_has(tmp_path):
     result = CliRunner().invoke(cli, ["validate", str(config)])
     assert result.exit_code == 2
     assert "textures.look.materials.bleu: no mesh has a material 'bleu' (theirs: blue, red top, two)" in result.output
+    # bake finds it too, before any work (no file written).
+    baked = bake_cli(config, ok=False)
+    assert baked.exit_code == 2 and "no mesh has a material 'bleu'" in baked.output
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.integration
@@ -278,3 +282,34 @@ def test_sets_are_cache_units_and_a_rerun_restores_them_byte_identical(tmp_path)
     again = _summary(config)
     assert again["cache"]["baked"] == 0 and again["cache"]["restored"] > 0
     assert {p: Path(p).read_bytes() for p in files} == files
+
+
+@pytest.mark.integration
+def test_a_set_and_a_tile_take_their_own_sizes(tmp_path):
+    sizes = "  set_resolution: {blue: 16}\n  tile_resolution: {1001: 24}\n"
+    config = _job(tmp_path, name="{material}_<UDIM>_", sets=sizes, formats="obj")
+    # A tile's own size comes first: both sets' tile 1001 at 24.
+    mesh = _summary(config)["meshes"][0]
+    assert {(o["width"], o["height"]) for o in mesh["outputs"] if o["width"]} == {(24, 24)}
+    config.write_text(config.read_text().replace("tile_resolution: {1001: 24}", "tile_resolution: {}"))
+    mesh = _summary(config)["meshes"][0]
+    sizes = {Path(o["path"]).name: (o["width"], o["height"]) for o in mesh["outputs"] if o["width"]}
+    assert sizes["two_red_top_1001_albedo.exr"] == (32, 32) and sizes["two_blue_1001_albedo.exr"] == (16, 16)
+    # The small set holds its quad at its own size: the same positions, 16 texels across.
+    p = read_image(tmp_path / "out" / "two_blue_1001_P.exr")[0]
+    assert p.shape == (16, 16, 3) and (np.abs(p).sum(axis=2) > 0).mean() > 0.6
+    # Texel (8, 8)'s center, u = 8.5 / 16, v = 1 - 8.5 / 16, on the quad mapped from [0.1, 0.9]^2.
+    np.testing.assert_allclose(p[8, 8], [(8.5 / 16 - 0.1) / 0.8, (1 - 8.5 / 16 - 0.1) / 0.8, 0.0], atol=1e-6)
+
+
+def test_sizes_name_tiles_and_sets_the_job_bakes(tmp_path):
+    config = _job(tmp_path, sets="  set_resolution: {bleu: 16}\n")
+    result = CliRunner().invoke(cli, ["validate", str(config)])
+    assert result.exit_code == 2
+    assert "bake.set_resolution.bleu: no mesh bakes texture set bleu (baked: red top, blue)" in result.output
+    config = _job(tmp_path, sets="  tile_resolution: {1002: 16}\n")
+    result = CliRunner().invoke(cli, ["validate", str(config)])
+    assert (
+        result.exit_code == 2
+        and "bake.tile_resolution[1002]: no mesh bakes UDIM tile 1002 (baked: none)" in result.output
+    )

@@ -454,6 +454,14 @@ class BakeSpec(StrictModel):
     resolution: Resolution = (1024, 1024)
     """Map size in texels: `N` for N x N, or `[width, height]`."""
 
+    tile_resolution: dict[Annotated[int, Field(ge=1001, le=1999)], Resolution] = {}
+    """Per UDIM tile (its number), a map size other than `resolution`: the hero tiles larger, the hidden
+    ones smaller (`{1011: 512}`)."""
+
+    set_resolution: dict[str, Resolution] = {}
+    """Per texture set (its material's name, bake.texture_sets), a map size other than `resolution`
+    (`{bronze: 512}`); a tile's own (tile_resolution) comes first."""
+
     margin: Annotated[int, Field(ge=0, le=MAX_MARGIN)] | Literal["auto"] = 8
     """Edge padding: texels filled outward from every chart (see `margin_mode`). `auto`: enough that
     charts do not bleed into each other down to MIP level `margin_mips` - 1, 2^(margin_mips - 1) texels,

@@ -54,7 +54,10 @@ def _cgroup_limits() -> list[int]:
 
 def check_budget(job: LoadedJob) -> None:
     """Refuse, before any work, a job whose estimated memory exceeds this machine's."""
-    width, height = job.spec.bake.resolution
+    # One piece's images at a time: the largest of bake.resolution and the tiles' and sets' own sizes.
+    bake = job.spec.bake
+    sizes = [bake.resolution, *bake.tile_resolution.values(), *bake.set_resolution.values()]
+    width, height = max(sizes, key=lambda size: size[0] * size[1])
     estimate = width * height * job.spec.bake.supersample**2 * BYTES_PER_TEXEL
     available = available_memory()
     if estimate > available:

@@ -43,7 +43,7 @@ from texbake.bake.maps import MAP_KINDS
 from texbake.config.inputs import files_of, reached
 from texbake.config.loader import LoadedJob, format_path
 from texbake.io.cache import Cache
-from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files, piece_key
+from texbake.pipeline.plan import PlannedOutput, _obj_references, _resolved, input_files, piece_key, piece_resolution
 from texbake.texture_sets import WHOLE, Piece
 
 if TYPE_CHECKING:
@@ -213,9 +213,12 @@ def _shared_settings(job: LoadedJob) -> dict[str, Any]:
     }
 
 
-def settings_hash(job: LoadedJob, mesh_spec: MeshSpec, kind: str, spec: Any) -> str:
+def settings_hash(
+    job: LoadedJob, mesh_spec: MeshSpec, kind: str, spec: Any, size: tuple[int, int] | None = None
+) -> str:
     """SHA-256 of the settings a map (`kind` "map", with the mesh's transfer defaults) or pack is made
-    with: its own spec, its mesh's entry and the shared settings; not the bytes of the files it reads.
+    with: its own spec, its mesh's entry, the shared settings and `size` (a UDIM tile's or texture set's
+    own image size, where it is not bake.resolution); not the bytes of the files it reads.
 
     It is the `texbake:settings_hash` of the file: two configs that differ only in other maps give the
     map the same hash (and the same bytes).
@@ -228,7 +231,7 @@ def settings_hash(job: LoadedJob, mesh_spec: MeshSpec, kind: str, spec: Any) -> 
         mesh.pop("source", None)
         if own.get("source") == mesh_spec.source:
             own["source"] = "displace"
-    return _hash(_shared_settings(job), mesh, kind, own)
+    return _hash(_shared_settings(job), mesh, kind, own, *(() if size is None else (list(size),)))
 
 
 def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobKeys:
@@ -308,7 +311,9 @@ def job_keys(job: LoadedJob, planned: list[PlannedOutput], cache: Cache) -> JobK
                 if MAP_KINDS[m.type].needs_rays:
                     reads.update(scene["files"])
                     unit_spec["scene"] = {"meshes": scene["meshes"], "lights": scene["lights"]}
-                key = _hash(common, "map", unit_spec, portable(reads), *piece.parts())
+                size = piece_resolution(job, piece)
+                own_size = () if size == spec.bake.resolution else (list(size),)
+                key = _hash(common, "map", unit_spec, portable(reads), *piece.parts(), *own_size)
                 piece_maps.append(key)
                 keys.units.append(Unit("map", label, i, key, mine, reads, {**unit_spec, **context}, piece))
             map_keys += piece_maps

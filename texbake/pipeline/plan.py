@@ -69,11 +69,23 @@ def piece_key(key: str, piece: Piece) -> str:
     return key + piece.suffix()
 
 
+def piece_resolution(job: LoadedJob, piece: Piece) -> tuple[int, int]:
+    """(width, height) of `piece`'s images: its tile's (bake.tile_resolution), else its texture set's
+    (bake.set_resolution), else the job's."""
+    bake = job.spec.bake
+    if piece.tile is not None and piece.tile in bake.tile_resolution:
+        return bake.tile_resolution[piece.tile]
+    if piece.material is not None and piece.material in bake.set_resolution:
+        return bake.set_resolution[piece.material]
+    return bake.resolution
+
+
 def fill(template: str, job: LoadedJob, mesh: str, kind: str, piece: Piece = WHOLE, material: str = "") -> str:
-    """A path template with `{mesh}`, `{type}`, `{width}`, `{height}`, `{config}`, `{frame}` filled
-    (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it), `{material}` (the piece's
-    texture set, else `material`: the name of the mesh's one set) and the UDIM tile's tokens (texbake.udim)."""
-    width, height = job.spec.bake.resolution
+    """A path template with `{mesh}`, `{type}`, `{width}`, `{height}` (the piece's), `{config}`, `{frame}`
+    filled (`{frame}`: `bake.frame` as an integer, 0 when unset; `{frame:04d}` pads it), `{material}` (the
+    piece's texture set, else `material`: the name of the mesh's one set) and the UDIM tile's tokens
+    (texbake.udim)."""
+    width, height = piece_resolution(job, piece)
     frame = int(round(job.spec.bake.frame or 0))
     if piece.tile is not None:
         template = fill_tile(template, piece.tile)
@@ -212,6 +224,24 @@ def mesh_pieces(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[Piece, ...]:
     return mesh_sets(job, mesh_spec).pieces
 
 
+def _check_piece_resolutions(job: LoadedJob, planned: list[PlannedOutput]) -> None:
+    """Every tile of bake.tile_resolution and set of bake.set_resolution is one some mesh bakes (a typo
+    would leave its images at the job's size)."""
+    bake = job.spec.bake
+    tiles = sorted({o.piece.tile for o in planned if o.piece.tile is not None})
+    sets = list(dict.fromkeys(o.piece.material for o in planned if o.piece.material is not None))
+    for key, listed, baked in (
+        ("tile_resolution", bake.tile_resolution, tiles),
+        ("set_resolution", bake.set_resolution, sets),
+    ):
+        for name in listed:
+            if name not in baked:
+                what = "UDIM tile" if key == "tile_resolution" else "texture set"
+                held = ", ".join(map(str, baked)) or "none"
+                at = ("bake", key, name)
+                raise ConfigError(f"{job.where(at)}: {format_path(at)}: no mesh bakes {what} {name} (baked: {held})")
+
+
 def _check_names_material(job: LoadedJob, mesh_spec: MeshSpec, sets: MeshSets) -> None:
     """Every texture output of a mesh that bakes a texture set per material names `{material}`."""
     from texbake.config.loader import placeholders, tile_outputs
@@ -291,6 +321,7 @@ def planned_outputs(job: LoadedJob, out_dir: Path | None = None) -> list[Planned
                 for key, suffix in files:
                     path = _resolved(stem.with_name(stem.name + f".{suffix}"))
                     planned.append(PlannedOutput(path, ("bake", "mesh_output"), mesh, f"mesh:{key}"))
+    _check_piece_resolutions(job, planned)
     # The environment and impostor modules import compiled kernels: only for jobs that have such steps.
     if spec.bake.envmaps or spec.bake.probes:
         from texbake.pipeline.environments import planned as environment_outputs
@@ -517,10 +548,10 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
                 f" {path.name} has UVs in the unit square [0, 1]^2, so no texel would be baked; use mode: unwrap"
             )
     if meshes:
-        _check_material_names(job, list(loaded.values()))
+        check_material_names(job, list(loaded.values()))
 
 
-def _check_material_names(job: LoadedJob, meshes: list[Mesh]) -> None:
+def check_material_names(job: LoadedJob, meshes: list[Mesh]) -> None:
     """Every material a `by_material` texture names is one of the job's meshes' (a typo would give its
     faces the default)."""
     from texbake.config.textures import ByMaterial

@@ -107,7 +107,7 @@ def _run_job_checked(
     job: LoadedJob, out_dir: Path | None, progress: Progress | None, allow_outside: bool, cache: Cache | None
 ) -> JobSummary:
     from texbake.pipeline.cache import open_session
-    from texbake.pipeline.plan import check_inputs, check_outputs
+    from texbake.pipeline.plan import check_inputs, check_material_names, check_outputs
 
     start = time.perf_counter()
     check_budget(job)
@@ -136,6 +136,8 @@ def _run_job_checked(
                 meshes.append(load_placed(mesh_spec, job, session))
         else:
             meshes.append(None)
+    if all(m is not None for m in meshes):  # (validate reads every mesh; a cached run reads none)
+        check_material_names(job, loaded(meshes))
     scene_seconds: dict[str, float] = {}
     scene = shading = None
     if rays or (run_steps and spec.bake.probes):

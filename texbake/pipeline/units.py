@@ -20,7 +20,7 @@ from texbake.config.maps import Transfer
 from texbake.config.schema import MeshSpec
 from texbake.errors import ConfigError
 from texbake.io.atomic import OutputSet
-from texbake.pipeline.plan import piece_key
+from texbake.pipeline.plan import piece_key, piece_resolution
 from texbake.pipeline.qa import finite, map_qa, nothing_covered, warn_unpaired
 from texbake.process import raise_if_stopped
 from texbake.summary import JobSummary, MeshSummary, OutputInfo
@@ -332,11 +332,10 @@ class JobRun:
                 result.tiles.append(piece.tile)
             if piece.material is not None and piece.material not in result.texture_sets:
                 result.texture_sets.append(piece.material)
-            m = self._mesh_bake(mesh_spec, mesh, scene, shading, piece_layout, surface, coverage, timer, result)
+            m = self._mesh_bake(mesh_spec, mesh, scene, shading, piece_layout, surface, coverage, timer, result, piece)
             del surface, coverage, piece_layout
             if shared is not None:
                 m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents = shared
-            m.piece = piece
             m.material = materials.get(piece.material) if offering[piece.material] == piece else None
             if piece.material is not None:
                 m.metadata["texbake:texture_set"] = piece.material
@@ -346,8 +345,8 @@ class JobRun:
         result.tiles.sort()
         last = m
         if len(pieces) > 1:
-            width, height = spec.bake.resolution
-            result.coverage = result.covered_texels / (len(pieces) * width * height)
+            texels = sum(w * h for w, h in (piece_resolution(self.job, piece) for piece in pieces))
+            result.coverage = result.covered_texels / texels
         if self.session is not None:
             summary_data = {k: v for k, v in asdict(result).items() if k not in ("outputs", "qa", "seconds")}
             self.session.cache.put(
@@ -381,14 +380,15 @@ class JobRun:
         coverage: Coverage,
         timer: Timer,
         result: MeshSummary,
+        piece: Piece,
     ) -> MeshBake:
-        """What the units of a mesh (of one of its UDIM tiles) share: its context in `layout`."""
+        """What the units of a mesh's `piece` (a texture set's UDIM tile) share: its context in `layout`."""
         from texbake.bake.ao import geometric_normals
         from texbake.bake.maps import BakeContext
         from texbake.bake.padding import face_image
 
         job, spec = self.job, self.job.spec
-        width, height = spec.bake.resolution
+        width, height = piece_resolution(job, piece)
         ctx = BakeContext(
             mesh=mesh,
             job=spec,
@@ -411,6 +411,7 @@ class JobRun:
             timer,
             result,
             None,
+            piece=piece,
         )
 
     def _piece_units(self, m: MeshBake, work: MeshWork) -> None:
@@ -469,7 +470,7 @@ class JobRun:
         from texbake.uv.metrics import layout_metrics
 
         spec = self.job.spec
-        width, height = spec.bake.resolution
+        width, height = piece_resolution(self.job, piece)
         piece_layout = layout if piece.tile is None else shifted(layout, piece.tile)
         # A texture set's image holds its faces alone: the others are collapsed outside it for the raster
         # (the bake keeps the whole layout: frames, seams and textures are the mesh's).
@@ -623,7 +624,10 @@ class JobRun:
             m.result.qa.append(qa)
         valid_image = None if valid is None else m.surface.to_image(valid.astype(np.float32))[..., 0]
         baked = finite(baked, qa, m.ctx.mesh.name, index, map_spec.type, self.job.spec.bake.qa.nan, self.warnings)
-        metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "map", map_spec)}
+        metadata = {
+            **m.metadata,
+            "texbake:settings_hash": settings_hash(self.job, m.spec, "map", map_spec, self._own_size(m)),
+        }
         for key, values in baked.items():
             final = self._final(m, index, key)
             with m.timer.stage(map_spec.type):
@@ -637,6 +641,11 @@ class JobRun:
                 m.finished.setdefault(map_spec.type, stored)
                 self._layers_of(m, index, kind, map_spec, values, valid_image)
         return {"qa": qa}
+
+    def _own_size(self, m: MeshBake) -> tuple[int, int] | None:
+        """The piece's image size where it is not the job's (bake.tile_resolution, set_resolution)."""
+        size = piece_resolution(self.job, m.piece)
+        return None if size == self.job.spec.bake.resolution else size
 
     def _final(self, m: MeshBake, index: int | None, key: str) -> Path:
         """The final path of output `key` of map `index` (None: a pack's or layer set's, named in `key`),
@@ -677,7 +686,10 @@ class JobRun:
         spec = self.job.spec
         for i, layers in enumerate(spec.bake.layers):
             final = self._final(m, None, f"layers:{i}")
-            metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers)}
+            metadata = {
+                **m.metadata,
+                "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers, self._own_size(m)),
+            }
             for j, layer in enumerate(layers.maps):
                 if layer_map_index(spec, layer.map) == index:
                     with m.timer.stage("layers"):
@@ -697,7 +709,10 @@ class JobRun:
         if final in restored:
             return
         found = [m.layers[(index, j)] for j in range(len(layers.maps))]
-        metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers)}
+        metadata = {
+            **m.metadata,
+            "texbake:settings_hash": settings_hash(self.job, m.spec, "layers", layers, self._own_size(m)),
+        }
         with m.timer.stage("write"):
             m.result.outputs.append(write_layer_file(final, found, layers.compression, metadata, self.outputs))
 
@@ -738,7 +753,10 @@ class JobRun:
         from texbake.pipeline.cache import settings_hash
 
         final = self._final(m, None, f"pack:{index}")
-        metadata = {**m.metadata, "texbake:settings_hash": settings_hash(self.job, m.spec, "pack", pack)}
+        metadata = {
+            **m.metadata,
+            "texbake:settings_hash": settings_hash(self.job, m.spec, "pack", pack, self._own_size(m)),
+        }
         with m.timer.stage("pack"):
             stored = finish_pack(pack, m.finished, m.surface, m.coverage, m.ctx, final, metadata)
         written = self._written(m, stored, final, restored)
