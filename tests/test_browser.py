@@ -133,6 +133,45 @@ def test_three_js_draws_the_usdz_as_it_draws_the_glb_of_the_same_bake(scene):
     assert np.abs(glb - flipped).mean() > 1.8, np.abs(glb - flipped).mean()
 
 
+def test_three_js_draws_texture_sets_as_the_one_material_they_split(scene):
+    """spot split into two materials (head and body: the side of z = 0.1 its faces lie on, both in view) and
+    baked as two texture sets:
+    three.js draws the GLB's two primitives, each reading its own set's maps, within 1/255 on average of
+    the one-material GLB (measured 0.018: they differ only along the split, where a texel's filter reaches
+    the other set's margin); with the primitives' materials swapped, by more than 3 (measured 13.0): the
+    test can fail."""
+    from texbake.io.meshes import _join_glb, _split_glb
+
+    lines = shared_mesh("spot.obj").read_text().splitlines()
+    z = [float(line.split()[3]) for line in lines if line.startswith("v ")]
+    split, current = [], None
+    for line in lines:
+        if line.startswith("f "):
+            side = "head" if z[int(line.split()[1].split("/")[0]) - 1] > 0.1 else "body"
+            if side != current:
+                split.append(f"usemtl {side}")
+                current = side
+        split.append(line)
+    (scene / "spot2.obj").write_text("\n".join(split) + "\n")
+    job = (scene / "job.yaml").read_text().replace(shared_mesh("spot.obj").as_posix(), "spot2.obj")
+    job = job.replace('"out/{mesh}_', '"sets/{mesh}_{material}_').replace("[glb, usdz]", "[glb]")
+    job = job.replace("  maps:", "  texture_sets: material\n  maps:", 1)
+    (scene / "sets.yaml").write_text(job)
+    r = CliRunner().invoke(cli, ["bake", str(scene / "sets.yaml"), "-q", "--no-cache"])
+    assert r.exit_code == 0, r.output
+    doc, binary = _split_glb((scene / "sets" / "spot_baked.glb").read_bytes())
+    assert doc["meshes"][0]["primitives"][0]["material"] == 0 and len(doc["materials"]) == 2
+    for primitive in doc["meshes"][0]["primitives"]:
+        primitive["material"] = 1 - primitive["material"]
+    (scene / "sets" / "swapped.glb").write_bytes(_join_glb(doc, binary))
+    query = _query("equirect=sky.exr")
+    one = render_in_browser(scene, query).astype(np.float64)
+    sets = render_in_browser(scene, query.replace("out/spot_baked", "sets/spot_baked")).astype(np.float64)
+    swapped = render_in_browser(scene, query.replace("out/spot_baked", "sets/swapped")).astype(np.float64)
+    assert np.abs(one - sets).mean() < 1.0, np.abs(one - sets).mean()
+    assert np.abs(one - swapped).mean() > 3.0, np.abs(one - swapped).mean()
+
+
 @pytest.mark.skipif(
     blender_command() is None,
     reason="Blender is not installed (apt install blender, or pip install "
