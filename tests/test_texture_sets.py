@@ -313,3 +313,21 @@ def test_sizes_name_tiles_and_sets_the_job_bakes(tmp_path):
         result.exit_code == 2
         and "bake.tile_resolution[1002]: no mesh bakes UDIM tile 1002 (baked: none)" in result.output
     )
+
+
+def test_a_set_outside_the_square_is_refused_before_any_work(tmp_path):
+    config = _job(tmp_path, sets="  texture_sets: material\n")
+    obj = (
+        (tmp_path / "two.obj")
+        .read_text()
+        .replace("vn 0 0 1", "vt 5.1 0.1\nvt 5.9 0.1\nvt 5.9 0.9\nvt 5.1 0.9\nvn 0 0 1")
+    )
+    (tmp_path / "two.obj").write_text(
+        obj.replace("f 1/1/2 3/3/2 2/2/2\nf 1/1/2 4/4/2 3/3/2", "f 1/5/2 3/7/2 2/6/2\nf 1/5/2 4/8/2 3/7/2")
+    )
+    for command in ("validate", "bake"):
+        result = CliRunner().invoke(cli, [command, str(config)])
+        assert result.exit_code == 2, result.output
+        # (validate reads the UVs; bake finds it as it rasterizes, before a file is written)
+        assert "bake.texture_sets: texture set blue of two" in result.output and "[0, 1]^2" in result.output
+    assert not (tmp_path / "out").exists()

@@ -497,6 +497,7 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
     InputError
         For a file that cannot be read as what it should be.
     """
+    from texbake.config.loader import bakes_tiles
     from texbake.io.color import colorspace_problem
     from texbake.io.images import read_info
     from texbake.io.meshes import load_mesh
@@ -542,11 +543,23 @@ def check_inputs(job: LoadedJob, meshes: bool = True) -> None:
             raise ConfigError(
                 f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but {path.name} has no UVs; use mode: unwrap"
             )
+        if bakes_tiles(spec):
+            continue  # its tiles are checked with the plan (mesh_sets)
         if not _any_face_in_unit_square(mesh.uv[mesh.faces]):
             raise ConfigError(
                 f"{job.where(('uv', 'mode'))}: uv.mode: 'existing', but none of the {len(mesh.faces)} faces of"
                 f" {path.name} has UVs in the unit square [0, 1]^2, so no texel would be baked; use mode: unwrap"
             )
+        if mesh_sets(job, spec.meshes[int(loc[1])]).per_material:
+            labels = mesh.labels("material")
+            for k, name in enumerate(labels.names):
+                own = mesh.faces[labels.face == k]
+                if not _any_face_in_unit_square(mesh.uv[own]):
+                    raise ConfigError(
+                        f"{job.where(('bake', 'texture_sets'))}: bake.texture_sets: texture set {name} of"
+                        f" {path.name}: none of its {len(own)} faces has UVs in the unit square [0, 1]^2, so no"
+                        " texel of it would be baked; move its UVs, or set texture_sets: atlas"
+                    )
     if meshes:
         check_material_names(job, list(loaded.values()))
 

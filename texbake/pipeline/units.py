@@ -486,6 +486,13 @@ class JobRun:
             surface, stats = rasterize(mesh, raster_layout, width * factor, height * factor)
             coverage = Coverage.of(surface.mask, factor)
         del raster_layout
+        if not len(surface) and piece.material is not None:
+            raise ConfigError(
+                f"{self.job.where(('bake', 'texture_sets'))}: bake.texture_sets: texture set {piece.material} of"
+                f" {mesh.name} covers no texel center{f' of UDIM tile {piece.tile}' if piece.tile else ''} at"
+                f" {width * factor}x{height * factor} (its {len(mesh.faces) - hidden} faces' UVs lie outside"
+                " [0, 1]^2 or are too small); move its UVs, or set texture_sets: atlas"
+            )
         if not len(surface):
             raise ConfigError(
                 nothing_covered(mesh, self.job, layout.method, stats.outside_faces, (width * factor, height * factor))
