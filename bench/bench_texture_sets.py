@@ -1,12 +1,12 @@
 """Texture sets: seconds, peak memory and texel density of albedo, tangent-space normal (bumped) and AO
-on a 278k-face mesh (stanford-bunny, Loop-subdivided once) of three materials (bands along y: `base`,
-`body`, `head`, as an artist splits a character into sets), unwrapped by xatlas:
+on a 69k-face mesh (stanford-bunny) of three materials (bands along y: `base`, `body`, `head`, as an
+artist splits a character into sets), unwrapped by xatlas:
 
 - `texture_sets: material`: each material's charts packed into its own 2048^2 square (three sets);
 - `texture_sets: atlas`: one 2048^2 atlas for all three (the peer: the same maps of the same mesh);
 
 and, per layout, the covered texels per unit of surface area (the density a set gains over its share
-of one atlas). Each bake runs in a child process; its peak resident set size is the child's own.
+of one atlas) and the texels covered twice (a layout whose charts overlap is not a result). Each bake runs in a child process; its peak resident set size is the child's own.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def _mesh(folder: Path) -> tuple[Path, float]:
     import trimesh
 
     base = trimesh.load(MESH, process=False, force="mesh")
-    vertices, faces = trimesh.remesh.subdivide_loop(base.vertices, base.faces, iterations=1)
+    vertices, faces = np.asarray(base.vertices), np.asarray(base.faces)
     y = vertices[faces].mean(axis=1)[:, 1]
     band = np.searchsorted(np.quantile(y, [0.3, 0.7]), y)
     lines = [f"v {a:.6f} {b:.6f} {c:.6f}" for a, b, c in vertices]
@@ -96,17 +96,18 @@ def main() -> int:
         folder = Path(tmp)
         mesh, area = _mesh(folder)
         print(
-            f"{'layout':<34} {'images':>6} {'covered':>8} {'texels / area':>13} {'uv s':>6} {'seconds':>8} {'peak GiB':>9}"
+            f"{'layout':<34} {'images':>6} {'covered':>8} {'twice':>7} {'texels / area':>13} {'uv s':>6}"
+            f" {'seconds':>8} {'peak GiB':>9}"
         )
         for label, sets in (("a 2048^2 set per material (3)", "material"), ("one 2048^2 atlas", "atlas")):
             seconds, peak, summary = _bake(_config(folder, mesh, sets, args.samples))
             m = summary["meshes"][0]
             images = max(1, len(m["texture_sets"]))
-            covered = m["covered_texels"]
+            covered, twice = m["covered_texels"], m["overlap_texels"]
             uv = m["seconds"].get("uv", 0.0)
             print(
-                f"{label:<34} {images:>6} {covered / 1e6:>7.2f}M {covered / area:>13.0f} {uv:>6.1f} {seconds:>8.1f}"
-                f" {peak:>9.2f}"
+                f"{label:<34} {images:>6} {covered / 1e6:>7.2f}M {twice / 1e6:>6.3f}M {covered / area:>13.0f}"
+                f" {uv:>6.1f} {seconds:>8.1f} {peak:>9.2f}"
             )
     return 0
 
