@@ -89,6 +89,23 @@ def test_large_meshes_unwrap_in_parallel_pieces(tmp_path):
     check_valid(mesh, layout, front_facing=False)
 
 
+@pytest.mark.parametrize("subdivisions", [5, 6])  # 10k faces in one piece; 41k in parallel pieces
+def test_tiny_triangles_unwrap_as_their_mesh_scaled_up_does(tmp_path, subdivisions):
+    # A sphere 2 mm across: its triangles' areas (1e-10 m^2) lie below FLT_EPSILON, which xatlas takes for
+    # degenerate (left out of their charts, corners at (0, 0), the charts then overlap). texbake scales the
+    # mesh and the UVs xatlas is given by a power of two: the layout is valid and as full as the 2 m one's.
+    big = trimesh.creation.icosphere(subdivisions=subdivisions)
+    covered = []
+    for scale in (1.0, 1e-3):
+        path = tmp_path / f"ico_{scale}.obj"
+        trimesh.Trimesh(big.vertices * scale, big.faces, process=False).export(path)
+        mesh = load_mesh(path)
+        layout = unwrap(mesh, 512, 4)
+        stats = check_valid(mesh, layout, front_facing=False)
+        covered.append(stats.covered)
+    assert covered[1] > 0.9 * covered[0], covered
+
+
 def test_split_faces_into_compact_pieces():
     from texbake.uv.unwrap import split_faces
 

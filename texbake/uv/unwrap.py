@@ -120,7 +120,10 @@ def unwrap(
         used, local = np.unique(mesh.faces[piece], return_inverse=True)
         sub = Mesh(mesh.name, mesh.positions[used], local.reshape(-1, 3), mesh.normals[used])
         try:
-            out = _run_child("unwrap", {"positions": sub.positions, "faces": sub.faces, **common}, timeout)
+            # Charting reads areas too: tiny triangles are scaled up first (the UVs it returns are in its own units).
+            scale = _area_scale(sub.positions, sub.faces, SMALLEST_AREA)
+            positions = sub.positions * scale if scale != 1.0 else sub.positions
+            out = _run_child("unwrap", {"positions": positions, "faces": sub.faces, **common}, timeout)
             _checked(out, len(piece), "unwrap")
             return used, out["uv"], out["indices"], out["vmapping"], int(out["charts"]), None
         except UnwrapError as exc:
@@ -260,18 +263,50 @@ def _coverage(layout: UVLayout) -> float:
     )
 
 
+SMALLEST_UV_AREA = 1e-4
+"""The UV area of the median triangle xatlas's pack is given: smaller ones are scaled up by a power of
+two first (xatlas takes a triangle of area below FLT_EPSILON, 1.2e-7, for degenerate and leaves it
+out of its chart: its corners stay at (0, 0), and the charts overlap)."""
+
+
+SMALLEST_AREA = 1e-6
+"""The area of the median triangle xatlas's charting is given (in the mesh's units): smaller ones are
+scaled up by a power of two first, for the same reason."""
+
+
+def _area_scale(points: np.ndarray, faces: np.ndarray, smallest: float) -> float:
+    """The power of two that brings the median triangle's area (UV or 3D) to `smallest` or above (1: it is)."""
+    t = points[faces]
+    a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    if points.shape[1] == 2:
+        area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    else:
+        area = 0.5 * np.linalg.norm(np.cross(a, b), axis=1)
+    median = float(np.median(area)) if len(area) else 0.0
+    if median <= 0.0 or median >= smallest:
+        return 1.0
+    return float(2.0 ** np.ceil(0.5 * np.log2(smallest / median)))
+
+
+def _uv_scale(uv: np.ndarray, faces: np.ndarray) -> float:
+    """The power of two that brings the median triangle's UV area to SMALLEST_UV_AREA or above (1: it is)."""
+    return _area_scale(uv, faces, SMALLEST_UV_AREA)
+
+
 def _pack_once(mesh, uv, faces, vertex_map, resolution, padding, timeout, method, charts, pack, tpu):
+    # Densities are per UV unit: scaled with the UVs (exactly, by a power of two).
+    scale = _uv_scale(uv, faces)
     common = {
         "resolution": np.int64(resolution),
         "padding": np.int64(padding),
-        "options": np.array(json.dumps({"pack": {**pack, "texels_per_unit": tpu}})),
+        "options": np.array(json.dumps({"pack": {**pack, "texels_per_unit": tpu / scale}})),
     }
-    out = _run_child("pack", {"uv": uv, "faces": faces, **common}, timeout)
+    out = _run_child("pack", {"uv": uv * scale if scale != 1.0 else uv, "faces": faces, **common}, timeout)
     _checked(out, len(mesh.faces), "pack")
     layout = UVLayout(
         uv=out["uv"], faces=out["indices"], vertex_map=vertex_map[out["vmapping"]], method=method, charts=charts
     )
-    return layout, float(out["texels_per_unit"]), tuple(int(v) for v in out["size"])
+    return layout, float(out["texels_per_unit"]) * scale, tuple(int(v) for v in out["size"])
 
 
 def xatlas_native(mesh: Mesh, resolution: int, padding: int, timeout: float = 600.0) -> UVLayout:
