@@ -33,4 +33,10 @@ def validate(config: str, out_dir: str | None, as_json: bool, allow_outside: boo
     else:
         spec = job.spec
         w, h = spec.bake.resolution
-        click.echo(f"{config}: valid ({len(spec.meshes)} meshes, {len(spec.bake.maps)} maps, {w}x{h})")
+        # The pieces the plan found: texture sets and UDIM tiles, where there are any.
+        sets = {o.piece.material for o in planned if o.piece.material is not None}
+        tiles = {o.piece.tile for o in planned if o.piece.tile is not None}
+        pieces = "".join(
+            f", {len(found)} {name}" for found, name in ((sets, "texture sets"), (tiles, "UDIM tiles")) if found
+        )
+        click.echo(f"{config}: valid ({len(spec.meshes)} meshes, {len(spec.bake.maps)} maps, {w}x{h}{pieces})")

@@ -261,7 +261,7 @@ def test_an_unwrap_packs_each_set_into_its_own_square(tmp_path):
     for name, z in (("red_top", 1.0), ("blue", 0.0)):
         p = read_image(tmp_path / "out" / f"two_{name}_P.exr")[0]
         covered = np.abs(p).sum(axis=2) > 0
-        # Each set's one quad fills its square (xatlas at the density that fits it), at its own z only.
+        # Each set's one quad, unwrapped on its own, fills its square, at its own z only.
         assert covered.mean() > 0.5, name
         np.testing.assert_allclose(p[..., 2][covered], z, atol=1e-6)
 
@@ -269,7 +269,9 @@ def test_an_unwrap_packs_each_set_into_its_own_square(tmp_path):
 def test_material_sets_of_an_unwrap_are_not_spread_over_tiles(tmp_path):
     config = _job(tmp_path, mode="unwrap, tiles: 2", name="{material}_<UDIM>_", sets="  texture_sets: material\n")
     result = CliRunner().invoke(cli, ["validate", str(config)])
-    assert result.exit_code == 2 and "bake.texture_sets: an unwrap packs each material's texture set" in result.output
+    assert (
+        result.exit_code == 2 and "bake.texture_sets: an unwrap lays out each material's texture set" in result.output
+    )
 
 
 @pytest.mark.integration
@@ -331,3 +333,8 @@ def test_a_set_outside_the_square_is_refused_before_any_work(tmp_path):
         # (validate reads the UVs; bake finds it as it rasterizes, before a file is written)
         assert "bake.texture_sets: texture set blue of two" in result.output and "[0, 1]^2" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_validate_names_the_sets_it_found(tmp_path):
+    result = CliRunner().invoke(cli, ["validate", str(_job(tmp_path))])
+    assert result.exit_code == 0 and "valid (1 meshes, 2 maps, 32x32, 2 texture sets)" in result.output

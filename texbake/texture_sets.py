@@ -5,7 +5,7 @@ in their own UV space (Substance Painter's texture sets); `{material}` names the
 
 - `auto`: a set per material where the materials' faces have their own UV space: the mesh's own UVs
   (`uv.mode: existing`), with materials that overlap one another in UV; else one atlas.
-- `material`: a set per material always (an unwrap packs each material's charts into its own square).
+- `material`: a set per material always (an unwrap lays out each material's faces on their own).
 - `atlas`: one set for every material (one layout, the maps shared).
 
 A Piece is what one image of each map holds: a texture set's faces in one UDIM tile. A job without sets

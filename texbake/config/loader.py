@@ -552,12 +552,12 @@ def _tile_errors(job: Job) -> list[tuple[Loc, str]]:
 
 
 def _set_errors(job: Job) -> list[tuple[Loc, str]]:
-    """Texture sets per material: an unwrap packs each material into one square (not over UDIM tiles)."""
+    """Texture sets per material: an unwrap lays out each material in one square (not over UDIM tiles)."""
     if job.bake.texture_sets == "material" and job.uv.mode in ("unwrap", "box") and job.uv.tiles > 1:
         return [
             (
                 ("bake", "texture_sets"),
-                f"an unwrap packs each material's texture set into one square: uv.tiles ({job.uv.tiles})"
+                f"an unwrap lays out each material's texture set in one square: uv.tiles ({job.uv.tiles})"
                 " spreads one atlas over tiles; set texture_sets: atlas, or uv.tiles: 1",
             )
         ]

@@ -511,8 +511,8 @@ class BakeSpec(StrictModel):
     """Texture sets of a mesh with several materials (OBJ `usemtl`, glTF primitives' materials), as
     Substance Painter's: `auto` bakes one set of maps per material where the materials' faces have their
     own UV space (the mesh's own UVs, the materials over one another in [0, 1]^2), else one atlas;
-    `material` one set per material always (an unwrap then packs each material's charts into its own
-    square); `atlas` one set for all. Per-material outputs name the set with `{material}` (the material's
+    `material` one set per material always (an unwrap then lays out each material's faces on their own,
+    in their own square); `atlas` one set for all. Per-material outputs name the set with `{material}` (the material's
     name, with characters other than letters, digits, `.`, `-` and `_` as `_`); the output mesh then has a
     material per set, each with its own maps."""
 

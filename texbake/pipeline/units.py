@@ -594,13 +594,14 @@ class JobRun:
                 self.warnings.extend(got[1].get("warnings", []))
                 return layout_from_arrays(got[0])
         made: list[str] = []
-        layout = make_layout(mesh, spec.uv, resolution, warn=made.append)
         if spec.uv.mode in ("unwrap", "box") and mesh_sets(self.job, mesh_spec).per_material:
-            from texbake.uv.unwrap import over_sets
+            from texbake.uv.layout import by_sets
 
-            # Each texture set's charts fill a square of their own.
+            # Each texture set is unwrapped on its own: its charts fill a square of their own.
             face_set = mesh.labels("material").face
-            layout = over_sets(mesh, layout, face_set, resolution, spec.uv.padding, spec.uv.timeout)
+            layout = by_sets(mesh, face_set, lambda part: make_layout(part, spec.uv, resolution, warn=made.append))
+        else:
+            layout = make_layout(mesh, spec.uv, resolution, warn=made.append)
         self.warnings.extend(made)
         if self.session is not None and key:
             from texbake.pipeline.cache import layout_to_arrays

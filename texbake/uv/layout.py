@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,4 +60,41 @@ def existing_layout(mesh: Mesh) -> UVLayout:
         faces=mesh.faces,
         vertex_map=np.arange(len(mesh.positions), dtype=np.int64),
         method="existing",
+    )
+
+
+def by_sets(mesh: Mesh, face_set: np.ndarray, make: Callable[[Mesh], UVLayout]) -> UVLayout:
+    """Each texture set's faces laid out on their own by `make` (the job's layout method), every set in the
+    whole unit square: the sets lie over one another, as Substance Painter's texture sets, and no chart
+    crosses a set's border.
+
+    Parameters
+    ----------
+    face_set : (F,) int
+        The texture set of each face.
+    make : callable
+        make(mesh) -> UVLayout of a mesh of one set's faces.
+    """
+    uv_parts, vmap_parts, methods = [], [], []
+    faces = np.empty_like(mesh.faces)
+    start, charts = 0, 0
+    for k in np.unique(face_set):
+        group = np.flatnonzero(face_set == k)
+        used, local = np.unique(mesh.faces[group], return_inverse=True)
+        own_uv = None if mesh.uv is None else mesh.uv[used]
+        part = make(
+            Mesh(mesh.name, mesh.positions[used], local.reshape(-1, 3), mesh.normals[used], own_uv, mesh.source)
+        )
+        uv_parts.append(part.uv)
+        vmap_parts.append(used[part.vertex_map])
+        faces[group] = part.faces + start
+        start += len(part.uv)
+        charts += part.charts or 0
+        methods.append(part.method)
+    return UVLayout(
+        uv=np.concatenate(uv_parts),
+        faces=faces,
+        vertex_map=np.concatenate(vmap_parts),
+        method=f"{methods[0]}, a square per texture set",
+        charts=charts or None,
     )

@@ -441,58 +441,6 @@ def over_tiles(mesh: Mesh, layout: UVLayout, tiles: int, resolution: int, paddin
     )
 
 
-def over_sets(
-    mesh: Mesh, layout: UVLayout, face_set: np.ndarray, resolution: int, padding: int, timeout: float
-) -> UVLayout:
-    """A packed layout's charts repacked set by set, each texture set's into the whole unit square (the
-    sets then lie over one another, as Substance Painter's texture sets): every set at the density that
-    fills its square.
-
-    A set starts at the fill xatlas reached for all the charts (its charts, padding and shapes alike),
-    scaled to its own UV area; it steps down while it overflows, then tries once denser.
-
-    Parameters
-    ----------
-    face_set : (F,) int
-        The texture set of each face (a chart whose faces span sets is split along them).
-    """
-    t = layout.uv[layout.faces]
-    uv_area = 0.5 * np.abs(
-        (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
-    )
-    fill = _coverage(layout)
-    uv_parts, vmap_parts = [], []
-    faces = np.empty_like(layout.faces)
-    start = 0
-    for k in np.unique(face_set):
-        group = np.flatnonzero(face_set == k)
-        tpu = resolution * np.sqrt(fill / max(float(uv_area[group].sum()), 1e-12))
-        part, tries = None, 0
-        while part is None and tries < 16:  # stepped down until the set fits its square
-            part = _pack_group(mesh, layout, group, resolution, padding, timeout, tpu)
-            tries += 1
-            if part is None:
-                tpu *= 0.95
-        if part is None:
-            raise UnwrapError(f"{mesh.source or mesh.name}: the charts of texture set {int(k)} do not fit one square")
-        # One try more, kept if it fits: a step denser when the first fit, else halfway back up.
-        part = (
-            _pack_group(mesh, layout, group, resolution, padding, timeout, tpu * (1.05 if tries == 1 else 1.025))
-            or part
-        )
-        uv_parts.append(part.uv)
-        vmap_parts.append(part.vertex_map)
-        faces[group] = part.faces + start
-        start += len(part.uv)
-    return UVLayout(
-        uv=np.concatenate(uv_parts),
-        faces=faces,
-        vertex_map=np.concatenate(vmap_parts),
-        method=f"{layout.method}, a square per texture set",
-        charts=layout.charts,
-    )
-
-
 def _pack_group(
     mesh: Mesh, layout: UVLayout, faces: np.ndarray, resolution: int, padding: int, timeout: float, tpu: float
 ) -> UVLayout | None:
