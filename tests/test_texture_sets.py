@@ -338,3 +338,11 @@ def test_a_set_outside_the_square_is_refused_before_any_work(tmp_path):
 def test_validate_names_the_sets_it_found(tmp_path):
     result = CliRunner().invoke(cli, ["validate", str(_job(tmp_path))])
     assert result.exit_code == 0 and "valid (1 meshes, 2 maps, 32x32, 2 texture sets)" in result.output
+
+
+def test_two_materials_that_name_the_same_files_are_refused(tmp_path):
+    config = _job(tmp_path)
+    (tmp_path / "two.obj").write_text(_OBJ.replace("usemtl blue", "usemtl red_top"))
+    result = CliRunner().invoke(cli, ["validate", str(config)])
+    assert result.exit_code == 2
+    assert "materials 'red top' and 'red_top' both name their files red_top" in result.output

@@ -243,8 +243,20 @@ def _check_piece_resolutions(job: LoadedJob, planned: list[PlannedOutput]) -> No
 
 
 def _check_names_material(job: LoadedJob, mesh_spec: MeshSpec, sets: MeshSets) -> None:
-    """Every texture output of a mesh that bakes a texture set per material names `{material}`."""
+    """Every texture output of a mesh that bakes a texture set per material names `{material}`, and no two
+    of its materials name the same files."""
     from texbake.config.loader import placeholders, tile_outputs
+
+    named: dict[str, str] = {}
+    for material in sets.materials:
+        other = named.setdefault(file_name(material), material)
+        if other != material:
+            at = ("bake", "texture_sets")
+            raise ConfigError(
+                f"{job.where(at)}: {format_path(at)}: mesh {mesh_spec.label}'s materials '{other}' and '{material}'"
+                f" both name their files {file_name(material)} (`{{material}}` keeps letters, digits, '.', '-' and"
+                " '_'): rename one, or set texture_sets: atlas"
+            )
 
     for loc, template in tile_outputs(job.spec):
         if "material" not in placeholders(template):
