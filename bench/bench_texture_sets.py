@@ -12,14 +12,12 @@ of one atlas) and the texels covered twice (a layout whose charts overlap is not
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from _timing import bake_in_child
 
 MESH = Path(__file__).resolve().parents[1].parent / "shared" / "meshes" / "stanford-bunny.obj"
 BANDS = ("base", "body", "head")
@@ -69,22 +67,6 @@ bake:
     return config
 
 
-def _bake(config: Path) -> tuple[float, float, dict]:
-    """Seconds, peak GiB and the --json summary of `texbake bake` in a child process (measured by a
-    launcher of its own, which prints the summary, then the child's peak resident set in KiB)."""
-    launcher = (
-        "import resource, subprocess, sys; "
-        "out = subprocess.run([sys.executable, '-P', '-m', 'texbake', 'bake', sys.argv[1], '--json', '--no-cache'],"
-        " check=True, capture_output=True, text=True).stdout; "
-        "print(out); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
-    )
-    start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", launcher, str(config)], capture_output=True, text=True, check=True)
-    seconds = time.perf_counter() - start
-    summary, peak = proc.stdout.rsplit("\n", 2)[0], proc.stdout.split()[-1]
-    return seconds, int(peak) / 2**20, json.loads(summary)
-
-
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--samples", type=int, default=16, help="AO samples per texel")
@@ -100,7 +82,7 @@ def main() -> int:
             f" {'seconds':>8} {'peak GiB':>9}"
         )
         for label, sets in (("a 2048^2 set per material (3)", "material"), ("one 2048^2 atlas", "atlas")):
-            seconds, peak, summary = _bake(_config(folder, mesh, sets, args.samples))
+            seconds, peak, summary = bake_in_child(_config(folder, mesh, sets, args.samples))
             m = summary["meshes"][0]
             images = max(1, len(m["texture_sets"]))
             covered, twice = m["covered_texels"], m["overlap_texels"]

@@ -11,14 +11,12 @@ the scene. Each bake runs in a child process; its peak resident set size is the 
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from _timing import bake_in_child
 
 MESH = Path(__file__).resolve().parents[1].parent / "shared" / "meshes" / "stanford-bunny.obj"
 TILES = 10
@@ -76,20 +74,9 @@ bake:
 
 
 def _bake(config: Path) -> tuple[float, float, int]:
-    """Seconds, peak GiB and covered texels of `texbake bake` in a child process (measured by a launcher
-    of its own, which prints the bake's --json summary, then the child's peak resident set in KiB)."""
-    launcher = (
-        "import resource, subprocess, sys; "
-        "out = subprocess.run([sys.executable, '-P', '-m', 'texbake', 'bake', sys.argv[1], '--json', '--no-cache'],"
-        " check=True, capture_output=True, text=True).stdout; "
-        "print(out); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
-    )
-    start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", launcher, str(config)], capture_output=True, text=True, check=True)
-    seconds = time.perf_counter() - start
-    summary, peak = proc.stdout.rsplit("\n", 2)[0], proc.stdout.split()[-1]
-    covered = sum(m["covered_texels"] for m in json.loads(summary)["meshes"])
-    return seconds, int(peak) / 2**20, covered
+    """Seconds, peak GiB and covered texels of `texbake bake` in a child process."""
+    seconds, peak, summary = bake_in_child(config)
+    return seconds, peak, sum(m["covered_texels"] for m in summary["meshes"])
 
 
 def main() -> int:

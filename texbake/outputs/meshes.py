@@ -335,14 +335,6 @@ class TextureSet:
         return "baked" if self.name is None else self.name
 
 
-def face_sets(sets: list[TextureSet], faces: int) -> np.ndarray:
-    """(F,) int64 the index into `sets` of each face."""
-    which = np.zeros(faces, np.int64)
-    for k, texture_set in enumerate(sets):
-        which[texture_set.faces] = k
-    return which
-
-
 @dataclass(frozen=True)
 class MeshFormat:
     """An output mesh format: its writer, its file's suffix, and the files it writes besides its own."""

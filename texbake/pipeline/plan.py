@@ -219,11 +219,6 @@ def _may_split(job: LoadedJob, mesh_spec: MeshSpec) -> bool:
     return mesh_spec.path is not None and several_materials(job.resolve(mesh_spec.path))
 
 
-def mesh_pieces(job: LoadedJob, mesh_spec: MeshSpec) -> tuple[Piece, ...]:
-    """What each of a mesh's maps writes an image of: its texture sets' UDIM tiles (mesh_sets)."""
-    return mesh_sets(job, mesh_spec).pieces
-
-
 def _check_piece_resolutions(job: LoadedJob, planned: list[PlannedOutput]) -> None:
     """Every tile of bake.tile_resolution and set of bake.set_resolution is one some mesh bakes (a typo
     would leave its images at the job's size)."""

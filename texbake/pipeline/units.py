@@ -111,12 +111,10 @@ def load_placed(spec: MeshSpec, job: LoadedJob, session: CacheSession | None = N
     return place(mesh, spec.transform.world_from_object() if spec.transform else None)
 
 
-def mesh_first_piece(job: LoadedJob, mesh_spec: MeshSpec) -> Piece:
-    """The first piece of a mesh (texbake.texture_sets: WHOLE without sets or tiles): its units also do
-    the mesh's once-only work (high-mesh pairing, vertex-color maps)."""
-    from texbake.pipeline.plan import mesh_pieces
-
-    return mesh_pieces(job, mesh_spec)[0]
+def _set_faces(mesh: Mesh, material: str) -> np.ndarray:
+    """(K,) int64 the faces of `mesh`'s material `material`: its texture set's."""
+    labels = mesh.labels("material")
+    return np.flatnonzero(labels.face == labels.names.index(material))
 
 
 def loaded(meshes: list[Mesh | None]) -> list[Mesh]:
@@ -173,6 +171,9 @@ class MeshBake:
     """Finished layers of multi-layer EXRs by (`bake.layers` index, its `maps` index)."""
     piece: Piece = WHOLE
     """The texture set and UDIM tile its units bake."""
+    first: bool = True
+    """The mesh's first piece: its units also do the mesh's once-only work (high-mesh pairing,
+    vertex-color maps)."""
 
 
 class JobRun:
@@ -312,7 +313,7 @@ class JobRun:
         result: MeshSummary | None = None
         prepared: list[str] = []  # what preparing the mesh warned of (its summary's cache entry keeps it)
         with timer.stage("uv"):  # one layout for every piece
-            layout = self._layout(mesh_spec, mesh)
+            layout = self._layout(mesh_spec, mesh, sets.per_material)
         m: MeshBake | None = None
         shared: tuple[Any, Any, Any] | None = (
             None  # what the pieces share: textures, seams, frames (UV shifts keep them)
@@ -320,7 +321,11 @@ class JobRun:
         for piece in pieces:
             m = None  # the last piece's buffers go before this one's are made
             before = len(self.warnings)
-            piece_layout, surface, coverage, made = self._prepare(mesh_spec, mesh, layout, timer, seconds, piece)
+            # A texture set's first tile counts its faces' degenerate UVs; the mesh's first piece the rest.
+            first, set_first = piece == pieces[0], offering[piece.material] == piece
+            piece_layout, surface, coverage, made = self._prepare(
+                mesh_spec, mesh, layout, timer, seconds, piece, first, set_first
+            )
             prepared += self.warnings[before:]
             if result is None:
                 result = made
@@ -336,7 +341,7 @@ class JobRun:
             del surface, coverage, piece_layout
             if shared is not None:
                 m.ctx.memo.textures, m.ctx.memo.seams, m.ctx.memo.tangents = shared
-            m.material = materials.get(piece.material) if offering[piece.material] == piece else None
+            m.first, m.material = first, materials.get(piece.material) if set_first else None
             if piece.material is not None:
                 m.metadata["texbake:texture_set"] = piece.material
             self._piece_units(m, work)
@@ -354,20 +359,12 @@ class JobRun:
             )
         if any(name == mesh_spec.label and key.startswith("mesh:") for name, _, key in self.planned):
             assert materials  # _plan_work: the mesh files are written
-            faces = self._set_faces(mesh, sets.materials, sets.per_material)
-            named = [(name, faces[name], materials[name]) for name in materials]
+            every = np.arange(len(mesh.faces), dtype=np.int64)
+            named = [(name, every if name is None else _set_faces(mesh, name), materials[name]) for name in materials]
             self._through_cache(
                 work.units, "mesh", None, result, False, lambda restored: self._mesh_files(last, named, layout)
             )
         return result
-
-    @staticmethod
-    def _set_faces(mesh: Mesh, materials: tuple[str, ...], per_material: bool) -> dict[str | None, np.ndarray]:
-        """(K,) int64 faces of each texture set by its material (None: the one set, every face)."""
-        if not per_material:
-            return {None: np.arange(len(mesh.faces), dtype=np.int64)}
-        labels = mesh.labels("material")
-        return {name: np.flatnonzero(labels.face == labels.names.index(name)) for name in materials}
 
     def _mesh_bake(
         self,
@@ -418,7 +415,7 @@ class JobRun:
         """The map, pack and layer-set units of a mesh (of one piece: a texture set's UDIM tile)."""
         spec = self.job.spec
         maps = [effective_map(map_spec, m.spec) for map_spec in spec.bake.maps]
-        first = m.piece == mesh_first_piece(self.job, m.spec)
+        first = m.first
         if first:
             if m.spec.pair_by_name and any(getattr(map_spec, "source", None) for map_spec in maps):
                 with m.timer.stage("source"):  # the high meshes load here first (kept for the maps that read them)
@@ -459,10 +456,13 @@ class JobRun:
         timer: Timer,
         seconds: dict[str, float],
         piece: Piece = WHOLE,
+        first: bool = True,
+        set_first: bool = True,
     ) -> tuple[UVLayout, Surface, Coverage, MeshSummary]:
         """The layout of `piece` in the mesh's `layout` (its UDIM tile's square moved to [0, 1]^2; `layout`
         itself without tiles), its Surface (the piece's texture set's faces only), coverage and the
-        summary's mesh fields."""
+        summary's mesh fields (whole for the mesh's `first` piece; a further one's texels, and its faces'
+        degenerate UVs in its texture set's first tile, `set_first`)."""
         from texbake.bake.rasterize import rasterize
         from texbake.outputs.encode import Coverage
         from texbake.texture_sets import restricted
@@ -476,10 +476,8 @@ class JobRun:
         # (the bake keeps the whole layout: frames, seams and textures are the mesh's).
         raster_layout, hidden = piece_layout, 0
         if piece.material is not None:
-            labels = mesh.labels("material")
-            own = np.flatnonzero(labels.face == labels.names.index(piece.material))
+            own = _set_faces(mesh, piece.material)
             raster_layout, hidden = restricted(piece_layout, own), len(mesh.faces) - len(own)
-        first = piece == mesh_first_piece(self.job, mesh_spec)
         # Supersampling: bake at `factor` times the resolution per axis, average down (weighted by coverage).
         factor = spec.bake.supersample
         with timer.stage("rasterize"):
@@ -519,8 +517,7 @@ class JobRun:
         # One chart count everywhere: the layout's connected UV components, as texbake.uv.metrics measures them.
         # (The whole layout's: measured with a split mesh's first piece, whose summary the others add to.)
         if not first:
-            # A texture set's faces count their degenerate UVs once, in the set's first tile.
-            sets_first = piece.material is not None and piece == self._first_of_set(mesh_spec, piece)
+            sets_first = piece.material is not None and set_first
             summary = self._tile_summary(mesh, coverage, stats, stats.degenerate_faces if sets_first else 0)
             return piece_layout, surface, coverage, summary
         measured = stats if factor == 1 and piece == WHOLE else None
@@ -553,12 +550,6 @@ class JobRun:
         )
         return piece_layout, surface, coverage, result
 
-    def _first_of_set(self, mesh_spec: MeshSpec, piece: Piece) -> Piece:
-        """The first piece (UDIM tile) of `piece`'s texture set."""
-        from texbake.pipeline.plan import mesh_pieces
-
-        return next(p for p in mesh_pieces(self.job, mesh_spec) if p.material == piece.material)
-
     @staticmethod
     def _tile_summary(mesh: Mesh, coverage: Coverage, stats: Any, degenerate: int = 0) -> MeshSummary:
         """What a split mesh's further piece adds to its summary: its covered and overlapping texels (and a
@@ -578,9 +569,9 @@ class JobRun:
             outside_uv_faces=0,
         )
 
-    def _layout(self, mesh_spec: MeshSpec, mesh: Mesh) -> UVLayout:
-        """The mesh's UV layout: from the cache when it holds it (its warnings replayed), else made and stored."""
-        from texbake.pipeline.plan import mesh_sets
+    def _layout(self, mesh_spec: MeshSpec, mesh: Mesh, per_material: bool) -> UVLayout:
+        """The mesh's UV layout (each texture set's on its own, `per_material`, where the method makes charts):
+        from the cache when it holds it (its warnings replayed), else made and stored."""
         from texbake.uv import make_layout
 
         spec = self.job.spec
@@ -594,7 +585,7 @@ class JobRun:
                 self.warnings.extend(got[1].get("warnings", []))
                 return layout_from_arrays(got[0])
         made: list[str] = []
-        if spec.uv.mode in ("unwrap", "box") and mesh_sets(self.job, mesh_spec).per_material:
+        if spec.uv.mode in ("unwrap", "box") and per_material:
             from texbake.uv.layout import by_sets
 
             # Each texture set is unwrapped on its own: its charts fill a square of their own.

@@ -24,7 +24,7 @@ from texbake.outputs.meshes import MeshGeometry, SlotFile, TextureSet, mesh_form
 
 
 @mesh_format("usd", suffix="usda")
-def _usda(
+def _stage(
     final: Path,
     files: dict[str, Path],
     g: MeshGeometry,
@@ -32,21 +32,12 @@ def _usda(
     outputs: OutputSet,
     second_uv_set: bool,
 ) -> None:
-    """A text USD stage: the mesh bound to a UsdPreviewSurface reading the map files beside it."""
+    """A USD stage, text or binary (crate) by its suffix: the mesh bound to a UsdPreviewSurface per texture
+    set reading the map files beside it."""
     write_usd(outputs.path(final), usd_mesh(g, sets, final.parent, False, second_uv_set))
 
 
-@mesh_format("usdc")
-def _usdc(
-    final: Path,
-    files: dict[str, Path],
-    g: MeshGeometry,
-    sets: list[TextureSet],
-    outputs: OutputSet,
-    second_uv_set: bool,
-) -> None:
-    """A binary (crate) USD stage, as `usd`."""
-    write_usd(outputs.path(final), usd_mesh(g, sets, final.parent, False, second_uv_set))
+mesh_format("usdc")(_stage)
 
 
 @mesh_format("usdz")
